@@ -1,0 +1,52 @@
+cmake_minimum_required(VERSION 3.25)
+project(stun_studio VERSION 0.1.0 LANGUAGES C CXX)
+
+# Layers (architecture.md): core (no Qt) <- ui (Qt) <- app. Each core module is
+# its own library with explicit links so a Qt include in core fails to build.
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(STUN_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+option(STUN_BUILD_TESTS "Build the test suite" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+add_compile_options(-Wall -Wextra)
+if(STUN_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(StunHelpers)
+
+# Third-party libraries, all from Debian 12 packages (scripts/setup.sh).
+find_package(Torch REQUIRED)
+find_package(OpenMP REQUIRED)
+include(StunOpenCV)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(nanoflann REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
+find_package(Qt6 REQUIRED COMPONENTS Core Gui Widgets Test)
+qt_standard_project_setup()
+
+add_compile_definitions(STUN_VERSION="${PROJECT_VERSION}")
+
+enable_testing()
+
+add_subdirectory(core)
+add_subdirectory(ui)
+add_subdirectory(app)
+if(STUN_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()

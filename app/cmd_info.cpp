@@ -1,0 +1,156 @@
+// stun info: describe a structure .mat, a run file, a .npy array or a
+// dataset folder.
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "app/args.h"
+#include "app/commands.h"
+#include "core/io/folder_layout.h"
+#include "core/io/npy.h"
+#include "core/io/run_file.h"
+#include "core/io/structure_file.h"
+#include "core/util/error.h"
+
+namespace stun::cli {
+namespace fs = std::filesystem;
+namespace {
+
+std::string fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+void print_extent(const char* label, const MatrixD& utm) {
+  if (utm.rows == 0) return;
+  double e0 = utm(0, 0), e1 = e0, n0 = utm(0, 1), n1 = n0;
+  for (int64_t i = 0; i < utm.rows; ++i) {
+    e0 = std::min(e0, utm(i, 0)), e1 = std::max(e1, utm(i, 0));
+    n0 = std::min(n0, utm(i, 1)), n1 = std::max(n1, utm(i, 1));
+  }
+  std::cout << "  " << label << " extent: easting " << fmt("%.1f", e0) << " .. " << fmt("%.1f", e1)
+            << ", northing " << fmt("%.1f", n0) << " .. " << fmt("%.1f", n1) << " ("
+            << fmt("%.0f", e1 - e0) << " x " << fmt("%.0f", n1 - n0) << " m)\n";
+}
+
+void print_dataset(const PlaceDataset& d) {
+  std::cout << "  name: " << d.name << "\n  split: " << d.split
+            << "\n  database images: " << d.num_db() << "\n  queries: " << d.num_queries() << "\n";
+  if (!d.db_root.empty()) std::cout << "  database root: " << d.db_root << "\n";
+  if (!d.q_root.empty()) std::cout << "  query root: " << d.q_root << "\n";
+  std::cout << "  posDistThr: " << d.pos_dist_thr << " m, posDistSqThr: " << d.pos_dist_sq_thr
+            << ", nonTrivPosDistSqThr: " << d.non_triv_pos_dist_sq_thr
+            << " (STUN evaluation radius " << fmt("%.3g", d.stun_radius()) << " m)\n";
+  print_extent("database", d.utm_db);
+  print_extent("query", d.utm_q);
+  if (!d.db_images.empty() && !d.db_images.front().empty())
+    std::cout << "  first database image: " << d.db_images.front() << "\n";
+  if (!d.q_images.empty() && !d.q_images.front().empty())
+    std::cout << "  first query image: " << d.q_images.front() << "\n";
+}
+
+bool starts_with_bytes(const fs::path& p, const std::string& magic) {
+  std::ifstream in(p, std::ios::binary);
+  std::string buf(magic.size(), '\0');
+  in.read(buf.data(), std::streamsize(buf.size()));
+  return in.gcount() == std::streamsize(magic.size()) && buf == magic;
+}
+
+void info_run(const fs::path& p) {
+  RunReadOptions ro;
+  ro.load_descriptors = false;
+  RunFile run = read_run_file(p, ro);
+  std::cout << p.string() << ": STUN run file (created " << run.created << " by " << run.tool
+            << ")\n";
+  print_dataset(run.dataset);
+  int64_t with_pos = 0;
+  for (int64_t q = 0; q < run.positives.num_queries(); ++q) with_pos += run.positives.count(q) > 0;
+  std::cout << "  positives at " << fmt("%.3g", run.radius_m)
+            << " m: " << run.positives.indices.size() << " pairs; " << with_pos << " of "
+            << run.positives.num_queries() << " queries have at least one\n";
+  std::cout << "  methods: " << run.methods.size() << "\n";
+  for (const auto& m : run.methods) {
+    std::cout << "    " << m.name << ": kind " << m.kind << ", D = " << m.dim
+              << ", Ds = " << m.sigma_dim << ", K = " << m.retrieval.k();
+    if (!m.backbone.empty()) std::cout << ", backbone " << m.backbone;
+    if (!m.loss.empty()) std::cout << ", loss " << m.loss;
+    if (m.input_size > 0) std::cout << ", input " << m.input_size << " px";
+    std::cout << "\n";
+  }
+  for (const auto& t : run.training) {
+    std::cout << "  training curves '" << t.name << "': ";
+    for (size_t i = 0; i < t.series.size(); ++i) {
+      std::cout << (i ? ", " : "") << t.series[i].first << " (" << t.series[i].second.size() << ")";
+    }
+    std::cout << "\n";
+  }
+}
+
+void info_npy(const fs::path& p) {
+  NpyHeader h = read_npy_header(p);
+  std::cout << p.string() << ": NumPy array, dtype " << h.descr << ", shape (";
+  for (size_t i = 0; i < h.shape.size(); ++i) std::cout << (i ? ", " : "") << h.shape[i];
+  std::cout << (h.shape.size() == 1 ? ",)" : ")") << (h.fortran_order ? ", Fortran order" : "")
+            << "\n";
+  if (h.descr.size() >= 2 && (h.descr[1] == 'f') && h.shape.size() <= 2) {
+    MatrixD m = read_npy_f64(p);
+    double lo = 0, hi = 0, sum = 0;
+    bool first = true;
+    int64_t nonfinite = 0;
+    for (double v : m.data) {
+      if (!std::isfinite(v)) {
+        ++nonfinite;
+        continue;
+      }
+      lo = first ? v : std::min(lo, v), hi = first ? v : std::max(hi, v), sum += v, first = false;
+    }
+    const double n = double(m.data.size() - size_t(nonfinite));
+    std::cout << "  min " << lo << ", max " << hi << ", mean " << (n > 0 ? sum / n : 0.0);
+    if (nonfinite) std::cout << ", " << nonfinite << " NaN/inf values";
+    std::cout << "\n";
+  }
+}
+
+}  // namespace
+
+int cmd_info(const Argv& argv) {
+  Args a("info", "stun info FILE_OR_FOLDER",
+         "Describes a NetVLAD structure file (.mat, v5 or v7.3), a STUN run file (.h5), a NumPy\n"
+         ".npy array, or a dataset folder in the @utm_east@utm_north@ layout.",
+         {{"split", "NAME", "split to read from a folder-layout dataset (train, val, test)"}});
+  if (!a.parse(argv)) return 0;
+  if (a.positionals().size() != 1)
+    throw StunError("stun info: give one file or folder (see --help)");
+  const fs::path p = a.positionals().front();
+  std::error_code ec;
+  if (!fs::exists(p, ec)) throw StunError(p.string() + ": no such file or folder");
+  if (fs::is_directory(p, ec)) {
+    PlaceDataset d = read_folder_layout(p, a.get_or("split", ""));
+    std::cout << p.string() << ": dataset folder (@utm_east@utm_north@ file names)\n";
+    print_dataset(d);
+    return 0;
+  }
+  if (starts_with_bytes(p, "\x93NUMPY")) {
+    info_npy(p);
+  } else if (is_run_file(p)) {
+    info_run(p);
+  } else if (p.extension() == ".mat" || starts_with_bytes(p, "MATLAB")) {
+    PlaceDataset d = read_structure_file(p);
+    std::cout << p.string() << ": NetVLAD structure file (dbStruct)\n";
+    print_dataset(d);
+  } else if (starts_with_bytes(p, "\x89HDF\r\n\x1a\n")) {
+    // An HDF5 file that is not a run file: let the reader say what is wrong.
+    info_run(p);
+  } else {
+    throw StunError(
+        p.string() +
+        ": not a file stun knows (expected a .mat structure file, a run file or a .npy)");
+  }
+  return 0;
+}
+
+}  // namespace stun::cli

@@ -1,0 +1,17 @@
+#pragma once
+// One function per subcommand; each returns the process exit code and lets
+// StunError propagate to main(), which prints it and exits non-zero.
+
+#include <string>
+#include <vector>
+
+namespace stun::cli {
+
+using Argv = std::vector<std::string>;
+
+int cmd_eval(const Argv& args);
+int cmd_info(const Argv& args);
+int cmd_bench(const Argv& args);
+int cmd_demo(const Argv& args);
+
+}  // namespace stun::cli

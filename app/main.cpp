@@ -1,0 +1,120 @@
+// stun: one executable, subcommands. Thin: parsing and dispatch only.
+
+#include <cstring>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "app/commands.h"
+#include "app/terminal.h"
+#include "core/util/error.h"
+#include "core/util/threads.h"
+
+#ifndef STUN_VERSION
+#define STUN_VERSION "0.0.0"
+#endif
+
+namespace {
+
+struct Command {
+  const char* name;
+  int (*run)(const stun::cli::Argv&);
+  const char* summary;
+};
+
+const Command kCommands[] = {
+    {"eval", stun::cli::cmd_eval, "metrics from a run file or from .npy descriptors; --json"},
+    {"info", stun::cli::cmd_info, "describe a structure .mat, run file, .npy or dataset folder"},
+    {"bench", stun::cli::cmd_bench, "time kNN + every metric against a plain matrix product"},
+    {"demo", stun::cli::cmd_demo, "the embedded default job (evaluation demo in this version)"},
+};
+
+void print_help() {
+  std::cout << "STUN Studio " STUN_VERSION
+               " - uncertainty-aware visual place recognition (STUN, self-teaching uncertainty)\n\n"
+               "usage: stun [--threads N] <command> [options]\n\ncommands:\n";
+  for (const auto& c : kCommands) {
+    std::cout << "  " << c.name << std::string(10 - std::strlen(c.name), ' ') << c.summary << "\n";
+  }
+  std::cout << "\nglobal options:\n"
+               "  --threads N   threads for BLAS/LibTorch/OpenMP (default: all cores)\n"
+               "  --help        this help; 'stun <command> --help' for a command's options\n"
+               "  --version     print the version\n";
+}
+
+// Finds --threads N / --threads=N anywhere; returns 0 (all cores) when absent.
+int thread_option(const std::vector<std::string>& args) {
+  for (size_t i = 0; i < args.size(); ++i) {
+    std::string v;
+    if (args[i] == "--threads" && i + 1 < args.size())
+      v = args[i + 1];
+    else if (args[i].rfind("--threads=", 0) == 0)
+      v = args[i].substr(10);
+    else
+      continue;
+    try {
+      size_t used = 0;
+      int n = std::stoi(v, &used);
+      if (used == v.size() && n >= 1) return n;
+    } catch (const std::exception&) {
+    }
+    throw stun::StunError("--threads expects a positive integer, got '" + v + "'");
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  try {
+    // Global options before the command.
+    size_t pos = 0;
+    while (pos < args.size() && args[pos].rfind("--", 0) == 0) {
+      if (args[pos] == "--help" || args[pos] == "-h") {
+        print_help();
+        return 0;
+      }
+      if (args[pos] == "--version") {
+        std::cout << "stun " STUN_VERSION "\n";
+        return 0;
+      }
+      if (args[pos] == "--threads")
+        pos += 2;
+      else if (args[pos].rfind("--threads=", 0) == 0)
+        pos += 1;
+      else
+        throw stun::StunError("unknown option '" + args[pos] + "' (see 'stun --help')");
+    }
+    if (pos >= args.size()) {
+      print_help();
+      return 0;
+    }
+    stun::set_thread_count(thread_option(args));
+    const std::string name = args[pos];
+    std::vector<std::string> rest;
+    for (size_t i = 0; i < args.size(); ++i) {
+      if (i == pos) continue;
+      // Global --threads before the command is already applied; pass the
+      // rest, where the command's own parser also accepts --threads.
+      if (i < pos) continue;
+      rest.push_back(args[i]);
+    }
+    for (const auto& c : kCommands) {
+      if (name == c.name) {
+        stun::cli::install_interrupt_handler();
+        return c.run(rest);
+      }
+    }
+    throw stun::StunError("unknown command '" + name + "' (see 'stun --help')");
+  } catch (const stun::Cancelled&) {
+    std::cerr << "stun: interrupted; nothing half-written was left behind\n";
+    return 130;
+  } catch (const stun::StunError& e) {
+    std::cerr << "stun: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "stun: unexpected error: " << e.what() << "\n";
+    return 2;
+  }
+}

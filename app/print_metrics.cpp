@@ -1,0 +1,48 @@
+#include "app/print_metrics.h"
+
+#include <cstdio>
+
+#include "core/eval/table.h"
+
+namespace stun::cli {
+
+void print_evaluation(std::ostream& out, const EvaluatedRun& run) {
+  const auto& i = run.info;
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%.3g", i.radius_m);
+  out << "dataset " << (i.name.empty() ? "-" : i.name)
+      << (i.split.empty() ? "" : " (" + i.split + ")") << ", radius " << buf
+      << " m: " << i.num_queries << " queries, " << i.num_evaluated << " evaluated, "
+      << i.num_culled << " culled (no positive within the radius)\n\n";
+  std::vector<TableRow> rows;
+  for (const auto& m : run.methods) rows.push_back({m.first, &m.second});
+  out << format_table_text(rows);
+
+  bool any = false;
+  for (const auto& [name, e] : run.methods) {
+    if (!e.has_uncertainty) continue;
+    if (!any) {
+      out << "\nuncertainty (" << to_string(e.calibration.bins.kind)
+          << " bins: " << e.calibration.bins.num_bins() << ")\n";
+      std::snprintf(buf, sizeof buf, "%-16s %6s %9s %9s %12s %11s %8s %8s\n", "method", "zoom k",
+                    "left out", "MCE r@1", "EM ECE r@1", "cleaning +", "AUSC", "AUSE");
+      out << buf;
+      any = true;
+    }
+    const Calibration* r1 = e.calibration.find({MetricSpec::Kind::Recall, 1});
+    const Calibration* em = e.equal_mass.find({MetricSpec::Kind::Recall, 1});
+    const bool zoomed = e.calibration.bins.kind == BinningKind::Zoomed;
+    const std::string k = zoomed ? std::to_string(e.calibration.bins.zoom_k) : "-";
+    const std::string left = zoomed ? std::to_string(e.calibration.bins.left_out) : "-";
+    std::snprintf(buf, sizeof buf, "%-16s %6s %9s %9.3f %12.3f %+11.3f %8.3f %8.3f\n", name.c_str(),
+                  k.c_str(), left.c_str(), r1 ? r1->mce : 0.0, em ? em->ece : 0.0,
+                  e.cleaning.improvement, e.cleaning.ausc, e.cleaning.ause);
+    out << buf;
+  }
+  if (any) {
+    out << "(EM = equal-mass bins, a labelled variant; cleaning + = recall@1 gain after removing "
+           "the most uncertain 90%)\n";
+  }
+}
+
+}  // namespace stun::cli

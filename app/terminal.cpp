@@ -1,0 +1,84 @@
+#include "app/terminal.h"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+
+namespace stun::cli {
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+extern "C" void on_sigint(int) {
+  if (g_stop.exchange(true)) std::_Exit(130);  // second Ctrl-C: leave now
+}
+
+std::string format_duration(double s) {
+  char buf[32];
+  if (s < 0 || s > 1e7) return "--:--";
+  const int t = int(s + 0.5);
+  if (t >= 3600) {
+    std::snprintf(buf, sizeof buf, "%d:%02d:%02d", t / 3600, (t / 60) % 60, t % 60);
+  } else {
+    std::snprintf(buf, sizeof buf, "%02d:%02d", t / 60, t % 60);
+  }
+  return buf;
+}
+
+}  // namespace
+
+void install_interrupt_handler() { std::signal(SIGINT, on_sigint); }
+bool stop_requested() { return g_stop.load(); }
+
+TerminalProgress::TerminalProgress() : tty_(::isatty(STDERR_FILENO) == 1) {}
+TerminalProgress::~TerminalProgress() { finish(); }
+
+void TerminalProgress::update(const Progress& p) {
+  const auto now = std::chrono::steady_clock::now();
+  if (p.stage != stage_) {
+    finish();
+    stage_ = p.stage;
+    stage_start_ = now;
+    last_percent_ = -1;
+  }
+  const double frac = p.total > 0 ? std::min(1.0, p.done / p.total) : 0.0;
+  const int percent = int(frac * 100.0);
+  const double elapsed = std::chrono::duration<double>(now - stage_start_).count();
+  const double rate = elapsed > 0 ? p.done / elapsed : 0.0;
+  const double eta = (rate > 0 && p.total > 0) ? (p.total - p.done) / rate : -1.0;
+  if (tty_) {
+    if (percent == last_percent_ && std::chrono::duration<double>(now - last_draw_).count() < 0.2 &&
+        frac < 1.0) {
+      return;
+    }
+    const int width = 30, filled = int(frac * width);
+    std::fprintf(stderr, "\r%-10s [%s%s] %3d%%  %.0f/%.0f  %.1f/s  ETA %s ", stage_.c_str(),
+                 std::string(size_t(filled), '#').c_str(),
+                 std::string(size_t(width - filled), '.').c_str(), percent, p.done, p.total, rate,
+                 format_duration(eta).c_str());
+    std::fflush(stderr);
+    line_open_ = true;
+  } else if (percent / 25 != last_percent_ / 25 || last_percent_ < 0) {
+    std::fprintf(stderr, "%s: %d%% (%.0f/%.0f)\n", stage_.c_str(), percent, p.done, p.total);
+  }
+  last_percent_ = percent;
+  last_draw_ = now;
+}
+
+void TerminalProgress::finish() {
+  if (line_open_) {
+    std::fprintf(stderr, "\n");
+    line_open_ = false;
+  }
+}
+
+JobContext TerminalProgress::context() {
+  JobContext ctx;
+  ctx.progress = [this](const Progress& p) { update(p); };
+  ctx.stop = [] { return stop_requested(); };
+  return ctx;
+}
+
+}  // namespace stun::cli

@@ -1,0 +1,27 @@
+# core: the engine. No Qt here: none of these targets links a Qt library.
+
+stun_add_library(stun_util
+  SOURCES util/error.cpp util/progress.cpp util/atomic_file.cpp util/threads.cpp
+  LINKS torch OpenMP::OpenMP_CXX)
+
+stun_add_library(stun_eval
+  SOURCES eval/positives.cpp eval/knn.cpp eval/recognition.cpp eval/uncertainty.cpp
+          eval/binning.cpp eval/calibration.cpp eval/cleaning.cpp eval/histogram_spread.cpp
+          eval/evaluation.cpp eval/table.cpp eval/random_benchmark.cpp
+  PUBLIC_LINKS stun_util opencv_core
+  LINKS torch OpenMP::OpenMP_CXX nanoflann::nanoflann opencv_imgproc opencv_imgcodecs)
+# LibTorch headers are slow on two cores: one precompiled header for the
+# targets that use ATen, reused by the others.
+target_precompile_headers(stun_eval PRIVATE <ATen/ATen.h> <vector> <string> <algorithm>)
+
+stun_add_library(stun_io
+  SOURCES io/place_dataset.cpp io/npy.cpp io/structure_file.cpp io/folder_layout.cpp
+          io/run_file.cpp io/metrics_json.cpp
+  PUBLIC_LINKS stun_eval stun_util nlohmann_json::nlohmann_json
+  LINKS PkgConfig::MATIO HDF5::HDF5)
+
+stun_add_library(stun_jobs
+  SOURCES jobs/evaluate_run.cpp jobs/eval_benchmark.cpp
+  PUBLIC_LINKS stun_io stun_eval stun_util
+  LINKS torch OpenMP::OpenMP_CXX)
+target_precompile_headers(stun_jobs REUSE_FROM stun_eval)

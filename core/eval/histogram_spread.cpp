@@ -1,0 +1,74 @@
+#include "core/eval/histogram_spread.h"
+
+#include <cmath>
+#include <opencv2/imgcodecs.hpp>
+
+#include "core/util/error.h"
+
+namespace stun {
+namespace {
+
+inline int grey_bin(double grey) {
+  int v = int(std::floor(255.0 * grey));
+  if (v < 0) v = 0;
+  return v >= 254 ? 254 : v;  // 255 falls into the last bin [254, 255]
+}
+
+}  // namespace
+
+std::array<double, 255> grey_histogram(const cv::Mat& image) {
+  if (image.empty()) throw StunError("histogram spread: empty image");
+  if (image.depth() != CV_8U) throw StunError("histogram spread: only 8-bit images are supported");
+  const int ch = image.channels();
+  if (ch != 1 && ch != 3 && ch != 4) {
+    throw StunError("histogram spread: images must have 1, 3 or 4 channels, got " +
+                    std::to_string(ch));
+  }
+  std::array<double, 255> hist{};
+  for (int y = 0; y < image.rows; ++y) {
+    const uint8_t* p = image.ptr<uint8_t>(y);
+    for (int x = 0; x < image.cols; ++x, p += ch) {
+      double grey;
+      if (ch == 1) {
+        grey = double(p[0]) / 255.0;
+      } else {
+        // scikit-image's rgb2gray on [0, 1] values; OpenCV stores B, G, R.
+        const double r = double(p[2]) / 255.0, g = double(p[1]) / 255.0, b = double(p[0]) / 255.0;
+        grey = 0.2125 * r + 0.7154 * g + 0.0721 * b;
+      }
+      hist[size_t(grey_bin(grey))] += 1.0;
+    }
+  }
+  return hist;
+}
+
+double histogram_spread(const std::array<double, 255>& hist) {
+  double total = 0.0;
+  for (double h : hist) total += h;
+  if (total <= 0.0) throw StunError("histogram spread: empty histogram");
+  auto first_at_least = [&](double p) {
+    double cum = 0.0;
+    for (size_t i = 0; i < hist.size(); ++i) {
+      cum += hist[i] / total;
+      if (cum >= p) return int(i);
+    }
+    return int(hist.size()) - 1;
+  };
+  return double(first_at_least(0.75) - first_at_least(0.25)) / 255.0;
+}
+
+double histogram_spread(const cv::Mat& image) { return histogram_spread(grey_histogram(image)); }
+
+cv::Mat read_image(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    throw StunError(path.string() + ": image file not found");
+  }
+  cv::Mat img = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+  if (img.empty())
+    throw StunError(path.string() + ": cannot decode image (damaged or unsupported)");
+  if (img.depth() == CV_16U) img.convertTo(img, CV_8U, 1.0 / 257.0);
+  return img;
+}
+
+}  // namespace stun

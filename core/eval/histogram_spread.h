@@ -1,0 +1,25 @@
+#pragma once
+// Histogram spread (HS) of an image, exactly as evaluation.md defines it.
+
+#include <array>
+#include <filesystem>
+
+#include <opencv2/core.hpp>
+
+namespace stun {
+
+// 255-bin grey-level histogram (counts): v = floor(255 * grey), 255 in bin 254.
+// Grey from colour (BGR or BGRA, 8-bit, OpenCV order) is
+// 0.2125 R + 0.7154 G + 0.0721 B on [0,1]; grey input is value / 255.
+std::array<double, 255> grey_histogram(const cv::Mat& image);
+
+// HS = (i_0.75 - i_0.25) / 255 with i_p the first bin whose cumulative
+// normalised count is >= p.
+double histogram_spread(const std::array<double, 255>& hist);
+double histogram_spread(const cv::Mat& image);
+
+// Reads the image; throws StunError naming the file when it is missing or
+// cannot be decoded.
+cv::Mat read_image(const std::filesystem::path& path);
+
+}  // namespace stun

@@ -1,0 +1,66 @@
+#pragma once
+// The project's run file (HDF5, formats.md): one dataset split evaluated by
+// one or more methods. Readable from Python with h5py.
+
+#include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/eval/knn.h"
+#include "core/eval/positives.h"
+#include "core/io/place_dataset.h"
+
+namespace stun {
+
+struct MethodRecord {
+  std::string name;
+  std::string kind = "external";  // stun|teacher|mc_dropout|pfe|pfe_mls|btl|external
+  std::string backbone, loss, checkpoint, notes;
+  int64_t input_size = 0;
+  MatrixF db_mu, q_mu;              // Ndb x D, Nq x D (may be empty when not loaded)
+  MatrixF db_sigma_sq, q_sigma_sq;  // Ndb x Ds, Nq x Ds; 0 columns when Ds = 0
+  Retrieval retrieval;              // preds Nq x K, dists Nq x K
+
+  // Dimensions as stored (valid also when descriptors were not loaded).
+  int64_t dim = 0;        // D
+  int64_t sigma_dim = 0;  // Ds (0 for a deterministic model)
+};
+
+// Per-epoch curves of a training run: named series of equal length
+// ("epoch", "loss", "recall@1", "sigma_sq_mean", ...).
+struct TrainingCurves {
+  std::string name;
+  std::vector<std::pair<std::string, std::vector<double>>> series;
+};
+
+struct RunFile {
+  std::string created;  // ISO 8601, set by the writer when empty
+  std::string tool;     // "stun-studio <version>"
+  PlaceDataset dataset;
+  double radius_m = 10.0;  // radius the positives were computed at
+  Positives positives;
+  std::vector<MethodRecord> methods;
+  std::vector<TrainingCurves> training;
+
+  const MethodRecord* find_method(const std::string& name) const;
+};
+
+// Validates, then writes atomically (temporary file + rename).
+void write_run_file(const std::filesystem::path& path, const RunFile& run);
+
+struct RunReadOptions {
+  bool load_descriptors = true;  // db_mu/q_mu/sigma: false reads shapes only
+};
+
+// Reads and validates; throws StunError naming the file and the dataset at
+// fault on anything missing, mis-shaped or damaged. Never crashes.
+RunFile read_run_file(const std::filesystem::path& path, const RunReadOptions& opt = {});
+
+// Whether the file starts with the HDF5 signature and has format="stun-run".
+bool is_run_file(const std::filesystem::path& path);
+
+// Consistency of a run in memory (the writer and reader both call it).
+void validate_run(const RunFile& run, const std::string& what);
+
+}  // namespace stun

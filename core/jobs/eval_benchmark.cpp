@@ -1,0 +1,69 @@
+#include "core/jobs/eval_benchmark.h"
+
+#include <ATen/ATen.h>
+#include <ATen/Parallel.h>
+#include <c10/core/InferenceMode.h>
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+
+#include "core/eval/evaluation.h"
+#include "core/eval/knn.h"
+#include "core/eval/positives.h"
+#include "core/util/threads.h"
+
+namespace stun {
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+EvalBenchmarkResult run_eval_benchmark(const RandomBenchmarkSpec& spec, int repeats,
+                                       const JobContext& ctx) {
+  EvalBenchmarkResult res;
+  res.spec = spec;
+  res.threads = thread_count();
+  res.repeats = std::max(1, repeats);
+  auto t0 = std::chrono::steady_clock::now();
+  ctx.report("generate", 0, 1);
+  RandomBenchmark data = make_random_benchmark(spec);
+  res.generate_s = seconds_since(t0);
+
+  c10::InferenceMode guard;
+  at::Tensor q = at::from_blob(data.q_mu.data.data(), {spec.num_queries, spec.dim}, at::kFloat);
+  at::Tensor db = at::from_blob(data.db_mu.data.data(), {spec.num_db, spec.dim}, at::kFloat);
+  res.matmul_s = res.knn_s = 1e300;
+  Retrieval r;
+  for (int i = 0; i < res.repeats; ++i) {
+    ctx.check_stop();
+    ctx.report("matmul", i, res.repeats);
+    t0 = std::chrono::steady_clock::now();
+    at::Tensor g = at::mm(q, db.t());
+    res.matmul_s = std::min(res.matmul_s, seconds_since(t0));
+    g = at::Tensor();
+    t0 = std::chrono::steady_clock::now();
+    r = knn_search(data.db_mu, data.q_mu, KnnOptions{}, ctx);
+    res.knn_s = std::min(res.knn_s, seconds_since(t0));
+  }
+  t0 = std::chrono::steady_clock::now();
+  Positives p = positives_within_radius(data.utm_db, data.utm_q, 10.0, ctx);
+  res.positives_s = seconds_since(t0);
+  t0 = std::chrono::steady_clock::now();
+  MethodEvaluation e = evaluate_method(r, p, &data.q_sigma_sq);
+  res.metrics_s = seconds_since(t0);
+  res.total_eval_s = res.knn_s + res.positives_s + res.metrics_s;
+  res.gflops =
+      2.0 * double(spec.num_queries) * double(spec.num_db) * double(spec.dim) / res.matmul_s / 1e9;
+  res.recall1 = e.recall.at(1);
+  if (const Calibration* c = e.calibration.find({MetricSpec::Kind::Recall, 1})) res.ece_r1 = c->ece;
+  struct rusage ru {};
+  getrusage(RUSAGE_SELF, &ru);
+  res.peak_rss_bytes = int64_t(ru.ru_maxrss) * 1024;
+  return res;
+}
+
+}  // namespace stun

@@ -1,0 +1,31 @@
+#pragma once
+// Times the evaluation engine on random data of a chosen size: kNN next to
+// one plain matrix product of the same shape in the same process, then every
+// metric. Used by `stun bench`.
+
+#include <cstdint>
+
+#include "core/eval/random_benchmark.h"
+#include "core/util/progress.h"
+
+namespace stun {
+
+struct EvalBenchmarkResult {
+  RandomBenchmarkSpec spec;
+  int threads = 0;
+  int repeats = 0;
+  double generate_s = 0;    // random data (not part of the evaluation)
+  double matmul_s = 0;      // best of repeats: one Nq x D times D x Ndb product
+  double knn_s = 0;         // best of repeats: blocked kNN, K = 10
+  double positives_s = 0;   // radius search on UTM
+  double metrics_s = 0;     // every metric of evaluation.md
+  double total_eval_s = 0;  // knn + positives + metrics
+  double gflops = 0;        // of the plain product
+  int64_t peak_rss_bytes = 0;
+  double recall1 = 0, ece_r1 = 0;  // sanity figures of the evaluated data
+};
+
+EvalBenchmarkResult run_eval_benchmark(const RandomBenchmarkSpec& spec, int repeats,
+                                       const JobContext& ctx = {});
+
+}  // namespace stun

@@ -1,0 +1,136 @@
+#include "core/jobs/evaluate_run.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/eval/knn.h"
+#include "core/eval/positives.h"
+#include "core/util/error.h"
+
+namespace stun {
+
+void validate_descriptors(const MethodDescriptors& m, const PlaceDataset& d) {
+  const std::string& w = m.name;
+  if (m.db_mu.rows != d.num_db()) {
+    throw StunError(w + ": database descriptors have " + std::to_string(m.db_mu.rows) +
+                    " rows but the dataset has " + std::to_string(d.num_db()) + " database images");
+  }
+  if (m.q_mu.rows != d.num_queries()) {
+    throw StunError(w + ": query descriptors have " + std::to_string(m.q_mu.rows) +
+                    " rows but the dataset has " + std::to_string(d.num_queries()) + " queries");
+  }
+  if (m.db_mu.cols != m.q_mu.cols) {
+    throw StunError(w + ": database descriptors have D = " + std::to_string(m.db_mu.cols) +
+                    " but query descriptors have D = " + std::to_string(m.q_mu.cols));
+  }
+  if (m.db_mu.cols < 1) throw StunError(w + ": descriptors have no dimensions");
+  require_finite(m.db_mu, w + " database descriptors");
+  require_finite(m.q_mu, w + " query descriptors");
+  const bool has_q = m.q_sigma_sq.cols > 0, has_db = m.db_sigma_sq.cols > 0;
+  if (has_q && m.q_sigma_sq.rows != m.q_mu.rows) {
+    throw StunError(w + ": query variances have " + std::to_string(m.q_sigma_sq.rows) +
+                    " rows but there are " + std::to_string(m.q_mu.rows) + " query descriptors");
+  }
+  if (has_db && m.db_sigma_sq.rows != m.db_mu.rows) {
+    throw StunError(w + ": database variances have " + std::to_string(m.db_sigma_sq.rows) +
+                    " rows but there are " + std::to_string(m.db_mu.rows) +
+                    " database descriptors");
+  }
+  if (has_q && has_db && m.q_sigma_sq.cols != m.db_sigma_sq.cols) {
+    throw StunError(w + ": query variances have Ds = " + std::to_string(m.q_sigma_sq.cols) +
+                    " but database variances have Ds = " + std::to_string(m.db_sigma_sq.cols));
+  }
+  for (const MatrixF* s : {&m.q_sigma_sq, &m.db_sigma_sq}) {
+    if (s->cols == 0) continue;
+    require_finite(*s, w + (s == &m.q_sigma_sq ? " query variances" : " database variances"));
+    for (float v : s->data) {
+      if (v < 0.0f) throw StunError(w + ": a variance is negative (" + std::to_string(v) + ")");
+    }
+  }
+}
+
+RunFile build_run(const PlaceDataset& dataset, std::vector<MethodDescriptors> methods,
+                  double radius_m, int64_t k, const JobContext& ctx) {
+  validate_dataset(dataset, dataset.name.empty() ? "dataset" : dataset.name);
+  RunFile run;
+  run.dataset = dataset;
+  run.radius_m = radius_m;
+  run.positives = positives_within_radius(dataset.utm_db, dataset.utm_q, radius_m, ctx);
+  for (auto& m : methods) {
+    validate_descriptors(m, dataset);
+    MethodRecord rec;
+    rec.name = m.name;
+    rec.kind = m.kind;
+    KnnOptions ko;
+    ko.k = k;
+    rec.retrieval = knn_search(m.db_mu, m.q_mu, ko, ctx);
+    rec.db_mu = std::move(m.db_mu);
+    rec.q_mu = std::move(m.q_mu);
+    rec.db_sigma_sq = std::move(m.db_sigma_sq);
+    rec.q_sigma_sq = std::move(m.q_sigma_sq);
+    rec.dim = rec.q_mu.cols;
+    rec.sigma_dim = rec.q_sigma_sq.cols;
+    run.methods.push_back(std::move(rec));
+  }
+  return run;
+}
+
+nlohmann::ordered_json EvaluatedRun::to_json() const {
+  std::vector<NamedEvaluation> named;
+  for (const auto& m : methods) named.push_back({m.first, &m.second});
+  return metrics_to_json(info, named);
+}
+
+EvaluatedRun evaluate_run(const RunFile& run, const EvaluateRunOptions& opt,
+                          const JobContext& ctx) {
+  EvaluatedRun out;
+  const double radius = opt.radius_m.value_or(run.radius_m);
+  if (opt.radius_m && std::fabs(*opt.radius_m - run.radius_m) > 1e-12) {
+    out.positives = positives_within_radius(run.dataset.utm_db, run.dataset.utm_q, radius, ctx);
+  } else {
+    out.positives = run.positives;
+  }
+  std::vector<const MethodRecord*> chosen;
+  if (opt.methods.empty()) {
+    for (const auto& m : run.methods) chosen.push_back(&m);
+  } else {
+    for (const auto& name : opt.methods) {
+      const MethodRecord* m = run.find_method(name);
+      if (!m) {
+        std::string known;
+        for (const auto& k : run.methods) known += (known.empty() ? "" : ", ") + k.name;
+        throw StunError("no method '" + name + "' in the run (it has: " + known + ")");
+      }
+      chosen.push_back(m);
+    }
+  }
+  if (chosen.empty()) throw StunError("the run holds no methods to evaluate");
+  out.info.name = run.dataset.name;
+  out.info.split = run.dataset.split;
+  out.info.radius_m = radius;
+  for (const MethodRecord* m : chosen) {
+    ctx.check_stop();
+    ctx.report("metrics", double(out.methods.size()), double(chosen.size()));
+    Retrieval r = m->retrieval;
+    const int max_n = *std::max_element(opt.eval.n_values.begin(), opt.eval.n_values.end());
+    if (r.k() < max_n && !m->q_mu.empty() && !m->db_mu.empty()) {
+      KnnOptions ko;
+      ko.k = max_n;
+      r = knn_search(m->db_mu, m->q_mu, ko, ctx);
+    }
+    const MatrixF* sigma = m->q_sigma_sq.cols > 0 ? &m->q_sigma_sq : nullptr;
+    try {
+      out.methods.emplace_back(m->name, evaluate_method(r, out.positives, sigma, opt.eval));
+    } catch (const StunError& e) {
+      throw StunError("method '" + m->name + "': " + e.what());
+    }
+  }
+  const MethodEvaluation& first = out.methods.front().second;
+  out.info.num_queries = first.num_queries;
+  out.info.num_evaluated = first.num_evaluated;
+  out.info.num_culled = first.num_culled;
+  ctx.report("metrics", double(chosen.size()), double(chosen.size()));
+  return out;
+}
+
+}  // namespace stun

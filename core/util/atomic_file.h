@@ -1,0 +1,24 @@
+#pragma once
+// Files are written atomically: to a temporary file in the target's folder,
+// then renamed over the target, so a crash or Ctrl-C never leaves a truncated
+// result behind.
+
+#include <filesystem>
+#include <functional>
+#include <string>
+
+namespace stun {
+
+// Calls write(tmp_path) and renames tmp_path to `path` when it returns. On an
+// exception the temporary is removed and the exception propagates; `path` is
+// untouched. Throws StunError when the folder is not writable.
+void write_atomically(const std::filesystem::path& path,
+                      const std::function<void(const std::filesystem::path& tmp)>& write);
+
+// Writes `text` to `path` atomically.
+void write_text_atomically(const std::filesystem::path& path, const std::string& text);
+
+// Reads a whole file; throws StunError naming the file when it cannot.
+std::string read_text_file(const std::filesystem::path& path);
+
+}  // namespace stun

@@ -1,0 +1,7 @@
+# Tests mirror core/, ui/ and app/. Each is a QtTest executable registered as
+# "<folder>/<name>" (cmake/StunHelpers.cmake).
+
+add_subdirectory(core/eval)
+add_subdirectory(core/io)
+add_subdirectory(ui)
+add_subdirectory(app)

@@ -1,0 +1,2 @@
+stun_add_test(app cli SOURCES cli_test.cpp LINKS stun_jobs stun_io)
+add_dependencies(test_app_cli stun)

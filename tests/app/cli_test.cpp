@@ -1,0 +1,314 @@
+// The `stun` executable as a user runs it: help, eval from .npy files, from a
+// structure file and from a run file, info, and every kind of bad input
+// giving a message that names the file, a non-zero exit and no output file.
+
+#include <QJsonArray>
+#include <QJsonDocument>
+#include <QJsonObject>
+#include <QProcess>
+#include <QTemporaryDir>
+#include <QtTest>
+
+#include <filesystem>
+#include <fstream>
+
+#include "core/eval/random_benchmark.h"
+#include "core/io/npy.h"
+#include "core/io/structure_file.h"
+#include "core/jobs/evaluate_run.h"
+
+using namespace stun;
+
+namespace {
+
+struct Result {
+  int code = -1;
+  QString out, err;
+};
+
+Result run_stun(const QStringList& args) {
+  QProcess p;
+  p.start(qEnvironmentVariable("STUN_BINARY"), args);
+  if (!p.waitForFinished(120000)) return {};
+  return {p.exitStatus() == QProcess::NormalExit ? p.exitCode() : -1,
+          QString::fromUtf8(p.readAllStandardOutput()),
+          QString::fromUtf8(p.readAllStandardError())};
+}
+
+QJsonObject read_json(const QString& path) {
+  QFile f(path);
+  if (!f.open(QIODevice::ReadOnly)) return {};
+  return QJsonDocument::fromJson(f.readAll()).object();
+}
+
+}  // namespace
+
+class CliTest : public QObject {
+  Q_OBJECT
+  QTemporaryDir dir_;
+  RandomBenchmark data_;
+
+  QString path(const QString& name) const { return dir_.path() + "/" + name; }
+  std::string spath(const QString& name) const { return path(name).toStdString(); }
+
+ private slots:
+  void initTestCase() {
+    QVERIFY(dir_.isValid());
+    QVERIFY2(!qEnvironmentVariable("STUN_BINARY").isEmpty(), "STUN_BINARY not set");
+    RandomBenchmarkSpec spec;
+    spec.num_db = 600;
+    spec.num_queries = 300;
+    spec.dim = 32;
+    spec.num_clusters = 4;
+    data_ = make_random_benchmark(spec);
+    write_npy(spath("db.npy"), data_.db_mu);
+    write_npy(spath("q.npy"), data_.q_mu);
+    write_npy(spath("q_var.npy"), data_.q_sigma_sq);
+    write_npy(spath("db_var.npy"), data_.db_sigma_sq);
+    write_npy(spath("db_utm.npy"), data_.utm_db);
+    write_npy(spath("q_utm.npy"), data_.utm_q);
+  }
+
+  void help() {
+    Result r = run_stun({"--help"});
+    QCOMPARE(r.code, 0);
+    for (const char* c : {"eval", "info", "bench", "demo"}) QVERIFY(r.out.contains(c));
+    r = run_stun({"eval", "--help"});
+    QCOMPARE(r.code, 0);
+    QVERIFY(r.out.contains("--db-mu"));
+    QVERIFY(r.out.contains("--threads"));
+    r = run_stun({"frobnicate"});
+    QVERIFY(r.code != 0);
+    QVERIFY(r.err.contains("unknown command 'frobnicate'"));
+    r = run_stun({"eval", "--no-such-option"});
+    QVERIFY(r.code != 0);
+    QVERIFY(r.err.contains("--no-such-option"));
+  }
+
+  // eval from .npy: the printed table, the JSON and the run file agree with
+  // the engine called in-process on the same arrays.
+  void evalFromNpyMatchesTheEngine() {
+    Result r = run_stun({"eval",
+                         "--db-mu",
+                         path("db.npy"),
+                         "--q-mu",
+                         path("q.npy"),
+                         "--q-sigma-sq",
+                         path("q_var.npy"),
+                         "--db-sigma-sq",
+                         path("db_var.npy"),
+                         "--db-utm",
+                         path("db_utm.npy"),
+                         "--q-utm",
+                         path("q_utm.npy"),
+                         "--name",
+                         "mine",
+                         "--json",
+                         path("m.json"),
+                         "--out",
+                         path("run.h5"),
+                         "--threads",
+                         "1"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QVERIFY(r.out.contains("r@1/5/10"));
+    QVERIFY(r.out.contains("mine"));
+    const QJsonObject j = read_json(path("m.json"));
+    const QJsonObject ds = j["dataset"].toObject();
+    QCOMPARE(ds["radius_m"].toDouble(), 10.0);
+    QCOMPARE(ds["num_queries"].toInt(), 300);
+    QCOMPARE(ds["num_evaluated"].toInt() + ds["num_culled"].toInt(), 300);
+    const QJsonObject m = j["methods"].toObject()["mine"].toObject();
+
+    PlaceDataset d;
+    d.utm_db = data_.utm_db;
+    d.utm_q = data_.utm_q;
+    d.db_images.assign(600, "");
+    d.q_images.assign(300, "");
+    std::vector<MethodDescriptors> md(1);
+    md[0].name = "mine";
+    md[0].db_mu = data_.db_mu;
+    md[0].q_mu = data_.q_mu;
+    md[0].q_sigma_sq = data_.q_sigma_sq;
+    const EvaluatedRun e = evaluate_run(build_run(d, md, 10.0, 10));
+    const MethodEvaluation& me = e.methods.front().second;
+    QCOMPARE(m["recall"].toObject()["1"].toDouble(), me.recall.at(1));
+    QCOMPARE(m["map"].toObject()["10"].toDouble(), me.map.at(10));
+    QCOMPARE(m["ap"].toDouble(), me.pr.ap);
+    QCOMPARE(m["ece"].toObject()["recall@1"].toDouble(),
+             me.calibration.find({MetricSpec::Kind::Recall, 1})->ece);
+    QCOMPARE(m["ece"].toObject().size(), 7);
+    QCOMPARE(m["bins"].toObject()["counts"].toArray().size(), 10);
+    QCOMPARE(m["cleaning"].toObject()["fractions"].toArray().size(), 10);
+    QCOMPARE(m["recall"].toObject()["1"].toDouble(), m["map"].toObject()["1"].toDouble());
+
+    // The run file evaluates to the same numbers.
+    r = run_stun({"eval", path("run.h5"), "--json", path("m2.json")});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    const QJsonObject m2 = read_json(path("m2.json"))["methods"].toObject()["mine"].toObject();
+    QCOMPARE(m2["recall"], m["recall"]);
+    QCOMPARE(m2["ece"], m["ece"]);
+    // A different radius recomputes the positives from the stored positions.
+    r = run_stun({"eval", path("run.h5"), "--radius", "25", "--json", path("m25.json")});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    const QJsonObject j25 = read_json(path("m25.json"));
+    QCOMPARE(j25["dataset"].toObject()["radius_m"].toDouble(), 25.0);
+    QVERIFY(j25["methods"].toObject()["mine"].toObject()["recall"].toObject()["1"].toDouble() >=
+            me.recall.at(1));
+    // Ds = 0 has no calibration block.
+    r = run_stun({"eval", "--db-mu", path("db.npy"), "--q-mu", path("q.npy"), "--db-utm",
+                  path("db_utm.npy"), "--q-utm", path("q_utm.npy"), "--json", path("m0.json")});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QVERIFY(
+        !read_json(path("m0.json"))["methods"].toObject()["external"].toObject().contains("ece"));
+  }
+
+  // --data replaces the UTM arrays; the radius is sqrt(nonTrivPosDistSqThr).
+  void evalWithStructureFile() {
+    PlaceDataset d;
+    d.name = "city";
+    d.split = "test";
+    d.utm_db = data_.utm_db;
+    d.utm_q = data_.utm_q;
+    for (int i = 0; i < 600; ++i) d.db_images.push_back("db/" + std::to_string(i) + ".jpg");
+    for (int i = 0; i < 300; ++i) d.q_images.push_back("q/" + std::to_string(i) + ".jpg");
+    d.non_triv_pos_dist_sq_thr = 144.0;  // 12 m
+    write_structure_file(spath("city_test.mat"), d);
+    Result r =
+        run_stun({"eval", "--db-mu", path("db.npy"), "--q-mu", path("q.npy"), "--data",
+                  path("city_test.mat"), "--json", path("ms.json"), "--out", path("runs.h5")});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    const QJsonObject ds = read_json(path("ms.json"))["dataset"].toObject();
+    QCOMPARE(ds["radius_m"].toDouble(), 12.0);
+    QCOMPARE(ds["name"].toString(), QString("city"));
+    QCOMPARE(ds["split"].toString(), QString("test"));
+    r = run_stun({"info", path("runs.h5")});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QVERIFY(r.out.contains("STUN run file"));
+    QVERIFY(r.out.contains("db/0.jpg"));
+    r = run_stun({"info", path("city_test.mat")});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QVERIFY(r.out.contains("database images: 600"));
+    QVERIFY(r.out.contains("STUN evaluation radius 12 m"));
+    r = run_stun({"info", path("q.npy")});
+    QCOMPARE(r.code, 0);
+    QVERIFY(r.out.contains("shape (300, 32)"));
+  }
+
+  void badInput_data() {
+    QTest::addColumn<QString>("setup");
+    QTest::addColumn<QString>("file");
+    QTest::addColumn<QString>("problem");
+    QTest::newRow("wrong dtype") << "int"
+                                 << "ints.npy"
+                                 << "dtype";
+    QTest::newRow("utm not Nx2") << "utm3"
+                                 << "utm3.npy"
+                                 << "expected N x 2";
+    QTest::newRow("mismatched D") << "dim"
+                                  << "q16.npy"
+                                  << "D = ";
+    QTest::newRow("mismatched N") << "rows"
+                                  << "q_short.npy"
+                                  << "rows";
+    QTest::newRow("NaN") << "nan"
+                         << "q_nan.npy"
+                         << "NaN";
+    QTest::newRow("truncated npy") << "trunc"
+                                   << "q_trunc.npy"
+                                   << "truncated";
+    QTest::newRow("not a mat file") << "mat"
+                                    << "bogus.mat"
+                                    << "bogus.mat";
+    QTest::newRow("missing file") << "missing"
+                                  << "absent.npy"
+                                  << "absent.npy";
+    QTest::newRow("truncated run file") << "runtrunc"
+                                        << "half.h5"
+                                        << "half.h5";
+  }
+  void badInput() {
+    QFETCH(QString, setup);
+    QFETCH(QString, file);
+    QFETCH(QString, problem);
+    QStringList args{"eval",           "--db-mu",  path("db.npy"),     "--q-mu",
+                     path("q.npy"),    "--db-utm", path("db_utm.npy"), "--q-utm",
+                     path("q_utm.npy")};
+    auto replace = [&](const QString& opt, const QString& value) {
+      args[args.indexOf(opt) + 1] = value;
+    };
+    if (setup == "int") {
+      MatrixI64 m(300, 32, 1);
+      write_npy(spath(file), m);
+      replace("--q-mu", path(file));
+    } else if (setup == "utm3") {
+      write_npy(spath(file), MatrixD(300, 3, 0.0));
+      replace("--q-utm", path(file));
+    } else if (setup == "dim") {
+      write_npy(spath(file), MatrixF(300, 16, 0.5f));
+      replace("--q-mu", path(file));
+    } else if (setup == "rows") {
+      write_npy(spath(file), MatrixF(299, 32, 0.5f));
+      replace("--q-mu", path(file));
+    } else if (setup == "nan") {
+      MatrixF m = data_.q_mu;
+      m(7, 3) = NAN;
+      write_npy(spath(file), m);
+      replace("--q-mu", path(file));
+    } else if (setup == "trunc") {
+      std::filesystem::copy_file(spath("q.npy"), spath(file));
+      std::filesystem::resize_file(spath(file), std::filesystem::file_size(spath(file)) / 2);
+      replace("--q-mu", path(file));
+    } else if (setup == "mat") {
+      std::ofstream(spath(file)) << "MATLAB 5.0 MAT-file, but nothing else follows";
+      args = QStringList{"eval",        "--db-mu", path("db.npy"), "--q-mu",
+                         path("q.npy"), "--data",  path(file)};
+    } else if (setup == "missing") {
+      replace("--q-mu", path(file));
+    } else if (setup == "runtrunc") {
+      QVERIFY(QFile::exists(path("run.h5")));
+      std::filesystem::copy_file(spath("run.h5"), spath(file),
+                                 std::filesystem::copy_options::overwrite_existing);
+      std::filesystem::resize_file(spath(file), std::filesystem::file_size(spath(file)) / 2);
+      args = QStringList{"eval", path(file)};
+    }
+    const QString out = path("out_" + setup + ".h5");
+    args << "--out" << out << "--json" << path("out_" + setup + ".json");
+    const Result r = run_stun(args);
+    QVERIFY2(r.code != 0, qPrintable(r.out));
+    QVERIFY(r.code != -1);  // an exit, not a crash
+    QVERIFY2(r.err.contains(file), qPrintable(r.err));
+    QVERIFY2(r.err.contains(problem), qPrintable(r.err));
+    QVERIFY(!QFile::exists(out));
+    QVERIFY(!QFile::exists(path("out_" + setup + ".json")));
+    // No temporary files are left in the folder either.
+    for (const auto& e : std::filesystem::directory_iterator(dir_.path().toStdString())) {
+      QVERIFY2(e.path().filename().string().find(".tmp-") == std::string::npos, e.path().c_str());
+    }
+  }
+
+  void threadsOption() {
+    Result r = run_stun({"--threads", "0", "info", path("q.npy")});
+    QVERIFY(r.code != 0);
+    QVERIFY(r.err.contains("--threads"));
+  }
+
+  void demoRunsAndReuses() {
+    const QString out = path("demo");
+    Result r = run_stun({"demo", "--out", out, "--no-gui"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QVERIFY(r.out.contains("noisy-views"));
+    QVERIFY(QFile::exists(out + "/run.h5"));
+    QVERIFY(QFile::exists(out + "/metrics.json"));
+    const QJsonObject m = read_json(out + "/metrics.json")["methods"].toObject();
+    // Informative variances clean better than shuffled ones.
+    QVERIFY(m["noisy-views"].toObject()["cleaning"].toObject()["improvement"].toDouble() >
+            m["shuffled-variance"].toObject()["cleaning"].toObject()["improvement"].toDouble() +
+                0.1);
+    r = run_stun({"demo", "--out", out, "--no-gui"});
+    QCOMPARE(r.code, 0);
+    QVERIFY(r.out.contains("reusing"));
+  }
+};
+
+QTEST_GUILESS_MAIN(CliTest)
+#include "cli_test.moc"
