@@ -50,3 +50,17 @@ add_subdirectory(app)
 if(STUN_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
+
+# `cmake --build build --target format-check` fails on unformatted sources;
+# `--target format` rewrites them (.clang-format, Google based).
+find_program(CLANG_FORMAT clang-format)
+if(CLANG_FORMAT)
+  file(GLOB_RECURSE STUN_FORMAT_SOURCES CONFIGURE_DEPENDS
+       ${PROJECT_SOURCE_DIR}/core/*.h ${PROJECT_SOURCE_DIR}/core/*.cpp
+       ${PROJECT_SOURCE_DIR}/ui/*.h ${PROJECT_SOURCE_DIR}/ui/*.cpp
+       ${PROJECT_SOURCE_DIR}/app/*.h ${PROJECT_SOURCE_DIR}/app/*.cpp
+       ${PROJECT_SOURCE_DIR}/tests/*.h ${PROJECT_SOURCE_DIR}/tests/*.cpp)
+  add_custom_target(format-check COMMAND ${CLANG_FORMAT} --dry-run --Werror ${STUN_FORMAT_SOURCES}
+                    COMMENT "Checking formatting" VERBATIM)
+  add_custom_target(format COMMAND ${CLANG_FORMAT} -i ${STUN_FORMAT_SOURCES} VERBATIM)
+endif()
