@@ -13,7 +13,10 @@
 #include "core/io/npy.h"
 #include "core/io/run_file.h"
 #include "core/io/structure_file.h"
+#include "core/util/atomic_file.h"
 #include "core/util/error.h"
+
+#include <nlohmann/json.hpp>
 
 namespace stun::cli {
 namespace fs = std::filesystem;
@@ -115,6 +118,38 @@ void info_npy(const fs::path& p) {
   }
 }
 
+// A synthetic city folder: its manifest, then each split's structure file.
+void info_synth(const fs::path& dir) {
+  nlohmann::ordered_json m;
+  try {
+    m = nlohmann::ordered_json::parse(read_text_file(dir / "manifest.json"));
+  } catch (const nlohmann::json::exception& e) {
+    throw StunError((dir / "manifest.json").string() + ": not valid JSON: " + e.what());
+  }
+  std::cout << dir.string() << ": synthetic city dataset (" << m.value("generator", "?")
+            << ", preset " << m.value("preset", "?") << ", seed " << m.value("seed", 0) << ")\n";
+  if (m.contains("image_size") && m["image_size"].size() == 2) {
+    std::cout << "  images: " << m["image_size"][0] << " x " << m["image_size"][1] << " px, "
+              << m.value("yaws", 0) << " yaws x " << m.value("pitches", 0)
+              << " pitches per database place, horizontal field of view "
+              << fmt("%.0f", m.value("hfov_deg", 0.0)) << " deg\n";
+  }
+  if (!m.contains("splits")) return;
+  for (const auto& [name, s] : m["splits"].items()) {
+    const int64_t nq = s.value("queries", int64_t(0));
+    std::cout << "  " << name << ": " << s.value("database_images", int64_t(0)) << " database, "
+              << nq << " queries, " << s.value("limited_view_queries", int64_t(0))
+              << " limited view ("
+              << fmt("%.1f", 100.0 * double(s.value("limited_view_queries", int64_t(0))) /
+                                 double(std::max<int64_t>(1, nq)))
+              << "%), raw-pixel recall@1 " << fmt("%.3f", s.value("pixel_baseline_recall@1", 0.0))
+              << ", structure " << s.value("structure", std::string()) << "\n";
+  }
+  std::cout << "  database root: " << (dir / m.value("database_root", "database")).string()
+            << "\n  query root: " << (dir / m.value("query_root", "queries")).string()
+            << "\n  per-query nuisances: structure/<name>_<split>_queries.csv\n";
+}
+
 }  // namespace
 
 int cmd_info(const Argv& argv) {
@@ -128,6 +163,10 @@ int cmd_info(const Argv& argv) {
   const fs::path p = a.positionals().front();
   std::error_code ec;
   if (!fs::exists(p, ec)) throw StunError(p.string() + ": no such file or folder");
+  if (fs::is_directory(p, ec) && fs::is_regular_file(p / "manifest.json", ec)) {
+    info_synth(p);
+    return 0;
+  }
   if (fs::is_directory(p, ec)) {
     PlaceDataset d = read_folder_layout(p, a.get_or("split", ""));
     std::cout << p.string() << ": dataset folder (@utm_east@utm_north@ file names)\n";

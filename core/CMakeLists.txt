@@ -7,7 +7,7 @@ stun_add_library(stun_util
 stun_add_library(stun_eval
   SOURCES eval/positives.cpp eval/knn.cpp eval/recognition.cpp eval/uncertainty.cpp
           eval/binning.cpp eval/calibration.cpp eval/cleaning.cpp eval/histogram_spread.cpp
-          eval/evaluation.cpp eval/table.cpp eval/random_benchmark.cpp
+          eval/evaluation.cpp eval/table.cpp eval/random_benchmark.cpp eval/pixel_baseline.cpp
   PUBLIC_LINKS stun_util opencv_core
   LINKS torch OpenMP::OpenMP_CXX nanoflann::nanoflann opencv_imgproc opencv_imgcodecs)
 # LibTorch headers are slow on two cores: one precompiled header for the
@@ -25,3 +25,9 @@ stun_add_library(stun_jobs
   PUBLIC_LINKS stun_io stun_eval stun_util
   LINKS torch OpenMP::OpenMP_CXX)
 target_precompile_headers(stun_jobs REUSE_FROM stun_eval)
+
+stun_add_library(stun_synth
+  SOURCES synth/city.cpp synth/render.cpp synth/facade.cpp synth/sprites.cpp
+          synth/capture.cpp synth/synth_job.cpp
+  PUBLIC_LINKS stun_util opencv_core
+  LINKS opencv_imgproc opencv_imgcodecs stun_io stun_eval nlohmann_json::nlohmann_json)

@@ -3,5 +3,6 @@
 
 add_subdirectory(core/eval)
 add_subdirectory(core/io)
+add_subdirectory(core/synth)
 add_subdirectory(ui)
 add_subdirectory(app)

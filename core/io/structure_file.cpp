@@ -620,7 +620,12 @@ void write_structure_file(const fs::path& path, const PlaceDataset& d, MatVersio
   write_atomically(path, [&](const fs::path& tmp) {
     MatVar db = make_db_struct(d, version, names, file);
     const mat_ft format = version == MatVersion::V73 ? MAT_FT_MAT73 : MAT_FT_MAT5;
-    MatFile mat(Mat_CreateVer(tmp.c_str(), nullptr, format));
+    // A fixed header text instead of matio's default "Created on: <date>",
+    // so the same dataset always gives the same bytes.
+    const char* header = version == MatVersion::V73
+                             ? "MATLAB 7.3 MAT-file, Platform: GLNXA64, Created by: STUN Studio"
+                             : "MATLAB 5.0 MAT-file, Platform: GLNXA64, Created by: STUN Studio";
+    MatFile mat(Mat_CreateVer(tmp.c_str(), header, format));
     if (!mat) throw StunError(file + ": cannot create the file" + matio_reason());
     if (Mat_VarWrite(mat.get(), db.get(), MAT_COMPRESSION_ZLIB) != 0) {
       throw StunError(file + ": cannot write " + kStructName + matio_reason());

@@ -143,7 +143,8 @@ class NpyTest : public QObject {
     const NpyHeader h = check_header(i64, "<i8", rows, cols);
     const std::string bytes = read_file(i64);
     QCOMPARE(qint64(bytes.size()), h.data_offset + rows * cols * 8);
-    QVERIFY(std::memcmp(bytes.data() + h.data_offset, mi.data.data(), mi.data.size() * 8) == 0);
+    QVERIFY(mi.data.empty() ||
+            std::memcmp(bytes.data() + h.data_offset, mi.data.data(), mi.data.size() * 8) == 0);
   }
 
   // float64 files read as float32 and the other way round.
