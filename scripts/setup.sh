@@ -28,7 +28,7 @@ packages=(
 if [ "$want_test" = 1 ]; then
   packages+=(
     libbenchmark-dev poppler-utils
-    python3 python3-numpy python3-scipy python3-h5py
+    python3 python3-numpy python3-scipy python3-h5py python3-torch python3-torchvision
   )
 fi
 

@@ -97,6 +97,21 @@ float facade_height(const Facade& f) {
   return f.ground_h + float(std::max(0, f.storeys - 1)) * f.storey_h + f.cornice_h;
 }
 
+// Murals: a coloured background with big shapes; `bg` scales the background.
+static void paint_mural(Rng& r, float bg, Facade& f) {
+  f.mural_bg = vivid(uint32_t(r.next())) * bg;
+  f.mural_n = r.range(4, 7);
+  for (int i = 0; i < f.mural_n; ++i) {
+    MuralShape& m = f.mural_shapes[size_t(i)];
+    m.kind = uint8_t(r.range(0, 3));
+    m.u0 = float(r.uniform(-0.1, 0.9));
+    m.v0 = float(r.uniform(-0.1, 0.9));
+    m.u1 = m.u0 + float(r.uniform(0.15, 0.6));
+    m.v1 = m.v0 + float(r.uniform(0.15, 0.6));
+    m.colour = vivid(uint32_t(r.next()));
+  }
+}
+
 Facade make_facade(Rng& r, const FacadeRequest& q) {
   Facade f;
   f.seed = uint32_t(r.next());
@@ -242,20 +257,7 @@ Facade make_facade(Rng& r, const FacadeRequest& q) {
     }
   }
 
-  // Murals: a coloured background with big shapes.
-  if (q.mural) {
-    f.mural_bg = vivid(uint32_t(r.next())) * 0.9f;
-    f.mural_n = r.range(4, 7);
-    for (int i = 0; i < f.mural_n; ++i) {
-      MuralShape& m = f.mural_shapes[size_t(i)];
-      m.kind = uint8_t(r.range(0, 3));
-      m.u0 = float(r.uniform(-0.1, 0.9));
-      m.v0 = float(r.uniform(-0.1, 0.9));
-      m.u1 = m.u0 + float(r.uniform(0.15, 0.6));
-      m.v1 = m.v0 + float(r.uniform(0.15, 0.6));
-      m.colour = vivid(uint32_t(r.next()));
-    }
-  }
+  if (q.mural) paint_mural(r, 0.9f, f);
   return f;
 }
 
@@ -272,19 +274,7 @@ Facade make_side_wall(Rng& r, const Facade& front, bool mural) {
   }
   s.mortar = front.material == Material::Brick ? front.mortar : s.wall * 0.78f;
   s.mural = mural;
-  if (mural) {
-    s.mural_bg = vivid(uint32_t(r.next())) * 0.85f;
-    s.mural_n = r.range(4, 7);
-    for (int i = 0; i < s.mural_n; ++i) {
-      MuralShape& m = s.mural_shapes[size_t(i)];
-      m.kind = uint8_t(r.range(0, 3));
-      m.u0 = float(r.uniform(-0.1, 0.9));
-      m.v0 = float(r.uniform(-0.1, 0.9));
-      m.u1 = m.u0 + float(r.uniform(0.15, 0.6));
-      m.v1 = m.v0 + float(r.uniform(0.15, 0.6));
-      m.colour = vivid(uint32_t(r.next()));
-    }
-  }
+  if (mural) paint_mural(r, 0.85f, s);
   return s;
 }
 
