@@ -70,10 +70,11 @@ int cmd_synth(const Argv& argv) {
               synth::kDatasetName);
   for (const auto& sp : s.splits) {
     if (sp.with_positive_10m < 0.9) {
-      std::fprintf(stderr,
-                   "stun synth: warning: only %.1f%% of the %s queries have a database image within "
-                   "10 m; the database is too sparse for this city (raise --db)\n",
-                   100.0 * sp.with_positive_10m, sp.name.c_str());
+      std::fprintf(
+          stderr,
+          "stun synth: warning: only %.1f%% of the %s queries have a database image within "
+          "10 m; the database is too sparse for this city (raise --db)\n",
+          100.0 * sp.with_positive_10m, sp.name.c_str());
     }
   }
   return 0;

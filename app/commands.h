@@ -14,5 +14,6 @@ int cmd_info(const Argv& args);
 int cmd_bench(const Argv& args);
 int cmd_demo(const Argv& args);
 int cmd_synth(const Argv& args);
+int cmd_embed(const Argv& args);
 
 }  // namespace stun::cli

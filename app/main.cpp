@@ -24,6 +24,8 @@ struct Command {
 
 const Command kCommands[] = {
     {"synth", stun::cli::cmd_synth, "generate the synthetic city benchmark (NetVLAD layout)"},
+    {"embed", stun::cli::cmd_embed,
+     "embed a dataset split with one or more models into a run file"},
     {"eval", stun::cli::cmd_eval, "metrics from a run file or from .npy descriptors; --json"},
     {"info", stun::cli::cmd_info, "describe a structure .mat, run file, .npy or dataset folder"},
     {"bench", stun::cli::cmd_bench, "time kNN + every metric against a plain matrix product"},

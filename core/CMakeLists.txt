@@ -31,3 +31,27 @@ stun_add_library(stun_synth
           synth/capture.cpp synth/synth_job.cpp
   PUBLIC_LINKS stun_util opencv_core
   LINKS opencv_imgproc opencv_imgcodecs stun_io stun_eval nlohmann_json::nlohmann_json)
+
+stun_add_library(stun_model
+  SOURCES model/backbone.cpp model/stun_net.cpp model/presets.cpp model/losses.cpp model/preprocess.cpp
+  PUBLIC_LINKS stun_util torch opencv_core nlohmann_json::nlohmann_json
+  LINKS opencv_imgproc)
+target_precompile_headers(stun_model PRIVATE <torch/torch.h>)
+
+# torch.save (zip) reader: its own pickle subset, because LibTorch 1.13's
+# pickle_load aborts on OrderedDict. zlib (when present) reads deflated records.
+find_package(ZLIB QUIET)
+stun_add_library(stun_torchio
+  SOURCES model/torch_file.cpp
+  PUBLIC_LINKS stun_util torch
+  LINKS $<$<BOOL:${ZLIB_FOUND}>:ZLIB::ZLIB>)
+if(ZLIB_FOUND)
+  target_compile_definitions(stun_torchio PRIVATE STUN_HAVE_ZLIB)
+endif()
+
+# Models in use: loading/saving checkpoints, embedding image sets.
+stun_add_library(stun_train
+  SOURCES train/model_file.cpp train/embed.cpp
+  PUBLIC_LINKS stun_model stun_jobs stun_util torch nlohmann_json::nlohmann_json
+  LINKS stun_torchio stun_eval)
+target_precompile_headers(stun_train REUSE_FROM stun_model)

@@ -23,7 +23,7 @@ packages=(
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
   libhdf5-dev libmatio-dev libnanoflann-dev nlohmann-json3-dev
   # Qt 6: widgets, charts, SVG, test
-  qt6-base-dev qt6-charts-dev qt6-svg-dev libgl-dev fonts-dejavu-core
+  qt6-base-dev qt6-charts-dev qt6-svg-dev libgl-dev fonts-dejavu-core zlib1g-dev
 )
 if [ "$want_test" = 1 ]; then
   packages+=(

@@ -1,0 +1,58 @@
+#pragma once
+// The STUN networks: a teacher (backbone + GeM + L2 mean head -> mu) and a
+// student (the same plus a variance head in parallel -> s), one module.
+//
+// State names equal the released STUN checkpoint's: backbone.0.* ..
+// backbone.8.p (see backbone.h) and, for the student, var_head.0.weight /
+// var_head.0.bias (var_head is a Sequential: 0 = Linear(D, D), 1 = activation).
+//
+// This header includes torch/torch.h: include it only from torch-heavy targets.
+
+#include <torch/torch.h>
+
+#include "core/model/backbone.h"
+
+namespace stun {
+
+// What follows the variance head's Linear layer.
+enum class VarianceActivation {
+  kSigmoid,   // method.md and the released code: s = sigmoid(W f + b)
+  kIdentity,  // unconstrained log sigma^2, for the paper's gaussian-nll form
+};
+
+struct PlaceNetOptions {
+  BackboneArch arch = BackboneArch::kResNet50;
+  bool has_variance = false;  // false: teacher; true: student
+  VarianceActivation variance_activation = VarianceActivation::kSigmoid;
+  bool freeze_bn_affine = true;
+  double gem_p = 3.0;
+  double gem_eps = 1e-6;
+};
+
+struct PlaceOutput {
+  torch::Tensor mu;  // [B, D], unit L2 norm per row
+  torch::Tensor s;   // [B, D] variance-head output; undefined for a teacher
+};
+
+class PlaceNetImpl : public torch::nn::Module {
+ public:
+  explicit PlaceNetImpl(const PlaceNetOptions& options = {});
+
+  // images: [B, 3, H, W] float, ImageNet-normalised RGB (preprocess.h).
+  PlaceOutput forward(const torch::Tensor& images);
+  // The pooled, unnormalised GeM feature [B, D] that both heads read.
+  torch::Tensor features(const torch::Tensor& images);
+
+  const PlaceNetOptions& options() const { return options_; }
+  bool has_variance() const { return options_.has_variance; }
+  int64_t dim() const { return embedding_dim(options_.arch); }
+
+  torch::nn::Sequential backbone{nullptr};
+  torch::nn::Sequential var_head{nullptr};  // null for a teacher
+
+ private:
+  PlaceNetOptions options_;
+};
+TORCH_MODULE(PlaceNet);
+
+}  // namespace stun

@@ -1,0 +1,200 @@
+#include "core/train/model_file.h"
+
+#include <algorithm>
+#include <fstream>
+#include <map>
+#include <set>
+
+#include "core/model/torch_file.h"
+#include "core/util/atomic_file.h"
+#include "core/util/error.h"
+
+namespace stun {
+namespace fs = std::filesystem;
+namespace {
+
+std::string shape_of(const torch::Tensor& t) {
+  std::string s = "[";
+  for (int64_t i = 0; i < t.dim(); ++i) s += (i ? ", " : "") + std::to_string(t.size(i));
+  return s + "]";
+}
+
+// name -> tensor of every parameter and buffer of the net, in state order.
+std::vector<std::pair<std::string, torch::Tensor>> net_state(PlaceNet& net) {
+  std::vector<std::pair<std::string, torch::Tensor>> out;
+  for (const auto& p : net->named_parameters(true)) out.emplace_back(p.key(), p.value());
+  for (const auto& b : net->named_buffers(true)) out.emplace_back(b.key(), b.value());
+  return out;
+}
+
+// First disagreement between a net's state and a file's, or "" when none.
+std::string first_mismatch(PlaceNet& net, const std::map<std::string, torch::Tensor>& file_state) {
+  const auto mine = net_state(net);
+  for (const auto& [name, t] : mine) {
+    auto it = file_state.find(name);
+    if (it == file_state.end()) return "key '" + name + "' " + shape_of(t) + " is missing";
+    if (it->second.sizes() != t.sizes()) {
+      return "key '" + name + "' has shape " + shape_of(it->second) + ", expected " + shape_of(t);
+    }
+  }
+  std::set<std::string> names;
+  for (const auto& [name, t] : mine) names.insert(name);
+  for (const auto& [name, t] : file_state) {
+    if (!names.count(name)) return "unexpected key '" + name + "' " + shape_of(t);
+  }
+  return "";
+}
+
+// Keys of a PyTorch state in our naming: STUN layout kept, torchvision
+// resnet keys mapped, "module." prefixes (DataParallel) dropped, the
+// classifier and num_batches_tracked counters (not in LibTorch's
+// BatchNorm state when untracked) kept only if the net has them.
+std::map<std::string, torch::Tensor> to_stun_names(const TorchFile& f) {
+  std::map<std::string, torch::Tensor> out;
+  for (const auto& e : f.tensors) {
+    std::string key = e.key;
+    if (key.rfind("module.", 0) == 0) key = key.substr(7);
+    if (key.rfind("backbone.", 0) != 0 && key.rfind("var_head.", 0) != 0) {
+      auto mapped = stun_name_from_torchvision(key);
+      if (!mapped) continue;  // fc.* and other heads have no counterpart
+      key = *mapped;
+    }
+    out[key] = e.tensor;
+  }
+  return out;
+}
+
+}  // namespace
+
+fs::path sidecar_path(const fs::path& checkpoint) {
+  return fs::path(checkpoint.string() + ".json");
+}
+
+void assign_state(PlaceNet& net, const std::vector<std::pair<std::string, torch::Tensor>>& state,
+                  const std::string& what) {
+  std::map<std::string, torch::Tensor> file_state(state.begin(), state.end());
+  // LibTorch's BatchNorm keeps num_batches_tracked; a file without it is fine.
+  for (const auto& [name, t] : net_state(net)) {
+    if (name.size() > 20 && name.rfind("num_batches_tracked") == name.size() - 19 &&
+        !file_state.count(name)) {
+      file_state[name] = t.clone();
+    }
+  }
+  const std::string mismatch = first_mismatch(net, file_state);
+  if (!mismatch.empty()) throw StunError(what + ": " + mismatch);
+  torch::NoGradGuard no_grad;
+  for (auto& [name, t] : net_state(net)) t.copy_(file_state.at(name).to(t.dtype()));
+  if (net->options().freeze_bn_affine) freeze_batchnorm_affine(*net);
+}
+
+LoadedModel load_model(const fs::path& path, int default_input_size) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) throw StunError(path.string() + ": model file not found");
+  LoadedModel out;
+  const fs::path side = sidecar_path(path);
+  if (fs::is_regular_file(side, ec)) {
+    // The project's own checkpoint.
+    nlohmann::ordered_json j;
+    try {
+      j = nlohmann::ordered_json::parse(read_text_file(side));
+      out.info.net.arch = backbone_arch_from_string(j.at("arch").get<std::string>());
+      out.info.net.has_variance = j.at("has_variance").get<bool>();
+      out.info.input_size = j.at("input_size").get<int>();
+      out.info.kind = j.value("kind", out.info.net.has_variance ? "stun" : "teacher");
+      out.info.loss = j.value("loss", "");
+      if (j.value("variance_activation", "sigmoid") == "identity") {
+        out.info.net.variance_activation = VarianceActivation::kIdentity;
+      }
+    } catch (const nlohmann::json::exception& e) {
+      throw StunError(side.string() + ": not a valid checkpoint sidecar: " + e.what());
+    }
+    out.info.sidecar = j;
+    out.info.source = "stun-checkpoint";
+    out.net = PlaceNet(out.info.net);
+    try {
+      torch::load(out.net, path.string());
+    } catch (const c10::Error& e) {
+      throw StunError(path.string() +
+                      ": cannot read the checkpoint (damaged, or written for another "
+                      "architecture than its sidecar says): " +
+                      std::string(e.what_without_backtrace()).substr(0, 300));
+    }
+    if (out.info.net.freeze_bn_affine) freeze_batchnorm_affine(*out.net);
+    return out;
+  }
+
+  // A PyTorch torch.save file: recognise the network from its state.
+  const TorchFile f = read_torch_file(path);
+  const auto state = to_stun_names(f);
+  if (state.empty()) throw StunError(path.string() + ": holds no tensors of a known network");
+  const bool stun_layout = std::any_of(f.tensors.begin(), f.tensors.end(), [](const auto& e) {
+    return e.key.rfind("backbone.", 0) == 0 || e.key.rfind("module.backbone.", 0) == 0;
+  });
+  std::string closest;
+  size_t closest_score = 0;
+  for (BackboneArch arch :
+       {BackboneArch::kResNet50, BackboneArch::kResNet18, BackboneArch::kSmall}) {
+    for (bool var : {true, false}) {
+      PlaceNetOptions o;
+      o.arch = arch;
+      o.has_variance = var;
+      PlaceNet net(o);
+      std::map<std::string, torch::Tensor> candidate = state;
+      // A torchvision file has no GeM exponent: start it at 3 as the method says.
+      if (!stun_layout && !candidate.count("backbone.8.p")) {
+        candidate["backbone.8.p"] = torch::full({1}, o.gem_p);
+      }
+      for (const auto& [name, t] : net_state(net)) {
+        if (name.find("num_batches_tracked") != std::string::npos && !candidate.count(name)) {
+          candidate[name] = t.clone();
+        }
+      }
+      const std::string mismatch = first_mismatch(net, candidate);
+      if (mismatch.empty()) {
+        assign_state(net, {candidate.begin(), candidate.end()}, path.string());
+        out.net = net;
+        out.info.net = o;
+        out.info.input_size = default_input_size;
+        out.info.kind = var ? "stun" : "teacher";
+        out.info.source =
+            stun_layout ? "torch.save (STUN layout)" : "torch.save (torchvision resnet)";
+        return out;
+      }
+      // The closest candidate shares the most names with the file.
+      size_t score = 0;
+      for (const auto& [name, t] : net_state(net)) score += candidate.count(name);
+      if (score > closest_score) {
+        closest_score = score;
+        closest = to_string(arch) + (var ? " student" : " teacher") + ": " + mismatch;
+      }
+    }
+  }
+  throw StunError(path.string() + ": not a network this tool knows (closest, " + closest + ")");
+}
+
+void save_model(PlaceNet& net, const ModelInfo& info, const fs::path& path,
+                const nlohmann::ordered_json& extra) {
+  nlohmann::ordered_json j;
+  j["format"] = "stun-checkpoint";
+  j["version"] = 1;
+  j["arch"] = to_string(info.net.arch);
+  j["has_variance"] = info.net.has_variance;
+  j["variance_activation"] =
+      info.net.variance_activation == VarianceActivation::kIdentity ? "identity" : "sigmoid";
+  j["embedding_dim"] = embedding_dim(info.net.arch);
+  j["input_size"] = info.input_size;
+  j["kind"] = info.kind;
+  j["loss"] = info.loss;
+  for (const auto& [k, v] : extra.items()) j[k] = v;
+  write_atomically(path, [&](const fs::path& tmp) {
+    try {
+      torch::save(net, tmp.string());
+    } catch (const c10::Error& e) {
+      throw StunError(path.string() +
+                      ": cannot write the checkpoint: " + e.what_without_backtrace());
+    }
+  });
+  write_text_atomically(sidecar_path(path), j.dump(2) + "\n");
+}
+
+}  // namespace stun

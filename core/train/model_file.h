@@ -1,0 +1,53 @@
+#pragma once
+// Loading and saving place-recognition models. A file's architecture is
+// recognised from the file itself: the project's own checkpoints carry a
+// JSON sidecar; PyTorch torch.save files (the released STUN ckpt.pth.tar, a
+// torchvision resnet state_dict) are matched against every known network by
+// their state names and shapes.
+//
+// This header includes torch/torch.h: include it only from torch-heavy targets.
+
+#include <filesystem>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "core/model/stun_net.h"
+
+namespace stun {
+
+struct ModelInfo {
+  PlaceNetOptions net;
+  int input_size = 200;            // square input side, pixels
+  std::string kind = "teacher";    // run-file kind: teacher | stun
+  std::string loss;                // teacher loss the model (or its teacher) used
+  std::string source;              // "stun-checkpoint", "torch.save (STUN layout)", ...
+  nlohmann::ordered_json sidecar;  // the sidecar of an own checkpoint (else empty)
+};
+
+struct LoadedModel {
+  PlaceNet net{nullptr};
+  ModelInfo info;
+};
+
+// Recognises and loads `path`. `default_input_size` applies to files that do
+// not record one (PyTorch files): the paper's 200 px. Throws StunError naming
+// the file and, for a network that matches nothing, the first mismatched key
+// and shapes against the closest known architecture.
+LoadedModel load_model(const std::filesystem::path& path, int default_input_size = 200);
+
+// Copies a state (name -> tensor) into `net`. Every state name of the net must
+// be present with the same shape; throws StunError naming the first key that
+// is missing, unexpected or of another shape (`what` names the file).
+void assign_state(PlaceNet& net, const std::vector<std::pair<std::string, torch::Tensor>>& state,
+                  const std::string& what);
+
+// Saves the net with torch::save and writes `<path>.json` (the sidecar:
+// architecture, input size, kind, loss, plus `extra`), both atomically.
+void save_model(PlaceNet& net, const ModelInfo& info, const std::filesystem::path& path,
+                const nlohmann::ordered_json& extra = {});
+
+// Path of the sidecar of a checkpoint.
+std::filesystem::path sidecar_path(const std::filesystem::path& checkpoint);
+
+}  // namespace stun
