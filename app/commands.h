@@ -15,5 +15,6 @@ int cmd_bench(const Argv& args);
 int cmd_demo(const Argv& args);
 int cmd_synth(const Argv& args);
 int cmd_embed(const Argv& args);
+int cmd_train_teacher(const Argv& args);
 
 }  // namespace stun::cli

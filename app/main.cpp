@@ -24,6 +24,8 @@ struct Command {
 
 const Command kCommands[] = {
     {"synth", stun::cli::cmd_synth, "generate the synthetic city benchmark (NetVLAD layout)"},
+    {"train-teacher", stun::cli::cmd_train_teacher,
+     "train a teacher (contrastive / triplet / quadruplet)"},
     {"embed", stun::cli::cmd_embed,
      "embed a dataset split with one or more models into a run file"},
     {"eval", stun::cli::cmd_eval, "metrics from a run file or from .npy descriptors; --json"},
@@ -37,7 +39,7 @@ void print_help() {
                " - uncertainty-aware visual place recognition (STUN, self-teaching uncertainty)\n\n"
                "usage: stun [--threads N] <command> [options]\n\ncommands:\n";
   for (const auto& c : kCommands) {
-    std::cout << "  " << c.name << std::string(10 - std::strlen(c.name), ' ') << c.summary << "\n";
+    std::cout << "  " << c.name << std::string(15 - std::strlen(c.name), ' ') << c.summary << "\n";
   }
   std::cout << "\nglobal options:\n"
                "  --threads N   threads for BLAS/LibTorch/OpenMP (default: all cores)\n"

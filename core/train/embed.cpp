@@ -53,8 +53,6 @@ class ImagePipeline {
   };
 
   void work() {
-    // Preprocessing runs its own tensor ops: keep them single-threaded here.
-    at::set_num_threads(1);
     c10::InferenceMode guard;
     for (;;) {
       size_t i;
@@ -127,6 +125,15 @@ Embeddings embed_images(PlaceNet& net, const fs::path& root, const std::vector<s
   ctx.report(stage, double(n), double(n));
   if (was_training) net->train();
   return out;
+}
+
+torch::Tensor load_image_batch(const fs::path& root, const std::vector<std::string>& names,
+                               const EmbedOptions& opt) {
+  const int loaders = opt.loader_threads > 0 ? opt.loader_threads : std::max(1, hardware_threads());
+  ImagePipeline pipeline(root, names, opt.input_size, loaders, names.size());
+  std::vector<torch::Tensor> images;
+  for (size_t i = 0; i < names.size(); ++i) images.push_back(pipeline.take(i));
+  return stack_images(images);
 }
 
 MethodDescriptors embed_dataset(PlaceNet& net, const std::string& method_name,

@@ -34,6 +34,10 @@ Embeddings embed_images(PlaceNet& net, const std::filesystem::path& root,
                         const std::vector<std::string>& names, const EmbedOptions& opt,
                         const std::string& stage, const JobContext& ctx = {});
 
+// Loads and preprocesses root/name for every name in parallel: [N, 3, S, S].
+torch::Tensor load_image_batch(const std::filesystem::path& root,
+                               const std::vector<std::string>& names, const EmbedOptions& opt);
+
 // Database and queries of a dataset split with one model, as the
 // descriptors of a run-file method.
 MethodDescriptors embed_dataset(PlaceNet& net, const std::string& method_name,

@@ -3,3 +3,5 @@ stun_add_test(train embed SOURCES embed_test.cpp LINKS stun_train stun_synth stu
 target_compile_definitions(test_train_embed PRIVATE QT_NO_KEYWORDS)
 add_dependencies(test_train_embed stun)
 stun_add_test(train mining SOURCES mining_test.cpp LINKS stun_train)
+stun_add_test(train teacher SOURCES teacher_test.cpp LINKS stun_train stun_synth stun_io)
+target_compile_definitions(test_train_teacher PRIVATE QT_NO_KEYWORDS)

@@ -1,0 +1,110 @@
+// stun train-teacher: train a teacher with NetVLAD-style mining.
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "app/args.h"
+#include "app/commands.h"
+#include "app/terminal.h"
+#include "core/io/structure_file.h"
+#include "core/train/teacher.h"
+#include "core/util/error.h"
+
+namespace stun::cli {
+namespace fs = std::filesystem;
+namespace {
+
+// The <name>_<split>.mat in a structure folder (or a dataset folder with
+// structure/ inside), with its image roots.
+PlaceDataset split_from(const fs::path& data, const std::string& split, const Args& a) {
+  std::error_code ec;
+  fs::path dir = data;
+  if (fs::is_directory(dir / "structure", ec)) dir /= "structure";
+  if (!fs::is_directory(dir, ec))
+    throw StunError(data.string() + ": not a folder of structure files");
+  fs::path found;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string n = e.path().filename().string();
+    const std::string suffix = "_" + split + ".mat";
+    if (n.size() > suffix.size() &&
+        n.compare(n.size() - suffix.size(), suffix.size(), suffix) == 0) {
+      if (!found.empty())
+        throw StunError(dir.string() + ": more than one *" + suffix + " structure file");
+      found = e.path();
+    }
+  }
+  if (found.empty()) throw StunError(dir.string() + ": no *_" + split + ".mat structure file");
+  PlaceDataset d = read_structure_file(found);
+  const fs::path base = dir.filename() == "structure" ? dir.parent_path() : dir;
+  d.db_root = a.get_or("db-root", (base / "database").string());
+  d.q_root = a.get_or("q-root", (base / "queries").string());
+  return d;
+}
+
+}  // namespace
+
+int cmd_train_teacher(const Argv& argv) {
+  Args a(
+      "train-teacher",
+      "stun train-teacher --data STRUCT_DIR --out DIR [--loss triplet] [--preset cpu] [--resume]",
+      "Trains a teacher (backbone + GeM + L2 head) with a contrastive, triplet or quadruplet loss\n"
+      "and the NetVLAD-style mining of the released code: per epoch the embedding cache is\n"
+      "refreshed, tuples mined (1000 random + remembered negatives, 10 violating ones per tuple),\n"
+      "Adam with weight decay steps over batches, the learning rate decays, and validation\n"
+      "recall@1 is measured. Writes DIR/best.pt, DIR/last.pt (resumable after Ctrl-C), their\n"
+      "JSON sidecars and DIR/curves.json.",
+      {{"data", "STRUCT_DIR",
+        "folder with <name>_train.mat and <name>_val.mat (or a dataset folder)"},
+       {"db-root", "DIR", "database image root (default: the dataset's database/ folder)"},
+       {"q-root", "DIR", "query image root (default: the dataset's queries/ folder)"},
+       {"out", "DIR", "output folder for checkpoints and curves"},
+       {"loss", "NAME", "contrastive, triplet (default) or quadruplet"},
+       {"preset", "NAME", "paper, cpu (default) or tiny"},
+       {"set", "FIELD=VALUE", "override a preset field, e.g. epochs=5 or learning_rate=3e-4", true},
+       {"pretrained", "FILE",
+        "initial weights: a torchvision resnet state_dict or a STUN checkpoint"},
+       {"seed", "S", "random seed (default 1)"},
+       {"resume", "", "continue from DIR/last.pt"}});
+  if (!a.parse(argv)) return 0;
+  auto data = a.get("data"), out = a.get("out");
+  if (!data) throw StunError("stun train-teacher: --data STRUCT_DIR is required");
+  if (!out) throw StunError("stun train-teacher: --out DIR is required");
+  TeacherTrainOptions o;
+  o.train = split_from(*data, "train", a);
+  o.val = split_from(*data, "val", a);
+  o.preset = preset_by_name(a.get_or("preset", "cpu"));
+  for (const auto& s : a.get_all("set")) {
+    const auto eq = s.find('=');
+    if (eq == std::string::npos) throw StunError("--set expects FIELD=VALUE, got '" + s + "'");
+    apply_override(o.preset, s.substr(0, eq), s.substr(eq + 1));
+  }
+  o.loss = a.get_or("loss", "triplet");
+  o.out_dir = *out;
+  o.pretrained = a.get_or("pretrained", "");
+  o.seed = uint64_t(a.get_int("seed", 1));
+  o.resume = a.has("resume");
+  TerminalProgress bar;
+  TeacherTrainResult r;
+  try {
+    r = train_teacher(o, bar.context());
+  } catch (const Cancelled&) {
+    bar.finish();
+    std::cerr << "stun train-teacher: interrupted; " << (fs::path(*out) / "last.pt").string()
+              << " holds the last finished epoch: continue with --resume\n";
+    throw;
+  }
+  bar.finish();
+  std::printf("%5s %10s %14s %8s %8s %10s %8s\n", "epoch", "loss", "val recall@1", "tuples",
+              "skipped", "lr", "seconds");
+  for (const auto& e : r.epochs) {
+    std::printf("%5d %10.5f %14.3f %8lld %8lld %10.2e %8.1f\n", e.epoch + 1, e.loss, e.val_recall1,
+                (long long)e.tuples, (long long)e.skipped, e.learning_rate, e.seconds);
+  }
+  std::printf("best: epoch %d, validation recall@1 %.3f -> %s%s\n", r.best_epoch + 1,
+              r.best_recall1, r.best_checkpoint.string().c_str(),
+              r.stopped_early ? " (stopped early)" : "");
+  return 0;
+}
+
+}  // namespace stun::cli

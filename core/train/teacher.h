@@ -1,0 +1,51 @@
+#pragma once
+// Training a teacher (contrastive, triplet or quadruplet loss) with the
+// NetVLAD-style mining of method.md: per epoch the embedding cache is
+// refreshed, tuples mined, Adam steps taken over shuffled batches of tuples,
+// the learning rate decayed, and validation recall@1 measured; the best
+// checkpoint is kept and training stops early after `patience` epochs
+// without a better recall@1. Every epoch ends with a resumable checkpoint.
+//
+// This header has no torch: the CLI and GUI include it.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "core/io/place_dataset.h"
+#include "core/model/presets.h"
+#include "core/util/progress.h"
+
+namespace stun {
+
+struct TeacherTrainOptions {
+  PlaceDataset train, val;  // with image roots set
+  Preset preset;
+  std::string loss = "triplet";      // contrastive | triplet | quadruplet
+  std::filesystem::path out_dir;     // best.pt, last.pt (+ .json sidecars), curves.json
+  std::filesystem::path pretrained;  // optional torchvision/STUN torch.save file
+  uint64_t seed = 1;
+  bool resume = false;              // continue from out_dir/last.pt
+  int64_t max_steps_per_epoch = 0;  // 0: all tuples (tests use a few)
+};
+
+struct EpochRecord {
+  int epoch = 0;
+  double loss = 0;  // mean training loss over the epoch's batches
+  double val_recall1 = 0;
+  int64_t tuples = 0, skipped = 0;
+  double learning_rate = 0;
+  double seconds = 0;
+};
+
+struct TeacherTrainResult {
+  std::vector<EpochRecord> epochs;
+  int best_epoch = -1;
+  double best_recall1 = -1;
+  bool stopped_early = false;
+  std::filesystem::path best_checkpoint, last_checkpoint;
+};
+
+TeacherTrainResult train_teacher(const TeacherTrainOptions& options, const JobContext& ctx = {});
+
+}  // namespace stun
