@@ -16,5 +16,6 @@ int cmd_demo(const Argv& args);
 int cmd_synth(const Argv& args);
 int cmd_embed(const Argv& args);
 int cmd_train_teacher(const Argv& args);
+int cmd_train_student(const Argv& args);
 
 }  // namespace stun::cli

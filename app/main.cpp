@@ -26,6 +26,7 @@ const Command kCommands[] = {
     {"synth", stun::cli::cmd_synth, "generate the synthetic city benchmark (NetVLAD layout)"},
     {"train-teacher", stun::cli::cmd_train_teacher,
      "train a teacher (contrastive / triplet / quadruplet)"},
+    {"train-student", stun::cli::cmd_train_student, "train the STUN student from a teacher"},
     {"embed", stun::cli::cmd_embed,
      "embed a dataset split with one or more models into a run file"},
     {"eval", stun::cli::cmd_eval, "metrics from a run file or from .npy descriptors; --json"},

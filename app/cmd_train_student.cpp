@@ -1,0 +1,83 @@
+// stun train-student: train the STUN student from a frozen teacher.
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "app/args.h"
+#include "app/commands.h"
+#include "app/dataset_args.h"
+#include "app/terminal.h"
+#include "core/train/student.h"
+#include "core/util/error.h"
+
+namespace stun::cli {
+namespace fs = std::filesystem;
+
+int cmd_train_student(const Argv& argv) {
+  Args a(
+      "train-student",
+      "stun train-student --data STRUCT_DIR --teacher CKPT --out DIR [--preset cpu] [--loss "
+      "reference]",
+      "Trains the STUN student over every training image (database and queries): the frozen\n"
+      "teacher supplies mu_T, the student (teacher's backbone and mean head plus a variance head,\n"
+      "initialised from the teacher) learns to reproduce it and its own uncertainty. Validation\n"
+      "recall@1 and ECE_r@1 every epoch; DIR/best.pt is the epoch with the lowest validation ECE\n"
+      "(or the highest recall@1 with --select recall). DIR/last.pt is resumable.",
+      {{"data", "STRUCT_DIR",
+        "folder with <name>_train.mat and <name>_val.mat (or a dataset folder)"},
+       {"db-root", "DIR", "database image root (default: the dataset's database/ folder)"},
+       {"q-root", "DIR", "query image root (default: the dataset's queries/ folder)"},
+       {"teacher", "CKPT", "the trained teacher (this project's checkpoint or a torch.save file)"},
+       {"out", "DIR", "output folder for checkpoints and curves"},
+       {"loss", "FORM",
+        "reference (released code, default) or gaussian-nll (the paper's equation)"},
+       {"select", "BY", "ece (default) or recall"},
+       {"preset", "NAME", "paper, cpu (default) or tiny"},
+       {"set", "FIELD=VALUE", "override a preset field, e.g. student_epochs=5", true},
+       {"from-scratch", "", "start from a fresh initialisation instead of the teacher's weights"},
+       {"seed", "S", "random seed (default 1)"},
+       {"resume", "", "continue from DIR/last.pt"}});
+  if (!a.parse(argv)) return 0;
+  auto data = a.get("data"), out = a.get("out"), teacher = a.get("teacher");
+  if (!data) throw StunError("stun train-student: --data STRUCT_DIR is required");
+  if (!teacher) throw StunError("stun train-student: --teacher CKPT is required");
+  if (!out) throw StunError("stun train-student: --out DIR is required");
+  StudentTrainOptions o;
+  o.train = split_from(*data, "train", a);
+  o.val = split_from(*data, "val", a);
+  o.teacher = *teacher;
+  o.preset = preset_by_name(a.get_or("preset", "cpu"));
+  for (const auto& s : a.get_all("set")) {
+    const auto eq = s.find('=');
+    if (eq == std::string::npos) throw StunError("--set expects FIELD=VALUE, got '" + s + "'");
+    apply_override(o.preset, s.substr(0, eq), s.substr(eq + 1));
+  }
+  o.loss_form = a.get_or("loss", "reference");
+  o.select_by = a.get_or("select", "ece");
+  o.init_from_teacher = !a.has("from-scratch");
+  o.out_dir = *out;
+  o.seed = uint64_t(a.get_int("seed", 1));
+  o.resume = a.has("resume");
+  TerminalProgress bar;
+  StudentTrainResult r;
+  try {
+    r = train_student(o, bar.context());
+  } catch (const Cancelled&) {
+    bar.finish();
+    std::cerr << "stun train-student: interrupted; " << (fs::path(*out) / "last.pt").string()
+              << " holds the last finished epoch: continue with --resume\n";
+    throw;
+  }
+  bar.finish();
+  std::printf("%5s %10s %14s %10s %12s %8s\n", "epoch", "loss", "val recall@1", "val ECE",
+              "sigma^2 mean", "seconds");
+  for (const auto& e : r.epochs) {
+    std::printf("%5d %10.5f %14.3f %10.3f %12.4g %8.1f\n", e.epoch + 1, e.loss, e.val_recall1,
+                e.val_ece_r1, e.sigma_sq_mean, e.seconds);
+  }
+  std::printf("best: epoch %d -> %s\n", r.best_epoch + 1, r.best_checkpoint.string().c_str());
+  return 0;
+}
+
+}  // namespace stun::cli

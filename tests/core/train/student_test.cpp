@@ -1,0 +1,127 @@
+// Student training on the tiny synthetic city from a briefly trained
+// teacher: both loss forms train, the student starts from the teacher's
+// weights, selection by ECE keeps a best checkpoint, resuming reproduces the
+// uninterrupted run, and a student given as teacher is refused.
+
+#include <QTemporaryDir>
+#include <QtTest>
+
+#include <filesystem>
+
+#include "core/io/structure_file.h"
+#include "core/synth/synth_job.h"
+#include "core/train/model_file.h"
+#include "core/train/student.h"
+#include "core/train/teacher.h"
+#include "core/util/error.h"
+
+using namespace stun;
+namespace fs = std::filesystem;
+
+class StudentTest : public QObject {
+  Q_OBJECT
+  QTemporaryDir dir_;
+  fs::path root_;
+
+  void splits(PlaceDataset& train, PlaceDataset& val) {
+    for (auto [d, split] : {std::pair{&train, "train"}, std::pair{&val, "val"}}) {
+      *d = read_structure_file(root_ / "city/structure" /
+                               (std::string("synthcity_") + split + ".mat"));
+      d->db_root = (root_ / "city/database").string();
+      d->q_root = (root_ / "city/queries").string();
+    }
+  }
+
+  StudentTrainOptions options(const std::string& out, int epochs,
+                              const std::string& form = "reference") {
+    StudentTrainOptions o;
+    splits(o.train, o.val);
+    o.teacher = root_ / "teacher/best.pt";
+    o.preset = preset_by_name("tiny");
+    o.preset.student_epochs = epochs;
+    o.loss_form = form;
+    o.out_dir = root_ / out;
+    o.seed = 9;
+    o.max_steps_per_epoch = 3;
+    return o;
+  }
+
+  static torch::Tensor output_of(const fs::path& ckpt) {
+    LoadedModel m = load_model(ckpt);
+    m.net->eval();
+    c10::InferenceMode guard;
+    torch::manual_seed(0);
+    const PlaceOutput o = m.net->forward(torch::randn({2, 3, 64, 64}));
+    return torch::cat({o.mu, o.s}, 1).clone();
+  }
+
+ private Q_SLOTS:
+  void initTestCase() {
+    root_ = dir_.path().toStdString();
+    synth::SynthOptions so;
+    so.out = root_ / "city";
+    so.preset = "tiny";
+    so.db_per_split = 80;
+    so.queries_per_split = 30;
+    synth::run_synth(so);
+    TeacherTrainOptions t;
+    splits(t.train, t.val);
+    t.preset = preset_by_name("tiny");
+    t.preset.epochs = 1;
+    t.out_dir = root_ / "teacher";
+    t.max_steps_per_epoch = 2;
+    train_teacher(t);
+  }
+
+  void trainsAndResumes() {
+    const StudentTrainResult full = train_student(options("full", 2));
+    QCOMPARE(full.epochs.size(), size_t(2));
+    for (const auto& e : full.epochs) {
+      QVERIFY(std::isfinite(e.loss));
+      QVERIFY(e.val_ece_r1 >= 0.0 && e.val_ece_r1 <= 1.0);
+      QVERIFY(e.sigma_sq_min > 0.0 && e.sigma_sq_min <= e.sigma_sq_mean &&
+              e.sigma_sq_mean <= e.sigma_sq_max);
+      qInfo("epoch %d: loss %.4f, val recall@1 %.3f, ECE_r@1 %.3f, sigma^2 %.3g..%.3g", e.epoch,
+            e.loss, e.val_recall1, e.val_ece_r1, e.sigma_sq_min, e.sigma_sq_max);
+    }
+    QVERIFY(full.best_epoch >= 0);
+    QVERIFY(fs::exists(root_ / "full/best.pt"));
+    const LoadedModel best = load_model(root_ / "full/best.pt");
+    QCOMPARE(best.info.kind, std::string("stun"));
+    QVERIFY(best.info.net.has_variance);
+    QCOMPARE(best.info.sidecar["select_by"].get<std::string>(), std::string("ece"));
+    // Best by ECE: the kept epoch has the lowest validation ECE.
+    double lowest = 1e9;
+    for (const auto& e : full.epochs) lowest = std::min(lowest, e.val_ece_r1);
+    QCOMPARE(full.epochs[size_t(full.best_epoch)].val_ece_r1, lowest);
+
+    train_student(options("split", 1));
+    StudentTrainOptions r = options("split", 2);
+    r.resume = true;
+    const StudentTrainResult resumed = train_student(r);
+    QCOMPARE(resumed.epochs.size(), size_t(2));
+    QCOMPARE(resumed.epochs[1].loss, full.epochs[1].loss);
+    QVERIFY(torch::allclose(output_of(root_ / "full/last.pt"), output_of(root_ / "split/last.pt"),
+                            1e-6, 1e-7));
+  }
+
+  void gaussianNllForm() {
+    const StudentTrainResult g = train_student(options("nll", 1, "gaussian-nll"));
+    QCOMPARE(g.epochs.size(), size_t(1));
+    QVERIFY(std::isfinite(g.epochs[0].loss));
+    QCOMPARE(load_model(root_ / "nll/last.pt").info.net.variance_activation,
+             VarianceActivation::kIdentity);
+  }
+
+  void refusesAStudentAsTeacher() {
+    StudentTrainOptions o = options("bad", 1);
+    o.teacher = root_ / "full/best.pt";
+    QVERIFY_THROWS_EXCEPTION(StunError, train_student(o));
+    o = options("bad", 1);
+    o.select_by = "loss";
+    QVERIFY_THROWS_EXCEPTION(StunError, train_student(o));
+  }
+};
+
+QTEST_GUILESS_MAIN(StudentTest)
+#include "student_test.moc"
