@@ -49,6 +49,7 @@ add_subdirectory(ui)
 add_subdirectory(app)
 if(STUN_BUILD_TESTS)
   add_subdirectory(tests)
+  add_subdirectory(bench)
 endif()
 
 # `cmake --build build --target format-check` fails on unformatted sources;

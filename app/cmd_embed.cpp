@@ -42,7 +42,9 @@ int cmd_embed(const Argv& argv) {
       "(descriptors, variances, retrieval, positives) that eval, report and the GUI read. A\n"
       "model's architecture is recognised from its file: this project's checkpoints (with their\n"
       "JSON sidecar), PyTorch torch.save files in the released STUN layout (ckpt.pth.tar, teacher\n"
-      "or student) and torchvision resnet18/resnet50 state_dicts.",
+      "or student), torchvision resnet18/resnet50 state_dicts, and TorchScript models "
+      "(torch.jit.save)\n"
+      "whose forward returns mu or (mu, sigma_sq).",
       {{"data", "STRUCT_FILE", "NetVLAD structure .mat of the split"},
        {"db-root", "DIR", "database image root (default: the dataset's database/ folder)"},
        {"q-root", "DIR", "query image root (default: the dataset's queries/ folder)"},
@@ -64,40 +66,29 @@ int cmd_embed(const Argv& argv) {
   d.q_root = a.get_or("q-root", "");
   if (d.db_root.empty()) d.db_root = default_root(*data, "database");
   if (d.q_root.empty()) d.q_root = default_root(*data, "queries");
-  const int input_override = int(a.get_int("input-size", 0));
-  EmbedOptions eo;
+  EmbedRunOptions eo;
+  eo.input_size_override = int(a.get_int("input-size", 0));
   eo.batch = a.get_int("batch", 32);
-  TerminalProgress bar;
-  std::vector<MethodDescriptors> methods;
-  std::vector<ModelInfo> infos;
-  std::vector<std::string> files;
+  eo.radius_m = a.get_double("radius", d.stun_radius());
+  eo.k = a.get_int("k", 10);
+  std::vector<ModelSpec> specs;
   for (const auto& spec : models) {
     const auto eq = spec.find('=');
     if (eq == std::string::npos || eq == 0 || eq + 1 == spec.size()) {
       throw StunError("--model expects NAME=CKPT, got '" + spec + "'");
     }
-    const std::string name = spec.substr(0, eq), file = spec.substr(eq + 1);
-    for (const auto& m : methods) {
-      if (m.name == name) throw StunError("--model: the name '" + name + "' is used twice");
-    }
-    LoadedModel lm = load_model(file, input_override > 0 ? input_override : 200);
-    if (input_override > 0) lm.info.input_size = input_override;
-    eo.input_size = lm.info.input_size;
-    std::cout << name << ": " << to_string(lm.info.net.arch) << " " << lm.info.kind << " from "
-              << file << " (" << lm.info.source << "), input " << lm.info.input_size << " px\n";
-    methods.push_back(embed_dataset(lm.net, name, lm.info.kind, d, eo, bar.context()));
-    infos.push_back(lm.info);
-    files.push_back(file);
+    specs.push_back({spec.substr(0, eq), spec.substr(eq + 1)});
   }
-  const int64_t k = a.get_int("k", 10);
-  RunFile run =
-      build_run(d, std::move(methods), a.get_double("radius", d.stun_radius()), k, bar.context());
-  for (size_t i = 0; i < run.methods.size(); ++i) {
-    run.methods[i].backbone = to_string(infos[i].net.arch);
-    run.methods[i].loss = infos[i].loss;
-    run.methods[i].checkpoint = fs::absolute(files[i]).string();
-    run.methods[i].input_size = infos[i].input_size;
-  }
+  TerminalProgress bar;
+  eo.on_model = [&](const ModelSpec& m, const ModelInfo& info) {
+    bar.finish();
+    const std::string arch =
+        info.source == "TorchScript" ? "TorchScript" : to_string(info.net.arch);
+    std::cout << m.name << ": " << arch << " " << info.kind << " from " << m.file.string() << " ("
+              << info.source << "), D = " << info.dim << ", Ds = " << info.sigma_dim << ", input "
+              << info.input_size << " px\n";
+  };
+  RunFile run = embed_run(d, specs, eo, bar.context());
   write_run_file(*out, run);
   EvaluatedRun result = evaluate_run(run, {}, bar.context());
   bar.finish();

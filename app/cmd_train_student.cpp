@@ -37,7 +37,9 @@ int cmd_train_student(const Argv& argv) {
        {"set", "FIELD=VALUE", "override a preset field, e.g. student_epochs=5", true},
        {"from-scratch", "", "start from a fresh initialisation instead of the teacher's weights"},
        {"seed", "S", "random seed (default 1)"},
-       {"resume", "", "continue from DIR/last.pt"}});
+       {"skip-bad-images", "",
+        "train without missing or undecodable images (default: stop and list them)"},
+       {"resume", "", "continue from DIR/last.pt (also after Ctrl-C mid-epoch)"}});
   if (!a.parse(argv)) return 0;
   auto data = a.get("data"), out = a.get("out"), teacher = a.get("teacher");
   if (!data) throw StunError("stun train-student: --data STRUCT_DIR is required");
@@ -47,12 +49,8 @@ int cmd_train_student(const Argv& argv) {
   o.train = split_from(*data, "train", a);
   o.val = split_from(*data, "val", a);
   o.teacher = *teacher;
-  o.preset = preset_by_name(a.get_or("preset", "cpu"));
-  for (const auto& s : a.get_all("set")) {
-    const auto eq = s.find('=');
-    if (eq == std::string::npos) throw StunError("--set expects FIELD=VALUE, got '" + s + "'");
-    apply_override(o.preset, s.substr(0, eq), s.substr(eq + 1));
-  }
+  o.preset = preset_from_args(a);
+  o.skip_bad_images = a.has("skip-bad-images");
   o.loss_form = a.get_or("loss", "reference");
   o.select_by = a.get_or("select", "ece");
   o.init_from_teacher = !a.has("from-scratch");
@@ -60,21 +58,32 @@ int cmd_train_student(const Argv& argv) {
   o.seed = uint64_t(a.get_int("seed", 1));
   o.resume = a.has("resume");
   TerminalProgress bar;
+  bool header = false;
+  auto print_epoch = [&](const StudentEpoch& e) {
+    bar.finish();
+    if (!header) {
+      std::printf("%5s %10s %14s %10s %12s %8s\n", "epoch", "loss", "val recall@1", "val ECE",
+                  "sigma^2 mean", "seconds");
+      header = true;
+    }
+    std::printf("%5d %10.5f %14.3f %10.3f %12.4g %8.1f\n", e.epoch + 1, e.loss, e.val_recall1,
+                e.val_ece_r1, e.sigma_sq_mean, e.seconds);
+    std::fflush(stdout);
+  };
+  o.on_epoch = print_epoch;
   StudentTrainResult r;
   try {
     r = train_student(o, bar.context());
   } catch (const Cancelled&) {
     bar.finish();
     std::cerr << "stun train-student: interrupted; " << (fs::path(*out) / "last.pt").string()
-              << " holds the last finished epoch: continue with --resume\n";
+              << " holds where training stopped: continue with --resume\n";
     throw;
   }
   bar.finish();
-  std::printf("%5s %10s %14s %10s %12s %8s\n", "epoch", "loss", "val recall@1", "val ECE",
-              "sigma^2 mean", "seconds");
-  for (const auto& e : r.epochs) {
-    std::printf("%5d %10.5f %14.3f %10.3f %12.4g %8.1f\n", e.epoch + 1, e.loss, e.val_recall1,
-                e.val_ece_r1, e.sigma_sq_mean, e.seconds);
+  print_skipped_images(r.bad_images, o.out_dir);
+  if (!header) {
+    for (const auto& e : r.epochs) print_epoch(e);
   }
   std::printf("best: epoch %d -> %s\n", r.best_epoch + 1, r.best_checkpoint.string().c_str());
   return 0;

@@ -35,7 +35,9 @@ int cmd_train_teacher(const Argv& argv) {
        {"pretrained", "FILE",
         "initial weights: a torchvision resnet state_dict or a STUN checkpoint"},
        {"seed", "S", "random seed (default 1)"},
-       {"resume", "", "continue from DIR/last.pt"}});
+       {"skip-bad-images", "",
+        "train without missing or undecodable images (default: stop and list them)"},
+       {"resume", "", "continue from DIR/last.pt (also after Ctrl-C mid-epoch)"}});
   if (!a.parse(argv)) return 0;
   auto data = a.get("data"), out = a.get("out");
   if (!data) throw StunError("stun train-teacher: --data STRUCT_DIR is required");
@@ -43,33 +45,40 @@ int cmd_train_teacher(const Argv& argv) {
   TeacherTrainOptions o;
   o.train = split_from(*data, "train", a);
   o.val = split_from(*data, "val", a);
-  o.preset = preset_by_name(a.get_or("preset", "cpu"));
-  for (const auto& s : a.get_all("set")) {
-    const auto eq = s.find('=');
-    if (eq == std::string::npos) throw StunError("--set expects FIELD=VALUE, got '" + s + "'");
-    apply_override(o.preset, s.substr(0, eq), s.substr(eq + 1));
-  }
+  o.preset = preset_from_args(a);
+  o.skip_bad_images = a.has("skip-bad-images");
   o.loss = a.get_or("loss", "triplet");
   o.out_dir = *out;
   o.pretrained = a.get_or("pretrained", "");
   o.seed = uint64_t(a.get_int("seed", 1));
   o.resume = a.has("resume");
   TerminalProgress bar;
+  bool header = false;
+  auto print_epoch = [&](const EpochRecord& e) {
+    bar.finish();
+    if (!header) {
+      std::printf("%5s %10s %14s %8s %8s %10s %8s\n", "epoch", "loss", "val recall@1", "tuples",
+                  "skipped", "lr", "seconds");
+      header = true;
+    }
+    std::printf("%5d %10.5f %14.3f %8lld %8lld %10.2e %8.1f\n", e.epoch + 1, e.loss, e.val_recall1,
+                (long long)e.tuples, (long long)e.skipped, e.learning_rate, e.seconds);
+    std::fflush(stdout);
+  };
+  o.on_epoch = print_epoch;
   TeacherTrainResult r;
   try {
     r = train_teacher(o, bar.context());
   } catch (const Cancelled&) {
     bar.finish();
     std::cerr << "stun train-teacher: interrupted; " << (fs::path(*out) / "last.pt").string()
-              << " holds the last finished epoch: continue with --resume\n";
+              << " holds where training stopped: continue with --resume\n";
     throw;
   }
   bar.finish();
-  std::printf("%5s %10s %14s %8s %8s %10s %8s\n", "epoch", "loss", "val recall@1", "tuples",
-              "skipped", "lr", "seconds");
-  for (const auto& e : r.epochs) {
-    std::printf("%5d %10.5f %14.3f %8lld %8lld %10.2e %8.1f\n", e.epoch + 1, e.loss, e.val_recall1,
-                (long long)e.tuples, (long long)e.skipped, e.learning_rate, e.seconds);
+  print_skipped_images(r.bad_images, o.out_dir);
+  if (!header) {
+    for (const auto& e : r.epochs) print_epoch(e);  // resumed after the last epoch
   }
   std::printf("best: epoch %d, validation recall@1 %.3f -> %s%s\n", r.best_epoch + 1,
               r.best_recall1, r.best_checkpoint.string().c_str(),

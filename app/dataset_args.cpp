@@ -1,5 +1,7 @@
 #include "app/dataset_args.h"
 
+#include <iostream>
+
 #include "core/io/structure_file.h"
 #include "core/util/error.h"
 
@@ -29,6 +31,26 @@ PlaceDataset split_from(const fs::path& data, const std::string& split, const Ar
   d.db_root = a.get_or("db-root", (base / "database").string());
   d.q_root = a.get_or("q-root", (base / "queries").string());
   return d;
+}
+
+Preset preset_from_args(const Args& a, const std::string& fallback) {
+  Preset p = preset_by_name(a.get_or("preset", fallback));
+  for (const auto& s : a.get_all("set")) {
+    const auto eq = s.find('=');
+    if (eq == std::string::npos) throw StunError("--set expects FIELD=VALUE, got '" + s + "'");
+    apply_override(p, s.substr(0, eq), s.substr(eq + 1));
+  }
+  return p;
+}
+
+void print_skipped_images(const std::vector<BadImage>& bad, const fs::path& out_dir) {
+  if (bad.empty()) return;
+  std::cerr << "skipped " << bad.size() << " missing or undecodable image"
+            << (bad.size() == 1 ? "" : "s") << " (listed in "
+            << (out_dir / "bad_images.txt").string() << "):\n";
+  for (size_t i = 0; i < bad.size() && i < 10; ++i)
+    std::cerr << "  " << bad[i].path << ": " << bad[i].problem << "\n";
+  if (bad.size() > 10) std::cerr << "  ... and " << bad.size() - 10 << " more\n";
 }
 
 }  // namespace stun::cli

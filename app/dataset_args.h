@@ -6,6 +6,8 @@
 
 #include "app/args.h"
 #include "core/io/place_dataset.h"
+#include "core/model/presets.h"
+#include "core/train/bad_image.h"
 
 namespace stun::cli {
 
@@ -13,5 +15,11 @@ namespace stun::cli {
 // structure/ inside), with its image roots: --db-root/--q-root, or the
 // dataset's database/ and queries/ folders.
 PlaceDataset split_from(const std::filesystem::path& data, const std::string& split, const Args& a);
+
+// --preset NAME (default `fallback`) with every --set FIELD=VALUE applied.
+Preset preset_from_args(const Args& a, const std::string& fallback = "cpu");
+
+// Lists images a training run skipped (--skip-bad-images) on stderr.
+void print_skipped_images(const std::vector<BadImage>& bad, const std::filesystem::path& out_dir);
 
 }  // namespace stun::cli

@@ -54,14 +54,15 @@ void TerminalProgress::update(const Progress& p) {
       return;
     }
     const int width = 30, filled = int(frac * width);
-    std::fprintf(stderr, "\r%-10s [%s%s] %3d%%  %.0f/%.0f  %.1f/s  ETA %s ", stage_.c_str(),
+    std::fprintf(stderr, "\r%-10s [%s%s] %3d%%  %.0f/%.0f  %.1f/s  ETA %s%s%s ", stage_.c_str(),
                  std::string(size_t(filled), '#').c_str(),
                  std::string(size_t(width - filled), '.').c_str(), percent, p.done, p.total, rate,
-                 format_duration(eta).c_str());
+                 format_duration(eta).c_str(), p.detail.empty() ? "" : "  ", p.detail.c_str());
     std::fflush(stderr);
     line_open_ = true;
   } else if (percent / 25 != last_percent_ / 25 || last_percent_ < 0) {
-    std::fprintf(stderr, "%s: %d%% (%.0f/%.0f)\n", stage_.c_str(), percent, p.done, p.total);
+    std::fprintf(stderr, "%s: %d%% (%.0f/%.0f)%s%s\n", stage_.c_str(), percent, p.done, p.total,
+                 p.detail.empty() ? "" : "  ", p.detail.c_str());
   }
   last_percent_ = percent;
   last_draw_ = now;

@@ -31,23 +31,27 @@ Preset paper_preset() {
 }
 
 // From scratch on two CPU cores: a small net needs a much larger step than
-// fine-tuning ImageNet weights, and less weight decay.
+// fine-tuning ImageNet weights, and less weight decay. Sized so that `stun
+// demo` (synth + teacher + student + embedding + report) stays well under 15
+// minutes on two cores: 64 px inputs, 4 negatives per tuple (6 images per
+// tuple instead of 12), 5 teacher and 3 student epochs. On the demo city the
+// teacher's validation recall@1 levels off after 2-4 epochs.
 Preset cpu_preset() {
   Preset p;
   p.name = "cpu";
   p.backbone = "small";
-  p.input_size = 80;
+  p.input_size = 64;
   p.learning_rate = 1e-3;
   p.lr_decay = 0.97;
   p.weight_decay = 1e-4;
-  p.epochs = 15;
+  p.epochs = 5;
   p.batch_size = 8;
-  p.early_stopping_patience = 4;
+  p.early_stopping_patience = 3;
   p.mining_random_negatives = 500;
   p.mining_nearest = 50;
-  p.negatives_per_tuple = 10;
+  p.negatives_per_tuple = 4;
   p.student_learning_rate = 1e-3;
-  p.student_epochs = 10;
+  p.student_epochs = 3;
   p.student_batch_size = 32;
   return p;
 }
@@ -85,6 +89,7 @@ void for_each_field(P& p, F&& f) {
   f("mining_random_negatives", p.mining_random_negatives);
   f("mining_nearest", p.mining_nearest);
   f("negatives_per_tuple", p.negatives_per_tuple);
+  f("tuples_per_epoch", p.tuples_per_epoch);
   f("student_learning_rate", p.student_learning_rate);
   f("student_epochs", p.student_epochs);
   f("student_batch_size", p.student_batch_size);
@@ -186,6 +191,7 @@ void validate(const Preset& p) {
   need(p.epochs >= 1 && p.student_epochs >= 1, "epochs must be >= 1");
   need(p.batch_size >= 1 && p.student_batch_size >= 1, "batch sizes must be >= 1");
   need(p.early_stopping_patience >= 1, "early_stopping_patience must be >= 1");
+  need(p.tuples_per_epoch >= 0, "tuples_per_epoch must be >= 0 (0: all)");
   need(p.negatives_per_tuple >= 1 && p.mining_nearest >= p.negatives_per_tuple &&
            p.mining_random_negatives >= 1,
        "need mining_random_negatives >= 1 and mining_nearest >= negatives_per_tuple >= 1");

@@ -36,6 +36,9 @@ struct Preset {
   int mining_random_negatives = 1000;  // random potential negatives per query and epoch
   int mining_nearest = 100;            // of those (+ remembered ones), the nearest kept
   int negatives_per_tuple = 10;
+  // Tuples trained per epoch, a random subset of the mined ones (0: all, as
+  // the released code). The CPU presets use it to keep epochs short.
+  int tuples_per_epoch = 0;
 
   // Student.
   double student_learning_rate = 0;

@@ -1109,15 +1109,21 @@ std::string archive_prefix(const ZipArchive& zip) {
        (names.empty() ? std::string(" (the archive is empty)") : " (it holds " + names + ")"));
 }
 
+// Whether the archive is a TorchScript module (torch.jit.save): it has a
+// constants.pkl record or code/ folder beside data.pkl.
+bool is_torchscript_archive(const ZipArchive& zip, const std::string& prefix) {
+  if (zip.find(prefix + "constants.pkl")) return true;
+  for (const ZipEntry& e : zip.entries())
+    if (e.name.compare(0, prefix.size() + 5, prefix + "code/") == 0) return true;
+  return false;
+}
+
 TorchFile read_archive(InputFile& file) {
   check_not_legacy(file);
   ZipArchive zip(file);
   const std::string prefix = archive_prefix(zip);
-  if (zip.find(prefix + "constants.pkl"))
+  if (is_torchscript_archive(zip, prefix))
     fail("a TorchScript archive (torch.jit.save), not a torch.save file");
-  for (const ZipEntry& e : zip.entries())
-    if (e.name.compare(0, prefix.size() + 5, prefix + "code/") == 0)
-      fail("a TorchScript archive (torch.jit.save), not a torch.save file");
   if (const ZipEntry* order = zip.find(prefix + "byteorder")) {
     if (order->size > 16) fail("the byteorder record is malformed");
     const std::vector<uint8_t> bytes = zip.read(*order);
@@ -1176,6 +1182,17 @@ TorchFile read_archive(InputFile& file) {
 }
 
 }  // namespace
+
+bool is_torchscript_file(const std::filesystem::path& path) {
+  try {
+    InputFile file(path);
+    check_not_legacy(file);
+    ZipArchive zip(file);
+    return is_torchscript_archive(zip, archive_prefix(zip));
+  } catch (...) {
+    return false;
+  }
+}
 
 TorchFile read_torch_file(const std::filesystem::path& path) {
   const std::string name = path.string();

@@ -43,4 +43,9 @@ struct TorchFile {
 // anything malformed or unsupported (legacy non-zip torch.save files included).
 TorchFile read_torch_file(const std::filesystem::path& path);
 
+// Whether `path` is a TorchScript archive (torch.jit.save): a zip archive
+// with a code/ folder or constants.pkl record. False for anything else,
+// unreadable files included; never throws.
+bool is_torchscript_file(const std::filesystem::path& path);
+
 }  // namespace stun

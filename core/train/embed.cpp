@@ -92,17 +92,69 @@ class ImagePipeline {
 
 }  // namespace
 
-Embeddings embed_images(PlaceNet& net, const fs::path& root, const std::vector<std::string>& names,
+Embedder::Embedder(PlaceNet net)
+    : net_(std::move(net)), dim_(net_->dim()), sigma_dim_(net_->has_variance() ? net_->dim() : 0) {}
+
+Embedder::Embedder(const LoadedModel& model)
+    : net_(model.net),
+      script_(model.script),
+      dim_(model.info.dim),
+      sigma_dim_(model.info.sigma_dim) {
+  STUN_CHECK(net_ || script_, "Embedder: no model");
+  if (net_) {
+    dim_ = net_->dim();
+    sigma_dim_ = net_->has_variance() ? net_->dim() : 0;
+  }
+}
+
+bool Embedder::is_training() const { return net_ ? net_->is_training() : script_->is_training(); }
+
+void Embedder::set_training(bool on) {
+  if (net_)
+    net_->train(on);
+  else
+    script_->train(on);
+}
+
+std::pair<torch::Tensor, torch::Tensor> Embedder::run(const torch::Tensor& images) {
+  torch::Tensor mu, var;
+  if (net_) {
+    const PlaceOutput o = net_->forward(images);
+    mu = o.mu;
+    // The evaluation's variance: exp of the unshifted head output.
+    if (o.s.defined()) var = o.s.exp();
+  } else {
+    const c10::IValue r = script_->forward({images});
+    if (r.isTuple()) {
+      mu = r.toTupleRef().elements()[0].toTensor();
+      var = r.toTupleRef().elements()[1].toTensor();
+    } else {
+      mu = r.toTensor();
+    }
+  }
+  const int64_t b = images.size(0);
+  STUN_CHECK(mu.dim() == 2 && mu.size(0) == b && mu.size(1) == dim_,
+             "model returned mu of another shape");
+  mu = mu.contiguous().to(torch::kFloat32);
+  if (sigma_dim_ > 0) {
+    STUN_CHECK(var.defined() && var.dim() == 2 && var.size(0) == b && var.size(1) == sigma_dim_,
+               "model returned sigma_sq of another shape");
+    var = var.contiguous().to(torch::kFloat32);
+  }
+  return {mu, var};
+}
+
+Embeddings embed_images(Embedder model, const fs::path& root, const std::vector<std::string>& names,
                         const EmbedOptions& opt, const std::string& stage, const JobContext& ctx) {
   if (opt.batch < 1) throw StunError("embedding batch size must be at least 1");
   if (opt.input_size < 16) throw StunError("input size must be at least 16 pixels");
-  const int64_t n = int64_t(names.size()), dim = net->dim();
+  const int64_t n = int64_t(names.size()), dim = model.dim(), sdim = model.sigma_dim();
   Embeddings out;
   out.mu = MatrixF(n, dim);
-  if (net->has_variance()) out.sigma_sq = MatrixF(n, dim);
+  if (sdim > 0) out.sigma_sq = MatrixF(n, sdim);
   if (n == 0) return out;
-  const bool was_training = net->is_training();
-  net->eval();
+  const bool was_training = model.is_training();
+  model.set_training(false);
   const int loaders = opt.loader_threads > 0 ? opt.loader_threads : std::max(1, hardware_threads());
   ImagePipeline pipeline(root, names, opt.input_size, loaders, size_t(opt.batch) * 3);
   c10::InferenceMode guard;
@@ -112,18 +164,15 @@ Embeddings embed_images(PlaceNet& net, const fs::path& root, const std::vector<s
     const int64_t b1 = std::min(n, b0 + opt.batch);
     std::vector<torch::Tensor> images;
     for (int64_t i = b0; i < b1; ++i) images.push_back(pipeline.take(size_t(i)));
-    const PlaceOutput o = net->forward(stack_images(images));
-    const torch::Tensor mu = o.mu.contiguous().to(torch::kFloat32);
+    const auto [mu, var] = model.run(stack_images(images));
     std::memcpy(out.mu.row(b0), mu.data_ptr<float>(), size_t((b1 - b0) * dim) * sizeof(float));
-    if (net->has_variance()) {
-      // The evaluation's variance: exp of the unshifted head output.
-      const torch::Tensor var = o.s.exp().contiguous().to(torch::kFloat32);
+    if (sdim > 0) {
       std::memcpy(out.sigma_sq.row(b0), var.data_ptr<float>(),
-                  size_t((b1 - b0) * dim) * sizeof(float));
+                  size_t((b1 - b0) * sdim) * sizeof(float));
     }
   }
   ctx.report(stage, double(n), double(n));
-  if (was_training) net->train();
+  if (was_training) model.set_training(true);
   return out;
 }
 
@@ -136,21 +185,66 @@ torch::Tensor load_image_batch(const fs::path& root, const std::vector<std::stri
   return stack_images(images);
 }
 
-MethodDescriptors embed_dataset(PlaceNet& net, const std::string& method_name,
+MethodDescriptors embed_dataset(Embedder model, const std::string& method_name,
                                 const std::string& kind, const PlaceDataset& dataset,
                                 const EmbedOptions& opt, const JobContext& ctx) {
   MethodDescriptors m;
   m.name = method_name;
   m.kind = kind;
   Embeddings db =
-      embed_images(net, dataset.db_root, dataset.db_images, opt, method_name + " database", ctx);
+      embed_images(model, dataset.db_root, dataset.db_images, opt, method_name + " database", ctx);
   Embeddings q =
-      embed_images(net, dataset.q_root, dataset.q_images, opt, method_name + " queries", ctx);
+      embed_images(model, dataset.q_root, dataset.q_images, opt, method_name + " queries", ctx);
   m.db_mu = std::move(db.mu);
   m.q_mu = std::move(q.mu);
   m.db_sigma_sq = std::move(db.sigma_sq);
   m.q_sigma_sq = std::move(q.sigma_sq);
   return m;
+}
+
+RunFile embed_run(const PlaceDataset& dataset, const std::vector<ModelSpec>& models,
+                  const EmbedRunOptions& opt, const JobContext& ctx) {
+  if (models.empty()) throw StunError("embed: no model given");
+  std::vector<MethodDescriptors> methods;
+  std::vector<ModelInfo> infos;
+  for (const ModelSpec& spec : models) {
+    for (const auto& m : methods) {
+      if (m.name == spec.name) throw StunError("the method name '" + spec.name + "' is used twice");
+    }
+    LoadedModel lm =
+        load_model(spec.file, opt.input_size_override > 0 ? opt.input_size_override : 200);
+    if (opt.input_size_override > 0) lm.info.input_size = opt.input_size_override;
+    if (opt.on_model) opt.on_model(spec, lm.info);
+    EmbedOptions eo;
+    eo.batch = opt.batch;
+    eo.input_size = lm.info.input_size;
+    methods.push_back(embed_dataset(Embedder(lm), spec.name, lm.info.kind, dataset, eo, ctx));
+    infos.push_back(lm.info);
+  }
+  const double radius = opt.radius_m > 0 ? opt.radius_m : dataset.stun_radius();
+  RunFile run = build_run(dataset, std::move(methods), radius, opt.k, ctx);
+  for (size_t i = 0; i < run.methods.size(); ++i) {
+    const ModelInfo& info = infos[i];
+    MethodRecord& m = run.methods[i];
+    m.backbone = info.source == "TorchScript" ? "torchscript" : to_string(info.net.arch);
+    m.loss = info.loss;
+    m.checkpoint = fs::absolute(models[i].file).string();
+    m.input_size = info.input_size;
+    const auto curves = info.sidecar.find("curves");
+    if (curves != info.sidecar.end() && curves->is_object()) {
+      TrainingCurves tc;
+      tc.name = m.name;
+      for (const auto& [key, values] : curves->items()) {
+        if (!values.is_array()) continue;
+        std::vector<double> v;
+        for (const auto& x : values)
+          if (x.is_number()) v.push_back(x.get<double>());
+        if (v.size() == values.size()) tc.series.push_back({key, std::move(v)});
+      }
+      if (!tc.series.empty()) run.training.push_back(std::move(tc));
+    }
+  }
+  return run;
 }
 
 }  // namespace stun

@@ -7,11 +7,13 @@
 // This header includes torch/torch.h: include it only from torch-heavy targets.
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "core/jobs/evaluate_run.h"
 #include "core/model/stun_net.h"
+#include "core/train/model_file.h"
 #include "core/util/matrix.h"
 #include "core/util/progress.h"
 
@@ -25,12 +27,33 @@ struct EmbedOptions {
 
 struct Embeddings {
   MatrixF mu;        // N x D
-  MatrixF sigma_sq;  // N x D (exp of the variance head), 0 columns for a teacher
+  MatrixF sigma_sq;  // N x Ds (exp of the variance head), 0 columns for a teacher
+};
+
+// What embed_images runs: a PlaceNet, or a TorchScript module whose forward
+// returns mu or (mu, sigma_sq). Cheap to copy (shares the model).
+class Embedder {
+ public:
+  Embedder(PlaceNet net);  // NOLINT(google-explicit-constructor): a net is an embedder
+  explicit Embedder(const LoadedModel& model);
+
+  int64_t dim() const { return dim_; }
+  int64_t sigma_dim() const { return sigma_dim_; }  // 0: no variance
+  bool is_training() const;
+  void set_training(bool on);
+  // mu [B, D] and sigma_sq [B, Ds] (undefined when Ds = 0), float32,
+  // contiguous. For a PlaceNet sigma_sq is exp of the variance head (method.md).
+  std::pair<torch::Tensor, torch::Tensor> run(const torch::Tensor& images);
+
+ private:
+  PlaceNet net_{nullptr};
+  std::shared_ptr<torch::jit::Module> script_;
+  int64_t dim_ = 0, sigma_dim_ = 0;
 };
 
 // Embeds root/name for every name. A missing or undecodable image is an error
 // naming its path. Reports progress under `stage`.
-Embeddings embed_images(PlaceNet& net, const std::filesystem::path& root,
+Embeddings embed_images(Embedder model, const std::filesystem::path& root,
                         const std::vector<std::string>& names, const EmbedOptions& opt,
                         const std::string& stage, const JobContext& ctx = {});
 
@@ -40,8 +63,32 @@ torch::Tensor load_image_batch(const std::filesystem::path& root,
 
 // Database and queries of a dataset split with one model, as the
 // descriptors of a run-file method.
-MethodDescriptors embed_dataset(PlaceNet& net, const std::string& method_name,
+MethodDescriptors embed_dataset(Embedder model, const std::string& method_name,
                                 const std::string& kind, const PlaceDataset& dataset,
                                 const EmbedOptions& opt, const JobContext& ctx = {});
+
+// A model file to embed with, under a method name.
+struct ModelSpec {
+  std::string name;
+  std::filesystem::path file;
+};
+
+struct EmbedRunOptions {
+  int input_size_override = 0;  // 0: the checkpoint's own (PyTorch files: 200)
+  int64_t batch = 32;
+  double radius_m = 0;  // 0: the dataset's sqrt(nonTrivPosDistSqThr)
+  int64_t k = 10;
+  // Called once per model after loading, before embedding (for a log line).
+  std::function<void(const ModelSpec&, const ModelInfo&)> on_model;
+};
+
+// The embedding job of `stun embed` and `stun demo`: loads each model
+// (architecture recognised from the file), embeds the dataset's database
+// and queries, runs retrieval and positives, and returns the run with each
+// method's backbone, loss, checkpoint and input size, plus the per-epoch
+// training curves recorded in the checkpoints' sidecars. Throws StunError
+// for a repeated method name.
+RunFile embed_run(const PlaceDataset& dataset, const std::vector<ModelSpec>& models,
+                  const EmbedRunOptions& opt, const JobContext& ctx = {});
 
 }  // namespace stun

@@ -87,6 +87,71 @@ void assign_state(PlaceNet& net, const std::vector<std::pair<std::string, torch:
   if (net->options().freeze_bn_affine) freeze_batchnorm_affine(*net);
 }
 
+namespace {
+
+// Loads a TorchScript archive and learns its output layout from one forward
+// pass on a blank image.
+LoadedModel load_torchscript(const fs::path& path, int input_size) {
+  LoadedModel out;
+  try {
+    out.script = std::make_shared<torch::jit::Module>(torch::jit::load(path.string()));
+  } catch (const c10::Error& e) {
+    throw StunError(path.string() + ": cannot load the TorchScript model: " +
+                    std::string(e.what_without_backtrace()).substr(0, 300));
+  }
+  out.script->eval();
+  c10::IValue result;
+  try {
+    c10::InferenceMode guard;
+    result = out.script->forward({torch::zeros({1, 3, input_size, input_size})});
+  } catch (const std::exception& e) {
+    throw StunError(path.string() + ": the TorchScript model fails on a [1, 3, " +
+                    std::to_string(input_size) + ", " + std::to_string(input_size) +
+                    "] image (give --input-size?): " + std::string(e.what()).substr(0, 300));
+  }
+  auto is_matrix = [](const c10::IValue& v) {
+    return v.isTensor() && v.toTensor().dim() == 2 && v.toTensor().size(0) == 1 &&
+           v.toTensor().is_floating_point();
+  };
+  const std::string expected =
+      "; expected a tensor mu [B, D] or a tuple (mu [B, D], sigma_sq [B, D or 1])";
+  if (is_matrix(result)) {
+    out.info.dim = result.toTensor().size(1);
+  } else if (result.isTuple() && result.toTupleRef().elements().size() == 2 &&
+             is_matrix(result.toTupleRef().elements()[0]) &&
+             is_matrix(result.toTupleRef().elements()[1])) {
+    out.info.dim = result.toTupleRef().elements()[0].toTensor().size(1);
+    out.info.sigma_dim = result.toTupleRef().elements()[1].toTensor().size(1);
+    if (out.info.sigma_dim != out.info.dim && out.info.sigma_dim != 1) {
+      throw StunError(path.string() + ": the TorchScript model returns sigma_sq with " +
+                      std::to_string(out.info.sigma_dim) +
+                      " columns for D = " + std::to_string(out.info.dim) + expected);
+    }
+  } else {
+    throw StunError(path.string() + ": the TorchScript model's forward returns " +
+                    result.tagKind() + expected);
+  }
+  out.info.input_size = input_size;
+  out.info.kind = out.info.sigma_dim > 0 ? "stun" : "teacher";
+  out.info.source = "TorchScript";
+  return out;
+}
+
+void fill_dims(LoadedModel& m) {
+  m.info.dim = m.net->dim();
+  m.info.sigma_dim = m.net->has_variance() ? m.net->dim() : 0;
+}
+
+}  // namespace
+
+PlaceNet trainable_net(const LoadedModel& model, const std::string& what) {
+  if (!model.net) {
+    throw StunError(what + ": is a TorchScript model, which can be embedded but not trained; " +
+                    "give a checkpoint of this tool or a torch.save state_dict");
+  }
+  return model.net;
+}
+
 LoadedModel load_model(const fs::path& path, int default_input_size) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw StunError(path.string() + ": model file not found");
@@ -120,8 +185,13 @@ LoadedModel load_model(const fs::path& path, int default_input_size) {
                       std::string(e.what_without_backtrace()).substr(0, 300));
     }
     if (out.info.net.freeze_bn_affine) freeze_batchnorm_affine(*out.net);
+    fill_dims(out);
     return out;
   }
+
+  // LibTorch's own torch::save archives are TorchScript archives too: the
+  // sidecar (above) tells this project's checkpoints apart.
+  if (is_torchscript_file(path)) return load_torchscript(path, default_input_size);
 
   // A PyTorch torch.save file: recognise the network from its state.
   const TorchFile f = read_torch_file(path);
@@ -158,6 +228,7 @@ LoadedModel load_model(const fs::path& path, int default_input_size) {
         out.info.kind = var ? "stun" : "teacher";
         out.info.source =
             stun_layout ? "torch.save (STUN layout)" : "torch.save (torchvision resnet)";
+        fill_dims(out);
         return out;
       }
       // The closest candidate shares the most names with the file.

@@ -10,6 +10,10 @@
 #include <filesystem>
 #include <string>
 
+#include <torch/script.h>
+
+#include <memory>
+
 #include <nlohmann/json.hpp>
 
 #include "core/model/stun_net.h"
@@ -23,15 +27,23 @@ struct ModelInfo {
   std::string loss;                // teacher loss the model (or its teacher) used
   std::string source;              // "stun-checkpoint", "torch.save (STUN layout)", ...
   nlohmann::ordered_json sidecar;  // the sidecar of an own checkpoint (else empty)
+  int64_t dim = 0;                 // D of mu
+  int64_t sigma_dim = 0;           // Ds of sigma^2 (0: deterministic)
 };
 
+// A loaded model: a PlaceNet (own checkpoints and torch.save files, which can
+// be trained further) or a TorchScript module (embedding only).
 struct LoadedModel {
-  PlaceNet net{nullptr};
+  PlaceNet net{nullptr};                       // null for a TorchScript model
+  std::shared_ptr<torch::jit::Module> script;  // set for a TorchScript model
   ModelInfo info;
 };
 
 // Recognises and loads `path`. `default_input_size` applies to files that do
-// not record one (PyTorch files): the paper's 200 px. Throws StunError naming
+// not record one (PyTorch files): the paper's 200 px. A TorchScript archive
+// (torch.jit.save) is run once on a blank image of that size to learn what
+// its forward returns: a tensor mu [B, D], or a tuple (mu [B, D], sigma_sq
+// [B, Ds]) with Ds = D or 1; anything else is an error naming the file. Throws StunError naming
 // the file and, for a network that matches nothing, the first mismatched key
 // and shapes against the closest known architecture.
 LoadedModel load_model(const std::filesystem::path& path, int default_input_size = 200);
@@ -39,6 +51,10 @@ LoadedModel load_model(const std::filesystem::path& path, int default_input_size
 // Copies a state (name -> tensor) into `net`. Every state name of the net must
 // be present with the same shape; throws StunError naming the first key that
 // is missing, unexpected or of another shape (`what` names the file).
+// The PlaceNet of `model`; throws StunError naming `what` when the model is
+// a TorchScript module (which can be embedded, not trained).
+PlaceNet trainable_net(const LoadedModel& model, const std::string& what);
+
 void assign_state(PlaceNet& net, const std::vector<std::pair<std::string, torch::Tensor>>& state,
                   const std::string& what);
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <numeric>
 #include <random>
 
@@ -11,7 +12,7 @@
 #include "core/model/losses.h"
 #include "core/train/embed.h"
 #include "core/train/model_file.h"
-#include "core/util/atomic_file.h"
+#include "core/train/training_run.h"
 #include "core/util/error.h"
 
 namespace stun {
@@ -42,42 +43,47 @@ ValResult validate_student(PlaceNet& net, const PlaceDataset& val, const EmbedOp
   return r;
 }
 
-nlohmann::ordered_json curves_json(const std::vector<StudentEpoch>& epochs) {
-  nlohmann::ordered_json j;
-  for (const char* k : {"epoch", "loss", "recall@1", "ece_recall@1", "sigma_sq_mean",
-                        "sigma_sq_min", "sigma_sq_max", "learning_rate", "seconds"}) {
-    j[k] = nlohmann::ordered_json::array();
-  }
-  for (const auto& e : epochs) {
-    j["epoch"].push_back(e.epoch);
-    j["loss"].push_back(e.loss);
-    j["recall@1"].push_back(e.val_recall1);
-    j["ece_recall@1"].push_back(e.val_ece_r1);
-    j["sigma_sq_mean"].push_back(e.sigma_sq_mean);
-    j["sigma_sq_min"].push_back(e.sigma_sq_min);
-    j["sigma_sq_max"].push_back(e.sigma_sq_max);
-    j["learning_rate"].push_back(e.learning_rate);
-    j["seconds"].push_back(e.seconds);
-  }
-  return j;
+std::vector<std::pair<std::string, double>> curve_row(const StudentEpoch& e) {
+  return {{"epoch", e.epoch},
+          {"loss", e.loss},
+          {"recall@1", e.val_recall1},
+          {"ece_recall@1", e.val_ece_r1},
+          {"sigma_sq_mean", e.sigma_sq_mean},
+          {"sigma_sq_min", e.sigma_sq_min},
+          {"sigma_sq_max", e.sigma_sq_max},
+          {"learning_rate", e.learning_rate},
+          {"seconds", e.seconds}};
 }
 
-std::vector<StudentEpoch> curves_from_json(const nlohmann::json& j) {
-  std::vector<StudentEpoch> out;
-  for (size_t i = 0; i < j.at("epoch").size(); ++i) {
-    StudentEpoch e;
-    e.epoch = j["epoch"][i].get<int>();
-    e.loss = j["loss"][i].get<double>();
-    e.val_recall1 = j["recall@1"][i].get<double>();
-    e.val_ece_r1 = j["ece_recall@1"][i].get<double>();
-    e.sigma_sq_mean = j["sigma_sq_mean"][i].get<double>();
-    e.sigma_sq_min = j["sigma_sq_min"][i].get<double>();
-    e.sigma_sq_max = j["sigma_sq_max"][i].get<double>();
-    e.learning_rate = j["learning_rate"][i].get<double>();
-    e.seconds = j["seconds"][i].get<double>();
-    out.push_back(e);
-  }
-  return out;
+StudentEpoch record_from(const EpochCurves& c, size_t i) {
+  StudentEpoch e;
+  e.epoch = int(c.at("epoch", i));
+  e.loss = c.at("loss", i);
+  e.val_recall1 = c.at("recall@1", i);
+  e.val_ece_r1 = c.at("ece_recall@1", i);
+  e.sigma_sq_mean = c.at("sigma_sq_mean", i);
+  e.sigma_sq_min = c.at("sigma_sq_min", i);
+  e.sigma_sq_max = c.at("sigma_sq_max", i);
+  e.learning_rate = c.at("learning_rate", i);
+  e.seconds = c.at("seconds", i);
+  return e;
+}
+
+// The variance head's starting point. With PyTorch's default Linear init the
+// head starts at s = sigmoid(~0) = 0.5, where the released loss's shift
+// clamp(10 s + 0.2, 0, 1) is saturated: no gradient reaches the head and
+// the variance never trains (seen on the CPU presets: ECE_r@1 stuck at
+// 0.65-0.71). Starting the bias at logit(0.04) puts s' = 0.6 inside the
+// clamp's linear range, for every loss form; the weights keep their
+// default initialisation, so images still start with distinct variances.
+constexpr double kInitialVariance = 0.04;
+
+void init_variance_head(PlaceNet& net) {
+  if (net->options().variance_activation != VarianceActivation::kSigmoid) return;
+  torch::NoGradGuard no_grad;
+  auto* linear = net->var_head[0]->as<torch::nn::Linear>();
+  STUN_CHECK(linear, "the variance head starts with a Linear layer");
+  linear->bias.fill_(std::log(kInitialVariance / (1 - kInitialVariance)));
 }
 
 }  // namespace
@@ -88,13 +94,14 @@ StudentTrainResult train_student(const StudentTrainOptions& opt, const JobContex
   if (opt.select_by != "ece" && opt.select_by != "recall") {
     throw StunError("--select must be 'ece' or 'recall', got '" + opt.select_by + "'");
   }
-  if (opt.out_dir.empty()) throw StunError("train-student: an output folder is needed");
-  std::error_code ec;
-  fs::create_directories(opt.out_dir, ec);
-  if (ec) throw StunError(opt.out_dir.string() + ": cannot create folder: " + ec.message());
-  const fs::path last = opt.out_dir / "last.pt", best = opt.out_dir / "best.pt";
+  PlaceDataset train = opt.train, val = opt.val;
+  check_training_split(train, "training");
+  check_training_split(val, "validation");
+  const TrainingRun run(opt.out_dir, "train-student");
+  StudentTrainResult result;
 
   LoadedModel teacher = load_model(opt.teacher, opt.preset.input_size);
+  trainable_net(teacher, opt.teacher.string());
   if (teacher.net->has_variance()) {
     throw StunError(opt.teacher.string() +
                     ": is a student (it has a variance head), not a teacher");
@@ -104,6 +111,7 @@ StudentTrainResult train_student(const StudentTrainOptions& opt, const JobContex
   const TeacherLoss teacher_loss = teacher.info.loss.empty()
                                        ? TeacherLoss::kTriplet
                                        : teacher_loss_from_string(teacher.info.loss);
+  result.bad_images = handle_bad_images(train, val, opt.skip_bad_images, opt.out_dir, ctx);
 
   ModelInfo info;
   info.net = teacher.info.net;
@@ -116,20 +124,43 @@ StudentTrainResult train_student(const StudentTrainOptions& opt, const JobContex
 
   torch::manual_seed(opt.seed);
   PlaceNet net(info.net);
-  StudentTrainResult result;
+  EpochCurves curves;
   int start_epoch = 0;
   double lr = opt.preset.student_learning_rate;
   double best_score = 1e300;  // lower is better (ECE, or -recall@1)
+  nlohmann::ordered_json last_side;
+  last_side["preset"] = to_json(opt.preset);
+  last_side["teacher"] = fs::absolute(opt.teacher).string();
+  last_side["student_loss"] = to_string(form);
+  last_side["select_by"] = opt.select_by;
+  last_side["seed"] = opt.seed;
+  last_side["epoch"] = -1;
+  last_side["learning_rate"] = lr / opt.preset.lr_decay;
+  last_side["best_epoch"] = -1;
+  last_side["best_score"] = best_score;
+  last_side["curves"] = curves.to_json();
+  nlohmann::json partial;
   if (opt.resume) {
-    if (!fs::exists(last)) throw StunError(last.string() + ": nothing to resume");
-    LoadedModel lm = load_model(last);
+    LoadedModel lm = run.load_last();
     net = lm.net;
-    const auto& s = lm.info.sidecar;
-    start_epoch = s.at("epoch").get<int>() + 1;
-    lr = s.at("learning_rate").get<double>() * opt.preset.lr_decay;
-    result.best_epoch = s.at("best_epoch").get<int>();
-    best_score = s.at("best_score").get<double>();
-    result.epochs = curves_from_json(s.at("curves"));
+    try {
+      const auto& s = lm.info.sidecar;
+      start_epoch = s.at("epoch").get<int>() + 1;
+      lr = s.at("learning_rate").get<double>() * opt.preset.lr_decay;
+      result.best_epoch = s.at("best_epoch").get<int>();
+      best_score = s.at("best_score").get<double>();
+      curves = EpochCurves::from_json(s.at("curves"), run.last().string());
+      for (size_t i = 0; i < curves.size(); ++i) result.epochs.push_back(record_from(curves, i));
+      if (s.contains("partial")) {
+        partial = s.at("partial");
+        start_epoch = partial.at("epoch").get<int>();
+        lr = partial.at("learning_rate").get<double>();
+      }
+      last_side = s;
+      last_side.erase("partial");
+    } catch (const nlohmann::json::exception& e) {
+      throw StunError(sidecar_path(run.last()).string() + ": cannot resume: " + e.what());
+    }
   } else if (opt.init_from_teacher) {
     std::vector<std::pair<std::string, torch::Tensor>> state;
     for (const auto& p : teacher.net->named_parameters()) state.emplace_back(p.key(), p.value());
@@ -140,18 +171,16 @@ StudentTrainResult train_student(const StudentTrainOptions& opt, const JobContex
     }
     assign_state(net, state, opt.teacher.string());
   }
+  if (!opt.resume) init_variance_head(net);
   torch::optim::Adam optimizer(trainable_parameters(*net),
                                torch::optim::AdamOptions(lr).weight_decay(opt.preset.weight_decay));
-  const fs::path optim_file(last.string() + ".optim");
-  if (opt.resume && fs::exists(optim_file)) torch::load(optimizer, optim_file.string());
-  for (auto& g : optimizer.param_groups())
-    static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
+  if (opt.resume) run.load_optimizer(optimizer);
+  set_learning_rate(optimizer, lr);
 
   // Every training image, database then queries, as (root, name).
   std::vector<std::pair<bool, std::string>> images;  // true: query
-  for (const auto& n : opt.train.db_images) images.push_back({false, n});
-  for (const auto& n : opt.train.q_images) images.push_back({true, n});
-  if (images.empty()) throw StunError("train-student: the training split has no images");
+  for (const auto& n : train.db_images) images.push_back({false, n});
+  for (const auto& n : train.q_images) images.push_back({true, n});
   EmbedOptions eo;
   eo.input_size = info.input_size;
   eo.batch = 64;
@@ -164,49 +193,78 @@ StudentTrainResult train_student(const StudentTrainOptions& opt, const JobContex
     const int64_t bs = opt.preset.student_batch_size;
     int64_t n = int64_t(order.size());
     if (opt.max_steps_per_epoch > 0) n = std::min(n, opt.max_steps_per_epoch * bs);
+    double loss_sum = 0, seconds_before = 0;
+    int64_t steps = 0, b0 = 0;
+    if (!partial.is_null()) {
+      try {
+        b0 = partial.at("next_image").get<int64_t>();
+        steps = partial.at("steps").get<int64_t>();
+        loss_sum = partial.at("loss_sum").get<double>();
+        seconds_before = partial.at("seconds").get<double>();
+      } catch (const nlohmann::json::exception& e) {
+        throw StunError(sidecar_path(run.last()).string() +
+                        ": cannot resume the interrupted epoch: " + e.what());
+      }
+      partial = nullptr;
+    }
     net->train();
-    double loss_sum = 0;
-    int64_t steps = 0;
-    for (int64_t b0 = 0; b0 < n; b0 += bs) {
-      ctx.check_stop();
-      ctx.report(
-          "epoch " + std::to_string(epoch + 1) + "/" + std::to_string(opt.preset.student_epochs),
-          double(b0), double(n));
-      const int64_t b1 = std::min(n, b0 + bs);
-      std::vector<std::string> db_names, q_names;
-      for (int64_t i = b0; i < b1; ++i) {
-        const auto& [is_q, name] = images[order[size_t(i)]];
-        (is_q ? q_names : db_names).push_back(name);
+    const std::string stage =
+        "epoch " + std::to_string(epoch + 1) + "/" + std::to_string(opt.preset.student_epochs);
+    ValResult v;
+    try {
+      for (; b0 < n; b0 += bs) {
+        ctx.check_stop();
+        ctx.report(stage, double(b0), double(n),
+                   steps > 0 ? "loss " + format_loss(loss_sum / double(steps)) : "");
+        const int64_t b1 = std::min(n, b0 + bs);
+        std::vector<std::string> db_names, q_names;
+        for (int64_t i = b0; i < b1; ++i) {
+          const auto& [is_q, name] = images[order[size_t(i)]];
+          (is_q ? q_names : db_names).push_back(name);
+        }
+        std::vector<torch::Tensor> parts;
+        if (!db_names.empty()) parts.push_back(load_image_batch(train.db_root, db_names, eo));
+        if (!q_names.empty()) parts.push_back(load_image_batch(train.q_root, q_names, eo));
+        const torch::Tensor x = torch::cat(parts, 0);
+        torch::Tensor mu_t;
+        {
+          torch::NoGradGuard no_grad;
+          mu_t = teacher.net->forward(x).mu;
+        }
+        const PlaceOutput o = net->forward(x);
+        const torch::Tensor loss = student_loss(form, o.mu, mu_t, o.s, teacher_loss);
+        optimizer.zero_grad();
+        loss.backward();
+        optimizer.step();
+        loss_sum += loss.item<double>();
+        ++steps;
       }
-      std::vector<torch::Tensor> parts;
-      if (!db_names.empty()) parts.push_back(load_image_batch(opt.train.db_root, db_names, eo));
-      if (!q_names.empty()) parts.push_back(load_image_batch(opt.train.q_root, q_names, eo));
-      const torch::Tensor x = torch::cat(parts, 0);
-      torch::Tensor mu_t;
-      {
-        torch::NoGradGuard no_grad;
-        mu_t = teacher.net->forward(x).mu;
-      }
-      const PlaceOutput o = net->forward(x);
-      const torch::Tensor loss = student_loss(form, o.mu, mu_t, o.s, teacher_loss);
-      optimizer.zero_grad();
-      loss.backward();
-      optimizer.step();
-      loss_sum += loss.item<double>();
-      ++steps;
+      v = validate_student(net, val, eo, ctx);
+    } catch (const Cancelled&) {
+      nlohmann::ordered_json p;
+      p["epoch"] = epoch;
+      p["learning_rate"] = lr;
+      p["next_image"] = b0;
+      p["steps"] = steps;
+      p["loss_sum"] = loss_sum;
+      p["seconds"] = seconds_before +
+                     std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      run.save_partial(net, info, optimizer, last_side, p);
+      throw;
     }
     StudentEpoch rec;
     rec.epoch = epoch;
     rec.loss = steps > 0 ? loss_sum / double(steps) : 0.0;
     rec.learning_rate = lr;
-    const ValResult v = validate_student(net, opt.val, eo, ctx);
     rec.val_recall1 = v.recall1;
     rec.val_ece_r1 = v.ece;
     rec.sigma_sq_mean = v.mean;
     rec.sigma_sq_min = v.min;
     rec.sigma_sq_max = v.max;
-    rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    rec.seconds = seconds_before +
+                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     result.epochs.push_back(rec);
+    curves.add(curve_row(rec));
     const double score = opt.select_by == "ece" ? rec.val_ece_r1 : -rec.val_recall1;
     const bool improved = score < best_score;
     if (improved) best_score = score, result.best_epoch = epoch;
@@ -223,18 +281,15 @@ StudentTrainResult train_student(const StudentTrainOptions& opt, const JobContex
     extra["metrics"] = {{"val_recall@1", rec.val_recall1},
                         {"val_ece_recall@1", rec.val_ece_r1},
                         {"loss", rec.loss}};
-    extra["curves"] = curves_json(result.epochs);
-    if (improved) save_model(net, info, best, extra);
-    write_atomically(optim_file,
-                     [&](const fs::path& tmp) { torch::save(optimizer, tmp.string()); });
-    save_model(net, info, last, extra);
-    write_text_atomically(opt.out_dir / "curves.json", curves_json(result.epochs).dump(2) + "\n");
+    run.save_epoch(net, info, optimizer, extra, {}, improved, curves);
+    last_side = extra;
+    last_side["curves"] = curves.to_json();
+    if (opt.on_epoch) opt.on_epoch(rec);
     lr *= opt.preset.lr_decay;
-    for (auto& g : optimizer.param_groups())
-      static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
+    set_learning_rate(optimizer, lr);
   }
-  result.best_checkpoint = best;
-  result.last_checkpoint = last;
+  result.best_checkpoint = run.best();
+  result.last_checkpoint = run.last();
   return result;
 }
 

@@ -10,14 +10,24 @@
 // This header has no torch: the CLI and GUI include it.
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "core/io/place_dataset.h"
 #include "core/model/presets.h"
+#include "core/train/bad_image.h"
 #include "core/util/progress.h"
 
 namespace stun {
+
+struct StudentEpoch {
+  int epoch = 0;
+  double loss = 0;
+  double val_recall1 = 0, val_ece_r1 = 0;
+  double sigma_sq_mean = 0, sigma_sq_min = 0, sigma_sq_max = 0;  // over validation queries
+  double learning_rate = 0, seconds = 0;
+};
 
 struct StudentTrainOptions {
   PlaceDataset train, val;        // with image roots set
@@ -29,19 +39,14 @@ struct StudentTrainOptions {
   std::filesystem::path out_dir;        // best.pt, last.pt (+ sidecars), curves.json
   uint64_t seed = 1;
   bool resume = false;
-  int64_t max_steps_per_epoch = 0;  // 0: every image (tests use a few)
-};
-
-struct StudentEpoch {
-  int epoch = 0;
-  double loss = 0;
-  double val_recall1 = 0, val_ece_r1 = 0;
-  double sigma_sq_mean = 0, sigma_sq_min = 0, sigma_sq_max = 0;  // over validation queries
-  double learning_rate = 0, seconds = 0;
+  int64_t max_steps_per_epoch = 0;                    // 0: every image (tests use a few)
+  bool skip_bad_images = false;                       // as TeacherTrainOptions::skip_bad_images
+  std::function<void(const StudentEpoch&)> on_epoch;  // after each epoch's checkpoints
 };
 
 struct StudentTrainResult {
   std::vector<StudentEpoch> epochs;
+  std::vector<BadImage> bad_images;  // skipped (skip_bad_images)
   int best_epoch = -1;
   std::filesystem::path best_checkpoint, last_checkpoint;
 };

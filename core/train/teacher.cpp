@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <random>
+#include <sstream>
 
 #include "core/eval/knn.h"
 #include "core/eval/positives.h"
@@ -12,7 +13,7 @@
 #include "core/train/embed.h"
 #include "core/train/mining.h"
 #include "core/train/model_file.h"
-#include "core/util/atomic_file.h"
+#include "core/train/training_run.h"
 #include "core/util/error.h"
 
 namespace stun {
@@ -54,36 +55,44 @@ int64_t second_negative(const PlaceDataset& d, const Tuple& t, std::mt19937_64& 
   return t.negatives.back();  // a degenerate split: fall back to a known negative
 }
 
-nlohmann::ordered_json curves_json(const std::vector<EpochRecord>& epochs) {
-  nlohmann::ordered_json j;
-  for (const char* k :
-       {"epoch", "loss", "recall@1", "tuples", "skipped", "learning_rate", "seconds"}) {
-    j[k] = nlohmann::ordered_json::array();
-  }
-  for (const auto& e : epochs) {
-    j["epoch"].push_back(e.epoch);
-    j["loss"].push_back(e.loss);
-    j["recall@1"].push_back(e.val_recall1);
-    j["tuples"].push_back(e.tuples);
-    j["skipped"].push_back(e.skipped);
-    j["learning_rate"].push_back(e.learning_rate);
-    j["seconds"].push_back(e.seconds);
+std::vector<std::pair<std::string, double>> curve_row(const EpochRecord& e) {
+  return {{"epoch", e.epoch},
+          {"loss", e.loss},
+          {"recall@1", e.val_recall1},
+          {"tuples", double(e.tuples)},
+          {"skipped", double(e.skipped)},
+          {"learning_rate", e.learning_rate},
+          {"seconds", e.seconds}};
+}
+
+EpochRecord record_from(const EpochCurves& c, size_t i) {
+  EpochRecord e;
+  e.epoch = int(c.at("epoch", i));
+  e.loss = c.at("loss", i);
+  e.val_recall1 = c.at("recall@1", i);
+  e.tuples = int64_t(c.at("tuples", i));
+  e.skipped = int64_t(c.at("skipped", i));
+  e.learning_rate = c.at("learning_rate", i);
+  e.seconds = c.at("seconds", i);
+  return e;
+}
+
+nlohmann::ordered_json tuples_to_json(const std::vector<Tuple>& tuples) {
+  nlohmann::ordered_json j = nlohmann::ordered_json::array();
+  for (const Tuple& t : tuples) {
+    std::vector<int64_t> row{t.query, t.positive};
+    row.insert(row.end(), t.negatives.begin(), t.negatives.end());
+    j.push_back(row);
   }
   return j;
 }
 
-std::vector<EpochRecord> curves_from_json(const nlohmann::json& j) {
-  std::vector<EpochRecord> out;
-  for (size_t i = 0; i < j.at("epoch").size(); ++i) {
-    EpochRecord e;
-    e.epoch = j["epoch"][i].get<int>();
-    e.loss = j["loss"][i].get<double>();
-    e.val_recall1 = j["recall@1"][i].get<double>();
-    e.tuples = j["tuples"][i].get<int64_t>();
-    e.skipped = j["skipped"][i].get<int64_t>();
-    e.learning_rate = j["learning_rate"][i].get<double>();
-    e.seconds = j["seconds"][i].get<double>();
-    out.push_back(e);
+std::vector<Tuple> tuples_from_json(const nlohmann::json& j) {
+  std::vector<Tuple> out;
+  for (const auto& row : j) {
+    const auto v = row.get<std::vector<int64_t>>();
+    if (v.size() < 3) throw StunError("a saved tuple has fewer than three indices");
+    out.push_back({v[0], v[1], std::vector<int64_t>(v.begin() + 2, v.end())});
   }
   return out;
 }
@@ -94,11 +103,12 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
   validate(opt.preset);
   const TeacherLoss loss_kind = teacher_loss_from_string(opt.loss);
   const double margin = opt.preset.margin > 0 ? opt.preset.margin : default_margin(loss_kind);
-  if (opt.out_dir.empty()) throw StunError("train-teacher: an output folder is needed");
-  std::error_code ec;
-  fs::create_directories(opt.out_dir, ec);
-  if (ec) throw StunError(opt.out_dir.string() + ": cannot create folder: " + ec.message());
-  const fs::path last = opt.out_dir / "last.pt", best = opt.out_dir / "best.pt";
+  PlaceDataset train = opt.train, val = opt.val;
+  check_training_split(train, "training");
+  check_training_split(val, "validation");
+  const TrainingRun run(opt.out_dir, "train-teacher");
+  TeacherTrainResult result;
+  result.bad_images = handle_bad_images(train, val, opt.skip_bad_images, opt.out_dir, ctx);
 
   ModelInfo info;
   info.net.arch = backbone_arch_from_string(opt.preset.backbone);
@@ -109,7 +119,7 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
 
   torch::manual_seed(opt.seed);
   PlaceNet net(info.net);
-  TeacherTrainResult result;
+  EpochCurves curves;
   int start_epoch = 0, since_best = 0;
   double lr = opt.preset.learning_rate;
   MiningConfig mc;
@@ -119,22 +129,46 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
   mc.margin = margin;
   mc.contrastive = loss_kind == TeacherLoss::kContrastive;
   mc.seed = opt.seed;
-  TupleMiner miner(opt.train, mc);
+  TupleMiner miner(train, mc);
 
+  // The state of last.pt's sidecar: what --resume reads back.
+  nlohmann::ordered_json last_side;
+  last_side["preset"] = to_json(opt.preset);
+  last_side["seed"] = opt.seed;
+  last_side["epoch"] = -1;
+  last_side["learning_rate"] = lr / opt.preset.lr_decay;
+  last_side["epochs_since_best"] = 0;
+  last_side["best_epoch"] = -1;
+  last_side["best_recall@1"] = -1.0;
+  last_side["curves"] = curves.to_json();
+  last_side["remembered_negatives"] = miner.remembered();
+  nlohmann::json partial;  // set when resuming an interrupted epoch
   if (opt.resume) {
-    if (!fs::exists(last)) throw StunError(last.string() + ": nothing to resume");
-    LoadedModel lm = load_model(last);
+    LoadedModel lm = run.load_last();
     net = lm.net;
-    const auto& s = lm.info.sidecar;
-    start_epoch = s.at("epoch").get<int>() + 1;
-    lr = s.at("learning_rate").get<double>() * opt.preset.lr_decay;
-    since_best = s.at("epochs_since_best").get<int>();
-    result.best_epoch = s.at("best_epoch").get<int>();
-    result.best_recall1 = s.at("best_recall@1").get<double>();
-    result.epochs = curves_from_json(s.at("curves"));
-    miner.set_remembered(s.at("remembered_negatives").get<std::vector<std::vector<int64_t>>>());
+    try {
+      const auto& s = lm.info.sidecar;
+      start_epoch = s.at("epoch").get<int>() + 1;
+      lr = s.at("learning_rate").get<double>() * opt.preset.lr_decay;
+      since_best = s.at("epochs_since_best").get<int>();
+      result.best_epoch = s.at("best_epoch").get<int>();
+      result.best_recall1 = s.at("best_recall@1").get<double>();
+      curves = EpochCurves::from_json(s.at("curves"), run.last().string());
+      for (size_t i = 0; i < curves.size(); ++i) result.epochs.push_back(record_from(curves, i));
+      miner.set_remembered(s.at("remembered_negatives").get<std::vector<std::vector<int64_t>>>());
+      if (s.contains("partial")) {
+        partial = s.at("partial");
+        start_epoch = partial.at("epoch").get<int>();
+        lr = partial.at("learning_rate").get<double>();
+      }
+      last_side = s;
+      last_side.erase("partial");
+    } catch (const nlohmann::json::exception& e) {
+      throw StunError(sidecar_path(run.last()).string() + ": cannot resume: " + e.what());
+    }
   } else if (!opt.pretrained.empty()) {
     LoadedModel lm = load_model(opt.pretrained, info.input_size);
+    trainable_net(lm, opt.pretrained.string());
     if (lm.info.net.arch != info.net.arch) {
       throw StunError(opt.pretrained.string() + ": is a " + to_string(lm.info.net.arch) +
                       " but the preset trains a " + to_string(info.net.arch));
@@ -148,11 +182,8 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
   }
   torch::optim::Adam optimizer(trainable_parameters(*net),
                                torch::optim::AdamOptions(lr).weight_decay(opt.preset.weight_decay));
-  if (opt.resume && fs::exists(fs::path(last.string() + ".optim"))) {
-    torch::load(optimizer, last.string() + ".optim");
-    for (auto& g : optimizer.param_groups())
-      static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
-  }
+  if (opt.resume) run.load_optimizer(optimizer);
+  set_learning_rate(optimizer, lr);
 
   EmbedOptions eo;
   eo.input_size = info.input_size;
@@ -160,72 +191,121 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
   for (int epoch = start_epoch; epoch < opt.preset.epochs; ++epoch) {
     const auto t0 = std::chrono::steady_clock::now();
     ctx.check_stop();
-    // 1. Cache refresh and mining.
-    const Embeddings db =
-        embed_images(net, opt.train.db_root, opt.train.db_images, eo, "cache database", ctx);
-    const Embeddings qe =
-        embed_images(net, opt.train.q_root, opt.train.q_images, eo, "cache queries", ctx);
-    MinedEpoch mined = miner.mine(db.mu, qe.mu, epoch, ctx);
+    MinedEpoch mined;
     std::mt19937_64 rng(opt.seed * 1000003ULL + uint64_t(epoch));
-    std::shuffle(mined.tuples.begin(), mined.tuples.end(), rng);
-    if (opt.max_steps_per_epoch > 0) {
-      mined.tuples.resize(
-          std::min(mined.tuples.size(), size_t(opt.max_steps_per_epoch * opt.preset.batch_size)));
+    int64_t first_tuple = 0, steps = 0;
+    double loss_sum = 0, seconds_before = 0;
+    if (!partial.is_null()) {
+      // An interrupted epoch: its tuples, shuffled order and progress as saved.
+      try {
+        mined.tuples = tuples_from_json(partial.at("tuples"));
+        mined.skipped = partial.at("skipped").get<int64_t>();
+        first_tuple = partial.at("next_tuple").get<int64_t>();
+        steps = partial.at("steps").get<int64_t>();
+        loss_sum = partial.at("loss_sum").get<double>();
+        seconds_before = partial.at("seconds").get<double>();
+        std::istringstream(partial.at("rng").get<std::string>()) >> rng;
+        miner.set_remembered(
+            partial.at("remembered_negatives").get<std::vector<std::vector<int64_t>>>());
+      } catch (const nlohmann::json::exception& e) {
+        throw StunError(sidecar_path(run.last()).string() +
+                        ": cannot resume the interrupted epoch: " + e.what());
+      }
+      partial = nullptr;
+    } else {
+      // 1. Cache refresh and mining.
+      const Embeddings db =
+          embed_images(net, train.db_root, train.db_images, eo, "cache database", ctx);
+      const Embeddings qe =
+          embed_images(net, train.q_root, train.q_images, eo, "cache queries", ctx);
+      mined = miner.mine(db.mu, qe.mu, epoch, ctx);
+      std::shuffle(mined.tuples.begin(), mined.tuples.end(), rng);
+      if (opt.preset.tuples_per_epoch > 0 &&
+          int64_t(mined.tuples.size()) > opt.preset.tuples_per_epoch) {
+        mined.tuples.resize(size_t(opt.preset.tuples_per_epoch));
+      }
+      if (opt.max_steps_per_epoch > 0) {
+        mined.tuples.resize(
+            std::min(mined.tuples.size(), size_t(opt.max_steps_per_epoch * opt.preset.batch_size)));
+      }
     }
     // 2. Steps over batches of tuples.
     net->train();
-    double loss_sum = 0;
-    int64_t steps = 0;
     const int64_t bs = opt.preset.batch_size, nt = int64_t(mined.tuples.size());
-    for (int64_t b0 = 0; b0 < nt; b0 += bs) {
-      ctx.check_stop();
-      ctx.report("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(opt.preset.epochs),
-                 double(b0), double(nt));
-      const int64_t b1 = std::min(nt, b0 + bs), nb = b1 - b0;
-      const int64_t max_neg = opt.preset.negatives_per_tuple;
-      std::vector<std::string> q_names, db_names;
-      for (int64_t t = b0; t < b1; ++t) {
-        const Tuple& tu = mined.tuples[size_t(t)];
-        q_names.push_back(opt.train.q_images[size_t(tu.query)]);
-        db_names.push_back(opt.train.db_images[size_t(tu.positive)]);
-        for (int64_t n = 0; n < max_neg; ++n) {
-          const int64_t idx =
-              tu.negatives[size_t(std::min<int64_t>(n, int64_t(tu.negatives.size()) - 1))];
-          db_names.push_back(opt.train.db_images[size_t(idx)]);
+    const std::string stage =
+        "epoch " + std::to_string(epoch + 1) + "/" + std::to_string(opt.preset.epochs);
+    int64_t b0 = first_tuple;
+    double val_recall1 = 0;
+    try {
+      for (; b0 < nt; b0 += bs) {
+        ctx.check_stop();
+        ctx.report(stage, double(b0), double(nt),
+                   steps > 0 ? "loss " + format_loss(loss_sum / double(steps)) : "");
+        const int64_t b1 = std::min(nt, b0 + bs), nb = b1 - b0;
+        const int64_t max_neg = opt.preset.negatives_per_tuple;
+        std::vector<std::string> q_names, db_names;
+        for (int64_t t = b0; t < b1; ++t) {
+          const Tuple& tu = mined.tuples[size_t(t)];
+          q_names.push_back(train.q_images[size_t(tu.query)]);
+          db_names.push_back(train.db_images[size_t(tu.positive)]);
+          for (int64_t n = 0; n < max_neg; ++n) {
+            const int64_t idx =
+                tu.negatives[size_t(std::min<int64_t>(n, int64_t(tu.negatives.size()) - 1))];
+            db_names.push_back(train.db_images[size_t(idx)]);
+          }
+          if (loss_kind == TeacherLoss::kQuadruplet) {
+            db_names.push_back(train.db_images[size_t(second_negative(train, tu, rng))]);
+          }
         }
-        if (loss_kind == TeacherLoss::kQuadruplet) {
-          db_names.push_back(opt.train.db_images[size_t(second_negative(opt.train, tu, rng))]);
+        const torch::Tensor qimg = load_image_batch(train.q_root, q_names, eo);
+        const torch::Tensor dimg = load_image_batch(train.db_root, db_names, eo);
+        const torch::Tensor mu_q = net->forward(qimg).mu;
+        const int64_t per = 1 + max_neg + (loss_kind == TeacherLoss::kQuadruplet ? 1 : 0);
+        const torch::Tensor mu_db = net->forward(dimg).mu.view({nb, per, -1});
+        const torch::Tensor pos = mu_db.select(1, 0);
+        const torch::Tensor negs = mu_db.narrow(1, 1, max_neg);
+        torch::Tensor mask = torch::zeros({nb, max_neg}, torch::kBool);
+        for (int64_t t = 0; t < nb; ++t) {
+          const int64_t k = int64_t(mined.tuples[size_t(b0 + t)].negatives.size());
+          mask.select(0, t).narrow(0, 0, std::min(k, max_neg)).fill_(true);
         }
+        torch::Tensor loss;
+        switch (loss_kind) {
+          case TeacherLoss::kContrastive:
+            loss = contrastive_loss(mu_q, pos, negs, mask, margin);
+            break;
+          case TeacherLoss::kTriplet:
+            loss = triplet_loss(mu_q, pos, negs, mask, margin);
+            break;
+          case TeacherLoss::kQuadruplet:
+            loss = quadruplet_loss(mu_q, pos, negs, mu_db.select(1, per - 1), mask, margin, margin);
+            break;
+        }
+        optimizer.zero_grad();
+        loss.backward();
+        optimizer.step();
+        loss_sum += loss.item<double>();
+        ++steps;
       }
-      const torch::Tensor qimg = load_image_batch(opt.train.q_root, q_names, eo);
-      const torch::Tensor dimg = load_image_batch(opt.train.db_root, db_names, eo);
-      const torch::Tensor mu_q = net->forward(qimg).mu;
-      const int64_t per = 1 + max_neg + (loss_kind == TeacherLoss::kQuadruplet ? 1 : 0);
-      const torch::Tensor mu_db = net->forward(dimg).mu.view({nb, per, -1});
-      const torch::Tensor pos = mu_db.select(1, 0);
-      const torch::Tensor negs = mu_db.narrow(1, 1, max_neg);
-      torch::Tensor mask = torch::zeros({nb, max_neg}, torch::kBool);
-      for (int64_t t = 0; t < nb; ++t) {
-        const int64_t k = int64_t(mined.tuples[size_t(b0 + t)].negatives.size());
-        mask.select(0, t).narrow(0, 0, std::min(k, max_neg)).fill_(true);
-      }
-      torch::Tensor loss;
-      switch (loss_kind) {
-        case TeacherLoss::kContrastive:
-          loss = contrastive_loss(mu_q, pos, negs, mask, margin);
-          break;
-        case TeacherLoss::kTriplet:
-          loss = triplet_loss(mu_q, pos, negs, mask, margin);
-          break;
-        case TeacherLoss::kQuadruplet:
-          loss = quadruplet_loss(mu_q, pos, negs, mu_db.select(1, per - 1), mask, margin, margin);
-          break;
-      }
-      optimizer.zero_grad();
-      loss.backward();
-      optimizer.step();
-      loss_sum += loss.item<double>();
-      ++steps;
+      val_recall1 = validation_recall1(net, val, eo, ctx);
+    } catch (const Cancelled&) {
+      // Save where this epoch stands; --resume continues at batch b0 with
+      // the same tuples, order and random state (b0 = nt: at validation).
+      std::ostringstream rng_state;
+      rng_state << rng;
+      nlohmann::ordered_json p;
+      p["epoch"] = epoch;
+      p["learning_rate"] = lr;
+      p["next_tuple"] = b0;
+      p["steps"] = steps;
+      p["loss_sum"] = loss_sum;
+      p["seconds"] = seconds_before + seconds_since(t0);
+      p["skipped"] = mined.skipped;
+      p["rng"] = rng_state.str();
+      p["remembered_negatives"] = miner.remembered();
+      p["tuples"] = tuples_to_json(mined.tuples);
+      run.save_partial(net, info, optimizer, last_side, p);
+      throw;
     }
     // 3. Validation, bookkeeping, checkpoints.
     EpochRecord rec;
@@ -234,9 +314,10 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
     rec.tuples = nt;
     rec.skipped = mined.skipped;
     rec.learning_rate = lr;
-    rec.val_recall1 = validation_recall1(net, opt.val, eo, ctx);
-    rec.seconds = seconds_since(t0);
+    rec.val_recall1 = val_recall1;
+    rec.seconds = seconds_before + seconds_since(t0);
     result.epochs.push_back(rec);
+    curves.add(curve_row(rec));
     const bool improved = rec.val_recall1 > result.best_recall1;
     if (improved) {
       result.best_recall1 = rec.val_recall1;
@@ -254,24 +335,22 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
     extra["best_epoch"] = result.best_epoch;
     extra["best_recall@1"] = result.best_recall1;
     extra["metrics"] = {{"val_recall@1", rec.val_recall1}, {"loss", rec.loss}};
-    extra["curves"] = curves_json(result.epochs);
-    if (improved) save_model(net, info, best, extra);
-    extra["remembered_negatives"] = miner.remembered();
-    write_atomically(fs::path(last.string() + ".optim"),
-                     [&](const fs::path& tmp) { torch::save(optimizer, tmp.string()); });
-    save_model(net, info, last, extra);
-    write_text_atomically(opt.out_dir / "curves.json", curves_json(result.epochs).dump(2) + "\n");
+    const nlohmann::ordered_json resume{{"remembered_negatives", miner.remembered()}};
+    run.save_epoch(net, info, optimizer, extra, resume, improved, curves);
+    last_side = extra;
+    last_side["curves"] = curves.to_json();
+    last_side["remembered_negatives"] = miner.remembered();
+    if (opt.on_epoch) opt.on_epoch(rec);
     if (since_best >= opt.preset.early_stopping_patience) {
       result.stopped_early = true;
       break;
     }
     // Per-epoch decay.
     lr *= opt.preset.lr_decay;
-    for (auto& g : optimizer.param_groups())
-      static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
+    set_learning_rate(optimizer, lr);
   }
-  result.best_checkpoint = best;
-  result.last_checkpoint = last;
+  result.best_checkpoint = run.best();
+  result.last_checkpoint = run.last();
   return result;
 }
 

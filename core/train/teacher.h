@@ -9,25 +9,16 @@
 // This header has no torch: the CLI and GUI include it.
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "core/io/place_dataset.h"
 #include "core/model/presets.h"
+#include "core/train/bad_image.h"
 #include "core/util/progress.h"
 
 namespace stun {
-
-struct TeacherTrainOptions {
-  PlaceDataset train, val;  // with image roots set
-  Preset preset;
-  std::string loss = "triplet";      // contrastive | triplet | quadruplet
-  std::filesystem::path out_dir;     // best.pt, last.pt (+ .json sidecars), curves.json
-  std::filesystem::path pretrained;  // optional torchvision/STUN torch.save file
-  uint64_t seed = 1;
-  bool resume = false;              // continue from out_dir/last.pt
-  int64_t max_steps_per_epoch = 0;  // 0: all tuples (tests use a few)
-};
 
 struct EpochRecord {
   int epoch = 0;
@@ -38,8 +29,25 @@ struct EpochRecord {
   double seconds = 0;
 };
 
+struct TeacherTrainOptions {
+  PlaceDataset train, val;  // with image roots set
+  Preset preset;
+  std::string loss = "triplet";      // contrastive | triplet | quadruplet
+  std::filesystem::path out_dir;     // best.pt, last.pt (+ .json sidecars), curves.json
+  std::filesystem::path pretrained;  // optional torchvision/STUN torch.save file
+  uint64_t seed = 1;
+  bool resume = false;              // continue from out_dir/last.pt
+  int64_t max_steps_per_epoch = 0;  // 0: all tuples (tests use a few)
+  // Missing or undecodable images: false stops with their list before
+  // training; true trains without them (listed in out_dir/bad_images.txt).
+  bool skip_bad_images = false;
+  // Called after every epoch's checkpoints are written (for live tables).
+  std::function<void(const EpochRecord&)> on_epoch;
+};
+
 struct TeacherTrainResult {
   std::vector<EpochRecord> epochs;
+  std::vector<BadImage> bad_images;  // skipped (skip_bad_images)
   int best_epoch = -1;
   double best_recall1 = -1;
   bool stopped_early = false;

@@ -12,6 +12,7 @@ struct Progress {
   std::string stage;   // "kNN", "positives", "metrics", ...
   double done = 0.0;   // units finished in this stage
   double total = 0.0;  // units in this stage (0 when unknown)
+  std::string detail;  // changing figures shown beside the bar ("loss 0.083")
 };
 
 using ProgressFn = std::function<void(const Progress&)>;
@@ -22,8 +23,9 @@ struct JobContext {
   ProgressFn progress;
   StopFn stop;
 
-  void report(const std::string& stage, double done, double total) const {
-    if (progress) progress(Progress{stage, done, total});
+  void report(const std::string& stage, double done, double total,
+              const std::string& detail = {}) const {
+    if (progress) progress(Progress{stage, done, total, detail});
   }
   void check_stop() const;
 };

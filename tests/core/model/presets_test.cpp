@@ -29,7 +29,9 @@ class PresetsTest : public QObject {
   void cpuPresets() {
     const Preset cpu = preset_by_name("cpu");
     QCOMPARE(cpu.backbone, std::string("small"));
-    QCOMPARE(cpu.input_size, 80);
+    QCOMPARE(cpu.input_size, 64);
+    QCOMPARE(cpu.negatives_per_tuple, 4);
+    QCOMPARE(cpu.tuples_per_epoch, 0);  // every mined tuple
     const Preset tiny = preset_by_name("tiny");
     QCOMPARE(tiny.backbone, std::string("small"));
     QCOMPARE(tiny.input_size, 64);
@@ -44,7 +46,7 @@ class PresetsTest : public QObject {
     const nlohmann::ordered_json j = to_json(p);
     QCOMPARE(j.begin().key(), std::string("name"));  // declaration order
     QCOMPARE(j["learning_rate"].get<double>(), p.learning_rate);
-    QCOMPARE(j["input_size"].get<int>(), 80);
+    QCOMPARE(j["input_size"].get<int>(), 64);
     const Preset q = preset_from_json(nlohmann::json::parse(j.dump()));
     QCOMPARE(to_json(q).dump(), j.dump());
 

@@ -6,7 +6,11 @@
 #include <QTemporaryDir>
 #include <QtTest>
 
+#include <cmath>
 #include <filesystem>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
 
 #include "core/io/structure_file.h"
 #include "core/synth/synth_job.h"
@@ -103,6 +107,40 @@ class StudentTest : public QObject {
     QCOMPARE(resumed.epochs[1].loss, full.epochs[1].loss);
     QVERIFY(torch::allclose(output_of(root_ / "full/last.pt"), output_of(root_ / "split/last.pt"),
                             1e-6, 1e-7));
+  }
+
+  void interruptedMidEpochResumes() {
+    const StudentTrainResult full = train_student(options("full2", 2));
+    StudentTrainOptions o = options("cut", 2);
+    int steps_seen = 0;
+    JobContext ctx;
+    ctx.progress = [&](const Progress& p) {
+      if (p.stage.rfind("epoch 2/", 0) == 0) ++steps_seen;
+    };
+    ctx.stop = [&] { return steps_seen >= 2; };  // after two steps of the second epoch
+    QVERIFY_THROWS_EXCEPTION(Cancelled, train_student(o, ctx));
+    const auto side = nlohmann::json::parse(std::ifstream(root_ / "cut/last.pt.json"));
+    QVERIFY(side.contains("partial"));
+    QCOMPARE(side["partial"]["epoch"].get<int>(), 1);
+    QCOMPARE(side["partial"]["next_image"].get<int64_t>(), 2 * o.preset.student_batch_size);
+    o.resume = true;
+    const StudentTrainResult resumed = train_student(o);
+    QCOMPARE(resumed.epochs.size(), size_t(2));
+    QCOMPARE(resumed.epochs[1].loss, full.epochs[1].loss);
+    QVERIFY(torch::allclose(output_of(root_ / "full2/last.pt"), output_of(root_ / "cut/last.pt"),
+                            1e-6, 1e-7));
+  }
+
+  // The variance head starts inside the released loss's clamp (s ~ 0.04),
+  // so one step moves it: the head's parameters differ from the start.
+  void varianceHeadReceivesGradient() {
+    const StudentTrainResult r = train_student(options("grad", 1));
+    QCOMPARE(r.epochs.size(), size_t(1));
+    LoadedModel m = load_model(root_ / "grad/last.pt");
+    const torch::Tensor bias = m.net->var_head[0]->as<torch::nn::Linear>()->bias;
+    const double start = std::log(0.04 / 0.96);
+    QVERIFY2((bias - start).abs().max().item<double>() > 1e-5,
+             "the variance head's bias did not move: no gradient reached it");
   }
 
   void gaussianNllForm() {

@@ -1,11 +1,15 @@
 // Teacher training on the tiny synthetic city, a few steps per epoch:
 // checkpoints and curves are written, the loss is finite, and a run resumed
-// after its first epoch ends with the same weights as an uninterrupted one.
+// after its first epoch, or interrupted in the middle of one, ends with the
+// same weights as an uninterrupted one; bad images and empty splits.
 
 #include <QTemporaryDir>
 #include <QtTest>
 
 #include <filesystem>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
 
 #include "core/io/structure_file.h"
 #include "core/synth/synth_job.h"
@@ -15,6 +19,13 @@
 
 using namespace stun;
 namespace fs = std::filesystem;
+
+namespace {
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+}  // namespace
 
 class TeacherTest : public QObject {
   Q_OBJECT
@@ -83,6 +94,82 @@ class TeacherTest : public QObject {
     QCOMPARE(resumed.epochs[1].loss, full.epochs[1].loss);
     QVERIFY(torch::allclose(output_of(root_ / "full/last.pt"), output_of(root_ / "split/last.pt"),
                             1e-6, 1e-7));
+  }
+
+  // Ctrl-C in the middle of an epoch's steps: last.pt records where the epoch
+  // stood, and --resume ends with the weights of the uninterrupted run.
+  void interruptedMidEpochResumesToTheSameResult() {
+    const TeacherTrainResult full = train_teacher(options("full4", 2));
+    TeacherTrainOptions o = options("cut", 2);
+    o.max_steps_per_epoch = 2;
+    int steps_seen = 0;
+    JobContext ctx;
+    ctx.progress = [&](const Progress& p) {
+      if (p.stage.rfind("epoch 2/", 0) == 0) ++steps_seen;
+    };
+    ctx.stop = [&] { return steps_seen >= 1; };  // after the second epoch's first step
+    QVERIFY_THROWS_EXCEPTION(Cancelled, train_teacher(o, ctx));
+    const auto side = nlohmann::json::parse(std::ifstream(root_ / "cut/last.pt.json"));
+    QVERIFY(side.contains("partial"));
+    QCOMPARE(side["partial"]["epoch"].get<int>(), 1);
+    QCOMPARE(side["partial"]["next_tuple"].get<int64_t>(), int64_t(o.preset.batch_size));
+    o.resume = true;
+    const TeacherTrainResult resumed = train_teacher(o);
+    QCOMPARE(resumed.epochs.size(), size_t(2));
+    QCOMPARE(resumed.epochs[1].loss, full.epochs[1].loss);
+    QVERIFY(torch::allclose(output_of(root_ / "full4/last.pt"), output_of(root_ / "cut/last.pt"),
+                            1e-6, 1e-7));
+    const auto done = nlohmann::json::parse(std::ifstream(root_ / "cut/last.pt.json"));
+    QVERIFY(!done.contains("partial"));
+  }
+
+  // A missing and a damaged image: listed with their paths and training
+  // stops, or (skip) trains without them and lists them in bad_images.txt.
+  void badImagesStopOrAreSkipped() {
+    TeacherTrainOptions o = options("badimg", 1);
+    const fs::path missing = fs::path(o.train.db_root) / o.train.db_images[3];
+    const fs::path damaged = fs::path(o.train.q_root) / o.train.q_images[5];
+    const std::string missing_name = o.train.db_images[3];
+    o.train.db_images[3] = "no/such/image.jpg";
+    { std::ofstream(damaged, std::ios::binary | std::ios::trunc) << "not a jpeg"; }
+    try {
+      train_teacher(o);
+      QFAIL("no error for a missing and a damaged image");
+    } catch (const StunError& e) {
+      const std::string m = e.what();
+      QVERIFY2(m.find("no/such/image.jpg") != std::string::npos, m.c_str());
+      QVERIFY2(m.find(damaged.string()) != std::string::npos, m.c_str());
+      QVERIFY2(m.find("--skip-bad-images") != std::string::npos, m.c_str());
+    }
+    QVERIFY(!fs::exists(root_ / "badimg/last.pt"));
+    o.skip_bad_images = true;
+    const TeacherTrainResult r = train_teacher(o);
+    QCOMPARE(r.bad_images.size(), size_t(2));
+    QCOMPARE(r.epochs.size(), size_t(1));
+    const std::string listed = slurp(root_ / "badimg/bad_images.txt");
+    QVERIFY(listed.find("no/such/image.jpg") != std::string::npos);
+    QVERIFY(listed.find(damaged.string()) != std::string::npos);
+    (void)missing;
+    (void)missing_name;
+    // Put the damaged query back for the other tests.
+    synth::SynthOptions again;
+    again.out = root_ / "city";
+    again.preset = "tiny";
+    again.db_per_split = 120;
+    again.queries_per_split = 40;
+    synth::run_synth(again);
+  }
+
+  void emptySplitIsAnError() {
+    TeacherTrainOptions o = options("empty", 1);
+    o.train.q_images.clear();
+    o.train.utm_q = MatrixD(0, 2);
+    try {
+      train_teacher(o);
+      QFAIL("no error for a split without queries");
+    } catch (const StunError& e) {
+      QVERIFY2(std::string(e.what()).find("has no queries") != std::string::npos, e.what());
+    }
   }
 
   void badInput() {

@@ -1,0 +1,10 @@
+# Benchmarks that print their figures (not tests: timings flake on a busy
+# machine). Built with the test suite so they never rot.
+
+# ResNet-50-GeM inference, this project's LibTorch network against PyTorch
+# (python3-torch) on the same weights and thread count, in one run.
+add_executable(bench_inference inference_bench.cpp)
+target_link_libraries(bench_inference PRIVATE stun_train)
+target_include_directories(bench_inference PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(bench_inference PRIVATE
+  STUN_REFERENCE_SCRIPT="${PROJECT_SOURCE_DIR}/tests/python/stun_reference.py")
