@@ -17,5 +17,6 @@ int cmd_synth(const Argv& args);
 int cmd_embed(const Argv& args);
 int cmd_train_teacher(const Argv& args);
 int cmd_train_student(const Argv& args);
+int cmd_report(const Argv& args);
 
 }  // namespace stun::cli

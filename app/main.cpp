@@ -30,6 +30,7 @@ const Command kCommands[] = {
     {"embed", stun::cli::cmd_embed,
      "embed a dataset split with one or more models into a run file"},
     {"eval", stun::cli::cmd_eval, "metrics from a run file or from .npy descriptors; --json"},
+    {"report", stun::cli::cmd_report, "all figures and tables for a run file, headless"},
     {"info", stun::cli::cmd_info, "describe a structure .mat, run file, .npy or dataset folder"},
     {"bench", stun::cli::cmd_bench, "time kNN + every metric against a plain matrix product"},
     {"demo", stun::cli::cmd_demo, "the embedded default job (evaluation demo in this version)"},

@@ -21,7 +21,7 @@ stun_add_library(stun_io
   LINKS PkgConfig::MATIO HDF5::HDF5)
 
 stun_add_library(stun_jobs
-  SOURCES jobs/evaluate_run.cpp jobs/eval_benchmark.cpp
+  SOURCES jobs/evaluate_run.cpp jobs/eval_benchmark.cpp jobs/figure_data.cpp
   PUBLIC_LINKS stun_io stun_eval stun_util
   LINKS torch OpenMP::OpenMP_CXX)
 target_precompile_headers(stun_jobs REUSE_FROM stun_eval)

@@ -24,6 +24,8 @@ packages=(
   libhdf5-dev libmatio-dev libnanoflann-dev nlohmann-json3-dev
   # Qt 6: widgets, charts, SVG, test
   qt6-base-dev qt6-charts-dev qt6-svg-dev libgl-dev fonts-dejavu-core zlib1g-dev
+  # Qt6Charts's CMake package needs Qt6OpenGL's, which Debian ships separately
+  libqt6opengl6-dev
 )
 if [ "$want_test" = 1 ]; then
   packages+=(

@@ -5,3 +5,18 @@ set(CMAKE_AUTOMOC ON)
 add_library(stun_ui STATIC job_runner.h job_runner.cpp)
 target_include_directories(stun_ui PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stun_ui PUBLIC stun_jobs Qt6::Core)
+
+# Chart builders shared by the GUI views and the headless report, and their
+# PNG / SVG / PDF export. No torch header in their interfaces.
+find_package(Qt6 REQUIRED COMPONENTS Charts Svg)
+add_library(stun_charts STATIC
+  charts/style.cpp charts/figure.cpp charts/method_data.cpp charts/export.cpp
+  charts/calibration_charts.cpp charts/curve_charts.cpp charts/gallery.cpp charts/map_chart.cpp)
+target_include_directories(stun_charts PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(stun_charts PUBLIC stun_jobs stun_eval Qt6::Charts Qt6::Widgets Qt6::Gui
+                      PRIVATE Qt6::Svg opencv_imgproc)
+
+# The report writer (`stun report`, and the GUI's "export all figures").
+add_library(stun_report STATIC report/report_writer.cpp)
+target_include_directories(stun_report PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(stun_report PUBLIC stun_charts stun_jobs)

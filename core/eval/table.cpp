@@ -203,4 +203,38 @@ std::string format_table_latex(const std::vector<TableRow>& rows) {
   return out.str();
 }
 
+std::string format_table_html(const std::vector<TableRow>& rows) {
+  const auto groups = groups_for(rows);
+  auto escape = [](const std::string& s) {
+    std::string o;
+    for (char c : s) {
+      if (c == '<')
+        o += "&lt;";
+      else if (c == '>')
+        o += "&gt;";
+      else if (c == '&')
+        o += "&amp;";
+      else if (c == '"')
+        o += "&quot;";
+      else
+        o += c;
+    }
+    return o;
+  };
+  std::ostringstream out;
+  out << "<table class=\"metrics\">\n<thead><tr><th>method</th>";
+  for (const auto& g : groups) {
+    out << "<th>" << escape(g.title) << (g.cols.front().higher_better ? " &uarr;" : " &darr;")
+        << "</th>";
+  }
+  out << "</tr></thead>\n<tbody>\n";
+  for (size_t r = 0; r < rows.size(); ++r) {
+    out << "<tr><td>" << escape(rows[r].method) << "</td>";
+    for (const auto& g : groups) out << "<td>" << group_cell(rows, g, r, "<b>", "</b>") << "</td>";
+    out << "</tr>\n";
+  }
+  out << "</tbody>\n</table>\n";
+  return out.str();
+}
+
 }  // namespace stun

@@ -22,5 +22,7 @@ std::string format_table_markdown(const std::vector<TableRow>& rows);
 std::string format_table_csv(const std::vector<TableRow>& rows);
 // booktabs tabular; best value of each column in \textbf as in the paper.
 std::string format_table_latex(const std::vector<TableRow>& rows);
+// An HTML <table>; the best value of each column in <b>.
+std::string format_table_html(const std::vector<TableRow>& rows);
 
 }  // namespace stun

@@ -1,0 +1,293 @@
+// The chart builders draw exactly the numbers of the metrics JSON (read back
+// from the chart objects), the paper's border colours, and export to PNG
+// (size and DPI), SVG and PDF from the same objects, under the offscreen
+// platform.
+
+#include <QBarSeries>
+#include <QBarSet>
+#include <QChart>
+#include <QLineSeries>
+#include <QRegularExpression>
+#include <QScatterSeries>
+#include <QTemporaryDir>
+#include <QtTest>
+
+#include <cmath>
+
+#include "core/eval/histogram_spread.h"
+#include "core/jobs/figure_data.h"
+#include "tests/ui/city_run.h"
+#include "tests/ui/figure_checks.h"
+#include "ui/charts/calibration_charts.h"
+#include "ui/charts/curve_charts.h"
+#include "ui/charts/export.h"
+#include "ui/charts/gallery.h"
+#include "ui/charts/map_chart.h"
+#include "ui/report/report_writer.h"
+
+using namespace stun;
+using json = nlohmann::ordered_json;
+
+namespace {
+
+template <class T>
+T* series_named(QChart* chart, const QString& prefix) {
+  for (QAbstractSeries* s : chart->series()) {
+    if (auto* t = qobject_cast<T*>(s); t && s->name().startsWith(prefix)) return t;
+  }
+  return nullptr;
+}
+
+ui::Figure* figure_named(const ui::ReportFigures& f, const QString& name) {
+  for (const auto& fig : f.figures) {
+    if (fig->name() == name) return fig.get();
+  }
+  return nullptr;
+}
+
+// Non-null values of a JSON array by index.
+void compare_per_bin(const QXYSeries* s, const json& values) {
+  QVERIFY(s);
+  int expected = 0;
+  for (const auto& v : values) expected += v.is_null() ? 0 : 1;
+  QCOMPARE(s->count(), expected);
+  for (const QPointF& p : s->points()) {
+    const size_t i = size_t(std::lround(p.x()));
+    QVERIFY(std::abs(p.x() - double(i)) < 1e-12);
+    QCOMPARE(p.y(), values.at(i).get<double>());
+  }
+}
+
+}  // namespace
+
+class ChartsTest : public QObject {
+  Q_OBJECT
+  QTemporaryDir dir_;
+  RunFile run_;
+  ui::ReportFigures figs_;
+  json metrics_;
+
+ private slots:
+  void initTestCase() {
+    QVERIFY(dir_.isValid());
+    run_ = testing::make_city_run(dir_.filePath("city").toStdString());
+    ui::ReportOptions opt;
+    figs_ = ui::build_report_figures(run_, opt);
+    metrics_ = evaluate_run(run_).to_json();
+    QCOMPARE(figs_.evaluated.to_json().dump(), metrics_.dump());
+  }
+
+  void reliabilityDiagramDrawsTheBins() {
+    ui::Figure* fig = figure_named(figs_, "reliability_recall_1");
+    QVERIFY(fig);
+    QChart* chart = fig->chart("reliability");
+    QVERIFY(chart);
+    for (const char* name : {"pixel16-hs", "pixel8-tex"}) {
+      const json& m = metrics_["methods"][name];
+      auto* line = series_named<QLineSeries>(chart, QString(name) + " (ECE");
+      QVERIFY2(line, name);
+      compare_per_bin(line, m["bins"]["recall@1"]);
+      const QString ece = QString::number(m["ece"]["recall@1"].get<double>(), 'f', 3);
+      QVERIFY2(line->name().endsWith("r@1 " + ece + ")"), qPrintable(line->name()));
+      auto* bars = series_named<QBarSeries>(chart, "bin counts");
+      QVERIFY(bars);
+      QBarSet* set = nullptr;
+      for (QBarSet* s : bars->barSets())
+        if (s->label() == name) set = s;
+      QVERIFY(set);
+      const json& counts = m["bins"]["counts"];
+      QCOMPARE(set->count(), int(counts.size()));
+      for (int i = 0; i < set->count(); ++i)
+        QCOMPARE(set->at(i), counts.at(size_t(i)).get<double>());
+    }
+    // The Ds = 0 method is not on the diagram.
+    QVERIFY(!series_named<QLineSeries>(chart, "pixel16 "));
+    auto* ideal = series_named<QLineSeries>(chart, "ideal");
+    QVERIFY(ideal);
+    compare_per_bin(ideal, metrics_["methods"]["pixel16-hs"]["bins"]["confidence"]);
+    QCOMPARE(ideal->pen().style(), Qt::DotLine);
+  }
+
+  void otherMetricAndBinCount() {
+    ui::ReportOptions opt;
+    opt.metric = MetricSpec::parse("mAP@5");
+    opt.eval.eval.num_edges = 6;
+    const ui::ReportFigures f = ui::build_report_figures(run_, opt);
+    EvaluateRunOptions ro;
+    ro.eval.num_edges = 6;
+    const json j = evaluate_run(run_, ro).to_json();
+    ui::Figure* fig = figure_named(f, "reliability_map_5");
+    QVERIFY(fig);
+    auto* line = series_named<QLineSeries>(fig->chart("reliability"), "pixel8-tex (ECE mAP@5");
+    compare_per_bin(line, j["methods"]["pixel8-tex"]["bins"]["map@5"]);
+    QCOMPARE(j["methods"]["pixel8-tex"]["bins"]["counts"].size(), size_t(5));
+  }
+
+  void perBinPanelDrawsEveryMetric() {
+    ui::Figure* fig = figure_named(figs_, "bins_pixel16-hs");
+    QVERIFY(fig);
+    const json& b = metrics_["methods"]["pixel16-hs"]["bins"];
+    for (auto [chart, series, key] :
+         {std::tuple{"recall", "r@1", "recall@1"}, std::tuple{"recall", "r@10", "recall@10"},
+          std::tuple{"map", "mAP@5", "map@5"}, std::tuple{"ap", "AP", "ap"}}) {
+      QChart* c = fig->chart(chart);
+      QVERIFY(c);
+      QLineSeries* s = nullptr;
+      for (QAbstractSeries* a : c->series())
+        if (a->name() == series) s = qobject_cast<QLineSeries*>(a);
+      QVERIFY2(s, series);
+      // Panel x is the 1-based bin number.
+      json shifted = json::array();
+      shifted.push_back(nullptr);
+      for (const auto& v : b[key]) shifted.push_back(v);
+      compare_per_bin(s, shifted);
+      QVERIFY(series_named<QLineSeries>(c, QString(series) + " trend"));
+    }
+    auto* bars = series_named<QBarSeries>(fig->chart("bin_counts"), "queries per bin");
+    QVERIFY(bars);
+    const json& counts = b["counts"];
+    for (size_t i = 0; i < counts.size(); ++i)
+      QCOMPARE(bars->barSets().front()->at(int(i)), counts[i].get<double>());
+  }
+
+  void weightedTrendIsTheLeastSquaresLine() {
+    const LinearTrend t = weighted_trend({1, 2, 3, 4}, {1, 3, NAN, 7}, {1, 1, 5, 2});
+    QVERIFY(t.valid);
+    // Points (1,1) w1, (2,3) w1, (4,7) w2 lie on y = 2x - 1.
+    QVERIFY(std::abs(t.slope - 2.0) < 1e-12);
+    QVERIFY(std::abs(t.intercept + 1.0) < 1e-12);
+    QVERIFY(!weighted_trend({1, 1}, {0, 1}, {1, 1}).valid);
+  }
+
+  void precisionRecallAndCleaning() {
+    QChart* pr = figure_named(figs_, "precision_recall")->chart("pr");
+    for (const char* name : {"pixel16-hs", "pixel8-tex", "pixel16"}) {
+      const json& m = metrics_["methods"][name];
+      auto* s = series_named<QLineSeries>(pr, QString(name) + " (AP ");
+      QVERIFY2(s, name);
+      const json& rec = m["pr_curve"]["recall"];
+      QCOMPARE(s->count(), int(rec.size()));
+      for (int i = 0; i < s->count(); ++i) {
+        QCOMPARE(s->at(i).x(), rec[size_t(i)].get<double>());
+        QCOMPARE(s->at(i).y(), m["pr_curve"]["precision"][size_t(i)].get<double>());
+      }
+      QVERIFY(s->name().contains(QString::number(m["ap"].get<double>(), 'f', 3)));
+    }
+    QChart* cl = figure_named(figs_, "query_cleaning")->chart("cleaning");
+    for (const char* name : {"pixel16-hs", "pixel8-tex"}) {
+      const json& c = metrics_["methods"][name]["cleaning"];
+      auto* s = series_named<QLineSeries>(cl, name);
+      auto* oracle = series_named<QLineSeries>(cl, QString(name) + " oracle");
+      QVERIFY(s && oracle);
+      QCOMPARE(oracle->pen().style(), Qt::DashLine);
+      for (int i = 0; i < s->count(); ++i) {
+        QCOMPARE(s->at(i).x(), c["fractions"][size_t(i)].get<double>());
+        QCOMPARE(s->at(i).y(), c["recall@1"][size_t(i)].get<double>());
+        QCOMPARE(oracle->at(i).y(), c["oracle"][size_t(i)].get<double>());
+      }
+      auto* label = series_named<QScatterSeries>(cl, QString(name) + " improvement");
+      QVERIFY(label && label->pointLabelsVisible());
+      const double imp = c["improvement"].get<double>();
+      QCOMPARE(label->pointLabelsFormat(),
+               QString(imp >= 0 ? "+" : "") + QString::number(imp, 'f', 3));
+    }
+    QVERIFY(!series_named<QLineSeries>(cl, "pixel16 "));
+  }
+
+  void galleryUsesThePaperColours() {
+    ui::Figure* fig = figure_named(figs_, "gallery_pixel16-hs");
+    QVERIFY(fig);
+    QList<ui::ImageTile*> tiles;
+    for (QGraphicsItem* item : fig->childItems())
+      if (auto* t = dynamic_cast<ui::ImageTile*>(item)) tiles.push_back(t);
+    QCOMPARE(tiles.size(), 2 * 4 * 2);
+    const MethodEvaluation& e = figs_.evaluated.methods.front().second;
+    const auto certain = extreme_queries(e, 4, false);
+    for (int i = 0; i < tiles.size(); i += 2) {
+      QCOMPARE(tiles[i]->border(), QColor(155, 89, 182));
+      QVERIFY(!tiles[i]->missing() && !tiles[i + 1]->missing());
+      const QColor b = tiles[i + 1]->border();
+      QVERIFY(b == QColor(39, 174, 96) || b == QColor(202, 62, 71));
+      if (i / 2 < 4) {
+        const bool correct = e.correct[size_t(certain[size_t(i / 2)])];
+        QCOMPARE(b, correct ? QColor(39, 174, 96) : QColor(202, 62, 71));
+      }
+    }
+  }
+
+  void queryFigureDrawsMeanHistogramSpread() {
+    ui::Figure* fig = figure_named(figs_, "queries_pixel16-hs");
+    QVERIFY(fig);
+    auto* mean = series_named<QLineSeries>(fig->chart("hs_per_bin"), "mean HS");
+    QVERIFY(mean);
+    const MethodEvaluation& e = figs_.evaluated.methods.front().second;
+    int k = 0;
+    for (size_t b = 0; b < e.calibration.bins.members.size(); ++b) {
+      const auto& members = e.calibration.bins.members[b];
+      if (members.empty()) continue;
+      double sum = 0;
+      for (int64_t q : members) {
+        sum += histogram_spread(
+            read_image(dataset_image_path(run_.dataset.q_root, run_.dataset.q_images[size_t(q)])));
+      }
+      QCOMPARE(mean->at(k).x(), double(b + 1));
+      QVERIFY(std::abs(mean->at(k).y() - sum / double(members.size())) < 1e-12);
+      ++k;
+    }
+    QCOMPARE(mean->count(), k);
+  }
+
+  void mapMarksWrongTopOne() {
+    for (const char* name : {"pixel16-hs", "pixel16"}) {
+      ui::Figure* fig = figure_named(figs_, QString("map_") + name);
+      QVERIFY(fig);
+      auto* wrong = series_named<QScatterSeries>(fig->chart("map"), "wrong top-1");
+      QVERIFY(wrong);
+      const json& ds = metrics_["dataset"];
+      const double n = ds["num_evaluated"].get<double>();
+      const double r1 = metrics_["methods"][name]["recall"]["1"].get<double>();
+      QCOMPARE(double(wrong->count()), std::round(n * (1.0 - r1)));
+      auto* db = series_named<QScatterSeries>(fig->chart("map"), "database");
+      QCOMPARE(db->count(), int(run_.dataset.num_db()));
+    }
+  }
+
+  void trainingCurves() {
+    ui::Figure* fig = figure_named(figs_, "training_pixel16-hs");
+    QVERIFY(fig);
+    auto* loss = series_named<QLineSeries>(fig->chart("loss"), "loss");
+    QVERIFY(loss);
+    QCOMPARE(loss->count(), 4);
+    QCOMPARE(loss->at(2), QPointF(3, 0.45));
+    QVERIFY(series_named<QLineSeries>(fig->chart("metrics"), "recall@1"));
+  }
+
+  // PNG at a chosen DPI and size, SVG and PDF from the same figure object.
+  void exportsFromTheSameObject() {
+    ui::Figure* fig = figure_named(figs_, "reliability_recall_1");
+    const QString png = dir_.filePath("rel.png"), svg = dir_.filePath("rel.svg"),
+                  pdf = dir_.filePath("rel.pdf");
+    ui::export_png(*fig, png.toStdString(), 144.0, QSizeF(360, 270));
+    const QImage image(png);
+    QCOMPARE(image.size(), QSize(720, 540));
+    QCOMPARE(image.dotsPerMeterX(), int(std::lround(144.0 / 0.0254)));
+    QVERIFY(testing::png_grey_stddev(png) > 10.0);
+    ui::export_svg(*fig, svg.toStdString());
+    QStringList texts;
+    QString error;
+    QVERIFY2(testing::svg_parses(svg, &texts, &error), qPrintable(error));
+    const QString all = texts.join("\n");
+    for (const char* expected :
+         {"pixel16-hs (ECE", "pixel8-tex (ECE", "ideal", "target confidence"})
+      QVERIFY2(all.contains(expected), expected);
+    ui::export_pdf(*fig, pdf.toStdString());
+    if (!testing::have_program("pdfinfo")) QSKIP("pdfinfo (poppler-utils) is not installed");
+    QString info;
+    QCOMPARE(testing::pdfinfo(pdf, &info), 0);
+    QVERIFY2(info.contains(QRegularExpression("Pages:\\s+1\\n")), qPrintable(info));
+    QVERIFY2(info.contains(QRegularExpression("Page size:\\s+360 x 270 pts")), qPrintable(info));
+  }
+};
+
+QTEST_MAIN(ChartsTest)
+#include "charts_test.moc"

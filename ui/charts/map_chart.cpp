@@ -1,0 +1,107 @@
+#include "ui/charts/map_chart.h"
+
+#include <QChart>
+#include <QLegend>
+#include <QPen>
+#include <QScatterSeries>
+#include <QValueAxis>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace stun::ui {
+namespace {
+
+QScatterSeries* points(const QString& name, QColor fill, double size,
+                       QScatterSeries::MarkerShape shape = QScatterSeries::MarkerShapeCircle) {
+  auto* s = new QScatterSeries;
+  s->setName(name);
+  s->setMarkerShape(shape);
+  s->setMarkerSize(size);
+  s->setColor(fill);
+  s->setBorderColor(fill.darker(115));
+  return s;
+}
+
+QString short_number(double v) { return QString::number(v, 'g', 3); }
+
+}  // namespace
+
+QChart* make_map_chart(const MethodData& method, const RunFile& run) {
+  const PlaceDataset& d = run.dataset;
+  const MethodEvaluation& e = *method.eval;
+  auto* chart = new QChart;
+  chart->setObjectName("map");
+  apply_chart_style(chart);
+
+  double x0 = std::numeric_limits<double>::infinity(), y0 = x0, x1 = -x0, y1 = -x0;
+  for (const MatrixD* m : {&d.utm_db, &d.utm_q}) {
+    for (int64_t i = 0; i < m->rows; ++i) {
+      x0 = std::min(x0, (*m)(i, 0)), x1 = std::max(x1, (*m)(i, 0));
+      y0 = std::min(y0, (*m)(i, 1)), y1 = std::max(y1, (*m)(i, 1));
+    }
+  }
+  if (!std::isfinite(x0)) x0 = y0 = 0, x1 = y1 = 1;
+  const double ox = std::floor(x0), oy = std::floor(y0);
+  const double span = std::max({x1 - x0, y1 - y0, 1.0});
+  const double pad = 0.04 * span;
+  auto* x = make_value_axis("easting (m) from " + QString::number(ox, 'f', 0), x0 - ox - pad,
+                            x1 - ox + pad, "%.0f", 6);
+  auto* y = make_value_axis("northing (m) from " + QString::number(oy, 'f', 0), y0 - oy - pad,
+                            y1 - oy + pad, "%.0f", 6);
+  chart->addAxis(x, Qt::AlignBottom);
+  chart->addAxis(y, Qt::AlignLeft);
+
+  auto* db = points("database", kDatabaseColour, 3.0);
+  db->setBorderColor(Qt::transparent);
+  for (int64_t i = 0; i < d.utm_db.rows; ++i) db->append(d.utm_db(i, 0) - ox, d.utm_db(i, 1) - oy);
+  attach(chart, db, x, y);
+
+  if (e.has_uncertainty) {
+    std::vector<int64_t> order = e.queries;
+    std::stable_sort(order.begin(), order.end(),
+                     [&](int64_t a, int64_t b) { return e.u[size_t(a)] < e.u[size_t(b)]; });
+    const size_t n = order.size();
+    for (int level = 0; level < kMapLevels && n > 0; ++level) {
+      const size_t from = n * size_t(level) / kMapLevels, to = n * size_t(level + 1) / kMapLevels;
+      if (from >= to) continue;
+      const double lo = e.u[size_t(order[from])], hi = e.u[size_t(order[to - 1])];
+      auto* s = points("u " + short_number(lo) + "-" + short_number(hi),
+                       uncertainty_colour(double(level) / (kMapLevels - 1)), 5.0);
+      for (size_t i = from; i < to; ++i) {
+        const int64_t q = order[i];
+        s->append(d.utm_q(q, 0) - ox, d.utm_q(q, 1) - oy);
+      }
+      attach(chart, s, x, y);
+    }
+  } else {
+    auto* ok = points("correct", kCorrectColour, 5.0);
+    auto* bad = points("wrong", kWrongColour, 5.0);
+    for (int64_t q : e.queries) {
+      (e.correct[size_t(q)] ? ok : bad)->append(d.utm_q(q, 0) - ox, d.utm_q(q, 1) - oy);
+    }
+    attach(chart, ok, x, y);
+    attach(chart, bad, x, y);
+  }
+  auto* wrong = points("wrong top-1", Qt::transparent, 9.0);
+  QPen ring(kWrongColour);
+  ring.setWidthF(1.0);
+  wrong->setPen(ring);
+  for (int64_t q : e.queries) {
+    if (!e.correct[size_t(q)]) wrong->append(d.utm_q(q, 0) - ox, d.utm_q(q, 1) - oy);
+  }
+  attach(chart, wrong, x, y);
+  return chart;
+}
+
+std::unique_ptr<Figure> make_map_figure(const MethodData& method, const RunFile& run) {
+  const QString what = method.eval->has_uncertainty ? "uncertainty" : "correctness";
+  auto fig = std::make_unique<Figure>("map_" + method.name,
+                                      "Positions: queries of " + method.name + " by " + what,
+                                      QSizeF(432, 400));
+  fig->add_chart(make_map_chart(method, run), 0, 0);
+  return fig;
+}
+
+}  // namespace stun::ui

@@ -1,0 +1,122 @@
+#include "ui/charts/style.h"
+
+#include <QAbstractAxis>
+#include <QChart>
+#include <QGraphicsLayout>
+#include <QLegend>
+#include <QLegendMarker>
+#include <QValueAxis>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+namespace stun::ui {
+
+QColor method_colour(int index) {
+  // Okabe-Ito without its green and vermilion (too close to the border
+  // colours), then two darker tones.
+  static const std::array<QColor, 8> kPalette{
+      QColor(0, 114, 178), QColor(230, 159, 0), QColor(86, 180, 233), QColor(204, 121, 167),
+      QColor(0, 0, 0),     QColor(0, 95, 115),  QColor(110, 70, 20),  QColor(100, 100, 160)};
+  return kPalette[size_t(((index % 8) + 8) % 8)];
+}
+
+QColor uncertainty_colour(double t) {
+  // A viridis-like ramp from dark blue (certain) to yellow (uncertain).
+  static const std::array<QColor, 5> kStops{QColor(68, 1, 84), QColor(59, 82, 139),
+                                            QColor(33, 145, 140), QColor(94, 201, 98),
+                                            QColor(253, 231, 37)};
+  if (!std::isfinite(t)) t = 0.0;
+  t = std::clamp(t, 0.0, 1.0) * double(kStops.size() - 1);
+  const size_t i = std::min(size_t(t), kStops.size() - 2);
+  const double f = t - double(i);
+  const QColor& a = kStops[i];
+  const QColor& b = kStops[i + 1];
+  return QColor(int(std::lround(a.red() + f * (b.red() - a.red()))),
+                int(std::lround(a.green() + f * (b.green() - a.green()))),
+                int(std::lround(a.blue() + f * (b.blue() - a.blue()))));
+}
+
+QFont figure_font(FontRole role) {
+  QFont f("DejaVu Sans");
+  f.setStyleHint(QFont::SansSerif);
+  int size = 9;
+  switch (role) {
+    case FontRole::Title:
+      size = 11;
+      f.setBold(true);
+      break;
+    case FontRole::Axis:
+      size = 9;
+      break;
+    case FontRole::Tick:
+      size = 8;
+      break;
+    case FontRole::Legend:
+      size = 8;
+      break;
+    case FontRole::Label:
+      size = 8;
+      break;
+    case FontRole::Note:
+      size = 9;
+      f.setItalic(true);
+      break;
+  }
+  f.setPixelSize(size);
+  return f;
+}
+
+void apply_chart_style(QChart* chart, const QString& title) {
+  chart->setAnimationOptions(QChart::NoAnimation);
+  chart->setBackgroundRoundness(0);
+  chart->setDropShadowEnabled(false);
+  chart->setBackgroundBrush(Qt::white);
+  chart->setBackgroundPen(Qt::NoPen);
+  chart->setMargins(QMargins(4, 4, 4, 4));
+  chart->layout()->setContentsMargins(0, 0, 0, 0);
+  chart->setTitleFont(figure_font(FontRole::Title));
+  chart->setTitleBrush(kInkColour);
+  if (!title.isEmpty()) chart->setTitle(title);
+  QLegend* legend = chart->legend();
+  legend->setAlignment(Qt::AlignBottom);
+  legend->setFont(figure_font(FontRole::Legend));
+  legend->setLabelColor(kInkColour);
+  legend->setMarkerShape(QLegend::MarkerShapeFromSeries);
+}
+
+void style_axis(QAbstractAxis* axis, const QString& title) {
+  axis->setTitleText(title);
+  axis->setTitleFont(figure_font(FontRole::Axis));
+  axis->setTitleBrush(kInkColour);
+  axis->setLabelsFont(figure_font(FontRole::Tick));
+  axis->setLabelsColor(kInkColour);
+  axis->setLinePenColor(kInkColour);
+  axis->setGridLineColor(kGridColour);
+  QPen minor(kGridColour);
+  minor.setStyle(Qt::DotLine);
+  axis->setMinorGridLinePen(minor);
+}
+
+QValueAxis* make_value_axis(const QString& title, double min, double max, const QString& format,
+                            int ticks) {
+  auto* axis = new QValueAxis;
+  style_axis(axis, title);
+  axis->setRange(min, max);
+  axis->setLabelFormat(format);
+  axis->setTickCount(ticks);
+  return axis;
+}
+
+void attach(QChart* chart, QAbstractSeries* series, QAbstractAxis* x, QAbstractAxis* y) {
+  chart->addSeries(series);
+  series->attachAxis(x);
+  series->attachAxis(y);
+}
+
+void hide_from_legend(QChart* chart, QAbstractSeries* series) {
+  for (QLegendMarker* m : chart->legend()->markers(series)) m->setVisible(false);
+}
+
+}  // namespace stun::ui

@@ -1,0 +1,61 @@
+#pragma once
+// One look for every figure, on screen and on paper: the palette (methods
+// told apart by colour), the paper's border colours, fonts, and axis helpers.
+//
+// Scene units are typographic points (1/72 inch): a figure laid out at
+// 504 x 324 units is 7 x 4.5 inches on paper. Fonts are set in pixel sizes
+// of that unit so every paint device (PNG, SVG, PDF, screen) scales them the
+// same way.
+
+#include <QColor>
+#include <QFont>
+#include <QString>
+
+QT_BEGIN_NAMESPACE
+class QChart;
+class QValueAxis;
+class QAbstractAxis;
+class QAbstractSeries;
+QT_END_NAMESPACE
+
+namespace stun::ui {
+
+// The paper's colours for query / top-1 borders.
+inline const QColor kCorrectColour(39, 174, 96);
+inline const QColor kWrongColour(202, 62, 71);
+inline const QColor kQueryColour(155, 89, 182);
+
+inline const QColor kInkColour(40, 40, 40);
+inline const QColor kGridColour(225, 225, 225);
+inline const QColor kIdealColour(90, 90, 90);
+inline const QColor kDatabaseColour(190, 190, 190);
+
+// Colour of the i-th method (a colour-blind-safe qualitative palette that
+// avoids the border colours above), cycling after eight.
+QColor method_colour(int index);
+
+// Sequential colour for t in [0, 1] (low -> high uncertainty).
+QColor uncertainty_colour(double t);
+
+enum class FontRole { Title, Axis, Tick, Legend, Label, Note };
+// DejaVu Sans at the size of the role, in points (see above).
+QFont figure_font(FontRole role);
+
+// White background, no drop shadow, no animation, fonts, legend at the
+// bottom, small margins. Sets the title when not empty.
+void apply_chart_style(QChart* chart, const QString& title = {});
+
+// A value axis with a title (units in it), range, tick format and grid.
+QValueAxis* make_value_axis(const QString& title, double min, double max,
+                            const QString& format = "%.1f", int ticks = 6);
+
+// Styles an axis created elsewhere (category axes) the same way.
+void style_axis(QAbstractAxis* axis, const QString& title);
+
+// Attaches `series` to the chart and to both axes.
+void attach(QChart* chart, QAbstractSeries* series, QAbstractAxis* x, QAbstractAxis* y);
+
+// Hides the legend entry of `series` (trend lines, labels).
+void hide_from_legend(QChart* chart, QAbstractSeries* series);
+
+}  // namespace stun::ui

@@ -1,0 +1,309 @@
+#include "ui/report/report_writer.h"
+
+#include <QChart>
+
+#include <algorithm>
+#include <cctype>
+#include <chrono>
+#include <ctime>
+#include <set>
+#include <sstream>
+
+#include "core/eval/table.h"
+#include "core/io/metrics_json.h"
+#include "core/jobs/figure_data.h"
+#include "core/util/atomic_file.h"
+#include "core/util/error.h"
+#include "ui/charts/calibration_charts.h"
+#include "ui/charts/curve_charts.h"
+#include "ui/charts/export.h"
+#include "ui/charts/gallery.h"
+#include "ui/charts/map_chart.h"
+#include "ui/charts/method_data.h"
+
+#ifndef STUN_VERSION
+#define STUN_VERSION "0.0.0"
+#endif
+
+namespace stun::ui {
+namespace fs = std::filesystem;
+namespace {
+
+std::string html_escape(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    switch (c) {
+      case '<':
+        o += "&lt;";
+        break;
+      case '>':
+        o += "&gt;";
+        break;
+      case '&':
+        o += "&amp;";
+        break;
+      case '"':
+        o += "&quot;";
+        break;
+      default:
+        o += c;
+    }
+  }
+  return o;
+}
+
+// Relative path as a URL: each character outside the unreserved set and
+// '/' percent-encoded.
+std::string url_of(const fs::path& rel) {
+  static const char* kHex = "0123456789ABCDEF";
+  std::string o;
+  for (unsigned char c : rel.generic_string()) {
+    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == '~' || c == '/') {
+      o += char(c);
+    } else {
+      o += '%';
+      o += kHex[c >> 4];
+      o += kHex[c & 15];
+    }
+  }
+  return o;
+}
+
+std::string utc_now() {
+  const std::time_t t = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+std::string fixed(double v, int digits) {
+  std::ostringstream o;
+  o.setf(std::ios::fixed);
+  o.precision(digits);
+  o << v;
+  return o.str();
+}
+
+bool metric_evaluated(const MethodEvaluation& e, const MetricSpec& m) {
+  return e.calibration.find(m) != nullptr;
+}
+
+// Gives each figure a unique, file-safe name.
+void unique_names(std::vector<std::unique_ptr<Figure>>& figures) {
+  std::set<std::string> used;
+  for (auto& f : figures) {
+    const std::string base = file_stem(f->name().toStdString());
+    std::string name = base;
+    for (int i = 2; used.count(name); ++i) name = base + "_" + std::to_string(i);
+    used.insert(name);
+    f->set_name(QString::fromStdString(name));
+  }
+}
+
+std::string stem_of(const Figure& f) { return f.name().toStdString(); }
+
+}  // namespace
+
+std::string file_stem(const std::string& name) {
+  std::string o;
+  for (unsigned char c : name)
+    o += (std::isalnum(c) || c == '-' || c == '_' || c == '.') ? char(c) : '_';
+  if (o.empty() || o[0] == '.') o.insert(o.begin(), '_');
+  return o;
+}
+
+ReportFigures build_report_figures(const RunFile& run, const ReportOptions& opt,
+                                   const JobContext& ctx) {
+  ReportFigures out;
+  out.evaluated = evaluate_run(run, opt.eval, ctx);
+  const std::vector<MethodData> methods = method_data(run, out.evaluated);
+  const std::vector<MethodData> uncertain = with_uncertainty(methods);
+  for (const auto& m : uncertain) {
+    if (!metric_evaluated(*m.eval, opt.metric)) {
+      throw StunError("--metric " + opt.metric.name() +
+                      " was not evaluated (the N values are 1, 5, 10 unless changed)");
+    }
+  }
+  for (const auto& m : methods) {
+    if (!m.eval->has_uncertainty) {
+      out.notes.push_back("Method '" + m.name.toStdString() +
+                          "' has no variance (Ds = 0): it has no calibration figures, query "
+                          "cleaning curve, gallery or query figure; its map shows correctness.");
+    }
+  }
+  if (uncertain.empty()) {
+    out.notes.push_back(
+        "No method in this run has a variance (Ds = 0), so there are no calibration figures "
+        "(reliability diagram, per-bin panels), no query cleaning curve and no galleries.");
+  }
+
+  MissingImages missing;
+  std::vector<double> hs;
+  if (!uncertain.empty()) {
+    const QueryImageStats stats =
+        query_image_stats(run.dataset, out.evaluated.methods.front().second.queries, ctx);
+    hs = stats.hs;
+    missing.insert(missing.end(), stats.missing.begin(), stats.missing.end());
+  }
+
+  int total = 2 + int(uncertain.size()) * 3 + int(methods.size()) + int(run.training.size()) +
+              (uncertain.empty() ? 0 : 1);
+  int done = 0;
+  auto step = [&] {
+    ctx.check_stop();
+    ctx.report("figures", ++done, total);
+  };
+  auto& figs = out.figures;
+  if (!uncertain.empty()) {
+    figs.push_back(make_reliability_figure(uncertain, opt.metric));
+    step();
+    for (const auto& m : uncertain) {
+      figs.push_back(make_bin_panel_figure(m));
+      step();
+    }
+  }
+  figs.push_back(make_pr_figure(methods));
+  step();
+  if (!uncertain.empty()) {
+    figs.push_back(make_cleaning_figure(uncertain));
+    step();
+  }
+  for (const auto& m : uncertain) {
+    if (!m.record) continue;
+    figs.push_back(make_pair_gallery(m, run, opt.gallery_pairs, &missing));
+    step();
+    figs.push_back(make_query_figure(m, run, hs, opt.gallery_pairs, &missing));
+    step();
+  }
+  for (const auto& m : methods) {
+    figs.push_back(make_map_figure(m, run));
+    step();
+  }
+  for (const auto& t : run.training) {
+    auto f = make_training_figure(t);
+    if (f->charts().empty()) {
+      out.notes.push_back("Training curves '" + t.name + "' hold no series to draw.");
+    } else {
+      figs.push_back(std::move(f));
+    }
+    step();
+  }
+  ctx.report("figures", total, total);
+  unique_names(figs);
+  std::sort(missing.begin(), missing.end());
+  missing.erase(std::unique(missing.begin(), missing.end()), missing.end());
+  out.missing_images = std::move(missing);
+  return out;
+}
+
+ReportSummary write_report(const RunFile& run, const ReportOptions& opt, const JobContext& ctx) {
+  if (opt.out.empty()) throw StunError("no output folder given for the report");
+  std::error_code ec;
+  fs::create_directories(opt.out / "figures", ec);
+  if (ec) throw StunError(opt.out.string() + ": cannot create the report folder: " + ec.message());
+
+  ReportFigures built = build_report_figures(run, opt, ctx);
+  ReportSummary summary;
+  summary.notes = built.notes;
+  summary.missing_images = built.missing_images;
+  summary.num_figures = int(built.figures.size());
+  auto wrote = [&](const fs::path& rel) { summary.files.push_back(rel); };
+
+  // Tables and metrics.
+  std::vector<TableRow> rows;
+  std::vector<NamedEvaluation> named;
+  for (const auto& [name, e] : built.evaluated.methods) rows.push_back({name, &e});
+  write_text_atomically(opt.out / "table1.csv", format_table_csv(rows));
+  wrote("table1.csv");
+  write_text_atomically(opt.out / "table1.md", format_table_markdown(rows));
+  wrote("table1.md");
+  write_text_atomically(opt.out / "table1.tex", format_table_latex(rows));
+  wrote("table1.tex");
+  write_metrics_json(opt.out / "metrics.json", built.evaluated.to_json());
+  wrote("metrics.json");
+
+  // Figures, three formats each.
+  const int total = int(built.figures.size()) * 3;
+  int done = 0;
+  std::vector<std::pair<const Figure*, std::string>> shown;
+  for (auto& f : built.figures) {
+    const std::string stem = stem_of(*f);
+    const fs::path base = fs::path("figures") / stem;
+    ctx.check_stop();
+    export_png(*f, opt.out / (base.string() + ".png"), opt.dpi);
+    wrote(base.string() + ".png");
+    ctx.report("export", ++done, total);
+    export_svg(*f, opt.out / (base.string() + ".svg"));
+    wrote(base.string() + ".svg");
+    ctx.report("export", ++done, total);
+    export_pdf(*f, opt.out / (base.string() + ".pdf"));
+    wrote(base.string() + ".pdf");
+    ctx.report("export", ++done, total);
+    shown.push_back({f.get(), base.string()});
+  }
+
+  // index.html: header, table, notes, figures, missing images.
+  const MetricsDatasetInfo& info = built.evaluated.info;
+  std::ostringstream h;
+  h << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+    << "<title>STUN report: " << html_escape(info.name) << " (" << html_escape(info.split)
+    << ")</title>\n<style>\n"
+    << "body{font-family:'DejaVu Sans',sans-serif;margin:2em auto;max-width:1100px;color:#282828}\n"
+    << "table.metrics{border-collapse:collapse;margin:1em 0}"
+       "table.metrics th,table.metrics td{padding:4px 10px;border-bottom:1px solid #ccc;"
+       "text-align:right}table.metrics td:first-child{text-align:left}\n"
+    << "dl.header{display:grid;grid-template-columns:max-content auto;gap:2px 16px}"
+       "dl.header dt{font-weight:bold}dl.header dd{margin:0}\n"
+    << "figure{margin:2em 0}figure img{max-width:100%;border:1px solid #eee}"
+       "figcaption{font-size:90%}\n.note{background:#fff8e0;padding:6px 10px;"
+       "border-left:4px solid #e6a000}\n</style>\n</head>\n<body>\n";
+  h << "<h1>STUN report: " << html_escape(info.name) << " (" << html_escape(info.split)
+    << ")</h1>\n<dl class=\"header\">\n";
+  auto row = [&](const std::string& k, const std::string& v) {
+    h << "<dt>" << html_escape(k) << "</dt><dd>" << html_escape(v) << "</dd>\n";
+  };
+  if (!opt.source.empty()) row("run file", opt.source);
+  row("dataset", info.name.empty() ? "(unnamed)" : info.name);
+  row("split", info.split.empty() ? "(none)" : info.split);
+  row("radius", fixed(info.radius_m, 1) + " m");
+  row("database images", std::to_string(run.dataset.num_db()));
+  row("queries", std::to_string(info.num_queries) + " (" + std::to_string(info.num_evaluated) +
+                     " evaluated, " + std::to_string(info.num_culled) +
+                     " culled: no positive within the radius)");
+  std::string names;
+  for (const auto& [name, e] : built.evaluated.methods) names += (names.empty() ? "" : ", ") + name;
+  row("methods", names);
+  row("run created", run.created.empty() ? "(unknown)" : run.created);
+  row("report date", utc_now());
+  row("tool", std::string("stun-studio ") + STUN_VERSION +
+                  (run.tool.empty() ? "" : " (run written by " + run.tool + ")"));
+  h << "</dl>\n<h2>Table I</h2>\n" << format_table_html(rows);
+  h << "<p>Also as <a href=\"table1.csv\">CSV</a>, <a href=\"table1.md\">Markdown</a>, "
+       "<a href=\"table1.tex\">LaTeX</a> (booktabs); every number in "
+       "<a href=\"metrics.json\">metrics.json</a>.</p>\n";
+  for (const auto& n : summary.notes) h << "<p class=\"note\">" << html_escape(n) << "</p>\n";
+  h << "<h2>Figures</h2>\n";
+  for (const auto& [f, base] : shown) {
+    const std::string title = f->title().isEmpty() ? stem_of(*f) : f->title().toStdString();
+    h << "<figure id=\"" << html_escape(stem_of(*f)) << "\">\n<img src=\"" << url_of(base + ".png")
+      << "\" alt=\"" << html_escape(title) << "\">\n<figcaption>" << html_escape(title)
+      << " &mdash; <a href=\"" << url_of(base + ".svg") << "\">SVG</a>, <a href=\""
+      << url_of(base + ".pdf") << "\">PDF</a></figcaption>\n</figure>\n";
+  }
+  if (!summary.missing_images.empty()) {
+    h << "<h2>Missing images</h2>\n<p>" << summary.missing_images.size()
+      << " image(s) could not be read; the galleries show a marked placeholder for them.</p>\n"
+         "<ul class=\"missing\">\n";
+    for (const auto& p : summary.missing_images)
+      h << "<li><code>" << html_escape(p) << "</code></li>\n";
+    h << "</ul>\n";
+  }
+  h << "</body>\n</html>\n";
+  write_text_atomically(opt.out / "index.html", h.str());
+  wrote("index.html");
+  return summary;
+}
+
+}  // namespace stun::ui
