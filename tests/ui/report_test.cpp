@@ -98,7 +98,8 @@ class ReportTest : public QObject {
  private slots:
   void initTestCase() {
     QVERIFY(dir_.isValid());
-    city_ = path("city");
+    const QString keep = qEnvironmentVariable("STUN_REPORT_SAMPLE_DIR");
+    city_ = keep.isEmpty() ? path("city") : keep + "/city";
     testing::make_tiny_city(city_.toStdString());
   }
 

@@ -44,12 +44,16 @@ QChart* make_map_chart(const MethodData& method, const RunFile& run) {
   }
   if (!std::isfinite(x0)) x0 = y0 = 0, x1 = y1 = 1;
   const double ox = std::floor(x0), oy = std::floor(y0);
-  const double span = std::max({x1 - x0, y1 - y0, 1.0});
-  const double pad = 0.04 * span;
-  auto* x = make_value_axis("easting (m) from " + QString::number(ox, 'f', 0), x0 - ox - pad,
-                            x1 - ox + pad, "%.0f", 6);
-  auto* y = make_value_axis("northing (m) from " + QString::number(oy, 'f', 0), y0 - oy - pad,
-                            y1 - oy + pad, "%.0f", 6);
+  // Equal metres on both axes: a square window around the data.
+  const double half = 0.54 * std::max({x1 - x0, y1 - y0, 1.0});
+  const double cx = (x0 + x1) / 2 - ox, cy = (y0 + y1) / 2 - oy;
+  auto* x = make_value_axis("easting (m) from " + QString::number(ox, 'f', 0), cx - half, cx + half,
+                            "%.0f", 6);
+  auto* y = make_value_axis("northing (m) from " + QString::number(oy, 'f', 0), cy - half,
+                            cy + half, "%.0f", 6);
+  x->applyNiceNumbers();
+  y->applyNiceNumbers();
+  chart->legend()->setAlignment(Qt::AlignRight);
   chart->addAxis(x, Qt::AlignBottom);
   chart->addAxis(y, Qt::AlignLeft);
 
@@ -99,7 +103,7 @@ std::unique_ptr<Figure> make_map_figure(const MethodData& method, const RunFile&
   const QString what = method.eval->has_uncertainty ? "uncertainty" : "correctness";
   auto fig = std::make_unique<Figure>("map_" + method.name,
                                       "Positions: queries of " + method.name + " by " + what,
-                                      QSizeF(432, 400));
+                                      QSizeF(504, 380));
   fig->add_chart(make_map_chart(method, run), 0, 0);
   return fig;
 }
