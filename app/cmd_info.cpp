@@ -13,6 +13,7 @@
 #include "core/io/npy.h"
 #include "core/io/run_file.h"
 #include "core/io/structure_file.h"
+#include "core/train/model_file.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 
@@ -150,12 +151,41 @@ void info_synth(const fs::path& dir) {
             << "\n  per-query nuisances: structure/<name>_<split>_queries.csv\n";
 }
 
+// A model file: this project's checkpoint, a torch.save file or TorchScript.
+void info_model(const fs::path& p) {
+  const LoadedModel m = load_model(p);
+  std::cout << p.string() << ": " << m.info.source << " model\n";
+  std::cout << "  network     "
+            << (m.net ? to_string(m.info.net.arch) +
+                            (m.info.net.has_variance ? " student" : " teacher")
+                      : std::string("TorchScript module"))
+            << "\n  kind        " << m.info.kind << "\n  D / Ds      " << m.info.dim << " / "
+            << m.info.sigma_dim << "\n  input       " << m.info.input_size << " px"
+            << (m.info.source == "stun-checkpoint" ? "" : " (not recorded in the file: default)")
+            << "\n";
+  if (!m.info.loss.empty()) std::cout << "  loss        " << m.info.loss << "\n";
+  const auto& side = m.info.sidecar;
+  if (side.contains("preset"))
+    std::cout << "  preset      " << side["preset"].value("name", "?") << "\n";
+  if (side.contains("epoch")) {
+    std::cout << "  epoch       " << side["epoch"].get<int>() + 1;
+    if (side.contains("partial"))
+      std::cout << " finished; interrupted in epoch " << side["partial"]["epoch"].get<int>() + 1
+                << " (resumable)";
+    std::cout << "\n";
+  }
+  if (side.contains("metrics")) std::cout << "  metrics     " << side["metrics"].dump() << "\n";
+  if (side.contains("curves") && side["curves"].contains("epoch"))
+    std::cout << "  curves      " << side["curves"]["epoch"].size() << " epochs\n";
+}
+
 }  // namespace
 
 int cmd_info(const Argv& argv) {
   Args a("info", "stun info FILE_OR_FOLDER",
          "Describes a NetVLAD structure file (.mat, v5 or v7.3), a STUN run file (.h5), a NumPy\n"
-         ".npy array, or a dataset folder in the @utm_east@utm_north@ layout.",
+         ".npy array, a model (this project's checkpoint, a torch.save file, TorchScript), or a\n"
+         "dataset folder in the @utm_east@utm_north@ layout.",
          {{"split", "NAME", "split to read from a folder-layout dataset (train, val, test)"}});
   if (!a.parse(argv)) return 0;
   if (a.positionals().size() != 1)
@@ -181,13 +211,15 @@ int cmd_info(const Argv& argv) {
     PlaceDataset d = read_structure_file(p);
     std::cout << p.string() << ": NetVLAD structure file (dbStruct)\n";
     print_dataset(d);
+  } else if (starts_with_bytes(p, "PK\x03\x04")) {
+    info_model(p);  // zip archives: torch::save, torch.save and torch.jit.save files
   } else if (starts_with_bytes(p, "\x89HDF\r\n\x1a\n")) {
     // An HDF5 file that is not a run file: let the reader say what is wrong.
     info_run(p);
   } else {
     throw StunError(
         p.string() +
-        ": not a file stun knows (expected a .mat structure file, a run file or a .npy)");
+        ": not a file stun knows (expected a .mat structure file, a run file, a .npy or a model)");
   }
   return 0;
 }

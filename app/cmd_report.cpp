@@ -1,13 +1,12 @@
 // stun report: every figure and table of a run file, headless.
 
-#include <QApplication>
-
 #include <cstdlib>
 #include <iostream>
 #include <memory>
 
 #include "app/args.h"
 #include "app/commands.h"
+#include "app/qt_app.h"
 #include "app/terminal.h"
 #include "core/io/run_file.h"
 #include "core/util/error.h"
@@ -26,21 +25,6 @@ std::vector<std::string> split_commas(const std::string& s) {
     start = comma + 1;
   }
   return out;
-}
-
-// The Qt application the chart code needs: the platform given, else the
-// environment's, else offscreen when there is no display at all.
-std::unique_ptr<QApplication> make_application(const Args& a) {
-  if (auto p = a.get("platform")) {
-    setenv("QT_QPA_PLATFORM", p->c_str(), 1);
-  } else if (!std::getenv("QT_QPA_PLATFORM") && !std::getenv("DISPLAY") &&
-             !std::getenv("WAYLAND_DISPLAY")) {
-    setenv("QT_QPA_PLATFORM", "offscreen", 1);
-  }
-  static int argc = 1;
-  static char name[] = "stun";
-  static char* argv[] = {name, nullptr};
-  return std::make_unique<QApplication>(argc, argv);
 }
 
 }  // namespace
@@ -87,7 +71,7 @@ int cmd_report(const Argv& argv) {
   opt.gallery_pairs = int(examples);
 
   const RunFile run = read_run_file(opt.source);
-  auto app = make_application(a);
+  auto app = make_application(a.get_or("platform", ""));
   TerminalProgress bar;
   const ui::ReportSummary s = ui::write_report(run, opt, bar.context());
   bar.finish();

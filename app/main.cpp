@@ -33,7 +33,8 @@ const Command kCommands[] = {
     {"report", stun::cli::cmd_report, "all figures and tables for a run file, headless"},
     {"info", stun::cli::cmd_info, "describe a structure .mat, run file, .npy or dataset folder"},
     {"bench", stun::cli::cmd_bench, "time kNN + every metric against a plain matrix product"},
-    {"demo", stun::cli::cmd_demo, "the embedded default job (evaluation demo in this version)"},
+    {"demo", stun::cli::cmd_demo,
+     "synthetic city -> teacher -> STUN student -> run file -> report"},
 };
 
 void print_help() {

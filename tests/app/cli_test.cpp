@@ -292,21 +292,29 @@ class CliTest : public QObject {
     QVERIFY(r.err.contains("--threads"));
   }
 
+  // The whole demo pipeline on the tiny city with the tiny preset and a few
+  // tuples per epoch: city -> teacher -> student -> run.h5 (teacher, stun)
+  // -> metrics -> report; a second run reuses every stage.
   void demoRunsAndReuses() {
     const QString out = path("demo");
-    Result r = run_stun({"demo", "--out", out, "--no-gui"});
+    const QStringList args{"demo",  "--out",           out,    "--no-gui", "--city-preset",
+                           "tiny",  "--preset",        "tiny", "--set",    "tuples_per_epoch=16",
+                           "--set", "student_epochs=1"};
+    Result r = run_stun(args);
     QVERIFY2(r.code == 0, qPrintable(r.err));
-    QVERIFY(r.out.contains("noisy-views"));
-    QVERIFY(QFile::exists(out + "/run.h5"));
-    QVERIFY(QFile::exists(out + "/metrics.json"));
+    for (const char* f :
+         {"/run.h5", "/metrics.json", "/teacher/best.pt", "/teacher/done.json", "/student/best.pt",
+          "/student/done.json", "/report/index.html", "/city/manifest.json"}) {
+      QVERIFY2(QFile::exists(out + f), f);
+    }
     const QJsonObject m = read_json(out + "/metrics.json")["methods"].toObject();
-    // Informative variances clean better than shuffled ones.
-    QVERIFY(m["noisy-views"].toObject()["cleaning"].toObject()["improvement"].toDouble() >
-            m["shuffled-variance"].toObject()["cleaning"].toObject()["improvement"].toDouble() +
-                0.1);
-    r = run_stun({"demo", "--out", out, "--no-gui"});
-    QCOMPARE(r.code, 0);
-    QVERIFY(r.out.contains("reusing"));
+    QVERIFY(m.contains("teacher"));
+    QVERIFY(m.contains("stun"));
+    QVERIFY(r.out.contains("STUN ECE_r@1"));
+    QVERIFY(r.out.contains("total"));
+    r = run_stun(args);
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QCOMPARE(r.out.count("reusing"), 4);  // city, teacher, student, run file
   }
 };
 

@@ -259,7 +259,11 @@ class ChartsTest : public QObject {
     QVERIFY(loss);
     QCOMPARE(loss->count(), 4);
     QCOMPARE(loss->at(2), QPointF(3, 0.45));
-    QVERIFY(series_named<QLineSeries>(fig->chart("metrics"), "recall@1"));
+    auto* r1 = series_named<QLineSeries>(fig->chart("metrics"), "validation recall@1");
+    QVERIFY(r1);
+    QCOMPARE(r1->count(), 4);
+    // Only validation fractions on the right: bookkeeping series are left out.
+    QCOMPARE(fig->chart("metrics")->series().size(), 2);
   }
 
   // PNG at a chosen DPI and size, SVG and PDF from the same figure object.

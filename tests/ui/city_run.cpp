@@ -84,6 +84,8 @@ RunFile make_city_run(const fs::path& city_dir, const std::vector<std::string>& 
     t.series = {{"epoch", {1, 2, 3, 4}},
                 {"loss", {0.9, 0.6, 0.45, 0.4}},
                 {"recall@1", {0.05, 0.08, 0.1, 0.11}},
+                {"ece_recall@1", {0.5, 0.4, 0.35, 0.3}},
+                {"tuples", {120, 118, 117, 117}},
                 {"sigma_sq_mean", {0.4, 0.35, 0.33, 0.32}}};
     run.training.push_back(t);
   }

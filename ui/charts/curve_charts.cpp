@@ -140,6 +140,8 @@ std::unique_ptr<Figure> make_training_figure(const TrainingCurves& curves) {
   }
   if (epochs.empty()) {
     for (size_t i = 0; i < length; ++i) epochs.push_back(double(i + 1));
+  } else if (*std::min_element(epochs.begin(), epochs.end()) == 0.0) {
+    for (double& e : epochs) e += 1;  // the trainers count epochs from 0; show 1, 2, ...
   }
   double e0 = epochs.empty() ? 0.0 : *std::min_element(epochs.begin(), epochs.end());
   double e1 = epochs.empty() ? 1.0 : *std::max_element(epochs.begin(), epochs.end());
@@ -149,14 +151,23 @@ std::unique_ptr<Figure> make_training_figure(const TrainingCurves& curves) {
   for (const bool losses : {true, false}) {
     auto* chart = new QChart;
     chart->setObjectName(losses ? "loss" : "metrics");
-    apply_chart_style(chart, losses ? "loss per epoch" : "validation and variance per epoch");
+    apply_chart_style(chart, losses ? "training loss per epoch" : "validation per epoch");
     double lo = std::numeric_limits<double>::infinity(), hi = -lo;
     std::vector<QLineSeries*> made;
     int k = 0;
     for (const auto& [name, values] : curves.series) {
       if (name == "epoch") continue;
-      if ((name.find("loss") != std::string::npos) != losses) continue;
-      auto* s = line(QString::fromStdString(name), method_colour(k++));
+      // Left: the loss. Right: the validation fractions (recall@1, ECE);
+      // bookkeeping series (tuples, seconds, learning rate, sigma^2 range)
+      // stay in the run file but would only flatten the axes here.
+      const bool is_loss = name.find("loss") != std::string::npos;
+      const bool is_validation =
+          name.find("recall") != std::string::npos || name.find("ece") != std::string::npos;
+      if (losses ? !is_loss : !is_validation) continue;
+      QString label = QString::fromStdString(name);
+      if (name == "recall@1") label = "validation recall@1";
+      if (name == "ece_recall@1") label = "validation ECE r@1";
+      auto* s = line(label, method_colour(k++));
       for (size_t i = 0; i < values.size() && i < epochs.size(); ++i) {
         if (!std::isfinite(values[i])) continue;
         s->append(epochs[i], values[i]);
@@ -171,9 +182,10 @@ std::unique_ptr<Figure> make_training_figure(const TrainingCurves& curves) {
       delete chart;
       continue;
     }
+    if (!losses) lo = std::min(lo, 0.0);
     const double span = std::isfinite(hi - lo) && hi > lo ? hi - lo : 1.0;
     auto* x = make_value_axis("epoch", e0, e1, "%d", int(std::min<double>(e1 - e0, 10.0)) + 1);
-    auto* y = make_value_axis(losses ? "loss (training objective)" : "value (recall@1, sigma^2)",
+    auto* y = make_value_axis(losses ? "loss (training objective)" : "fraction of queries",
                               lo - 0.05 * span, hi + 0.05 * span, "%.3g", 6);
     chart->addAxis(x, Qt::AlignBottom);
     chart->addAxis(y, Qt::AlignLeft);

@@ -159,7 +159,7 @@ std::unique_ptr<Figure> make_pair_gallery(const MethodData& method, const RunFil
       if (missing && qi.isNull()) missing->push_back(qp.toStdString());
       if (missing && di.isNull()) missing->push_back(dp.toStdString());
       fig->add(new ImageTile(qi, qp, kQueryColour,
-                             "q" + QString::number(q) + "  u " + fmt(method.eval->u[size_t(q)])),
+                             "q" + QString::number(q) + "  u " + fmt(method.eval->u[size_t(q)], 6)),
                row, col++);
       fig->add(new ImageTile(di, dp, correct ? kCorrectColour : kWrongColour,
                              QString(correct ? "correct" : "wrong") + "  " +
@@ -198,7 +198,7 @@ std::unique_ptr<Figure> make_query_figure(const MethodData& method, const RunFil
         if (missing) missing->push_back(qp.toStdString());
       }
       const QImage image = pixels.empty() ? QImage() : to_qimage(pixels);
-      QString caption = "u " + fmt(e.u[size_t(q)]);
+      QString caption = "u " + fmt(e.u[size_t(q)], 6);
       if (q < int64_t(hs.size()) && !std::isnan(hs[size_t(q)]))
         caption += "  HS " + QString::number(hs[size_t(q)], 'f', 2);
       auto* tile = new ImageTile(image, qp, kQueryColour, caption);
