@@ -8,6 +8,7 @@
 
 #include "core/eval/histogram_spread.h"
 #include "core/model/preprocess.h"
+#include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/threads.h"
 
@@ -230,8 +231,19 @@ RunFile embed_run(const PlaceDataset& dataset, const std::vector<ModelSpec>& mod
     m.loss = info.loss;
     m.checkpoint = fs::absolute(models[i].file).string();
     m.input_size = info.input_size;
-    const auto curves = info.sidecar.find("curves");
-    if (curves != info.sidecar.end() && curves->is_object()) {
+    // A best.pt's sidecar holds the curves up to its epoch; the run's whole
+    // history is in last.pt's sidecar beside it.
+    nlohmann::ordered_json side = info.sidecar;
+    const fs::path last_side = sidecar_path(models[i].file.parent_path() / "last.pt");
+    if (models[i].file.filename() == "best.pt" && fs::exists(last_side)) {
+      try {
+        side = nlohmann::ordered_json::parse(read_text_file(last_side));
+      } catch (const std::exception&) {
+        side = info.sidecar;  // unreadable: keep the checkpoint's own
+      }
+    }
+    const auto curves = side.find("curves");
+    if (curves != side.end() && curves->is_object()) {
       TrainingCurves tc;
       tc.name = m.name;
       for (const auto& [key, values] : curves->items()) {
