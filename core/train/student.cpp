@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <future>
 #include <numeric>
 #include <random>
 
@@ -212,20 +213,30 @@ StudentTrainResult train_student(const StudentTrainOptions& opt, const JobContex
         "epoch " + std::to_string(epoch + 1) + "/" + std::to_string(opt.preset.student_epochs);
     ValResult v;
     try {
+      // The next batch decodes while the current one trains.
+      auto load = [&](int64_t i0) {
+        std::vector<std::string> db_names, q_names;
+        for (int64_t i = i0; i < std::min(n, i0 + bs); ++i) {
+          const auto& [is_q, name] = images[order[size_t(i)]];
+          (is_q ? q_names : db_names).push_back(name);
+        }
+        return std::async(std::launch::async,
+                          [&train, &eo, db = std::move(db_names), q = std::move(q_names)] {
+                            std::vector<torch::Tensor> parts;
+                            if (!db.empty())
+                              parts.push_back(load_image_batch(train.db_root, db, eo));
+                            if (!q.empty()) parts.push_back(load_image_batch(train.q_root, q, eo));
+                            return torch::cat(parts, 0);
+                          });
+      };
+      std::future<torch::Tensor> next;
+      if (b0 < n) next = load(b0);
       for (; b0 < n; b0 += bs) {
         ctx.check_stop();
         ctx.report(stage, double(b0), double(n),
                    steps > 0 ? "loss " + format_loss(loss_sum / double(steps)) : "");
-        const int64_t b1 = std::min(n, b0 + bs);
-        std::vector<std::string> db_names, q_names;
-        for (int64_t i = b0; i < b1; ++i) {
-          const auto& [is_q, name] = images[order[size_t(i)]];
-          (is_q ? q_names : db_names).push_back(name);
-        }
-        std::vector<torch::Tensor> parts;
-        if (!db_names.empty()) parts.push_back(load_image_batch(train.db_root, db_names, eo));
-        if (!q_names.empty()) parts.push_back(load_image_batch(train.q_root, q_names, eo));
-        const torch::Tensor x = torch::cat(parts, 0);
+        const torch::Tensor x = next.get();
+        if (b0 + bs < n) next = load(b0 + bs);
         torch::Tensor mu_t;
         {
           torch::NoGradGuard no_grad;

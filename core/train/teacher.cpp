@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <future>
 #include <random>
 #include <sstream>
 
@@ -236,29 +237,47 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
         "epoch " + std::to_string(epoch + 1) + "/" + std::to_string(opt.preset.epochs);
     int64_t b0 = first_tuple;
     double val_recall1 = 0;
+    const int64_t max_neg = opt.preset.negatives_per_tuple;
+    // The image names of the batch starting at tuple t0 (draws the quadruplet
+    // second negatives from rng, in batch order).
+    auto batch_names = [&](int64_t t0) {
+      std::pair<std::vector<std::string>, std::vector<std::string>> names;  // queries, database
+      for (int64_t t = t0; t < std::min(nt, t0 + bs); ++t) {
+        const Tuple& tu = mined.tuples[size_t(t)];
+        names.first.push_back(train.q_images[size_t(tu.query)]);
+        names.second.push_back(train.db_images[size_t(tu.positive)]);
+        for (int64_t n = 0; n < max_neg; ++n) {
+          const int64_t idx =
+              tu.negatives[size_t(std::min<int64_t>(n, int64_t(tu.negatives.size()) - 1))];
+          names.second.push_back(train.db_images[size_t(idx)]);
+        }
+        if (loss_kind == TeacherLoss::kQuadruplet)
+          names.second.push_back(train.db_images[size_t(second_negative(train, tu, rng))]);
+      }
+      return names;
+    };
+    // Images of the next batch decode while the current one trains. The RNG
+    // state before a batch's names were drawn is what an interrupt saves.
+    std::mt19937_64 rng_before_batch = rng;
+    auto load = [&](int64_t t0) {
+      rng_before_batch = rng;
+      return std::async(std::launch::async, [&train, &eo, names = batch_names(t0)] {
+        return std::pair{load_image_batch(train.q_root, names.first, eo),
+                         load_image_batch(train.db_root, names.second, eo)};
+      });
+    };
+    std::future<std::pair<torch::Tensor, torch::Tensor>> next;
+    if (b0 < nt) next = load(b0);
+    std::mt19937_64 rng_at_b0 = rng_before_batch;
     try {
       for (; b0 < nt; b0 += bs) {
+        rng_at_b0 = rng_before_batch;
         ctx.check_stop();
         ctx.report(stage, double(b0), double(nt),
                    steps > 0 ? "loss " + format_loss(loss_sum / double(steps)) : "");
-        const int64_t b1 = std::min(nt, b0 + bs), nb = b1 - b0;
-        const int64_t max_neg = opt.preset.negatives_per_tuple;
-        std::vector<std::string> q_names, db_names;
-        for (int64_t t = b0; t < b1; ++t) {
-          const Tuple& tu = mined.tuples[size_t(t)];
-          q_names.push_back(train.q_images[size_t(tu.query)]);
-          db_names.push_back(train.db_images[size_t(tu.positive)]);
-          for (int64_t n = 0; n < max_neg; ++n) {
-            const int64_t idx =
-                tu.negatives[size_t(std::min<int64_t>(n, int64_t(tu.negatives.size()) - 1))];
-            db_names.push_back(train.db_images[size_t(idx)]);
-          }
-          if (loss_kind == TeacherLoss::kQuadruplet) {
-            db_names.push_back(train.db_images[size_t(second_negative(train, tu, rng))]);
-          }
-        }
-        const torch::Tensor qimg = load_image_batch(train.q_root, q_names, eo);
-        const torch::Tensor dimg = load_image_batch(train.db_root, db_names, eo);
+        const int64_t nb = std::min(nt, b0 + bs) - b0;
+        const auto [qimg, dimg] = next.get();
+        if (b0 + bs < nt) next = load(b0 + bs);
         const torch::Tensor mu_q = net->forward(qimg).mu;
         const int64_t per = 1 + max_neg + (loss_kind == TeacherLoss::kQuadruplet ? 1 : 0);
         const torch::Tensor mu_db = net->forward(dimg).mu.view({nb, per, -1});
@@ -291,8 +310,9 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
     } catch (const Cancelled&) {
       // Save where this epoch stands; --resume continues at batch b0 with
       // the same tuples, order and random state (b0 = nt: at validation).
+      if (next.valid()) next.wait();  // the prefetch may be drawing from rng
       std::ostringstream rng_state;
-      rng_state << rng;
+      rng_state << (b0 < nt ? rng_at_b0 : rng);
       nlohmann::ordered_json p;
       p["epoch"] = epoch;
       p["learning_rate"] = lr;

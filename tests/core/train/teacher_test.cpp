@@ -98,10 +98,19 @@ class TeacherTest : public QObject {
 
   // Ctrl-C in the middle of an epoch's steps: last.pt records where the epoch
   // stood, and --resume ends with the weights of the uninterrupted run.
+  void interruptedMidEpochResumesToTheSameResult_data() {
+    QTest::addColumn<QString>("loss");
+    QTest::newRow("triplet") << "triplet";
+    QTest::newRow("quadruplet") << "quadruplet";  // draws second negatives from the RNG
+  }
   void interruptedMidEpochResumesToTheSameResult() {
-    const TeacherTrainResult full = train_teacher(options("full4", 2));
-    TeacherTrainOptions o = options("cut", 2);
-    o.max_steps_per_epoch = 2;
+    QFETCH(QString, loss);
+    const std::string l = loss.toStdString();
+    TeacherTrainOptions full_opt = options("full_" + l, 2);
+    full_opt.loss = l;
+    const TeacherTrainResult full = train_teacher(full_opt);
+    TeacherTrainOptions o = options("cut_" + l, 2);
+    o.loss = l;
     int steps_seen = 0;
     JobContext ctx;
     ctx.progress = [&](const Progress& p) {
@@ -109,7 +118,8 @@ class TeacherTest : public QObject {
     };
     ctx.stop = [&] { return steps_seen >= 1; };  // after the second epoch's first step
     QVERIFY_THROWS_EXCEPTION(Cancelled, train_teacher(o, ctx));
-    const auto side = nlohmann::json::parse(std::ifstream(root_ / "cut/last.pt.json"));
+    const fs::path cut = root_ / ("cut_" + l);
+    const auto side = nlohmann::json::parse(std::ifstream(cut / "last.pt.json"));
     QVERIFY(side.contains("partial"));
     QCOMPARE(side["partial"]["epoch"].get<int>(), 1);
     QCOMPARE(side["partial"]["next_tuple"].get<int64_t>(), int64_t(o.preset.batch_size));
@@ -117,9 +127,9 @@ class TeacherTest : public QObject {
     const TeacherTrainResult resumed = train_teacher(o);
     QCOMPARE(resumed.epochs.size(), size_t(2));
     QCOMPARE(resumed.epochs[1].loss, full.epochs[1].loss);
-    QVERIFY(torch::allclose(output_of(root_ / "full4/last.pt"), output_of(root_ / "cut/last.pt"),
-                            1e-6, 1e-7));
-    const auto done = nlohmann::json::parse(std::ifstream(root_ / "cut/last.pt.json"));
+    QVERIFY(torch::allclose(output_of(root_ / ("full_" + l) / "last.pt"),
+                            output_of(cut / "last.pt"), 1e-6, 1e-7));
+    const auto done = nlohmann::json::parse(std::ifstream(cut / "last.pt.json"));
     QVERIFY(!done.contains("partial"));
   }
 
