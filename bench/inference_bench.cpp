@@ -8,6 +8,7 @@
 // its own torch.save reader. The two are timed in alternating rounds (R each,
 // best taken) so a busy machine affects both alike. Only the network is
 // timed: image decoding is the same OpenCV/libpng work in both and is left out.
+// Rounds alternate which side goes first.
 
 #include <chrono>
 #include <cstdio>
@@ -26,7 +27,7 @@ namespace fs = std::filesystem;
 namespace {
 
 struct Options {
-  int threads = 0, batch = 16, size = 200, rounds = 2;
+  int threads = 0, batch = 16, size = 200, rounds = 4;
   double seconds = 15;
 };
 
@@ -103,16 +104,32 @@ int main(int argc, char** argv) {
         "' --arch resnet50 --size " + std::to_string(o.size) + " --images 1 > /dev/null");
     stun::LoadedModel m = stun::load_model(dir / "ckpt.pth.tar", o.size);
     stun::Embedder model(m);
+    model.set_training(false);
+    model.use_channels_last();  // as stun embed runs it
+    // PyTorch's own TorchScript export of the same net, run in this process:
+    // separates the network code from the process around it.
+    stun::LoadedModel ts = stun::load_model(dir / "student_script.pt", o.size);
+    stun::Embedder script(ts);
     std::printf(
         "ResNet-50-GeM student (mu + sigma^2), %d x %d, batch %d, %d threads, %.0f s per "
         "round, best of %d rounds\n",
         o.size, o.size, o.batch, threads, o.seconds, o.rounds);
     double best_ours = 0, best_torch = 0;
     for (int r = 0; r < o.rounds; ++r) {
-      const double ours = project_images_per_second(model, o);
-      const double theirs = pytorch_images_per_second(dir / "ckpt.pth.tar", o, threads);
-      std::printf("  round %d: project %.2f images/s, PyTorch %.2f images/s\n", r + 1, ours,
-                  theirs);
+      // Alternate which side goes first, so neither always runs after the other.
+      double ours = 0, theirs = 0;
+      if (r % 2 == 0) {
+        ours = project_images_per_second(model, o);
+        theirs = pytorch_images_per_second(dir / "ckpt.pth.tar", o, threads);
+      } else {
+        theirs = pytorch_images_per_second(dir / "ckpt.pth.tar", o, threads);
+        ours = project_images_per_second(model, o);
+      }
+      const double scripted = project_images_per_second(script, o);
+      std::printf(
+          "  round %d: project %.2f images/s, PyTorch %.2f images/s (PyTorch's TorchScript "
+          "export of the net, run by the project: %.2f)\n",
+          r + 1, ours, theirs, scripted);
       std::fflush(stdout);
       best_ours = std::max(best_ours, ours);
       best_torch = std::max(best_torch, theirs);

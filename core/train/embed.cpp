@@ -108,6 +108,14 @@ Embedder::Embedder(const LoadedModel& model)
   }
 }
 
+void Embedder::use_channels_last() {
+  if (!net_) return;
+  torch::NoGradGuard no_grad;
+  for (auto& p : net_->parameters())
+    if (p.dim() == 4) p.set_data(p.contiguous(at::MemoryFormat::ChannelsLast));
+  channels_last_ = true;
+}
+
 bool Embedder::is_training() const { return net_ ? net_->is_training() : script_->is_training(); }
 
 void Embedder::set_training(bool on) {
@@ -120,7 +128,8 @@ void Embedder::set_training(bool on) {
 std::pair<torch::Tensor, torch::Tensor> Embedder::run(const torch::Tensor& images) {
   torch::Tensor mu, var;
   if (net_) {
-    const PlaceOutput o = net_->forward(images);
+    const PlaceOutput o =
+        net_->forward(channels_last_ ? images.contiguous(at::MemoryFormat::ChannelsLast) : images);
     mu = o.mu;
     // The evaluation's variance: exp of the unshifted head output.
     if (o.s.defined()) var = o.s.exp();
@@ -156,6 +165,7 @@ Embeddings embed_images(Embedder model, const fs::path& root, const std::vector<
   if (n == 0) return out;
   const bool was_training = model.is_training();
   model.set_training(false);
+  if (opt.channels_last) model.use_channels_last();
   const int loaders = opt.loader_threads > 0 ? opt.loader_threads : std::max(1, hardware_threads());
   ImagePipeline pipeline(root, names, opt.input_size, loaders, size_t(opt.batch) * 3);
   c10::InferenceMode guard;
@@ -219,6 +229,7 @@ RunFile embed_run(const PlaceDataset& dataset, const std::vector<ModelSpec>& mod
     EmbedOptions eo;
     eo.batch = opt.batch;
     eo.input_size = lm.info.input_size;
+    eo.channels_last = true;  // the model is loaded here for inference only
     methods.push_back(embed_dataset(Embedder(lm), spec.name, lm.info.kind, dataset, eo, ctx));
     infos.push_back(lm.info);
   }

@@ -23,6 +23,9 @@ struct EmbedOptions {
   int input_size = 200;
   int64_t batch = 32;
   int loader_threads = 0;  // 0: one per core
+  // Inference in channels-last layout (Embedder::use_channels_last); for
+  // models that are not trained further (stun embed, not training's cache).
+  bool channels_last = false;
 };
 
 struct Embeddings {
@@ -44,11 +47,17 @@ class Embedder {
   // mu [B, D] and sigma_sq [B, Ds] (undefined when Ds = 0), float32,
   // contiguous. For a PlaceNet sigma_sq is exp of the variance head (method.md).
   std::pair<torch::Tensor, torch::Tensor> run(const torch::Tensor& images);
+  // Converts the network's convolution weights to NHWC (channels-last) and
+  // runs inputs in that layout: oneDNN's convolutions are about 1.3-1.4x
+  // faster so on this CPU. Changes the shared net's parameters in place, so
+  // only for nets that are not trained further.
+  void use_channels_last();
 
  private:
   PlaceNet net_{nullptr};
   std::shared_ptr<torch::jit::Module> script_;
   int64_t dim_ = 0, sigma_dim_ = 0;
+  bool channels_last_ = false;
 };
 
 // Embeds root/name for every name. A missing or undecodable image is an error

@@ -138,6 +138,7 @@ LoadedModel load_torchscript(const fs::path& path, int input_size) {
 }
 
 void fill_dims(LoadedModel& m) {
+  m.net->eval();  // loaded for inference; training code switches to train() itself
   m.info.dim = m.net->dim();
   m.info.sigma_dim = m.net->has_variance() ? m.net->dim() : 0;
 }

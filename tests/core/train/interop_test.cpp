@@ -55,12 +55,14 @@ class InteropTest : public QObject {
   fs::path root_;
   std::vector<std::string> names_;
 
-  Embeddings embed(const fs::path& file, LoadedModel* loaded = nullptr) {
+  Embeddings embed(const fs::path& file, LoadedModel* loaded = nullptr,
+                   bool channels_last = false) {
     LoadedModel m = load_model(file, kSize);
     if (loaded) *loaded = m;
     EmbedOptions eo;
     eo.input_size = kSize;
     eo.batch = 4;  // two batches, the second partial
+    eo.channels_last = channels_last;
     return embed_images(Embedder(m), root_, names_, eo, "interop");
   }
 
@@ -102,6 +104,17 @@ class InteropTest : public QObject {
     // The variances are not all equal: the head's weights reached the net.
     const auto [lo, hi] = std::minmax_element(e.sigma_sq.data.begin(), e.sigma_sq.data.end());
     QVERIFY(*hi - *lo > 1e-3);
+  }
+
+  // stun embed runs networks in channels-last layout: same numbers.
+  void channelsLastMatchesPyTorch() {
+    const Embeddings e = embed(root_ / "ckpt.pth.tar", nullptr, true);
+    const double dmu = relative_difference(e.mu, read_npy_f32(root_ / "expected_mu.npy"));
+    const double dvar =
+        relative_difference(e.sigma_sq, read_npy_f32(root_ / "expected_sigma_sq.npy"));
+    qInfo("channels-last student: mu %.2e, sigma_sq %.2e relative", dmu, dvar);
+    QVERIFY2(dmu <= kTolerance, std::to_string(dmu).c_str());
+    QVERIFY2(dvar <= kTolerance, std::to_string(dvar).c_str());
   }
 
   void torchvisionStateDictMatchesPyTorch() {
