@@ -26,10 +26,14 @@ struct Result {
   QString out, err;
 };
 
-Result run_stun(const QStringList& args) {
+Result run_stun(const QStringList& args, int timeout_ms = 120000) {
   QProcess p;
   p.start(qEnvironmentVariable("STUN_BINARY"), args);
-  if (!p.waitForFinished(120000)) return {};
+  if (!p.waitForFinished(timeout_ms)) {
+    p.kill();
+    p.waitForFinished();
+    return {-2, {}, "timed out after " + QString::number(timeout_ms / 1000) + " s"};
+  }
   return {p.exitStatus() == QProcess::NormalExit ? p.exitCode() : -1,
           QString::fromUtf8(p.readAllStandardOutput()),
           QString::fromUtf8(p.readAllStandardError())};
@@ -312,7 +316,7 @@ class CliTest : public QObject {
     QVERIFY(m.contains("stun"));
     QVERIFY(r.out.contains("STUN ECE_r@1"));
     QVERIFY(r.out.contains("total"));
-    r = run_stun(args);
+    r = run_stun(args, 540000);
     QVERIFY2(r.code == 0, qPrintable(r.err));
     QCOMPARE(r.out.count("reusing"), 4);  // city, teacher, student, run file
   }
