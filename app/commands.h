@@ -18,5 +18,8 @@ int cmd_embed(const Argv& args);
 int cmd_train_teacher(const Argv& args);
 int cmd_train_student(const Argv& args);
 int cmd_report(const Argv& args);
+int cmd_gui(const Argv& args);
+// Whether there is a display to show the GUI on (not the offscreen platform).
+bool have_display();
 
 }  // namespace stun::cli

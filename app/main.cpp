@@ -31,6 +31,7 @@ const Command kCommands[] = {
      "embed a dataset split with one or more models into a run file"},
     {"eval", stun::cli::cmd_eval, "metrics from a run file or from .npy descriptors; --json"},
     {"report", stun::cli::cmd_report, "all figures and tables for a run file, headless"},
+    {"gui", stun::cli::cmd_gui, "the desktop application (the default with no command)"},
     {"info", stun::cli::cmd_info, "describe a structure .mat, run file, .npy or dataset folder"},
     {"bench", stun::cli::cmd_bench, "time kNN + every metric against a plain matrix product"},
     {"demo", stun::cli::cmd_demo, "the embedded default job (evaluation demo in this version)"},
@@ -94,6 +95,8 @@ int main(int argc, char** argv) {
         throw stun::StunError("unknown option '" + args[pos] + "' (see 'stun --help')");
     }
     if (pos >= args.size()) {
+      // No command: the GUI when there is a display to show it on.
+      if (stun::cli::have_display()) return stun::cli::cmd_gui({});
       print_help();
       return 0;
     }

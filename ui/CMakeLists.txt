@@ -20,3 +20,18 @@ target_link_libraries(stun_charts PUBLIC stun_jobs stun_eval Qt6::Charts Qt6::Wi
 add_library(stun_report STATIC report/report_writer.cpp)
 target_include_directories(stun_report PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stun_report PUBLIC stun_charts stun_jobs)
+
+# The desktop application (`stun gui`): the views over a run file, built on
+# the chart builders above. The embedding job is the only LibTorch code and
+# sits behind a torch-free header in its own library.
+add_library(stun_gui_embed STATIC gui/embed_job.cpp)
+target_include_directories(stun_gui_embed PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(stun_gui_embed PRIVATE QT_NO_KEYWORDS)
+target_link_libraries(stun_gui_embed PUBLIC stun_util PRIVATE stun_train stun_io)
+set_target_properties(stun_gui_embed PROPERTIES AUTOMOC OFF)
+add_library(stun_gui STATIC
+  gui/message.cpp gui/session.cpp gui/image_cache.cpp gui/query_model.cpp gui/figure_view.cpp
+  gui/pair_view.cpp gui/overview_view.cpp gui/reliability_view.cpp gui/main_window.cpp)
+target_include_directories(stun_gui PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(stun_gui PUBLIC stun_report stun_charts stun_ui Qt6::Widgets
+                      PRIVATE stun_gui_embed stun_eval stun_io)

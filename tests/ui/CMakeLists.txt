@@ -7,3 +7,5 @@ target_include_directories(stun_ui_test_fixture PUBLIC ${PROJECT_SOURCE_DIR})
 stun_add_test(ui charts SOURCES charts_test.cpp LINKS stun_report stun_charts stun_ui_test_fixture)
 stun_add_test(ui report SOURCES report_test.cpp LINKS stun_report stun_ui_test_fixture)
 add_dependencies(test_ui_report stun)
+# The desktop application's widgets on the tiny city (offscreen).
+stun_add_test(ui gui SOURCES gui_test.cpp LINKS stun_gui stun_ui_test_fixture)

@@ -1,0 +1,92 @@
+// stun gui: the desktop application; with --screenshot, renders every view
+// of a run file to PNG and exits (documentation, scripted checks).
+
+#include <QApplication>
+#include <QEventLoop>
+#include <QTimer>
+
+#include <cstdlib>
+#include <iostream>
+#include <string>
+
+#include "app/args.h"
+#include "app/commands.h"
+#include "core/util/error.h"
+#include "ui/gui/main_window.h"
+#include "ui/gui/message.h"
+
+namespace stun::cli {
+
+bool have_display() {
+  if (const char* p = std::getenv("QT_QPA_PLATFORM")) {
+    const std::string platform = p;
+    if (platform == "offscreen" || platform == "minimal") return false;
+  }
+  return std::getenv("DISPLAY") || std::getenv("WAYLAND_DISPLAY");
+}
+
+int cmd_gui(const Argv& argv) {
+  Args a("gui", "stun gui [RUN.h5] [--screenshot DIR] [--platform NAME]",
+         "The desktop application: overview (Table I), query browser and pair view, interactive\n"
+         "reliability diagram, histogram spread, precision-recall, query cleaning, map and\n"
+         "training curves over one run file. Also what 'stun' with no command opens.\n"
+         "With --screenshot DIR (needs RUN.h5) every view is rendered to DIR/<view>.png and\n"
+         "the program exits; works under '--platform offscreen'.",
+         {{"screenshot", "DIR", "render every view of RUN.h5 to PNG files in DIR and exit"},
+          {"width", "W", "window width for --screenshot (default: 1400)"},
+          {"height", "H", "window height for --screenshot (default: 900)"},
+          {"platform", "NAME", "Qt platform plugin (e.g. offscreen, xcb, wayland)"}});
+  if (!a.parse(argv)) return 0;
+  if (a.positionals().size() > 1) throw StunError("stun gui: give at most one run file");
+  const auto shots = a.get("screenshot");
+  if (shots && a.positionals().empty())
+    throw StunError("stun gui --screenshot DIR needs a run file");
+  if (auto p = a.get("platform")) {
+    setenv("QT_QPA_PLATFORM", p->c_str(), 1);
+  } else if (shots && !have_display()) {
+    setenv("QT_QPA_PLATFORM", "offscreen", 1);
+  } else if (!have_display() && !std::getenv("QT_QPA_PLATFORM")) {
+    throw StunError(
+        "stun gui: no display (DISPLAY / WAYLAND_DISPLAY unset); use '--platform offscreen' "
+        "with --screenshot, or 'stun report' for headless figures");
+  }
+  static int qt_argc = 1;
+  static char name[] = "stun";
+  static char* qt_argv[] = {name, nullptr};
+  QApplication app(qt_argc, qt_argv);
+  QApplication::setOrganizationName("STUN Studio");
+  QApplication::setApplicationName("stun");
+
+  if (shots) {
+    // Scripted: messages go to stderr, not to a modal box nobody can see.
+    int warnings = 0;
+    ui::set_message_hook([&](ui::MessageKind kind, const QString& title, const QString& text) {
+      if (kind != ui::MessageKind::Information) ++warnings;
+      std::cerr << "stun gui: " << title.toStdString() << ": " << text.toStdString() << "\n";
+    });
+    ui::MainWindow w;
+    w.resize(int(a.get_int("width", 1400)), int(a.get_int("height", 900)));
+    w.show();
+    QEventLoop loop;
+    bool ok = false;
+    QObject::connect(&w, &ui::MainWindow::session_loaded, &loop, [&] {
+      ok = true;
+      loop.quit();
+    });
+    QObject::connect(&w, &ui::MainWindow::load_failed, &loop, &QEventLoop::quit);
+    w.open_file(QString::fromStdString(a.positionals().front()));
+    loop.exec();
+    ui::set_message_hook({});
+    if (!ok) throw StunError("stun gui: cannot open " + a.positionals().front());
+    const QStringList files = w.screenshot(QString::fromStdString(*shots));
+    for (const QString& f : files) std::cout << f.toStdString() << "\n";
+    return files.isEmpty() ? 1 : 0;
+  }
+
+  ui::MainWindow w;
+  w.show();
+  if (!a.positionals().empty()) w.open_file(QString::fromStdString(a.positionals().front()));
+  return QApplication::exec();
+}
+
+}  // namespace stun::cli

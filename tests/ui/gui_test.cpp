@@ -1,0 +1,358 @@
+// The desktop application driven through its real widgets under the
+// offscreen platform, on the tiny synthetic city: open a run file, select
+// queries, read the pair view's borders back from pixels, re-bin the
+// reliability diagram and click a bin, click the map, export a chart, and
+// open damaged, foreign and image-less files without losing the window.
+
+#include <QApplication>
+#include <QBarSeries>
+#include <QBarSet>
+#include <QChart>
+#include <QFile>
+#include <QLineSeries>
+#include <QScatterSeries>
+#include <QSignalSpy>
+#include <QStandardPaths>
+#include <QTabWidget>
+#include <QTableView>
+#include <QTableWidget>
+#include <QTemporaryDir>
+#include <QtTest>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+
+#include "core/io/run_file.h"
+#include "tests/ui/city_run.h"
+#include "tests/ui/figure_checks.h"
+#include "ui/gui/figure_view.h"
+#include "ui/gui/image_cache.h"
+#include "ui/gui/main_window.h"
+#include "ui/gui/message.h"
+#include "ui/gui/overview_view.h"
+#include "ui/gui/pair_view.h"
+#include "ui/gui/query_model.h"
+#include "ui/gui/reliability_view.h"
+#include "ui/gui/session.h"
+
+using namespace stun;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Message {
+  ui::MessageKind kind;
+  QString title, text;
+};
+
+template <class T>
+QList<T*> series_of(QChart* chart) {
+  QList<T*> out;
+  for (QAbstractSeries* s : chart->series()) {
+    if (auto* t = qobject_cast<T*>(s)) out << t;
+  }
+  return out;
+}
+
+QChart* reliability_chart(ui::MainWindow& w) {
+  ui::Figure* f = w.reliability_view()->view()->figure();
+  return f ? f->chart("reliability") : nullptr;
+}
+
+// Delivers the images the cache has finished decoding.
+void settle_images(ui::MainWindow& w) {
+  w.image_cache()->wait_for_loads();
+  QCoreApplication::sendPostedEvents(w.image_cache());
+}
+
+}  // namespace
+
+class GuiTest : public QObject {
+  Q_OBJECT
+  QTemporaryDir dir_;
+  QString run_path_, damaged_path_, foreign_path_, no_images_path_;
+  std::vector<Message> messages_;
+  std::unique_ptr<ui::MainWindow> w_;
+
+  bool open(const QString& path) {
+    QSignalSpy loaded(w_.get(), &ui::MainWindow::session_loaded);
+    QSignalSpy failed(w_.get(), &ui::MainWindow::load_failed);
+    if (!w_->open_file(path)) return false;
+    for (int i = 0; i < 600 && loaded.isEmpty() && failed.isEmpty(); ++i) loaded.wait(100);
+    return !loaded.isEmpty();
+  }
+
+  int method_index(const QString& name) const { return w_->session()->method_index(name); }
+
+ private slots:
+  void initTestCase() {
+    QVERIFY(dir_.isValid());
+    const fs::path root = dir_.path().toStdString();
+    RunFile run = testing::make_city_run(root / "city");
+    run_path_ = QString::fromStdString((root / "city_run.h5").string());
+    write_run_file(run_path_.toStdString(), run);
+    // A damaged run file: the real one cut in half.
+    damaged_path_ = dir_.filePath("damaged.h5");
+    {
+      QFile in(run_path_), out(damaged_path_);
+      QVERIFY(in.open(QIODevice::ReadOnly) && out.open(QIODevice::WriteOnly));
+      out.write(in.read(in.size() / 2));
+    }
+    foreign_path_ = dir_.filePath("notes.h5");
+    std::ofstream(foreign_path_.toStdString()) << "not an HDF5 file\n";
+    run.dataset.db_root = (root / "moved" / "database").string();
+    run.dataset.q_root = (root / "moved" / "queries").string();
+    no_images_path_ = dir_.filePath("no_images.h5");
+    write_run_file(no_images_path_.toStdString(), run);
+
+    ui::set_message_hook([this](ui::MessageKind k, const QString& t, const QString& text) {
+      messages_.push_back({k, t, text});
+    });
+    w_ = std::make_unique<ui::MainWindow>();
+    w_->resize(1400, 900);
+    w_->show();
+  }
+
+  void cleanupTestCase() {
+    w_.reset();
+    ui::set_message_hook({});
+  }
+
+  void startPageWhenNothingIsOpen() {
+    QVERIFY(!w_->session());
+    QVERIFY(!w_->tabs()->isVisible());
+  }
+
+  void opensARunFile() {
+    QVERIFY(open(run_path_));
+    QVERIFY(w_->session());
+    QVERIFY(w_->tabs()->isVisible());
+    QCOMPARE(w_->overview()->table()->rowCount(), 3);
+    QCOMPARE(w_->query_model()->rowCount(), int(w_->session()->run.dataset.num_queries()));
+    QCOMPARE(w_->tabs()->count(), 7);
+    QVERIFY(w_->recent_files().contains(QFileInfo(run_path_).absoluteFilePath()));
+    QVERIFY(messages_.empty());
+    // Every chart view has its figure (the training curves are in the file).
+    for (ui::FigureView* v :
+         {w_->hs_view(), w_->pr_view(), w_->cleaning_view(), w_->map_view(), w_->training_view()})
+      QVERIFY(v->figure());
+    QVERIFY(w_->overview()->table_as("markdown").contains("pixel16-hs"));
+  }
+
+  void pairViewShowsKMatchesWithThePapersBorders() {
+    w_->set_method(method_index("pixel16-hs"));
+    const ui::Session& s = *w_->session();
+    const int64_t q = s.methods.front().eval->queries.at(3);
+    w_->set_current_query(q);
+    w_->pair_view()->set_k(4);
+    QCOMPARE(w_->current_query(), q);
+    QCOMPARE(w_->pair_view()->query(), q);
+    const auto& tiles = w_->pair_view()->tiles();
+    QCOMPARE(tiles.size(), 5);
+    settle_images(*w_);
+    const Retrieval& r = s.run.find_method("pixel16-hs")->retrieval;
+    int correct = 0, wrong = 0;
+    for (int i = 0; i < tiles.size(); ++i) {
+      QVERIFY2(tiles[i]->has_image(), qPrintable(tiles[i]->path()));
+      QColor expected = QColor(155, 89, 182);
+      if (i > 0) {
+        const bool ok = s.evaluated.positives.contains(q, r.preds(q, i - 1));
+        expected = ok ? QColor(39, 174, 96) : QColor(202, 62, 71);
+        (ok ? correct : wrong)++;
+      }
+      const QImage img = tiles[i]->grab().toImage();
+      // The border band, at two corners and mid-edge.
+      for (const QPoint p : {QPoint(2, 2), QPoint(img.width() - 3, 3), QPoint(3, 80)})
+        QCOMPARE(QColor(img.pixel(p)).rgb(), expected.rgb());
+      // Inside the border the image is drawn, not the border colour.
+      QVERIFY(QColor(img.pixel(img.width() / 2, 80)).rgb() != expected.rgb());
+    }
+    QCOMPARE(correct + wrong, 4);
+    // The arrow keys step through the browser's list.
+    QTest::keyClick(w_->pair_view(), Qt::Key_Down);
+    QVERIFY(w_->current_query() != q);
+    QCOMPARE(w_->pair_view()->query(), w_->current_query());
+    QTest::keyClick(w_->pair_view(), Qt::Key_Up);
+    QCOMPARE(w_->current_query(), q);
+  }
+
+  void reBinningChangesTheDiagram() {
+    ui::ReliabilityView* rv = w_->reliability_view();
+    const int method = method_index("pixel16-hs");
+    for (int bins : {5, 20, 10}) {
+      rv->set_num_bins(bins);
+      QChart* chart = reliability_chart(*w_);
+      QVERIFY(chart);
+      const auto bar_series = series_of<QBarSeries>(chart);
+      QCOMPARE(bar_series.size(), 1);
+      QCOMPARE(bar_series.front()->barSets().size(), 2);  // two methods with a variance
+      for (QBarSet* set : bar_series.front()->barSets()) QCOMPARE(set->count(), bins);
+      const MethodEvaluation* e = rv->binned(method);
+      QCOMPARE(e->calibration.bins.num_bins(), int64_t(bins));
+      for (QLineSeries* line : series_of<QLineSeries>(chart)) {
+        if (!line->name().startsWith("pixel16-hs (ECE")) continue;
+        int non_empty = 0;
+        for (double v : e->calibration.metrics.front().per_bin) non_empty += std::isnan(v) ? 0 : 1;
+        QCOMPARE(line->count(), non_empty);
+        for (const QPointF& p : line->points())
+          QCOMPARE(p.y(), e->calibration.metrics.front().per_bin.at(size_t(p.x())));
+      }
+    }
+    // Equal-mass bins differ in count by at most one.
+    rv->set_binning(BinningKind::EqualMass);
+    const auto counts = rv->binned(method)->calibration.bins.counts();
+    QCOMPARE(int(counts.size()), 10);
+    const auto [lo, hi] = std::minmax_element(counts.begin(), counts.end());
+    QVERIFY(*hi - *lo <= 1);
+    QVERIFY(!rv->bin_text(method, 0).isEmpty());
+    QVERIFY(rv->bin_text(method, 0).contains("gap") || rv->bin_text(method, 0).contains("empty"));
+    rv->set_binning(BinningKind::Zoomed);
+  }
+
+  void clickingABinFiltersTheBrowser() {
+    const int method = method_index("pixel16-hs");
+    QChart* chart = reliability_chart(*w_);
+    QBarSet* set = nullptr;
+    for (QBarSet* s : series_of<QBarSeries>(chart).front()->barSets())
+      if (s->label() == "pixel16-hs") set = s;
+    QVERIFY(set);
+    const auto& bins = w_->reliability_view()->binned(method)->calibration.bins;
+    int bin = 0;
+    for (int b = 0; b < bins.num_bins(); ++b)
+      if (bins.members[size_t(b)].size() > bins.members[size_t(bin)].size()) bin = b;
+    // What a mouse click on the bar emits.
+    QVERIFY(QMetaObject::invokeMethod(set, "clicked", Q_ARG(int, bin)));
+    std::vector<int64_t> members = bins.members[size_t(bin)];
+    std::sort(members.begin(), members.end());
+    QCOMPARE(w_->proxy()->rowCount(), int(members.size()));
+    QCOMPARE(w_->selected_queries(), members);
+    QVERIFY(std::binary_search(members.begin(), members.end(), w_->current_query()));
+    QCOMPARE(w_->pair_view()->query(), w_->current_query());
+    // The bin column of every shown row names that bin.
+    for (int row = 0; row < w_->proxy()->rowCount(); ++row)
+      QCOMPARE(w_->proxy()->index(row, ui::QueryTableModel::Bin).data().toInt(), bin + 1);
+    w_->clear_filter();
+    QCOMPARE(w_->proxy()->rowCount(), w_->query_model()->rowCount());
+  }
+
+  void sortingFollowsTheNumbers() {
+    QTableView* t = w_->browser();
+    t->sortByColumn(ui::QueryTableModel::Uncertainty, Qt::DescendingOrder);
+    double prev = 1e300;
+    for (int row = 0; row < w_->proxy()->rowCount(); ++row) {
+      const double u =
+          w_->proxy()->index(row, ui::QueryTableModel::Uncertainty).data(Qt::UserRole).toDouble();
+      QVERIFY(u <= prev);
+      prev = u;
+    }
+    t->sortByColumn(ui::QueryTableModel::Query, Qt::AscendingOrder);
+    QCOMPARE(w_->proxy()->index(0, 0).data().toInt(), 0);
+  }
+
+  void clickingTheMapSelectsAQuery() {
+    QChart* map = w_->map_view()->figure()->chart("map");
+    QVERIFY(map);
+    const PlaceDataset& d = w_->session()->run.dataset;
+    const int64_t q = w_->session()->methods.front().eval->queries.at(7);
+    double x0 = 1e300, y0 = 1e300;
+    for (const MatrixD* m : {&d.utm_db, &d.utm_q})
+      for (int64_t i = 0; i < m->rows; ++i)
+        x0 = std::min(x0, (*m)(i, 0)), y0 = std::min(y0, (*m)(i, 1));
+    QScatterSeries* level = nullptr;
+    for (QScatterSeries* s : series_of<QScatterSeries>(map))
+      if (s->name().startsWith("u ")) level = s;
+    QVERIFY(level);
+    const QPointF at(d.utm_q(q, 0) - std::floor(x0), d.utm_q(q, 1) - std::floor(y0));
+    QVERIFY(QMetaObject::invokeMethod(level, "clicked", Q_ARG(QPointF, at)));
+    // The nearest query to that point (the query itself or one at the same place).
+    const int64_t got = w_->current_query();
+    QVERIFY(got >= 0);
+    QVERIFY(std::hypot(d.utm_q(got, 0) - d.utm_q(q, 0), d.utm_q(got, 1) - d.utm_q(q, 1)) < 1e-6);
+    QCOMPARE(w_->pair_view()->query(), got);
+    // The map draws the line from the current query to its top-1.
+    QLineSeries* line = nullptr;
+    for (QLineSeries* s : series_of<QLineSeries>(map))
+      if (s->name() == "current query to top-1") line = s;
+    QVERIFY(line);
+    QCOMPARE(line->count(), 2);
+  }
+
+  void exportsAChart() {
+    const QString base = dir_.filePath("export/pr");
+    QDir().mkpath(dir_.filePath("export"));
+    w_->pr_view()->export_to((base + ".png").toStdString());
+    w_->pr_view()->export_to((base + ".svg").toStdString());
+    w_->pr_view()->export_to((base + ".pdf").toStdString());
+    QVERIFY(testing::png_grey_stddev(base + ".png") > 1.0);
+    QStringList texts;
+    QVERIFY(testing::svg_parses(base + ".svg", &texts));
+    QVERIFY(texts.join(" ").contains("pixel16-hs"));
+    if (testing::have_program("pdfinfo")) QCOMPARE(testing::pdfinfo(base + ".pdf"), 0);
+    QVERIFY_THROWS_EXCEPTION(std::exception,
+                             w_->pr_view()->export_to((base + ".bmp").toStdString()));
+  }
+
+  void damagedFileGivesAMessage() {
+    messages_.clear();
+    QVERIFY(!open(damaged_path_));
+    QCOMPARE(int(messages_.size()), 1);
+    QCOMPARE(messages_.front().kind, ui::MessageKind::Error);
+    QVERIFY(messages_.front().text.contains("damaged.h5"));
+    // The open run is still shown and the window still works.
+    QVERIFY(w_->session());
+    QVERIFY(w_->session()->path.filename() == "city_run.h5");
+    w_->set_current_query(2);
+    QCOMPARE(w_->pair_view()->query(), 2);
+  }
+
+  void foreignFileGivesAMessage() {
+    messages_.clear();
+    QVERIFY(!open(foreign_path_));
+    QCOMPARE(int(messages_.size()), 1);
+    QVERIFY(messages_.front().text.contains("notes.h5"));
+    QVERIFY(messages_.front().text.contains("not a STUN run file"));
+    QVERIFY(w_->session());
+  }
+
+  void missingImagesGiveAMessageAndPlaceholders() {
+    messages_.clear();
+    QVERIFY(open(no_images_path_));
+    QCOMPARE(int(messages_.size()), 1);
+    QCOMPARE(messages_.front().kind, ui::MessageKind::Warning);
+    QVERIFY(messages_.front().text.contains("no_images.h5"));
+    QVERIFY(messages_.front().text.contains("missing"));
+    w_->set_current_query(1);
+    settle_images(*w_);
+    QVERIFY(!w_->pair_view()->tiles().isEmpty());
+    for (ui::PairTile* t : w_->pair_view()->tiles()) QVERIFY(t->missing());
+    QVERIFY(w_->hs_view()->figure());  // drawn with placeholders
+    // And a good file opens afterwards.
+    messages_.clear();
+    QVERIFY(open(run_path_));
+    QVERIFY(messages_.empty());
+  }
+
+  void screenshotsEveryView() {
+    const QString out = dir_.filePath("shots");
+    const QStringList files = w_->screenshot(out);
+    QCOMPARE(files.size(), 9);
+    for (const QString& f : files) {
+      QVERIFY2(testing::png_grey_stddev(f) > 1.0, qPrintable(f));
+    }
+  }
+};
+
+int main(int argc, char** argv) {
+  // Settings of this test go to a temporary folder, not the user's.
+  QTemporaryDir config;
+  qputenv("XDG_CONFIG_HOME", config.path().toUtf8());
+  qputenv("XDG_DATA_HOME", config.path().toUtf8());
+  QApplication app(argc, argv);
+  QApplication::setOrganizationName("STUN Studio test");
+  QApplication::setApplicationName("gui_test");
+  GuiTest test;
+  return QTest::qExec(&test, argc, argv);
+}
+
+#include "gui_test.moc"

@@ -1,0 +1,44 @@
+#pragma once
+// Shows a Figure from ui/charts (the object the report exports) in a
+// QGraphicsView, scaled to fill the view without shrinking its fonts below
+// their paper size. The context menu exports it to PNG, SVG or PDF.
+
+#include <QGraphicsView>
+#include <QString>
+
+#include <filesystem>
+#include <memory>
+
+#include "ui/charts/figure.h"
+
+namespace stun::ui {
+
+class FigureView : public QGraphicsView {
+  Q_OBJECT
+ public:
+  explicit FigureView(QWidget* parent = nullptr);
+  ~FigureView() override;
+
+  // Shows `figure` (replacing the previous one, which is deleted).
+  void set_figure(std::unique_ptr<Figure> figure);
+  Figure* figure() const { return figure_; }
+  // A message instead of a figure ("no method with an uncertainty").
+  void set_message(const QString& text);
+
+  // Exports the figure; the format follows the extension (.png, .svg, .pdf).
+  // Throws StunError on an unknown extension or a failed write.
+  void export_to(const std::filesystem::path& path);
+
+ protected:
+  void resizeEvent(QResizeEvent* event) override;
+  void contextMenuEvent(QContextMenuEvent* event) override;
+
+ private:
+  void fit();
+
+  QGraphicsScene* scene_;
+  Figure* figure_ = nullptr;
+  QGraphicsSimpleTextItem* message_ = nullptr;
+};
+
+}  // namespace stun::ui

@@ -1,0 +1,35 @@
+#include "ui/gui/message.h"
+
+#include <QMessageBox>
+
+namespace stun::ui {
+namespace {
+
+MessageHook& hook() {
+  static MessageHook h;
+  return h;
+}
+
+}  // namespace
+
+void set_message_hook(MessageHook h) { hook() = std::move(h); }
+
+void show_message(QWidget* parent, MessageKind kind, const QString& title, const QString& text) {
+  if (hook()) {
+    hook()(kind, title, text);
+    return;
+  }
+  switch (kind) {
+    case MessageKind::Information:
+      QMessageBox::information(parent, title, text);
+      break;
+    case MessageKind::Warning:
+      QMessageBox::warning(parent, title, text);
+      break;
+    case MessageKind::Error:
+      QMessageBox::critical(parent, title, text);
+      break;
+  }
+}
+
+}  // namespace stun::ui

@@ -1,0 +1,25 @@
+#pragma once
+// Messages to the user go through one hook, so tests can read and dismiss
+// them instead of blocking on a modal QMessageBox.
+
+#include <QString>
+
+#include <functional>
+
+QT_BEGIN_NAMESPACE
+class QWidget;
+QT_END_NAMESPACE
+
+namespace stun::ui {
+
+enum class MessageKind { Information, Warning, Error };
+
+using MessageHook = std::function<void(MessageKind, const QString& title, const QString& text)>;
+
+// Replaces the default (a modal QMessageBox); an empty hook restores it.
+void set_message_hook(MessageHook hook);
+
+// Shows `text` through the hook, or in a message box over `parent`.
+void show_message(QWidget* parent, MessageKind kind, const QString& title, const QString& text);
+
+}  // namespace stun::ui

@@ -1,0 +1,34 @@
+#pragma once
+// The overview: what the run file holds (dataset, split, radius, counts,
+// methods) and Table I for every method, copyable as CSV, Markdown or LaTeX.
+
+#include <QString>
+#include <QWidget>
+
+QT_BEGIN_NAMESPACE
+class QLabel;
+class QTableWidget;
+QT_END_NAMESPACE
+
+namespace stun::ui {
+
+struct Session;
+
+class OverviewView : public QWidget {
+  Q_OBJECT
+ public:
+  explicit OverviewView(QWidget* parent = nullptr);
+  void set_session(const Session* session);
+  // Table I in one of "csv", "markdown", "latex" (also put on the clipboard
+  // by the buttons).
+  QString table_as(const QString& format) const;
+  QTableWidget* table() const { return table_; }
+
+ private:
+  const Session* session_ = nullptr;
+  QLabel* header_;
+  QTableWidget* table_;
+  QLabel* notes_;
+};
+
+}  // namespace stun::ui

@@ -1,0 +1,229 @@
+#include "ui/gui/pair_view.h"
+
+#include <QDialog>
+#include <QHBoxLayout>
+#include <QKeyEvent>
+#include <QLabel>
+#include <QPainter>
+#include <QScrollArea>
+#include <QSpinBox>
+#include <QVBoxLayout>
+
+#include <cmath>
+
+#include "core/jobs/figure_data.h"
+#include "ui/charts/style.h"
+#include "ui/gui/image_cache.h"
+#include "ui/gui/message.h"
+#include "ui/gui/session.h"
+
+namespace stun::ui {
+namespace {
+
+constexpr int kImageSide = 150;
+constexpr int kCaptionHeight = 58;
+
+}  // namespace
+
+PairTile::PairTile(QString path, QColor border, QString caption, QWidget* parent)
+    : QWidget(parent), path_(std::move(path)), border_(border), caption_(std::move(caption)) {
+  setToolTip(path_ + "\n" + tr("double-click: full resolution"));
+  setSizePolicy(QSizePolicy::Fixed, QSizePolicy::Fixed);
+}
+
+QSize PairTile::sizeHint() const {
+  return {kImageSide + 2 * kBorder, kImageSide + 2 * kBorder + kCaptionHeight};
+}
+
+void PairTile::set_image(const QImage& image) {
+  image_ = image;
+  missing_ = false;
+  update();
+}
+
+void PairTile::set_missing() {
+  missing_ = true;
+  update();
+}
+
+void PairTile::paintEvent(QPaintEvent*) {
+  QPainter p(this);
+  p.setRenderHint(QPainter::Antialiasing, false);
+  const QRect frame(0, 0, kImageSide + 2 * kBorder, kImageSide + 2 * kBorder);
+  p.fillRect(rect(), palette().window());
+  p.fillRect(frame, border_);
+  const QRect inner = frame.adjusted(kBorder, kBorder, -kBorder, -kBorder);
+  p.fillRect(inner, QColor(238, 238, 238));
+  if (!image_.isNull()) {
+    const QImage scaled =
+        image_.scaled(inner.size(), Qt::KeepAspectRatio, Qt::SmoothTransformation);
+    p.drawImage(inner.center() - QPoint(scaled.width() / 2, scaled.height() / 2) + QPoint(1, 1),
+                scaled);
+  } else {
+    // Placeholder: a crossed box, "missing" when the file is not there.
+    p.setPen(QPen(QColor(170, 170, 170), 1, Qt::DashLine));
+    p.drawLine(inner.topLeft(), inner.bottomRight());
+    p.drawLine(inner.topRight(), inner.bottomLeft());
+    p.setPen(kInkColour);
+    p.drawText(inner, Qt::AlignCenter, missing_ ? tr("image missing") : tr("loading..."));
+  }
+  p.setPen(palette().color(QPalette::WindowText));
+  p.drawText(QRect(0, frame.bottom() + 4, width(), kCaptionHeight - 4),
+             Qt::AlignHCenter | Qt::AlignTop | Qt::TextWordWrap, caption_);
+}
+
+void PairTile::mouseDoubleClickEvent(QMouseEvent*) { emit open_full(path_); }
+
+PairView::PairView(ImageCache* cache, QWidget* parent)
+    : QWidget(parent), cache_(cache), k_(new QSpinBox), header_(new QLabel) {
+  setFocusPolicy(Qt::StrongFocus);
+  auto* top = new QHBoxLayout;
+  top->addWidget(header_, 1);
+  top->addWidget(new QLabel(tr("matches k:")));
+  k_->setRange(1, 10);
+  k_->setValue(5);
+  k_->setToolTip(tr("Number of retrieved images shown beside the query"));
+  top->addWidget(k_);
+  row_ = new QHBoxLayout;
+  row_->setSpacing(10);
+  row_->addStretch(1);
+  auto* strip = new QWidget;
+  strip->setLayout(row_);
+  auto* scroll = new QScrollArea;
+  scroll->setWidget(strip);
+  scroll->setWidgetResizable(true);
+  scroll->setFrameShape(QFrame::NoFrame);
+  scroll->setMinimumHeight(kImageSide + 2 * PairTile::kBorder + kCaptionHeight + 24);
+  auto* layout = new QVBoxLayout(this);
+  layout->addLayout(top);
+  layout->addWidget(scroll, 1);
+  connect(k_, &QSpinBox::valueChanged, this, [this] { rebuild(); });
+  connect(cache_, &ImageCache::loaded, this, &PairView::image_arrived);
+  connect(cache_, &ImageCache::failed, this, &PairView::image_failed);
+  rebuild();
+}
+
+void PairView::set_session(const Session* session, int method) {
+  session_ = session;
+  method_ = method;
+  query_ = -1;
+  if (session_ && method_ >= 0) {
+    const int kmax = int(session_->methods[size_t(method_)].record->retrieval.k());
+    k_->setMaximum(std::max(1, kmax));
+  }
+  rebuild();
+}
+
+void PairView::set_method(int method) {
+  method_ = method;
+  rebuild();
+}
+
+void PairView::set_query(int64_t query) {
+  if (query == query_) return;
+  query_ = query;
+  rebuild();
+}
+
+void PairView::set_k(int k) { k_->setValue(k); }
+int PairView::k() const { return k_->value(); }
+
+void PairView::rebuild() {
+  for (PairTile* t : tiles_) delete t;
+  tiles_.clear();
+  if (!session_ || method_ < 0 || query_ < 0) {
+    header_->setText(session_ ? tr("Select a query in the browser, the map or a reliability bin.")
+                              : QString());
+    return;
+  }
+  const PlaceDataset& d = session_->run.dataset;
+  const MethodData& m = session_->methods[size_t(method_)];
+  const Retrieval& r = m.record->retrieval;
+  const int64_t q = query_;
+  const bool has_u = m.eval->has_uncertainty;
+  const QString u = has_u ? QString::number(m.eval->u[size_t(q)], 'f', 4) : tr("none");
+  const int positives = int(session_->evaluated.positives.count(q));
+  header_->setText(tr("<b>query %1</b> &nbsp; %2 &nbsp; method <b>%3</b> &nbsp; uncertainty %4 "
+                      "&nbsp; %5 positives within %6 m")
+                       .arg(q)
+                       .arg(QString::fromStdString(d.q_images[size_t(q)]).toHtmlEscaped())
+                       .arg(m.name.toHtmlEscaped())
+                       .arg(u)
+                       .arg(positives)
+                       .arg(session_->evaluated.info.radius_m, 0, 'f', 1));
+  auto add = [&](const std::string& root, const std::string& name, QColor border,
+                 const QString& caption) {
+    const QString path = QString::fromStdString(dataset_image_path(root, name).string());
+    auto* tile = new PairTile(path, border, caption);
+    connect(tile, &PairTile::open_full, this, &PairView::show_full);
+    const QImage img = cache_->image(path);
+    if (!img.isNull())
+      tile->set_image(img);
+    else if (cache_->is_missing(path))
+      tile->set_missing();
+    row_->insertWidget(row_->count() - 1, tile);
+    tiles_.append(tile);
+  };
+  add(d.q_root, d.q_images[size_t(q)], kQueryColour, tr("query %1\nuncertainty %2").arg(q).arg(u));
+  const int k = std::min<int>(k_->value(), int(r.k()));
+  for (int i = 0; i < k; ++i) {
+    const int64_t db = r.preds(q, i);
+    const bool ok = session_->evaluated.positives.contains(q, db);
+    add(d.db_root, d.db_images[size_t(db)], ok ? kCorrectColour : kWrongColour,
+        tr("#%1  db %2\ndistance %3\n%4 m from query")
+            .arg(i + 1)
+            .arg(db)
+            .arg(double(r.dists(q, i)), 0, 'f', 4)
+            .arg(metres_between(d, q, db), 0, 'f', 1));
+  }
+}
+
+void PairView::image_arrived(const QString& path) {
+  for (PairTile* t : tiles_) {
+    if (t->path() == path) t->set_image(cache_->image(path));
+  }
+}
+
+void PairView::image_failed(const QString& path) {
+  for (PairTile* t : tiles_) {
+    if (t->path() == path) t->set_missing();
+  }
+}
+
+void PairView::show_full(const QString& path) {
+  const QImage img = ImageCache::load_full(path);
+  if (img.isNull()) {
+    show_message(this, MessageKind::Warning, tr("Image missing"),
+                 tr("%1: the file is missing or cannot be decoded.").arg(path));
+    return;
+  }
+  auto* dialog = new QDialog(this);
+  dialog->setAttribute(Qt::WA_DeleteOnClose);
+  dialog->setWindowTitle(path);
+  auto* label = new QLabel;
+  label->setPixmap(QPixmap::fromImage(img));
+  auto* scroll = new QScrollArea;
+  scroll->setWidget(label);
+  auto* layout = new QVBoxLayout(dialog);
+  layout->addWidget(scroll);
+  layout->addWidget(new QLabel(tr("%1 x %2 pixels").arg(img.width()).arg(img.height())));
+  dialog->resize(std::min(img.width() + 40, 1400), std::min(img.height() + 70, 1000));
+  dialog->show();
+}
+
+void PairView::keyPressEvent(QKeyEvent* event) {
+  switch (event->key()) {
+    case Qt::Key_Left:
+    case Qt::Key_Up:
+      emit step(-1);
+      return;
+    case Qt::Key_Right:
+    case Qt::Key_Down:
+      emit step(+1);
+      return;
+    default:
+      QWidget::keyPressEvent(event);
+  }
+}
+
+}  // namespace stun::ui

@@ -1,0 +1,99 @@
+#pragma once
+// The pair view: the current query and its top-k matches side by side, with
+// the paper's borders (query purple, correct green, wrong red) and each
+// match's descriptor distance, metres to the query and uncertainty.
+// Double-click opens an image at full resolution; arrow keys ask for the
+// previous / next query of the browser's (filtered) list.
+
+#include <QColor>
+#include <QImage>
+#include <QList>
+#include <QString>
+#include <QWidget>
+
+QT_BEGIN_NAMESPACE
+class QHBoxLayout;
+class QLabel;
+class QSpinBox;
+QT_END_NAMESPACE
+
+namespace stun::ui {
+
+class ImageCache;
+struct Session;
+
+// One image with a coloured border and a caption; a marked placeholder
+// while the image loads or when it is missing.
+class PairTile : public QWidget {
+  Q_OBJECT
+ public:
+  PairTile(QString path, QColor border, QString caption, QWidget* parent = nullptr);
+
+  const QString& path() const { return path_; }
+  QColor border() const { return border_; }
+  const QString& caption() const { return caption_; }
+  void set_image(const QImage& image);
+  void set_missing();
+  bool missing() const { return missing_; }
+  bool has_image() const { return !image_.isNull(); }
+
+  static constexpr int kBorder = 6;
+
+  QSize sizeHint() const override;
+
+ signals:
+  void open_full(const QString& path);
+
+ protected:
+  void paintEvent(QPaintEvent*) override;
+  void mouseDoubleClickEvent(QMouseEvent*) override;
+
+ private:
+  QString path_;
+  QColor border_;
+  QString caption_;
+  QImage image_;
+  bool missing_ = false;
+};
+
+class PairView : public QWidget {
+  Q_OBJECT
+ public:
+  PairView(ImageCache* cache, QWidget* parent = nullptr);
+
+  // Shows queries of `method` (index into session->methods); null clears.
+  void set_session(const Session* session, int method);
+  void set_method(int method);
+  // The query shown (-1: none).
+  void set_query(int64_t query);
+  int64_t query() const { return query_; }
+  void set_k(int k);
+  int k() const;
+
+  // The tiles shown: the query first, then the matches by rank.
+  const QList<PairTile*>& tiles() const { return tiles_; }
+
+ signals:
+  // -1 previous, +1 next query in the browser's order.
+  void step(int delta);
+
+ protected:
+  void keyPressEvent(QKeyEvent* event) override;
+
+ private:
+  void rebuild();
+  void image_arrived(const QString& path);
+  void image_failed(const QString& path);
+  void show_full(const QString& path);
+
+  ImageCache* cache_;
+  const Session* session_ = nullptr;
+  int method_ = -1;
+  int64_t query_ = -1;
+  QSpinBox* k_;
+  QLabel* header_;
+  QHBoxLayout* row_;
+  QList<PairTile*> tiles_;
+};
+
+}  // namespace stun::ui

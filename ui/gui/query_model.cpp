@@ -1,0 +1,153 @@
+#include "ui/gui/query_model.h"
+
+#include <QBrush>
+#include <QColor>
+
+#include <cmath>
+#include <limits>
+
+#include "ui/charts/style.h"
+
+namespace stun::ui {
+
+QueryTableModel::QueryTableModel(QObject* parent) : QAbstractTableModel(parent) {}
+
+void QueryTableModel::set_method(const Session* session, int method) {
+  beginResetModel();
+  session_ = session;
+  method_ = method;
+  metres_.clear();
+  if (session_ && method_ >= 0) {
+    const PlaceDataset& d = session_->run.dataset;
+    const Retrieval& r = session_->methods[size_t(method_)].record->retrieval;
+    metres_.resize(size_t(d.num_queries()));
+    for (int64_t q = 0; q < d.num_queries(); ++q)
+      metres_[size_t(q)] = metres_between(d, q, r.preds(q, 0));
+  }
+  if (!session_) bin_.clear();
+  endResetModel();
+}
+
+void QueryTableModel::set_bins(std::vector<int64_t> bin_of_query) {
+  bin_ = std::move(bin_of_query);
+  if (rowCount() > 0) emit dataChanged(index(0, Bin), index(rowCount() - 1, Bin));
+}
+
+int QueryTableModel::rowCount(const QModelIndex& parent) const {
+  if (parent.isValid() || !session_ || method_ < 0) return 0;
+  return int(session_->run.dataset.num_queries());
+}
+
+int QueryTableModel::columnCount(const QModelIndex& parent) const {
+  return parent.isValid() ? 0 : NumColumns;
+}
+
+double QueryTableModel::sort_value(int row, int column) const {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const MethodData& m = session_->methods[size_t(method_)];
+  const MethodEvaluation& e = *m.eval;
+  const size_t q = size_t(row);
+  switch (column) {
+    case Query:
+      return double(row);
+    case Correct:
+      return e.correct[q];
+    case Uncertainty:
+      return e.has_uncertainty ? e.u[q] : nan;
+    case Distance:
+      return m.record->retrieval.dists(row, 0);
+    case Metres:
+      return metres_[q];
+    case Hs:
+      return session_->hs[q];
+    case Bin:
+      return q < bin_.size() && bin_[q] >= 0 ? double(bin_[q] + 1) : nan;
+  }
+  return nan;
+}
+
+QVariant QueryTableModel::data(const QModelIndex& index, int role) const {
+  if (!index.isValid() || !session_ || method_ < 0) return {};
+  const int row = index.row(), col = index.column();
+  const MethodEvaluation& e = *session_->methods[size_t(method_)].eval;
+  const bool culled = session_->evaluated.positives.count(row) == 0;
+  if (role == Qt::UserRole) return sort_value(row, col);
+  if (role == Qt::TextAlignmentRole) return int(Qt::AlignRight | Qt::AlignVCenter);
+  if (role == Qt::ForegroundRole && col == Correct) {
+    if (culled) return QBrush(QColor(130, 130, 130));
+    return QBrush(e.correct[size_t(row)] ? kCorrectColour : kWrongColour);
+  }
+  if (role == Qt::ToolTipRole && culled)
+    return tr("No database image within the evaluation radius: not evaluated (culled).");
+  if (role != Qt::DisplayRole) return {};
+  const double v = sort_value(row, col);
+  switch (col) {
+    case Query:
+      return row;
+    case Correct:
+      return culled ? tr("culled") : e.correct[size_t(row)] ? tr("yes") : tr("no");
+    case Bin:
+      return std::isnan(v) ? QString("-") : QString::number(int(v));
+    case Metres:
+      return QString::number(v, 'f', 1);
+    default:
+      return std::isnan(v) ? QString("-") : QString::number(v, 'f', 4);
+  }
+}
+
+QVariant QueryTableModel::headerData(int section, Qt::Orientation o, int role) const {
+  if (o != Qt::Horizontal || role != Qt::DisplayRole) return {};
+  switch (section) {
+    case Query:
+      return tr("query");
+    case Correct:
+      return tr("top-1 correct");
+    case Uncertainty:
+      return tr("uncertainty");
+    case Distance:
+      return tr("distance");
+    case Metres:
+      return tr("metres to top-1");
+    case Hs:
+      return tr("HS");
+    case Bin:
+      return tr("bin");
+  }
+  return {};
+}
+
+QueryFilterProxy::QueryFilterProxy(QObject* parent) : QSortFilterProxyModel(parent) {
+  setSortRole(Qt::UserRole);
+}
+
+void QueryFilterProxy::set_query_filter(const std::vector<int64_t>& queries, int64_t num_queries) {
+  pass_.assign(size_t(num_queries), 0);
+  for (int64_t q : queries) {
+    if (q >= 0 && q < num_queries) pass_[size_t(q)] = 1;
+  }
+  active_ = true;
+  invalidateFilter();
+}
+
+void QueryFilterProxy::clear_query_filter() {
+  active_ = false;
+  pass_.clear();
+  invalidateFilter();
+}
+
+bool QueryFilterProxy::filterAcceptsRow(int row, const QModelIndex&) const {
+  return !active_ || (size_t(row) < pass_.size() && pass_[size_t(row)]);
+}
+
+bool QueryFilterProxy::lessThan(const QModelIndex& a, const QModelIndex& b) const {
+  auto* m = static_cast<const QueryTableModel*>(sourceModel());
+  const double x = m->sort_value(a.row(), a.column()), y = m->sort_value(b.row(), b.column());
+  if (std::isnan(x) || std::isnan(y)) {
+    if (std::isnan(x) != std::isnan(y)) return std::isnan(y);
+    return a.row() < b.row();
+  }
+  if (x != y) return x < y;
+  return a.row() < b.row();
+}
+
+}  // namespace stun::ui

@@ -1,0 +1,179 @@
+#include "ui/gui/reliability_view.h"
+
+#include <QBarSeries>
+#include <QBarSet>
+#include <QChart>
+#include <QComboBox>
+#include <QCursor>
+#include <QHBoxLayout>
+#include <QLabel>
+#include <QLineSeries>
+#include <QSpinBox>
+#include <QToolTip>
+#include <QVBoxLayout>
+
+#include <cmath>
+
+#include "ui/charts/calibration_charts.h"
+#include "ui/gui/figure_view.h"
+#include "ui/gui/session.h"
+
+namespace stun::ui {
+
+ReliabilityView::ReliabilityView(QWidget* parent)
+    : QWidget(parent),
+      bins_(new QSpinBox),
+      kind_(new QComboBox),
+      status_(new QLabel),
+      view_(new FigureView) {
+  bins_->setRange(2, 50);
+  bins_->setValue(10);
+  bins_->setToolTip(tr("Number of uncertainty bins (the paper uses 10: M = 11 edges)"));
+  kind_->addItem(tr("zoomed (STUN)"), int(BinningKind::Zoomed));
+  kind_->addItem(tr("equal-mass"), int(BinningKind::EqualMass));
+  kind_->setToolTip(
+      tr("Zoomed: the released evaluation's bins (the headline). Equal-mass: bins of equal "
+         "query count (a labelled variant)."));
+  auto* controls = new QHBoxLayout;
+  controls->addWidget(new QLabel(tr("bins:")));
+  controls->addWidget(bins_);
+  controls->addSpacing(12);
+  controls->addWidget(new QLabel(tr("binning:")));
+  controls->addWidget(kind_);
+  controls->addSpacing(12);
+  controls->addWidget(status_, 1);
+  status_->setText(tr("hover a bin for its numbers; click it to select its queries"));
+  status_->setStyleSheet("color: #666");
+  auto* layout = new QVBoxLayout(this);
+  layout->addLayout(controls);
+  layout->addWidget(view_, 1);
+  connect(bins_, &QSpinBox::valueChanged, this, [this] { rebuild(); });
+  connect(kind_, &QComboBox::currentIndexChanged, this, [this] { rebuild(); });
+}
+
+void ReliabilityView::set_session(const Session* session) {
+  session_ = session;
+  rebuild();
+}
+
+void ReliabilityView::set_metric(const MetricSpec& metric) {
+  metric_ = metric;
+  rebuild();
+}
+
+void ReliabilityView::set_num_bins(int bins) { bins_->setValue(bins); }
+void ReliabilityView::set_binning(BinningKind kind) {
+  kind_->setCurrentIndex(kind_->findData(int(kind)));
+}
+int ReliabilityView::num_bins() const { return bins_->value(); }
+BinningKind ReliabilityView::binning() const { return BinningKind(kind_->currentData().toInt()); }
+
+const MethodEvaluation* ReliabilityView::binned(int method) const {
+  for (size_t i = 0; i < session_index_.size(); ++i) {
+    if (session_index_[i] == method) return &binned_[i];
+  }
+  return nullptr;
+}
+
+std::vector<int64_t> ReliabilityView::bin_of_query(int method) const {
+  const MethodEvaluation* e = binned(method);
+  if (!e) return {};
+  return stun::bin_of_query(e->calibration.bins, e->num_queries);
+}
+
+QString ReliabilityView::bin_text(int method, int bin) const {
+  const MethodEvaluation* e = binned(method);
+  if (!e || bin < 0 || bin >= e->calibration.bins.num_bins()) return {};
+  const Bins& b = e->calibration.bins;
+  const Calibration& c = e->calibration.metrics.front();
+  const double v = c.per_bin[size_t(bin)], t = c.target[size_t(bin)];
+  const QString metric = QString::fromStdString(metric_.short_name());
+  QString text = tr("<b>%1</b>, bin %2 of %3<br>uncertainty %4 - %5<br>%6 queries")
+                     .arg(session_->methods[size_t(method)].name.toHtmlEscaped())
+                     .arg(bin + 1)
+                     .arg(b.num_bins())
+                     .arg(b.edges[size_t(bin)], 0, 'g', 4)
+                     .arg(b.edges[size_t(bin) + 1], 0, 'g', 4)
+                     .arg(b.members[size_t(bin)].size());
+  if (std::isnan(v))
+    text += tr("<br>%1: - (empty bin)<br>target %2").arg(metric).arg(t, 0, 'f', 3);
+  else
+    text += tr("<br>%1 = %2<br>target C = %3<br>gap = %4")
+                .arg(metric)
+                .arg(v, 0, 'f', 3)
+                .arg(t, 0, 'f', 3)
+                .arg(v - t, 0, 'f', 3);
+  return text;
+}
+
+void ReliabilityView::select_bin(int method, int bin) {
+  const MethodEvaluation* e = binned(method);
+  if (!e || bin < 0 || bin >= e->calibration.bins.num_bins()) return;
+  const auto& members = e->calibration.bins.members[size_t(bin)];
+  status_->setText(tr("selected bin %1 of %2: %3 queries")
+                       .arg(bin + 1)
+                       .arg(session_->methods[size_t(method)].name)
+                       .arg(members.size()));
+  emit bin_selected(method, bin, members);
+}
+
+void ReliabilityView::rebuild() {
+  binned_.clear();
+  session_index_.clear();
+  if (!session_) {
+    view_->set_figure(nullptr);
+    return;
+  }
+  for (size_t i = 0; i < session_->methods.size(); ++i) {
+    const MethodData& m = session_->methods[i];
+    if (!m.eval->has_uncertainty) continue;
+    binned_.push_back(rebinned(*session_, m, binning(), num_bins(), metric_));
+    session_index_.push_back(int(i));
+  }
+  if (binned_.empty()) {
+    view_->set_message(
+        tr("No method in this run has a variance (Ds = 0): there is no reliability diagram."));
+    emit bins_changed();
+    return;
+  }
+  std::vector<MethodData> shown;
+  for (size_t i = 0; i < binned_.size(); ++i) {
+    MethodData m = session_->methods[size_t(session_index_[i])];
+    m.eval = &binned_[i];
+    shown.push_back(m);
+  }
+  auto fig = make_reliability_figure(shown, metric_);
+  QChart* chart = fig->chart("reliability");
+  // Interaction: the bar set of method i and its line share the method.
+  for (QAbstractSeries* s : chart->series()) {
+    if (auto* bars = qobject_cast<QBarSeries*>(s)) {
+      for (QBarSet* set : bars->barSets()) {
+        const int method = session_->method_index(set->label());
+        connect(set, &QBarSet::hovered, this, [this, method](bool on, int index) {
+          if (on)
+            QToolTip::showText(QCursor::pos(), bin_text(method, index));
+          else
+            QToolTip::hideText();
+        });
+        connect(set, &QBarSet::clicked, this,
+                [this, method](int index) { select_bin(method, index); });
+      }
+    } else if (auto* line = qobject_cast<QLineSeries*>(s)) {
+      const QString name = line->name().section(" (ECE", 0, 0);
+      const int method = session_->method_index(name);
+      if (method < 0) continue;
+      connect(line, &QLineSeries::hovered, this, [this, method](const QPointF& p, bool on) {
+        if (on)
+          QToolTip::showText(QCursor::pos(), bin_text(method, int(std::lround(p.x()))));
+        else
+          QToolTip::hideText();
+      });
+      connect(line, &QLineSeries::clicked, this,
+              [this, method](const QPointF& p) { select_bin(method, int(std::lround(p.x()))); });
+    }
+  }
+  view_->set_figure(std::move(fig));
+  emit bins_changed();
+}
+
+}  // namespace stun::ui

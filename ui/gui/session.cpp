@@ -1,0 +1,102 @@
+#include "ui/gui/session.h"
+
+#include <algorithm>
+#include <cmath>
+#include <system_error>
+
+#include "core/eval/calibration.h"
+#include "core/jobs/figure_data.h"
+#include "core/util/error.h"
+
+namespace stun::ui {
+namespace fs = std::filesystem;
+
+int Session::method_index(const QString& name) const {
+  for (size_t i = 0; i < methods.size(); ++i) {
+    if (methods[i].name == name) return int(i);
+  }
+  return -1;
+}
+
+std::unique_ptr<Session> load_session(const fs::path& path, const JobContext& ctx) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec))
+    throw StunError(path.string() + ": no such file (or not a regular file)");
+  if (!is_run_file(path)) {
+    throw StunError(path.string() +
+                    ": not a STUN run file (expected an HDF5 file with format = \"stun-run\", "
+                    "as written by 'stun embed' or 'stun eval --out')");
+  }
+  ctx.report("reading run file", 0, 1);
+  RunFile run = read_run_file(path);
+  ctx.report("reading run file", 1, 1);
+  ctx.check_stop();
+  return make_session(std::move(run), path, ctx);
+}
+
+std::unique_ptr<Session> make_session(RunFile run, const fs::path& path, const JobContext& ctx) {
+  auto s = std::make_unique<Session>();
+  s->path = path;
+  s->run = std::move(run);
+  ctx.report("evaluating", 0, 1);
+  s->evaluated = evaluate_run(s->run, {}, ctx);
+  ctx.check_stop();
+  s->methods = method_data(s->run, s->evaluated);
+
+  // Missing images: a placeholder is drawn for each, and the user is told.
+  const PlaceDataset& d = s->run.dataset;
+  const size_t total = d.db_images.size() + d.q_images.size();
+  size_t checked = 0;
+  std::vector<int64_t> present_queries;
+  auto check = [&](const std::string& root, const std::vector<std::string>& names, bool queries) {
+    for (size_t i = 0; i < names.size(); ++i) {
+      std::error_code ec;
+      const fs::path p = dataset_image_path(root, names[i]);
+      if (!fs::exists(p, ec)) {
+        if (s->missing_images.size() < 20) s->missing_images.push_back(p.string());
+        ++s->num_missing_images;
+      } else if (queries) {
+        present_queries.push_back(int64_t(i));
+      }
+      if (++checked % 2048 == 0) {
+        ctx.report("checking images", double(checked), double(total));
+        ctx.check_stop();
+      }
+    }
+  };
+  check(d.q_root, d.q_images, true);
+  check(d.db_root, d.db_images, false);
+
+  // Histogram spread of the query images that exist, when some method has
+  // an uncertainty to compare it with.
+  s->hs.assign(size_t(d.num_queries()), std::nan(""));
+  const bool any_uncertain =
+      std::any_of(s->methods.begin(), s->methods.end(),
+                  [](const MethodData& m) { return m.eval->has_uncertainty; });
+  if (any_uncertain && !present_queries.empty())
+    s->hs = query_image_stats(d, present_queries, ctx).hs;
+  return s;
+}
+
+MethodEvaluation rebinned(const Session& s, const MethodData& m, BinningKind kind, int num_bins,
+                          const MetricSpec& metric) {
+  STUN_CHECK(m.eval && m.eval->has_uncertainty, "re-binning a method without uncertainty");
+  STUN_CHECK(m.record, "re-binning a method without a record");
+  const MethodEvaluation& e = *m.eval;
+  MethodEvaluation out;
+  out.num_queries = e.num_queries;
+  out.num_evaluated = e.num_evaluated;
+  out.n_values = e.n_values;
+  out.has_uncertainty = true;
+  out.calibration.bins = make_bins(kind, e.u, e.queries, num_bins + 1);
+  out.calibration.confidence = ConfidenceKind::Rank;
+  out.calibration.metrics.push_back(calibrate(metric, out.calibration.bins, m.record->retrieval,
+                                              s.evaluated.positives, e.num_evaluated));
+  return out;
+}
+
+double metres_between(const PlaceDataset& d, int64_t q, int64_t db) {
+  return std::hypot(d.utm_q(q, 0) - d.utm_db(db, 0), d.utm_q(q, 1) - d.utm_db(db, 1));
+}
+
+}  // namespace stun::ui

@@ -1,0 +1,54 @@
+#pragma once
+// What the desktop application holds for one open run file: the run, its
+// evaluation, the chart inputs per method, the histogram spread of the query
+// images and the images that are missing. Loaded off the GUI thread by
+// load_session(); the views read it and never change it.
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/eval/binning.h"
+#include "core/eval/recognition.h"
+#include "core/io/run_file.h"
+#include "core/jobs/evaluate_run.h"
+#include "core/util/progress.h"
+#include "ui/charts/method_data.h"
+
+namespace stun::ui {
+
+struct Session {
+  std::filesystem::path path;
+  RunFile run;
+  EvaluatedRun evaluated;
+  std::vector<MethodData> methods;          // points into run and evaluated
+  std::vector<double> hs;                   // histogram spread per query (NaN when unknown)
+  std::vector<std::string> missing_images;  // sorted sample of missing image paths
+  int64_t num_missing_images = 0;           // of all database and query images
+
+  // Index into methods of the method called `name`, or -1.
+  int method_index(const QString& name) const;
+};
+
+// Reads and evaluates `path`, then checks which images exist and measures
+// the query images' histogram spread. Throws StunError naming the file: not
+// a run file, damaged, or inconsistent. Missing images are recorded, not
+// thrown.
+std::unique_ptr<Session> load_session(const std::filesystem::path& path,
+                                      const JobContext& ctx = {});
+
+// The same from a run already in memory (tests, benchmarks, embedding).
+std::unique_ptr<Session> make_session(RunFile run, const std::filesystem::path& path,
+                                      const JobContext& ctx = {});
+
+// Bins and calibration of one method for `metric`, re-binned: a
+// MethodEvaluation holding only what the reliability diagram reads
+// (has_uncertainty, counts and calibration with that one metric).
+MethodEvaluation rebinned(const Session& s, const MethodData& m, BinningKind kind, int num_bins,
+                          const MetricSpec& metric);
+
+// Metres from query q to database image db.
+double metres_between(const PlaceDataset& d, int64_t q, int64_t db);
+
+}  // namespace stun::ui
