@@ -33,6 +33,7 @@ int cmd_gui(const Argv& argv) {
          "With --screenshot DIR (needs RUN.h5) every view is rendered to DIR/<view>.png and\n"
          "the program exits; works under '--platform offscreen'.",
          {{"screenshot", "DIR", "render every view of RUN.h5 to PNG files in DIR and exit"},
+          {"query", "Q", "for --screenshot: the query shown in the pair view (default: 0)"},
           {"width", "W", "window width for --screenshot (default: 1400)"},
           {"height", "H", "window height for --screenshot (default: 900)"},
           {"platform", "NAME", "Qt platform plugin (e.g. offscreen, xcb, wayland)"}});
@@ -78,6 +79,7 @@ int cmd_gui(const Argv& argv) {
     loop.exec();
     ui::set_message_hook({});
     if (!ok) throw StunError("stun gui: cannot open " + a.positionals().front());
+    if (a.has("query")) w.set_current_query(a.get_int("query", 0));
     const QStringList files = w.screenshot(QString::fromStdString(*shots));
     for (const QString& f : files) std::cout << f.toStdString() << "\n";
     return files.isEmpty() ? 1 : 0;

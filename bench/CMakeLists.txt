@@ -8,3 +8,8 @@ target_link_libraries(bench_inference PRIVATE stun_train)
 target_include_directories(bench_inference PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(bench_inference PRIVATE
   STUN_REFERENCE_SCRIPT="${PROJECT_SOURCE_DIR}/tests/python/stun_reference.py")
+
+# The desktop application on a Pittsburgh30k-sized random run: open time,
+# re-binning, sorting and filtering response.
+add_executable(bench_gui gui_bench.cpp)
+target_link_libraries(bench_gui PRIVATE stun_gui stun_jobs stun_eval stun_io)

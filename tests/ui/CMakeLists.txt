@@ -9,3 +9,5 @@ stun_add_test(ui report SOURCES report_test.cpp LINKS stun_report stun_ui_test_f
 add_dependencies(test_ui_report stun)
 # The desktop application's widgets on the tiny city (offscreen).
 stun_add_test(ui gui SOURCES gui_test.cpp LINKS stun_gui stun_ui_test_fixture)
+add_executable(make_city_run_file make_city_run_file.cpp)
+target_link_libraries(make_city_run_file PRIVATE stun_ui_test_fixture)

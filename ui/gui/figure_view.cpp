@@ -48,9 +48,24 @@ void FigureView::set_message(const QString& text) {
   fit();
 }
 
+void FigureView::set_keep_aspect(bool keep) {
+  keep_aspect_ = keep;
+  fit();
+}
+
 void FigureView::fit() {
   const QSizeF view = viewport()->size();
-  if (figure_) {
+  if (figure_ && keep_aspect_) {
+    // The paper layout, scaled to fit and centred.
+    const QSizeF paper = figure_->paper_size();
+    const double s = std::min(view.width() / paper.width(), view.height() / paper.height());
+    lay_out(*figure_, paper);
+    figure_->setPos(0, 0);
+    scene_->setSceneRect(QRectF(QPointF(0, 0), paper));
+    resetTransform();
+    scale(s, s);
+    centerOn(paper.width() / 2, paper.height() / 2);
+  } else if (figure_) {
     const QSizeF paper = figure_->paper_size();
     // Scale up to fill the view, never below the paper size; lay the figure
     // out at the view's aspect so the whole viewport is used.

@@ -22,6 +22,9 @@ class FigureView : public QGraphicsView {
   // Shows `figure` (replacing the previous one, which is deleted).
   void set_figure(std::unique_ptr<Figure> figure);
   Figure* figure() const { return figure_; }
+  // Whether the figure keeps its paper proportions (composite figures, the
+  // square map) instead of being laid out at the view's aspect.
+  void set_keep_aspect(bool keep);
   // A message instead of a figure ("no method with an uncertainty").
   void set_message(const QString& text);
 
@@ -38,6 +41,7 @@ class FigureView : public QGraphicsView {
 
   QGraphicsScene* scene_;
   Figure* figure_ = nullptr;
+  bool keep_aspect_ = false;
   QGraphicsSimpleTextItem* message_ = nullptr;
 };
 

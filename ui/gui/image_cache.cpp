@@ -23,6 +23,10 @@ QImage ImageCache::load_full(const QString& path) {
 QImage ImageCache::image(const QString& path) {
   if (QImage* hit = cache_.object(path)) return *hit;
   if (missing_.contains(path) || pending_.contains(path)) return {};
+  if (path.isEmpty()) {
+    missing_.insert(path);
+    return {};
+  }
   pending_.insert(path);
   const int side = max_side_;
   // The destructor waits for the pool, so `this` outlives every task; a

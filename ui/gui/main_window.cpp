@@ -139,6 +139,13 @@ MainWindow::MainWindow(QWidget* parent)
   browser_->horizontalHeader()->setStretchLastSection(true);
   browser_->setAlternatingRowColors(true);
   browser_->setWordWrap(false);
+  browser_->setHorizontalScrollBarPolicy(Qt::ScrollBarAsNeeded);
+  // Fixed widths from the header texts: sizing to contents would read all rows.
+  for (int c = 0; c < QueryTableModel::NumColumns; ++c) {
+    const QString h = model_->headerData(c, Qt::Horizontal).toString();
+    browser_->setColumnWidth(
+        c, std::max(c == 0 ? 52 : 68, browser_->fontMetrics().horizontalAdvance(h) + 18));
+  }
   auto* browser_box = new QWidget;
   auto* clear = new QPushButton(tr("Show all"));
   clear->setToolTip(tr("Clear the filter (a reliability bin or a selection)"));
@@ -159,6 +166,8 @@ MainWindow::MainWindow(QWidget* parent)
   pair_dock->setObjectName("pair_dock");
   pair_dock->setWidget(pair_);
   addDockWidget(Qt::BottomDockWidgetArea, pair_dock);
+  hs_->set_keep_aspect(true);
+  map_->set_keep_aspect(true);
 
   connect(browser_->selectionModel(), &QItemSelectionModel::currentRowChanged, this,
           &MainWindow::current_row_changed);
@@ -228,7 +237,11 @@ MainWindow::MainWindow(QWidget* parent)
   QSettings settings;
   restoreGeometry(settings.value("window/geometry").toByteArray());
   restoreState(settings.value("window/state").toByteArray());
-  if (!settings.contains("window/geometry")) resize(1400, 900);
+  if (!settings.contains("window/state")) {
+    resize(1400, 900);
+    resizeDocks({browser_dock}, {560}, Qt::Horizontal);
+    resizeDocks({pair_dock}, {270}, Qt::Vertical);
+  }
   const QString metric = settings.value("metric", "r@1").toString();
   if (metric_box_->findText(metric) >= 0) metric_box_->setCurrentText(metric);
   metric_ = MetricSpec::parse(metric_box_->currentText().toStdString());
@@ -420,7 +433,7 @@ void MainWindow::show_session(std::unique_ptr<Session> session) {
   if (with_uncertainty(methods).empty())
     cleaning_->set_message(tr("No method in this run has a variance: no query cleaning curve."));
   else
-    cleaning_->set_figure(make_cleaning_figure(methods));
+    cleaning_->set_figure(make_cleaning_figure(with_uncertainty(methods)));
   // The first method with an uncertainty is the most interesting one.
   int first = 0;
   for (size_t i = 0; i < methods.size(); ++i) {

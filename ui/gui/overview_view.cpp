@@ -49,9 +49,10 @@ OverviewView::OverviewView(QWidget* parent)
   layout->setContentsMargins(16, 16, 16, 16);
   layout->setSpacing(12);
   layout->addWidget(header_);
-  layout->addWidget(table_, 1);
+  layout->addWidget(table_);
   layout->addLayout(buttons);
   layout->addWidget(notes_);
+  layout->addStretch(1);
 }
 
 QString OverviewView::table_as(const QString& format) const {
@@ -141,6 +142,10 @@ void OverviewView::set_session(const Session* session) {
                  .arg(QString::fromStdString(session_->missing_images.front()).toHtmlEscaped());
   }
   notes_->setText(notes.join("<br>"));
+  // The table as tall as its rows (Table I has one row per method).
+  int h = table_->horizontalHeader()->height() + 2 * table_->frameWidth() + 2;
+  for (int r = 0; r < table_->rowCount(); ++r) h += table_->rowHeight(r);
+  table_->setFixedHeight(std::min(h, 400));
 }
 
 }  // namespace stun::ui

@@ -101,7 +101,7 @@ QVariant QueryTableModel::headerData(int section, Qt::Orientation o, int role) c
     case Query:
       return tr("query");
     case Correct:
-      return tr("top-1 correct");
+      return tr("top-1 ok");
     case Uncertainty:
       return tr("uncertainty");
     case Distance:

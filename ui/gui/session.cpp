@@ -50,6 +50,8 @@ std::unique_ptr<Session> make_session(RunFile run, const fs::path& path, const J
   std::vector<int64_t> present_queries;
   auto check = [&](const std::string& root, const std::vector<std::string>& names, bool queries) {
     for (size_t i = 0; i < names.size(); ++i) {
+      // An empty name records no image (random benchmarks): nothing is missing.
+      if (names[i].empty()) continue;
       std::error_code ec;
       const fs::path p = dataset_image_path(root, names[i]);
       if (!fs::exists(p, ec)) {

@@ -1,0 +1,173 @@
+// The desktop application on a Pittsburgh30k-sized run (10,000 database
+// images, 7,000 queries, D = 2048; the random generator of
+// core/eval/random_benchmark.h, as `stun demo` uses): time from "file
+// chosen" to the window showing the overview, and how fast re-binning the
+// reliability diagram, sorting the query browser, filtering to a bin and
+// stepping through queries respond (targets: < 3 s and < 100 ms).
+//
+//   bench_gui [RUN.h5]      (default: generates the run into a temporary folder)
+//
+// Runs under the offscreen platform unless a display is given.
+
+#include <QApplication>
+#include <QElapsedTimer>
+#include <QEventLoop>
+#include <QTabWidget>
+#include <QTableView>
+#include <QTemporaryDir>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "core/eval/random_benchmark.h"
+#include "core/io/run_file.h"
+#include "core/jobs/evaluate_run.h"
+#include "ui/gui/figure_view.h"
+#include "ui/gui/main_window.h"
+#include "ui/gui/message.h"
+#include "ui/gui/pair_view.h"
+#include "ui/gui/query_model.h"
+#include "ui/gui/reliability_view.h"
+#include "ui/gui/session.h"
+
+namespace fs = std::filesystem;
+using namespace stun;
+
+namespace {
+
+// The run `stun demo` builds, with one method with a variance and one without.
+void write_random_run(const fs::path& path) {
+  RandomBenchmarkSpec spec;  // 10,000 x 7,000, D = 2048
+  RandomBenchmark b = make_random_benchmark(spec);
+  PlaceDataset d;
+  d.name = "random-city";
+  d.split = "test";
+  d.utm_db = b.utm_db;
+  d.utm_q = b.utm_q;
+  d.db_images.assign(size_t(spec.num_db), "");
+  d.q_images.assign(size_t(spec.num_queries), "");
+  std::vector<MethodDescriptors> methods;
+  methods.push_back({"noisy-views", "external", b.db_mu, b.q_mu, b.db_sigma_sq, b.q_sigma_sq});
+  methods.push_back({"deterministic", "external", b.db_mu, b.q_mu, MatrixF(), MatrixF()});
+  write_run_file(path, build_run(d, std::move(methods), 10.0, 10));
+}
+
+double ms(const QElapsedTimer& t) { return double(t.nsecsElapsed()) / 1e6; }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (!std::getenv("QT_QPA_PLATFORM") && !std::getenv("DISPLAY"))
+    setenv("QT_QPA_PLATFORM", "offscreen", 1);
+  QTemporaryDir tmp;
+  qputenv("XDG_CONFIG_HOME", tmp.path().toUtf8());  // leave the user's settings alone
+  QApplication app(argc, argv);
+  ui::set_message_hook([](ui::MessageKind, const QString& title, const QString& text) {
+    std::fprintf(stderr, "message: %s: %s\n", qPrintable(title), qPrintable(text));
+  });
+
+  fs::path run_path;
+  if (argc > 1) {
+    run_path = argv[1];
+  } else {
+    run_path = fs::path(tmp.path().toStdString()) / "random_pitts30k.h5";
+    QElapsedTimer t;
+    t.start();
+    std::printf("generating a random 10000 x 7000, D = 2048 run (kNN included)...\n");
+    std::fflush(stdout);
+    write_random_run(run_path);
+    std::printf("  written in %.1f s: %s (%.0f MB)\n", ms(t) / 1000.0, run_path.c_str(),
+                double(fs::file_size(run_path)) / 1e6);
+  }
+
+  ui::MainWindow w;
+  w.resize(1400, 900);
+  w.show();
+  QCoreApplication::sendPostedEvents();
+
+  // File chosen -> overview on screen (loading + evaluation on the worker).
+  QElapsedTimer open;
+  open.start();
+  QEventLoop loop;
+  bool ok = false;
+  QObject::connect(&w, &ui::MainWindow::session_loaded, &loop, [&] {
+    ok = true;
+    loop.quit();
+  });
+  QObject::connect(&w, &ui::MainWindow::load_failed, &loop, &QEventLoop::quit);
+  w.open_file(QString::fromStdString(run_path.string()));
+  loop.exec();
+  if (!ok) {
+    std::fprintf(stderr, "bench_gui: could not open %s\n", run_path.c_str());
+    return 1;
+  }
+  w.tabs()->setCurrentIndex(0);
+  const QPixmap shown = w.grab();  // the overview, rendered
+  const double open_ms = ms(open);
+  const ui::Session& s = *w.session();
+  std::printf("\nrun: %lld database images, %lld queries, D = %lld, %zu methods\n",
+              (long long)s.run.dataset.num_db(), (long long)s.run.dataset.num_queries(),
+              (long long)s.run.methods.front().dim, s.methods.size());
+  std::printf("open (file chosen -> overview shown): %8.1f ms   (target < 3000 ms)\n", open_ms);
+
+  auto time_ms = [](auto&& f, int reps = 3) {
+    double best = 1e300;
+    for (int i = 0; i < reps; ++i) {
+      QElapsedTimer t;
+      t.start();
+      f();
+      best = std::min(best, ms(t));
+    }
+    return best;
+  };
+  ui::ReliabilityView* rv = w.reliability_view();
+  w.tabs()->setCurrentIndex(1);
+  int bins = 10;
+  const double rebin = time_ms([&] {
+    bins = bins == 20 ? 10 : 20;
+    rv->set_num_bins(bins);
+    (void)rv->view()->grab();
+  });
+  const double variant = time_ms([&] {
+    rv->set_binning(rv->binning() == BinningKind::Zoomed ? BinningKind::EqualMass
+                                                         : BinningKind::Zoomed);
+    (void)rv->view()->grab();
+  });
+  std::printf("re-bin 10 <-> 20 bins (rebuild + draw):  %8.1f ms   (target < 100 ms)\n", rebin);
+  std::printf("zoomed <-> equal-mass (rebuild + draw):  %8.1f ms   (target < 100 ms)\n", variant);
+
+  QTableView* table = w.browser();
+  for (const auto& [name, col] : {std::pair<const char*, int>{"uncertainty", 2},
+                                  {"distance", 3},
+                                  {"metres to top-1", 4},
+                                  {"query", 0}}) {
+    bool desc = false;
+    const double t = time_ms([&] {
+      desc = !desc;
+      table->sortByColumn(col, desc ? Qt::DescendingOrder : Qt::AscendingOrder);
+      (void)table->grab();
+    });
+    std::printf("sort 7000 rows by %-16s (+ draw): %8.1f ms   (target < 100 ms)\n", name, t);
+  }
+  const double filter = time_ms([&] {
+    rv->select_bin(0, 4);
+    (void)table->grab();
+  });
+  std::printf("click a bin -> browser filtered:         %8.1f ms   (target < 100 ms)\n", filter);
+  w.clear_filter();
+  // Stepping through the list: the pair view rebuilds; images load off the
+  // GUI thread (this run has none, so placeholders).
+  const double step = time_ms(
+      [&] {
+        for (int i = 0; i < 100; ++i) w.set_current_query(i);
+        (void)w.pair_view()->grab();
+      },
+      1);
+  std::printf("select 100 consecutive queries:          %8.1f ms   (%.2f ms per query)\n", step,
+              step / 100.0);
+  (void)shown;
+  return 0;
+}
