@@ -8,9 +8,12 @@
 #include <QBarSeries>
 #include <QBarSet>
 #include <QChart>
+#include <QDialog>
 #include <QFile>
+#include <QLabel>
 #include <QLineSeries>
 #include <QScatterSeries>
+#include <QSettings>
 #include <QSignalSpy>
 #include <QStandardPaths>
 #include <QTabWidget>
@@ -278,6 +281,81 @@ class GuiTest : public QObject {
     QCOMPARE(line->count(), 2);
   }
 
+  void metricPickerAppliesAcrossViews() {
+    w_->set_metric(MetricSpec::parse("mAP@5"));
+    bool found = false;
+    for (QLineSeries* l : series_of<QLineSeries>(reliability_chart(*w_)))
+      found = found || l->name().contains("ECE mAP@5");
+    QVERIFY(found);
+    QCOMPARE(QSettings().value("metric").toString(), QString("mAP@5"));
+    const int method = method_index("pixel16-hs");
+    QVERIFY(w_->reliability_view()->bin_text(method, 0).contains("mAP@5"));
+    w_->set_metric(MetricSpec::parse("r@1"));
+  }
+
+  void onlySelectedFiltersTheBrowser() {
+    w_->clear_filter();
+    QItemSelectionModel* sel = w_->browser()->selectionModel();
+    sel->select(QItemSelection(w_->proxy()->index(2, 0), w_->proxy()->index(4, 0)),
+                QItemSelectionModel::ClearAndSelect | QItemSelectionModel::Rows);
+    w_->show_only_selected();
+    QCOMPARE(w_->proxy()->rowCount(), 3);
+    QCOMPARE(w_->selected_queries().size(), size_t(3));
+    w_->clear_filter();
+  }
+
+  void clickingTheHsPlotSelectsAQuery() {
+    w_->set_method(method_index("pixel16-hs"));
+    QChart* c = w_->hs_view()->figure()->chart("hs_per_bin");
+    QVERIFY(c);
+    QScatterSeries* s = nullptr;
+    for (QScatterSeries* x : series_of<QScatterSeries>(c))
+      if (x->name() == "HS per query") s = x;
+    QVERIFY(s && s->count() > 0);
+    const QPointF p = s->at(s->count() / 2);
+    QVERIFY(QMetaObject::invokeMethod(s, "clicked", Q_ARG(QPointF, p)));
+    const int64_t q = w_->current_query();
+    QVERIFY(q >= 0);
+    QCOMPARE(w_->session()->hs[size_t(q)], p.y());
+  }
+
+  void doubleClickOpensTheFullImage() {
+    w_->set_current_query(5);
+    settle_images(*w_);
+    ui::PairTile* tile = w_->pair_view()->tiles().at(1);
+    QTest::mouseDClick(tile, Qt::LeftButton, {}, QPoint(40, 40));
+    QDialog* dialog = nullptr;
+    for (QDialog* d : w_->pair_view()->findChildren<QDialog*>())
+      if (d->isVisible()) dialog = d;
+    QVERIFY(dialog);
+    QCOMPARE(dialog->windowTitle(), tile->path());
+    const QImage full = ui::ImageCache::load_full(tile->path());
+    QLabel* label = nullptr;
+    for (QLabel* l : dialog->findChildren<QLabel*>())
+      if (!l->pixmap().isNull()) label = l;
+    QVERIFY(label);
+    QCOMPARE(label->pixmap().size(), full.size());
+    dialog->close();
+  }
+
+  void imageCacheIsBounded() {
+    const ui::Session& s = *w_->session();
+    const QImage one = ui::ImageCache::load_full(
+        QString::fromStdString(s.run.dataset.db_root + "/" + s.run.dataset.db_images[0]));
+    QVERIFY(!one.isNull());
+    ui::ImageCache cache(one.sizeInBytes() * 2 + 16, 0);
+    QSignalSpy loaded(&cache, &ui::ImageCache::loaded);
+    for (int i = 0; i < 20; ++i)
+      QVERIFY(cache
+                  .image(QString::fromStdString(s.run.dataset.db_root + "/" +
+                                                s.run.dataset.db_images[size_t(i)]))
+                  .isNull());
+    cache.wait_for_loads();
+    QCoreApplication::sendPostedEvents(&cache);
+    QCOMPARE(loaded.count(), 20);
+    QVERIFY(cache.cached_count() >= 1 && cache.cached_count() <= 2);
+  }
+
   void exportsAChart() {
     const QString base = dir_.filePath("export/pr");
     QDir().mkpath(dir_.filePath("export"));
@@ -340,6 +418,27 @@ class GuiTest : public QObject {
     for (const QString& f : files) {
       QVERIFY2(testing::png_grey_stddev(f) > 1.0, qPrintable(f));
     }
+  }
+
+  void exportAllWritesTheReport() {
+    const QString out = dir_.filePath("all");
+    w_->export_all(out);
+    QVERIFY(QFileInfo::exists(out + "/index.html"));
+    QVERIFY(QFileInfo::exists(out + "/table1.md"));
+    QVERIFY(testing::png_grey_stddev(out + "/figures/precision_recall.png") > 1.0);
+  }
+
+  void settingsPersistAcrossWindows() {
+    w_->reliability_view()->set_num_bins(12);
+    w_->set_metric(MetricSpec::parse("mAP@1"));
+    w_->pair_view()->set_k(3);
+    w_->close();
+    ui::MainWindow again;
+    QCOMPARE(again.reliability_view()->num_bins(), 12);
+    QCOMPARE(again.pair_view()->k(), 3);
+    QCOMPARE(QSettings().value("metric").toString(), QString("mAP@1"));
+    QCOMPARE(again.recent_files().front(), QFileInfo(run_path_).absoluteFilePath());
+    QVERIFY(!again.session());
   }
 };
 

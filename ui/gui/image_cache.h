@@ -35,7 +35,7 @@ class ImageCache : public QObject {
   // Reads one image at full resolution on the calling thread (the viewer).
   static QImage load_full(const QString& path);
 
- signals:
+ Q_SIGNALS:
   void loaded(const QString& path);
   void failed(const QString& path);
 

@@ -150,8 +150,12 @@ MainWindow::MainWindow(QWidget* parent)
   auto* clear = new QPushButton(tr("Show all"));
   clear->setToolTip(tr("Clear the filter (a reliability bin or a selection)"));
   connect(clear, &QPushButton::clicked, this, &MainWindow::clear_filter);
+  auto* only = new QPushButton(tr("Only selected"));
+  only->setToolTip(tr("Filter the browser to the selected queries"));
+  connect(only, &QPushButton::clicked, this, &MainWindow::show_only_selected);
   auto* browser_top = new QHBoxLayout;
   browser_top->addWidget(browser_status_, 1);
+  browser_top->addWidget(only);
   browser_top->addWidget(clear);
   auto* browser_layout = new QVBoxLayout(browser_box);
   browser_layout->setContentsMargins(4, 4, 4, 4);
@@ -408,6 +412,9 @@ void MainWindow::job_progress(const QString& stage, double done, double total) {
 }
 
 void MainWindow::job_ended() {
+  // The worker's last signal is here; its thread is ending, so the next job
+  // (opening the run just embedded, another file) can start at once.
+  jobs_->wait();
   job_label_->hide();
   progress_->hide();
   cancel_->hide();
@@ -598,6 +605,18 @@ void MainWindow::select_queries(const std::vector<int64_t>& queries) {
   current_row_changed();
 }
 
+void MainWindow::show_only_selected() {
+  const std::vector<int64_t> selected = selected_queries();
+  const int64_t current = current_query();
+  if (selected.empty()) return;
+  proxy_->set_query_filter(selected, session_->run.dataset.num_queries());
+  browser_status_->setText(tr("%1 selected of %2 queries")
+                               .arg(selected.size())
+                               .arg(session_->run.dataset.num_queries()));
+  const QModelIndex i = proxy_->mapFromSource(model_->index(int(current), 0));
+  if (i.isValid()) browser_->scrollTo(i);
+}
+
 void MainWindow::clear_filter() {
   proxy_->clear_query_filter();
   if (session_)
@@ -716,14 +735,19 @@ void MainWindow::choose_embedding() {
       QFileDialog::getSaveFileName(this, tr("Write the run file"),
                                    QFileInfo(structure).path() + "/run.h5", tr("Run files (*.h5)"));
   if (out.isEmpty()) return;
-  if (jobs_->running()) {
-    show_message(this, MessageKind::Information, tr("Busy"), tr("Another job is running."));
-    return;
-  }
   EmbedRequest request;
   request.structure = structure.toStdString();
   for (const QString& c : checkpoints) request.checkpoints.push_back(c.toStdString());
   request.out = out.toStdString();
+  embed(request);
+}
+
+bool MainWindow::embed(const EmbedRequest& request) {
+  if (jobs_->running()) {
+    show_message(this, MessageKind::Information, tr("Busy"), tr("Another job is running."));
+    return false;
+  }
+  const QString out = QString::fromStdString(request.out.string());
   connect(
       jobs_, &JobRunner::finished, this,
       [this, out](const QString& name) {
@@ -735,7 +759,8 @@ void MainWindow::choose_embedding() {
   progress_->setRange(0, 0);
   progress_->show();
   cancel_->show();
-  jobs_->start(kEmbedJob, [request](const JobContext& ctx) { embed_to_run_file(request, ctx); });
+  return jobs_->start(kEmbedJob,
+                      [request](const JobContext& ctx) { embed_to_run_file(request, ctx); });
 }
 
 void MainWindow::run_demo() {

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "core/eval/recognition.h"
+#include "ui/gui/embed_job.h"
 
 QT_BEGIN_NAMESPACE
 class QComboBox;
@@ -52,6 +53,9 @@ class MainWindow : public QMainWindow {
   // Starts loading `path` in the background; session_loaded() or
   // load_failed() follows. Returns false when a job is already running.
   bool open_file(const QString& path);
+  // Embeds a dataset split with checkpoints in the background, writes the
+  // run file and opens it. Returns false when a job is already running.
+  bool embed(const EmbedRequest& request);
   // Shows a session built elsewhere (benchmarks, embedding).
   void show_session(std::unique_ptr<Session> session);
   const Session* session() const { return session_.get(); }
@@ -64,6 +68,8 @@ class MainWindow : public QMainWindow {
   // Filters the browser to `queries` and selects them; the first becomes current.
   void select_queries(const std::vector<int64_t>& queries);
   void clear_filter();
+  // Filters the browser to the selected queries.
+  void show_only_selected();
 
   void set_method(int method);
   int method() const { return method_; }
@@ -92,7 +98,7 @@ class MainWindow : public QMainWindow {
   JobRunner* jobs() const { return jobs_; }
   QStringList recent_files() const;
 
- signals:
+ Q_SIGNALS:
   void session_loaded();
   void load_failed(const QString& message);
 

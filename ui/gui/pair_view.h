@@ -41,7 +41,7 @@ class PairTile : public QWidget {
 
   QSize sizeHint() const override;
 
- signals:
+ Q_SIGNALS:
   void open_full(const QString& path);
 
  protected:
@@ -73,7 +73,7 @@ class PairView : public QWidget {
   // The tiles shown: the query first, then the matches by rank.
   const QList<PairTile*>& tiles() const { return tiles_; }
 
- signals:
+ Q_SIGNALS:
   // -1 previous, +1 next query in the browser's order.
   void step(int delta);
 

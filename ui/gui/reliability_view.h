@@ -46,11 +46,11 @@ class ReliabilityView : public QWidget {
   QString bin_text(int method, int bin) const;
   FigureView* view() const { return view_; }
 
- public slots:
+ public Q_SLOTS:
   // What a click on a bin does: emits bin_selected with its queries.
   void select_bin(int method, int bin);
 
- signals:
+ Q_SIGNALS:
   void bin_selected(int method, int bin, const std::vector<int64_t>& queries);
   // The bins changed (count, variant or metric).
   void bins_changed();
