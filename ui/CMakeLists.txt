@@ -24,7 +24,7 @@ target_link_libraries(stun_report PUBLIC stun_charts stun_jobs)
 # The desktop application (`stun gui`): the views over a run file, built on
 # the chart builders above. The embedding job is the only LibTorch code and
 # sits behind a torch-free header in its own library.
-add_library(stun_gui_embed STATIC gui/embed_job.cpp)
+add_library(stun_gui_embed STATIC gui/embed_job.cpp gui/train_job.cpp)
 target_include_directories(stun_gui_embed PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(stun_gui_embed PRIVATE QT_NO_KEYWORDS)
 target_link_libraries(stun_gui_embed PUBLIC stun_util PRIVATE stun_train stun_io)

@@ -1,10 +1,14 @@
-// The GUI's "Embed dataset + checkpoints": a small untrained network saved
-// as a checkpoint embeds the tiny city in the background, the run file is
-// written and opened, and its method carries the checkpoint's name. Compiled
-// with QT_NO_KEYWORDS (LibTorch defines `slots`).
+// The GUI's LibTorch jobs on the tiny city. "Embed dataset + checkpoints": a
+// small untrained network saved as a checkpoint embeds the city in the
+// background, the run file is written and opened under the checkpoint's
+// name. "Train a teacher": two short epochs, their curves drawn live in the
+// Training view. Compiled with QT_NO_KEYWORDS (LibTorch defines `slots`).
 
 #include <QApplication>
+#include <QChart>
+#include <QLineSeries>
 #include <QSignalSpy>
+#include <QTabWidget>
 #include <QTemporaryDir>
 #include <QtTest>
 
@@ -13,6 +17,7 @@
 #include "core/model/stun_net.h"
 #include "core/train/model_file.h"
 #include "tests/ui/city_run.h"
+#include "ui/gui/figure_view.h"
 #include "ui/gui/main_window.h"
 #include "ui/gui/message.h"
 #include "ui/gui/session.h"
@@ -62,6 +67,43 @@ class GuiEmbedTest : public QObject {
     QCOMPARE(s->methods.front().name, QString("tiny-student"));
     QVERIFY(s->methods.front().eval->has_uncertainty);
     QCOMPARE(s->run.dataset.num_queries(), int64_t(120));
+    ui::set_message_hook({});
+  }
+
+  void trainsWithLiveCurves() {
+    const fs::path root = dir_.path().toStdString();
+    QStringList messages;
+    ui::set_message_hook([&](ui::MessageKind, const QString& t, const QString& text) {
+      messages << t + ": " + text;
+    });
+    ui::MainWindow w;
+    QSignalSpy epochs(&w, &ui::MainWindow::training_epoch);
+    QSignalSpy done(&w, &ui::MainWindow::training_finished);
+    ui::TrainRequest request;
+    request.data = root / "city";
+    request.out_dir = root / "teacher";
+    request.preset = "tiny";
+    request.epochs = 2;
+    request.max_steps_per_epoch = 2;
+    QVERIFY(w.train(request));
+    QCOMPARE(w.tabs()->currentWidget(), static_cast<QWidget*>(w.training_view()));
+    for (int i = 0; i < 1200 && done.isEmpty() && messages.isEmpty(); ++i) done.wait(100);
+    QVERIFY2(messages.isEmpty(), qPrintable(messages.join("\n")));
+    QCOMPARE(done.count(), 1);
+    QCoreApplication::sendPostedEvents(&w);
+    QCOMPARE(epochs.count(), 2);
+    QCOMPARE(epochs.back().front().toInt(), 2);
+    // The Training view draws the two epochs' loss.
+    ui::Figure* f = w.training_view()->figure();
+    QVERIFY(f);
+    QChart* loss = f->chart("loss");
+    QVERIFY(loss);
+    QLineSeries* line = nullptr;
+    for (QAbstractSeries* s : loss->series())
+      if (s->name() == "loss") line = qobject_cast<QLineSeries*>(s);
+    QVERIFY(line);
+    QCOMPARE(line->count(), 2);
+    QVERIFY(fs::exists(request.out_dir / "best.pt"));
     ui::set_message_hook({});
   }
 };

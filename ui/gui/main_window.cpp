@@ -14,9 +14,11 @@
 #include <QFileDialog>
 #include <QFileInfo>
 #include <QFontDatabase>
+#include <QFormLayout>
 #include <QHBoxLayout>
 #include <QHeaderView>
 #include <QLabel>
+#include <QLineEdit>
 #include <QLineSeries>
 #include <QMenuBar>
 #include <QMimeData>
@@ -26,6 +28,7 @@
 #include <QPushButton>
 #include <QScatterSeries>
 #include <QSettings>
+#include <QSpinBox>
 #include <QStackedWidget>
 #include <QStandardPaths>
 #include <QStatusBar>
@@ -39,6 +42,7 @@
 #include <cmath>
 #include <limits>
 
+#include "core/model/presets.h"
 #include "core/util/error.h"
 #include "ui/charts/curve_charts.h"
 #include "ui/charts/gallery.h"
@@ -63,6 +67,7 @@ constexpr int kMaxRecent = 8;
 constexpr int kMaxSelectedOnMap = 2000;
 const char* const kLoadJob = "load";
 const char* const kEmbedJob = "embed";
+const char* const kTrainJob = "training";
 
 // South-west corner the map chart measures positions from (map_chart.cpp).
 QPointF map_origin(const PlaceDataset& d) {
@@ -231,7 +236,8 @@ MainWindow::MainWindow(QWidget* parent)
                    tr("%1\n\n%2\n\nThe window stays as it was.").arg(loading_path_, message));
       emit load_failed(message);
     } else {
-      show_message(this, MessageKind::Error, tr("Embedding failed"), message);
+      show_message(this, MessageKind::Error,
+                   name == kTrainJob ? tr("Training failed") : tr("Embedding failed"), message);
     }
   });
 
@@ -300,6 +306,10 @@ QWidget* MainWindow::make_start_page() {
              tr("Embed a dataset split (its structure .mat) with one or more trained models "
                 "into a new run file, in the background."),
              &MainWindow::choose_embedding);
+  add_button(tr("Train a teacher..."),
+             tr("Train on a dataset folder (e.g. from 'stun synth') with live curves in the "
+                "Training view; Cancel stops cleanly after writing last.pt."),
+             &MainWindow::choose_training);
   add_button(tr("Run the demo"),
              tr("Runs 'stun demo --no-gui' (a random Pittsburgh-sized benchmark, evaluated) "
                 "and opens its run file."),
@@ -320,6 +330,7 @@ void MainWindow::make_menus() {
   file->addAction(tr("&Open run file..."), QKeySequence::Open, this, &MainWindow::choose_file);
   recent_menu_ = file->addMenu(tr("Open &recent"));
   file->addAction(tr("&Embed dataset + checkpoints..."), this, &MainWindow::choose_embedding);
+  file->addAction(tr("&Train a teacher..."), this, &MainWindow::choose_training);
   file->addAction(tr("Run the &demo"), this, &MainWindow::run_demo);
   file->addSeparator();
   file->addAction(tr("Export &all figures..."), QKeySequence(tr("Ctrl+E")), this,
@@ -761,6 +772,90 @@ bool MainWindow::embed(const EmbedRequest& request) {
   cancel_->show();
   return jobs_->start(kEmbedJob,
                       [request](const JobContext& ctx) { embed_to_run_file(request, ctx); });
+}
+
+void MainWindow::choose_training() {
+  QDialog dialog(this);
+  dialog.setWindowTitle(tr("Train a teacher"));
+  auto* data = new QLineEdit;
+  data->setPlaceholderText(tr("dataset folder (structure/, database/, queries/)"));
+  auto* browse = new QPushButton(tr("Browse..."));
+  connect(browse, &QPushButton::clicked, &dialog, [&] {
+    const QString d = QFileDialog::getExistingDirectory(&dialog, tr("Dataset folder"));
+    if (!d.isEmpty()) data->setText(d);
+  });
+  auto* data_row = new QHBoxLayout;
+  data_row->addWidget(data, 1);
+  data_row->addWidget(browse);
+  auto* out = new QLineEdit(QDir::homePath() + "/stun-teacher");
+  auto* preset = new QComboBox;
+  for (const Preset& p : presets()) preset->addItem(QString::fromStdString(p.name));
+  preset->setCurrentText("tiny");
+  auto* loss = new QComboBox;
+  loss->addItems({"triplet", "contrastive", "quadruplet"});
+  auto* epochs = new QSpinBox;
+  epochs->setRange(0, 1000);
+  epochs->setSpecialValueText(tr("the preset's"));
+  auto* form = new QFormLayout;
+  form->addRow(tr("dataset"), data_row);
+  form->addRow(tr("output folder"), out);
+  form->addRow(tr("preset"), preset);
+  form->addRow(tr("loss"), loss);
+  form->addRow(tr("epochs"), epochs);
+  auto* buttons = new QDialogButtonBox(QDialogButtonBox::Ok | QDialogButtonBox::Cancel);
+  connect(buttons, &QDialogButtonBox::accepted, &dialog, &QDialog::accept);
+  connect(buttons, &QDialogButtonBox::rejected, &dialog, &QDialog::reject);
+  auto* layout = new QVBoxLayout(&dialog);
+  layout->addLayout(form);
+  layout->addWidget(buttons);
+  dialog.resize(560, dialog.sizeHint().height());
+  if (dialog.exec() != QDialog::Accepted || data->text().isEmpty()) return;
+  TrainRequest request;
+  request.data = data->text().toStdString();
+  request.out_dir = out->text().toStdString();
+  request.preset = preset->currentText().toStdString();
+  request.loss = loss->currentText().toStdString();
+  request.epochs = epochs->value();
+  train(request);
+}
+
+bool MainWindow::train(const TrainRequest& request) {
+  if (jobs_->running()) {
+    show_message(this, MessageKind::Information, tr("Busy"), tr("Another job is running."));
+    return false;
+  }
+  const QString out = QString::fromStdString(request.out_dir.string());
+  connect(
+      jobs_, &JobRunner::finished, this,
+      [this, out](const QString& name) {
+        if (name != kTrainJob) return;
+        statusBar()->showMessage(tr("training finished: checkpoints in %1").arg(out), 10000);
+        emit training_finished(out);
+      },
+      Qt::SingleShotConnection);
+  training_->set_message(tr("Training: the curves appear after the first epoch."));
+  stack_->setCurrentIndex(1);
+  tabs_->setCurrentWidget(training_);
+  job_label_->setText(tr("training"));
+  job_label_->show();
+  progress_->setRange(0, 0);
+  progress_->show();
+  cancel_->show();
+  return jobs_->start(kTrainJob, [this, request](const JobContext& ctx) {
+    train_teacher_job(
+        request,
+        [this](const TrainingCurves& curves) {
+          // Worker thread: hand a copy of the curves to the window.
+          QMetaObject::invokeMethod(
+              this, [this, curves] { show_live_curves(curves); }, Qt::QueuedConnection);
+        },
+        ctx);
+  });
+}
+
+void MainWindow::show_live_curves(const TrainingCurves& curves) {
+  training_->set_figure(make_training_figure(curves));
+  emit training_epoch(int(curves.series.front().second.size()));
 }
 
 void MainWindow::run_demo() {

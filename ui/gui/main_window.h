@@ -19,6 +19,7 @@
 
 #include "core/eval/recognition.h"
 #include "ui/gui/embed_job.h"
+#include "ui/gui/train_job.h"
 
 QT_BEGIN_NAMESPACE
 class QComboBox;
@@ -56,6 +57,9 @@ class MainWindow : public QMainWindow {
   // Embeds a dataset split with checkpoints in the background, writes the
   // run file and opens it. Returns false when a job is already running.
   bool embed(const EmbedRequest& request);
+  // Trains a teacher in the background; the Training view draws its curves
+  // after every epoch (training_epoch), Cancel in the status bar stops it.
+  bool train(const TrainRequest& request);
   // Shows a session built elsewhere (benchmarks, embedding).
   void show_session(std::unique_ptr<Session> session);
   const Session* session() const { return session_.get(); }
@@ -101,6 +105,10 @@ class MainWindow : public QMainWindow {
  Q_SIGNALS:
   void session_loaded();
   void load_failed(const QString& message);
+  // A training epoch's curves are on screen (epochs so far).
+  void training_epoch(int epochs);
+  // The training job ended normally; checkpoints are in `out_dir`.
+  void training_finished(const QString& out_dir);
 
  protected:
   void closeEvent(QCloseEvent* event) override;
@@ -112,6 +120,8 @@ class MainWindow : public QMainWindow {
   void make_menus();
   void choose_file();
   void choose_embedding();
+  void choose_training();
+  void show_live_curves(const TrainingCurves& curves);
   void run_demo();
   void choose_export_all();
   void job_progress(const QString& stage, double done, double total);
