@@ -12,6 +12,7 @@
 #include <QFile>
 #include <QLabel>
 #include <QLineSeries>
+#include <QPushButton>
 #include <QScatterSeries>
 #include <QSettings>
 #include <QSignalSpy>
@@ -20,6 +21,7 @@
 #include <QTableView>
 #include <QTableWidget>
 #include <QTemporaryDir>
+#include <QToolTip>
 #include <QtTest>
 
 #include <algorithm>
@@ -211,6 +213,23 @@ class GuiTest : public QObject {
     QVERIFY(!rv->bin_text(method, 0).isEmpty());
     QVERIFY(rv->bin_text(method, 0).contains("gap") || rv->bin_text(method, 0).contains("empty"));
     rv->set_binning(BinningKind::Zoomed);
+  }
+
+  void hoveringABinShowsItsNumbers() {
+    const int method = method_index("pixel16-hs");
+    QBarSet* set = nullptr;
+    for (QBarSet* s : series_of<QBarSeries>(reliability_chart(*w_)).front()->barSets())
+      if (s->label() == "pixel16-hs") set = s;
+    QVERIFY(set);
+    // What the mouse entering bar 2 emits.
+    QVERIFY(QMetaObject::invokeMethod(set, "hovered", Q_ARG(bool, true), Q_ARG(int, 2)));
+    const QString text = w_->reliability_view()->bin_text(method, 2);
+    QCOMPARE(QToolTip::text(), text);
+    const auto& bins = w_->reliability_view()->binned(method)->calibration.bins;
+    QVERIFY(text.contains(QString("%1 queries").arg(bins.members[2].size())));
+    QVERIFY(text.contains("bin 3 of 10"));
+    QVERIFY(text.contains("target"));
+    QVERIFY(QMetaObject::invokeMethod(set, "hovered", Q_ARG(bool, false), Q_ARG(int, 2)));
   }
 
   void clickingABinFiltersTheBrowser() {
@@ -428,6 +447,20 @@ class GuiTest : public QObject {
     QVERIFY(testing::png_grey_stddev(out + "/figures/precision_recall.png") > 1.0);
   }
 
+  void theDemoButtonRunsTheDemoAndOpensIt() {
+    QPushButton* demo = nullptr;
+    for (QPushButton* b : w_->findChildren<QPushButton*>())
+      if (b->text() == "Run the demo") demo = b;
+    QVERIFY(demo);
+    QSignalSpy loaded(w_.get(), &ui::MainWindow::session_loaded);
+    demo->click();
+    for (int i = 0; i < 1200 && loaded.isEmpty(); ++i) loaded.wait(100);
+    QCOMPARE(loaded.count(), 1);
+    QVERIFY(w_->session()->path.string().find("stun-demo") != std::string::npos);
+    QCOMPARE(w_->overview()->table()->rowCount(), 3);
+    QVERIFY(messages_.empty());  // a random run records no images: nothing is missing
+  }
+
   void settingsPersistAcrossWindows() {
     w_->reliability_view()->set_num_bins(12);
     w_->set_metric(MetricSpec::parse("mAP@1"));
@@ -437,7 +470,8 @@ class GuiTest : public QObject {
     QCOMPARE(again.reliability_view()->num_bins(), 12);
     QCOMPARE(again.pair_view()->k(), 3);
     QCOMPARE(QSettings().value("metric").toString(), QString("mAP@1"));
-    QCOMPARE(again.recent_files().front(), QFileInfo(run_path_).absoluteFilePath());
+    QCOMPARE(again.recent_files().front(), QString::fromStdString(w_->session()->path.string()));
+    QVERIFY(again.recent_files().contains(QFileInfo(run_path_).absoluteFilePath()));
     QVERIFY(!again.session());
   }
 };
