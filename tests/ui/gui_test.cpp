@@ -143,6 +143,13 @@ class GuiTest : public QObject {
          {w_->hs_view(), w_->pr_view(), w_->cleaning_view(), w_->map_view(), w_->training_view()})
       QVERIFY(v->figure());
     QVERIFY(w_->overview()->table_as("markdown").contains("pixel16-hs"));
+    const QString csv = dir_.filePath("table1.csv");
+    w_->overview()->save_table(csv.toStdString());
+    QFile f(csv);
+    QVERIFY(f.open(QIODevice::ReadOnly));
+    QCOMPARE(QString::fromUtf8(f.readAll()), w_->overview()->table_as("csv"));
+    QVERIFY_THROWS_EXCEPTION(std::exception,
+                             w_->overview()->save_table(dir_.filePath("t.doc").toStdString()));
   }
 
   void pairViewShowsKMatchesWithThePapersBorders() {

@@ -906,6 +906,8 @@ QStringList MainWindow::screenshot(const QString& dir) {
   QDir().mkpath(dir);
   QStringList files;
   auto save = [&](QWidget* w, const QString& name) {
+    // Scripted capture only: wait for the image decodes and deliver them, so
+    // the pair view is drawn with its images rather than placeholders.
     cache_->wait_for_loads();
     QCoreApplication::sendPostedEvents(cache_);
     const QString f = dir + "/" + name + ".png";

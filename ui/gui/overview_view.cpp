@@ -2,14 +2,19 @@
 
 #include <QApplication>
 #include <QClipboard>
+#include <QFileDialog>
 #include <QHBoxLayout>
 #include <QHeaderView>
 #include <QLabel>
 #include <QPushButton>
+#include <QScrollBar>
 #include <QTableWidget>
 #include <QVBoxLayout>
 
 #include "core/eval/table.h"
+#include "core/util/atomic_file.h"
+#include "core/util/error.h"
+#include "ui/gui/message.h"
 #include "ui/gui/session.h"
 
 namespace stun::ui {
@@ -44,6 +49,20 @@ OverviewView::OverviewView(QWidget* parent)
             [this, format = format] { QApplication::clipboard()->setText(table_as(format)); });
     buttons->addWidget(b);
   }
+  auto* save = new QPushButton(tr("Save as..."));
+  connect(save, &QPushButton::clicked, this, [this] {
+    const QString f = QFileDialog::getSaveFileName(
+        this, tr("Save Table I"), "table1.md", tr("Markdown (*.md);;CSV (*.csv);;LaTeX (*.tex)"));
+    if (f.isEmpty()) return;
+    try {
+      save_table(f.toStdString());
+    } catch (const std::exception& e) {
+      show_message(this, MessageKind::Error, tr("Cannot save Table I"),
+                   QString::fromUtf8(e.what()));
+    }
+  });
+  buttons->addSpacing(12);
+  buttons->addWidget(save);
   buttons->addStretch(1);
   auto* layout = new QVBoxLayout(this);
   layout->setContentsMargins(16, 16, 16, 16);
@@ -63,6 +82,14 @@ QString OverviewView::table_as(const QString& format) const {
   return QString::fromStdString(format_table_markdown(rows));
 }
 
+void OverviewView::save_table(const std::filesystem::path& path) const {
+  const std::string ext = path.extension().string();
+  const QString format = ext == ".csv" ? "csv" : ext == ".tex" ? "latex" : "markdown";
+  if (ext != ".csv" && ext != ".tex" && ext != ".md")
+    throw StunError(path.string() + ": unknown table format '" + ext + "' (use .csv, .md or .tex)");
+  write_text_atomically(path, table_as(format).toStdString());
+}
+
 void OverviewView::set_session(const Session* session) {
   session_ = session;
   table_->clear();
@@ -80,8 +107,8 @@ void OverviewView::set_session(const Session* session) {
   header_->setText(
       tr("<h2 style='margin:0'>%1</h2>"
          "<p>dataset <b>%2</b>, split <b>%3</b> &nbsp;·&nbsp; %4 database images, %5 queries "
-         "(%6 evaluated, %7 without a positive) &nbsp;·&nbsp; radius %8 m &nbsp;·&nbsp; "
-         "%9 methods<br><span style='color:#666'>written by %10 on %11</span></p>")
+         "(%6 evaluated, %7 without a positive) &nbsp;·&nbsp; radius %8 m<br>"
+         "<span style='color:#666'>%9 methods, written by %10 on %11</span></p>")
           .arg(QString::fromStdString(session_->path.filename().string()).toHtmlEscaped())
           .arg(QString::fromStdString(d.name).toHtmlEscaped())
           .arg(QString::fromStdString(d.split).toHtmlEscaped())
@@ -98,9 +125,9 @@ void OverviewView::set_session(const Session* session) {
   std::vector<MetricSpec> metrics;
   if (!session_->methods.empty())
     metrics = standard_metrics(session_->methods.front().eval->n_values);
-  QStringList headers{tr("method"), tr("kind")};
+  QStringList headers{tr("method")};
   for (const auto& m : metrics) headers << QString::fromStdString(m.short_name());
-  for (const auto& m : metrics) headers << "ECE " + QString::fromStdString(m.short_name());
+  for (const auto& m : metrics) headers << "ECE\n" + QString::fromStdString(m.short_name());
   table_->setColumnCount(int(headers.size()));
   table_->setHorizontalHeaderLabels(headers);
   table_->setRowCount(int(session_->methods.size()));
@@ -113,10 +140,13 @@ void OverviewView::set_session(const Session* session) {
     QFont bold = name->font();
     bold.setBold(true);
     name->setFont(bold);
+    if (m.record)
+      name->setToolTip(tr("kind %1, D = %2, Ds = %3")
+                           .arg(QString::fromStdString(m.record->kind))
+                           .arg(m.record->dim)
+                           .arg(m.record->sigma_dim));
     table_->setItem(int(r), 0, name);
-    table_->setItem(int(r), 1,
-                    new QTableWidgetItem(QString::fromStdString(m.record ? m.record->kind : "")));
-    int col = 2;
+    int col = 1;
     for (const auto& spec : metrics) {
       double v = spec.kind == MetricSpec::Kind::Recall ? e.recall.at(spec.n)
                  : spec.kind == MetricSpec::Kind::Map  ? e.map.at(spec.n)
@@ -142,10 +172,13 @@ void OverviewView::set_session(const Session* session) {
                  .arg(QString::fromStdString(session_->missing_images.front()).toHtmlEscaped());
   }
   notes_->setText(notes.join("<br>"));
-  // The table as tall as its rows (Table I has one row per method).
-  int h = table_->horizontalHeader()->height() + 2 * table_->frameWidth() + 2;
+  // The table as tall as its rows (Table I has one row per method), with
+  // room for the horizontal scroll bar a narrow window needs.
+  table_->resizeRowsToContents();
+  int h = table_->horizontalHeader()->sizeHint().height() + 2 * table_->frameWidth() +
+          table_->horizontalScrollBar()->sizeHint().height() + 4;
   for (int r = 0; r < table_->rowCount(); ++r) h += table_->rowHeight(r);
-  table_->setFixedHeight(std::min(h, 400));
+  table_->setFixedHeight(std::min(h, 420));
 }
 
 }  // namespace stun::ui

@@ -5,6 +5,8 @@
 #include <QString>
 #include <QWidget>
 
+#include <filesystem>
+
 QT_BEGIN_NAMESPACE
 class QLabel;
 class QTableWidget;
@@ -23,6 +25,9 @@ class OverviewView : public QWidget {
   // by the buttons).
   QString table_as(const QString& format) const;
   QTableWidget* table() const { return table_; }
+  // Writes Table I to `path` (atomically); the format follows the extension:
+  // .csv, .md or .tex. Throws StunError on another extension or a failed write.
+  void save_table(const std::filesystem::path& path) const;
 
  private:
   const Session* session_ = nullptr;
