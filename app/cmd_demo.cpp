@@ -1,6 +1,6 @@
 // stun demo: the embedded default job. Synthetic city (demo preset) ->
 // teacher (triplet) -> STUN student -> embed the test split with both into
-// DIR/run.h5 -> metrics table -> report -> GUI. Every stage reuses what a
+// DIR/run.h5 -> metrics table -> report -> GUI (when a display exists). Every stage reuses what a
 // previous run left in DIR: a finished stage is skipped, an interrupted
 // training is resumed.
 
@@ -26,6 +26,7 @@
 #include "core/train/teacher.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "ui/gui/main_window.h"
 #include "ui/report/report_writer.h"
 
 namespace stun::cli {
@@ -83,7 +84,7 @@ int cmd_demo(const Argv& argv) {
           {"seed", "S", "seed of the city and of training (default 1)"},
           {"city-preset", "NAME", "synthetic city preset: demo (default), tiny or pitts30k"},
           {"no-report", "", "skip the report"},
-          {"no-gui", "", "do not open the GUI at the end"}});
+          {"no-gui", "", "do not open the GUI at the end (it opens only when a display exists)"}});
   if (!a.parse(argv)) return 0;
   const auto t_start = Clock::now();
   const fs::path out = a.get_or("out", "stun-demo");
@@ -229,15 +230,20 @@ int cmd_demo(const Argv& argv) {
   std::cout << "\ntimes:";
   for (const auto& [what, s] : times) std::cout << " " << what << " " << minutes(s) << ";";
   std::cout << " total " << minutes(seconds_since(t_start)) << "\n";
-  if (!a.has("no-gui")) {
-    if (!display_available()) {
-      std::cout << "no display: open the results later with 'stun gui " << run_path.string()
-                << "' or read " << (out / "report/index.html").string() << "\n";
-    } else {
-      std::cout << "open the results with 'stun gui " << run_path.string() << "'\n";
-    }
+  if (a.has("no-gui")) return 0;
+  if (!display_available()) {
+    std::cout << "no display: open the results later with 'stun gui " << run_path.string()
+              << "' or read " << (out / "report/index.html").string() << "\n";
+    return 0;
   }
-  return 0;
+  std::cout << "opening " << run_path.string() << " in the GUI\n";
+  if (!app) app = make_application();
+  QApplication::setOrganizationName("STUN Studio");
+  QApplication::setApplicationName("stun");
+  ui::MainWindow window;
+  window.show();
+  window.open_file(QString::fromStdString(run_path.string()));
+  return QApplication::exec();
 }
 
 }  // namespace stun::cli

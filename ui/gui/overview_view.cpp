@@ -1,0 +1,184 @@
+#include "ui/gui/overview_view.h"
+
+#include <QApplication>
+#include <QClipboard>
+#include <QFileDialog>
+#include <QHBoxLayout>
+#include <QHeaderView>
+#include <QLabel>
+#include <QPushButton>
+#include <QScrollBar>
+#include <QTableWidget>
+#include <QVBoxLayout>
+
+#include "core/eval/table.h"
+#include "core/util/atomic_file.h"
+#include "core/util/error.h"
+#include "ui/gui/message.h"
+#include "ui/gui/session.h"
+
+namespace stun::ui {
+namespace {
+
+std::vector<TableRow> rows_of(const Session& s) {
+  std::vector<TableRow> rows;
+  for (const auto& m : s.methods) rows.push_back({m.name.toStdString(), m.eval});
+  return rows;
+}
+
+}  // namespace
+
+OverviewView::OverviewView(QWidget* parent)
+    : QWidget(parent), header_(new QLabel), table_(new QTableWidget), notes_(new QLabel) {
+  header_->setTextFormat(Qt::RichText);
+  header_->setTextInteractionFlags(Qt::TextSelectableByMouse);
+  header_->setWordWrap(true);
+  notes_->setWordWrap(true);
+  notes_->setTextFormat(Qt::RichText);
+  table_->setEditTriggers(QAbstractItemView::NoEditTriggers);
+  table_->setSelectionMode(QAbstractItemView::ContiguousSelection);
+  table_->verticalHeader()->setVisible(false);
+  table_->horizontalHeader()->setSectionResizeMode(QHeaderView::ResizeToContents);
+  table_->setAlternatingRowColors(true);
+  auto* buttons = new QHBoxLayout;
+  buttons->addWidget(new QLabel(tr("Copy Table I as:")));
+  for (const auto& [label, format] :
+       {std::pair<QString, QString>{"CSV", "csv"}, {"Markdown", "markdown"}, {"LaTeX", "latex"}}) {
+    auto* b = new QPushButton(label);
+    connect(b, &QPushButton::clicked, this,
+            [this, format = format] { QApplication::clipboard()->setText(table_as(format)); });
+    buttons->addWidget(b);
+  }
+  auto* save = new QPushButton(tr("Save as..."));
+  connect(save, &QPushButton::clicked, this, [this] {
+    const QString f = QFileDialog::getSaveFileName(
+        this, tr("Save Table I"), "table1.md", tr("Markdown (*.md);;CSV (*.csv);;LaTeX (*.tex)"));
+    if (f.isEmpty()) return;
+    try {
+      save_table(f.toStdString());
+    } catch (const std::exception& e) {
+      show_message(this, MessageKind::Error, tr("Cannot save Table I"),
+                   QString::fromUtf8(e.what()));
+    }
+  });
+  buttons->addSpacing(12);
+  buttons->addWidget(save);
+  buttons->addStretch(1);
+  auto* layout = new QVBoxLayout(this);
+  layout->setContentsMargins(16, 16, 16, 16);
+  layout->setSpacing(12);
+  layout->addWidget(header_);
+  layout->addWidget(table_);
+  layout->addLayout(buttons);
+  layout->addWidget(notes_);
+  layout->addStretch(1);
+}
+
+QString OverviewView::table_as(const QString& format) const {
+  if (!session_) return {};
+  const auto rows = rows_of(*session_);
+  if (format == "csv") return QString::fromStdString(format_table_csv(rows));
+  if (format == "latex") return QString::fromStdString(format_table_latex(rows));
+  return QString::fromStdString(format_table_markdown(rows));
+}
+
+void OverviewView::save_table(const std::filesystem::path& path) const {
+  const std::string ext = path.extension().string();
+  const QString format = ext == ".csv" ? "csv" : ext == ".tex" ? "latex" : "markdown";
+  if (ext != ".csv" && ext != ".tex" && ext != ".md")
+    throw StunError(path.string() + ": unknown table format '" + ext + "' (use .csv, .md or .tex)");
+  write_text_atomically(path, table_as(format).toStdString());
+}
+
+void OverviewView::set_session(const Session* session) {
+  session_ = session;
+  table_->clear();
+  table_->setRowCount(0);
+  if (!session_) {
+    header_->clear();
+    notes_->clear();
+    return;
+  }
+  const RunFile& run = session_->run;
+  const PlaceDataset& d = run.dataset;
+  const auto& info = session_->evaluated.info;
+  const int64_t evaluated =
+      session_->methods.empty() ? 0 : session_->methods.front().eval->num_evaluated;
+  header_->setText(
+      tr("<h2 style='margin:0'>%1</h2>"
+         "<p>dataset <b>%2</b>, split <b>%3</b> &nbsp;·&nbsp; %4 database images, %5 queries "
+         "(%6 evaluated, %7 without a positive) &nbsp;·&nbsp; radius %8 m<br>"
+         "<span style='color:#666'>%9 methods, written by %10 on %11</span></p>")
+          .arg(QString::fromStdString(session_->path.filename().string()).toHtmlEscaped())
+          .arg(QString::fromStdString(d.name).toHtmlEscaped())
+          .arg(QString::fromStdString(d.split).toHtmlEscaped())
+          .arg(d.num_db())
+          .arg(d.num_queries())
+          .arg(evaluated)
+          .arg(d.num_queries() - evaluated)
+          .arg(info.radius_m, 0, 'f', 1)
+          .arg(session_->methods.size())
+          .arg(QString::fromStdString(run.tool).toHtmlEscaped())
+          .arg(QString::fromStdString(run.created).toHtmlEscaped()));
+
+  // Columns: method, the seven metrics, then ECE of each.
+  std::vector<MetricSpec> metrics;
+  if (!session_->methods.empty())
+    metrics = standard_metrics(session_->methods.front().eval->n_values);
+  QStringList headers{tr("method")};
+  for (const auto& m : metrics) headers << QString::fromStdString(m.short_name());
+  for (const auto& m : metrics) headers << "ECE\n" + QString::fromStdString(m.short_name());
+  table_->setColumnCount(int(headers.size()));
+  table_->setHorizontalHeaderLabels(headers);
+  table_->setRowCount(int(session_->methods.size()));
+  QStringList notes;
+  for (size_t r = 0; r < session_->methods.size(); ++r) {
+    const MethodData& m = session_->methods[r];
+    const MethodEvaluation& e = *m.eval;
+    auto* name = new QTableWidgetItem(m.name);
+    name->setForeground(m.colour);
+    QFont bold = name->font();
+    bold.setBold(true);
+    name->setFont(bold);
+    if (m.record)
+      name->setToolTip(tr("kind %1, D = %2, Ds = %3")
+                           .arg(QString::fromStdString(m.record->kind))
+                           .arg(m.record->dim)
+                           .arg(m.record->sigma_dim));
+    table_->setItem(int(r), 0, name);
+    int col = 1;
+    for (const auto& spec : metrics) {
+      double v = spec.kind == MetricSpec::Kind::Recall ? e.recall.at(spec.n)
+                 : spec.kind == MetricSpec::Kind::Map  ? e.map.at(spec.n)
+                                                       : e.pr.ap;
+      auto* item = new QTableWidgetItem(QString::number(v, 'f', 3));
+      item->setTextAlignment(Qt::AlignRight | Qt::AlignVCenter);
+      table_->setItem(int(r), col++, item);
+    }
+    for (const auto& spec : metrics) {
+      const Calibration* c = e.has_uncertainty ? e.calibration.find(spec) : nullptr;
+      auto* item = new QTableWidgetItem(c ? QString::number(c->ece, 'f', 3) : QString("-"));
+      item->setTextAlignment(Qt::AlignRight | Qt::AlignVCenter);
+      table_->setItem(int(r), col++, item);
+    }
+    if (m.record && !m.record->notes.empty())
+      notes << "<b>" + m.name.toHtmlEscaped() +
+                   "</b>: " + QString::fromStdString(m.record->notes).toHtmlEscaped();
+  }
+  if (session_->num_missing_images > 0) {
+    notes << tr("<span style='color:#ca3e47'>%1 images are missing (placeholders are shown), "
+                "e.g. %2</span>")
+                 .arg(session_->num_missing_images)
+                 .arg(QString::fromStdString(session_->missing_images.front()).toHtmlEscaped());
+  }
+  notes_->setText(notes.join("<br>"));
+  // The table as tall as its rows (Table I has one row per method), with
+  // room for the horizontal scroll bar a narrow window needs.
+  table_->resizeRowsToContents();
+  int h = table_->horizontalHeader()->sizeHint().height() + 2 * table_->frameWidth() +
+          table_->horizontalScrollBar()->sizeHint().height() + 4;
+  for (int r = 0; r < table_->rowCount(); ++r) h += table_->rowHeight(r);
+  table_->setFixedHeight(std::min(h, 420));
+}
+
+}  // namespace stun::ui
