@@ -47,4 +47,7 @@ class Args {
 // Parses "1,5,10" into integers; throws StunError naming the option.
 std::vector<int> parse_int_list(const std::string& text, const std::string& option);
 
+// "a,b,,c" -> {"a", "b", "c"}: a comma-separated list option (--methods).
+std::vector<std::string> split_list(const std::string& s);
+
 }  // namespace stun::cli

@@ -35,18 +35,6 @@ EvalOptions eval_options(const Args& a) {
   return o;
 }
 
-std::vector<std::string> split_list(const std::string& s) {
-  std::vector<std::string> out;
-  size_t start = 0;
-  while (start <= s.size()) {
-    size_t comma = s.find(',', start);
-    if (comma == std::string::npos) comma = s.size();
-    if (comma > start) out.push_back(s.substr(start, comma - start));
-    start = comma + 1;
-  }
-  return out;
-}
-
 // The dataset for descriptor input: a structure file, or two UTM arrays.
 PlaceDataset dataset_from_args(const Args& a) {
   if (auto data = a.get("data")) {

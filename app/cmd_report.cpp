@@ -13,21 +13,6 @@
 #include "ui/report/report_writer.h"
 
 namespace stun::cli {
-namespace {
-
-std::vector<std::string> split_commas(const std::string& s) {
-  std::vector<std::string> out;
-  size_t start = 0;
-  while (start <= s.size()) {
-    size_t comma = s.find(',', start);
-    if (comma == std::string::npos) comma = s.size();
-    if (comma > start) out.push_back(s.substr(start, comma - start));
-    start = comma + 1;
-  }
-  return out;
-}
-
-}  // namespace
 
 int cmd_report(const Argv& argv) {
   Args a(
@@ -59,7 +44,7 @@ int cmd_report(const Argv& argv) {
   if (bins < 1 || bins > 1000)
     throw StunError("--bins must be between 1 and 1000, got " + std::to_string(bins));
   opt.eval.eval.num_edges = int(bins) + 1;
-  if (auto m = a.get("methods")) opt.eval.methods = split_commas(*m);
+  if (auto m = a.get("methods")) opt.eval.methods = split_list(*m);
   if (a.has("radius")) opt.eval.radius_m = a.get_double("radius", 10.0);
   opt.metric = MetricSpec::parse(a.get_or("metric", "r@1"));
   opt.dpi = a.get_double("dpi", 200.0);
