@@ -3,7 +3,8 @@
 
 add_library(stun_cli STATIC args.cpp terminal.cpp print_metrics.cpp cmd_eval.cpp cmd_info.cpp
             cmd_bench.cpp cmd_demo.cpp cmd_synth.cpp cmd_embed.cpp cmd_train_teacher.cpp
-            cmd_train_student.cpp dataset_args.cpp cmd_report.cpp qt_app.cpp)
+            cmd_train_student.cpp dataset_args.cpp cmd_report.cpp qt_app.cpp
+            cmd_train_baseline.cpp cmd_experiment.cpp)
 target_include_directories(stun_cli PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stun_cli PUBLIC stun_train stun_jobs stun_synth stun_io stun_eval stun_util
                       stun_report)

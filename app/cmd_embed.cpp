@@ -44,11 +44,15 @@ int cmd_embed(const Argv& argv) {
       "JSON sidecar), PyTorch torch.save files in the released STUN layout (ckpt.pth.tar, teacher\n"
       "or student), torchvision resnet18/resnet50 state_dicts, and TorchScript models "
       "(torch.jit.save)\n"
-      "whose forward returns mu or (mu, sigma_sq).",
+      "whose forward returns mu or (mu, sigma_sq). The baselines are recognised from their\n"
+      "sidecar: MC Dropout (N stochastic passes, mu = their mean, sigma^2 = their variance), BTL\n"
+      "(Ds = 1), PFE (sigma^2 from its head; NAME=CKPT:mls gives the 'PFE w/ MLS' ranking).",
       {{"data", "STRUCT_FILE", "NetVLAD structure .mat of the split"},
        {"db-root", "DIR", "database image root (default: the dataset's database/ folder)"},
        {"q-root", "DIR", "query image root (default: the dataset's queries/ folder)"},
-       {"model", "NAME=CKPT", "a method name and its model file", true},
+       {"model", "NAME=CKPT[:mls]",
+        "a method name and its model file; ':mls' ranks by PFE's mutual likelihood score", true},
+       {"mc-passes", "N", "stochastic passes for an MC Dropout model (default 40)"},
        {"input-size", "PX", "input side for PyTorch files, which do not record it (default 200)"},
        {"batch", "N", "images per forward pass (default 32)"},
        {"radius", "M", "positive radius (default sqrt(nonTrivPosDistSqThr))"},
@@ -71,14 +75,9 @@ int cmd_embed(const Argv& argv) {
   eo.batch = a.get_int("batch", 32);
   eo.radius_m = a.get_double("radius", d.stun_radius());
   eo.k = a.get_int("k", 10);
+  eo.mc_passes = int(a.get_int("mc-passes", 40));
   std::vector<ModelSpec> specs;
-  for (const auto& spec : models) {
-    const auto eq = spec.find('=');
-    if (eq == std::string::npos || eq == 0 || eq + 1 == spec.size()) {
-      throw StunError("--model expects NAME=CKPT, got '" + spec + "'");
-    }
-    specs.push_back({spec.substr(0, eq), spec.substr(eq + 1)});
-  }
+  for (const auto& spec : models) specs.push_back(parse_model_spec(spec));
   TerminalProgress bar;
   eo.on_model = [&](const ModelSpec& m, const ModelInfo& info) {
     bar.finish();

@@ -18,5 +18,7 @@ int cmd_embed(const Argv& args);
 int cmd_train_teacher(const Argv& args);
 int cmd_train_student(const Argv& args);
 int cmd_report(const Argv& args);
+int cmd_train_baseline(const Argv& args);
+int cmd_experiment(const Argv& args);
 
 }  // namespace stun::cli

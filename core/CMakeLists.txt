@@ -8,6 +8,7 @@ stun_add_library(stun_eval
   SOURCES eval/positives.cpp eval/knn.cpp eval/recognition.cpp eval/uncertainty.cpp
           eval/binning.cpp eval/calibration.cpp eval/cleaning.cpp eval/histogram_spread.cpp
           eval/evaluation.cpp eval/table.cpp eval/random_benchmark.cpp eval/pixel_baseline.cpp
+          eval/mls.cpp eval/rank_correlation.cpp
   PUBLIC_LINKS stun_util opencv_core
   LINKS torch OpenMP::OpenMP_CXX nanoflann::nanoflann opencv_imgproc opencv_imgcodecs)
 # LibTorch headers are slow on two cores: one precompiled header for the
@@ -22,6 +23,7 @@ stun_add_library(stun_io
 
 stun_add_library(stun_jobs
   SOURCES jobs/evaluate_run.cpp jobs/eval_benchmark.cpp jobs/figure_data.cpp
+          jobs/nuisance_analysis.cpp
   PUBLIC_LINKS stun_io stun_eval stun_util
   LINKS torch OpenMP::OpenMP_CXX)
 target_precompile_headers(stun_jobs REUSE_FROM stun_eval)
@@ -34,6 +36,7 @@ stun_add_library(stun_synth
 
 stun_add_library(stun_model
   SOURCES model/backbone.cpp model/stun_net.cpp model/presets.cpp model/losses.cpp model/preprocess.cpp
+          model/baseline_losses.cpp
   PUBLIC_LINKS stun_util torch opencv_core nlohmann_json::nlohmann_json
   LINKS opencv_imgproc)
 target_precompile_headers(stun_model PRIVATE <torch/torch.h>)
@@ -52,7 +55,7 @@ endif()
 # Models in use: loading/saving checkpoints, embedding image sets.
 stun_add_library(stun_train
   SOURCES train/model_file.cpp train/embed.cpp train/mining.cpp train/training_run.cpp
-          train/teacher.cpp train/student.cpp
+          train/teacher.cpp train/student.cpp train/pfe.cpp train/experiment.cpp
   PUBLIC_LINKS stun_model stun_jobs stun_util torch nlohmann_json::nlohmann_json
   LINKS stun_torchio stun_eval)
 target_precompile_headers(stun_train REUSE_FROM stun_model)

@@ -113,7 +113,8 @@ EvaluatedRun evaluate_run(const RunFile& run, const EvaluateRunOptions& opt,
     ctx.report("metrics", double(out.methods.size()), double(chosen.size()));
     Retrieval r = m->retrieval;
     const int max_n = *std::max_element(opt.eval.n_values.begin(), opt.eval.n_values.end());
-    if (r.k() < max_n && !m->q_mu.empty() && !m->db_mu.empty()) {
+    // (An MLS-ranked method keeps its own retrieval: L2 kNN would change it.)
+    if (r.k() < max_n && !m->q_mu.empty() && !m->db_mu.empty() && m->kind != "pfe_mls") {
       KnnOptions ko;
       ko.k = max_n;
       r = knn_search(m->db_mu, m->q_mu, ko, ctx);

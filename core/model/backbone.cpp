@@ -66,10 +66,11 @@ nn::Sequential downsample_if_needed(int64_t in, int64_t out, int64_t stride) {
 }
 
 template <typename Block>
-ResLayer make_layer(int64_t& in_planes, int64_t planes, int64_t blocks, int64_t stride) {
+ResLayer make_layer(int64_t& in_planes, int64_t planes, int64_t blocks, int64_t stride,
+                    double dropout_p) {
   ResLayer layer;
   for (int64_t i = 0; i < blocks; ++i) {
-    layer->append(Block(in_planes, planes, i == 0 ? stride : 1));
+    layer->append(Block(in_planes, planes, i == 0 ? stride : 1, dropout_p));
     in_planes = planes * Block::ContainedType::kExpansion;
   }
   return layer;
@@ -124,7 +125,17 @@ torch::Tensor ResLayerImpl::forward(torch::Tensor x) {
   return x;
 }
 
-BasicBlockImpl::BasicBlockImpl(int64_t in_planes, int64_t planes, int64_t stride) {
+torch::Tensor downsample_forward(nn::Sequential& downsample, const torch::Tensor& x,
+                                 double dropout_p) {
+  if (dropout_p <= 0) return downsample->forward(x);
+  auto* c = downsample[0]->as<nn::Conv2d>();
+  auto* b = downsample[1]->as<nn::BatchNorm2d>();
+  STUN_CHECK(c && b, "downsample is not (conv, batchnorm)");
+  return b->forward(torch::dropout(c->forward(x), dropout_p, /*train=*/true));
+}
+
+BasicBlockImpl::BasicBlockImpl(int64_t in_planes, int64_t planes, int64_t stride, double p)
+    : dropout_p(p) {
   conv1 = register_module("conv1", conv(in_planes, planes, 3, stride));
   bn1 = register_module("bn1", nn::BatchNorm2d(planes));
   relu = register_module("relu", nn::ReLU(nn::ReLUOptions(true)));
@@ -135,13 +146,21 @@ BasicBlockImpl::BasicBlockImpl(int64_t in_planes, int64_t planes, int64_t stride
 }
 
 torch::Tensor BasicBlockImpl::forward(const torch::Tensor& x) {
+  if (dropout_p > 0) {
+    auto drop = [&](const torch::Tensor& t) { return torch::dropout(t, dropout_p, true); };
+    torch::Tensor out = relu(bn1(drop(conv1(x))));
+    out = bn2(drop(conv2(out)));
+    out += downsample ? downsample_forward(downsample, x, dropout_p) : x;
+    return relu(out);
+  }
   torch::Tensor out = relu(bn1(conv1(x)));
   out = bn2(conv2(out));
   out += downsample ? downsample->forward(x) : x;
   return relu(out);
 }
 
-BottleneckImpl::BottleneckImpl(int64_t in_planes, int64_t planes, int64_t stride) {
+BottleneckImpl::BottleneckImpl(int64_t in_planes, int64_t planes, int64_t stride, double p)
+    : dropout_p(p) {
   conv1 = register_module("conv1", conv(in_planes, planes, 1, 1));
   bn1 = register_module("bn1", nn::BatchNorm2d(planes));
   conv2 = register_module("conv2", conv(planes, planes, 3, stride));
@@ -154,6 +173,14 @@ BottleneckImpl::BottleneckImpl(int64_t in_planes, int64_t planes, int64_t stride
 }
 
 torch::Tensor BottleneckImpl::forward(const torch::Tensor& x) {
+  if (dropout_p > 0) {
+    auto drop = [&](const torch::Tensor& t) { return torch::dropout(t, dropout_p, true); };
+    torch::Tensor out = relu(bn1(drop(conv1(x))));
+    out = relu(bn2(drop(conv2(out))));
+    out = bn3(drop(conv3(out)));
+    out += downsample ? downsample_forward(downsample, x, dropout_p) : x;
+    return relu(out);
+  }
   torch::Tensor out = relu(bn1(conv1(x)));
   out = relu(bn2(conv2(out)));
   out = bn3(conv3(out));
@@ -170,9 +197,10 @@ nn::Sequential make_backbone(const BackboneOptions& options) {
   trunk->push_back(nn::MaxPool2d(nn::MaxPool2dOptions(3).stride(2).padding(1)));  // 3 maxpool
   int64_t in_planes = s.stem_channels;
   for (int i = 0; i < 4; ++i) {  // 4..7 layer1..layer4
-    trunk->push_back(
-        s.bottleneck ? make_layer<Bottleneck>(in_planes, s.planes[i], s.blocks[i], s.strides[i])
-                     : make_layer<BasicBlock>(in_planes, s.planes[i], s.blocks[i], s.strides[i]));
+    trunk->push_back(s.bottleneck ? make_layer<Bottleneck>(in_planes, s.planes[i], s.blocks[i],
+                                                           s.strides[i], options.dropout_p)
+                                  : make_layer<BasicBlock>(in_planes, s.planes[i], s.blocks[i],
+                                                           s.strides[i], options.dropout_p));
   }
   trunk->push_back(GeM(options.gem_p, options.gem_eps));  // 8 GeM (flattens)
   init_like_torchvision(*trunk);

@@ -52,7 +52,8 @@ TORCH_MODULE(GeM);
 // torchvision's BasicBlock (two 3x3 convs; expansion 1).
 class BasicBlockImpl : public torch::nn::Module {
  public:
-  BasicBlockImpl(int64_t in_planes, int64_t planes, int64_t stride);
+  // dropout_p > 0: dropout after every convolution, in training and eval (MC Dropout).
+  BasicBlockImpl(int64_t in_planes, int64_t planes, int64_t stride, double dropout_p = 0);
   torch::Tensor forward(const torch::Tensor& x);
 
   static constexpr int64_t kExpansion = 1;
@@ -60,13 +61,14 @@ class BasicBlockImpl : public torch::nn::Module {
   torch::nn::BatchNorm2d bn1{nullptr}, bn2{nullptr};
   torch::nn::ReLU relu{nullptr};
   torch::nn::Sequential downsample{nullptr};  // registered only when needed, as torchvision
+  double dropout_p = 0;
 };
 TORCH_MODULE(BasicBlock);
 
 // torchvision's Bottleneck (ResNet v1.5: stride on the 3x3 conv; expansion 4).
 class BottleneckImpl : public torch::nn::Module {
  public:
-  BottleneckImpl(int64_t in_planes, int64_t planes, int64_t stride);
+  BottleneckImpl(int64_t in_planes, int64_t planes, int64_t stride, double dropout_p = 0);
   torch::Tensor forward(const torch::Tensor& x);
 
   static constexpr int64_t kExpansion = 4;
@@ -74,8 +76,13 @@ class BottleneckImpl : public torch::nn::Module {
   torch::nn::BatchNorm2d bn1{nullptr}, bn2{nullptr}, bn3{nullptr};
   torch::nn::ReLU relu{nullptr};
   torch::nn::Sequential downsample{nullptr};
+  double dropout_p = 0;
 };
 TORCH_MODULE(Bottleneck);
+
+// The downsample branch of a block with dropout after its convolution.
+torch::Tensor downsample_forward(torch::nn::Sequential& downsample, const torch::Tensor& x,
+                                 double dropout_p);
 
 // One ResNet layer: BasicBlocks or Bottlenecks registered as "0", "1", ... and
 // applied in that order. (LibTorch's Sequential cannot hold a Sequential.)
@@ -92,6 +99,7 @@ struct BackboneOptions {
   bool freeze_bn_affine = true;  // method.md: BatchNorm affine parameters are not trained
   double gem_p = 3.0;
   double gem_eps = 1e-6;
+  double dropout_p = 0;  // MC Dropout inside the blocks (see PlaceNetOptions::dropout_p)
 };
 
 // The trunk plus GeM as a Sequential with children 0..8 (see the naming

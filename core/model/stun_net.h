@@ -18,12 +18,20 @@ namespace stun {
 enum class VarianceActivation {
   kSigmoid,   // method.md and the released code: s = sigmoid(W f + b)
   kIdentity,  // unconstrained log sigma^2, for the paper's gaussian-nll form
+  kSoftplus,  // the head output IS sigma^2: softplus(W f + b) + 1e-6 (PFE, BTL)
 };
 
 struct PlaceNetOptions {
   BackboneArch arch = BackboneArch::kResNet50;
   bool has_variance = false;  // false: teacher; true: student
   VarianceActivation variance_activation = VarianceActivation::kSigmoid;
+  // Columns of the variance head: 0 means D (STUN, PFE); 1 is BTL's
+  // isotropic variance.
+  int64_t variance_dim = 0;
+  // MC Dropout: element dropout with this probability after every
+  // convolution (stem, blocks, downsample), active in training AND in eval
+  // mode (method.md). Functional, so the state names stay unchanged.
+  double dropout_p = 0;
   bool freeze_bn_affine = true;
   double gem_p = 3.0;
   double gem_eps = 1e-6;
@@ -31,7 +39,7 @@ struct PlaceNetOptions {
 
 struct PlaceOutput {
   torch::Tensor mu;  // [B, D], unit L2 norm per row
-  torch::Tensor s;   // [B, D] variance-head output; undefined for a teacher
+  torch::Tensor s;   // [B, Ds] variance-head output; undefined for a teacher
 };
 
 class PlaceNetImpl : public torch::nn::Module {
@@ -46,6 +54,8 @@ class PlaceNetImpl : public torch::nn::Module {
   const PlaceNetOptions& options() const { return options_; }
   bool has_variance() const { return options_.has_variance; }
   int64_t dim() const { return embedding_dim(options_.arch); }
+  // Ds: columns of the variance head (0 for a teacher).
+  int64_t sigma_dim() const;
 
   torch::nn::Sequential backbone{nullptr};
   torch::nn::Sequential var_head{nullptr};  // null for a teacher

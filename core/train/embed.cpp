@@ -1,5 +1,6 @@
 #include "core/train/embed.h"
 
+#include <algorithm>
 #include <atomic>
 #include <condition_variable>
 #include <deque>
@@ -7,6 +8,7 @@
 #include <thread>
 
 #include "core/eval/histogram_spread.h"
+#include "core/eval/mls.h"
 #include "core/model/preprocess.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
@@ -94,7 +96,7 @@ class ImagePipeline {
 }  // namespace
 
 Embedder::Embedder(PlaceNet net)
-    : net_(std::move(net)), dim_(net_->dim()), sigma_dim_(net_->has_variance() ? net_->dim() : 0) {}
+    : net_(std::move(net)), dim_(net_->dim()), sigma_dim_(net_->sigma_dim()) {}
 
 Embedder::Embedder(const LoadedModel& model)
     : net_(model.net),
@@ -104,7 +106,16 @@ Embedder::Embedder(const LoadedModel& model)
   STUN_CHECK(net_ || script_, "Embedder: no model");
   if (net_) {
     dim_ = net_->dim();
-    sigma_dim_ = net_->has_variance() ? net_->dim() : 0;
+    sigma_dim_ = net_->sigma_dim();
+  }
+}
+
+void Embedder::set_passes(int passes) {
+  if (passes < 1) throw StunError("the number of MC Dropout passes must be at least 1");
+  passes_ = passes;
+  if (net_) {
+    const bool mc = net_->options().dropout_p > 0 && passes_ > 1;
+    sigma_dim_ = mc ? net_->dim() : net_->sigma_dim();
   }
 }
 
@@ -119,11 +130,19 @@ void Embedder::set_training(bool on) {
 
 std::pair<torch::Tensor, torch::Tensor> Embedder::run(const torch::Tensor& images) {
   torch::Tensor mu, var;
-  if (net_) {
+  if (net_ && net_->options().dropout_p > 0 && passes_ > 1) {
+    std::vector<torch::Tensor> mus;
+    for (int i = 0; i < passes_; ++i) mus.push_back(net_->forward(images).mu);
+    const torch::Tensor all = torch::stack(mus);  // [T, B, D]
+    mu = all.mean(0);
+    var = (all - mu.unsqueeze(0)).square().mean(0);  // population variance of the passes
+  } else if (net_) {
     const PlaceOutput o = net_->forward(images);
     mu = o.mu;
-    // The evaluation's variance: exp of the unshifted head output.
-    if (o.s.defined()) var = o.s.exp();
+    if (o.s.defined()) {
+      // PFE and BTL heads output sigma^2; STUN's the unshifted log sigma^2.
+      var = net_->options().variance_activation == VarianceActivation::kSoftplus ? o.s : o.s.exp();
+    }
   } else {
     const c10::IValue r = script_->forward({images});
     if (r.isTuple()) {
@@ -203,6 +222,24 @@ MethodDescriptors embed_dataset(Embedder model, const std::string& method_name,
   return m;
 }
 
+ModelSpec parse_model_spec(const std::string& value) {
+  const auto eq = value.find('=');
+  if (eq == std::string::npos || eq == 0 || eq + 1 == value.size()) {
+    throw StunError("--model '" + value + "': expected NAME=CKPT or NAME=CKPT:mls");
+  }
+  ModelSpec spec;
+  spec.name = value.substr(0, eq);
+  std::string file = value.substr(eq + 1);
+  const std::string suffix = ":mls";
+  if (file.size() > suffix.size() &&
+      file.compare(file.size() - suffix.size(), suffix.size(), suffix) == 0) {
+    spec.mls = true;
+    file.resize(file.size() - suffix.size());
+  }
+  spec.file = file;
+  return spec;
+}
+
 RunFile embed_run(const PlaceDataset& dataset, const std::vector<ModelSpec>& models,
                   const EmbedRunOptions& opt, const JobContext& ctx) {
   if (models.empty()) throw StunError("embed: no model given");
@@ -215,11 +252,39 @@ RunFile embed_run(const PlaceDataset& dataset, const std::vector<ModelSpec>& mod
     LoadedModel lm =
         load_model(spec.file, opt.input_size_override > 0 ? opt.input_size_override : 200);
     if (opt.input_size_override > 0) lm.info.input_size = opt.input_size_override;
+    if (spec.mls) {
+      if (lm.info.sigma_dim != lm.info.dim) {
+        throw StunError(spec.file.string() +
+                        ": MLS ranking (:mls) needs a variance per dimension (a PFE model); " +
+                        "this model has Ds = " + std::to_string(lm.info.sigma_dim));
+      }
+      lm.info.kind = "pfe_mls";
+    }
     if (opt.on_model) opt.on_model(spec, lm.info);
+    // The same file embedded before (pfe and pfe_mls): reuse its descriptors.
+    const auto same = std::find_if(models.begin(), models.begin() + long(methods.size()),
+                                   [&](const ModelSpec& s) { return s.file == spec.file; });
+    if (same != models.begin() + long(methods.size())) {
+      MethodDescriptors copy = methods[size_t(same - models.begin())];
+      copy.name = spec.name;
+      copy.kind = lm.info.kind;
+      methods.push_back(std::move(copy));
+      infos.push_back(lm.info);
+      continue;
+    }
     EmbedOptions eo;
     eo.batch = opt.batch;
     eo.input_size = lm.info.input_size;
-    methods.push_back(embed_dataset(Embedder(lm), spec.name, lm.info.kind, dataset, eo, ctx));
+    Embedder embedder(lm);
+    std::string label = spec.name;
+    if (lm.info.kind == "mc_dropout") {
+      embedder.set_passes(opt.mc_passes);
+      label += " (" + std::to_string(opt.mc_passes) + " passes)";
+      torch::manual_seed(1);  // reproducible passes
+    }
+    MethodDescriptors md = embed_dataset(embedder, label, lm.info.kind, dataset, eo, ctx);
+    md.name = spec.name;
+    methods.push_back(std::move(md));
     infos.push_back(lm.info);
   }
   const double radius = opt.radius_m > 0 ? opt.radius_m : dataset.stun_radius();
@@ -227,6 +292,12 @@ RunFile embed_run(const PlaceDataset& dataset, const std::vector<ModelSpec>& mod
   for (size_t i = 0; i < run.methods.size(); ++i) {
     const ModelInfo& info = infos[i];
     MethodRecord& m = run.methods[i];
+    if (models[i].mls) {
+      MlsOptions mo;
+      mo.k = opt.k;
+      m.retrieval = mls_search(m.db_mu, m.db_sigma_sq, m.q_mu, m.q_sigma_sq, mo, ctx);
+      m.notes = "ranked by the mutual likelihood score; dists = -MLS";
+    }
     m.backbone = info.source == "TorchScript" ? "torchscript" : to_string(info.net.arch);
     m.loss = info.loss;
     m.checkpoint = fs::absolute(models[i].file).string();

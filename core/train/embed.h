@@ -41,6 +41,12 @@ class Embedder {
   int64_t sigma_dim() const { return sigma_dim_; }  // 0: no variance
   bool is_training() const;
   void set_training(bool on);
+  // MC Dropout: a PlaceNet with dropout_p > 0 runs `passes` stochastic
+  // forward passes per batch; mu = mean of the passes' mu, sigma_sq = their
+  // per-dimension (population) variance, so Ds = D. 1 (the default) is one
+  // plain pass, as training's cache refresh and validation use.
+  void set_passes(int passes);
+  int passes() const { return passes_; }
   // mu [B, D] and sigma_sq [B, Ds] (undefined when Ds = 0), float32,
   // contiguous. For a PlaceNet sigma_sq is exp of the variance head (method.md).
   std::pair<torch::Tensor, torch::Tensor> run(const torch::Tensor& images);
@@ -49,6 +55,7 @@ class Embedder {
   PlaceNet net_{nullptr};
   std::shared_ptr<torch::jit::Module> script_;
   int64_t dim_ = 0, sigma_dim_ = 0;
+  int passes_ = 1;
 };
 
 // Embeds root/name for every name. A missing or undecodable image is an error
@@ -67,16 +74,24 @@ MethodDescriptors embed_dataset(Embedder model, const std::string& method_name,
                                 const std::string& kind, const PlaceDataset& dataset,
                                 const EmbedOptions& opt, const JobContext& ctx = {});
 
-// A model file to embed with, under a method name.
+// A model file to embed with, under a method name. `mls` ranks the
+// database by PFE's mutual likelihood score instead of L2 (method kind
+// pfe_mls; the file must have a variance with Ds = D).
 struct ModelSpec {
   std::string name;
   std::filesystem::path file;
+  bool mls = false;
 };
+
+// Parses "NAME=CKPT" or "NAME=CKPT:mls" (the `stun embed --model` value);
+// throws StunError naming the value when it has no '='.
+ModelSpec parse_model_spec(const std::string& value);
 
 struct EmbedRunOptions {
   int input_size_override = 0;  // 0: the checkpoint's own (PyTorch files: 200)
   int64_t batch = 32;
   double radius_m = 0;  // 0: the dataset's sqrt(nonTrivPosDistSqThr)
+  int mc_passes = 40;   // stochastic passes for an MC Dropout model (kind mc_dropout)
   int64_t k = 10;
   // Called once per model after loading, before embedding (for a log line).
   std::function<void(const ModelSpec&, const ModelInfo&)> on_model;
@@ -86,8 +101,10 @@ struct EmbedRunOptions {
 // (architecture recognised from the file), embeds the dataset's database
 // and queries, runs retrieval and positives, and returns the run with each
 // method's backbone, loss, checkpoint and input size, plus the per-epoch
-// training curves recorded in the checkpoints' sidecars. Throws StunError
-// for a repeated method name.
+// training curves recorded in the checkpoints' sidecars. An MC Dropout
+// checkpoint is embedded with opt.mc_passes passes; a file given twice
+// (e.g. as pfe and pfe_mls) is embedded once. Throws StunError for a
+// repeated method name.
 RunFile embed_run(const PlaceDataset& dataset, const std::vector<ModelSpec>& models,
                   const EmbedRunOptions& opt, const JobContext& ctx = {});
 

@@ -139,7 +139,7 @@ LoadedModel load_torchscript(const fs::path& path, int input_size) {
 
 void fill_dims(LoadedModel& m) {
   m.info.dim = m.net->dim();
-  m.info.sigma_dim = m.net->has_variance() ? m.net->dim() : 0;
+  m.info.sigma_dim = m.net->sigma_dim();
 }
 
 }  // namespace
@@ -167,9 +167,13 @@ LoadedModel load_model(const fs::path& path, int default_input_size) {
       out.info.input_size = j.at("input_size").get<int>();
       out.info.kind = j.value("kind", out.info.net.has_variance ? "stun" : "teacher");
       out.info.loss = j.value("loss", "");
-      if (j.value("variance_activation", "sigmoid") == "identity") {
-        out.info.net.variance_activation = VarianceActivation::kIdentity;
-      }
+      const std::string act = j.value("variance_activation", "sigmoid");
+      if (act == "identity") out.info.net.variance_activation = VarianceActivation::kIdentity;
+      if (act == "softplus") out.info.net.variance_activation = VarianceActivation::kSoftplus;
+      out.info.net.variance_dim = j.value("variance_dim", int64_t(0));
+      out.info.net.dropout_p = j.value("dropout_p", 0.0);
+      if (out.info.net.dropout_p < 0 || out.info.net.dropout_p >= 1)
+        throw StunError(side.string() + ": dropout_p must be in [0, 1)");
     } catch (const nlohmann::json::exception& e) {
       throw StunError(side.string() + ": not a valid checkpoint sidecar: " + e.what());
     }
@@ -250,8 +254,19 @@ void save_model(PlaceNet& net, const ModelInfo& info, const fs::path& path,
   j["version"] = 1;
   j["arch"] = to_string(info.net.arch);
   j["has_variance"] = info.net.has_variance;
-  j["variance_activation"] =
-      info.net.variance_activation == VarianceActivation::kIdentity ? "identity" : "sigmoid";
+  switch (info.net.variance_activation) {
+    case VarianceActivation::kSigmoid:
+      j["variance_activation"] = "sigmoid";
+      break;
+    case VarianceActivation::kIdentity:
+      j["variance_activation"] = "identity";
+      break;
+    case VarianceActivation::kSoftplus:
+      j["variance_activation"] = "softplus";
+      break;
+  }
+  if (info.net.variance_dim > 0) j["variance_dim"] = info.net.variance_dim;
+  if (info.net.dropout_p > 0) j["dropout_p"] = info.net.dropout_p;
   j["embedding_dim"] = embedding_dim(info.net.arch);
   j["input_size"] = info.input_size;
   j["kind"] = info.kind;

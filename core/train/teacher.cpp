@@ -9,6 +9,7 @@
 #include "core/eval/knn.h"
 #include "core/eval/positives.h"
 #include "core/eval/recognition.h"
+#include "core/model/baseline_losses.h"
 #include "core/model/losses.h"
 #include "core/train/embed.h"
 #include "core/train/mining.h"
@@ -101,12 +102,22 @@ std::vector<Tuple> tuples_from_json(const nlohmann::json& j) {
 
 TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContext& ctx) {
   validate(opt.preset);
-  const TeacherLoss loss_kind = teacher_loss_from_string(opt.loss);
+  if (opt.method != "teacher" && opt.method != "mc_dropout" && opt.method != "btl") {
+    throw StunError("unknown training method '" + opt.method +
+                    "' (expected teacher, mc_dropout or btl)");
+  }
+  const bool btl = opt.method == "btl";
+  if (opt.method == "mc_dropout" && !(opt.dropout_p > 0 && opt.dropout_p < 1)) {
+    throw StunError("MC Dropout needs a dropout probability in (0, 1), got " +
+                    std::to_string(opt.dropout_p));
+  }
+  // BTL mines like a triplet teacher; its own loss has the margin BtlOptions says.
+  const TeacherLoss loss_kind = btl ? TeacherLoss::kTriplet : teacher_loss_from_string(opt.loss);
   const double margin = opt.preset.margin > 0 ? opt.preset.margin : default_margin(loss_kind);
   PlaceDataset train = opt.train, val = opt.val;
   check_training_split(train, "training");
   check_training_split(val, "validation");
-  const TrainingRun run(opt.out_dir, "train-teacher");
+  const TrainingRun run(opt.out_dir, opt.method == "teacher" ? "train-teacher" : "train-baseline");
   TeacherTrainResult result;
   result.bad_images = handle_bad_images(train, val, opt.skip_bad_images, opt.out_dir, ctx);
 
@@ -114,8 +125,14 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
   info.net.arch = backbone_arch_from_string(opt.preset.backbone);
   info.net.has_variance = false;
   info.input_size = opt.preset.input_size;
-  info.kind = "teacher";
-  info.loss = opt.loss;
+  info.kind = opt.method;
+  info.loss = btl ? "btl" : opt.loss;
+  if (opt.method == "mc_dropout") info.net.dropout_p = opt.dropout_p;
+  if (btl) {
+    info.net.has_variance = true;
+    info.net.variance_dim = 1;
+    info.net.variance_activation = VarianceActivation::kSoftplus;
+  }
 
   torch::manual_seed(opt.seed);
   PlaceNet net(info.net);
@@ -178,6 +195,10 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
       if (p.key().rfind("var_head", 0) != 0) state.emplace_back(p.key(), p.value());
     }
     for (const auto& b : lm.net->named_buffers()) state.emplace_back(b.key(), b.value());
+    for (const auto& p : net->named_parameters()) {
+      if (p.key().rfind("var_head", 0) == 0)
+        state.emplace_back(p.key(), p.value().detach().clone());
+    }
     assign_state(net, state, opt.pretrained.string());
   }
   torch::optim::Adam optimizer(trainable_parameters(*net),
@@ -259,9 +280,11 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
         }
         const torch::Tensor qimg = load_image_batch(train.q_root, q_names, eo);
         const torch::Tensor dimg = load_image_batch(train.db_root, db_names, eo);
-        const torch::Tensor mu_q = net->forward(qimg).mu;
+        const PlaceOutput out_q = net->forward(qimg);
+        const PlaceOutput out_db = net->forward(dimg);
+        const torch::Tensor mu_q = out_q.mu;
         const int64_t per = 1 + max_neg + (loss_kind == TeacherLoss::kQuadruplet ? 1 : 0);
-        const torch::Tensor mu_db = net->forward(dimg).mu.view({nb, per, -1});
+        const torch::Tensor mu_db = out_db.mu.view({nb, per, -1});
         const torch::Tensor pos = mu_db.select(1, 0);
         const torch::Tensor negs = mu_db.narrow(1, 1, max_neg);
         torch::Tensor mask = torch::zeros({nb, max_neg}, torch::kBool);
@@ -270,16 +293,23 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
           mask.select(0, t).narrow(0, 0, std::min(k, max_neg)).fill_(true);
         }
         torch::Tensor loss;
-        switch (loss_kind) {
-          case TeacherLoss::kContrastive:
-            loss = contrastive_loss(mu_q, pos, negs, mask, margin);
-            break;
-          case TeacherLoss::kTriplet:
-            loss = triplet_loss(mu_q, pos, negs, mask, margin);
-            break;
-          case TeacherLoss::kQuadruplet:
-            loss = quadruplet_loss(mu_q, pos, negs, mu_db.select(1, per - 1), mask, margin, margin);
-            break;
+        if (btl) {
+          const torch::Tensor var_db = out_db.s.view({nb, per, 1});
+          loss = bayesian_triplet_loss(mu_q, out_q.s, pos, var_db.select(1, 0), negs,
+                                       var_db.narrow(1, 1, max_neg), mask);
+        } else {
+          switch (loss_kind) {
+            case TeacherLoss::kContrastive:
+              loss = contrastive_loss(mu_q, pos, negs, mask, margin);
+              break;
+            case TeacherLoss::kTriplet:
+              loss = triplet_loss(mu_q, pos, negs, mask, margin);
+              break;
+            case TeacherLoss::kQuadruplet:
+              loss =
+                  quadruplet_loss(mu_q, pos, negs, mu_db.select(1, per - 1), mask, margin, margin);
+              break;
+          }
         }
         optimizer.zero_grad();
         loss.backward();

@@ -32,7 +32,16 @@ struct EpochRecord {
 struct TeacherTrainOptions {
   PlaceDataset train, val;  // with image roots set
   Preset preset;
-  std::string loss = "triplet";      // contrastive | triplet | quadruplet
+  std::string loss = "triplet";  // contrastive | triplet | quadruplet
+  // What is trained with this mining and loop (method.md "Baselines"):
+  //   "teacher"    the plain teacher (kind teacher), loss as above;
+  //   "mc_dropout" the teacher with dropout `dropout_p` after every
+  //                convolution, active in training and at test time;
+  //   "btl"        mean head + a 1-D variance head (softplus), trained with
+  //                the Bayesian triplet loss (`loss` is ignored; mining uses
+  //                the triplet margin); kind btl.
+  std::string method = "teacher";
+  double dropout_p = 0.2;            // for mc_dropout
   std::filesystem::path out_dir;     // best.pt, last.pt (+ .json sidecars), curves.json
   std::filesystem::path pretrained;  // optional torchvision/STUN torch.save file
   uint64_t seed = 1;

@@ -10,3 +10,5 @@ target_compile_definitions(test_train_student PRIVATE QT_NO_KEYWORDS)
 # PyTorch interop: python3-torch builds the reference (tests/python/stun_reference.py).
 stun_add_test(train interop SOURCES interop_test.cpp LINKS stun_train stun_io)
 target_compile_definitions(test_train_interop PRIVATE QT_NO_KEYWORDS)
+stun_add_test(train baselines SOURCES baselines_test.cpp LINKS stun_train stun_synth stun_io stun_eval)
+target_compile_definitions(test_train_baselines PRIVATE QT_NO_KEYWORDS)

@@ -1,0 +1,158 @@
+// stun experiment table1: every method of the paper's Table I on one
+// dataset, one run file per seed, Table I, the nuisance analysis and the
+// report. The work is core's run_table1; this file parses and prints.
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include <QApplication>
+
+#include "app/args.h"
+#include "app/commands.h"
+#include "app/dataset_args.h"
+#include "app/print_metrics.h"
+#include "app/qt_app.h"
+#include "app/terminal.h"
+#include "core/io/run_file.h"
+#include "core/train/experiment.h"
+#include "core/util/error.h"
+#include "ui/report/report_writer.h"
+
+namespace stun::cli {
+namespace fs = std::filesystem;
+namespace {
+
+std::vector<uint64_t> parse_seeds(const std::string& text) {
+  std::vector<uint64_t> out;
+  for (int v : parse_int_list(text, "--seeds")) {
+    if (v < 0) throw StunError("--seeds: a seed must not be negative, got " + std::to_string(v));
+    out.push_back(uint64_t(v));
+  }
+  if (out.empty()) throw StunError("--seeds: give at least one seed");
+  return out;
+}
+
+// The synthetic city's query nuisances of the test split: *_test_queries.csv
+// beside the structure files (empty when there is none, e.g. Pittsburgh).
+fs::path nuisance_file(const fs::path& data) {
+  std::error_code ec;
+  fs::path dir = data;
+  if (fs::is_directory(dir / "structure", ec)) dir /= "structure";
+  if (!fs::is_directory(dir, ec)) return {};
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string n = e.path().filename().string();
+    const std::string suffix = "_test_queries.csv";
+    if (n.size() > suffix.size() && n.compare(n.size() - suffix.size(), suffix.size(), suffix) == 0)
+      return e.path();
+  }
+  return {};
+}
+
+}  // namespace
+
+int cmd_experiment(const Argv& argv) {
+  Args a("experiment",
+         "stun experiment table1 --data STRUCT_DIR --out DIR [--preset cpu] [--seeds 1,2,3] "
+         "[--reuse-teacher CKPT] [--reuse-student CKPT]",
+         "table1: trains every method of the paper's Table I on the dataset (triplet teacher,\n"
+         "MC Dropout, PFE, BTL, STUN with triplet, contrastive and quadruplet teachers), embeds\n"
+         "the test split with all of them into one run file per seed (DIR/seed<S>/run.h5, PFE\n"
+         "twice: by L2 and ranked by MLS), and writes Table I as DIR/table1.{csv,md,tex} (mean\n"
+         "and standard deviation over seeds), per seed DIR/seed<S>/table1.*, the Spearman rank\n"
+         "correlation of each method's uncertainty with the synthetic city's query nuisances\n"
+         "(DIR/nuisance.{csv,md}), and the report of the first seed's run (DIR/report).\n"
+         "Re-running reuses every finished stage (done.json) and resumes an interrupted one.",
+         {{"data", "STRUCT_DIR", "folder with <name>_{train,val,test}.mat (or a dataset folder)"},
+          {"db-root", "DIR", "database image root (default: the dataset's database/ folder)"},
+          {"q-root", "DIR", "query image root (default: the dataset's queries/ folder)"},
+          {"out", "DIR", "output folder"},
+          {"preset", "NAME", "paper, cpu (default) or tiny"},
+          {"set", "FIELD=VALUE", "override a preset field, e.g. epochs=3", true},
+          {"seeds", "LIST", "comma-separated seeds (default 1)"},
+          {"reuse-teacher", "CKPT", "the first seed's triplet teacher instead of training one"},
+          {"reuse-student", "CKPT", "the first seed's STUN student instead of training one"},
+          {"methods", "LIST",
+           "comma-separated subset: triplet, mc_dropout, pfe, pfe_mls, btl, stun, "
+           "stun_contrastive, stun_quadruplet (default: all)"},
+          {"mc-passes", "N", "MC Dropout passes at test time (default 40)"},
+          {"dropout", "P", "MC Dropout probability (default 0.2)"},
+          {"max-steps", "N", "at most N batches per training epoch (smoke runs; default: all)"},
+          {"skip-bad-images", "", "train without missing or undecodable images"},
+          {"no-report", "", "skip the figures and HTML report"},
+          {"platform", "NAME", "Qt platform for the report (default: offscreen without display)"}});
+  if (!a.parse(argv)) return 0;
+  if (a.positionals().size() != 1 || a.positionals()[0] != "table1") {
+    throw StunError("stun experiment: give the experiment to run: 'stun experiment table1 ...'");
+  }
+  auto data = a.get("data"), out = a.get("out");
+  if (!data) throw StunError("stun experiment table1: --data STRUCT_DIR is required");
+  if (!out) throw StunError("stun experiment table1: --out DIR is required");
+  const auto t_start = std::chrono::steady_clock::now();
+  Table1Options o;
+  o.train = split_from(*data, "train", a);
+  o.val = split_from(*data, "val", a);
+  o.test = split_from(*data, "test", a);
+  o.preset = preset_from_args(a);
+  o.seeds = parse_seeds(a.get_or("seeds", "1"));
+  o.out_dir = *out;
+  o.reuse_teacher = a.get_or("reuse-teacher", "");
+  o.reuse_student = a.get_or("reuse-student", "");
+  o.nuisance_csv = nuisance_file(*data);
+  if (auto m = a.get("methods")) {
+    std::stringstream in(*m);
+    for (std::string item; std::getline(in, item, ',');)
+      if (!item.empty()) o.methods.push_back(item);
+  }
+  o.mc_passes = int(a.get_int("mc-passes", 40));
+  o.dropout_p = a.get_double("dropout", 0.2);
+  o.max_steps_per_epoch = a.get_int("max-steps", 0);
+  o.skip_bad_images = a.has("skip-bad-images");
+  TerminalProgress bar;
+  o.log = [&](const std::string& line) {
+    bar.finish();
+    std::cout << line << "\n" << std::flush;
+  };
+  Table1Result r;
+  try {
+    r = run_table1(o, bar.context());
+  } catch (const Cancelled&) {
+    bar.finish();
+    std::cerr << "stun experiment: interrupted; re-run the same command to continue\n";
+    throw;
+  }
+  bar.finish();
+  for (const auto& s : r.seeds) {
+    std::cout << "\nseed " << s.seed << " (" << s.run_file.string() << "):\n";
+    print_evaluation(std::cout, s.evaluated);
+  }
+  std::cout << "\nTable I (" << (fs::path(*out) / "table1.md").string() << "):\n\n"
+            << r.table_markdown;
+  if (!r.nuisance_markdown.empty()) {
+    std::cout << "\nSpearman rank correlation of uncertainty with the query nuisances ("
+              << (fs::path(*out) / "nuisance.md").string() << "):\n\n"
+              << r.nuisance_markdown;
+  } else {
+    std::cout << "\n(no *_test_queries.csv beside the structure files: no nuisance analysis)\n";
+  }
+  if (!a.has("no-report")) {
+    std::unique_ptr<QApplication> app = make_application(a.get_or("platform", ""));
+    const RunFile run = read_run_file(r.seeds.front().run_file);
+    ui::ReportOptions ro;
+    ro.out = fs::path(*out) / "report";
+    ro.source = r.seeds.front().run_file.string();
+    const ui::ReportSummary s = ui::write_report(run, ro, bar.context());
+    bar.finish();
+    std::cout << "\nreport: " << s.num_figures << " figures -> " << (ro.out / "index.html").string()
+              << "\n";
+  }
+  const double secs =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  std::printf("total time %d:%02d\n", int(secs) / 60, int(secs) % 60);
+  return 0;
+}
+
+}  // namespace stun::cli

@@ -1,0 +1,114 @@
+#include "core/eval/mls.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <utility>
+#include <vector>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include "core/util/error.h"
+
+namespace stun {
+
+double mls_score(const float* mu1, const float* s1, const float* mu2, const float* s2, int64_t d) {
+  double sum = 0;
+  for (int64_t i = 0; i < d; ++i) {
+    const double v = double(s1[i]) + double(s2[i]);
+    const double diff = double(mu1[i]) - double(mu2[i]);
+    sum += diff * diff / v + std::log(v);
+  }
+  return -sum;
+}
+
+namespace {
+
+void check_shapes(const MatrixF& mu, const MatrixF& s, const std::string& what) {
+  if (s.rows != mu.rows || s.cols != mu.cols) {
+    throw StunError("MLS retrieval: " + what + " sigma_sq is " + s.shape() + ", expected " +
+                    mu.shape() + " (a variance per dimension)");
+  }
+  for (float v : s.data) {
+    if (!(v > 0) || !std::isfinite(v)) {
+      throw StunError("MLS retrieval: " + what + " sigma_sq holds a value that is not positive");
+    }
+  }
+}
+
+// Sorted (by -MLS ascending, then index) list of at most k candidates.
+struct TopK {
+  std::vector<std::pair<double, int64_t>> items;
+  size_t k;
+  void offer(double dist, int64_t idx) {
+    if (items.size() == k && !(std::make_pair(dist, idx) < items.back())) return;
+    const auto pos = std::lower_bound(items.begin(), items.end(), std::make_pair(dist, idx));
+    items.insert(pos, {dist, idx});
+    if (items.size() > k) items.pop_back();
+  }
+};
+
+}  // namespace
+
+Retrieval mls_search(const MatrixF& db_mu, const MatrixF& db_sigma_sq, const MatrixF& q_mu,
+                     const MatrixF& q_sigma_sq, const MlsOptions& opt, const JobContext& ctx) {
+  if (db_mu.cols != q_mu.cols) {
+    throw StunError("MLS retrieval: database D = " + std::to_string(db_mu.cols) +
+                    " but queries D = " + std::to_string(q_mu.cols));
+  }
+  check_shapes(db_mu, db_sigma_sq, "database");
+  check_shapes(q_mu, q_sigma_sq, "query");
+  if (opt.k < 1) throw StunError("MLS retrieval: K must be at least 1");
+  const int64_t nq = q_mu.rows, ndb = db_mu.rows, d = q_mu.cols;
+  const int64_t k = std::min(opt.k, ndb);
+  const int64_t qb = std::max<int64_t>(1, opt.query_block);
+  const int64_t dbb = std::max<int64_t>(1, opt.db_block);
+  Retrieval r;
+  r.preds = MatrixI64(nq, k);
+  r.dists = MatrixF(nq, k);
+  if (nq == 0 || k == 0) return r;
+  const int64_t blocks = (nq + qb - 1) / qb;
+  std::atomic<int64_t> done{0};
+  std::atomic<bool> stop{false};
+#pragma omp parallel for schedule(dynamic)
+  for (int64_t b = 0; b < blocks; ++b) {
+    if (stop.load()) continue;
+    const int64_t q0 = b * qb, q1 = std::min(nq, q0 + qb);
+    std::vector<TopK> tops(size_t(q1 - q0), TopK{{}, size_t(k)});
+    for (int64_t d0 = 0; d0 < ndb; d0 += dbb) {
+      const int64_t d1 = std::min(ndb, d0 + dbb);
+      for (int64_t q = q0; q < q1; ++q) {
+        TopK& top = tops[size_t(q - q0)];
+        for (int64_t j = d0; j < d1; ++j) {
+          top.offer(-mls_score(q_mu.row(q), q_sigma_sq.row(q), db_mu.row(j), db_sigma_sq.row(j), d),
+                    j);
+        }
+      }
+    }
+    for (int64_t q = q0; q < q1; ++q) {
+      const auto& items = tops[size_t(q - q0)].items;
+      for (int64_t i = 0; i < k; ++i) {
+        r.preds(q, i) = items[size_t(i)].second;
+        r.dists(q, i) = float(items[size_t(i)].first);
+      }
+    }
+    done += q1 - q0;
+    // Progress and the stop check from one thread only (callbacks need not be thread-safe).
+#ifdef _OPENMP
+    const bool master = omp_get_thread_num() == 0;
+#else
+    const bool master = true;
+#endif
+    if (master) {
+      ctx.report("MLS ranking", double(done.load()), double(nq));
+      if (ctx.stop && ctx.stop()) stop = true;
+    }
+  }
+  ctx.check_stop();
+  ctx.report("MLS ranking", double(nq), double(nq));
+  return r;
+}
+
+}  // namespace stun

@@ -1,0 +1,466 @@
+#include "core/train/experiment.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "core/eval/table.h"
+#include "core/io/run_file.h"
+#include "core/train/embed.h"
+#include "core/train/pfe.h"
+#include "core/train/student.h"
+#include "core/train/teacher.h"
+#include "core/util/atomic_file.h"
+#include "core/util/error.h"
+
+namespace stun {
+namespace fs = std::filesystem;
+
+const std::vector<Table1Method>& table1_methods() {
+  static const std::vector<Table1Method> m{
+      {"triplet", "teacher", "Standard triplet"},
+      {"mc_dropout", "mc_dropout", "MC Dropout"},
+      {"pfe", "pfe", "PFE w/o MLS"},
+      {"pfe_mls", "pfe_mls", "PFE w/ MLS"},
+      {"btl", "btl", "BTL"},
+      {"stun", "stun", "STUN"},
+      {"stun_contrastive", "stun", "STUN (contrastive)"},
+      {"stun_quadruplet", "stun", "STUN (quadruplet)"},
+  };
+  return m;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+bool finished(const fs::path& dir) { return fs::exists(dir / "done.json"); }
+
+void mark_finished(const fs::path& dir, const fs::path& checkpoint, double seconds) {
+  nlohmann::ordered_json j;
+  j["checkpoint"] = fs::absolute(checkpoint).string();
+  j["seconds"] = seconds;
+  write_text_atomically(dir / "done.json", j.dump(2) + "\n");
+}
+
+std::string minutes(double s) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%d:%02d", int(s) / 60, int(s) % 60);
+  return buf;
+}
+
+// The metrics of one table cell; NaN when the method has none.
+struct Column {
+  std::string header;
+  double (*get)(const MethodEvaluation&);
+};
+
+double ece(const MethodEvaluation& e, MetricSpec m) {
+  if (!e.has_uncertainty) return std::nan("");
+  const Calibration* c = e.calibration.find(m);
+  return c ? c->ece : std::nan("");
+}
+
+const std::vector<Column>& columns() {
+  using K = MetricSpec::Kind;
+  static const std::vector<Column> c{
+      {"r@1", [](const MethodEvaluation& e) { return e.recall.at(1); }},
+      {"r@5", [](const MethodEvaluation& e) { return e.recall.at(5); }},
+      {"r@10", [](const MethodEvaluation& e) { return e.recall.at(10); }},
+      {"mAP@1", [](const MethodEvaluation& e) { return e.map.at(1); }},
+      {"mAP@5", [](const MethodEvaluation& e) { return e.map.at(5); }},
+      {"mAP@10", [](const MethodEvaluation& e) { return e.map.at(10); }},
+      {"AP", [](const MethodEvaluation& e) { return e.pr.ap; }},
+      {"ECE r@1",
+       [](const MethodEvaluation& e) {
+         return ece(e, {K::Recall, 1});
+       }},
+      {"ECE r@5",
+       [](const MethodEvaluation& e) {
+         return ece(e, {K::Recall, 5});
+       }},
+      {"ECE r@10",
+       [](const MethodEvaluation& e) {
+         return ece(e, {K::Recall, 10});
+       }},
+      {"ECE mAP@1",
+       [](const MethodEvaluation& e) {
+         return ece(e, {K::Map, 1});
+       }},
+      {"ECE mAP@5",
+       [](const MethodEvaluation& e) {
+         return ece(e, {K::Map, 5});
+       }},
+      {"ECE mAP@10",
+       [](const MethodEvaluation& e) {
+         return ece(e, {K::Map, 10});
+       }},
+      {"ECE AP",
+       [](const MethodEvaluation& e) {
+         return ece(e, {K::Ap, 0});
+       }},
+      {"cleaning +",
+       [](const MethodEvaluation& e) {
+         return e.has_uncertainty ? e.cleaning.improvement : std::nan("");
+       }},
+      {"AUSE",
+       [](const MethodEvaluation& e) {
+         return e.has_uncertainty ? e.cleaning.ause : std::nan("");
+       }},
+  };
+  return c;
+}
+
+struct Stat {
+  double mean = std::nan(""), sd = std::nan("");
+  int n = 0;
+};
+
+// Mean and sample standard deviation of column `c` of method `name` over seeds.
+Stat stat_of(const std::vector<Table1SeedResult>& seeds, const std::string& name, const Column& c) {
+  std::vector<double> v;
+  for (const auto& s : seeds) {
+    for (const auto& [n, e] : s.evaluated.methods) {
+      if (n != name) continue;
+      const double x = c.get(e);
+      if (std::isfinite(x)) v.push_back(x);
+    }
+  }
+  Stat st;
+  st.n = int(v.size());
+  if (v.empty()) return st;
+  double sum = 0;
+  for (double x : v) sum += x;
+  st.mean = sum / double(v.size());
+  if (v.size() > 1) {
+    double ss = 0;
+    for (double x : v) ss += (x - st.mean) * (x - st.mean);
+    st.sd = std::sqrt(ss / double(v.size() - 1));
+  }
+  return st;
+}
+
+std::vector<std::string> method_names(const std::vector<Table1SeedResult>& seeds) {
+  std::vector<std::string> names;
+  if (seeds.empty()) return names;
+  for (const auto& [n, e] : seeds.front().evaluated.methods) names.push_back(n);
+  return names;
+}
+
+std::string label_of(const std::string& name) {
+  for (const auto& m : table1_methods())
+    if (m.name == name) return m.label;
+  return name;
+}
+
+// Lower is better for ECE and AUSE, higher for the rest.
+bool lower_better(const std::string& header) {
+  return header.rfind("ECE", 0) == 0 || header == "AUSE";
+}
+
+std::string cell(const Stat& s, bool several) {
+  if (s.n == 0) return "-";
+  char buf[64];
+  if (several && std::isfinite(s.sd))
+    std::snprintf(buf, sizeof buf, "%.3f ± %.3f", s.mean, s.sd);
+  else
+    std::snprintf(buf, sizeof buf, "%.3f", s.mean);
+  return buf;
+}
+
+// Index of the best mean per column (-1 when none).
+std::vector<int> best_rows(const std::vector<Table1SeedResult>& seeds,
+                           const std::vector<std::string>& names) {
+  std::vector<int> best;
+  for (const Column& c : columns()) {
+    int b = -1;
+    double bv = 0;
+    for (size_t i = 0; i < names.size(); ++i) {
+      const Stat s = stat_of(seeds, names[i], c);
+      if (s.n == 0) continue;
+      const bool better = lower_better(c.header) ? s.mean < bv : s.mean > bv;
+      if (b < 0 || better) b = int(i), bv = s.mean;
+    }
+    best.push_back(b);
+  }
+  return best;
+}
+
+}  // namespace
+
+std::string format_seed_table_csv(const std::vector<Table1SeedResult>& seeds) {
+  std::ostringstream out;
+  out << "method,label,seeds";
+  for (const Column& c : columns()) out << "," << c.header << "," << c.header << " sd";
+  out << "\n";
+  for (const auto& name : method_names(seeds)) {
+    out << name << "," << label_of(name) << "," << seeds.size();
+    for (const Column& c : columns()) {
+      const Stat s = stat_of(seeds, name, c);
+      out << ",";
+      if (s.n > 0) out << s.mean;
+      out << ",";
+      if (std::isfinite(s.sd)) out << s.sd;
+    }
+    out << "\n";
+  }
+  return out.str();
+}
+
+std::string format_seed_table_markdown(const std::vector<Table1SeedResult>& seeds) {
+  const auto names = method_names(seeds);
+  const auto best = best_rows(seeds, names);
+  const bool several = seeds.size() > 1;
+  std::ostringstream out;
+  out << "| method |";
+  for (const Column& c : columns()) out << " " << c.header << " |";
+  out << "\n|---|";
+  for (size_t i = 0; i < columns().size(); ++i) out << "---|";
+  out << "\n";
+  for (size_t r = 0; r < names.size(); ++r) {
+    out << "| " << label_of(names[r]) << " |";
+    for (size_t i = 0; i < columns().size(); ++i) {
+      const std::string v = cell(stat_of(seeds, names[r], columns()[i]), several);
+      out << " " << (best[i] == int(r) ? "**" + v + "**" : v) << " |";
+    }
+    out << "\n";
+  }
+  out << "\n"
+      << seeds.size() << " seed" << (several ? "s (mean ± sample standard deviation)" : "")
+      << "; ECE with STUN's zoomed bins (10); cleaning + = recall@1 gain when the 90% most "
+         "uncertain queries are removed.\n";
+  return out.str();
+}
+
+std::string format_seed_table_latex(const std::vector<Table1SeedResult>& seeds) {
+  const auto names = method_names(seeds);
+  const auto best = best_rows(seeds, names);
+  const bool several = seeds.size() > 1;
+  std::ostringstream out;
+  out << "\\begin{tabular}{l" << std::string(columns().size(), 'c') << "}\n\\toprule\nMethod";
+  for (const Column& c : columns()) out << " & " << c.header;
+  out << " \\\\\n\\midrule\n";
+  for (size_t r = 0; r < names.size(); ++r) {
+    out << label_of(names[r]);
+    for (size_t i = 0; i < columns().size(); ++i) {
+      std::string v = cell(stat_of(seeds, names[r], columns()[i]), several);
+      const auto pm = v.find("±");
+      if (pm != std::string::npos) v = v.substr(0, pm) + "$\\pm$" + v.substr(pm + 2);
+      out << " & " << (best[i] == int(r) ? "\\textbf{" + v + "}" : v);
+    }
+    out << " \\\\\n";
+  }
+  out << "\\bottomrule\n\\end{tabular}\n";
+  return out.str();
+}
+
+Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
+  if (opt.seeds.empty()) throw StunError("experiment table1: no seeds given");
+  if (opt.mc_passes < 2) throw StunError("experiment table1: MC Dropout needs at least 2 passes");
+  for (const auto& m : opt.methods) {
+    bool known = false;
+    for (const auto& t : table1_methods()) known = known || t.name == m;
+    if (!known) {
+      std::string names;
+      for (const auto& t : table1_methods()) names += (names.empty() ? "" : ", ") + t.name;
+      throw StunError("experiment table1: unknown method '" + m + "' (known: " + names + ")");
+    }
+  }
+  auto wanted = [&](const std::string& name) {
+    return opt.methods.empty() ||
+           std::find(opt.methods.begin(), opt.methods.end(), name) != opt.methods.end();
+  };
+  fs::create_directories(opt.out_dir);
+  Table1Result result;
+  auto log = [&](const std::string& s) {
+    if (opt.log) opt.log(s);
+  };
+  for (size_t si = 0; si < opt.seeds.size(); ++si) {
+    const uint64_t seed = opt.seeds[si];
+    const fs::path sd = opt.out_dir / ("seed" + std::to_string(seed));
+    fs::create_directories(sd);
+    const std::string tag = "seed " + std::to_string(seed) + ": ";
+    // Runs `train` in `dir` unless done.json is there; returns the best checkpoint.
+    auto stage = [&](const std::string& name, const std::function<fs::path(bool resume)>& train) {
+      const fs::path dir = sd / name;
+      if (finished(dir)) {
+        log(tag + name + ": reused " + (dir / "best.pt").string());
+        return dir / "best.pt";
+      }
+      const bool resume = fs::exists(dir / "last.pt") && fs::exists(dir / "last.pt.json");
+      const auto t0 = Clock::now();
+      const fs::path best = train(resume);
+      const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
+      mark_finished(dir, best, secs);
+      result.stage_seconds["seed" + std::to_string(seed) + "/" + name] = secs;
+      log(tag + name + " trained in " + minutes(secs) + (resume ? " (resumed)" : ""));
+      return best;
+    };
+    auto teacher = [&](const std::string& name, const std::string& loss,
+                       const std::string& method) {
+      return stage(name, [&](bool resume) {
+        TeacherTrainOptions o;
+        o.train = opt.train;
+        o.val = opt.val;
+        o.preset = opt.preset;
+        o.loss = loss;
+        o.method = method;
+        o.dropout_p = opt.dropout_p;
+        o.out_dir = sd / name;
+        o.seed = seed;
+        o.resume = resume;
+        o.max_steps_per_epoch = opt.max_steps_per_epoch;
+        o.skip_bad_images = opt.skip_bad_images;
+        return train_teacher(o, ctx).best_checkpoint;
+      });
+    };
+    auto student = [&](const std::string& name, const fs::path& teacher_ckpt) {
+      return stage(name, [&](bool resume) {
+        StudentTrainOptions o;
+        o.train = opt.train;
+        o.val = opt.val;
+        o.teacher = teacher_ckpt;
+        o.preset = opt.preset;
+        o.out_dir = sd / name;
+        o.seed = seed;
+        o.resume = resume;
+        o.max_steps_per_epoch = opt.max_steps_per_epoch;
+        o.skip_bad_images = opt.skip_bad_images;
+        return train_student(o, ctx).best_checkpoint;
+      });
+    };
+    const bool first = si == 0;
+    fs::path triplet, stun, mc, pfe, btl, s_con, s_quad;
+    if (wanted("triplet") || wanted("pfe") || wanted("pfe_mls") || wanted("stun")) {
+      if (first && !opt.reuse_teacher.empty()) {
+        triplet = opt.reuse_teacher;
+        log(tag + "triplet teacher reused from " + triplet.string());
+      } else {
+        triplet = teacher("teacher", "triplet", "teacher");
+      }
+    }
+    if (wanted("stun")) {
+      if (first && !opt.reuse_student.empty()) {
+        stun = opt.reuse_student;
+        log(tag + "STUN student reused from " + stun.string());
+      } else {
+        stun = student("student", triplet);
+      }
+    }
+    if (wanted("mc_dropout")) mc = teacher("mc_dropout", "triplet", "mc_dropout");
+    if (wanted("pfe") || wanted("pfe_mls")) {
+      pfe = stage("pfe", [&](bool resume) {
+        PfeTrainOptions o;
+        o.train = opt.train;
+        o.val = opt.val;
+        o.teacher = triplet;
+        o.preset = opt.preset;
+        o.out_dir = sd / "pfe";
+        o.seed = seed;
+        o.resume = resume;
+        o.max_steps_per_epoch = opt.max_steps_per_epoch;
+        o.skip_bad_images = opt.skip_bad_images;
+        return train_pfe(o, ctx).best_checkpoint;
+      });
+    }
+    if (wanted("btl")) btl = teacher("btl", "triplet", "btl");
+    if (wanted("stun_contrastive")) {
+      s_con =
+          student("student_contrastive", teacher("teacher_contrastive", "contrastive", "teacher"));
+    }
+    if (wanted("stun_quadruplet")) {
+      s_quad =
+          student("student_quadruplet", teacher("teacher_quadruplet", "quadruplet", "teacher"));
+    }
+
+    // One run file with every method.
+    const fs::path run_path = sd / "run.h5";
+    RunFile run;
+    std::vector<ModelSpec> specs;
+    for (const ModelSpec& m : std::vector<ModelSpec>{{"triplet", triplet, false},
+                                                     {"mc_dropout", mc, false},
+                                                     {"pfe", pfe, false},
+                                                     {"pfe_mls", pfe, true},
+                                                     {"btl", btl, false},
+                                                     {"stun", stun, false},
+                                                     {"stun_contrastive", s_con, false},
+                                                     {"stun_quadruplet", s_quad, false}}) {
+      if (wanted(m.name)) specs.push_back(m);
+    }
+    nlohmann::ordered_json names = nlohmann::ordered_json::array();
+    for (const auto& m : specs) names.push_back(m.name);
+    // Reused only when made from the same methods.
+    bool reuse = false;
+    if (fs::exists(sd / "run.done.json") && fs::exists(run_path)) {
+      try {
+        reuse = nlohmann::ordered_json::parse(read_text_file(sd / "run.done.json"))
+                    .value("methods", nlohmann::ordered_json()) == names;
+      } catch (const nlohmann::json::exception&) {
+        reuse = false;
+      }
+    }
+    if (reuse) {
+      run = read_run_file(run_path);
+      log(tag + "run file reused: " + run_path.string());
+    } else {
+      const auto t0 = Clock::now();
+      EmbedRunOptions eo;
+      eo.mc_passes = opt.mc_passes;
+      run = embed_run(opt.test, specs, eo, ctx);
+      write_run_file(run_path, run);
+      const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
+      write_text_atomically(
+          sd / "run.done.json",
+          nlohmann::ordered_json{{"seconds", secs}, {"methods", names}}.dump(2) + "\n");
+      result.stage_seconds["seed" + std::to_string(seed) + "/embed"] = secs;
+      log(tag + "test split embedded by " + std::to_string(specs.size()) + " methods in " +
+          minutes(secs) + " -> " + run_path.string());
+    }
+    Table1SeedResult sr;
+    sr.seed = seed;
+    sr.run_file = run_path;
+    sr.evaluated = evaluate_run(run, {}, ctx);
+    std::vector<TableRow> rows;
+    for (const auto& [name, e] : sr.evaluated.methods) rows.push_back({label_of(name), &e});
+    write_text_atomically(sd / "table1.csv", format_table_csv(rows));
+    write_text_atomically(sd / "table1.md", format_table_markdown(rows));
+    write_text_atomically(sd / "table1.tex", format_table_latex(rows));
+    if (!opt.nuisance_csv.empty() && fs::exists(opt.nuisance_csv)) {
+      const auto nuis = read_query_nuisances(opt.nuisance_csv, run.dataset.q_images);
+      sr.nuisance = nuisance_correlations(run, nuis);
+      write_text_atomically(sd / "nuisance.csv", format_nuisance_csv(sr.nuisance));
+      write_text_atomically(sd / "nuisance.md", format_nuisance_markdown(sr.nuisance));
+    }
+    result.seeds.push_back(std::move(sr));
+  }
+  write_text_atomically(opt.out_dir / "table1.csv", format_seed_table_csv(result.seeds));
+  result.table_markdown = format_seed_table_markdown(result.seeds);
+  write_text_atomically(opt.out_dir / "table1.md", result.table_markdown);
+  write_text_atomically(opt.out_dir / "table1.tex", format_seed_table_latex(result.seeds));
+  // Nuisance correlations: mean over seeds.
+  if (!result.seeds.front().nuisance.empty()) {
+    std::vector<NuisanceRow> mean = result.seeds.front().nuisance;
+    for (auto& row : mean) {
+      for (size_t c = 0; c < row.rho.size(); ++c) {
+        double sum = 0;
+        int n = 0;
+        for (const auto& s : result.seeds) {
+          for (const auto& r : s.nuisance) {
+            if (r.method == row.method && std::isfinite(r.rho[c])) sum += r.rho[c], ++n;
+          }
+        }
+        row.rho[c] = n > 0 ? sum / n : std::nan("");
+      }
+    }
+    write_text_atomically(opt.out_dir / "nuisance.csv", format_nuisance_csv(mean));
+    result.nuisance_markdown = format_nuisance_markdown(mean);
+    write_text_atomically(opt.out_dir / "nuisance.md", result.nuisance_markdown);
+  }
+  return result;
+}
+
+}  // namespace stun

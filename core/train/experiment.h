@@ -1,0 +1,87 @@
+#pragma once
+// `stun experiment table1`: every method of the paper's Table I trained on
+// one dataset, the test split embedded by all of them into ONE run file per
+// seed, evaluated, and written as Table I (CSV, Markdown, LaTeX) plus the
+// nuisance analysis of the synthetic city. Every stage leaves done.json
+// beside its checkpoints and is skipped when re-run (an interrupted stage
+// resumes from its last.pt).
+//
+// Layout of out_dir:
+//   seed<S>/<stage>/{best.pt,last.pt,done.json,...}   per method
+//   seed<S>/run.h5, seed<S>/table1.{csv,md,tex}, seed<S>/nuisance.{csv,md}
+//   table1.{csv,md,tex}   mean (and, with several seeds, +- standard deviation)
+//   nuisance.{csv,md}     Spearman rho of uncertainty vs. each nuisance, mean over seeds
+//
+// This header has no torch: the CLI and GUI include it.
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/io/place_dataset.h"
+#include "core/jobs/evaluate_run.h"
+#include "core/jobs/nuisance_analysis.h"
+#include "core/model/presets.h"
+#include "core/util/progress.h"
+
+namespace stun {
+
+// The methods, in the paper's row order: run-file name and kind.
+struct Table1Method {
+  std::string
+      name;  // triplet, mc_dropout, pfe, pfe_mls, btl, stun, stun_contrastive, stun_quadruplet
+  std::string kind;   // teacher, mc_dropout, pfe, pfe_mls, btl, stun
+  std::string label;  // the paper's row label
+};
+const std::vector<Table1Method>& table1_methods();
+
+struct Table1Options {
+  PlaceDataset train, val, test;  // image roots set
+  Preset preset;
+  std::vector<uint64_t> seeds{1};
+  std::filesystem::path out_dir;
+  // Checkpoints to use for the first seed's triplet teacher / STUN student
+  // instead of training them (empty: train).
+  std::filesystem::path reuse_teacher, reuse_student;
+  // The synthetic city's per-query nuisances of the test split (empty or
+  // missing: no nuisance analysis).
+  std::filesystem::path nuisance_csv;
+  // Run-file names of the methods to train and embed (table1_methods()
+  // names); empty: all. The triplet teacher is trained whenever a method
+  // needs it (triplet, pfe, pfe_mls, stun).
+  std::vector<std::string> methods;
+  int mc_passes = 40;
+  double dropout_p = 0.2;
+  int64_t max_steps_per_epoch = 0;  // 0: full epochs (tests use a few)
+  bool skip_bad_images = false;
+  // One line per finished stage ("seed 1: mc_dropout trained in 3:12").
+  std::function<void(const std::string&)> log;
+};
+
+struct Table1SeedResult {
+  uint64_t seed = 0;
+  std::filesystem::path run_file;
+  EvaluatedRun evaluated;
+  std::vector<NuisanceRow> nuisance;  // empty without a nuisance file
+};
+
+struct Table1Result {
+  std::vector<Table1SeedResult> seeds;
+  std::string table_markdown;                   // the aggregate Table I as written to table1.md
+  std::string nuisance_markdown;                // as written to nuisance.md ("" without one)
+  std::map<std::string, double> stage_seconds;  // "seed1/teacher" -> seconds (trained stages)
+};
+
+Table1Result run_table1(const Table1Options& options, const JobContext& ctx = {});
+
+// The aggregate table over seeds: per method mean and (several seeds)
+// sample standard deviation of r@1/5/10, mAP@1/5/10, AP, ECE of each, and
+// the query-cleaning improvement and AUSE.
+std::string format_seed_table_csv(const std::vector<Table1SeedResult>& seeds);
+std::string format_seed_table_markdown(const std::vector<Table1SeedResult>& seeds);
+std::string format_seed_table_latex(const std::vector<Table1SeedResult>& seeds);
+
+}  // namespace stun

@@ -1,0 +1,111 @@
+// `stun experiment table1` as a user runs it, on the tiny synthetic city
+// with the tiny preset and two steps per epoch: every method trained, one
+// run file with all eight, Table I in CSV / Markdown / LaTeX, the nuisance
+// table, the report; a second run reuses every stage.
+
+#include <QFile>
+#include <QProcess>
+#include <QTemporaryDir>
+#include <QtTest>
+
+#include <filesystem>
+
+#include "core/io/run_file.h"
+
+using namespace stun;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int code = -1;
+  QString out, err;
+};
+
+Result run_stun(const QStringList& args) {
+  QProcess p;
+  p.start(qEnvironmentVariable("STUN_BINARY"), args);
+  if (!p.waitForFinished(900000)) return {};
+  return {p.exitStatus() == QProcess::NormalExit ? p.exitCode() : -1,
+          QString::fromUtf8(p.readAllStandardOutput()),
+          QString::fromUtf8(p.readAllStandardError())};
+}
+
+QString slurp(const QString& path) {
+  QFile f(path);
+  return f.open(QIODevice::ReadOnly) ? QString::fromUtf8(f.readAll()) : QString();
+}
+
+}  // namespace
+
+class ExperimentCliTest : public QObject {
+  Q_OBJECT
+  QTemporaryDir dir_;
+  QString path(const QString& name) const { return dir_.path() + "/" + name; }
+
+ private Q_SLOTS:
+  void initTestCase() {
+    QVERIFY(dir_.isValid());
+    QVERIFY2(!qEnvironmentVariable("STUN_BINARY").isEmpty(), "STUN_BINARY not set");
+    const Result r = run_stun(
+        {"synth", "--out", path("city"), "--preset", "tiny", "--db", "120", "--queries", "40"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+  }
+
+  void table1WritesEveryFile() {
+    const QStringList args{
+        "experiment",  "table1", "--data",      path("city"), "--out",      path("exp"),
+        "--preset",    "tiny",   "--set",       "epochs=1",   "--set",      "student_epochs=1",
+        "--max-steps", "2",      "--mc-passes", "3",          "--platform", "offscreen"};
+    Result r = run_stun(args);
+    QVERIFY2(r.code == 0, qPrintable(r.out + r.err));
+    for (const char* f : {"table1.csv", "table1.md", "table1.tex", "nuisance.csv", "nuisance.md",
+                          "seed1/run.h5", "seed1/table1.md", "report/index.html"}) {
+      QVERIFY2(QFile::exists(path("exp/") + f), f);
+    }
+    const QString md = slurp(path("exp/table1.md"));
+    for (const char* label : {"Standard triplet", "MC Dropout", "PFE w/o MLS", "PFE w/ MLS", "BTL",
+                              "STUN (contrastive)", "STUN (quadruplet)"}) {
+      QVERIFY2(md.contains(label), label);
+    }
+    QVERIFY(slurp(path("exp/table1.tex")).contains("\\toprule"));
+    const QString csv = slurp(path("exp/table1.csv"));
+    QCOMPARE(int(csv.count('\n')), 9);  // header + 8 methods
+    // Nuisance table: the seven methods with a variance, five columns each.
+    const QString ncsv = slurp(path("exp/nuisance.csv"));
+    QVERIFY(ncsv.startsWith("method,spearman_occluded_fraction,spearman_view_openness"));
+    QCOMPARE(int(ncsv.count('\n')), 8);
+    QVERIFY(r.out.contains("Spearman"));
+    const RunFile run = read_run_file(path("exp/seed1/run.h5").toStdString());
+    QCOMPARE(run.methods.size(), size_t(8));
+    const std::vector<std::string> kinds{"teacher", "mc_dropout", "pfe",  "pfe_mls",
+                                         "btl",     "stun",       "stun", "stun"};
+    for (size_t i = 0; i < kinds.size(); ++i) QCOMPARE(run.methods[i].kind, kinds[i]);
+    QCOMPARE(run.find_method("btl")->sigma_dim, int64_t(1));
+
+    // Again: every stage reused, nothing trained.
+    r = run_stun(QStringList(args) << "--no-report");
+    QVERIFY2(r.code == 0, qPrintable(r.out + r.err));
+    QVERIFY(!r.out.contains("trained in"));
+    QVERIFY(r.out.contains("run file reused"));
+  }
+
+  void badInvocations() {
+    Result r = run_stun({"experiment", "table2", "--data", path("city"), "--out", path("x")});
+    QVERIFY(r.code != 0);
+    QVERIFY(r.err.contains("table1"));
+    r = run_stun({"experiment", "table1", "--data", path("nowhere"), "--out", path("x")});
+    QVERIFY(r.code != 0);
+    QVERIFY(r.err.contains("nowhere"));
+    r = run_stun(
+        {"train-baseline", "--method", "dropconnect", "--data", path("city"), "--out", path("y")});
+    QVERIFY(r.code != 0);
+    QVERIFY(r.err.contains("dropconnect"));
+    r = run_stun({"train-baseline", "--method", "pfe", "--data", path("city"), "--out", path("y")});
+    QVERIFY(r.code != 0);
+    QVERIFY(r.err.contains("--teacher"));
+  }
+};
+
+QTEST_GUILESS_MAIN(ExperimentCliTest)
+#include "experiment_cli_test.moc"
