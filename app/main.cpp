@@ -28,6 +28,8 @@ const Command kCommands[] = {
     {"train-teacher", stun::cli::cmd_train_teacher,
      "train a teacher (contrastive / triplet / quadruplet)"},
     {"train-student", stun::cli::cmd_train_student, "train the STUN student from a teacher"},
+    {"train-baseline", stun::cli::cmd_train_baseline,
+     "train a Table I baseline: mc-dropout, pfe or btl"},
     {"embed", stun::cli::cmd_embed,
      "embed a dataset split with one or more models into a run file"},
     {"eval", stun::cli::cmd_eval, "metrics from a run file or from .npy descriptors; --json"},
@@ -35,6 +37,8 @@ const Command kCommands[] = {
     {"gui", stun::cli::cmd_gui, "the desktop application (the default with no command)"},
     {"info", stun::cli::cmd_info, "describe a structure .mat, run file, .npy or dataset folder"},
     {"bench", stun::cli::cmd_bench, "time kNN + every metric against a plain matrix product"},
+    {"experiment", stun::cli::cmd_experiment,
+     "table1: train every method, one run file, Table I + nuisance analysis"},
     {"demo", stun::cli::cmd_demo,
      "synthetic city -> teacher -> STUN student -> run file -> report"},
 };
