@@ -77,9 +77,13 @@ int cmd_experiment(const Argv& argv) {
           {"reuse-student", "CKPT", "the first seed's STUN student instead of training one"},
           {"methods", "LIST",
            "comma-separated subset: triplet, mc_dropout, pfe, pfe_mls, btl, stun, "
-           "stun_contrastive, stun_quadruplet (default: all)"},
+           "stun_contrastive, stun_quadruplet, teacher_contrastive, teacher_quadruplet (default: "
+           "all)"},
           {"mc-passes", "N", "MC Dropout passes at test time (default 40)"},
           {"dropout", "P", "MC Dropout probability (default 0.2)"},
+          {"baselines-from-scratch", "",
+           "train MC Dropout and BTL from random weights (default: from the triplet teacher's, "
+           "as STUN and PFE start)"},
           {"max-steps", "N", "at most N batches per training epoch (smoke runs; default: all)"},
           {"skip-bad-images", "", "train without missing or undecodable images"},
           {"no-report", "", "skip the figures and HTML report"},
@@ -102,11 +106,8 @@ int cmd_experiment(const Argv& argv) {
   o.reuse_teacher = a.get_or("reuse-teacher", "");
   o.reuse_student = a.get_or("reuse-student", "");
   o.nuisance_csv = nuisance_file(*data);
-  if (auto m = a.get("methods")) {
-    std::stringstream in(*m);
-    for (std::string item; std::getline(in, item, ',');)
-      if (!item.empty()) o.methods.push_back(item);
-  }
+  if (auto m = a.get("methods")) o.methods = split_list(*m);
+  o.baselines_from_teacher = !a.has("baselines-from-scratch");
   o.mc_passes = int(a.get_int("mc-passes", 40));
   o.dropout_p = a.get_double("dropout", 0.2);
   o.max_steps_per_epoch = a.get_int("max-steps", 0);

@@ -10,6 +10,7 @@
 
 #include "core/eval/table.h"
 #include "core/io/run_file.h"
+#include "core/model/presets.h"
 #include "core/train/embed.h"
 #include "core/train/pfe.h"
 #include "core/train/student.h"
@@ -30,6 +31,10 @@ const std::vector<Table1Method>& table1_methods() {
       {"stun", "stun", "STUN"},
       {"stun_contrastive", "stun", "STUN (contrastive)"},
       {"stun_quadruplet", "stun", "STUN (quadruplet)"},
+      // Not rows of the paper's table: the teachers of the last two rows,
+      // so that claim 1 (student >= teacher) can be checked for every loss.
+      {"teacher_contrastive", "teacher", "Contrastive teacher"},
+      {"teacher_quadruplet", "teacher", "Quadruplet teacher"},
   };
   return m;
 }
@@ -38,12 +43,34 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-bool finished(const fs::path& dir) { return fs::exists(dir / "done.json"); }
+// Whether `dir` holds a finished stage trained with `settings`. A finished
+// stage with other settings is an error: reusing it would put a model
+// trained differently into the table. (A done.json without settings, from
+// before they were recorded, is reused.)
+bool finished(const fs::path& dir, const nlohmann::ordered_json& settings) {
+  const fs::path done = dir / "done.json";
+  if (!fs::exists(done)) return false;
+  nlohmann::ordered_json j;
+  try {
+    j = nlohmann::ordered_json::parse(read_text_file(done));
+  } catch (const nlohmann::json::exception& e) {
+    throw StunError(done.string() + ": damaged (" + e.what() +
+                    "); delete it to train this stage again");
+  }
+  if (j.contains("settings") && j["settings"] != settings) {
+    throw StunError(dir.string() + " was trained with other settings (" + j["settings"].dump() +
+                    ", now " + settings.dump() +
+                    "); use another --out or delete the folder to train it again");
+  }
+  return true;
+}
 
-void mark_finished(const fs::path& dir, const fs::path& checkpoint, double seconds) {
+void mark_finished(const fs::path& dir, const fs::path& checkpoint, double seconds,
+                   const nlohmann::ordered_json& settings) {
   nlohmann::ordered_json j;
   j["checkpoint"] = fs::absolute(checkpoint).string();
   j["seconds"] = seconds;
+  j["settings"] = settings;
   write_text_atomically(dir / "done.json", j.dump(2) + "\n");
 }
 
@@ -285,9 +312,13 @@ Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
     fs::create_directories(sd);
     const std::string tag = "seed " + std::to_string(seed) + ": ";
     // Runs `train` in `dir` unless done.json is there; returns the best checkpoint.
-    auto stage = [&](const std::string& name, const std::function<fs::path(bool resume)>& train) {
+    auto stage = [&](const std::string& name, nlohmann::ordered_json settings,
+                     const std::function<fs::path(bool resume)>& train) {
       const fs::path dir = sd / name;
-      if (finished(dir)) {
+      settings["preset"] = to_json(opt.preset);
+      settings["seed"] = seed;
+      settings["max_steps_per_epoch"] = opt.max_steps_per_epoch;
+      if (finished(dir, settings)) {
         log(tag + name + ": reused " + (dir / "best.pt").string());
         return dir / "best.pt";
       }
@@ -295,14 +326,17 @@ Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
       const auto t0 = Clock::now();
       const fs::path best = train(resume);
       const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
-      mark_finished(dir, best, secs);
+      mark_finished(dir, best, secs, settings);
       result.stage_seconds["seed" + std::to_string(seed) + "/" + name] = secs;
       log(tag + name + " trained in " + minutes(secs) + (resume ? " (resumed)" : ""));
       return best;
     };
-    auto teacher = [&](const std::string& name, const std::string& loss,
-                       const std::string& method) {
-      return stage(name, [&](bool resume) {
+    auto teacher = [&](const std::string& name, const std::string& loss, const std::string& method,
+                       const fs::path& pretrained = {}) {
+      nlohmann::ordered_json settings{{"method", method}, {"loss", loss}};
+      if (method == "mc_dropout") settings["dropout_p"] = opt.dropout_p;
+      if (!pretrained.empty()) settings["pretrained"] = fs::absolute(pretrained).string();
+      return stage(name, settings, [&](bool resume) {
         TeacherTrainOptions o;
         o.train = opt.train;
         o.val = opt.val;
@@ -310,6 +344,7 @@ Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
         o.loss = loss;
         o.method = method;
         o.dropout_p = opt.dropout_p;
+        o.pretrained = pretrained;
         o.out_dir = sd / name;
         o.seed = seed;
         o.resume = resume;
@@ -319,7 +354,9 @@ Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
       });
     };
     auto student = [&](const std::string& name, const fs::path& teacher_ckpt) {
-      return stage(name, [&](bool resume) {
+      const nlohmann::ordered_json settings{{"method", "stun"},
+                                            {"teacher", fs::absolute(teacher_ckpt).string()}};
+      return stage(name, settings, [&](bool resume) {
         StudentTrainOptions o;
         o.train = opt.train;
         o.val = opt.val;
@@ -334,8 +371,9 @@ Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
       });
     };
     const bool first = si == 0;
-    fs::path triplet, stun, mc, pfe, btl, s_con, s_quad;
-    if (wanted("triplet") || wanted("pfe") || wanted("pfe_mls") || wanted("stun")) {
+    fs::path triplet, stun, mc, pfe, btl, t_con, s_con, t_quad, s_quad;
+    const bool from_teacher = opt.baselines_from_teacher && (wanted("mc_dropout") || wanted("btl"));
+    if (wanted("triplet") || wanted("pfe") || wanted("pfe_mls") || wanted("stun") || from_teacher) {
       if (first && !opt.reuse_teacher.empty()) {
         triplet = opt.reuse_teacher;
         log(tag + "triplet teacher reused from " + triplet.string());
@@ -351,9 +389,12 @@ Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
         stun = student("student", triplet);
       }
     }
-    if (wanted("mc_dropout")) mc = teacher("mc_dropout", "triplet", "mc_dropout");
+    const fs::path init = opt.baselines_from_teacher ? triplet : fs::path();
+    if (wanted("mc_dropout")) mc = teacher("mc_dropout", "triplet", "mc_dropout", init);
     if (wanted("pfe") || wanted("pfe_mls")) {
-      pfe = stage("pfe", [&](bool resume) {
+      const nlohmann::ordered_json settings{{"method", "pfe"},
+                                            {"teacher", fs::absolute(triplet).string()}};
+      pfe = stage("pfe", settings, [&](bool resume) {
         PfeTrainOptions o;
         o.train = opt.train;
         o.val = opt.val;
@@ -367,15 +408,13 @@ Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
         return train_pfe(o, ctx).best_checkpoint;
       });
     }
-    if (wanted("btl")) btl = teacher("btl", "triplet", "btl");
-    if (wanted("stun_contrastive")) {
-      s_con =
-          student("student_contrastive", teacher("teacher_contrastive", "contrastive", "teacher"));
-    }
-    if (wanted("stun_quadruplet")) {
-      s_quad =
-          student("student_quadruplet", teacher("teacher_quadruplet", "quadruplet", "teacher"));
-    }
+    if (wanted("btl")) btl = teacher("btl", "triplet", "btl", init);
+    if (wanted("stun_contrastive") || wanted("teacher_contrastive"))
+      t_con = teacher("teacher_contrastive", "contrastive", "teacher");
+    if (wanted("stun_contrastive")) s_con = student("student_contrastive", t_con);
+    if (wanted("stun_quadruplet") || wanted("teacher_quadruplet"))
+      t_quad = teacher("teacher_quadruplet", "quadruplet", "teacher");
+    if (wanted("stun_quadruplet")) s_quad = student("student_quadruplet", t_quad);
 
     // One run file with every method.
     const fs::path run_path = sd / "run.h5";
@@ -388,7 +427,9 @@ Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
                                                      {"btl", btl, false},
                                                      {"stun", stun, false},
                                                      {"stun_contrastive", s_con, false},
-                                                     {"stun_quadruplet", s_quad, false}}) {
+                                                     {"stun_quadruplet", s_quad, false},
+                                                     {"teacher_contrastive", t_con, false},
+                                                     {"teacher_quadruplet", t_quad, false}}) {
       if (wanted(m.name)) specs.push_back(m);
     }
     nlohmann::ordered_json names = nlohmann::ordered_json::array();

@@ -3,8 +3,10 @@
 // one dataset, the test split embedded by all of them into ONE run file per
 // seed, evaluated, and written as Table I (CSV, Markdown, LaTeX) plus the
 // nuisance analysis of the synthetic city. Every stage leaves done.json
-// beside its checkpoints and is skipped when re-run (an interrupted stage
-// resumes from its last.pt).
+// (with the settings it was trained with) beside its checkpoints and is
+// skipped when re-run with the same settings; other settings are an error
+// naming the folder, never a silent reuse. An interrupted stage resumes
+// from its last.pt.
 //
 // Layout of out_dir:
 //   seed<S>/<stage>/{best.pt,last.pt,done.json,...}   per method
@@ -29,10 +31,13 @@
 
 namespace stun {
 
-// The methods, in the paper's row order: run-file name and kind.
+// The methods, in the paper's row order, then the contrastive and quadruplet
+// teachers (so that the student-vs-teacher claim can be checked per loss):
+// run-file name, kind and row label.
 struct Table1Method {
-  std::string
-      name;  // triplet, mc_dropout, pfe, pfe_mls, btl, stun, stun_contrastive, stun_quadruplet
+  // triplet, mc_dropout, pfe, pfe_mls, btl, stun, stun_contrastive, stun_quadruplet,
+  // then (not in the paper's table) teacher_contrastive, teacher_quadruplet
+  std::string name;
   std::string kind;   // teacher, mc_dropout, pfe, pfe_mls, btl, stun
   std::string label;  // the paper's row label
 };
@@ -55,6 +60,10 @@ struct Table1Options {
   std::vector<std::string> methods;
   int mc_passes = 40;
   double dropout_p = 0.2;
+  // MC Dropout and BTL start from the seed's trained triplet teacher (as the
+  // STUN student and PFE do by construction, and as the paper's methods all
+  // start from one pretrained backbone); false: from random weights.
+  bool baselines_from_teacher = true;
   int64_t max_steps_per_epoch = 0;  // 0: full epochs (tests use a few)
   bool skip_bad_images = false;
   // One line per finished stage ("seed 1: mc_dropout trained in 3:12").

@@ -1,6 +1,7 @@
 // `stun experiment table1` as a user runs it, on the tiny synthetic city
 // with the tiny preset and two steps per epoch: every method trained, one
-// run file with all eight, Table I in CSV / Markdown / LaTeX, the nuisance
+// run file with all ten (the paper's eight rows and the contrastive and
+// quadruplet teachers), Table I in CSV / Markdown / LaTeX, the nuisance
 // table, the report; a second run reuses every stage.
 
 #include <QFile>
@@ -64,22 +65,23 @@ class ExperimentCliTest : public QObject {
       QVERIFY2(QFile::exists(path("exp/") + f), f);
     }
     const QString md = slurp(path("exp/table1.md"));
-    for (const char* label : {"Standard triplet", "MC Dropout", "PFE w/o MLS", "PFE w/ MLS", "BTL",
-                              "STUN (contrastive)", "STUN (quadruplet)"}) {
+    for (const char* label :
+         {"Standard triplet", "MC Dropout", "PFE w/o MLS", "PFE w/ MLS", "BTL",
+          "STUN (contrastive)", "STUN (quadruplet)", "Contrastive teacher", "Quadruplet teacher"}) {
       QVERIFY2(md.contains(label), label);
     }
     QVERIFY(slurp(path("exp/table1.tex")).contains("\\toprule"));
     const QString csv = slurp(path("exp/table1.csv"));
-    QCOMPARE(int(csv.count('\n')), 9);  // header + 8 methods
+    QCOMPARE(int(csv.count('\n')), 11);  // header + 8 rows of the paper + 2 teachers
     // Nuisance table: the seven methods with a variance, five columns each.
     const QString ncsv = slurp(path("exp/nuisance.csv"));
     QVERIFY(ncsv.startsWith("method,spearman_occluded_fraction,spearman_view_openness"));
     QCOMPARE(int(ncsv.count('\n')), 8);
     QVERIFY(r.out.contains("Spearman"));
     const RunFile run = read_run_file(path("exp/seed1/run.h5").toStdString());
-    QCOMPARE(run.methods.size(), size_t(8));
-    const std::vector<std::string> kinds{"teacher", "mc_dropout", "pfe",  "pfe_mls",
-                                         "btl",     "stun",       "stun", "stun"};
+    QCOMPARE(run.methods.size(), size_t(10));
+    const std::vector<std::string> kinds{"teacher", "mc_dropout", "pfe",  "pfe_mls", "btl",
+                                         "stun",    "stun",       "stun", "teacher", "teacher"};
     for (size_t i = 0; i < kinds.size(); ++i) QCOMPARE(run.methods[i].kind, kinds[i]);
     QCOMPARE(run.find_method("btl")->sigma_dim, int64_t(1));
 
@@ -88,6 +90,13 @@ class ExperimentCliTest : public QObject {
     QVERIFY2(r.code == 0, qPrintable(r.out + r.err));
     QVERIFY(!r.out.contains("trained in"));
     QVERIFY(r.out.contains("run file reused"));
+
+    // A finished stage trained with other settings is never reused silently.
+    r = run_stun(QStringList(args) << "--no-report"
+                                   << "--dropout"
+                                   << "0.3");
+    QVERIFY(r.code != 0);
+    QVERIFY2(r.err.contains("mc_dropout") && r.err.contains("other settings"), qPrintable(r.err));
   }
 
   void badInvocations() {

@@ -1,19 +1,25 @@
 // The GUI's LibTorch jobs on the tiny city. "Embed dataset + checkpoints": a
 // small untrained network saved as a checkpoint embeds the city in the
 // background, the run file is written and opened under the checkpoint's
-// name. "Train a teacher": two short epochs, their curves drawn live in the
+// name; every method kind (MC Dropout passes, PFE by L2 and by MLS) with the
+// options dialog. "Train a teacher": two short epochs, their curves drawn live in the
 // Training view. Compiled with QT_NO_KEYWORDS (LibTorch defines `slots`).
 
 #include <QApplication>
 #include <QChart>
+#include <QDialog>
+#include <QLabel>
 #include <QLineSeries>
 #include <QSignalSpy>
+#include <QSpinBox>
 #include <QTabWidget>
 #include <QTemporaryDir>
+#include <QTimer>
 #include <QtTest>
 
 #include <filesystem>
 
+#include "core/io/run_file.h"
 #include "core/model/stun_net.h"
 #include "core/train/model_file.h"
 #include "tests/ui/city_run.h"
@@ -67,6 +73,99 @@ class GuiEmbedTest : public QObject {
     QCOMPARE(s->methods.front().name, QString("tiny-student"));
     QVERIFY(s->methods.front().eval->has_uncertainty);
     QCOMPARE(s->run.dataset.num_queries(), int64_t(120));
+    ui::set_message_hook({});
+  }
+
+  // Every method kind through the GUI's embedding: an MC Dropout checkpoint
+  // with the chosen number of passes (Ds = D from the passes' spread), a PFE
+  // checkpoint twice (by L2 and, as pfe_mls, ranked by MLS), the methods
+  // named after the folders of their best.pt as `stun experiment` lays them
+  // out. The options dialog sets passes and the MLS choice.
+  void embedsEveryMethodKind() {
+    const fs::path root = dir_.path().toStdString();
+    const fs::path structure = root / "city/structure/synthcity_test.mat";
+    QVERIFY(fs::exists(structure));
+    torch::manual_seed(6);
+    PlaceNetOptions mc;
+    mc.arch = BackboneArch::kSmall;
+    mc.dropout_p = 0.2;
+    PlaceNet mc_net(mc);
+    ModelInfo mc_info;
+    mc_info.net = mc;
+    mc_info.input_size = 48;
+    mc_info.kind = "mc_dropout";
+    fs::create_directories(root / "mc_dropout");
+    fs::create_directories(root / "pfe");
+    save_model(mc_net, mc_info, root / "mc_dropout/best.pt", {});
+    PlaceNetOptions pfe;
+    pfe.arch = BackboneArch::kSmall;
+    pfe.has_variance = true;
+    pfe.variance_activation = VarianceActivation::kSoftplus;
+    PlaceNet pfe_net(pfe);
+    ModelInfo pfe_info;
+    pfe_info.net = pfe;
+    pfe_info.input_size = 48;
+    pfe_info.kind = "pfe";
+    save_model(pfe_net, pfe_info, root / "pfe/best.pt", {});
+
+    QStringList messages;
+    ui::set_message_hook([&](ui::MessageKind, const QString& t, const QString& text) {
+      messages << t + ": " + text;
+    });
+    ui::MainWindow w;
+    ui::EmbedRequest request;
+    request.structure = structure;
+    request.checkpoints = {root / "mc_dropout/best.pt", root / "pfe/best.pt", root / "pfe/best.pt"};
+    request.out = root / "kinds.h5";
+    const auto plan = ui::plan_embedding(request);
+    QCOMPARE(plan.size(), size_t(5));
+    QCOMPARE(plan[0].name, std::string("mc_dropout"));
+    QCOMPARE(plan[1].name, std::string("pfe"));
+    QCOMPARE(plan[2].name, std::string("pfe_mls"));
+    QVERIFY(plan[2].mls);
+    QCOMPARE(plan[3].name, std::string("pfe_2"));  // the same file twice: unique names
+    QCOMPARE(plan[4].name, std::string("pfe_2_mls"));
+    request.checkpoints.pop_back();
+
+    // The dialog: 3 passes, MLS kept on.
+    QTimer::singleShot(0, [] {
+      QWidget* d = QApplication::activeModalWidget();
+      QVERIFY(d);
+      auto* passes = d->findChild<QSpinBox*>("embed_mc_passes");
+      QVERIFY(passes && passes->isEnabled());
+      QCOMPARE(passes->value(), 40);
+      passes->setValue(3);
+      QVERIFY(d->findChild<QLabel*>("embed_methods")->text().contains("pfe_mls"));
+      qobject_cast<QDialog*>(d)->accept();
+    });
+    QVERIFY(w.choose_embedding_options(request));
+    QCOMPARE(request.mc_passes, 3);
+    QVERIFY(request.pfe_by_mls);
+
+    QSignalSpy loaded(&w, &ui::MainWindow::session_loaded);
+    QVERIFY(w.embed(request));
+    for (int i = 0; i < 1200 && loaded.isEmpty() && messages.isEmpty(); ++i) loaded.wait(100);
+    QVERIFY2(messages.isEmpty(), qPrintable(messages.join("\n")));
+    QCOMPARE(loaded.count(), 1);
+    const ui::Session* s = w.session();
+    QVERIFY(s);
+    QCOMPARE(s->methods.size(), size_t(3));
+    QVERIFY(s->methods[size_t(s->method_index("pfe_mls"))].eval->has_uncertainty);
+    QVERIFY(s->methods[size_t(s->method_index("mc_dropout"))].eval->has_uncertainty);
+    const RunFile run = read_run_file(request.out);
+    const MethodRecord* m = run.find_method("mc_dropout");
+    QVERIFY(m);
+    QCOMPARE(m->kind, std::string("mc_dropout"));
+    QCOMPARE(m->q_sigma_sq.cols, m->q_mu.cols);  // Ds = D: the passes' variance
+    double spread = 0;
+    for (float v : m->q_sigma_sq.data) spread = std::max(spread, double(v));
+    QVERIFY(spread > 0);  // the passes differ
+    const MethodRecord* l2 = run.find_method("pfe");
+    const MethodRecord* mls = run.find_method("pfe_mls");
+    QVERIFY(l2 && mls);
+    QCOMPARE(mls->kind, std::string("pfe_mls"));
+    QCOMPARE(mls->q_mu.data, l2->q_mu.data);  // embedded once, ranked twice
+    QVERIFY(mls->notes.find("mutual likelihood") != std::string::npos);
     ui::set_message_hook({});
   }
 

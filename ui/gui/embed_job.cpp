@@ -1,15 +1,70 @@
 #include "ui/gui/embed_job.h"
 
+#include <fstream>
+#include <set>
+
 #include "core/io/run_file.h"
 #include "core/io/structure_file.h"
 #include "core/train/embed.h"
+#include "core/train/model_file.h"
 #include "core/util/error.h"
 
 namespace stun::ui {
 namespace fs = std::filesystem;
+namespace {
+
+// The kind a checkpoint's sidecar records, "" without a sidecar.
+std::string sidecar_kind(const fs::path& checkpoint) {
+  const fs::path side = sidecar_path(checkpoint);
+  std::ifstream in(side);
+  if (!in) return "";
+  try {
+    const nlohmann::json j = nlohmann::json::parse(in);
+    return j.value("kind", std::string());
+  } catch (const nlohmann::json::exception& e) {
+    throw StunError(side.string() + ": not a valid checkpoint sidecar: " + e.what());
+  }
+}
+
+std::string base_name(const fs::path& checkpoint) {
+  const std::string stem = checkpoint.stem().string();
+  const fs::path folder = checkpoint.parent_path().filename();
+  if ((stem == "best" || stem == "last") && !folder.empty() && folder != "." && folder != "..")
+    return folder.string();
+  return stem;
+}
+
+}  // namespace
+
+std::vector<PlannedMethod> plan_embedding(const EmbedRequest& request) {
+  std::vector<PlannedMethod> plan;
+  std::set<std::string> used;
+  auto unique = [&](const std::string& name) {
+    std::string n = name;
+    for (int i = 2; used.count(n); ++i) n = name + "_" + std::to_string(i);
+    used.insert(n);
+    return n;
+  };
+  for (const fs::path& c : request.checkpoints) {
+    PlannedMethod m;
+    m.checkpoint = c;
+    m.kind = sidecar_kind(c);
+    m.name = unique(base_name(c));
+    plan.push_back(m);
+    if (m.kind == "pfe" && request.pfe_by_mls) {
+      PlannedMethod mls = m;
+      mls.name = unique(m.name + "_mls");
+      mls.kind = "pfe_mls";
+      mls.mls = true;
+      plan.push_back(mls);
+    }
+  }
+  return plan;
+}
 
 void embed_to_run_file(const EmbedRequest& request, const JobContext& ctx) {
   if (request.checkpoints.empty()) throw StunError("embedding needs at least one checkpoint");
+  if (request.mc_passes < 1) throw StunError("the number of MC Dropout passes must be at least 1");
   PlaceDataset d = read_structure_file(request.structure);
   // The synthetic city's layout: <data>/structure/*.mat, <data>/database, <data>/queries.
   fs::path base = request.structure.parent_path();
@@ -17,8 +72,11 @@ void embed_to_run_file(const EmbedRequest& request, const JobContext& ctx) {
   d.db_root = (base / "database").string();
   d.q_root = (base / "queries").string();
   std::vector<ModelSpec> models;
-  for (const auto& c : request.checkpoints) models.push_back({c.stem().string(), c});
-  RunFile run = embed_run(d, models, EmbedRunOptions{}, ctx);
+  for (const PlannedMethod& m : plan_embedding(request))
+    models.push_back({m.name, m.checkpoint, m.mls});
+  EmbedRunOptions options;
+  options.mc_passes = request.mc_passes;
+  RunFile run = embed_run(d, models, options, ctx);
   ctx.check_stop();
   write_run_file(request.out, run);
 }

@@ -4,6 +4,7 @@
 // Torch-free header: the LibTorch code stays in embed_job.cpp.
 
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include "core/util/progress.h"
@@ -12,9 +13,26 @@ namespace stun::ui {
 
 struct EmbedRequest {
   std::filesystem::path structure;  // *_<split>.mat; images in ../database, ../queries
-  std::vector<std::filesystem::path> checkpoints;  // method name = file stem
-  std::filesystem::path out;                       // run file, written atomically
+  std::vector<std::filesystem::path> checkpoints;
+  std::filesystem::path out;  // run file, written atomically
+  int mc_passes = 40;         // stochastic passes of an MC Dropout checkpoint
+  bool pfe_by_mls = true;     // a PFE checkpoint also gives NAME_mls, ranked by MLS
 };
+
+// One method of the run file to be written.
+struct PlannedMethod {
+  std::string name;  // the file's stem; its folder's name for best.pt / last.pt
+  std::filesystem::path checkpoint;
+  std::string kind;  // from the checkpoint's sidecar ("" for PyTorch files: decided on load)
+  bool mls = false;  // ranked by the mutual likelihood score (kind pfe_mls)
+};
+
+// The methods `request` embeds, in order: one per checkpoint, named after
+// the file (or, for best.pt/last.pt, after its folder, as `stun experiment`
+// and the trainers lay them out), made unique with _2, _3...; a PFE
+// checkpoint is followed by NAME_mls when request.pfe_by_mls. Reads only the
+// sidecars; throws StunError naming a sidecar that is not valid JSON.
+std::vector<PlannedMethod> plan_embedding(const EmbedRequest& request);
 
 // Runs the embedding and writes the run file. Throws StunError naming the
 // file at fault; Cancelled when ctx.stop says so.

@@ -5,6 +5,7 @@
 #include <QAction>
 #include <QApplication>
 #include <QChart>
+#include <QCheckBox>
 #include <QCloseEvent>
 #include <QComboBox>
 #include <QDialog>
@@ -313,8 +314,8 @@ QWidget* MainWindow::make_start_page() {
                 "Training view; Cancel stops cleanly after writing last.pt."),
              &MainWindow::choose_training);
   add_button(tr("Run the demo"),
-             tr("Runs 'stun demo --no-gui' (a random Pittsburgh-sized benchmark, evaluated) "
-                "and opens its run file."),
+             tr("Runs 'stun demo --no-gui' (synthetic city, teacher, STUN student, run file, "
+                "report) and opens its run file."),
              &MainWindow::run_demo);
   auto* recent = new QLabel;
   recent->setObjectName("start_recent");
@@ -744,15 +745,69 @@ void MainWindow::choose_embedding() {
       this, tr("Checkpoints to embed with"), QFileInfo(structure).path(),
       tr("Checkpoints (*.pt *.pth *.ckpt);;All files (*)"));
   if (checkpoints.isEmpty()) return;
+  EmbedRequest request;
+  request.structure = structure.toStdString();
+  for (const QString& c : checkpoints) request.checkpoints.push_back(c.toStdString());
+  if (!choose_embedding_options(request)) return;
   const QString out =
       QFileDialog::getSaveFileName(this, tr("Write the run file"),
                                    QFileInfo(structure).path() + "/run.h5", tr("Run files (*.h5)"));
   if (out.isEmpty()) return;
-  EmbedRequest request;
-  request.structure = structure.toStdString();
-  for (const QString& c : checkpoints) request.checkpoints.push_back(c.toStdString());
   request.out = out.toStdString();
   embed(request);
+}
+
+bool MainWindow::choose_embedding_options(EmbedRequest& request) {
+  QDialog dialog(this);
+  dialog.setWindowTitle(tr("Embedding"));
+  auto* methods = new QLabel;
+  methods->setObjectName("embed_methods");
+  methods->setTextFormat(Qt::RichText);
+  auto* passes = new QSpinBox;
+  passes->setObjectName("embed_mc_passes");
+  passes->setRange(1, 1000);
+  passes->setValue(request.mc_passes);
+  passes->setToolTip(
+      tr("Stochastic forward passes of an MC Dropout model: mu is their mean, sigma^2 their "
+         "per-dimension variance. The paper uses 40; the time grows linearly."));
+  auto* mls = new QCheckBox(tr("also rank PFE models by the mutual likelihood score"));
+  mls->setObjectName("embed_pfe_mls");
+  mls->setChecked(request.pfe_by_mls);
+  auto refresh = [&] {
+    EmbedRequest r = request;
+    r.pfe_by_mls = mls->isChecked();
+    QString text = tr("<b>Methods of the run file</b><table>");
+    bool any_mc = false;
+    try {
+      for (const PlannedMethod& m : plan_embedding(r)) {
+        any_mc = any_mc || m.kind == "mc_dropout";
+        text += QString("<tr><td>%1</td><td>&nbsp;%2</td><td>&nbsp;%3</td></tr>")
+                    .arg(QString::fromStdString(m.name).toHtmlEscaped(),
+                         QString::fromStdString(m.kind.empty() ? "?" : m.kind),
+                         QString::fromStdString(m.checkpoint.string()).toHtmlEscaped());
+      }
+    } catch (const std::exception& e) {
+      text += "<tr><td>" + QString::fromUtf8(e.what()).toHtmlEscaped() + "</td></tr>";
+    }
+    methods->setText(text + "</table>");
+    passes->setEnabled(any_mc);
+  };
+  refresh();
+  connect(mls, &QCheckBox::toggled, &dialog, refresh);
+  auto* form = new QFormLayout;
+  form->addRow(tr("MC Dropout passes"), passes);
+  form->addRow(QString(), mls);
+  auto* buttons = new QDialogButtonBox(QDialogButtonBox::Ok | QDialogButtonBox::Cancel);
+  connect(buttons, &QDialogButtonBox::accepted, &dialog, &QDialog::accept);
+  connect(buttons, &QDialogButtonBox::rejected, &dialog, &QDialog::reject);
+  auto* layout = new QVBoxLayout(&dialog);
+  layout->addWidget(methods);
+  layout->addLayout(form);
+  layout->addWidget(buttons);
+  if (dialog.exec() != QDialog::Accepted) return false;
+  request.mc_passes = passes->value();
+  request.pfe_by_mls = mls->isChecked();
+  return true;
 }
 
 bool MainWindow::embed(const EmbedRequest& request) {

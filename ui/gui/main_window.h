@@ -57,6 +57,9 @@ class MainWindow : public QMainWindow {
   // Embeds a dataset split with checkpoints in the background, writes the
   // run file and opens it. Returns false when a job is already running.
   bool embed(const EmbedRequest& request);
+  // The embedding options dialog (MC Dropout passes, PFE by MLS) listing the
+  // methods the run file will have; fills `request`, false when cancelled.
+  bool choose_embedding_options(EmbedRequest& request);
   // Trains a teacher in the background; the Training view draws its curves
   // after every epoch (training_epoch), Cancel in the status bar stops it.
   bool train(const TrainRequest& request);

@@ -19,6 +19,7 @@
 #include "core/train/model_file.h"
 #include "core/train/pfe.h"
 #include "core/train/teacher.h"
+#include "core/train/training_run.h"
 #include "core/util/error.h"
 
 using namespace stun;
@@ -176,6 +177,34 @@ class BaselinesTest : public QObject {
     // The backbone is the teacher's, untouched.
     for (const auto& p : teacher.net->named_parameters()) {
       QVERIFY(torch::equal(p.value(), pfe.net->named_parameters()[p.key()]));
+    }
+  }
+
+  // Stopping after one epoch and resuming gives the uninterrupted run's
+  // epochs and weights (the optimizer state and learning rate come back from
+  // last.pt). Needs pfeTrainsOnAFrozenTeacher's teacher and 3-epoch run.
+  void pfeResumesToTheUninterruptedRun() {
+    PfeTrainOptions o;
+    o.train = train_;
+    o.val = val_;
+    o.teacher = root_ / "teacher/best.pt";
+    o.preset = preset_by_name("tiny");
+    o.preset.student_epochs = 1;
+    o.out_dir = root_ / "pfe_resumed";
+    QCOMPARE(train_pfe(o).epochs.size(), size_t(1));
+    o.preset.student_epochs = 3;
+    o.resume = true;
+    const PfeTrainResult resumed = train_pfe(o);
+    QCOMPARE(resumed.epochs.size(), size_t(3));
+    LoadedModel a = load_model(root_ / "pfe/last.pt"), b = load_model(resumed.last_checkpoint);
+    const EpochCurves full = EpochCurves::from_json(a.info.sidecar.at("curves"), "pfe/last.pt");
+    QCOMPARE(full.size(), size_t(3));
+    for (size_t e = 0; e < 3; ++e) {
+      QCOMPARE(resumed.epochs[e].loss, full.at("loss", e));
+      QCOMPARE(resumed.epochs[e].val_loss, full.at("val_loss", e));
+    }
+    for (const auto& p : a.net->named_parameters()) {
+      QVERIFY2(torch::equal(p.value(), b.net->named_parameters()[p.key()]), p.key().c_str());
     }
   }
 
