@@ -6,13 +6,18 @@
 #include <QBarSeries>
 #include <QBarSet>
 #include <QChart>
+#include <QLegend>
+#include <QLegendMarker>
 #include <QLineSeries>
 #include <QRegularExpression>
 #include <QScatterSeries>
 #include <QTemporaryDir>
+#include <QValueAxis>
 #include <QtTest>
 
+#include <algorithm>
 #include <cmath>
+#include <memory>
 
 #include "core/eval/histogram_spread.h"
 #include "core/jobs/figure_data.h"
@@ -23,6 +28,7 @@
 #include "ui/charts/export.h"
 #include "ui/charts/gallery.h"
 #include "ui/charts/map_chart.h"
+#include "ui/charts/method_data.h"
 #include "ui/report/report_writer.h"
 
 using namespace stun;
@@ -264,6 +270,67 @@ class ChartsTest : public QObject {
     QCOMPARE(r1->count(), 4);
     // Only validation fractions on the right: bookkeeping series are left out.
     QCOMPARE(fig->chart("metrics")->series().size(), 2);
+  }
+
+  // The validation axis has round ticks: a 1, 2 or 5 x 10^k step, ends on it.
+  void trainingAxisHasRoundTicks() {
+    ui::Figure* fig = figure_named(figs_, "training_pixel16-hs");
+    QVERIFY(fig);
+    for (const char* chart : {"loss", "metrics"}) {
+      auto* y = qobject_cast<QValueAxis*>(fig->chart(chart)->axes(Qt::Vertical).front());
+      QVERIFY(y);
+      QCOMPARE(y->tickType(), QValueAxis::TicksDynamic);
+      const double step = y->tickInterval();
+      const double mantissa = step / std::pow(10.0, std::floor(std::log10(step) + 1e-9));
+      QVERIFY2(std::abs(mantissa - 1) < 1e-9 || std::abs(mantissa - 2) < 1e-9 ||
+                   std::abs(mantissa - 5) < 1e-9,
+               qPrintable(QString::number(step)));
+      for (double end : {y->min(), y->max()})
+        QVERIFY(std::abs(end / step - std::round(end / step)) < 1e-6);
+      QVERIFY((y->max() - y->min()) / step <= 10.0 + 1e-9);
+    }
+  }
+
+  // Table I's many methods: the legend moves to the right so no label is
+  // elided, the cleaning chart keeps one legend entry for all dashed oracle
+  // curves, and its end labels do not overlap.
+  void manyMethodsKeepReadableLegends() {
+    std::vector<ui::MethodData> methods;
+    const auto base = ui::with_uncertainty(ui::method_data(run_, figs_.evaluated));
+    QVERIFY(!base.empty());
+    for (int i = 0; i < 7; ++i) {
+      ui::MethodData m = base[size_t(i) % base.size()];
+      m.name = QString("method_%1").arg(i);
+      methods.push_back(m);
+    }
+    const auto figure = ui::make_cleaning_figure(methods);
+    QChart* cleaning = figure->chart("cleaning");
+    QCOMPARE(cleaning->legend()->alignment(), Qt::AlignRight);
+    // What a reader sees: every name whole, one oracle entry.
+    const QString svg = dir_.filePath("many_cleaning.svg");
+    ui::export_svg(*figure, svg.toStdString());
+    QStringList texts;
+    QVERIFY(testing::svg_parses(svg, &texts));
+    for (int i = 0; i < 7; ++i) {
+      QVERIFY2(texts.contains(QString("method_%1").arg(i)), qPrintable(texts.join(" | ")));
+    }
+    QVERIFY2(texts.contains("oracle (dashed)"), qPrintable(texts.join(" | ")));
+    QVERIFY(!texts.join("\n").contains("method_0 oracle"));
+    std::vector<double> ends;
+    for (QAbstractSeries* s : cleaning->series()) {
+      if (s->name().endsWith(" improvement"))
+        ends.push_back(qobject_cast<QScatterSeries*>(s)->at(0).y());
+    }
+    QCOMPARE(ends.size(), size_t(7));
+    std::sort(ends.begin(), ends.end());
+    auto* y = qobject_cast<QValueAxis*>(cleaning->axes(Qt::Vertical).front());
+    for (size_t i = 1; i < ends.size(); ++i)
+      QVERIFY(ends[i] - ends[i - 1] >= 0.05 * (y->max() - y->min()));
+    std::unique_ptr<QChart> pr(ui::make_pr_chart(methods));
+    QCOMPARE(pr->legend()->alignment(), Qt::AlignRight);
+    // Two methods: the legend stays at the bottom.
+    std::unique_ptr<QChart> few(ui::make_pr_chart(base));
+    QCOMPARE(few->legend()->alignment(), Qt::AlignBottom);
   }
 
   // PNG at a chosen DPI and size, SVG and PDF from the same figure object.

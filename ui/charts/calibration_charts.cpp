@@ -152,7 +152,7 @@ QChart* make_reliability_chart(const std::vector<MethodData>& methods, const Met
   attach(chart, bars, x, y_count);
   for (QBarSet* set : bars->barSets()) {
     for (auto* marker : chart->legend()->markers(bars)) {
-      if (marker->label() == set->label()) marker->setVisible(false);
+      if (marker->label() == set->label()) hide_marker(marker);
     }
   }
 
@@ -165,6 +165,7 @@ QChart* make_reliability_chart(const std::vector<MethodData>& methods, const Met
         m.name + " (ECE " + QString::fromStdString(metric.short_name()) + " " + fmt3(c.ece) + ")";
     attach(chart, per_bin_line(name, c.per_bin, m.colour), x, y);
   }
+  fit_legend(chart);
   return chart;
 }
 
@@ -173,7 +174,8 @@ std::unique_ptr<Figure> make_reliability_figure(const std::vector<MethodData>& m
   const QString metric_name = QString::fromStdString(metric.short_name());
   auto fig = std::make_unique<Figure>(
       "reliability_" + QString::fromStdString(metric.name()).replace('@', '_'),
-      "Reliability diagram: " + metric_name + " per uncertainty bin", QSizeF(432, 324));
+      "Reliability diagram: " + metric_name + " per uncertainty bin",
+      one_chart_size(methods.size() + 1));
   fig->add_chart(make_reliability_chart(methods, metric), 0, 0);
   return fig;
 }

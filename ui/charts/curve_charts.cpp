@@ -37,6 +37,34 @@ std::pair<double, double> padded(double lo, double hi, double step) {
   return {std::floor(lo / step) * step, std::ceil(hi / step) * step};
 }
 
+// A value axis over [lo, hi] with round ticks: the step is 1, 2 or 5 x 10^k
+// (about five intervals), the ends are multiples of it, the labels carry
+// as many decimals as the step needs.
+QValueAxis* round_axis(const QString& title, double lo, double hi) {
+  if (!std::isfinite(lo) || !std::isfinite(hi)) lo = 0, hi = 1;
+  if (hi <= lo) {
+    const double pad = std::max(std::abs(lo) * 0.05, 1e-3);
+    lo -= pad;
+    hi += pad;
+  }
+  const double raw = (hi - lo) / 5.0;
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  double step = 10 * mag;
+  for (double f : {1.0, 2.0, 5.0}) {
+    if (f * mag >= raw) {
+      step = f * mag;
+      break;
+    }
+  }
+  const double a = std::floor(lo / step + 1e-9) * step, b = std::ceil(hi / step - 1e-9) * step;
+  const int decimals = std::max(0, int(-std::floor(std::log10(step) + 1e-9)));
+  auto* axis = make_value_axis(title, a, b, "%." + QString::number(decimals) + "f", 6);
+  axis->setTickType(QValueAxis::TicksDynamic);
+  axis->setTickAnchor(a);
+  axis->setTickInterval(step);
+  return axis;
+}
+
 }  // namespace
 
 QChart* make_pr_chart(const std::vector<MethodData>& methods) {
@@ -56,13 +84,14 @@ QChart* make_pr_chart(const std::vector<MethodData>& methods) {
     for (size_t i = 0; i < pr.recall.size(); ++i) s->append(pr.recall[i], pr.precision[i]);
     attach(chart, s, x, y);
   }
+  fit_legend(chart);
   return chart;
 }
 
 std::unique_ptr<Figure> make_pr_figure(const std::vector<MethodData>& methods) {
   auto fig = std::make_unique<Figure>(
       "precision_recall", "Precision-recall of the top-1 match (thresholds on its distance)",
-      QSizeF(432, 324));
+      one_chart_size(methods.size()));
   fig->add_chart(make_pr_chart(methods), 0, 0);
   return fig;
 }
@@ -81,15 +110,32 @@ QChart* make_cleaning_chart(const std::vector<MethodData>& methods) {
   auto [y0, y1] = padded(lo, hi + 0.05, 0.1);
   y0 = std::max(0.0, y0);
   y1 = std::min(1.1, y1);
-  auto* x = make_value_axis("fraction of queries removed (most uncertain first)", 0.0, fmax + 0.02,
-                            "%.1f", 6);
+  auto* x = make_value_axis("fraction removed (most uncertain first)", 0.0, fmax + 0.02, "%.1f", 6);
   x->setTickType(QValueAxis::TicksDynamic);
   x->setTickAnchor(0.0);
   x->setTickInterval(0.1);
-  auto* y = make_value_axis("recall@1 of the remaining queries", y0, y1, "%.1f", 6);
+  auto* y = round_axis("recall@1 of the remaining queries", y0, y1);
   chart->addAxis(x, Qt::AlignBottom);
   chart->addAxis(y, Qt::AlignLeft);
-  for (const auto& m : methods) {
+  // With many methods one legend entry stands for every dashed oracle curve.
+  const bool one_oracle_entry = methods.size() > 3;
+  // The improvement labels at the curves' ends, pushed apart vertically so
+  // that close curves keep readable labels (the text moves, not the curve).
+  std::vector<std::pair<double, size_t>> ends;
+  for (size_t i = 0; i < methods.size(); ++i) {
+    const CleaningCurve& c = methods[i].eval->cleaning;
+    if (!c.fractions.empty()) ends.push_back({c.recall1.back(), i});
+  }
+  std::sort(ends.begin(), ends.end());
+  const double gap = (y->max() - y->min()) * 0.055;
+  std::vector<double> label_y(methods.size(), 0.0);
+  for (size_t k = 0; k < ends.size(); ++k) {
+    double v = ends[k].first;
+    if (k > 0) v = std::max(v, label_y[ends[k - 1].second] + gap);
+    label_y[ends[k].second] = v;
+  }
+  for (size_t mi = 0; mi < methods.size(); ++mi) {
+    const MethodData& m = methods[mi];
     const CleaningCurve& c = m.eval->cleaning;
     auto* s = line(m.name, m.colour);
     auto* oracle = line(m.name + " oracle", m.colour, Qt::DashLine, 1.2);
@@ -101,10 +147,11 @@ QChart* make_cleaning_chart(const std::vector<MethodData>& methods) {
     s->setMarkerSize(4.0);
     attach(chart, s, x, y);
     attach(chart, oracle, x, y);
+    if (one_oracle_entry) hide_from_legend(chart, oracle);
     if (c.fractions.empty()) continue;
     auto* label = new QScatterSeries;
     label->setName(m.name + " improvement");
-    label->append(c.fractions.back(), c.recall1.back());
+    label->append(c.fractions.back(), label_y[mi]);
     label->setMarkerSize(1.0);
     label->setColor(Qt::transparent);
     label->setBorderColor(Qt::transparent);
@@ -118,13 +165,19 @@ QChart* make_cleaning_chart(const std::vector<MethodData>& methods) {
     attach(chart, label, x, y);
     hide_from_legend(chart, label);
   }
+  if (one_oracle_entry) {
+    // No points: only its legend entry, "dashed = oracle" for every method.
+    auto* key = line("oracle (dashed)", kIdealColour, Qt::DashLine, 1.2);
+    attach(chart, key, x, y);
+  }
+  fit_legend(chart);
   return chart;
 }
 
 std::unique_ptr<Figure> make_cleaning_figure(const std::vector<MethodData>& methods) {
   auto fig = std::make_unique<Figure>(
       "query_cleaning", "Query cleaning: recall@1 as the most uncertain queries are removed",
-      QSizeF(432, 324));
+      one_chart_size(methods.size() > 3 ? methods.size() + 1 : 2 * methods.size()));
   fig->add_chart(make_cleaning_chart(methods), 0, 0);
   return fig;
 }
@@ -183,10 +236,8 @@ std::unique_ptr<Figure> make_training_figure(const TrainingCurves& curves) {
       continue;
     }
     if (!losses) lo = std::min(lo, 0.0);
-    const double span = std::isfinite(hi - lo) && hi > lo ? hi - lo : 1.0;
     auto* x = make_value_axis("epoch", e0, e1, "%d", int(std::min<double>(e1 - e0, 10.0)) + 1);
-    auto* y = make_value_axis(losses ? "loss (training objective)" : "fraction of queries",
-                              lo - 0.05 * span, hi + 0.05 * span, "%.3g", 6);
+    auto* y = round_axis(losses ? "loss (training objective)" : "fraction of queries", lo, hi);
     chart->addAxis(x, Qt::AlignBottom);
     chart->addAxis(y, Qt::AlignLeft);
     for (QLineSeries* s : made) attach(chart, s, x, y);

@@ -115,8 +115,28 @@ void attach(QChart* chart, QAbstractSeries* series, QAbstractAxis* x, QAbstractA
   series->attachAxis(y);
 }
 
+namespace {
+// Set on hidden markers: QLegendMarker::isVisible() also reads false for
+// every marker of a chart that is not shown yet, so it cannot be counted.
+const char* const kHiddenMarker = "stun_hidden_marker";
+}  // namespace
+
+void hide_marker(QLegendMarker* marker) {
+  marker->setVisible(false);
+  marker->setProperty(kHiddenMarker, true);
+}
+
 void hide_from_legend(QChart* chart, QAbstractSeries* series) {
-  for (QLegendMarker* m : chart->legend()->markers(series)) m->setVisible(false);
+  for (QLegendMarker* m : chart->legend()->markers(series)) hide_marker(m);
+}
+
+QSizeF one_chart_size(size_t methods) { return methods > 4 ? QSizeF(576, 324) : QSizeF(432, 324); }
+
+void fit_legend(QChart* chart) {
+  int shown = 0;
+  for (QLegendMarker* m : chart->legend()->markers())
+    shown += m->property(kHiddenMarker).toBool() ? 0 : 1;
+  chart->legend()->setAlignment(shown > 4 ? Qt::AlignRight : Qt::AlignBottom);
 }
 
 }  // namespace stun::ui

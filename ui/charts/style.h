@@ -9,6 +9,7 @@
 
 #include <QColor>
 #include <QFont>
+#include <QSizeF>
 #include <QString>
 
 QT_BEGIN_NAMESPACE
@@ -16,6 +17,7 @@ class QChart;
 class QValueAxis;
 class QAbstractAxis;
 class QAbstractSeries;
+class QLegendMarker;
 QT_END_NAMESPACE
 
 namespace stun::ui {
@@ -55,7 +57,17 @@ void style_axis(QAbstractAxis* axis, const QString& title);
 // Attaches `series` to the chart and to both axes.
 void attach(QChart* chart, QAbstractSeries* series, QAbstractAxis* x, QAbstractAxis* y);
 
-// Hides the legend entry of `series` (trend lines, labels).
+// Hides the legend entry of `series` (trend lines, labels), or one marker.
 void hide_from_legend(QChart* chart, QAbstractSeries* series);
+void hide_marker(QLegendMarker* marker);
+
+// Keeps the legend at the bottom while its visible entries fit in one row
+// (at most 4); with more (Table I's eight methods) moves it to the right,
+// one entry per row, so that no label is elided. Call after adding series.
+void fit_legend(QChart* chart);
+
+// The page size (points) of a one-chart figure with `methods` entries: wider
+// when fit_legend() will put the legend on the right.
+QSizeF one_chart_size(size_t methods);
 
 }  // namespace stun::ui
