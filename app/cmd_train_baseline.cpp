@@ -28,6 +28,8 @@ int cmd_train_baseline(const Argv& argv) {
          "              with -MLS on (query, positive) pairs; student_* preset fields apply\n"
          "  btl         L2-normalised mean + a 1-D variance (softplus), Bayesian triplet loss\n"
          "              (margin 0, KL weight 1e-6 to N(0, I/D)), the teacher's mining\n"
+         "mc-dropout and btl start from --teacher's weights when given (as `stun experiment`\n"
+         "does), else from random weights.\n"
          "Writes DIR/best.pt, DIR/last.pt (resumable), sidecars and DIR/curves.json.",
          {{"method", "NAME", "mc-dropout, pfe or btl"},
           {"data", "STRUCT_DIR",
@@ -35,7 +37,9 @@ int cmd_train_baseline(const Argv& argv) {
           {"db-root", "DIR", "database image root (default: the dataset's database/ folder)"},
           {"q-root", "DIR", "query image root (default: the dataset's queries/ folder)"},
           {"out", "DIR", "output folder for checkpoints and curves"},
-          {"teacher", "CKPT", "pfe: the trained teacher to freeze"},
+          {"teacher", "CKPT",
+           "pfe: the trained teacher to freeze (required); mc-dropout, btl: the weights to "
+           "start from"},
           {"dropout", "P", "mc-dropout: dropout probability (default 0.2)"},
           {"preset", "NAME", "paper, cpu (default) or tiny"},
           {"set", "FIELD=VALUE", "override a preset field, e.g. epochs=5", true},
@@ -94,6 +98,7 @@ int cmd_train_baseline(const Argv& argv) {
     o.method = *method == "btl" ? "btl" : "mc_dropout";
     o.loss = "triplet";
     o.dropout_p = a.get_double("dropout", 0.2);
+    o.pretrained = a.get_or("teacher", "");
     o.out_dir = out_dir;
     o.seed = uint64_t(a.get_int("seed", 1));
     o.resume = a.has("resume");

@@ -99,6 +99,15 @@ class ExperimentCliTest : public QObject {
     QVERIFY2(r.err.contains("mc_dropout") && r.err.contains("other settings"), qPrintable(r.err));
   }
 
+  // A baseline started from a trained teacher, as `stun experiment` does.
+  void baselineFromATeacher() {
+    const Result r = run_stun({"train-baseline", "--method", "mc-dropout", "--data", path("city"),
+                               "--out", path("mc"), "--teacher", path("exp/seed1/teacher/best.pt"),
+                               "--preset", "tiny", "--set", "epochs=1", "--max-steps", "2"});
+    QVERIFY2(r.code == 0, qPrintable(r.out + r.err));
+    QVERIFY(QFile::exists(path("mc/best.pt")));
+  }
+
   void badInvocations() {
     Result r = run_stun({"experiment", "table2", "--data", path("city"), "--out", path("x")});
     QVERIFY(r.code != 0);
@@ -113,6 +122,12 @@ class ExperimentCliTest : public QObject {
     r = run_stun({"train-baseline", "--method", "pfe", "--data", path("city"), "--out", path("y")});
     QVERIFY(r.code != 0);
     QVERIFY(r.err.contains("--teacher"));
+    // mc-dropout / btl start from --teacher's weights: a missing file is named.
+    r = run_stun({"train-baseline", "--method", "btl", "--data", path("city"), "--out", path("z"),
+                  "--teacher", path("nowhere.pt"), "--preset", "tiny"});
+    QVERIFY(r.code != 0);
+    QVERIFY2(r.err.contains("nowhere.pt"), qPrintable(r.err));
+    QVERIFY(!QFile::exists(path("z/best.pt")));
   }
 };
 
