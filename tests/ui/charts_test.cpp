@@ -29,6 +29,7 @@
 #include "ui/charts/gallery.h"
 #include "ui/charts/map_chart.h"
 #include "ui/charts/method_data.h"
+#include "ui/charts/style.h"
 #include "ui/report/report_writer.h"
 
 using namespace stun;
@@ -270,6 +271,12 @@ class ChartsTest : public QObject {
     QCOMPARE(r1->count(), 4);
     // Only validation fractions on the right: bookkeeping series are left out.
     QCOMPARE(fig->chart("metrics")->series().size(), 2);
+  }
+
+  // Table I's ten methods get ten different colours.
+  void paletteKeepsTenMethodsApart() {
+    for (int i = 0; i < 10; ++i)
+      for (int j = 0; j < i; ++j) QVERIFY(ui::method_colour(i) != ui::method_colour(j));
   }
 
   // The validation axis has round ticks: a 1, 2 or 5 x 10^k step, ends on it.

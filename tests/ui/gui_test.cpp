@@ -274,6 +274,10 @@ class GuiTest : public QObject {
           w_->proxy()->index(row, ui::QueryTableModel::Uncertainty).data(Qt::UserRole).toDouble();
       QVERIFY(u <= prev);
       prev = u;
+      // Shown with six significant digits: values that differ only in the
+      // 4th digit (STUN's sigma^2 near 1) or that are ~1e-4 stay apart.
+      QCOMPARE(w_->proxy()->index(row, ui::QueryTableModel::Uncertainty).data().toString(),
+               QString::number(u, 'g', 6));
     }
     t->sortByColumn(ui::QueryTableModel::Query, Qt::AscendingOrder);
     QCOMPARE(w_->proxy()->index(0, 0).data().toInt(), 0);
@@ -461,8 +465,8 @@ class GuiTest : public QObject {
     QVERIFY(demo);
     // The whole demo pipeline, on the tiny city with the tiny preset.
     w_->set_demo_arguments({"--city-preset", "tiny", "--preset", "tiny", "--set",
-                            "tuples_per_epoch=16", "--set", "epochs=1", "--set",
-                            "student_epochs=1", "--no-report"});
+                            "tuples_per_epoch=16", "--set", "epochs=1", "--set", "student_epochs=1",
+                            "--no-report"});
     QSignalSpy loaded(w_.get(), &ui::MainWindow::session_loaded);
     demo->click();
     for (int i = 0; i < 5400 && loaded.isEmpty(); ++i) loaded.wait(100);

@@ -15,11 +15,14 @@ namespace stun::ui {
 
 QColor method_colour(int index) {
   // Okabe-Ito without its green and vermilion (too close to the border
-  // colours), then two darker tones.
-  static const std::array<QColor, 8> kPalette{
-      QColor(0, 114, 178), QColor(230, 159, 0), QColor(86, 180, 233), QColor(204, 121, 167),
-      QColor(0, 0, 0),     QColor(0, 95, 115),  QColor(110, 70, 20),  QColor(100, 100, 160)};
-  return kPalette[size_t(((index % 8) + 8) % 8)];
+  // colours), then darker tones: twelve distinct colours, enough for the ten
+  // methods of `stun experiment table1`.
+  static const std::array<QColor, 12> kPalette{
+      QColor(0, 114, 178),  QColor(230, 159, 0),   QColor(86, 180, 233), QColor(204, 121, 167),
+      QColor(0, 0, 0),      QColor(0, 95, 115),    QColor(110, 70, 20),  QColor(100, 100, 160),
+      QColor(150, 150, 40), QColor(120, 120, 120), QColor(140, 40, 110), QColor(40, 60, 120)};
+  const int n = int(kPalette.size());
+  return kPalette[size_t(((index % n) + n) % n)];
 }
 
 QColor uncertainty_colour(double t) {

@@ -33,7 +33,7 @@ inline const QColor kIdealColour(90, 90, 90);
 inline const QColor kDatabaseColour(190, 190, 190);
 
 // Colour of the i-th method (a colour-blind-safe qualitative palette that
-// avoids the border colours above), cycling after eight.
+// avoids the border colours above), cycling after twelve.
 QColor method_colour(int index);
 
 // Sequential colour for t in [0, 1] (low -> high uncertainty).

@@ -90,6 +90,10 @@ QVariant QueryTableModel::data(const QModelIndex& index, int role) const {
       return std::isnan(v) ? QString("-") : QString::number(int(v));
     case Metres:
       return QString::number(v, 'f', 1);
+    case Uncertainty:
+      // Significant digits, not decimals: STUN's sigma^2 differ in the 4th
+      // digit (1.00012), MC Dropout's are around 1e-4.
+      return std::isnan(v) ? QString("-") : QString::number(v, 'g', 6);
     default:
       return std::isnan(v) ? QString("-") : QString::number(v, 'f', 4);
   }
