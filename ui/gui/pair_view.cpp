@@ -141,7 +141,7 @@ void PairView::rebuild() {
   const Retrieval& r = m.record->retrieval;
   const int64_t q = query_;
   const bool has_u = m.eval->has_uncertainty;
-  const QString u = has_u ? QString::number(m.eval->u[size_t(q)], 'f', 4) : tr("none");
+  const QString u = has_u ? QString::number(m.eval->u[size_t(q)], 'g', 6) : tr("none");
   const int positives = int(session_->evaluated.positives.count(q));
   header_->setText(tr("<b>query %1</b> &nbsp; %2 &nbsp; method <b>%3</b> &nbsp; uncertainty %4 "
                       "&nbsp; %5 positives within %6 m")

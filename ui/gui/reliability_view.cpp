@@ -92,8 +92,8 @@ QString ReliabilityView::bin_text(int method, int bin) const {
                      .arg(session_->methods[size_t(method)].name.toHtmlEscaped())
                      .arg(bin + 1)
                      .arg(b.num_bins())
-                     .arg(b.edges[size_t(bin)], 0, 'g', 4)
-                     .arg(b.edges[size_t(bin) + 1], 0, 'g', 4)
+                     .arg(b.edges[size_t(bin)], 0, 'g', 7)
+                     .arg(b.edges[size_t(bin) + 1], 0, 'g', 7)
                      .arg(b.members[size_t(bin)].size());
   if (std::isnan(v))
     text += tr("<br>%1: - (empty bin)<br>target %2").arg(metric).arg(t, 0, 'f', 3);
