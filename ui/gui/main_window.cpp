@@ -148,11 +148,14 @@ MainWindow::MainWindow(QWidget* parent)
   browser_->setAlternatingRowColors(true);
   browser_->setWordWrap(false);
   browser_->setHorizontalScrollBarPolicy(Qt::ScrollBarAsNeeded);
-  // Fixed widths from the header texts: sizing to contents would read all rows.
+  // Fixed widths from the header texts (sizing to contents would read all
+  // rows); the uncertainty's six significant digits can be 11 characters.
   for (int c = 0; c < QueryTableModel::NumColumns; ++c) {
     const QString h = model_->headerData(c, Qt::Horizontal).toString();
-    browser_->setColumnWidth(
-        c, std::max(c == 0 ? 52 : 68, browser_->fontMetrics().horizontalAdvance(h) + 18));
+    int w = std::max(c == 0 ? 52 : 68, browser_->fontMetrics().horizontalAdvance(h) + 18);
+    if (c == QueryTableModel::Uncertainty)
+      w = std::max(w, browser_->fontMetrics().horizontalAdvance("0.000161557") + 14);
+    browser_->setColumnWidth(c, w);
   }
   auto* browser_box = new QWidget;
   auto* clear = new QPushButton(tr("Show all"));
