@@ -64,15 +64,8 @@ int cmd_train_baseline(const Argv& argv) {
       auto teacher = a.get("teacher");
       if (!teacher) throw StunError("stun train-baseline --method pfe: --teacher CKPT is required");
       PfeTrainOptions o;
-      o.train = split_from(*data, "train", a);
-      o.val = split_from(*data, "val", a);
-      o.preset = preset_from_args(a);
+      set_training_options(o, *data, out_dir, a);
       o.teacher = *teacher;
-      o.out_dir = out_dir;
-      o.seed = uint64_t(a.get_int("seed", 1));
-      o.resume = a.has("resume");
-      o.max_steps_per_epoch = a.get_int("max-steps", 0);
-      o.skip_bad_images = a.has("skip-bad-images");
       bool header = false;
       o.on_epoch = [&](const PfeEpoch& e) {
         bar.finish();
@@ -92,30 +85,15 @@ int cmd_train_baseline(const Argv& argv) {
       return 0;
     }
     TeacherTrainOptions o;
-    o.train = split_from(*data, "train", a);
-    o.val = split_from(*data, "val", a);
-    o.preset = preset_from_args(a);
+    set_training_options(o, *data, out_dir, a);
     o.method = *method == "btl" ? "btl" : "mc_dropout";
     o.loss = "triplet";
     o.dropout_p = a.get_double("dropout", 0.2);
     o.pretrained = a.get_or("teacher", "");
-    o.out_dir = out_dir;
-    o.seed = uint64_t(a.get_int("seed", 1));
-    o.resume = a.has("resume");
-    o.max_steps_per_epoch = a.get_int("max-steps", 0);
-    o.skip_bad_images = a.has("skip-bad-images");
     bool header = false;
     o.on_epoch = [&](const EpochRecord& e) {
       bar.finish();
-      if (!header) {
-        std::printf("%5s %10s %14s %8s %8s %10s %8s\n", "epoch", "loss", "val recall@1", "tuples",
-                    "skipped", "lr", "seconds");
-        header = true;
-      }
-      std::printf("%5d %10.5f %14.3f %8lld %8lld %10.2e %8.1f\n", e.epoch + 1, e.loss,
-                  e.val_recall1, (long long)e.tuples, (long long)e.skipped, e.learning_rate,
-                  e.seconds);
-      std::fflush(stdout);
+      print_teacher_epoch(e, header);
     };
     const TeacherTrainResult r = train_teacher(o, bar.context());
     bar.finish();

@@ -46,17 +46,11 @@ int cmd_train_student(const Argv& argv) {
   if (!teacher) throw StunError("stun train-student: --teacher CKPT is required");
   if (!out) throw StunError("stun train-student: --out DIR is required");
   StudentTrainOptions o;
-  o.train = split_from(*data, "train", a);
-  o.val = split_from(*data, "val", a);
+  set_training_options(o, *data, *out, a);
   o.teacher = *teacher;
-  o.preset = preset_from_args(a);
-  o.skip_bad_images = a.has("skip-bad-images");
   o.loss_form = a.get_or("loss", "reference");
   o.select_by = a.get_or("select", "ece");
   o.init_from_teacher = !a.has("from-scratch");
-  o.out_dir = *out;
-  o.seed = uint64_t(a.get_int("seed", 1));
-  o.resume = a.has("resume");
   TerminalProgress bar;
   bool header = false;
   auto print_epoch = [&](const StudentEpoch& e) {

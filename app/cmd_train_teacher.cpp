@@ -43,27 +43,14 @@ int cmd_train_teacher(const Argv& argv) {
   if (!data) throw StunError("stun train-teacher: --data STRUCT_DIR is required");
   if (!out) throw StunError("stun train-teacher: --out DIR is required");
   TeacherTrainOptions o;
-  o.train = split_from(*data, "train", a);
-  o.val = split_from(*data, "val", a);
-  o.preset = preset_from_args(a);
-  o.skip_bad_images = a.has("skip-bad-images");
+  set_training_options(o, *data, *out, a);
   o.loss = a.get_or("loss", "triplet");
-  o.out_dir = *out;
   o.pretrained = a.get_or("pretrained", "");
-  o.seed = uint64_t(a.get_int("seed", 1));
-  o.resume = a.has("resume");
   TerminalProgress bar;
   bool header = false;
   auto print_epoch = [&](const EpochRecord& e) {
     bar.finish();
-    if (!header) {
-      std::printf("%5s %10s %14s %8s %8s %10s %8s\n", "epoch", "loss", "val recall@1", "tuples",
-                  "skipped", "lr", "seconds");
-      header = true;
-    }
-    std::printf("%5d %10.5f %14.3f %8lld %8lld %10.2e %8.1f\n", e.epoch + 1, e.loss, e.val_recall1,
-                (long long)e.tuples, (long long)e.skipped, e.learning_rate, e.seconds);
-    std::fflush(stdout);
+    print_teacher_epoch(e, header);
   };
   o.on_epoch = print_epoch;
   TeacherTrainResult r;

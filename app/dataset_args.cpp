@@ -1,5 +1,6 @@
 #include "app/dataset_args.h"
 
+#include <cstdio>
 #include <iostream>
 
 #include "core/io/structure_file.h"
@@ -51,6 +52,17 @@ void print_skipped_images(const std::vector<BadImage>& bad, const fs::path& out_
   for (size_t i = 0; i < bad.size() && i < 10; ++i)
     std::cerr << "  " << bad[i].path << ": " << bad[i].problem << "\n";
   if (bad.size() > 10) std::cerr << "  ... and " << bad.size() - 10 << " more\n";
+}
+
+void print_teacher_epoch(const EpochRecord& e, bool& header) {
+  if (!header) {
+    std::printf("%5s %10s %14s %8s %8s %10s %8s\n", "epoch", "loss", "val recall@1", "tuples",
+                "skipped", "lr", "seconds");
+    header = true;
+  }
+  std::printf("%5d %10.5f %14.3f %8lld %8lld %10.2e %8.1f\n", e.epoch + 1, e.loss, e.val_recall1,
+              (long long)e.tuples, (long long)e.skipped, e.learning_rate, e.seconds);
+  std::fflush(stdout);
 }
 
 }  // namespace stun::cli

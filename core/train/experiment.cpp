@@ -44,9 +44,8 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 // Whether `dir` holds a finished stage trained with `settings`. A finished
-// stage with other settings is an error: reusing it would put a model
-// trained differently into the table. (A done.json without settings, from
-// before they were recorded, is reused.)
+// stage with other (or no recorded) settings is an error: reusing it would
+// put a model trained differently into the table.
 bool finished(const fs::path& dir, const nlohmann::ordered_json& settings) {
   const fs::path done = dir / "done.json";
   if (!fs::exists(done)) return false;
@@ -57,9 +56,10 @@ bool finished(const fs::path& dir, const nlohmann::ordered_json& settings) {
     throw StunError(done.string() + ": damaged (" + e.what() +
                     "); delete it to train this stage again");
   }
-  if (j.contains("settings") && j["settings"] != settings) {
-    throw StunError(dir.string() + " was trained with other settings (" + j["settings"].dump() +
-                    ", now " + settings.dump() +
+  if (j.value("settings", nlohmann::ordered_json()) != settings) {
+    throw StunError(dir.string() + " was trained with other settings (" +
+                    j.value("settings", nlohmann::ordered_json()).dump() + ", now " +
+                    settings.dump() +
                     "); use another --out or delete the folder to train it again");
   }
   return true;
