@@ -80,6 +80,7 @@ int thread_option(const std::vector<std::string>& args) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  stun::keep_freed_memory();
   std::vector<std::string> args(argv + 1, argv + argc);
   try {
     // Global options before the command.

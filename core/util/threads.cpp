@@ -5,6 +5,10 @@
 
 #include <thread>
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 namespace stun {
 
 int hardware_threads() {
@@ -20,5 +24,18 @@ int set_thread_count(int n) {
 }
 
 int thread_count() { return at::get_num_threads(); }
+
+bool keep_freed_memory() {
+#if defined(__GLIBC__)
+  // The largest mmap threshold glibc accepts on 64-bit (its
+  // DEFAULT_MMAP_THRESHOLD_MAX); blocks below it come from the heap, which is
+  // then never trimmed.
+  const bool mmap_ok = mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024) == 1;
+  const bool trim_ok = mallopt(M_TRIM_THRESHOLD, -1) == 1;
+  return mmap_ok && trim_ok;
+#else
+  return false;
+#endif
+}
 
 }  // namespace stun
