@@ -20,6 +20,7 @@
 #include "app/terminal.h"
 #include "core/io/run_file.h"
 #include "core/jobs/evaluate_run.h"
+#include "core/jobs/stage_dir.h"
 #include "core/synth/synth_job.h"
 #include "core/train/embed.h"
 #include "core/train/student.h"
@@ -49,11 +50,22 @@ void stage(int n, const std::string& what) {
   std::cout << "\n[" << n << "/5] " << what << "\n" << std::flush;
 }
 
-// A finished training stage leaves done.json beside its checkpoints.
-bool finished(const fs::path& dir) { return fs::exists(dir / "done.json"); }
-
-void mark_finished(const fs::path& dir, const nlohmann::ordered_json& summary) {
-  write_text_atomically(dir / "done.json", summary.dump(2) + "\n");
+// The city in `city` was generated with `preset` and `seed`; another one is
+// an error naming the folder (reusing it would train on other data).
+void check_city(const fs::path& city, const std::string& preset, uint64_t seed) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(read_text_file(city / "manifest.json"));
+  } catch (const nlohmann::json::exception& e) {
+    throw StunError((city / "manifest.json").string() + ": damaged (" + e.what() + ")");
+  }
+  const std::string had_preset = j.value("preset", std::string("?"));
+  const uint64_t had_seed = j.value("seed", uint64_t(0));
+  if (had_preset != preset || had_seed != seed) {
+    throw StunError(city.string() + " holds the '" + had_preset + "' city of seed " +
+                    std::to_string(had_seed) + ", not the '" + preset + "' city of seed " +
+                    std::to_string(seed) + "; use another --out or delete the folder");
+  }
 }
 
 // The raw-pixel baseline of the test split, as the synthetic city's manifest
@@ -104,6 +116,7 @@ int cmd_demo(const Argv& argv) {
   stage(1, "synthetic city (" + city_preset + " preset) -> " + city.string());
   auto t0 = Clock::now();
   if (fs::exists(city / "manifest.json")) {
+    check_city(city, city_preset, seed);
     std::cout << "reusing " << city.string() << "\n";
   } else {
     synth::SynthOptions so;
@@ -126,7 +139,10 @@ int cmd_demo(const Argv& argv) {
   stage(2, "teacher (" + preset.backbone + ", triplet loss, preset " + preset.name + ") -> " +
                teacher_dir.string());
   t0 = Clock::now();
-  if (finished(teacher_dir)) {
+  const StageDir teacher_stage(
+      teacher_dir,
+      {{"method", "teacher"}, {"loss", "triplet"}, {"preset", to_json(preset)}, {"seed", seed}});
+  if (teacher_stage.finished()) {
     std::cout << "reusing " << (teacher_dir / "best.pt").string() << "\n";
   } else {
     TeacherTrainOptions o;
@@ -136,7 +152,7 @@ int cmd_demo(const Argv& argv) {
     o.loss = "triplet";
     o.out_dir = teacher_dir;
     o.seed = seed;
-    o.resume = fs::exists(teacher_dir / "last.pt");
+    o.resume = teacher_stage.resumable();
     if (o.resume) std::cout << "resuming from " << (teacher_dir / "last.pt").string() << "\n";
     o.on_epoch = [&](const EpochRecord& e) {
       bar.finish();
@@ -146,8 +162,9 @@ int cmd_demo(const Argv& argv) {
     };
     const TeacherTrainResult r = train_teacher(o, bar.context());
     bar.finish();
-    mark_finished(teacher_dir,
-                  {{"best_epoch", r.best_epoch}, {"best_val_recall@1", r.best_recall1}});
+    teacher_stage.mark_finished(
+        r.best_checkpoint, seconds_since(t0),
+        {{"best_epoch", r.best_epoch}, {"best_val_recall@1", r.best_recall1}});
     trained = true;
   }
   times.push_back({"teacher", seconds_since(t0)});
@@ -155,7 +172,17 @@ int cmd_demo(const Argv& argv) {
   // 3. Student.
   stage(3, "STUN student (variance head, reference loss) -> " + student_dir.string());
   t0 = Clock::now();
-  if (finished(student_dir)) {
+  const StudentTrainOptions student_defaults;
+  const StageDir student_stage(student_dir,
+                               {{"method", "stun"},
+                                {"teacher", fs::absolute(teacher_dir / "best.pt").string()},
+                                {"init", student_defaults.init},
+                                {"student_loss", student_defaults.loss_form},
+                                {"select_by", student_defaults.select_by},
+                                {"recall_tolerance", student_defaults.recall_tolerance},
+                                {"preset", to_json(preset)},
+                                {"seed", seed}});
+  if (student_stage.finished()) {
     std::cout << "reusing " << (student_dir / "best.pt").string() << "\n";
   } else {
     StudentTrainOptions o;
@@ -165,17 +192,21 @@ int cmd_demo(const Argv& argv) {
     o.preset = preset;
     o.out_dir = student_dir;
     o.seed = seed;
-    o.resume = fs::exists(student_dir / "last.pt");
+    o.resume = student_stage.resumable();
     if (o.resume) std::cout << "resuming from " << (student_dir / "last.pt").string() << "\n";
     o.on_epoch = [&](const StudentEpoch& e) {
       bar.finish();
-      std::printf("  epoch %2d: loss %.4f, validation recall@1 %.3f, ECE_r@1 %.3f, %.0f s\n",
-                  e.epoch + 1, e.loss, e.val_recall1, e.val_ece_r1, e.seconds);
+      std::printf(
+          "  epoch %2d: loss %.4f, validation recall@1 %.3f, ECE_r@1 %.3f, spread %.2g, %.0f s\n",
+          e.epoch + 1, e.loss, e.val_recall1, e.val_ece_r1, e.spread, e.seconds);
       std::fflush(stdout);
     };
     const StudentTrainResult r = train_student(o, bar.context());
     bar.finish();
-    mark_finished(student_dir, {{"best_epoch", r.best_epoch}});
+    std::cout << "  started from " << r.init << "; kept epoch " << r.best_epoch + 1 << "\n";
+    if (!r.warning.empty()) std::cout << "  warning: " << r.warning << "\n";
+    student_stage.mark_finished(r.best_checkpoint, seconds_since(t0),
+                                {{"best_epoch", r.best_epoch}});
     trained = true;
   }
   times.push_back({"student", seconds_since(t0)});
@@ -211,6 +242,9 @@ int cmd_demo(const Argv& argv) {
         pixel, rt, rt - pixel, rs, rs - rt);
     if (const auto* c = stun->calibration.find({MetricSpec::Kind::Recall, 1}))
       std::printf("STUN ECE_r@1 %.3f\n", c->ece);
+  }
+  for (const MethodRecord& m : run.methods) {
+    if (!m.warning.empty()) std::printf("warning: %s: %s\n", m.name.c_str(), m.warning.c_str());
   }
 
   // 5. Report and GUI.

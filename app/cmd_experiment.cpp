@@ -1,6 +1,7 @@
-// stun experiment table1: every method of the paper's Table I on one
-// dataset, one run file per seed, Table I, the nuisance analysis and the
-// report. The work is core's run_table1; this file parses and prints.
+// stun experiment table1|ablation: every method of the paper's Table I (or
+// the student ablation) on one dataset, one run file per seed, the table,
+// the nuisance analysis and the report. The work is core's run_table1; this
+// file parses and prints.
 
 #include <chrono>
 #include <cstdio>
@@ -55,48 +56,60 @@ fs::path nuisance_file(const fs::path& data) {
 }  // namespace
 
 int cmd_experiment(const Argv& argv) {
-  Args a("experiment",
-         "stun experiment table1 --data STRUCT_DIR --out DIR [--preset cpu] [--seeds 1,2,3] "
-         "[--reuse-teacher CKPT] [--reuse-student CKPT]",
-         "table1: trains every method of the paper's Table I on the dataset (triplet teacher,\n"
-         "MC Dropout, PFE, BTL, STUN with triplet, contrastive and quadruplet teachers), embeds\n"
-         "the test split with all of them into one run file per seed (DIR/seed<S>/run.h5, PFE\n"
-         "twice: by L2 and ranked by MLS), and writes Table I as DIR/table1.{csv,md,tex} (mean\n"
-         "and standard deviation over seeds), per seed DIR/seed<S>/table1.*, the Spearman rank\n"
-         "correlation of each method's uncertainty with the synthetic city's query nuisances\n"
-         "(DIR/nuisance.{csv,md}), and the report of the first seed's run (DIR/report).\n"
-         "Re-running reuses every finished stage (done.json) and resumes an interrupted one.",
-         {{"data", "STRUCT_DIR", "folder with <name>_{train,val,test}.mat (or a dataset folder)"},
-          {"db-root", "DIR", "database image root (default: the dataset's database/ folder)"},
-          {"q-root", "DIR", "query image root (default: the dataset's queries/ folder)"},
-          {"out", "DIR", "output folder"},
-          {"preset", "NAME", "paper, cpu (default) or tiny"},
-          {"set", "FIELD=VALUE", "override a preset field, e.g. epochs=3", true},
-          {"seeds", "LIST", "comma-separated seeds (default 1)"},
-          {"reuse-teacher", "CKPT", "the first seed's triplet teacher instead of training one"},
-          {"reuse-student", "CKPT", "the first seed's STUN student instead of training one"},
-          {"methods", "LIST",
-           "comma-separated subset: triplet, mc_dropout, pfe, pfe_mls, btl, stun, "
-           "stun_contrastive, stun_quadruplet, teacher_contrastive, teacher_quadruplet (default: "
-           "all)"},
-          {"mc-passes", "N", "MC Dropout passes at test time (default 40)"},
-          {"dropout", "P", "MC Dropout probability (default 0.2)"},
-          {"baselines-from-scratch", "",
-           "train MC Dropout and BTL from random weights (default: from the triplet teacher's, "
-           "as STUN and PFE start)"},
-          {"max-steps", "N", "at most N batches per training epoch (smoke runs; default: all)"},
-          {"skip-bad-images", "", "train without missing or undecodable images"},
-          {"no-report", "", "skip the figures and HTML report"},
-          {"platform", "NAME", "Qt platform for the report (default: offscreen without display)"}});
+  Args a(
+      "experiment",
+      "stun experiment table1|ablation --data STRUCT_DIR --out DIR [--preset cpu] "
+      "[--seeds 1,2,3] [--reuse-teacher CKPT] [--reuse-student CKPT]",
+      "table1: trains every method of the paper's Table I on the dataset (triplet teacher,\n"
+      "MC Dropout, PFE, BTL, STUN with triplet, contrastive and quadruplet teachers), embeds\n"
+      "the test split with all of them into one run file per seed (DIR/seed<S>/run.h5, PFE\n"
+      "twice: by L2 and ranked by MLS), and writes Table I as DIR/table1.{csv,md,tex} (mean\n"
+      "and standard deviation over seeds), per seed DIR/seed<S>/table1.*, the Spearman rank\n"
+      "correlation of each method's uncertainty with the synthetic city's query nuisances\n"
+      "(DIR/nuisance.{csv,md}), and the report of the first seed's run (DIR/report).\n"
+      "ablation: the triplet teacher and the STUN student from its initial weights (the\n"
+      "default) or from the trained teacher, with the reference or the gaussian-nll loss, each\n"
+      "at the epoch chosen by validation ECE and at its last epoch, into DIR/seed<S>/ablation.h5\n"
+      "and DIR/ablation.{csv,md,tex}: r@1, ECE r@1 (zoomed and equal-mass bins), cleaning +,\n"
+      "AUSE and the spread and range of the uncertainty. Both share DIR's trained stages.\n"
+      "Re-running reuses every finished stage (done.json) and resumes an interrupted one.",
+      {{"data", "STRUCT_DIR", "folder with <name>_{train,val,test}.mat (or a dataset folder)"},
+       {"db-root", "DIR", "database image root (default: the dataset's database/ folder)"},
+       {"q-root", "DIR", "query image root (default: the dataset's queries/ folder)"},
+       {"out", "DIR", "output folder"},
+       {"preset", "NAME", "paper, cpu (default) or tiny"},
+       {"set", "FIELD=VALUE", "override a preset field, e.g. epochs=3", true},
+       {"seeds", "LIST", "comma-separated seeds (default 1)"},
+       {"reuse-teacher", "CKPT", "the first seed's triplet teacher instead of training one"},
+       {"reuse-student", "CKPT", "the first seed's STUN student instead of training one"},
+       {"methods", "LIST",
+        "comma-separated subset: triplet, mc_dropout, pfe, pfe_mls, btl, stun, "
+        "stun_contrastive, stun_quadruplet, teacher_contrastive, teacher_quadruplet, and the "
+        "ablation's stun_last, stun_trained_init(_last), stun_nll(_last) (default: the "
+        "experiment's rows)"},
+       {"mc-passes", "N", "MC Dropout passes at test time (default 40)"},
+       {"dropout", "P", "MC Dropout probability (default 0.2)"},
+       {"baselines-from-scratch", "",
+        "train MC Dropout and BTL from random weights (default: from the triplet teacher's, "
+        "as STUN and PFE start)"},
+       {"max-steps", "N", "at most N batches per training epoch (smoke runs; default: all)"},
+       {"skip-bad-images", "", "train without missing or undecodable images"},
+       {"no-report", "", "skip the figures and HTML report"},
+       {"platform", "NAME", "Qt platform for the report (default: offscreen without display)"}});
   if (!a.parse(argv)) return 0;
-  if (a.positionals().size() != 1 || a.positionals()[0] != "table1") {
-    throw StunError("stun experiment: give the experiment to run: 'stun experiment table1 ...'");
+  if (a.positionals().size() != 1 ||
+      (a.positionals()[0] != "table1" && a.positionals()[0] != "ablation")) {
+    throw StunError(
+        "stun experiment: give the experiment to run: 'stun experiment table1 ...' or 'stun "
+        "experiment ablation ...'");
   }
+  const std::string experiment = a.positionals()[0];
   auto data = a.get("data"), out = a.get("out");
-  if (!data) throw StunError("stun experiment table1: --data STRUCT_DIR is required");
-  if (!out) throw StunError("stun experiment table1: --out DIR is required");
+  if (!data) throw StunError("stun experiment " + experiment + ": --data STRUCT_DIR is required");
+  if (!out) throw StunError("stun experiment " + experiment + ": --out DIR is required");
   const auto t_start = std::chrono::steady_clock::now();
   Table1Options o;
+  o.experiment = experiment;
   o.train = split_from(*data, "train", a);
   o.val = split_from(*data, "val", a);
   o.test = split_from(*data, "test", a);
@@ -130,13 +143,15 @@ int cmd_experiment(const Argv& argv) {
     std::cout << "\nseed " << s.seed << " (" << s.run_file.string() << "):\n";
     print_evaluation(std::cout, s.evaluated);
   }
-  std::cout << "\nTable I (" << (fs::path(*out) / "table1.md").string() << "):\n\n"
+  std::cout << "\n"
+            << (experiment == "table1" ? "Table I" : "The student ablation") << " ("
+            << (fs::path(*out) / (experiment + ".md")).string() << "):\n\n"
             << r.table_markdown;
-  if (!r.nuisance_markdown.empty()) {
+  if (experiment == "table1" && !r.nuisance_markdown.empty()) {
     std::cout << "\nSpearman rank correlation of uncertainty with the query nuisances ("
               << (fs::path(*out) / "nuisance.md").string() << "):\n\n"
               << r.nuisance_markdown;
-  } else {
+  } else if (experiment == "table1") {
     std::cout << "\n(no *_test_queries.csv beside the structure files: no nuisance analysis)\n";
   }
   if (!a.has("no-report")) {

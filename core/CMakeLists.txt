@@ -23,7 +23,7 @@ stun_add_library(stun_io
 
 stun_add_library(stun_jobs
   SOURCES jobs/evaluate_run.cpp jobs/eval_benchmark.cpp jobs/figure_data.cpp
-          jobs/nuisance_analysis.cpp
+          jobs/nuisance_analysis.cpp jobs/stage_dir.cpp
   PUBLIC_LINKS stun_io stun_eval stun_util
   LINKS torch OpenMP::OpenMP_CXX)
 target_precompile_headers(stun_jobs REUSE_FROM stun_eval)
@@ -55,7 +55,7 @@ endif()
 # Models in use: loading/saving checkpoints, embedding image sets.
 stun_add_library(stun_train
   SOURCES train/model_file.cpp train/embed.cpp train/mining.cpp train/training_run.cpp
-          train/teacher.cpp train/student.cpp train/pfe.cpp train/experiment.cpp
+          train/teacher.cpp train/student.cpp train/epoch_selection.cpp train/pfe.cpp train/experiment.cpp
   PUBLIC_LINKS stun_model stun_jobs stun_util torch nlohmann_json::nlohmann_json
   LINKS stun_torchio stun_eval)
 target_precompile_headers(stun_train REUSE_FROM stun_model)

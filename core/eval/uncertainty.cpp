@@ -1,6 +1,8 @@
 #include "core/eval/uncertainty.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "core/util/error.h"
 
@@ -66,6 +68,20 @@ double pair_uncertainty(const MatrixF& q_sigma_sq, const MatrixF& db_sigma_sq, c
   double s = 0.0;
   for (int64_t d = 0; d < q_sigma_sq.cols; ++d) s += double(a[d]) + double(b[d]);
   return s / double(q_sigma_sq.cols);
+}
+
+double uncertainty_spread(std::vector<double> u) {
+  if (u.size() < 2) return 0.0;
+  std::sort(u.begin(), u.end());
+  // Nearest rank: the smallest value with at least p of the set at or below it.
+  auto rank = [&](double p) {
+    const size_t k = size_t(std::ceil(p * double(u.size())));
+    return u[std::min(u.size() - 1, k == 0 ? 0 : k - 1)];
+  };
+  const double lo = rank(0.1), hi = rank(0.9);
+  if (!(hi > 0)) return 0.0;
+  if (!(lo > 0)) return std::numeric_limits<double>::infinity();
+  return std::log(hi / lo);
 }
 
 }  // namespace stun

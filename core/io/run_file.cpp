@@ -456,6 +456,7 @@ void check_all_text(const RunFile& run, const std::string& what) {
     check_text(m.loss, what, mp + " attribute 'loss'");
     check_text(m.checkpoint, what, mp + " attribute 'checkpoint'");
     check_text(m.notes, what, mp + " attribute 'notes'");
+    check_text(m.warning, what, mp + " attribute 'warning'");
   }
   for (const TrainingCurves& t : run.training) {
     check_text(t.name, what, "training name '" + t.name + "'");
@@ -631,6 +632,7 @@ class RunWriter {
       attr_text(gid, "checkpoint", m.checkpoint, mp);
       attr_int(gid, "input_size", m.input_size, mp);
       attr_text(gid, "notes", m.notes, mp);
+      if (!m.warning.empty()) attr_text(gid, "warning", m.warning, mp);
       attr_int(gid, "order", int64_t(i), mp);
       matrix(gid, "db_mu", mp + "/db_mu", m.db_mu);
       matrix(gid, "q_mu", mp + "/q_mu", m.q_mu);
@@ -1044,6 +1046,7 @@ class RunReader {
       m.loss = text_attr(gid, "loss", mp).value_or("");
       m.checkpoint = text_attr(gid, "checkpoint", mp).value_or("");
       m.notes = text_attr(gid, "notes", mp).value_or("");
+      m.warning = text_attr(gid, "warning", mp).value_or("");
       m.input_size = int_attr(gid, "input_size", mp).value_or(0);
 
       Array db_mu = open_array(gid, mp, "db_mu", H5T_FLOAT);

@@ -17,6 +17,9 @@ struct MethodRecord {
   std::string name;
   std::string kind = "external";  // stun|teacher|mc_dropout|pfe|pfe_mls|btl|external
   std::string backbone, loss, checkpoint, notes;
+  // A training warning the checkpoint carried (the student's collapse of its
+  // uncertainty); empty for none.
+  std::string warning;
   int64_t input_size = 0;
   MatrixF db_mu, q_mu;              // Ndb x D, Nq x D (may be empty when not loaded)
   MatrixF db_sigma_sq, q_sigma_sq;  // Ndb x Ds, Nq x Ds; 0 columns when Ds = 0

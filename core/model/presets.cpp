@@ -32,26 +32,34 @@ Preset paper_preset() {
 
 // From scratch on two CPU cores: a small net needs a much larger step than
 // fine-tuning ImageNet weights, and less weight decay. Sized so that `stun
-// demo` (synth + teacher + student + embedding + report) stays well under 15
-// minutes on two cores: 64 px inputs, 4 negatives per tuple (6 images per
-// tuple instead of 12), 5 teacher and 3 student epochs. On the demo city the
-// teacher's validation recall@1 levels off after 2-4 epochs.
+// demo` (synth + teacher + student + embedding + report) stays under 10
+// minutes on two cores while the teacher reaches the paper's regime (test
+// recall@1 0.50-0.70 on the demo city): 64 px inputs, 4 negatives per tuple
+// (6 images per tuple instead of 12), 8 teacher epochs with a steep decay
+// (0.75 per epoch) and 6 student epochs. Chosen on the validation split of
+// the demo city (seed 1; README "Choosing the cpu preset"): at a constant
+// rate (decay 0.97) the teacher's validation recall@1 stalls near 0.3 after 5
+// epochs; decaying it lets it climb to 0.45-0.49 by epochs 8-10; 96 px costs
+// 2.4x the time per epoch and did not learn faster; a third fewer tuples per
+// epoch did not pay for itself. The student, started from the teacher's
+// initial weights, comes within 0.01 of the teacher's validation recall@1
+// by its fifth or sixth epoch.
 Preset cpu_preset() {
   Preset p;
   p.name = "cpu";
   p.backbone = "small";
   p.input_size = 64;
   p.learning_rate = 1e-3;
-  p.lr_decay = 0.97;
+  p.lr_decay = 0.75;
   p.weight_decay = 1e-4;
-  p.epochs = 5;
+  p.epochs = 8;
   p.batch_size = 8;
   p.early_stopping_patience = 3;
   p.mining_random_negatives = 500;
   p.mining_nearest = 50;
   p.negatives_per_tuple = 4;
   p.student_learning_rate = 1e-3;
-  p.student_epochs = 3;
+  p.student_epochs = 6;
   p.student_batch_size = 32;
   return p;
 }

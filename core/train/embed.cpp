@@ -314,6 +314,9 @@ RunFile embed_run(const PlaceDataset& dataset, const std::vector<ModelSpec>& mod
     m.loss = info.loss;
     m.checkpoint = fs::absolute(models[i].file).string();
     m.input_size = info.input_size;
+    const auto warning = info.sidecar.find("warning");
+    if (warning != info.sidecar.end() && warning->is_string())
+      m.warning = warning->get<std::string>();
     // A best.pt's sidecar holds the curves up to its epoch; the run's whole
     // history is in last.pt's sidecar beside it.
     nlohmann::ordered_json side = info.sidecar;

@@ -9,7 +9,9 @@
 #include <nlohmann/json.hpp>
 
 #include "core/eval/table.h"
+#include "core/eval/uncertainty.h"
 #include "core/io/run_file.h"
+#include "core/jobs/stage_dir.h"
 #include "core/model/presets.h"
 #include "core/train/embed.h"
 #include "core/train/pfe.h"
@@ -35,44 +37,33 @@ const std::vector<Table1Method>& table1_methods() {
       // so that claim 1 (student >= teacher) can be checked for every loss.
       {"teacher_contrastive", "teacher", "Contrastive teacher"},
       {"teacher_quadruplet", "teacher", "Quadruplet teacher"},
+      // The student ablation (issue: the student's start, loss form and
+      // epoch choice), trained and embedded only when asked for.
+      {"stun_last", "stun", "STUN, last epoch", true},
+      {"stun_trained_init", "stun", "STUN from the trained teacher", true},
+      {"stun_trained_init_last", "stun", "STUN from the trained teacher, last epoch", true},
+      {"stun_nll", "stun", "STUN, gaussian-nll", true},
+      {"stun_nll_last", "stun", "STUN, gaussian-nll, last epoch", true},
   };
   return m;
+}
+
+std::vector<std::string> experiment_methods(const std::string& experiment) {
+  if (experiment == "ablation") {
+    return {"triplet",  "stun",         "stun_last", "stun_trained_init", "stun_trained_init_last",
+            "stun_nll", "stun_nll_last"};
+  }
+  if (experiment != "table1")
+    throw StunError("unknown experiment '" + experiment + "' (use table1 or ablation)");
+  std::vector<std::string> names;
+  for (const auto& m : table1_methods())
+    if (!m.ablation) names.push_back(m.name);
+  return names;
 }
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-// Whether `dir` holds a finished stage trained with `settings`. A finished
-// stage with other (or no recorded) settings is an error: reusing it would
-// put a model trained differently into the table.
-bool finished(const fs::path& dir, const nlohmann::ordered_json& settings) {
-  const fs::path done = dir / "done.json";
-  if (!fs::exists(done)) return false;
-  nlohmann::ordered_json j;
-  try {
-    j = nlohmann::ordered_json::parse(read_text_file(done));
-  } catch (const nlohmann::json::exception& e) {
-    throw StunError(done.string() + ": damaged (" + e.what() +
-                    "); delete it to train this stage again");
-  }
-  if (j.value("settings", nlohmann::ordered_json()) != settings) {
-    throw StunError(dir.string() + " was trained with other settings (" +
-                    j.value("settings", nlohmann::ordered_json()).dump() + ", now " +
-                    settings.dump() +
-                    "); use another --out or delete the folder to train it again");
-  }
-  return true;
-}
-
-void mark_finished(const fs::path& dir, const fs::path& checkpoint, double seconds,
-                   const nlohmann::ordered_json& settings) {
-  nlohmann::ordered_json j;
-  j["checkpoint"] = fs::absolute(checkpoint).string();
-  j["seconds"] = seconds;
-  j["settings"] = settings;
-  write_text_atomically(dir / "done.json", j.dump(2) + "\n");
-}
 
 std::string minutes(double s) {
   char buf[32];
@@ -86,13 +77,52 @@ struct Column {
   double (*get)(const MethodEvaluation&);
 };
 
-double ece(const MethodEvaluation& e, MetricSpec m) {
+double ece(const MethodEvaluation& e, MetricSpec m, bool equal_mass = false) {
   if (!e.has_uncertainty) return std::nan("");
-  const Calibration* c = e.calibration.find(m);
+  const Calibration* c = (equal_mass ? e.equal_mass : e.calibration).find(m);
   return c ? c->ece : std::nan("");
 }
 
-const std::vector<Column>& columns() {
+// The evaluated queries' scalar uncertainties (empty without one).
+std::vector<double> evaluated_u(const MethodEvaluation& e) {
+  std::vector<double> u;
+  if (!e.has_uncertainty) return u;
+  for (int64_t q : e.queries) u.push_back(e.u[size_t(q)]);
+  return u;
+}
+
+double u_extreme(const MethodEvaluation& e, bool max) {
+  const auto u = evaluated_u(e);
+  if (u.empty()) return std::nan("");
+  return max ? *std::max_element(u.begin(), u.end()) : *std::min_element(u.begin(), u.end());
+}
+
+const std::vector<Column>& table1_columns();
+
+// The ablation's columns: recall, calibration both ways and cleaning as in
+// Table I, then how much the uncertainty varies at all.
+const std::vector<Column>& ablation_columns() {
+  static const std::vector<Column> c = [] {
+    std::vector<Column> out;
+    for (const char* h : {"r@1", "ECE r@1", "ECE r@1 (equal-mass)", "cleaning +", "AUSE"}) {
+      for (const Column& t : table1_columns())
+        if (t.header == h) out.push_back(t);
+    }
+    out.push_back({"u spread", [](const MethodEvaluation& e) {
+                     return e.has_uncertainty ? uncertainty_spread(evaluated_u(e)) : std::nan("");
+                   }});
+    out.push_back({"u min", [](const MethodEvaluation& e) { return u_extreme(e, false); }});
+    out.push_back({"u max", [](const MethodEvaluation& e) { return u_extreme(e, true); }});
+    return out;
+  }();
+  return c;
+}
+
+const std::vector<Column>& columns_of(const std::string& experiment) {
+  return experiment == "ablation" ? ablation_columns() : table1_columns();
+}
+
+const std::vector<Column>& table1_columns() {
   using K = MetricSpec::Kind;
   static const std::vector<Column> c{
       {"r@1", [](const MethodEvaluation& e) { return e.recall.at(1); }},
@@ -129,6 +159,10 @@ const std::vector<Column>& columns() {
       {"ECE AP",
        [](const MethodEvaluation& e) {
          return ece(e, {K::Ap, 0});
+       }},
+      {"ECE r@1 (equal-mass)",
+       [](const MethodEvaluation& e) {
+         return ece(e, {K::Recall, 1}, true);
        }},
       {"cleaning +",
        [](const MethodEvaluation& e) {
@@ -189,22 +223,29 @@ bool lower_better(const std::string& header) {
   return header.rfind("ECE", 0) == 0 || header == "AUSE";
 }
 
-std::string cell(const Stat& s, bool several) {
+// The uncertainty's own scale (u min/max, spread) needs significant digits;
+// the metrics are shown to three decimals.
+bool is_scale_column(const std::string& header) { return header.rfind("u ", 0) == 0; }
+
+std::string cell(const Stat& s, bool several, const std::string& header = "") {
   if (s.n == 0) return "-";
-  char buf[64];
-  if (several && std::isfinite(s.sd))
-    std::snprintf(buf, sizeof buf, "%.3f ± %.3f", s.mean, s.sd);
-  else
-    std::snprintf(buf, sizeof buf, "%.3f", s.mean);
+  const char* f = is_scale_column(header) ? "%.6g" : "%.3f";
+  const std::string fmt = several && std::isfinite(s.sd) ? std::string(f) + " ± " + f : f;
+  char buf[96];
+  std::snprintf(buf, sizeof buf, fmt.c_str(), s.mean, s.sd);
   return buf;
 }
 
 // Index of the best mean per column (-1 when none).
 std::vector<int> best_rows(const std::vector<Table1SeedResult>& seeds,
-                           const std::vector<std::string>& names) {
+                           const std::vector<std::string>& names, const std::vector<Column>& cols) {
   std::vector<int> best;
-  for (const Column& c : columns()) {
+  for (const Column& c : cols) {
     int b = -1;
+    if (is_scale_column(c.header)) {  // no better or worse
+      best.push_back(b);
+      continue;
+    }
     double bv = 0;
     for (size_t i = 0; i < names.size(); ++i) {
       const Stat s = stat_of(seeds, names[i], c);
@@ -219,14 +260,16 @@ std::vector<int> best_rows(const std::vector<Table1SeedResult>& seeds,
 
 }  // namespace
 
-std::string format_seed_table_csv(const std::vector<Table1SeedResult>& seeds) {
+std::string format_seed_table_csv(const std::vector<Table1SeedResult>& seeds,
+                                  const std::string& experiment) {
+  const auto& cols = columns_of(experiment);
   std::ostringstream out;
   out << "method,label,seeds";
-  for (const Column& c : columns()) out << "," << c.header << "," << c.header << " sd";
+  for (const Column& c : cols) out << "," << c.header << "," << c.header << " sd";
   out << "\n";
   for (const auto& name : method_names(seeds)) {
     out << name << "," << label_of(name) << "," << seeds.size();
-    for (const Column& c : columns()) {
+    for (const Column& c : cols) {
       const Stat s = stat_of(seeds, name, c);
       out << ",";
       if (s.n > 0) out << s.mean;
@@ -238,20 +281,22 @@ std::string format_seed_table_csv(const std::vector<Table1SeedResult>& seeds) {
   return out.str();
 }
 
-std::string format_seed_table_markdown(const std::vector<Table1SeedResult>& seeds) {
+std::string format_seed_table_markdown(const std::vector<Table1SeedResult>& seeds,
+                                       const std::string& experiment) {
+  const auto& cols = columns_of(experiment);
   const auto names = method_names(seeds);
-  const auto best = best_rows(seeds, names);
+  const auto best = best_rows(seeds, names, cols);
   const bool several = seeds.size() > 1;
   std::ostringstream out;
   out << "| method |";
-  for (const Column& c : columns()) out << " " << c.header << " |";
+  for (const Column& c : cols) out << " " << c.header << " |";
   out << "\n|---|";
-  for (size_t i = 0; i < columns().size(); ++i) out << "---|";
+  for (size_t i = 0; i < cols.size(); ++i) out << "---|";
   out << "\n";
   for (size_t r = 0; r < names.size(); ++r) {
     out << "| " << label_of(names[r]) << " |";
-    for (size_t i = 0; i < columns().size(); ++i) {
-      const std::string v = cell(stat_of(seeds, names[r], columns()[i]), several);
+    for (size_t i = 0; i < cols.size(); ++i) {
+      const std::string v = cell(stat_of(seeds, names[r], cols[i]), several, cols[i].header);
       out << " " << (best[i] == int(r) ? "**" + v + "**" : v) << " |";
     }
     out << "\n";
@@ -263,18 +308,20 @@ std::string format_seed_table_markdown(const std::vector<Table1SeedResult>& seed
   return out.str();
 }
 
-std::string format_seed_table_latex(const std::vector<Table1SeedResult>& seeds) {
+std::string format_seed_table_latex(const std::vector<Table1SeedResult>& seeds,
+                                    const std::string& experiment) {
+  const auto& cols = columns_of(experiment);
   const auto names = method_names(seeds);
-  const auto best = best_rows(seeds, names);
+  const auto best = best_rows(seeds, names, cols);
   const bool several = seeds.size() > 1;
   std::ostringstream out;
-  out << "\\begin{tabular}{l" << std::string(columns().size(), 'c') << "}\n\\toprule\nMethod";
-  for (const Column& c : columns()) out << " & " << c.header;
+  out << "\\begin{tabular}{l" << std::string(cols.size(), 'c') << "}\n\\toprule\nMethod";
+  for (const Column& c : cols) out << " & " << c.header;
   out << " \\\\\n\\midrule\n";
   for (size_t r = 0; r < names.size(); ++r) {
     out << label_of(names[r]);
-    for (size_t i = 0; i < columns().size(); ++i) {
-      std::string v = cell(stat_of(seeds, names[r], columns()[i]), several);
+    for (size_t i = 0; i < cols.size(); ++i) {
+      std::string v = cell(stat_of(seeds, names[r], cols[i]), several, cols[i].header);
       const auto pm = v.find("±");
       if (pm != std::string::npos) v = v.substr(0, pm) + "$\\pm$" + v.substr(pm + 2);
       out << " & " << (best[i] == int(r) ? "\\textbf{" + v + "}" : v);
@@ -286,6 +333,7 @@ std::string format_seed_table_latex(const std::vector<Table1SeedResult>& seeds) 
 }
 
 Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
+  experiment_methods(opt.experiment);  // throws for an unknown experiment
   if (opt.seeds.empty()) throw StunError("experiment table1: no seeds given");
   if (opt.mc_passes < 2) throw StunError("experiment table1: MC Dropout needs at least 2 passes");
   for (const auto& m : opt.methods) {
@@ -297,10 +345,15 @@ Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
       throw StunError("experiment table1: unknown method '" + m + "' (known: " + names + ")");
     }
   }
+  const std::vector<std::string> methods =
+      opt.methods.empty() ? experiment_methods(opt.experiment) : opt.methods;
   auto wanted = [&](const std::string& name) {
-    return opt.methods.empty() ||
-           std::find(opt.methods.begin(), opt.methods.end(), name) != opt.methods.end();
+    return std::find(methods.begin(), methods.end(), name) != methods.end();
   };
+  auto wanted_any = [&](std::initializer_list<const char*> names) {
+    return std::any_of(names.begin(), names.end(), [&](const char* n) { return wanted(n); });
+  };
+  const bool table1 = opt.experiment == "table1";
   fs::create_directories(opt.out_dir);
   Table1Result result;
   auto log = [&](const std::string& s) {
@@ -314,19 +367,19 @@ Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
     // Runs `train` in `dir` unless done.json is there; returns the best checkpoint.
     auto stage = [&](const std::string& name, nlohmann::ordered_json settings,
                      const std::function<fs::path(bool resume)>& train) {
-      const fs::path dir = sd / name;
       settings["preset"] = to_json(opt.preset);
       settings["seed"] = seed;
       settings["max_steps_per_epoch"] = opt.max_steps_per_epoch;
-      if (finished(dir, settings)) {
-        log(tag + name + ": reused " + (dir / "best.pt").string());
-        return dir / "best.pt";
+      const StageDir stage_dir(sd / name, settings);
+      if (stage_dir.finished()) {
+        log(tag + name + ": reused " + (stage_dir.dir() / "best.pt").string());
+        return stage_dir.dir() / "best.pt";
       }
-      const bool resume = fs::exists(dir / "last.pt") && fs::exists(dir / "last.pt.json");
+      const bool resume = stage_dir.resumable();
       const auto t0 = Clock::now();
       const fs::path best = train(resume);
       const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
-      mark_finished(dir, best, secs, settings);
+      stage_dir.mark_finished(best, secs);
       result.stage_seconds["seed" + std::to_string(seed) + "/" + name] = secs;
       log(tag + name + " trained in " + minutes(secs) + (resume ? " (resumed)" : ""));
       return best;
@@ -353,11 +406,22 @@ Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
         return train_teacher(o, ctx).best_checkpoint;
       });
     };
-    auto student = [&](const std::string& name, const fs::path& teacher_ckpt) {
+    auto student = [&](const std::string& name, const fs::path& teacher_ckpt,
+                       const std::string& init = StudentTrainOptions().init,
+                       const std::string& loss_form = StudentTrainOptions().loss_form) {
+      // The student's start, loss and selection rule are recorded, so a
+      // folder trained by other settings is not taken for this one.
+      const StudentTrainOptions defaults;
       const nlohmann::ordered_json settings{{"method", "stun"},
-                                            {"teacher", fs::absolute(teacher_ckpt).string()}};
+                                            {"teacher", fs::absolute(teacher_ckpt).string()},
+                                            {"init", init},
+                                            {"student_loss", loss_form},
+                                            {"select_by", defaults.select_by},
+                                            {"recall_tolerance", defaults.recall_tolerance}};
       return stage(name, settings, [&](bool resume) {
         StudentTrainOptions o;
+        o.init = init;
+        o.loss_form = loss_form;
         o.train = opt.train;
         o.val = opt.val;
         o.teacher = teacher_ckpt;
@@ -373,7 +437,9 @@ Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
     const bool first = si == 0;
     fs::path triplet, stun, mc, pfe, btl, t_con, s_con, t_quad, s_quad;
     const bool from_teacher = opt.baselines_from_teacher && (wanted("mc_dropout") || wanted("btl"));
-    if (wanted("triplet") || wanted("pfe") || wanted("pfe_mls") || wanted("stun") || from_teacher) {
+    if (wanted_any({"triplet", "pfe", "pfe_mls", "stun", "stun_last", "stun_trained_init",
+                    "stun_trained_init_last", "stun_nll", "stun_nll_last"}) ||
+        from_teacher) {
       if (first && !opt.reuse_teacher.empty()) {
         triplet = opt.reuse_teacher;
         log(tag + "triplet teacher reused from " + triplet.string());
@@ -381,7 +447,7 @@ Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
         triplet = teacher("teacher", "triplet", "teacher");
       }
     }
-    if (wanted("stun")) {
+    if (wanted_any({"stun", "stun_last"})) {
       if (first && !opt.reuse_student.empty()) {
         stun = opt.reuse_student;
         log(tag + "STUN student reused from " + stun.string());
@@ -415,30 +481,44 @@ Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
     if (wanted("stun_quadruplet") || wanted("teacher_quadruplet"))
       t_quad = teacher("teacher_quadruplet", "quadruplet", "teacher");
     if (wanted("stun_quadruplet")) s_quad = student("student_quadruplet", t_quad);
+    fs::path s_trained, s_nll;
+    if (wanted_any({"stun_trained_init", "stun_trained_init_last"}))
+      s_trained = student("student_trained_init", triplet, "trained-teacher");
+    if (wanted_any({"stun_nll", "stun_nll_last"}))
+      s_nll = student("student_nll", triplet, StudentTrainOptions().init, "gaussian-nll");
+    // The last epoch of a student: last.pt beside its best.pt.
+    auto last_of = [](const fs::path& best) { return best.parent_path() / "last.pt"; };
 
-    // One run file with every method.
-    const fs::path run_path = sd / "run.h5";
+    // One run file with every method (run.h5 for Table I, ablation.h5).
+    const std::string base = table1 ? "run" : "ablation";
+    const fs::path run_path = sd / (base + ".h5"), run_done = sd / (base + ".done.json");
     RunFile run;
     std::vector<ModelSpec> specs;
-    for (const ModelSpec& m : std::vector<ModelSpec>{{"triplet", triplet, false},
-                                                     {"mc_dropout", mc, false},
-                                                     {"pfe", pfe, false},
-                                                     {"pfe_mls", pfe, true},
-                                                     {"btl", btl, false},
-                                                     {"stun", stun, false},
-                                                     {"stun_contrastive", s_con, false},
-                                                     {"stun_quadruplet", s_quad, false},
-                                                     {"teacher_contrastive", t_con, false},
-                                                     {"teacher_quadruplet", t_quad, false}}) {
+    for (const ModelSpec& m :
+         std::vector<ModelSpec>{{"triplet", triplet, false},
+                                {"mc_dropout", mc, false},
+                                {"pfe", pfe, false},
+                                {"pfe_mls", pfe, true},
+                                {"btl", btl, false},
+                                {"stun", stun, false},
+                                {"stun_contrastive", s_con, false},
+                                {"stun_quadruplet", s_quad, false},
+                                {"teacher_contrastive", t_con, false},
+                                {"teacher_quadruplet", t_quad, false},
+                                {"stun_last", last_of(stun), false},
+                                {"stun_trained_init", s_trained, false},
+                                {"stun_trained_init_last", last_of(s_trained), false},
+                                {"stun_nll", s_nll, false},
+                                {"stun_nll_last", last_of(s_nll), false}}) {
       if (wanted(m.name)) specs.push_back(m);
     }
     nlohmann::ordered_json names = nlohmann::ordered_json::array();
     for (const auto& m : specs) names.push_back(m.name);
     // Reused only when made from the same methods.
     bool reuse = false;
-    if (fs::exists(sd / "run.done.json") && fs::exists(run_path)) {
+    if (fs::exists(run_done) && fs::exists(run_path)) {
       try {
-        reuse = nlohmann::ordered_json::parse(read_text_file(sd / "run.done.json"))
+        reuse = nlohmann::ordered_json::parse(read_text_file(run_done))
                     .value("methods", nlohmann::ordered_json()) == names;
       } catch (const nlohmann::json::exception&) {
         reuse = false;
@@ -455,8 +535,7 @@ Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
       write_run_file(run_path, run);
       const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
       write_text_atomically(
-          sd / "run.done.json",
-          nlohmann::ordered_json{{"seconds", secs}, {"methods", names}}.dump(2) + "\n");
+          run_done, nlohmann::ordered_json{{"seconds", secs}, {"methods", names}}.dump(2) + "\n");
       result.stage_seconds["seed" + std::to_string(seed) + "/embed"] = secs;
       log(tag + "test split embedded by " + std::to_string(specs.size()) + " methods in " +
           minutes(secs) + " -> " + run_path.string());
@@ -465,12 +544,18 @@ Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
     sr.seed = seed;
     sr.run_file = run_path;
     sr.evaluated = evaluate_run(run, {}, ctx);
-    std::vector<TableRow> rows;
-    for (const auto& [name, e] : sr.evaluated.methods) rows.push_back({label_of(name), &e});
-    write_text_atomically(sd / "table1.csv", format_table_csv(rows));
-    write_text_atomically(sd / "table1.md", format_table_markdown(rows));
-    write_text_atomically(sd / "table1.tex", format_table_latex(rows));
-    if (!opt.nuisance_csv.empty() && fs::exists(opt.nuisance_csv)) {
+    if (table1) {
+      std::vector<TableRow> rows;
+      for (const auto& [name, e] : sr.evaluated.methods) rows.push_back({label_of(name), &e});
+      write_text_atomically(sd / "table1.csv", format_table_csv(rows));
+      write_text_atomically(sd / "table1.md", format_table_markdown(rows));
+      write_text_atomically(sd / "table1.tex", format_table_latex(rows));
+    } else {
+      const std::vector<Table1SeedResult> one{sr};
+      write_text_atomically(sd / "ablation.csv", format_seed_table_csv(one, opt.experiment));
+      write_text_atomically(sd / "ablation.md", format_seed_table_markdown(one, opt.experiment));
+    }
+    if (table1 && !opt.nuisance_csv.empty() && fs::exists(opt.nuisance_csv)) {
       const auto nuis = read_query_nuisances(opt.nuisance_csv, run.dataset.q_images);
       sr.nuisance = nuisance_correlations(run, nuis);
       write_text_atomically(sd / "nuisance.csv", format_nuisance_csv(sr.nuisance));
@@ -478,10 +563,11 @@ Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
     }
     result.seeds.push_back(std::move(sr));
   }
-  write_text_atomically(opt.out_dir / "table1.csv", format_seed_table_csv(result.seeds));
-  result.table_markdown = format_seed_table_markdown(result.seeds);
-  write_text_atomically(opt.out_dir / "table1.md", result.table_markdown);
-  write_text_atomically(opt.out_dir / "table1.tex", format_seed_table_latex(result.seeds));
+  const std::string& x = opt.experiment;
+  write_text_atomically(opt.out_dir / (x + ".csv"), format_seed_table_csv(result.seeds, x));
+  result.table_markdown = format_seed_table_markdown(result.seeds, x);
+  write_text_atomically(opt.out_dir / (x + ".md"), result.table_markdown);
+  write_text_atomically(opt.out_dir / (x + ".tex"), format_seed_table_latex(result.seeds, x));
   // Nuisance correlations: mean over seeds.
   if (!result.seeds.front().nuisance.empty()) {
     std::vector<NuisanceRow> mean = result.seeds.front().nuisance;

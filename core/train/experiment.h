@@ -38,12 +38,27 @@ struct Table1Method {
   // triplet, mc_dropout, pfe, pfe_mls, btl, stun, stun_contrastive, stun_quadruplet,
   // then (not in the paper's table) teacher_contrastive, teacher_quadruplet
   std::string name;
-  std::string kind;   // teacher, mc_dropout, pfe, pfe_mls, btl, stun
-  std::string label;  // the paper's row label
+  std::string kind;       // teacher, mc_dropout, pfe, pfe_mls, btl, stun
+  std::string label;      // the paper's row label
+  bool ablation = false;  // a row of the student ablation, not of Table I
 };
 const std::vector<Table1Method>& table1_methods();
 
+// The rows an experiment trains and embeds by default: "table1" (the
+// paper's rows and the two extra teachers) or "ablation" (the triplet
+// teacher and the STUN student from its initial weights or from the
+// trained teacher, with the reference or the gaussian-nll loss, each at the
+// epoch chosen by validation ECE and at its last epoch). Throws StunError
+// for another name.
+std::vector<std::string> experiment_methods(const std::string& experiment);
+
 struct Table1Options {
+  // "table1" or "ablation": the default rows (experiment_methods), the
+  // columns (the ablation's: r@1, ECE r@1 with zoomed and equal-mass bins,
+  // cleaning +, AUSE and the uncertainty's spread and range) and the file
+  // names (seed<S>/run.h5 and table1.* or seed<S>/ablation.h5 and
+  // ablation.*). Both share the seed folders' trained stages.
+  std::string experiment = "table1";
   PlaceDataset train, val, test;  // image roots set
   Preset preset;
   std::vector<uint64_t> seeds{1};
@@ -89,8 +104,12 @@ Table1Result run_table1(const Table1Options& options, const JobContext& ctx = {}
 // The aggregate table over seeds: per method mean and (several seeds)
 // sample standard deviation of r@1/5/10, mAP@1/5/10, AP, ECE of each, and
 // the query-cleaning improvement and AUSE.
-std::string format_seed_table_csv(const std::vector<Table1SeedResult>& seeds);
-std::string format_seed_table_markdown(const std::vector<Table1SeedResult>& seeds);
-std::string format_seed_table_latex(const std::vector<Table1SeedResult>& seeds);
+// `experiment` chooses the columns (Table1Options::experiment).
+std::string format_seed_table_csv(const std::vector<Table1SeedResult>& seeds,
+                                  const std::string& experiment = "table1");
+std::string format_seed_table_markdown(const std::vector<Table1SeedResult>& seeds,
+                                       const std::string& experiment = "table1");
+std::string format_seed_table_latex(const std::vector<Table1SeedResult>& seeds,
+                                    const std::string& experiment = "table1");
 
 }  // namespace stun

@@ -10,8 +10,10 @@
 #include "core/eval/evaluation.h"
 #include "core/eval/knn.h"
 #include "core/eval/positives.h"
+#include "core/eval/uncertainty.h"
 #include "core/model/losses.h"
 #include "core/train/embed.h"
+#include "core/train/epoch_selection.h"
 #include "core/train/model_file.h"
 #include "core/train/training_run.h"
 #include "core/util/error.h"
@@ -21,7 +23,7 @@ namespace fs = std::filesystem;
 namespace {
 
 struct ValResult {
-  double recall1 = 0, ece = 0, mean = 0, min = 0, max = 0;
+  double recall1 = 0, ece = 0, mean = 0, min = 0, max = 0, spread = 0;
 };
 
 ValResult validate_student(PlaceNet& net, const PlaceDataset& val, const EmbedOptions& eo,
@@ -41,6 +43,7 @@ ValResult validate_student(PlaceNet& net, const PlaceDataset& val, const EmbedOp
   r.max = *hi;
   r.mean = std::accumulate(q.sigma_sq.data.begin(), q.sigma_sq.data.end(), 0.0) /
            double(std::max<size_t>(1, q.sigma_sq.data.size()));
+  r.spread = uncertainty_spread(scalar_uncertainty(q.sigma_sq));
   return r;
 }
 
@@ -52,6 +55,7 @@ std::vector<std::pair<std::string, double>> curve_row(const StudentEpoch& e) {
           {"sigma_sq_mean", e.sigma_sq_mean},
           {"sigma_sq_min", e.sigma_sq_min},
           {"sigma_sq_max", e.sigma_sq_max},
+          {"uncertainty_spread", e.spread},
           {"learning_rate", e.learning_rate},
           {"seconds", e.seconds}};
 }
@@ -65,6 +69,7 @@ StudentEpoch record_from(const EpochCurves& c, size_t i) {
   e.sigma_sq_mean = c.at("sigma_sq_mean", i);
   e.sigma_sq_min = c.at("sigma_sq_min", i);
   e.sigma_sq_max = c.at("sigma_sq_max", i);
+  e.spread = c.at("uncertainty_spread", i);
   e.learning_rate = c.at("learning_rate", i);
   e.seconds = c.at("seconds", i);
   return e;
@@ -79,7 +84,8 @@ StudentEpoch record_from(const EpochCurves& c, size_t i) {
 // default initialisation, so images still start with distinct variances.
 constexpr double kInitialVariance = 0.04;
 
-void init_variance_head(PlaceNet& net) {
+void init_variance_head(PlaceNet& net, const std::string& how) {
+  if (how == "pytorch") return;
   if (net->options().variance_activation != VarianceActivation::kSigmoid) return;
   torch::NoGradGuard no_grad;
   auto* linear = net->var_head[0]->as<torch::nn::Linear>();
@@ -87,13 +93,56 @@ void init_variance_head(PlaceNet& net) {
   linear->bias.fill_(std::log(kInitialVariance / (1 - kInitialVariance)));
 }
 
+// The weights the student starts from (StudentTrainOptions::init), loaded
+// into `net` but for its variance head; returns them in words for the
+// sidecar and the CLI.
+std::string start_student(PlaceNet& net, LoadedModel& teacher, const StudentTrainOptions& opt) {
+  if (opt.init == "trained-teacher") {
+    assign_all_but_variance_head(net, teacher.net, opt.teacher.string());
+    return "the trained teacher " + fs::absolute(opt.teacher).string();
+  }
+  const auto& side = teacher.info.sidecar;
+  fs::path pretrained = opt.pretrained;
+  if (pretrained.empty() && side.contains("pretrained") && side["pretrained"].is_string())
+    pretrained = side["pretrained"].get<std::string>();
+  if (!pretrained.empty()) {
+    if (!fs::exists(pretrained)) {
+      throw StunError(pretrained.string() + ": the teacher started from these weights (" +
+                      sidecar_path(opt.teacher).string() +
+                      "), but the file is gone; give it with --pretrained");
+    }
+    load_pretrained(net, pretrained, teacher.info.input_size);
+    return "the teacher's initial weights " + fs::absolute(pretrained).string();
+  }
+  const bool recorded = side.contains("seed") && side["seed"].is_number_unsigned();
+  const uint64_t seed = recorded ? side["seed"].get<uint64_t>() : opt.seed;
+  PlaceNet start = initial_net(teacher.info.net, seed, {}, teacher.info.input_size);
+  assign_all_but_variance_head(net, start, "the teacher's initialisation");
+  return "the teacher's random initialisation (seed " + std::to_string(seed) +
+         (recorded ? "" : ", the student's: the teacher records none") + ")";
+}
+
 }  // namespace
+
+std::string collapse_warning(double spread, double threshold) {
+  if (!(spread < threshold)) return "";
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "the uncertainty collapsed: on the validation queries ln(p90/p10) of sigma^2 is "
+                "%.2g, below %.2g; their ranking by it is close to arbitrary",
+                spread, threshold);
+  return buf;
+}
 
 StudentTrainResult train_student(const StudentTrainOptions& opt, const JobContext& ctx) {
   validate(opt.preset);
   const StudentLossForm form = student_loss_form_from_string(opt.loss_form);
-  if (opt.select_by != "ece" && opt.select_by != "recall") {
-    throw StunError("--select must be 'ece' or 'recall', got '" + opt.select_by + "'");
+  EpochSelector selector(opt.select_by, opt.recall_tolerance);
+  if (opt.init != "initial" && opt.init != "trained-teacher")
+    throw StunError("--init must be 'initial' or 'trained-teacher', got '" + opt.init + "'");
+  if (opt.variance_init != "inside-clamp" && opt.variance_init != "pytorch") {
+    throw StunError("--variance-init must be 'inside-clamp' or 'pytorch', got '" +
+                    opt.variance_init + "'");
   }
   PlaceDataset train = opt.train, val = opt.val;
   check_training_split(train, "training");
@@ -128,18 +177,19 @@ StudentTrainResult train_student(const StudentTrainOptions& opt, const JobContex
   EpochCurves curves;
   int start_epoch = 0;
   double lr = opt.preset.student_learning_rate;
-  double best_score = 1e300;  // lower is better (ECE, or -recall@1)
+  // What every sidecar records; --resume reads it back from last.pt's.
+  auto settings = [&] {
+    nlohmann::ordered_json j;
+    j["preset"] = to_json(opt.preset);
+    j["teacher"] = fs::absolute(opt.teacher).string();
+    j["student_loss"] = to_string(form);
+    j["init"] = result.init;
+    j["variance_init"] = opt.variance_init;
+    j["select_by"] = opt.select_by;
+    j["seed"] = opt.seed;
+    return j;
+  };
   nlohmann::ordered_json last_side;
-  last_side["preset"] = to_json(opt.preset);
-  last_side["teacher"] = fs::absolute(opt.teacher).string();
-  last_side["student_loss"] = to_string(form);
-  last_side["select_by"] = opt.select_by;
-  last_side["seed"] = opt.seed;
-  last_side["epoch"] = -1;
-  last_side["learning_rate"] = lr / opt.preset.lr_decay;
-  last_side["best_epoch"] = -1;
-  last_side["best_score"] = best_score;
-  last_side["curves"] = curves.to_json();
   nlohmann::json partial;
   if (opt.resume) {
     LoadedModel lm = run.load_last();
@@ -148,8 +198,9 @@ StudentTrainResult train_student(const StudentTrainOptions& opt, const JobContex
       const auto& s = lm.info.sidecar;
       start_epoch = s.at("epoch").get<int>() + 1;
       lr = s.at("learning_rate").get<double>() * opt.preset.lr_decay;
-      result.best_epoch = s.at("best_epoch").get<int>();
-      best_score = s.at("best_score").get<double>();
+      result.init = s.at("init").get<std::string>();
+      selector = EpochSelector::from_json(s.at("selection"), sidecar_path(run.last()).string());
+      result.best_epoch = selector.best();
       curves = EpochCurves::from_json(s.at("curves"), run.last().string());
       for (size_t i = 0; i < curves.size(); ++i) result.epochs.push_back(record_from(curves, i));
       if (s.contains("partial")) {
@@ -162,17 +213,15 @@ StudentTrainResult train_student(const StudentTrainOptions& opt, const JobContex
     } catch (const nlohmann::json::exception& e) {
       throw StunError(sidecar_path(run.last()).string() + ": cannot resume: " + e.what());
     }
-  } else if (opt.init_from_teacher) {
-    std::vector<std::pair<std::string, torch::Tensor>> state;
-    for (const auto& p : teacher.net->named_parameters()) state.emplace_back(p.key(), p.value());
-    for (const auto& b : teacher.net->named_buffers()) state.emplace_back(b.key(), b.value());
-    for (const auto& p : net->named_parameters()) {
-      if (p.key().rfind("var_head", 0) == 0)
-        state.emplace_back(p.key(), p.value().detach().clone());
-    }
-    assign_state(net, state, opt.teacher.string());
+  } else {
+    result.init = start_student(net, teacher, opt);
+    init_variance_head(net, opt.variance_init);
+    last_side = settings();
+    last_side["epoch"] = -1;
+    last_side["learning_rate"] = lr / opt.preset.lr_decay;
+    last_side["selection"] = selector.to_json();
+    last_side["curves"] = curves.to_json();
   }
-  if (!opt.resume) init_variance_head(net);
   torch::optim::Adam optimizer(trainable_parameters(*net),
                                torch::optim::AdamOptions(lr).weight_decay(opt.preset.weight_decay));
   if (opt.resume) run.load_optimizer(optimizer);
@@ -185,6 +234,19 @@ StudentTrainResult train_student(const StudentTrainOptions& opt, const JobContex
   EmbedOptions eo;
   eo.input_size = info.input_size;
   eo.batch = 64;
+  // The frozen teacher's mu_T of every training image, once: it does not
+  // change between epochs (eval mode, no augmentation). Rows as `images`.
+  torch::Tensor teacher_mu;
+  {
+    const Embeddings tdb =
+        embed_images(teacher.net, train.db_root, train.db_images, eo, "teacher database", ctx);
+    const Embeddings tq =
+        embed_images(teacher.net, train.q_root, train.q_images, eo, "teacher queries", ctx);
+    auto view = [](const MatrixF& m) {
+      return torch::from_blob(const_cast<float*>(m.data.data()), {m.rows, m.cols}, torch::kFloat);
+    };
+    teacher_mu = torch::cat({view(tdb.mu), view(tq.mu)}, 0);  // a copy that owns its memory
+  }
   for (int epoch = start_epoch; epoch < opt.preset.student_epochs; ++epoch) {
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<size_t> order(images.size());
@@ -213,35 +275,35 @@ StudentTrainResult train_student(const StudentTrainOptions& opt, const JobContex
         "epoch " + std::to_string(epoch + 1) + "/" + std::to_string(opt.preset.student_epochs);
     ValResult v;
     try {
-      // The next batch decodes while the current one trains.
+      // The next batch decodes while the current one trains; its rows of
+      // the teacher's embeddings (database images first, as in the batch).
       auto load = [&](int64_t i0) {
         std::vector<std::string> db_names, q_names;
+        std::vector<int64_t> db_rows, q_rows;
         for (int64_t i = i0; i < std::min(n, i0 + bs); ++i) {
-          const auto& [is_q, name] = images[order[size_t(i)]];
+          const size_t k = order[size_t(i)];
+          const auto& [is_q, name] = images[k];
           (is_q ? q_names : db_names).push_back(name);
+          (is_q ? q_rows : db_rows).push_back(int64_t(k));
         }
-        return std::async(std::launch::async,
-                          [&train, &eo, db = std::move(db_names), q = std::move(q_names)] {
-                            std::vector<torch::Tensor> parts;
-                            if (!db.empty())
-                              parts.push_back(load_image_batch(train.db_root, db, eo));
-                            if (!q.empty()) parts.push_back(load_image_batch(train.q_root, q, eo));
-                            return torch::cat(parts, 0);
-                          });
+        db_rows.insert(db_rows.end(), q_rows.begin(), q_rows.end());
+        return std::async(std::launch::async, [&train, &eo, db = std::move(db_names),
+                                               q = std::move(q_names), rows = std::move(db_rows)] {
+          std::vector<torch::Tensor> parts;
+          if (!db.empty()) parts.push_back(load_image_batch(train.db_root, db, eo));
+          if (!q.empty()) parts.push_back(load_image_batch(train.q_root, q, eo));
+          return std::pair{torch::cat(parts, 0), torch::tensor(rows, torch::kInt64)};
+        });
       };
-      std::future<torch::Tensor> next;
+      std::future<std::pair<torch::Tensor, torch::Tensor>> next;
       if (b0 < n) next = load(b0);
       for (; b0 < n; b0 += bs) {
         ctx.check_stop();
         ctx.report(stage, double(b0), double(n),
                    steps > 0 ? "loss " + format_loss(loss_sum / double(steps)) : "");
-        const torch::Tensor x = next.get();
+        const auto [x, rows] = next.get();
         if (b0 + bs < n) next = load(b0 + bs);
-        torch::Tensor mu_t;
-        {
-          torch::NoGradGuard no_grad;
-          mu_t = teacher.net->forward(x).mu;
-        }
+        const torch::Tensor mu_t = teacher_mu.index_select(0, rows);
         const PlaceOutput o = net->forward(x);
         const torch::Tensor loss = student_loss(form, o.mu, mu_t, o.s, teacher_loss);
         optimizer.zero_grad();
@@ -272,32 +334,41 @@ StudentTrainResult train_student(const StudentTrainOptions& opt, const JobContex
     rec.sigma_sq_mean = v.mean;
     rec.sigma_sq_min = v.min;
     rec.sigma_sq_max = v.max;
+    rec.spread = v.spread;
     rec.seconds = seconds_before +
                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     result.epochs.push_back(rec);
     curves.add(curve_row(rec));
-    const double score = opt.select_by == "ece" ? rec.val_ece_r1 : -rec.val_recall1;
-    const bool improved = score < best_score;
-    if (improved) best_score = score, result.best_epoch = epoch;
-    nlohmann::ordered_json extra;
-    extra["preset"] = to_json(opt.preset);
-    extra["teacher"] = fs::absolute(opt.teacher).string();
-    extra["student_loss"] = to_string(form);
-    extra["select_by"] = opt.select_by;
-    extra["seed"] = opt.seed;
+    const EpochSelector::Decision d = selector.add({epoch, rec.val_recall1, rec.val_ece_r1});
+    result.best_epoch = d.best;
+    nlohmann::ordered_json extra = settings();
     extra["epoch"] = epoch;
     extra["learning_rate"] = lr;
-    extra["best_epoch"] = result.best_epoch;
-    extra["best_score"] = best_score;
+    extra["selection"] = selector.to_json();
     extra["metrics"] = {{"val_recall@1", rec.val_recall1},
                         {"val_ece_recall@1", rec.val_ece_r1},
+                        {"val_uncertainty_spread", rec.spread},
                         {"loss", rec.loss}};
-    run.save_epoch(net, info, optimizer, extra, {}, improved, curves);
+    const std::string warning = collapse_warning(rec.spread, opt.collapse_spread);
+    if (!warning.empty()) extra["warning"] = warning;
+    // Candidates first, so best.pt is always a copy of a kept epoch.
+    if (d.keep) {
+      nlohmann::ordered_json side = extra;
+      side["curves"] = curves.to_json();
+      run.save_candidate(net, info, epoch, side);
+    }
+    if (d.best_changed) run.promote_candidate(d.best);
+    for (int e : d.dropped) run.drop_candidate(e);
+    run.save_epoch(net, info, optimizer, extra, {}, false, curves);
     last_side = extra;
     last_side["curves"] = curves.to_json();
     if (opt.on_epoch) opt.on_epoch(rec);
     lr *= opt.preset.lr_decay;
     set_learning_rate(optimizer, lr);
+  }
+  for (const StudentEpoch& e : result.epochs) {
+    if (e.epoch == result.best_epoch)
+      result.warning = collapse_warning(e.spread, opt.collapse_spread);
   }
   result.best_checkpoint = run.best();
   result.last_checkpoint = run.last();

@@ -135,8 +135,11 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
     info.net.variance_activation = VarianceActivation::kSoftplus;
   }
 
-  torch::manual_seed(opt.seed);
-  PlaceNet net(info.net);
+  PlaceNet net =
+      initial_net(info.net, opt.seed, opt.resume ? fs::path() : opt.pretrained, info.input_size);
+  // Where the weights started, for a student that starts there too.
+  const std::string pretrained_record =
+      opt.pretrained.empty() ? "" : fs::absolute(opt.pretrained).string();
   EpochCurves curves;
   int start_epoch = 0, since_best = 0;
   double lr = opt.preset.learning_rate;
@@ -153,6 +156,7 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
   nlohmann::ordered_json last_side;
   last_side["preset"] = to_json(opt.preset);
   last_side["seed"] = opt.seed;
+  last_side["pretrained"] = pretrained_record;
   last_side["epoch"] = -1;
   last_side["learning_rate"] = lr / opt.preset.lr_decay;
   last_side["epochs_since_best"] = 0;
@@ -184,23 +188,6 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
     } catch (const nlohmann::json::exception& e) {
       throw StunError(sidecar_path(run.last()).string() + ": cannot resume: " + e.what());
     }
-  } else if (!opt.pretrained.empty()) {
-    LoadedModel lm = load_model(opt.pretrained, info.input_size);
-    trainable_net(lm, opt.pretrained.string());
-    if (lm.info.net.arch != info.net.arch) {
-      throw StunError(opt.pretrained.string() + ": is a " + to_string(lm.info.net.arch) +
-                      " but the preset trains a " + to_string(info.net.arch));
-    }
-    std::vector<std::pair<std::string, torch::Tensor>> state;
-    for (const auto& p : lm.net->named_parameters()) {
-      if (p.key().rfind("var_head", 0) != 0) state.emplace_back(p.key(), p.value());
-    }
-    for (const auto& b : lm.net->named_buffers()) state.emplace_back(b.key(), b.value());
-    for (const auto& p : net->named_parameters()) {
-      if (p.key().rfind("var_head", 0) == 0)
-        state.emplace_back(p.key(), p.value().detach().clone());
-    }
-    assign_state(net, state, opt.pretrained.string());
   }
   torch::optim::Adam optimizer(trainable_parameters(*net),
                                torch::optim::AdamOptions(lr).weight_decay(opt.preset.weight_decay));
@@ -379,6 +366,7 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
     nlohmann::ordered_json extra;
     extra["preset"] = to_json(opt.preset);
     extra["seed"] = opt.seed;
+    extra["pretrained"] = pretrained_record;
     extra["epoch"] = epoch;
     extra["learning_rate"] = lr;
     extra["epochs_since_best"] = since_best;

@@ -105,6 +105,44 @@ void TrainingRun::save_epoch(PlaceNet& net, const ModelInfo& info, torch::optim:
   write_text_atomically(dir_ / "curves.json", curves.to_json().dump(2) + "\n");
 }
 
+fs::path TrainingRun::candidate(int epoch) const {
+  char name[32];
+  std::snprintf(name, sizeof name, "epoch_%03d.pt", epoch + 1);
+  return dir_ / "candidates" / name;
+}
+
+void TrainingRun::save_candidate(PlaceNet& net, const ModelInfo& info, int epoch,
+                                 const nlohmann::ordered_json& sidecar) const {
+  std::error_code ec;
+  fs::create_directories(candidate(epoch).parent_path(), ec);
+  if (ec) {
+    throw StunError(candidate(epoch).parent_path().string() +
+                    ": cannot create folder: " + ec.message());
+  }
+  save_model(net, info, candidate(epoch), sidecar);
+}
+
+void TrainingRun::promote_candidate(int epoch) const {
+  auto copy = [](const fs::path& from, const fs::path& to) {
+    write_atomically(to, [&](const fs::path& tmp) {
+      std::error_code ec;
+      fs::copy_file(from, tmp, fs::copy_options::overwrite_existing, ec);
+      if (ec)
+        throw StunError(from.string() + ": cannot copy to " + to.string() + ": " + ec.message());
+    });
+  };
+  copy(candidate(epoch), best());
+  copy(sidecar_path(candidate(epoch)), sidecar_path(best()));
+}
+
+void TrainingRun::drop_candidate(int epoch) const {
+  std::error_code ec;
+  fs::remove(candidate(epoch), ec);
+  fs::remove(sidecar_path(candidate(epoch)), ec);
+  if (fs::is_empty(candidate(epoch).parent_path(), ec))
+    fs::remove(candidate(epoch).parent_path(), ec);
+}
+
 void TrainingRun::save_partial(PlaceNet& net, const ModelInfo& info, torch::optim::Adam& optimizer,
                                nlohmann::ordered_json sidecar,
                                const nlohmann::ordered_json& partial) const {
@@ -225,6 +263,37 @@ std::vector<BadImage> handle_bad_images(PlaceDataset& train, PlaceDataset& val, 
   check_training_split(train, "training");
   check_training_split(val, "validation");
   return bad;
+}
+
+void assign_all_but_variance_head(PlaceNet& net, PlaceNet& source, const std::string& what) {
+  auto is_head = [](const std::string& key) { return key.rfind("var_head", 0) == 0; };
+  std::vector<std::pair<std::string, torch::Tensor>> state;
+  for (const auto& p : source->named_parameters()) {
+    if (!is_head(p.key())) state.emplace_back(p.key(), p.value());
+  }
+  for (const auto& b : source->named_buffers()) state.emplace_back(b.key(), b.value());
+  for (const auto& p : net->named_parameters()) {
+    if (is_head(p.key())) state.emplace_back(p.key(), p.value().detach().clone());
+  }
+  assign_state(net, state, what);
+}
+
+void load_pretrained(PlaceNet& net, const fs::path& pretrained, int input_size) {
+  LoadedModel lm = load_model(pretrained, input_size);
+  trainable_net(lm, pretrained.string());
+  if (lm.info.net.arch != net->options().arch) {
+    throw StunError(pretrained.string() + ": is a " + to_string(lm.info.net.arch) +
+                    " but the preset trains a " + to_string(net->options().arch));
+  }
+  assign_all_but_variance_head(net, lm.net, pretrained.string());
+}
+
+PlaceNet initial_net(const PlaceNetOptions& options, uint64_t seed, const fs::path& pretrained,
+                     int input_size) {
+  torch::manual_seed(seed);
+  PlaceNet net(options);
+  if (!pretrained.empty()) load_pretrained(net, pretrained, input_size);
+  return net;
 }
 
 void set_learning_rate(torch::optim::Adam& optimizer, double lr) {

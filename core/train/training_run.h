@@ -64,6 +64,16 @@ class TrainingRun {
                   const nlohmann::ordered_json& extra, const nlohmann::ordered_json& resume_extra,
                   bool improved, const EpochCurves& curves) const;
 
+  // A kept candidate epoch's checkpoint (the student's epoch selection):
+  // DIR/candidates/epoch_NNN.pt (1-based NNN), its sidecar beside it.
+  std::filesystem::path candidate(int epoch) const;
+  void save_candidate(PlaceNet& net, const ModelInfo& info, int epoch,
+                      const nlohmann::ordered_json& sidecar) const;
+  // best.pt (and its sidecar) becomes a copy of candidate `epoch`'s, atomically.
+  void promote_candidate(int epoch) const;
+  // Removes candidate `epoch`'s files (and the folder once it is empty).
+  void drop_candidate(int epoch) const;
+
   // Mid-epoch (interrupted): last.pt and the optimizer state with
   // sidecar["partial"] = `partial`; best.pt and curves.json are untouched.
   void save_partial(PlaceNet& net, const ModelInfo& info, torch::optim::Adam& optimizer,
@@ -73,6 +83,25 @@ class TrainingRun {
   std::filesystem::path dir_;
   std::string what_;
 };
+
+// Replaces every parameter and buffer of `net` except its variance head
+// with `source`'s (same architecture; `what` names the source in errors).
+// The variance head keeps its own values.
+void assign_all_but_variance_head(PlaceNet& net, PlaceNet& source, const std::string& what);
+
+// Loads `pretrained` (a torchvision state_dict, a torch.save file in the
+// STUN layout or one of our checkpoints) into `net`, all but the variance
+// head. Throws StunError naming the file when it is not a trainable net of
+// `net`'s architecture.
+void load_pretrained(PlaceNet& net, const std::filesystem::path& pretrained, int input_size);
+
+// The weights a training run starts from: the net of `options` built right
+// after torch::manual_seed(seed) (PyTorch-style random initialisation), with
+// `pretrained`'s weights loaded when that is not empty. The teacher's
+// trainer starts here; the STUN student by default starts where its teacher
+// started (method.md "Initialisation").
+PlaceNet initial_net(const PlaceNetOptions& options, uint64_t seed,
+                     const std::filesystem::path& pretrained, int input_size);
 
 // Sets the learning rate of every parameter group.
 void set_learning_rate(torch::optim::Adam& optimizer, double lr);

@@ -99,6 +99,48 @@ class ExperimentCliTest : public QObject {
     QVERIFY2(r.err.contains("mc_dropout") && r.err.contains("other settings"), qPrintable(r.err));
   }
 
+  // The student ablation in the same folder: Table I's teacher and student
+  // are reused, the two other students trained, seven methods embedded (each
+  // student at its kept and its last epoch), the ablation's columns written.
+  void ablationReusesTable1sStages() {
+    const QStringList args{
+        "experiment",  "ablation", "--data",     path("city"), "--out",      path("exp"),
+        "--preset",    "tiny",     "--set",      "epochs=1",   "--set",      "student_epochs=2",
+        "--max-steps", "2",        "--platform", "offscreen",  "--no-report"};
+    // student_epochs differs from Table I's run: its student is not reused.
+    Result r = run_stun(args);
+    QVERIFY(r.code != 0);
+    QVERIFY2(r.err.contains("other settings"), qPrintable(r.err));
+    QStringList same = args;
+    same[same.indexOf("student_epochs=2")] = "student_epochs=1";
+    r = run_stun(same);
+    QVERIFY2(r.code == 0, qPrintable(r.out + r.err));
+    QVERIFY(r.out.contains("seed 1: teacher: reused"));
+    QVERIFY(r.out.contains("seed 1: student: reused"));
+    QVERIFY(r.out.contains("student_trained_init trained in"));
+    QVERIFY(r.out.contains("student_nll trained in"));
+    const RunFile run = read_run_file(path("exp/seed1/ablation.h5").toStdString());
+    const std::vector<std::string> names{
+        "triplet",  "stun",         "stun_last", "stun_trained_init", "stun_trained_init_last",
+        "stun_nll", "stun_nll_last"};
+    QCOMPARE(run.methods.size(), names.size());
+    for (size_t i = 0; i < names.size(); ++i) QCOMPARE(run.methods[i].name, names[i]);
+    QVERIFY(run.find_method("stun_last")->checkpoint.find("student/last.pt") != std::string::npos);
+    QVERIFY(run.find_method("stun_nll")->checkpoint.find("student_nll/best.pt") !=
+            std::string::npos);
+    const QString csv = slurp(path("exp/ablation.csv"));
+    QVERIFY2(
+        csv.startsWith("method,label,seeds,r@1,r@1 sd,ECE r@1,ECE r@1 sd,ECE r@1 (equal-mass)"),
+        qPrintable(csv));
+    QVERIFY(csv.contains("u spread") && csv.contains("u min") && csv.contains("u max"));
+    QCOMPARE(int(csv.count('\n')), 8);  // header + 7 rows
+    const QString md = slurp(path("exp/ablation.md"));
+    QVERIFY(md.contains("STUN from the trained teacher, last epoch"));
+    QVERIFY(r.out.contains("The student ablation"));
+    // Table I's files are untouched by the ablation.
+    QCOMPARE(int(slurp(path("exp/table1.csv")).count('\n')), 11);
+  }
+
   // A baseline started from a trained teacher, as `stun experiment` does.
   void baselineFromATeacher() {
     const Result r = run_stun({"train-baseline", "--method", "mc-dropout", "--data", path("city"),

@@ -401,6 +401,26 @@ class GuiTest : public QObject {
                              w_->pr_view()->export_to((base + ".bmp").toStdString()));
   }
 
+  // A method whose checkpoint carried the student's collapse warning shows
+  // it in the overview: in its notes and on its name.
+  void collapseWarningShowsInTheOverview() {
+    RunFile run = read_run_file(run_path_.toStdString());
+    const std::string warned = run.methods.back().name;
+    run.methods.back().warning = "the uncertainty collapsed: test";
+    const QString path = dir_.filePath("warned.h5");
+    write_run_file(path.toStdString(), run);
+    QVERIFY(open(path));
+    const QString notes = w_->overview()->notes_text();
+    QVERIFY2(notes.contains(QString::fromStdString(warned)) &&
+                 notes.contains("warning: the uncertainty collapsed: test"),
+             qPrintable(notes));
+    const int row = w_->overview()->table()->rowCount() - 1;
+    QVERIFY(w_->overview()->table()->item(row, 0)->toolTip().contains("collapsed"));
+    QVERIFY(!w_->overview()->table()->item(0, 0)->toolTip().contains("collapsed"));
+    QVERIFY(open(run_path_));
+    QVERIFY(!w_->overview()->notes_text().contains("collapsed"));
+  }
+
   void damagedFileGivesAMessage() {
     messages_.clear();
     QVERIFY(!open(damaged_path_));

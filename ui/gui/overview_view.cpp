@@ -164,6 +164,14 @@ void OverviewView::set_session(const Session* session) {
     if (m.record && !m.record->notes.empty())
       notes << "<b>" + m.name.toHtmlEscaped() +
                    "</b>: " + QString::fromStdString(m.record->notes).toHtmlEscaped();
+    if (m.record && !m.record->warning.empty()) {
+      // The method's name cell says so too, for a reader of the table alone.
+      name->setText(m.name + QString::fromUtf8(" \u26a0"));
+      name->setToolTip(name->toolTip() + "\n" + QString::fromStdString(m.record->warning));
+      notes << tr("<span style='color:#ca3e47'><b>%1</b>: warning: %2</span>")
+                   .arg(m.name.toHtmlEscaped(),
+                        QString::fromStdString(m.record->warning).toHtmlEscaped());
+    }
   }
   if (session_->num_missing_images > 0) {
     notes << tr("<span style='color:#ca3e47'>%1 images are missing (placeholders are shown), "
@@ -180,5 +188,7 @@ void OverviewView::set_session(const Session* session) {
   for (int r = 0; r < table_->rowCount(); ++r) h += table_->rowHeight(r);
   table_->setFixedHeight(std::min(h, 420));
 }
+
+QString OverviewView::notes_text() const { return notes_->text(); }
 
 }  // namespace stun::ui

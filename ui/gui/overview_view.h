@@ -25,6 +25,8 @@ class OverviewView : public QWidget {
   // by the buttons).
   QString table_as(const QString& format) const;
   QTableWidget* table() const { return table_; }
+  // The notes under the table: each method's notes and training warnings.
+  QString notes_text() const;
   // Writes Table I to `path` (atomically); the format follows the extension:
   // .csv, .md or .tex. Throws StunError on another extension or a failed write.
   void save_table(const std::filesystem::path& path) const;

@@ -3,6 +3,8 @@
 
 #include <QtTest>
 
+#include <algorithm>
+
 #include <cmath>
 
 #include "core/eval/binning.h"
@@ -148,6 +150,24 @@ class MetricsTest : public QObject {
                  4.0 / (1 + 0.25 + 0.0625 + 1.0 / 64)) < 1e-12);
     QCOMPARE(parse_reduction("harmonic-mean"), Reduction::HarmonicMean);
     QVERIFY_THROWS_EXCEPTION(StunError, parse_reduction("median"));
+  }
+
+  // ln(p90/p10) with nearest-rank percentiles; scale-free; the edge cases.
+  void uncertaintySpread() {
+    std::vector<double> u;
+    for (int i = 1; i <= 10; ++i) u.push_back(double(i));  // p10 = 1, p90 = 9
+    QCOMPARE(uncertainty_spread(u), std::log(9.0));
+    for (double& v : u) v *= 1e-3;
+    QVERIFY(qAbs(uncertainty_spread(u) - std::log(9.0)) < 1e-12);
+    std::reverse(u.begin(), u.end());  // order does not matter
+    QVERIFY(qAbs(uncertainty_spread(u) - std::log(9.0)) < 1e-12);
+    // The demo's collapsed student: sigma^2 within 1.0000..1.0012.
+    std::vector<double> flat;
+    for (int i = 0; i <= 100; ++i) flat.push_back(1.0 + 0.0012 * i / 100);
+    QVERIFY(uncertainty_spread(flat) < kCollapsedSpread);
+    QCOMPARE(uncertainty_spread({2.0}), 0.0);
+    QCOMPARE(uncertainty_spread({}), 0.0);
+    QVERIFY(std::isinf(uncertainty_spread({0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1})));
   }
 
   // N < 1000: floor(0.001 N) = 0 and the max always sits in the closed last

@@ -131,6 +131,7 @@ RunFile make_run(int64_t ndb = 40, int64_t nq = 12, int64_t d = 16, int64_t k = 
   stun.loss = "student";
   stun.checkpoint = "ckpt.pth.tar";
   stun.notes = "日本語のメモ";
+  stun.warning = "the uncertainty collapsed: ln(p90/p10) 0.0004";
   stun.input_size = 320;
   stun.db_mu = random_matrix(ndb, d, rng, -1.0f, 1.0f);
   stun.q_mu = random_matrix(nq, d, rng, -1.0f, 1.0f);
@@ -186,6 +187,7 @@ void compare_runs(const RunFile& got, const RunFile& want, bool descriptors) {
     QCOMPARE(g.loss, w.loss);
     QCOMPARE(g.checkpoint, w.checkpoint);
     QCOMPARE(g.notes, w.notes);
+    QCOMPARE(g.warning, w.warning);  // empty for the teacher: no attribute written
     QCOMPARE(g.input_size, w.input_size);
     QCOMPARE(g.dim, w.db_mu.cols);
     QCOMPARE(g.sigma_dim, w.db_sigma_sq.cols);

@@ -5,6 +5,7 @@ add_dependencies(test_train_embed stun)
 stun_add_test(train mining SOURCES mining_test.cpp LINKS stun_train)
 stun_add_test(train teacher SOURCES teacher_test.cpp LINKS stun_train stun_synth stun_io)
 target_compile_definitions(test_train_teacher PRIVATE QT_NO_KEYWORDS)
+stun_add_test(train epoch_selection SOURCES epoch_selection_test.cpp LINKS stun_train)
 stun_add_test(train student SOURCES student_test.cpp LINKS stun_train stun_synth stun_io)
 target_compile_definitions(test_train_student PRIVATE QT_NO_KEYWORDS)
 # PyTorch interop: python3-torch builds the reference (tests/python/stun_reference.py).

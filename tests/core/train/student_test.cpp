@@ -1,7 +1,10 @@
 // Student training on the tiny synthetic city from a briefly trained
 // teacher: both loss forms train, the student starts from the teacher's
-// weights, selection by ECE keeps a best checkpoint, resuming reproduces the
-// uninterrupted run, and a student given as teacher is refused.
+// initial weights by default (from the trained teacher on request),
+// selection by ECE keeps a best checkpoint among the converged epochs, the
+// collapse warning and the per-epoch spread are recorded, resuming
+// reproduces the uninterrupted run, and a student given as teacher is
+// refused.
 
 #include <QTemporaryDir>
 #include <QtTest>
@@ -94,10 +97,23 @@ class StudentTest : public QObject {
     QCOMPARE(best.info.kind, std::string("stun"));
     QVERIFY(best.info.net.has_variance);
     QCOMPARE(best.info.sidecar["select_by"].get<std::string>(), std::string("ece"));
-    // Best by ECE: the kept epoch has the lowest validation ECE.
-    double lowest = 1e9;
-    for (const auto& e : full.epochs) lowest = std::min(lowest, e.val_ece_r1);
+    // Best by ECE: the kept epoch has the lowest validation ECE of the
+    // epochs within 0.01 of the best validation recall@1.
+    double top = 0, lowest = 1e9;
+    for (const auto& e : full.epochs) top = std::max(top, e.val_recall1);
+    for (const auto& e : full.epochs)
+      if (e.val_recall1 >= top - 0.01) lowest = std::min(lowest, e.val_ece_r1);
     QCOMPARE(full.epochs[size_t(full.best_epoch)].val_ece_r1, lowest);
+    // best.pt is that epoch's checkpoint, and its candidate file is kept.
+    QCOMPARE(best.info.sidecar["epoch"].get<int>(), full.best_epoch);
+    QVERIFY(fs::exists(root_ / "full/candidates" /
+                       ("epoch_00" + std::to_string(full.best_epoch + 1) + ".pt")));
+    // The per-epoch record: ECE and the uncertainty's spread, in curves.json.
+    const auto curves = nlohmann::json::parse(std::ifstream(root_ / "full/curves.json"));
+    QCOMPARE(curves["ece_recall@1"].size(), size_t(2));
+    QCOMPARE(curves["uncertainty_spread"].size(), size_t(2));
+    QCOMPARE(curves["uncertainty_spread"][1].get<double>(), full.epochs[1].spread);
+    QVERIFY(full.epochs[1].spread >= 0);
 
     train_student(options("split", 1));
     StudentTrainOptions r = options("split", 2);
@@ -149,6 +165,71 @@ class StudentTest : public QObject {
     QVERIFY(std::isfinite(g.epochs[0].loss));
     QCOMPARE(load_model(root_ / "nll/last.pt").info.net.variance_activation,
              VarianceActivation::kIdentity);
+  }
+
+  // The default student starts where the teacher started (its seeded random
+  // initialisation here), not at the trained teacher; "trained-teacher"
+  // starts at the trained weights. A vanishing learning rate keeps the
+  // weights where they started.
+  void startsFromTheTeachersInitialWeights() {
+    auto params = [](PlaceNet& net) {
+      std::vector<std::pair<std::string, torch::Tensor>> out;
+      for (const auto& p : net->named_parameters())
+        if (p.key().rfind("var_head", 0) != 0) out.emplace_back(p.key(), p.value().detach());
+      return out;
+    };
+    auto max_diff = [&](PlaceNet& a, PlaceNet& b) {
+      const auto pa = params(a), pb = params(b);
+      double d = 0;
+      for (size_t i = 0; i < pa.size(); ++i) {
+        if (pa[i].first != pb[i].first) qFatal("parameter order differs: %s", pa[i].first.c_str());
+        d = std::max(d, (pa[i].second - pb[i].second).abs().max().item<double>());
+      }
+      return d;
+    };
+    LoadedModel teacher = load_model(root_ / "teacher/best.pt");
+    torch::manual_seed(teacher.info.sidecar["seed"].get<uint64_t>());
+    PlaceNet untrained(teacher.info.net);
+    QVERIFY2(max_diff(untrained, teacher.net) > 1e-3, "the teacher did not train");
+
+    StudentTrainOptions o = options("init", 1);
+    o.preset.student_learning_rate = 1e-12;
+    const StudentTrainResult r = train_student(o);
+    QVERIFY2(r.init.find("random initialisation (seed 1)") != std::string::npos, r.init.c_str());
+    LoadedModel s = load_model(root_ / "init/last.pt");
+    QVERIFY(max_diff(s.net, untrained) < 1e-7);
+    QCOMPARE(s.info.sidecar["init"].get<std::string>(), r.init);
+
+    o = options("init_trained", 1);
+    o.preset.student_learning_rate = 1e-12;
+    o.init = "trained-teacher";
+    train_student(o);
+    LoadedModel t = load_model(root_ / "init_trained/last.pt");
+    QVERIFY(max_diff(t.net, teacher.net) < 1e-7);
+
+    o.init = "fine-tune";
+    QVERIFY_THROWS_EXCEPTION(StunError, train_student(o));
+  }
+
+  // An epoch below the spread threshold carries the warning in its sidecar
+  // and the result; above it, none.
+  void collapseWarning() {
+    StudentTrainOptions o = options("collapsed", 1);
+    o.collapse_spread = 1e300;
+    const StudentTrainResult c = train_student(o);
+    QVERIFY(!c.warning.empty());
+    QVERIFY(c.warning.find("collapsed") != std::string::npos);
+    const LoadedModel best = load_model(c.best_checkpoint);
+    QCOMPARE(best.info.sidecar["warning"].get<std::string>(), c.warning);
+
+    o = options("spread", 1);
+    o.collapse_spread = 0;
+    const StudentTrainResult ok = train_student(o);
+    QVERIFY(ok.warning.empty());
+    QVERIFY(!load_model(ok.best_checkpoint).info.sidecar.contains("warning"));
+
+    QVERIFY(collapse_warning(0.004).find("0.004") != std::string::npos);
+    QVERIFY(collapse_warning(0.02).empty());
   }
 
   void refusesAStudentAsTeacher() {
