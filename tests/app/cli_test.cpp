@@ -316,9 +316,25 @@ class CliTest : public QObject {
     QVERIFY(m.contains("stun"));
     QVERIFY(r.out.contains("STUN ECE_r@1"));
     QVERIFY(r.out.contains("total"));
+    // The default student: from the teacher's initial weights.
+    QVERIFY2(r.out.contains("started from the teacher's random initialisation (seed 1)"),
+             qPrintable(r.out));
     r = run_stun(args, 540000);
     QVERIFY2(r.code == 0, qPrintable(r.err));
     QCOMPARE(r.out.count("reusing"), 4);  // city, teacher, student, run file
+
+    // Other settings are never a silent reuse: another --set changes the
+    // teacher's preset, another --seed the city; each is an error naming
+    // the folder, and nothing is retrained over it.
+    QStringList other = args;
+    other[other.indexOf("tuples_per_epoch=16")] = "tuples_per_epoch=24";
+    r = run_stun(other);
+    QVERIFY(r.code != 0);
+    QVERIFY2(r.err.contains("other settings") && r.err.contains("teacher"), qPrintable(r.err));
+    r = run_stun(QStringList(args) << "--seed"
+                                   << "2");
+    QVERIFY(r.code != 0);
+    QVERIFY2(r.err.contains("seed 1") && r.err.contains("city"), qPrintable(r.err));
   }
 };
 
