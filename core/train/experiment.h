@@ -44,6 +44,10 @@ struct Table1Method {
 };
 const std::vector<Table1Method>& table1_methods();
 
+// The row label of a run-file method name (its own name when not a Table I
+// method).
+std::string table1_label(const std::string& name);
+
 // The rows an experiment trains and embeds by default: "table1" (the
 // paper's rows and the two extra teachers) or "ablation" (the triplet
 // teacher and the STUN student from its initial weights or from the
