@@ -47,10 +47,7 @@ class EpochSelector {
   Decision add(const EpochScore& score);
 
   int best() const { return best_; }
-  double best_recall1() const { return max_recall_; }
   const std::vector<EpochScore>& candidates() const { return candidates_; }
-  const std::string& rule() const { return rule_; }
-  double tolerance() const { return tolerance_; }
 
   // The state for a resumable sidecar, and back; from_json throws StunError
   // naming `what` on a malformed record.
