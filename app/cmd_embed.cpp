@@ -7,7 +7,7 @@
 #include "app/commands.h"
 #include "app/print_metrics.h"
 #include "app/terminal.h"
-#include "core/io/structure_file.h"
+#include "core/io/dataset_folder.h"
 #include "core/jobs/evaluate_run.h"
 #include "core/train/embed.h"
 #include "core/train/model_file.h"
@@ -15,23 +15,6 @@
 
 namespace stun::cli {
 namespace fs = std::filesystem;
-namespace {
-
-// The image roots of a structure file: given, or the dataset's own
-// database/ and queries/ folders (beside the structure folder, as the
-// synthetic city and the NetVLAD layout keep them).
-std::string default_root(const fs::path& structure, const std::string& folder) {
-  std::error_code ec;
-  for (const fs::path& dir :
-       {structure.parent_path().parent_path() / folder, structure.parent_path() / folder}) {
-    if (fs::is_directory(dir, ec)) return dir.string();
-  }
-  throw StunError(structure.string() + ": no '" + folder + "' folder beside it; give --" +
-                  (folder == "database" ? "db-root" : "q-root") + " DIR");
-}
-
-}  // namespace
-
 int cmd_embed(const Argv& argv) {
   Args a(
       "embed",
@@ -65,11 +48,7 @@ int cmd_embed(const Argv& argv) {
   if (!out) throw StunError("stun embed: --out FILE is required");
   const auto models = a.get_all("model");
   if (models.empty()) throw StunError("stun embed: give at least one --model NAME=CKPT");
-  PlaceDataset d = read_structure_file(*data);
-  d.db_root = a.get_or("db-root", "");
-  d.q_root = a.get_or("q-root", "");
-  if (d.db_root.empty()) d.db_root = default_root(*data, "database");
-  if (d.q_root.empty()) d.q_root = default_root(*data, "queries");
+  PlaceDataset d = read_dataset_split(*data, a.get_or("db-root", ""), a.get_or("q-root", ""));
   EmbedRunOptions eo;
   eo.input_size_override = int(a.get_int("input-size", 0));
   eo.batch = a.get_int("batch", 32);

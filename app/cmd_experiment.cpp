@@ -19,7 +19,7 @@
 #include "app/qt_app.h"
 #include "app/terminal.h"
 #include "core/io/run_file.h"
-#include "core/train/experiment.h"
+#include "core/jobs/experiment.h"
 #include "core/util/error.h"
 #include "ui/report/report_writer.h"
 

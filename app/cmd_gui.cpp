@@ -23,9 +23,12 @@ int cmd_gui(const Argv& argv) {
          "The desktop application: overview (Table I), query browser and pair view, interactive\n"
          "reliability diagram, histogram spread, precision-recall, query cleaning, map and\n"
          "training curves over one run file. Also what 'stun' with no command opens.\n"
-         "With --screenshot DIR (needs RUN.h5) every view is rendered to DIR/<view>.png and\n"
-         "the program exits; works under '--platform offscreen'.",
-         {{"screenshot", "DIR", "render every view of RUN.h5 to PNG files in DIR and exit"},
+         "With --screenshot DIR every view is rendered to DIR/<view>.png (without RUN.h5: the\n"
+         "start page to DIR/start.png) and the program exits; works under '--platform\n"
+         "offscreen'.",
+         {{"screenshot", "DIR",
+           "render every view of RUN.h5 (without one: the start page) to PNG files in DIR and "
+           "exit"},
           {"query", "Q", "for --screenshot: the query shown in the pair view (default: 0)"},
           {"width", "W", "window width for --screenshot (default: 1400)"},
           {"height", "H", "window height for --screenshot (default: 900)"},
@@ -33,8 +36,6 @@ int cmd_gui(const Argv& argv) {
   if (!a.parse(argv)) return 0;
   if (a.positionals().size() > 1) throw StunError("stun gui: give at most one run file");
   const auto shots = a.get("screenshot");
-  if (shots && a.positionals().empty())
-    throw StunError("stun gui --screenshot DIR needs a run file");
   if (auto p = a.get("platform")) {
     setenv("QT_QPA_PLATFORM", p->c_str(), 1);
   } else if (shots && !display_available()) {
@@ -61,6 +62,13 @@ int cmd_gui(const Argv& argv) {
     ui::MainWindow w;
     w.resize(int(a.get_int("width", 1400)), int(a.get_int("height", 900)));
     w.show();
+    if (a.positionals().empty()) {
+      // No run file: the start page alone (DIR/start.png).
+      ui::set_message_hook({});
+      const QStringList files = w.screenshot(QString::fromStdString(*shots));
+      for (const QString& f : files) std::cout << f.toStdString() << "\n";
+      return files.isEmpty() ? 1 : 0;
+    }
     QEventLoop loop;
     bool ok = false;
     QObject::connect(&w, &ui::MainWindow::session_loaded, &loop, [&] {

@@ -3,35 +3,15 @@
 #include <cstdio>
 #include <iostream>
 
-#include "core/io/structure_file.h"
+#include "core/io/dataset_folder.h"
 #include "core/util/error.h"
 
 namespace stun::cli {
 namespace fs = std::filesystem;
 
 PlaceDataset split_from(const fs::path& data, const std::string& split, const Args& a) {
-  std::error_code ec;
-  fs::path dir = data;
-  if (fs::is_directory(dir / "structure", ec)) dir /= "structure";
-  if (!fs::is_directory(dir, ec))
-    throw StunError(data.string() + ": not a folder of structure files");
-  fs::path found;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    const std::string n = e.path().filename().string();
-    const std::string suffix = "_" + split + ".mat";
-    if (n.size() > suffix.size() &&
-        n.compare(n.size() - suffix.size(), suffix.size(), suffix) == 0) {
-      if (!found.empty())
-        throw StunError(dir.string() + ": more than one *" + suffix + " structure file");
-      found = e.path();
-    }
-  }
-  if (found.empty()) throw StunError(dir.string() + ": no *_" + split + ".mat structure file");
-  PlaceDataset d = read_structure_file(found);
-  const fs::path base = dir.filename() == "structure" ? dir.parent_path() : dir;
-  d.db_root = a.get_or("db-root", (base / "database").string());
-  d.q_root = a.get_or("q-root", (base / "queries").string());
-  return d;
+  return read_dataset_split(find_structure_file(data, split), a.get_or("db-root", ""),
+                            a.get_or("q-root", ""));
 }
 
 Preset preset_from_args(const Args& a, const std::string& fallback) {

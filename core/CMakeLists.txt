@@ -17,7 +17,7 @@ target_precompile_headers(stun_eval PRIVATE <ATen/ATen.h> <vector> <string> <alg
 
 stun_add_library(stun_io
   SOURCES io/place_dataset.cpp io/npy.cpp io/structure_file.cpp io/folder_layout.cpp
-          io/run_file.cpp io/metrics_json.cpp
+          io/run_file.cpp io/metrics_json.cpp io/dataset_folder.cpp
   PUBLIC_LINKS stun_eval stun_util nlohmann_json::nlohmann_json
   LINKS PkgConfig::MATIO HDF5::HDF5)
 
@@ -55,7 +55,18 @@ endif()
 # Models in use: loading/saving checkpoints, embedding image sets.
 stun_add_library(stun_train
   SOURCES train/model_file.cpp train/embed.cpp train/mining.cpp train/training_run.cpp
-          train/teacher.cpp train/student.cpp train/epoch_selection.cpp train/experiment_table.cpp train/pfe.cpp train/experiment.cpp
+          train/teacher.cpp train/student.cpp train/epoch_selection.cpp train/pfe.cpp
   PUBLIC_LINKS stun_model stun_jobs stun_util torch nlohmann_json::nlohmann_json
   LINKS stun_torchio stun_eval)
 target_precompile_headers(stun_train REUSE_FROM stun_model)
+
+# The jobs that train or embed, shared by the CLI and the GUI (architecture.md:
+# core/jobs is the one home of jobs): the demo pipeline, the experiment
+# (Table I, the ablation), embedding into a run file, training a teacher with
+# live curves. Torch-free headers; the GUI calls them through JobRunner.
+stun_add_library(stun_train_jobs
+  SOURCES jobs/demo.cpp jobs/experiment.cpp jobs/experiment_table.cpp jobs/embed_job.cpp
+          jobs/train_job.cpp
+  PUBLIC_LINKS stun_jobs stun_io stun_model stun_util nlohmann_json::nlohmann_json
+  LINKS stun_train stun_synth stun_eval torch)
+target_precompile_headers(stun_train_jobs REUSE_FROM stun_model)

@@ -22,16 +22,22 @@ target_include_directories(stun_report PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stun_report PUBLIC stun_charts stun_jobs)
 
 # The desktop application (`stun gui`): the views over a run file, built on
-# the chart builders above. The embedding job is the only LibTorch code and
-# sits behind a torch-free header in its own library.
-add_library(stun_gui_embed STATIC gui/embed_job.cpp gui/train_job.cpp)
-target_include_directories(stun_gui_embed PUBLIC ${PROJECT_SOURCE_DIR})
-target_compile_definitions(stun_gui_embed PRIVATE QT_NO_KEYWORDS)
-target_link_libraries(stun_gui_embed PUBLIC stun_util PRIVATE stun_train stun_io)
-set_target_properties(stun_gui_embed PROPERTIES AUTOMOC OFF)
-add_library(stun_gui STATIC
+# the chart builders above. Its training and embedding jobs are core's
+# (stun_train_jobs, behind torch-free headers), run through JobRunner.
+# The icon, style sheet and About text (resources/stun.qrc), initialised by
+# gui/resources.cpp.
+qt_add_resources(STUN_QRC_SOURCES ${PROJECT_SOURCE_DIR}/resources/stun.qrc)
+add_library(stun_gui STATIC ${STUN_QRC_SOURCES} gui/resources.cpp
   gui/message.cpp gui/session.cpp gui/image_cache.cpp gui/query_model.cpp gui/figure_view.cpp
-  gui/pair_view.cpp gui/overview_view.cpp gui/reliability_view.cpp gui/main_window.cpp)
+  gui/pair_view.cpp gui/overview_view.cpp gui/reliability_view.cpp gui/job_status_bar.cpp
+  gui/start_page.cpp gui/recent_files.cpp gui/job_dialogs.cpp gui/map_view.cpp
+  gui/demo_dialog.cpp gui/main_window.cpp gui/main_window_jobs.cpp)
 target_include_directories(stun_gui PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stun_gui PUBLIC stun_report stun_charts stun_ui Qt6::Widgets
-                      PRIVATE stun_gui_embed stun_eval stun_io)
+                      PRIVATE stun_train_jobs stun_eval stun_io)
+# The GUI's code is not on a hot path: keep libstdc++'s precondition checks
+# (bounds, std::clamp's range) on in every build, so a misuse aborts in the
+# tests instead of reading past a buffer on a user's machine.
+foreach(target stun_ui stun_charts stun_gui)
+  target_compile_definitions(${target} PRIVATE _GLIBCXX_ASSERTIONS)
+endforeach()

@@ -28,17 +28,21 @@ bool JobRunner::start(const QString& name, Job job) {
     ctx.progress = [this](const Progress& p) {
       emit progress(QString::fromStdString(p.stage), p.done, p.total);
     };
+    Outcome outcome = Outcome::Finished;
+    QString message;
     try {
       job(ctx);
-      if (stop->load())
-        emit cancelled(name);
-      else
-        emit finished(name);
+      if (stop->load()) outcome = Outcome::Cancelled;
     } catch (const Cancelled&) {
-      emit cancelled(name);
+      outcome = Outcome::Cancelled;
     } catch (const std::exception& e) {
-      emit failed(name, QString::fromUtf8(e.what()));
+      outcome = Outcome::Failed;
+      message = QString::fromUtf8(e.what());
+    } catch (...) {
+      outcome = Outcome::Failed;
+      message = QStringLiteral("unknown error");
     }
+    emit ended(name, outcome, message);
   }));
   thread_->start();
   return true;

@@ -2,7 +2,9 @@
 // The QThread bridge to core jobs (architecture.md): a job is a function of a
 // JobContext; JobRunner runs it on a worker thread, turns its progress
 // callback into signals and cancels it through an atomic flag. Core knows
-// nothing of threads or Qt.
+// nothing of threads or Qt. Every job ends with exactly one ended() signal,
+// whatever its outcome, so a receiver never waits for a signal that a failed
+// or cancelled job does not send.
 
 #include <QObject>
 #include <QString>
@@ -20,6 +22,8 @@ class JobRunner : public QObject {
   Q_OBJECT
  public:
   using Job = std::function<void(const JobContext&)>;
+  enum class Outcome { Finished, Failed, Cancelled };
+  Q_ENUM(Outcome)
 
   explicit JobRunner(QObject* parent = nullptr);
   ~JobRunner() override;
@@ -32,11 +36,10 @@ class JobRunner : public QObject {
   // Blocks until the worker thread has ended (for shutdown and tests).
   bool wait(int msecs = -1);
 
- signals:
+ Q_SIGNALS:
   void progress(const QString& stage, double done, double total);
-  void finished(const QString& name);
-  void failed(const QString& name, const QString& message);
-  void cancelled(const QString& name);
+  // The job `name` ended; `message` is the error's text when it failed.
+  void ended(const QString& name, stun::ui::JobRunner::Outcome outcome, const QString& message);
 
  private:
   std::unique_ptr<QThread> thread_;

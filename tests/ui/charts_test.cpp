@@ -259,6 +259,47 @@ class ChartsTest : public QObject {
     }
   }
 
+  // Legends give as many significant digits as the values need to differ.
+  void distinctNumbersKeepValuesApart() {
+    QCOMPARE(ui::distinct_numbers({0.125, 0.5, 2.0}), QStringList({"0.125", "0.5", "2"}));
+    QCOMPARE(ui::distinct_numbers({1.00002, 1.00019, 1.00121}),
+             QStringList({"1", "1.0002", "1.0012"}));
+    QCOMPARE(ui::distinct_numbers({1.00002, 1.00003}), QStringList({"1.00002", "1.00003"}));
+    QCOMPARE(ui::distinct_numbers({1.0000001, 1.0000001}), QStringList({"1", "1"}));
+    QCOMPARE(ui::distinct_numbers({}), QStringList());
+  }
+
+  // An uncertainty of 1.0000x everywhere (a collapsed student): five
+  // different level labels, none of them "u 1-1".
+  void mapLegendOfANearlyConstantUncertainty() {
+    const MethodRecord* src = nullptr;
+    for (const MethodRecord& m : run_.methods)
+      if (m.q_sigma_sq.cols > 0) src = &m;
+    QVERIFY(src);
+    RunFile run = run_;
+    run.methods = {*src};
+    MethodRecord& m = run.methods.front();
+    m.q_sigma_sq = MatrixF(m.q_sigma_sq.rows, 1);
+    if (!m.db_sigma_sq.empty()) m.db_sigma_sq = MatrixF(m.db_sigma_sq.rows, 1, 1.0f);
+    m.sigma_dim = 1;
+    for (int64_t q = 0; q < m.q_sigma_sq.rows; ++q)
+      m.q_sigma_sq(q, 0) = float(1.0 + 1e-5 * double((q * 37) % 120));
+    const EvaluatedRun e = evaluate_run(run);
+    const std::vector<ui::MethodData> methods = ui::method_data(run, e);
+    std::unique_ptr<QChart> chart(ui::make_map_chart(methods.front(), run));
+    QStringList levels;
+    for (QAbstractSeries* s : chart->series())
+      if (s->name().startsWith("u ")) levels << s->name();
+    QCOMPARE(levels.size(), ui::kMapLevels);
+    QCOMPARE(QSet<QString>(levels.begin(), levels.end()).size(), ui::kMapLevels);
+    for (const QString& l : levels) {
+      const QStringList ends = l.mid(2).split('-');
+      QCOMPARE(ends.size(), 2);
+      QVERIFY2(ends[0] != "1" || ends[1] != "1", qPrintable(l));
+      QVERIFY2(ends[0].toDouble() >= 1.0 && ends[1].toDouble() < 1.0013, qPrintable(l));
+    }
+  }
+
   void trainingCurves() {
     ui::Figure* fig = figure_named(figs_, "training_pixel16-hs");
     QVERIFY(fig);

@@ -3,7 +3,8 @@
 // background, the run file is written and opened under the checkpoint's
 // name; every method kind (MC Dropout passes, PFE by L2 and by MLS) with the
 // options dialog. "Train a teacher": two short epochs, their curves drawn live in the
-// Training view. Compiled with QT_NO_KEYWORDS (LibTorch defines `slots`).
+// Training view. A failed job before a successful one leaves nothing behind.
+// Compiled with QT_NO_KEYWORDS (LibTorch defines `slots`).
 
 #include <QApplication>
 #include <QChart>
@@ -58,7 +59,20 @@ class GuiEmbedTest : public QObject {
     });
     ui::MainWindow w;
     QSignalSpy loaded(&w, &ui::MainWindow::session_loaded);
-    ui::EmbedRequest request;
+    // First an embedding that fails (its structure file is missing) into A:
+    // nothing of it may linger to open A or block the next job.
+    EmbedRequest failing;
+    failing.structure = root / "nowhere/synthcity_test.mat";
+    failing.checkpoints = {checkpoint};
+    failing.out = root / "A.h5";
+    QVERIFY(w.embed(failing));
+    for (int i = 0; i < 600 && messages.isEmpty(); ++i) QTest::qWait(20);
+    QCOMPARE(messages.size(), 1);
+    QVERIFY2(
+        messages.front().startsWith("Embedding failed") && messages.front().contains("nowhere"),
+        qPrintable(messages.front()));
+    messages.clear();
+    EmbedRequest request;
     request.structure = structure;
     request.checkpoints = {checkpoint};
     request.out = root / "embedded.h5";
@@ -67,12 +81,54 @@ class GuiEmbedTest : public QObject {
     QVERIFY2(messages.isEmpty(), qPrintable(messages.join("\n")));
     QCOMPARE(loaded.count(), 1);
     QVERIFY(fs::exists(request.out));
+    QVERIFY(!fs::exists(failing.out));
     const ui::Session* s = w.session();
     QVERIFY(s);
+    QCOMPARE(s->path, request.out);  // B, not A
     QCOMPARE(s->methods.size(), size_t(1));
     QCOMPARE(s->methods.front().name, QString("tiny-student"));
     QVERIFY(s->methods.front().eval->has_uncertainty);
     QCOMPARE(s->run.dataset.num_queries(), int64_t(120));
+    ui::set_message_hook({});
+  }
+
+  // The GUI finds a structure file's image folders by the rule `stun embed`
+  // uses, and a structure file without them is an error naming the file and
+  // both places it looked, not a run of missing images.
+  void embeddingNeedsTheImageFolders() {
+    const fs::path root = dir_.path().toStdString();
+    const fs::path lone = root / "lone/synthcity_test.mat";
+    fs::create_directories(lone.parent_path());
+    fs::copy_file(root / "city/structure/synthcity_test.mat", lone,
+                  fs::copy_options::overwrite_existing);
+    QStringList messages;
+    ui::set_message_hook([&](ui::MessageKind, const QString& t, const QString& text) {
+      messages << t + ": " + text;
+    });
+    ui::MainWindow w;
+    EmbedRequest request;
+    request.structure = lone;
+    request.checkpoints = {root / "tiny-student.pt"};
+    request.out = root / "lone.h5";
+    QVERIFY(w.embed(request));
+    for (int i = 0; i < 600 && messages.isEmpty(); ++i) QTest::qWait(20);
+    QCOMPARE(messages.size(), 1);
+    const QString m = messages.front();
+    QVERIFY2(m.startsWith("Embedding failed") && m.contains("lone/synthcity_test.mat") &&
+                 m.contains("no 'database' image folder") && m.contains("--db-root"),
+             qPrintable(m));
+    QVERIFY(!fs::exists(request.out));
+    // Given folders are used as they are: the city's own images.
+    messages.clear();
+    request.db_root = root / "city/database";
+    request.q_root = root / "city/queries";
+    QSignalSpy loaded(&w, &ui::MainWindow::session_loaded);
+    QVERIFY(w.embed(request));
+    for (int i = 0; i < 1200 && loaded.isEmpty() && messages.isEmpty(); ++i) loaded.wait(100);
+    QVERIFY2(messages.isEmpty(), qPrintable(messages.join("\n")));
+    QCOMPARE(loaded.count(), 1);
+    QCOMPARE(QString::fromStdString(w.session()->run.dataset.db_root),
+             QString::fromStdString(request.db_root.string()));
     ui::set_message_hook({});
   }
 
@@ -113,11 +169,11 @@ class GuiEmbedTest : public QObject {
       messages << t + ": " + text;
     });
     ui::MainWindow w;
-    ui::EmbedRequest request;
+    EmbedRequest request;
     request.structure = structure;
     request.checkpoints = {root / "mc_dropout/best.pt", root / "pfe/best.pt", root / "pfe/best.pt"};
     request.out = root / "kinds.h5";
-    const auto plan = ui::plan_embedding(request);
+    const auto plan = plan_embedding(request);
     QCOMPARE(plan.size(), size_t(5));
     QCOMPARE(plan[0].name, std::string("mc_dropout"));
     QCOMPARE(plan[1].name, std::string("pfe"));
@@ -178,7 +234,19 @@ class GuiEmbedTest : public QObject {
     ui::MainWindow w;
     QSignalSpy epochs(&w, &ui::MainWindow::training_epoch);
     QSignalSpy done(&w, &ui::MainWindow::training_finished);
-    ui::TrainRequest request;
+    // A training that fails (no dataset there) first: the successful one
+    // after it must report its end once, not twice.
+    TrainRequest failing;
+    failing.data = root / "no-such-dataset";
+    failing.out_dir = root / "failed-teacher";
+    QVERIFY(w.train(failing));
+    for (int i = 0; i < 600 && messages.isEmpty(); ++i) QTest::qWait(20);
+    QCOMPARE(messages.size(), 1);
+    QVERIFY2(messages.front().startsWith("Training failed") &&
+                 messages.front().contains("no-such-dataset"),
+             qPrintable(messages.front()));
+    messages.clear();
+    TrainRequest request;
     request.data = root / "city";
     request.out_dir = root / "teacher";
     request.preset = "tiny";
@@ -190,6 +258,9 @@ class GuiEmbedTest : public QObject {
     QVERIFY2(messages.isEmpty(), qPrintable(messages.join("\n")));
     QCOMPARE(done.count(), 1);
     QCoreApplication::sendPostedEvents(&w);
+    QTest::qWait(50);
+    QCOMPARE(done.count(), 1);
+    QCOMPARE(done.front().front().toString(), QString::fromStdString(request.out_dir.string()));
     QCOMPARE(epochs.count(), 2);
     QCOMPARE(epochs.back().front().toInt(), 2);
     // The Training view draws the two epochs' loss.

@@ -22,27 +22,41 @@
 #include <QTableWidget>
 #include <QTemporaryDir>
 #include <QToolTip>
+#include <QValueAxis>
+#include <QWheelEvent>
 #include <QtTest>
 
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <type_traits>
 
 #include "core/io/run_file.h"
+#include "core/model/presets.h"
 #include "tests/ui/city_run.h"
 #include "tests/ui/figure_checks.h"
+#include "ui/gui/demo_dialog.h"
 #include "ui/gui/figure_view.h"
 #include "ui/gui/image_cache.h"
 #include "ui/gui/main_window.h"
+#include "ui/gui/map_view.h"
 #include "ui/gui/message.h"
 #include "ui/gui/overview_view.h"
 #include "ui/gui/pair_view.h"
 #include "ui/gui/query_model.h"
 #include "ui/gui/reliability_view.h"
+#include "ui/gui/resources.h"
 #include "ui/gui/session.h"
 
 using namespace stun;
 namespace fs = std::filesystem;
+
+// A Session's methods point into its own run and evaluation: a copy or a
+// move would alias the original, so neither compiles.
+static_assert(!std::is_copy_constructible_v<ui::Session> &&
+              !std::is_copy_assignable_v<ui::Session>);
+static_assert(!std::is_move_constructible_v<ui::Session> &&
+              !std::is_move_assignable_v<ui::Session>);
 
 namespace {
 
@@ -129,6 +143,30 @@ class GuiTest : public QObject {
     QVERIFY(!w_->tabs()->isVisible());
   }
 
+  // resources/: the icon in every size, the style sheet on the window (the
+  // start page's title is drawn larger than the body text by it), the About
+  // text with the version.
+  void theResourcesAreCompiledInAndUsed() {
+    const QIcon icon = w_->windowIcon();
+    QVERIFY(!icon.isNull());
+    for (int size : {16, 32, 48, 64, 128, 256}) {
+      const QPixmap p = icon.pixmap(size, size);
+      QCOMPARE(p.size(), QSize(size, size));
+    }
+    const QImage big = icon.pixmap(256, 256).toImage();
+    QVERIFY(big.pixelColor(128, 40) != big.pixelColor(20, 128));  // drawn, not blank
+    QVERIFY(w_->styleSheet().contains("start_title"));
+    auto* title = w_->findChild<QLabel*>("start_title");
+    auto* detail = w_->findChild<QLabel*>("start_subtitle");
+    QVERIFY(title && detail);
+    title->ensurePolished();
+    detail->ensurePolished();
+    QVERIFY(title->font().pointSizeF() > 1.5 * detail->font().pointSizeF());
+    QVERIFY(title->font().bold());
+    QVERIFY(ui::about_text().contains(STUN_VERSION));
+    QVERIFY(!ui::about_text().contains("%VERSION%"));
+  }
+
   void opensARunFile() {
     QVERIFY(open(run_path_));
     QVERIFY(w_->session());
@@ -140,7 +178,8 @@ class GuiTest : public QObject {
     QVERIFY(messages_.empty());
     // Every chart view has its figure (the training curves are in the file).
     for (ui::FigureView* v :
-         {w_->hs_view(), w_->pr_view(), w_->cleaning_view(), w_->map_view(), w_->training_view()})
+         std::initializer_list<ui::FigureView*>{w_->hs_view(), w_->pr_view(), w_->cleaning_view(),
+                                                w_->map_view(), w_->training_view()})
       QVERIFY(v->figure());
     QVERIFY(w_->overview()->table_as("markdown").contains("pixel16-hs"));
     const QString csv = dir_.filePath("table1.csv");
@@ -309,6 +348,82 @@ class GuiTest : public QObject {
       if (s->name() == "current query to top-1") line = s;
     QVERIFY(line);
     QCOMPARE(line->count(), 2);
+  }
+
+  // The map fills its tab with equal metres per pixel on both axes; the
+  // wheel zooms about the cursor, a drag pans without selecting, a double
+  // click shows the whole map again.
+  void theMapZoomsPansAndFillsItsTab() {
+    w_->tabs()->setCurrentWidget(w_->map_view());
+    QCoreApplication::processEvents();
+    ui::MapView* v = w_->map_view();
+    QChart* c = v->figure()->chart("map");
+    auto* x = qobject_cast<QValueAxis*>(c->axes(Qt::Horizontal).value(0));
+    auto* y = qobject_cast<QValueAxis*>(c->axes(Qt::Vertical).value(0));
+    QVERIFY(x && y);
+    // Filling: the figure is laid out at the viewport's shape, not letterboxed.
+    const QSizeF fig = v->figure()->size();
+    const QSize port = v->viewport()->size();
+    QVERIFY2(std::abs(fig.width() / fig.height() - double(port.width()) / port.height()) < 0.02,
+             qPrintable(QString("%1x%2 in %3x%4")
+                            .arg(fig.width())
+                            .arg(fig.height())
+                            .arg(port.width())
+                            .arg(port.height())));
+    auto metres_per_pixel_agree = [&] {
+      const QRectF a = c->plotArea();
+      const double mx = (x->max() - x->min()) / a.width(), my = (y->max() - y->min()) / a.height();
+      return std::abs(mx / my - 1.0) < 1e-3;
+    };
+    QVERIFY(metres_per_pixel_agree());
+    const double home = v->half_height();
+    const QPointF home_centre = v->centre();
+    // Wheel: one notch in, about the plot's centre pixel.
+    const QPoint mid = v->mapFromScene(c->mapToScene(c->plotArea().center()));
+    const QPointF under = v->map_point(mid);
+    QWheelEvent wheel(mid, v->viewport()->mapToGlobal(mid), QPoint(), QPoint(0, 120), Qt::NoButton,
+                      Qt::NoModifier, Qt::NoScrollPhase, false);
+    QCoreApplication::sendEvent(v->viewport(), &wheel);
+    QVERIFY(std::abs(v->half_height() - home / 1.25) < 1e-6 * home);
+    const QPointF still = v->map_point(mid);  // the point under the cursor stays
+    QVERIFY(std::hypot(still.x() - under.x(), still.y() - under.y()) < 0.02 * home);
+    QVERIFY(metres_per_pixel_agree());
+    // Drag 60 pixels to the right: the window moves west, nothing is selected.
+    w_->set_current_query(3);
+    const QPointF before = v->centre();
+    QTest::mousePress(v->viewport(), Qt::LeftButton, {}, mid);
+    for (int dx = 10; dx <= 60; dx += 10) {
+      QMouseEvent move(QEvent::MouseMove, QPointF(mid + QPoint(dx, 0)),
+                       v->viewport()->mapToGlobal(QPointF(mid + QPoint(dx, 0))), Qt::NoButton,
+                       Qt::LeftButton, Qt::NoModifier);
+      QCoreApplication::sendEvent(v->viewport(), &move);
+    }
+    QTest::mouseRelease(v->viewport(), Qt::LeftButton, {}, mid + QPoint(60, 0));
+    // Metres per viewport pixel (the view scales the chart to fill it).
+    const double per_pixel = (v->map_point(mid + QPoint(100, 0)).x() - v->map_point(mid).x()) / 100;
+    QVERIFY(v->centre().x() < before.x());
+    QVERIFY(std::abs((before.x() - v->centre().x()) - 60 * per_pixel) < 2 * per_pixel);
+    QVERIFY(std::abs(v->centre().y() - before.y()) < 1e-9 * home);
+    QCOMPARE(w_->current_query(), int64_t(3));
+    // Double click: the whole map again.
+    QTest::mouseDClick(v->viewport(), Qt::LeftButton, {}, mid);
+    QCOMPARE(v->half_height(), home);
+    QCOMPARE(v->centre(), home_centre);
+    w_->tabs()->setCurrentIndex(0);
+  }
+
+  // The pair view's arrows on a browser filtered to nothing: no row to move
+  // to, and no clamp with an empty range (an abort with assertions on).
+  void steppingAnEmptyFilterDoesNothing() {
+    w_->select_queries({});
+    QCOMPARE(w_->proxy()->rowCount(), 0);
+    Q_EMIT w_->pair_view()->step(1);
+    Q_EMIT w_->pair_view()->step(-1);
+    QCOMPARE(w_->current_query(), int64_t(-1));
+    w_->clear_filter();
+    w_->set_current_query(0);
+    Q_EMIT w_->pair_view()->step(1);
+    QCOMPARE(w_->current_query(), int64_t(1));
   }
 
   void metricPickerAppliesAcrossViews() {
@@ -483,17 +598,29 @@ class GuiTest : public QObject {
     for (QPushButton* b : w_->findChildren<QPushButton*>())
       if (b->text() == "Run the demo") demo = b;
     QVERIFY(demo);
-    // The whole demo pipeline, on the tiny city with the tiny preset.
-    w_->set_demo_arguments({"--city-preset", "tiny", "--preset", "tiny", "--set",
-                            "tuples_per_epoch=16", "--set", "epochs=1", "--set", "student_epochs=1",
-                            "--no-report"});
+    // The whole demo pipeline, in-process, on the tiny city with the tiny preset.
+    DemoOptions o = w_->demo_options();
+    QVERIFY(o.out.string().find("stun-demo") != std::string::npos);
+    o.city_preset = "tiny";
+    o.preset = preset_by_name("tiny");
+    apply_override(o.preset, "tuples_per_epoch", "16");
+    apply_override(o.preset, "epochs", "1");
+    apply_override(o.preset, "student_epochs", "1");
+    w_->set_demo_options(o);
     QSignalSpy loaded(w_.get(), &ui::MainWindow::session_loaded);
+    QSignalSpy ended(w_->jobs(), &ui::JobRunner::ended);
     demo->click();
-    for (int i = 0; i < 5400 && loaded.isEmpty(); ++i) loaded.wait(100);
+    QPointer<ui::DemoDialog> dialog = w_->demo_dialog();
+    QVERIFY(dialog && dialog->isVisible());
+    for (int i = 0; i < 5400 && loaded.isEmpty() && messages_.empty(); ++i) loaded.wait(100);
+    QVERIFY2(messages_.empty(), qPrintable(messages_.empty() ? "" : messages_.front().text));
     QCOMPARE(loaded.count(), 1);
-    QVERIFY(w_->session()->path.string().find("stun-demo") != std::string::npos);
+    QCOMPARE(w_->session()->path, o.out / "run.h5");
     QCOMPARE(w_->overview()->table()->rowCount(), 2);  // teacher and stun
-    QVERIFY(messages_.empty());
+    QVERIFY(fs::exists(o.out / "metrics.json"));
+    QVERIFY(!dialog || !dialog->isVisible());  // closed when the run opened
+    QCOMPARE(ended.count(), 2);                // the pipeline, then opening its run
+    QCOMPARE(ended.first().at(0).toString(), QString("demo"));
   }
 
   void settingsPersistAcrossWindows() {

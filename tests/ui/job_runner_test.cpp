@@ -1,5 +1,6 @@
 // JobRunner runs a real core job off the GUI thread, reports progress as
-// signals, surfaces errors as messages and cancels through the stop check.
+// signals, surfaces errors as messages and cancels through the stop check;
+// every job, whatever its outcome, ends with exactly one ended() signal.
 
 #include <QSignalSpy>
 #include <QtTest>
@@ -17,7 +18,7 @@ class JobRunnerTest : public QObject {
   void runsEvaluationOffThread() {
     ui::JobRunner runner;
     QSignalSpy progress(&runner, &ui::JobRunner::progress);
-    QSignalSpy done(&runner, &ui::JobRunner::finished);
+    QSignalSpy done(&runner, &ui::JobRunner::ended);
     double recall1 = -1.0;
     Qt::HANDLE job_thread = nullptr;
     QVERIFY(runner.start("eval", [&](const JobContext& ctx) {
@@ -42,6 +43,7 @@ class JobRunnerTest : public QObject {
     }));
     QTRY_COMPARE_WITH_TIMEOUT(done.count(), 1, 30000);
     QCOMPARE(done.first().first().toString(), QString("eval"));
+    QCOMPARE(done.first().at(1).value<ui::JobRunner::Outcome>(), ui::JobRunner::Outcome::Finished);
     QVERIFY(job_thread != QThread::currentThreadId());
     QVERIFY(recall1 >= 0.0 && recall1 <= 1.0);
     QVERIFY(progress.count() > 0);
@@ -53,16 +55,23 @@ class JobRunnerTest : public QObject {
 
   void reportsErrorsAsMessages() {
     ui::JobRunner runner;
-    QSignalSpy failed(&runner, &ui::JobRunner::failed);
+    QSignalSpy ended(&runner, &ui::JobRunner::ended);
     runner.start("bad",
                  [](const JobContext&) { throw StunError("x.h5: /methods/a/q_mu is missing"); });
-    QTRY_COMPARE_WITH_TIMEOUT(failed.count(), 1, 5000);
-    QCOMPARE(failed.first().at(1).toString(), QString("x.h5: /methods/a/q_mu is missing"));
+    QTRY_COMPARE_WITH_TIMEOUT(ended.count(), 1, 5000);
+    QCOMPARE(ended.first().at(1).value<ui::JobRunner::Outcome>(), ui::JobRunner::Outcome::Failed);
+    QCOMPARE(ended.first().at(2).toString(), QString("x.h5: /methods/a/q_mu is missing"));
+    // The next job runs after a failed one, and ends once.
+    QVERIFY(runner.wait(5000));
+    QVERIFY(runner.start("good", [](const JobContext&) {}));
+    QTRY_COMPARE_WITH_TIMEOUT(ended.count(), 2, 5000);
+    QCOMPARE(ended.at(1).at(0).toString(), QString("good"));
+    QCOMPARE(ended.at(1).at(1).value<ui::JobRunner::Outcome>(), ui::JobRunner::Outcome::Finished);
   }
 
   void cancelStopsTheJob() {
     ui::JobRunner runner;
-    QSignalSpy cancelled(&runner, &ui::JobRunner::cancelled);
+    QSignalSpy cancelled(&runner, &ui::JobRunner::ended);
     std::atomic<bool> started{false};
     runner.start("loop", [&](const JobContext& ctx) {
       started = true;
@@ -74,6 +83,8 @@ class JobRunnerTest : public QObject {
     QTRY_VERIFY_WITH_TIMEOUT(started.load(), 5000);
     runner.cancel();
     QTRY_COMPARE_WITH_TIMEOUT(cancelled.count(), 1, 5000);
+    QCOMPARE(cancelled.first().at(1).value<ui::JobRunner::Outcome>(),
+             ui::JobRunner::Outcome::Cancelled);
     QVERIFY(runner.wait(5000));
     QVERIFY(!runner.running());
   }

@@ -24,8 +24,6 @@ QScatterSeries* points(const QString& name, QColor fill, double size,
   return s;
 }
 
-QString short_number(double v) { return QString::number(v, 'g', 3); }
-
 }  // namespace
 
 QChart* make_map_chart(const MethodData& method, const RunFile& run) {
@@ -67,12 +65,23 @@ QChart* make_map_chart(const MethodData& method, const RunFile& run) {
     std::stable_sort(order.begin(), order.end(),
                      [&](int64_t a, int64_t b) { return e.u[size_t(a)] < e.u[size_t(b)]; });
     const size_t n = order.size();
+    // The levels' boundaries (the smallest u, each next level's first u, the
+    // largest u), labelled with as many significant digits as they need to
+    // differ: uncertainties of 1.0000x are common.
+    std::vector<double> bounds;
+    for (int level = 0; level < kMapLevels && n > 0; ++level) {
+      const size_t from = n * size_t(level) / kMapLevels, to = n * size_t(level + 1) / kMapLevels;
+      if (from < to) bounds.push_back(e.u[size_t(order[from])]);
+    }
+    if (n > 0) bounds.push_back(e.u[size_t(order[n - 1])]);
+    const QStringList labels = distinct_numbers(bounds);
+    int label = 0;
     for (int level = 0; level < kMapLevels && n > 0; ++level) {
       const size_t from = n * size_t(level) / kMapLevels, to = n * size_t(level + 1) / kMapLevels;
       if (from >= to) continue;
-      const double lo = e.u[size_t(order[from])], hi = e.u[size_t(order[to - 1])];
-      auto* s = points("u " + short_number(lo) + "-" + short_number(hi),
-                       uncertainty_colour(double(level) / (kMapLevels - 1)), 5.0);
+      const QString name = "u " + labels[label] + "-" + labels[label + 1];
+      ++label;
+      auto* s = points(name, uncertainty_colour(double(level) / (kMapLevels - 1)), 5.0);
       for (size_t i = from; i < to; ++i) {
         const int64_t q = order[i];
         s->append(d.utm_q(q, 0) - ox, d.utm_q(q, 1) - oy);

@@ -41,6 +41,23 @@ QColor uncertainty_colour(double t) {
                 int(std::lround(a.blue() + f * (b.blue() - a.blue()))));
 }
 
+QStringList distinct_numbers(const std::vector<double>& values, int min_digits) {
+  constexpr int kMaxDigits = 9;
+  QStringList out;
+  for (int digits = std::max(1, min_digits); digits <= kMaxDigits; ++digits) {
+    out.clear();
+    for (double v : values) out << QString::number(v, 'g', digits);
+    bool distinct = true;
+    for (size_t a = 0; a < values.size() && distinct; ++a) {
+      for (size_t b = a + 1; b < values.size() && distinct; ++b) {
+        if (values[a] != values[b] && out[int(a)] == out[int(b)]) distinct = false;
+      }
+    }
+    if (distinct) break;
+  }
+  return out;
+}
+
 QFont figure_font(FontRole role) {
   QFont f("DejaVu Sans");
   f.setStyleHint(QFont::SansSerif);

@@ -11,6 +11,9 @@
 #include <QFont>
 #include <QSizeF>
 #include <QString>
+#include <QStringList>
+
+#include <vector>
 
 QT_BEGIN_NAMESPACE
 class QChart;
@@ -38,6 +41,12 @@ QColor method_colour(int index);
 
 // Sequential colour for t in [0, 1] (low -> high uncertainty).
 QColor uncertainty_colour(double t);
+
+// `values` as short numbers: the fewest significant digits, at least
+// `min_digits` and at most 9, that keep every two values that differ apart
+// (a legend of uncertainties 1.00002 ... 1.00121 reads "1.00002-1.00019",
+// not "1-1").
+QStringList distinct_numbers(const std::vector<double>& values, int min_digits = 3);
 
 enum class FontRole { Title, Axis, Tick, Legend, Label, Note };
 // DejaVu Sans at the size of the role, in points (see above).

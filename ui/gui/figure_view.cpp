@@ -83,6 +83,7 @@ void FigureView::fit() {
     resetTransform();
     scene_->setSceneRect(message_->boundingRect().adjusted(-20, -20, 20, 20));
   }
+  if (figure_) laid_out();
 }
 
 void FigureView::resizeEvent(QResizeEvent* event) {
@@ -110,6 +111,8 @@ void FigureView::export_to(const std::filesystem::path& path) {
 void FigureView::contextMenuEvent(QContextMenuEvent* event) {
   if (!figure_) return;
   QMenu menu(this);
+  add_context_actions(menu);
+  if (!menu.isEmpty()) menu.addSeparator();
   const QString stem = figure_->name();
   for (const auto& [label, ext] : {std::pair<QString, QString>{tr("Export as PNG..."), "png"},
                                    {tr("Export as SVG..."), "svg"},

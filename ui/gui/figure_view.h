@@ -6,6 +6,10 @@
 #include <QGraphicsView>
 #include <QString>
 
+QT_BEGIN_NAMESPACE
+class QMenu;
+QT_END_NAMESPACE
+
 #include <filesystem>
 #include <memory>
 
@@ -35,10 +39,14 @@ class FigureView : public QGraphicsView {
  protected:
   void resizeEvent(QResizeEvent* event) override;
   void contextMenuEvent(QContextMenuEvent* event) override;
+  // Lays the figure out for the viewport (after a resize, a new figure, an export).
+  void fit();
+  // Called at the end of every fit(), with the figure laid out.
+  virtual void laid_out() {}
+  // Extra entries above the export entries of the context menu.
+  virtual void add_context_actions(QMenu& /*menu*/) {}
 
  private:
-  void fit();
-
   QGraphicsScene* scene_;
   Figure* figure_ = nullptr;
   bool keep_aspect_ = false;

@@ -7,10 +7,14 @@
 // point, an HS point or a reliability bin selects the same queries
 // everywhere and the pair view follows the current query.
 //
-// Loading, evaluating and embedding run on a JobRunner worker thread with
-// progress and cancel in the status bar; errors go to show_message().
+// The window is composed of named parts: StartPage, RecentFiles, the job
+// dialogs (EmbedOptionsDialog, TrainDialog, DemoDialog), MapView and one
+// JobStatusBar. Loading, embedding, training and the demo pipeline are core
+// jobs run on the JobStatusBar's worker thread with progress and Cancel;
+// errors go to show_message().
 
 #include <QMainWindow>
+#include <QPointer>
 #include <QStringList>
 
 #include <filesystem>
@@ -18,31 +22,35 @@
 #include <vector>
 
 #include "core/eval/recognition.h"
-#include "ui/gui/embed_job.h"
-#include "ui/gui/train_job.h"
+#include "core/jobs/demo.h"
+#include "core/jobs/embed_job.h"
+#include "core/jobs/train_job.h"
+#include "ui/job_runner.h"
 
 QT_BEGIN_NAMESPACE
 class QComboBox;
+class QDockWidget;
 class QLabel;
-class QMenu;
-class QProgressBar;
-class QPushButton;
 class QStackedWidget;
 class QTabWidget;
 class QTableView;
-class QProcess;
 QT_END_NAMESPACE
 
 namespace stun::ui {
 
+class DemoDialog;
 class FigureView;
 class ImageCache;
-class JobRunner;
+class JobStatusBar;
+class MapView;
 class OverviewView;
 class PairView;
 class QueryFilterProxy;
 class QueryTableModel;
+class RecentFiles;
 class ReliabilityView;
+class StartPage;
+struct JobHandlers;
 struct Session;
 
 class MainWindow : public QMainWindow {
@@ -63,6 +71,15 @@ class MainWindow : public QMainWindow {
   // Trains a teacher in the background; the Training view draws its curves
   // after every epoch (training_epoch), Cancel in the status bar stops it.
   bool train(const TrainRequest& request);
+  // Runs the demo pipeline (core/jobs/demo) in the background with its log
+  // in a dialog, then opens its run file. False when a job is running.
+  bool run_demo();
+  // The demo's options (default: the `stun demo` defaults into the
+  // application's data folder; tests run the tiny city).
+  void set_demo_options(const DemoOptions& options) { demo_options_ = options; }
+  const DemoOptions& demo_options() const { return demo_options_; }
+  // The demo's log while it runs (nullptr once closed).
+  DemoDialog* demo_dialog() const;
   // Shows a session built elsewhere (benchmarks, embedding).
   void show_session(std::unique_ptr<Session> session);
   const Session* session() const { return session_.get(); }
@@ -77,6 +94,9 @@ class MainWindow : public QMainWindow {
   void clear_filter();
   // Filters the browser to the selected queries.
   void show_only_selected();
+  // Moves the current query `delta` rows in the browser's order (the pair
+  // view's arrows); nothing when the browser shows no rows.
+  void step_query(int delta);
 
   void set_method(int method);
   int method() const { return method_; }
@@ -96,13 +116,14 @@ class MainWindow : public QMainWindow {
   QueryTableModel* query_model() const { return model_; }
   ReliabilityView* reliability_view() const { return reliability_; }
   OverviewView* overview() const { return overview_; }
-  FigureView* map_view() const { return map_; }
+  MapView* map_view() const { return map_; }
   FigureView* hs_view() const { return hs_; }
   FigureView* pr_view() const { return pr_; }
   FigureView* cleaning_view() const { return cleaning_; }
   FigureView* training_view() const { return training_; }
   ImageCache* image_cache() const { return cache_; }
   JobRunner* jobs() const { return jobs_; }
+  JobStatusBar* job_status() const { return status_; }
   QStringList recent_files() const;
 
  Q_SIGNALS:
@@ -118,43 +139,42 @@ class MainWindow : public QMainWindow {
   void dragEnterEvent(QDragEnterEvent* event) override;
   void dropEvent(QDropEvent* event) override;
 
- public:
-  // Extra `stun demo` arguments for the start page's demo button (tests run
-  // the tiny city with the tiny preset).
-  void set_demo_arguments(const QStringList& extra) { demo_extra_arguments_ = extra; }
-
  private:
-  QWidget* make_start_page();
+  void make_tabs();
+  QDockWidget* make_browser_dock();
+  QDockWidget* make_pair_dock();
+  void make_toolbar();
   void make_menus();
+  void restore_settings(QDockWidget* browser_dock, QDockWidget* pair_dock);
+  // The one way the window starts a job: a "Busy" message and false when
+  // one is running, else the job in the status bar with `handlers`.
+  bool start_job(const QString& name, const QString& label, JobRunner::Job job,
+                 JobHandlers handlers);
   void choose_file();
   void choose_embedding();
   void choose_training();
   void show_live_curves(const TrainingCurves& curves);
-  void run_demo();
   void choose_export_all();
-  void job_progress(const QString& stage, double done, double total);
-  void job_ended();
-  void add_recent(const QString& path);
-  void update_recent_menu();
   void rebuild_method_views();
   void update_map_selection();
   void current_row_changed();
-  void step_query(int delta);
-  void map_clicked(const QPointF& p);
   void hs_clicked(const QPointF& p);
 
   std::unique_ptr<Session> session_;
   int method_ = -1;
   MetricSpec metric_;
-  QString loading_path_;
+  DemoOptions demo_options_;
 
   ImageCache* cache_;
   JobRunner* jobs_;
+  JobStatusBar* status_;
   QStackedWidget* stack_;
+  StartPage* start_;
   QTabWidget* tabs_;
   OverviewView* overview_;
   ReliabilityView* reliability_;
-  FigureView *hs_, *pr_, *cleaning_, *map_, *training_;
+  FigureView *hs_, *pr_, *cleaning_, *training_;
+  MapView* map_;
   QTableView* browser_;
   QueryTableModel* model_;
   QueryFilterProxy* proxy_;
@@ -162,12 +182,8 @@ class MainWindow : public QMainWindow {
   PairView* pair_;
   QComboBox* method_box_;
   QComboBox* metric_box_;
-  QMenu* recent_menu_;
-  QProgressBar* progress_;
-  QPushButton* cancel_;
-  QLabel* job_label_;
-  QProcess* demo_ = nullptr;
-  QStringList demo_extra_arguments_;
+  RecentFiles* recent_ = nullptr;
+  QPointer<DemoDialog> demo_dialog_;
 };
 
 }  // namespace stun::ui

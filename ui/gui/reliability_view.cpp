@@ -43,7 +43,7 @@ ReliabilityView::ReliabilityView(QWidget* parent)
   controls->addSpacing(12);
   controls->addWidget(status_, 1);
   status_->setText(tr("hover a bin for its numbers; click it to select its queries"));
-  status_->setStyleSheet("color: #666");
+  status_->setObjectName("reliability_status");  // styled by resources/style/stun.qss
   auto* layout = new QVBoxLayout(this);
   layout->addLayout(controls);
   layout->addWidget(view_, 1);

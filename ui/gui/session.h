@@ -18,7 +18,15 @@
 
 namespace stun::ui {
 
+// Neither copyable nor movable: `methods` points into `run` and `evaluated`,
+// so a copy would point into the original. It lives behind a unique_ptr.
 struct Session {
+  Session() = default;
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+  Session(Session&&) = delete;
+  Session& operator=(Session&&) = delete;
+
   std::filesystem::path path;
   RunFile run;
   EvaluatedRun evaluated;

@@ -15,32 +15,12 @@
 
 #include "core/io/folder_layout.h"
 #include "core/util/error.h"
+#include "tests/support/expect_error.h"
 
 using namespace stun;
 namespace fs = std::filesystem;
 
 namespace {
-
-// The message of the StunError `fn` throws, or "" when it returns normally.
-std::string error_of(const std::function<void()>& fn) {
-  try {
-    fn();
-  } catch (const StunError& e) {
-    return e.what();
-  }
-  return {};
-}
-
-// Asserts that `expr` throws a StunError naming `name` and containing `part`.
-#define EXPECT_LAYOUT_ERROR(expr, name, part)                                    \
-  do {                                                                           \
-    const std::string msg_ = error_of([&] { expr; });                            \
-    QVERIFY2(!msg_.empty(), "no StunError thrown");                              \
-    QVERIFY2(msg_.find(name) != std::string::npos,                               \
-             ("does not name '" + std::string(name) + "': " + msg_).c_str());    \
-    QVERIFY2(msg_.find(part) != std::string::npos,                               \
-             ("does not mention '" + std::string(part) + "': " + msg_).c_str()); \
-  } while (0)
 
 // A tiny real image (OpenCV picks PNG or JPEG from the extension, in any case).
 void write_image(const fs::path& p) {
@@ -252,8 +232,7 @@ class FolderLayoutTest : public QObject {
         fs::remove_all(root / "queries");
         break;
     }
-    EXPECT_LAYOUT_ERROR(read_folder_layout(root, split), named.toStdString(),
-                        problem.toStdString());
+    EXPECT_STUN_ERROR(read_folder_layout(root, split), named.toStdString(), problem.toStdString());
   }
 };
 

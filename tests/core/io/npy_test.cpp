@@ -15,31 +15,12 @@
 
 #include "core/io/npy.h"
 #include "core/util/error.h"
+#include "tests/support/expect_error.h"
 
 using namespace stun;
 namespace fs = std::filesystem;
 
 namespace {
-
-// The message of the StunError `fn` throws, or "" when it returns normally.
-std::string error_of(const std::function<void()>& fn) {
-  try {
-    fn();
-  } catch (const StunError& e) {
-    return e.what();
-  }
-  return {};
-}
-
-// Asserts that `expr` throws a StunError naming `file` and containing `part`.
-#define EXPECT_NPY_ERROR(expr, file, part)                                                       \
-  do {                                                                                           \
-    const std::string msg_ = error_of([&] { expr; });                                            \
-    QVERIFY2(!msg_.empty(), "no StunError thrown");                                              \
-    QVERIFY2(msg_.find(file) != std::string::npos, ("does not name the file: " + msg_).c_str()); \
-    QVERIFY2(msg_.find(part) != std::string::npos,                                               \
-             ("does not mention '" + std::string(part) + "': " + msg_).c_str());                 \
-  } while (0)
 
 template <class T>
 std::string raw_bytes(const std::vector<T>& values) {
@@ -184,7 +165,7 @@ class NpyTest : public QObject {
 
   void writeIntoMissingFolderFails() {
     const fs::path p = path("no_such_folder") / "x.npy";
-    EXPECT_NPY_ERROR(write_npy(p, counting_matrix<float>(1, 1)), "x.npy", "does not exist");
+    EXPECT_STUN_ERROR(write_npy(p, counting_matrix<float>(1, 1)), "x.npy", "does not exist");
   }
 
   void handMadeFiles_data() {
@@ -314,15 +295,15 @@ class NpyTest : public QObject {
     const fs::path p = path("bad_input.npy");
     write_file(p, bytes.toStdString());
     const std::string part = problem.toStdString();
-    EXPECT_NPY_ERROR(read_npy_f32(p), "bad_input.npy", part);
-    EXPECT_NPY_ERROR(read_npy_f64(p), "bad_input.npy", part);
+    EXPECT_STUN_ERROR(read_npy_f32(p), "bad_input.npy", part);
+    EXPECT_STUN_ERROR(read_npy_f64(p), "bad_input.npy", part);
   }
 
   void missingFile() {
-    EXPECT_NPY_ERROR(read_npy_f32(path("nope.npy")), "nope.npy", "cannot open");
-    EXPECT_NPY_ERROR(read_npy_header(path("nope.npy")), "nope.npy", "cannot open");
-    EXPECT_NPY_ERROR(read_npy_f64(fs::path(dir_.path().toStdString())), dir_.path().toStdString(),
-                     "is a folder");
+    EXPECT_STUN_ERROR(read_npy_f32(path("nope.npy")), "nope.npy", "cannot open");
+    EXPECT_STUN_ERROR(read_npy_header(path("nope.npy")), "nope.npy", "cannot open");
+    EXPECT_STUN_ERROR(read_npy_f64(fs::path(dir_.path().toStdString())), dir_.path().toStdString(),
+                      "is a folder");
   }
 
   // numpy reads what we write, and we read what numpy writes (1.0 and 2.0).

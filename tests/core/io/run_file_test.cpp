@@ -23,33 +23,12 @@
 
 #include "core/io/run_file.h"
 #include "core/util/error.h"
+#include "tests/support/expect_error.h"
 
 using namespace stun;
 namespace fs = std::filesystem;
 
 namespace {
-
-// The message of the StunError `fn` throws, or "" when it returns normally.
-std::string error_of(const std::function<void()>& fn) {
-  try {
-    fn();
-  } catch (const StunError& e) {
-    return e.what();
-  }
-  return {};
-}
-
-// Asserts that `expr` throws a StunError whose message starts with `file`
-// and contains `part`.
-#define EXPECT_RUN_ERROR(expr, file, part)                                                  \
-  do {                                                                                      \
-    const std::string msg_ = error_of([&] { expr; });                                       \
-    QVERIFY2(!msg_.empty(), "no StunError thrown");                                         \
-    const std::string file_ = (file);                                                       \
-    QVERIFY2(msg_.rfind(file_, 0) == 0, ("does not start with the file: " + msg_).c_str()); \
-    QVERIFY2(msg_.find(part) != std::string::npos,                                          \
-             ("does not mention '" + std::string(part) + "': " + msg_).c_str());            \
-  } while (0)
 
 MatrixF random_matrix(int64_t rows, int64_t cols, std::mt19937& rng, float lo, float hi) {
   std::uniform_real_distribution<float> u(lo, hi);
@@ -471,7 +450,7 @@ class RunFileTest : public QObject {
     // Such a run validates but cannot be written (it would lose data).
     validate_run(back, "shapes only");
     const fs::path out = path("shapes_only_written.h5");
-    EXPECT_RUN_ERROR(write_run_file(out, back), out.string(), "no descriptors loaded");
+    EXPECT_STUN_ERROR_AT(write_run_file(out, back), out.string(), "no descriptors loaded");
     QVERIFY(!fs::exists(out));
   }
 
@@ -514,10 +493,10 @@ class RunFileTest : public QObject {
 
     RunFile bad = make_run();
     bad.methods[1].q_mu = MatrixF(bad.dataset.num_queries() - 1, 16);
-    EXPECT_RUN_ERROR(write_run_file(p, bad), p.string(), "/methods/stun/q_mu");
+    EXPECT_STUN_ERROR_AT(write_run_file(p, bad), p.string(), "/methods/stun/q_mu");
     RunFile bad_text = make_run();
     bad_text.methods[0].notes = std::string("bad \xff\xfe utf-8");
-    EXPECT_RUN_ERROR(write_run_file(p, bad_text), p.string(), "not valid UTF-8");
+    EXPECT_STUN_ERROR_AT(write_run_file(p, bad_text), p.string(), "not valid UTF-8");
 
     QCOMPARE(read_bytes(p), before);
     const QStringList entries =
@@ -538,10 +517,10 @@ class RunFileTest : public QObject {
     validate_run(run, "sanity");
     kMutations[mutation].mutate(run);
     const std::string expected = kMutations[mutation].expected;
-    EXPECT_RUN_ERROR(validate_run(run, "my run"), "my run: ", expected);
+    EXPECT_STUN_ERROR_AT(validate_run(run, "my run"), "my run: ", expected);
     // The writer refuses the same run and leaves nothing behind.
     const fs::path p = path("invalid.h5");
-    EXPECT_RUN_ERROR(write_run_file(p, run), p.string(), expected);
+    EXPECT_STUN_ERROR_AT(write_run_file(p, run), p.string(), expected);
     QVERIFY(!fs::exists(p));
   }
 
@@ -559,13 +538,13 @@ class RunFileTest : public QObject {
 
   void missingFile() {
     const fs::path p = path("nowhere.h5");
-    EXPECT_RUN_ERROR(read_run_file(p), p.string(), "cannot open");
+    EXPECT_STUN_ERROR_AT(read_run_file(p), p.string(), "cannot open");
   }
 
   void emptyFile() {
     const fs::path p = path("empty.h5");
     write_bytes(p, "");
-    EXPECT_RUN_ERROR(read_run_file(p), p.string(), "not an HDF5 file (or damaged)");
+    EXPECT_STUN_ERROR_AT(read_run_file(p), p.string(), "not an HDF5 file (or damaged)");
   }
 
   void randomBytes() {
@@ -574,7 +553,7 @@ class RunFileTest : public QObject {
     std::string bytes(20000, '\0');
     for (char& c : bytes) c = char(rng() & 0xFF);
     write_bytes(p, bytes);
-    EXPECT_RUN_ERROR(read_run_file(p), p.string(), "not an HDF5 file (or damaged)");
+    EXPECT_STUN_ERROR_AT(read_run_file(p), p.string(), "not an HDF5 file (or damaged)");
     QVERIFY(!is_run_file(p));
   }
 
@@ -584,16 +563,16 @@ class RunFileTest : public QObject {
     QVERIFY(bytes.size() > 10000);
     const fs::path p = path("half.h5");
     write_bytes(p, bytes.substr(0, bytes.size() / 2));
-    EXPECT_RUN_ERROR(read_run_file(p), p.string(), "damaged");
+    EXPECT_STUN_ERROR_AT(read_run_file(p), p.string(), "damaged");
     QVERIFY(!is_run_file(p));
     // Any cut is an error, never a crash.
     for (double f : {0.001, 0.01, 0.1, 0.3, 0.7, 0.9, 0.99}) {
       write_bytes(p, bytes.substr(0, size_t(double(bytes.size()) * f)));
-      EXPECT_RUN_ERROR(read_run_file(p), p.string(), "");
-      EXPECT_RUN_ERROR(read_run_file(p, {false}), p.string(), "");
+      EXPECT_STUN_ERROR_AT(read_run_file(p), p.string(), "");
+      EXPECT_STUN_ERROR_AT(read_run_file(p, {false}), p.string(), "");
     }
     write_bytes(p, bytes.substr(0, bytes.size() - 1));
-    EXPECT_RUN_ERROR(read_run_file(p), p.string(), "damaged");
+    EXPECT_STUN_ERROR_AT(read_run_file(p), p.string(), "damaged");
   }
 
   void hdf5WithoutFormat() {
@@ -601,8 +580,8 @@ class RunFileTest : public QObject {
     hid_t f = H5Fcreate(p.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
     QVERIFY(f >= 0);
     H5Fclose(f);
-    EXPECT_RUN_ERROR(read_run_file(p), p.string(),
-                     "not a STUN run file (attribute 'format' is missing)");
+    EXPECT_STUN_ERROR_AT(read_run_file(p), p.string(),
+                         "not a STUN run file (attribute 'format' is missing)");
   }
 
   void wrongFormat() {
@@ -611,7 +590,7 @@ class RunFileTest : public QObject {
       H5Edit e(p);
       QVERIFY(e.set_text_attr("/", "format", "something-else"));
     }
-    EXPECT_RUN_ERROR(read_run_file(p), p.string(), "attribute 'format' is 'something-else'");
+    EXPECT_STUN_ERROR_AT(read_run_file(p), p.string(), "attribute 'format' is 'something-else'");
     QVERIFY(!is_run_file(p));
   }
 
@@ -621,7 +600,7 @@ class RunFileTest : public QObject {
       H5Edit e(p);
       QVERIFY(e.set_int_attr("/", "version", 2));
     }
-    EXPECT_RUN_ERROR(read_run_file(p), p.string(), "version 2 is newer");
+    EXPECT_STUN_ERROR_AT(read_run_file(p), p.string(), "version 2 is newer");
     QVERIFY(is_run_file(p));  // still a run file, only a newer one
   }
 
@@ -643,8 +622,8 @@ class RunFileTest : public QObject {
       H5Edit e(p);
       QVERIFY(e.remove(name.c_str()));
     }
-    EXPECT_RUN_ERROR(read_run_file(p), p.string(), name + " is missing");
-    EXPECT_RUN_ERROR(read_run_file(p, {false}), p.string(), name + " is missing");
+    EXPECT_STUN_ERROR_AT(read_run_file(p), p.string(), name + " is missing");
+    EXPECT_STUN_ERROR_AT(read_run_file(p, {false}), p.string(), name + " is missing");
   }
 
   void missingOneSigma() {
@@ -653,7 +632,7 @@ class RunFileTest : public QObject {
       H5Edit e(p);
       QVERIFY(e.remove("/methods/stun/q_sigma_sq"));
     }
-    EXPECT_RUN_ERROR(read_run_file(p), p.string(), "/methods/stun/q_sigma_sq is missing");
+    EXPECT_STUN_ERROR_AT(read_run_file(p), p.string(), "/methods/stun/q_sigma_sq is missing");
   }
 
   void wrongShape() {
@@ -663,8 +642,8 @@ class RunFileTest : public QObject {
       std::vector<int64_t> preds(50, 0);
       QVERIFY(e.put("/methods/stun/preds", H5T_NATIVE_INT64, {5, 10}, preds.data()));
     }
-    EXPECT_RUN_ERROR(read_run_file(p), p.string(),
-                     "/methods/stun/preds has shape 5x10, expected 12xK");
+    EXPECT_STUN_ERROR_AT(read_run_file(p), p.string(),
+                         "/methods/stun/preds has shape 5x10, expected 12xK");
 
     const fs::path p2 = fresh("wrong_shape_mu.h5");
     {
@@ -672,8 +651,8 @@ class RunFileTest : public QObject {
       std::vector<float> mu(12 * 8, 0.f);
       QVERIFY(e.put("/methods/stun/q_mu", H5T_NATIVE_FLOAT, {12, 8}, mu.data()));
     }
-    EXPECT_RUN_ERROR(read_run_file(p2, {false}), p2.string(),
-                     "/methods/stun/q_mu has shape 12x8, expected 12x16");
+    EXPECT_STUN_ERROR_AT(read_run_file(p2, {false}), p2.string(),
+                         "/methods/stun/q_mu has shape 12x8, expected 12x16");
 
     const fs::path p3 = fresh("wrong_rank.h5");
     {
@@ -681,7 +660,8 @@ class RunFileTest : public QObject {
       std::vector<double> utm(40, 0.0);
       QVERIFY(e.put("/dataset/db_utm", H5T_NATIVE_DOUBLE, {40}, utm.data()));
     }
-    EXPECT_RUN_ERROR(read_run_file(p3), p3.string(), "/dataset/db_utm has shape 40, expected 40x2");
+    EXPECT_STUN_ERROR_AT(read_run_file(p3), p3.string(),
+                         "/dataset/db_utm has shape 40, expected 40x2");
 
     const fs::path p4 = fresh("wrong_offsets.h5");
     {
@@ -689,8 +669,8 @@ class RunFileTest : public QObject {
       std::vector<int64_t> offsets(5, 0);
       QVERIFY(e.put("/dataset/positives/offsets", H5T_NATIVE_INT64, {5}, offsets.data()));
     }
-    EXPECT_RUN_ERROR(read_run_file(p4), p4.string(),
-                     "/dataset/positives/offsets has shape 5, expected 13 (Nq + 1)");
+    EXPECT_STUN_ERROR_AT(read_run_file(p4), p4.string(),
+                         "/dataset/positives/offsets has shape 5, expected 13 (Nq + 1)");
   }
 
   void wrongType() {
@@ -700,8 +680,8 @@ class RunFileTest : public QObject {
       std::vector<int64_t> utm(80, 1);
       QVERIFY(e.put("/dataset/db_utm", H5T_NATIVE_INT64, {40, 2}, utm.data()));
     }
-    EXPECT_RUN_ERROR(read_run_file(p), p.string(),
-                     "/dataset/db_utm has type integer, expected float");
+    EXPECT_STUN_ERROR_AT(read_run_file(p), p.string(),
+                         "/dataset/db_utm has type integer, expected float");
 
     const fs::path p2 = fresh("wrong_type_preds.h5");
     {
@@ -709,16 +689,16 @@ class RunFileTest : public QObject {
       std::vector<float> preds(60, 1.f);
       QVERIFY(e.put("/methods/teacher/preds", H5T_NATIVE_FLOAT, {12, 5}, preds.data()));
     }
-    EXPECT_RUN_ERROR(read_run_file(p2), p2.string(),
-                     "/methods/teacher/preds has type float, expected integer");
+    EXPECT_STUN_ERROR_AT(read_run_file(p2), p2.string(),
+                         "/methods/teacher/preds has type float, expected integer");
 
     const fs::path p3 = fresh("wrong_type_attr.h5");
     {
       H5Edit e(p3);
       QVERIFY(e.set_text_attr("/dataset", "radius_m", "ten"));
     }
-    EXPECT_RUN_ERROR(read_run_file(p3), p3.string(),
-                     "attribute 'radius_m' of /dataset is not a number");
+    EXPECT_STUN_ERROR_AT(read_run_file(p3), p3.string(),
+                         "attribute 'radius_m' of /dataset is not a number");
   }
 
   void notAGroup() {
@@ -728,7 +708,7 @@ class RunFileTest : public QObject {
       std::vector<int64_t> v(3, 0);
       QVERIFY(e.put("/methods/bogus", H5T_NATIVE_INT64, {3}, v.data()));
     }
-    EXPECT_RUN_ERROR(read_run_file(p), p.string(), "/methods/bogus is not a group");
+    EXPECT_STUN_ERROR_AT(read_run_file(p), p.string(), "/methods/bogus is not a group");
   }
 
   void predsOutOfRange() {
@@ -740,8 +720,8 @@ class RunFileTest : public QObject {
       preds[2 * 5 + 3] = 40;
       QVERIFY(e.overwrite_i64("/methods/stun/preds", preds));
     }
-    EXPECT_RUN_ERROR(read_run_file(p, {false}), p.string(),
-                     "/methods/stun/preds[2][3] = 40 is out of range [0, 40)");
+    EXPECT_STUN_ERROR_AT(read_run_file(p, {false}), p.string(),
+                         "/methods/stun/preds[2][3] = 40 is out of range [0, 40)");
   }
 
   void positivesInconsistent() {
@@ -753,7 +733,7 @@ class RunFileTest : public QObject {
       offsets.back() += 1;  // points past the end of indices
       QVERIFY(e.overwrite_i64("/dataset/positives/offsets", offsets));
     }
-    EXPECT_RUN_ERROR(read_run_file(p), p.string(), "/dataset/positives/offsets ends at");
+    EXPECT_STUN_ERROR_AT(read_run_file(p), p.string(), "/dataset/positives/offsets ends at");
 
     const fs::path p2 = fresh("csr_range.h5");
     {
@@ -763,7 +743,7 @@ class RunFileTest : public QObject {
       indices.back() = 1000;
       QVERIFY(e.overwrite_i64("/dataset/positives/indices", indices));
     }
-    EXPECT_RUN_ERROR(read_run_file(p2), p2.string(), "is out of range [0, 40)");
+    EXPECT_STUN_ERROR_AT(read_run_file(p2), p2.string(), "is out of range [0, 40)");
   }
 
   void attributes() {
@@ -773,7 +753,8 @@ class RunFileTest : public QObject {
       H5Edit e(p);
       QVERIFY(e.remove_attr("/dataset", "radius_m"));
     }
-    EXPECT_RUN_ERROR(read_run_file(p), p.string(), "attribute 'radius_m' of /dataset is missing");
+    EXPECT_STUN_ERROR_AT(read_run_file(p), p.string(),
+                         "attribute 'radius_m' of /dataset is missing");
     // ... pos_dist_sq_thr is derived from pos_dist_thr when absent ...
     const fs::path p2 = fresh("no_sq_thr.h5");
     {
@@ -794,7 +775,7 @@ class RunFileTest : public QObject {
       H5Edit e(p3);
       QVERIFY(e.remove_attr("/", "version"));
     }
-    EXPECT_RUN_ERROR(read_run_file(p3), p3.string(), "attribute 'version' is missing");
+    EXPECT_STUN_ERROR_AT(read_run_file(p3), p3.string(), "attribute 'version' is missing");
   }
 
   void readableFromH5py() {

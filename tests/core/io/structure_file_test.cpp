@@ -22,6 +22,7 @@
 
 #include "core/io/structure_file.h"
 #include "core/util/error.h"
+#include "tests/support/expect_error.h"
 
 using namespace stun;
 namespace fs = std::filesystem;
@@ -36,26 +37,6 @@ Q_DECLARE_METATYPE(stun::MatVersion)
 Q_DECLARE_METATYPE(stun::NameStorage)
 
 namespace {
-
-// The message of the StunError `fn` throws, or "" when it returns normally.
-std::string error_of(const std::function<void()>& fn) {
-  try {
-    fn();
-  } catch (const StunError& e) {
-    return e.what();
-  }
-  return {};
-}
-
-// Asserts that `expr` throws a StunError naming `file` and containing `part`.
-#define EXPECT_MAT_ERROR(expr, file, part)                                                       \
-  do {                                                                                           \
-    const std::string msg_ = error_of([&] { expr; });                                            \
-    QVERIFY2(!msg_.empty(), "no StunError thrown");                                              \
-    QVERIFY2(msg_.find(file) != std::string::npos, ("does not name the file: " + msg_).c_str()); \
-    QVERIFY2(msg_.find(part) != std::string::npos,                                               \
-             ("does not mention '" + std::string(part) + "': " + msg_).c_str());                 \
-  } while (0)
 
 // A small Pittsburgh-like split.
 PlaceDataset make_dataset(int ndb, int nq, const std::string& split = "test") {
@@ -358,11 +339,11 @@ class StructureFileTest : public QObject {
     PlaceDataset d = make_dataset(4, 2);
     d.db_images.pop_back();
     const fs::path p = path("bad_out.mat");
-    EXPECT_MAT_ERROR(write_structure_file(p, d), "bad_out.mat", "3 database image names");
+    EXPECT_STUN_ERROR(write_structure_file(p, d), "bad_out.mat", "3 database image names");
     QVERIFY(!fs::exists(p));
     d = make_dataset(4, 2);
     d.utm_q(1, 1) = std::nan("");
-    EXPECT_MAT_ERROR(write_structure_file(p, d), "bad_out.mat", "query position 1");
+    EXPECT_STUN_ERROR(write_structure_file(p, d), "bad_out.mat", "query position 1");
     QVERIFY(!fs::exists(p));
   }
 
@@ -444,14 +425,14 @@ class StructureFileTest : public QObject {
     QFETCH(MatVersion, version);
     const fs::path p = path("other_test.mat");
     write_variable(p, "someOtherVariable", mat_scalar(3), version);
-    EXPECT_MAT_ERROR(read_structure_file(p), "other_test.mat", "no variable 'dbStruct'");
-    EXPECT_MAT_ERROR(read_structure_file(p), "other_test.mat", "someOtherVariable");
+    EXPECT_STUN_ERROR(read_structure_file(p), "other_test.mat", "no variable 'dbStruct'");
+    EXPECT_STUN_ERROR(read_structure_file(p), "other_test.mat", "someOtherVariable");
   }
 
   void dbStructNotAStruct() {
     write_variable(path("flat.mat"), "dbStruct", mat_double(1, 3, {1, 2, 3}));
-    EXPECT_MAT_ERROR(read_structure_file(path("flat.mat")), "flat.mat",
-                     "dbStruct is a 1x3 double, expected a struct");
+    EXPECT_STUN_ERROR(read_structure_file(path("flat.mat")), "flat.mat",
+                      "dbStruct is a 1x3 double, expected a struct");
   }
 
   void missingField_data() {
@@ -473,8 +454,8 @@ class StructureFileTest : public QObject {
                  fields.end());
     QCOMPARE(fields.size(), size_t(9));
     write_struct(path("x.mat"), fields, version);
-    EXPECT_MAT_ERROR(read_structure_file(path("x.mat")), "x.mat",
-                     "dbStruct has no field '" + field.toStdString() + "'");
+    EXPECT_STUN_ERROR(read_structure_file(path("x.mat")), "x.mat",
+                      "dbStruct has no field '" + field.toStdString() + "'");
   }
 
   void badField_data() {
@@ -563,8 +544,8 @@ class StructureFileTest : public QObject {
         break;
     }
     write_struct(path("pitts30k_test.mat"), fields);
-    EXPECT_MAT_ERROR(read_structure_file(path("pitts30k_test.mat")), "pitts30k_test.mat",
-                     problem.toStdString());
+    EXPECT_STUN_ERROR(read_structure_file(path("pitts30k_test.mat")), "pitts30k_test.mat",
+                      problem.toStdString());
   }
 
   void damagedFiles_data() {
@@ -613,7 +594,7 @@ class StructureFileTest : public QObject {
         write_bytes(p, bytes.substr(0, 512) + std::string(4096, 'x'));
         break;
     }
-    EXPECT_MAT_ERROR(read_structure_file(p), "broken_test.mat", problem.toStdString());
+    EXPECT_STUN_ERROR(read_structure_file(p), "broken_test.mat", problem.toStdString());
   }
 
   // Flipped bits anywhere in an uncompressed v5 file (as scipy writes them):

@@ -28,6 +28,7 @@
 
 #include "core/model/torch_file.h"  // IWYU pragma: keep (after ATen, as above)
 #include "core/util/error.h"
+#include "tests/support/expect_error.h"
 
 using namespace stun;
 namespace fs = std::filesystem;
@@ -223,24 +224,8 @@ std::string python() {
 }
 
 // The message of the StunError `fn` throws, or "" when it returns normally.
-std::string error_of(const std::function<void()>& fn) {
-  try {
-    fn();
-  } catch (const StunError& e) {
-    return e.what();
-  }
-  return {};
-}
-
-#define EXPECT_TORCH_ERROR(file, part)                                                            \
-  do {                                                                                            \
-    const std::string file_ = (file).string();                                                    \
-    const std::string msg_ = error_of([&] { read_torch_file(file_); });                           \
-    QVERIFY2(!msg_.empty(), ("no StunError for " + file_).c_str());                               \
-    QVERIFY2(msg_.find(file_) != std::string::npos, ("does not name the file: " + msg_).c_str()); \
-    QVERIFY2(msg_.find(part) != std::string::npos,                                                \
-             ("does not mention '" + std::string(part) + "': " + msg_).c_str());                  \
-  } while (0)
+#define EXPECT_TORCH_ERROR(file, part) \
+  EXPECT_STUN_ERROR(read_torch_file((file).string()), (file).string(), part)
 
 std::string slurp(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
@@ -484,7 +469,7 @@ class TorchFileTest : public QObject {
     const std::string small = slurp(dir / "dtypes.pt");
     for (size_t cut = 1; cut < small.size(); cut += std::max<size_t>(1, small.size() / 97)) {
       write_file(dir / "cut.pt", small.substr(0, cut));
-      QVERIFY2(!error_of([&] { read_torch_file(dir / "cut.pt"); }).empty(),
+      QVERIFY2(!stun::testing::error_of([&] { read_torch_file(dir / "cut.pt"); }).empty(),
                ("cut at " + std::to_string(cut)).c_str());
     }
     write_file(dir / "cut.pt", small.substr(0, small.size() - 1));
@@ -525,7 +510,8 @@ class TorchFileTest : public QObject {
     int loaded = 0, rejected = 0;
     for (const auto& entry : fs::directory_iterator(dir / "fuzz")) {
       QVERIFY2(loads_or_names_file(entry.path()), entry.path().c_str());
-      ++(error_of([&] { read_torch_file(entry.path()); }).empty() ? loaded : rejected);
+      ++(stun::testing::error_of([&] { read_torch_file(entry.path()); }).empty() ? loaded
+                                                                                 : rejected);
     }
     QCOMPARE(loaded + rejected, 300);
     QVERIFY(rejected > 100);

@@ -1,4 +1,4 @@
-#include "core/train/experiment.h"
+#include "core/jobs/experiment.h"
 
 #include <algorithm>
 #include <chrono>

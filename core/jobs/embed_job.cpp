@@ -1,15 +1,15 @@
-#include "ui/gui/embed_job.h"
+#include "core/jobs/embed_job.h"
 
 #include <fstream>
 #include <set>
 
+#include "core/io/dataset_folder.h"
 #include "core/io/run_file.h"
-#include "core/io/structure_file.h"
 #include "core/train/embed.h"
 #include "core/train/model_file.h"
 #include "core/util/error.h"
 
-namespace stun::ui {
+namespace stun {
 namespace fs = std::filesystem;
 namespace {
 
@@ -65,12 +65,8 @@ std::vector<PlannedMethod> plan_embedding(const EmbedRequest& request) {
 void embed_to_run_file(const EmbedRequest& request, const JobContext& ctx) {
   if (request.checkpoints.empty()) throw StunError("embedding needs at least one checkpoint");
   if (request.mc_passes < 1) throw StunError("the number of MC Dropout passes must be at least 1");
-  PlaceDataset d = read_structure_file(request.structure);
-  // The synthetic city's layout: <data>/structure/*.mat, <data>/database, <data>/queries.
-  fs::path base = request.structure.parent_path();
-  if (base.filename() == "structure") base = base.parent_path();
-  d.db_root = (base / "database").string();
-  d.q_root = (base / "queries").string();
+  // The image folders by the rule `stun embed` uses (core/io/dataset_folder.h).
+  PlaceDataset d = read_dataset_split(request.structure, request.db_root, request.q_root);
   std::vector<ModelSpec> models;
   for (const PlannedMethod& m : plan_embedding(request))
     models.push_back({m.name, m.checkpoint, m.mls});
@@ -81,4 +77,4 @@ void embed_to_run_file(const EmbedRequest& request, const JobContext& ctx) {
   write_run_file(request.out, run);
 }
 
-}  // namespace stun::ui
+}  // namespace stun

@@ -12,7 +12,7 @@
 #include "core/io/run_file.h"
 #include "core/util/progress.h"
 
-namespace stun::ui {
+namespace stun {
 
 struct TrainRequest {
   std::filesystem::path data;  // dataset folder: structure/*_{train,val}.mat, database/, queries/
@@ -30,4 +30,4 @@ std::filesystem::path train_teacher_job(const TrainRequest& request,
                                         const std::function<void(const TrainingCurves&)>& on_epoch,
                                         const JobContext& ctx = {});
 
-}  // namespace stun::ui
+}  // namespace stun

@@ -7,7 +7,7 @@
 #include <sstream>
 
 #include "core/eval/uncertainty.h"
-#include "core/train/experiment.h"
+#include "core/jobs/experiment.h"
 
 namespace stun {
 

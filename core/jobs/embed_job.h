@@ -9,10 +9,13 @@
 
 #include "core/util/progress.h"
 
-namespace stun::ui {
+namespace stun {
 
 struct EmbedRequest {
-  std::filesystem::path structure;  // *_<split>.mat; images in ../database, ../queries
+  std::filesystem::path structure;  // *_<split>.mat
+  // Image folders; empty: found beside the structure file as `stun embed`
+  // finds them (core/io/dataset_folder.h).
+  std::filesystem::path db_root, q_root;
   std::vector<std::filesystem::path> checkpoints;
   std::filesystem::path out;  // run file, written atomically
   int mc_passes = 40;         // stochastic passes of an MC Dropout checkpoint
@@ -38,4 +41,4 @@ std::vector<PlannedMethod> plan_embedding(const EmbedRequest& request);
 // file at fault; Cancelled when ctx.stop says so.
 void embed_to_run_file(const EmbedRequest& request, const JobContext& ctx = {});
 
-}  // namespace stun::ui
+}  // namespace stun

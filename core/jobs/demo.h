@@ -1,0 +1,64 @@
+#pragma once
+// The demo pipeline as one job, for `stun demo` and the GUI's "Run the demo"
+// button: the synthetic city -> a teacher trained with the triplet loss ->
+// the STUN student -> the test split embedded with both into OUT/run.h5 ->
+// its evaluation and OUT/metrics.json. Every stage reuses what an earlier
+// run left in OUT: a finished stage with the same settings is skipped (one
+// with other settings is an error naming its folder), an interrupted
+// training resumes. The report is the caller's (it needs Qt).
+//
+// Torch-free and Qt-free header.
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/io/run_file.h"
+#include "core/jobs/evaluate_run.h"
+#include "core/model/presets.h"
+#include "core/train/student.h"
+#include "core/train/teacher.h"
+#include "core/util/progress.h"
+
+namespace stun {
+
+struct DemoOptions {
+  std::filesystem::path out = "stun-demo";
+  std::string city_preset = "demo";  // synthetic city preset: demo, tiny or pitts30k
+  Preset preset = preset_by_name("cpu");
+  uint64_t seed = 1;
+};
+
+// What the pipeline tells its caller as it goes, on the job's thread. Every
+// member is optional.
+struct DemoEvents {
+  // Stage `n` of `total` begins.
+  std::function<void(int n, int total, const std::string& what)> stage;
+  // A line worth showing: what is reused or resumed, the city's splits, the
+  // student's start.
+  std::function<void(const std::string& line)> note;
+  std::function<void(const EpochRecord&)> teacher_epoch;
+  std::function<void(const StudentEpoch&)> student_epoch;
+};
+
+struct DemoResult {
+  std::filesystem::path run_path;  // OUT/run.h5
+  RunFile run;
+  EvaluatedRun evaluated;
+  double pixel_recall1 = -1;  // the city's raw-pixel baseline on the test split (-1: unknown)
+  // Seconds per stage, in order: synthetic city, teacher, student, embedding + metrics.
+  std::vector<std::pair<std::string, double>> times;
+};
+
+// The number of stages run_demo() reports; the caller's report is one more.
+inline constexpr int kDemoStages = 4;
+
+// Runs the pipeline. Throws StunError naming the file or folder at fault,
+// Cancelled when ctx.stop says so (a training stage saves last.pt first).
+DemoResult run_demo(const DemoOptions& options, const DemoEvents& events = {},
+                    const JobContext& ctx = {});
+
+}  // namespace stun

@@ -1,0 +1,131 @@
+#include "ui/gui/job_dialogs.h"
+
+#include <QCheckBox>
+#include <QComboBox>
+#include <QDialogButtonBox>
+#include <QDir>
+#include <QFileDialog>
+#include <QFormLayout>
+#include <QHBoxLayout>
+#include <QLabel>
+#include <QLineEdit>
+#include <QPushButton>
+#include <QSpinBox>
+#include <QVBoxLayout>
+
+#include <exception>
+
+#include "core/model/presets.h"
+
+namespace stun::ui {
+namespace {
+
+QDialogButtonBox* ok_cancel(QDialog* dialog) {
+  auto* buttons = new QDialogButtonBox(QDialogButtonBox::Ok | QDialogButtonBox::Cancel);
+  QObject::connect(buttons, &QDialogButtonBox::accepted, dialog, &QDialog::accept);
+  QObject::connect(buttons, &QDialogButtonBox::rejected, dialog, &QDialog::reject);
+  return buttons;
+}
+
+}  // namespace
+
+EmbedOptionsDialog::EmbedOptionsDialog(const EmbedRequest& request, QWidget* parent)
+    : QDialog(parent),
+      request_(request),
+      methods_(new QLabel),
+      passes_(new QSpinBox),
+      mls_(new QCheckBox(tr("also rank PFE models by the mutual likelihood score"))) {
+  setWindowTitle(tr("Embedding"));
+  methods_->setObjectName("embed_methods");
+  methods_->setTextFormat(Qt::RichText);
+  passes_->setObjectName("embed_mc_passes");
+  passes_->setRange(1, 1000);
+  passes_->setValue(request.mc_passes);
+  passes_->setToolTip(
+      tr("Stochastic forward passes of an MC Dropout model: mu is their mean, sigma^2 their "
+         "per-dimension variance. The paper uses 40; the time grows linearly."));
+  mls_->setObjectName("embed_pfe_mls");
+  mls_->setChecked(request.pfe_by_mls);
+  connect(mls_, &QCheckBox::toggled, this, &EmbedOptionsDialog::refresh);
+  auto* form = new QFormLayout;
+  form->addRow(tr("MC Dropout passes"), passes_);
+  form->addRow(QString(), mls_);
+  auto* layout = new QVBoxLayout(this);
+  layout->addWidget(methods_);
+  layout->addLayout(form);
+  layout->addWidget(ok_cancel(this));
+  refresh();
+}
+
+EmbedRequest EmbedOptionsDialog::request() const {
+  EmbedRequest r = request_;
+  r.mc_passes = passes_->value();
+  r.pfe_by_mls = mls_->isChecked();
+  return r;
+}
+
+void EmbedOptionsDialog::refresh() {
+  QString text = tr("<b>Methods of the run file</b><table>");
+  bool any_mc = false;
+  try {
+    for (const PlannedMethod& m : plan_embedding(request())) {
+      any_mc = any_mc || m.kind == "mc_dropout";
+      text += QString("<tr><td>%1</td><td>&nbsp;%2</td><td>&nbsp;%3</td></tr>")
+                  .arg(QString::fromStdString(m.name).toHtmlEscaped(),
+                       QString::fromStdString(m.kind.empty() ? "?" : m.kind),
+                       QString::fromStdString(m.checkpoint.string()).toHtmlEscaped());
+    }
+  } catch (const std::exception& e) {
+    text += "<tr><td>" + QString::fromUtf8(e.what()).toHtmlEscaped() + "</td></tr>";
+  }
+  methods_->setText(text + "</table>");
+  passes_->setEnabled(any_mc);
+}
+
+TrainDialog::TrainDialog(QWidget* parent)
+    : QDialog(parent),
+      data_(new QLineEdit),
+      out_(new QLineEdit(QDir::homePath() + "/stun-teacher")),
+      preset_(new QComboBox),
+      loss_(new QComboBox),
+      epochs_(new QSpinBox) {
+  setWindowTitle(tr("Train a teacher"));
+  data_->setObjectName("train_data");
+  data_->setPlaceholderText(tr("dataset folder (structure/, database/, queries/)"));
+  auto* browse = new QPushButton(tr("Browse..."));
+  connect(browse, &QPushButton::clicked, this, [this] {
+    const QString d = QFileDialog::getExistingDirectory(this, tr("Dataset folder"));
+    if (!d.isEmpty()) data_->setText(d);
+  });
+  auto* data_row = new QHBoxLayout;
+  data_row->addWidget(data_, 1);
+  data_row->addWidget(browse);
+  out_->setObjectName("train_out");
+  for (const Preset& p : presets()) preset_->addItem(QString::fromStdString(p.name));
+  preset_->setCurrentText("tiny");
+  loss_->addItems({"triplet", "contrastive", "quadruplet"});
+  epochs_->setRange(0, 1000);
+  epochs_->setSpecialValueText(tr("the preset's"));
+  auto* form = new QFormLayout;
+  form->addRow(tr("dataset"), data_row);
+  form->addRow(tr("output folder"), out_);
+  form->addRow(tr("preset"), preset_);
+  form->addRow(tr("loss"), loss_);
+  form->addRow(tr("epochs"), epochs_);
+  auto* layout = new QVBoxLayout(this);
+  layout->addLayout(form);
+  layout->addWidget(ok_cancel(this));
+  resize(560, sizeHint().height());
+}
+
+TrainRequest TrainDialog::request() const {
+  TrainRequest r;
+  r.data = data_->text().toStdString();
+  r.out_dir = out_->text().toStdString();
+  r.preset = preset_->currentText().toStdString();
+  r.loss = loss_->currentText().toStdString();
+  r.epochs = epochs_->value();
+  return r;
+}
+
+}  // namespace stun::ui

@@ -1,0 +1,272 @@
+// MainWindow's jobs: opening, embedding, training and the demo pipeline,
+// each started through start_job() (the one JobStatusBar path, so exactly
+// one handler runs when the job ends), and the export of every figure.
+
+#include <QApplication>
+#include <QDir>
+#include <QFileDialog>
+#include <QFileInfo>
+#include <QStackedWidget>
+#include <QStatusBar>
+#include <QTabWidget>
+
+#include <cstdio>
+
+#include "ui/charts/curve_charts.h"
+#include "ui/gui/demo_dialog.h"
+#include "ui/gui/figure_view.h"
+#include "ui/gui/job_dialogs.h"
+#include "ui/gui/job_status_bar.h"
+#include "ui/gui/main_window.h"
+#include "ui/gui/message.h"
+#include "ui/gui/recent_files.h"
+#include "ui/gui/reliability_view.h"
+#include "ui/gui/session.h"
+#include "ui/report/report_writer.h"
+
+namespace stun::ui {
+namespace {
+
+const char* const kLoadJob = "load";
+const char* const kEmbedJob = "embed";
+const char* const kTrainJob = "training";
+const char* const kDemoJob = "demo";
+
+}  // namespace
+
+bool MainWindow::start_job(const QString& name, const QString& label, JobRunner::Job job,
+                           JobHandlers handlers) {
+  if (status_->busy()) {
+    show_message(
+        this, MessageKind::Information, tr("Busy"),
+        tr("Another job is running (%1); cancel it or wait for it to end.").arg(status_->label()));
+    return false;
+  }
+  if (!handlers.cancelled) {
+    handlers.cancelled = [this, name] {
+      statusBar()->showMessage(tr("%1 cancelled").arg(name), 5000);
+    };
+  }
+  return status_->start(name, label, std::move(job), std::move(handlers));
+}
+
+void MainWindow::choose_file() {
+  const QStringList recent = recent_files();
+  const QString start = recent.isEmpty() ? QDir::homePath() : QFileInfo(recent.front()).path();
+  const QString f = QFileDialog::getOpenFileName(this, tr("Open run file"), start,
+                                                 tr("Run files (*.h5);;All files (*)"));
+  if (!f.isEmpty()) open_file(f);
+}
+
+bool MainWindow::open_file(const QString& path) {
+  auto result = std::make_shared<std::unique_ptr<Session>>();
+  const std::filesystem::path p = path.toStdString();
+  JobHandlers h;
+  h.finished = [this, result, path] {
+    if (!*result) return;
+    recent_->add(path);
+    show_session(std::move(*result));
+  };
+  h.failed = [this, path](const QString& message) {
+    show_message(this, MessageKind::Error, tr("Cannot open run file"),
+                 tr("%1\n\n%2\n\nThe window stays as it was.").arg(path, message));
+    emit load_failed(message);
+  };
+  h.cancelled = [this] {
+    statusBar()->showMessage(tr("opening cancelled"), 5000);
+    emit load_failed(tr("cancelled"));
+  };
+  return start_job(
+      kLoadJob, tr("opening %1").arg(QFileInfo(path).fileName()),
+      [result, p](const JobContext& ctx) { *result = load_session(p, ctx); }, std::move(h));
+}
+
+void MainWindow::choose_export_all() {
+  if (!session_) {
+    show_message(this, MessageKind::Information, tr("Nothing to export"),
+                 tr("Open a run file first."));
+    return;
+  }
+  const QString dir = QFileDialog::getExistingDirectory(this, tr("Export all figures into"));
+  if (!dir.isEmpty()) export_all(dir);
+}
+
+void MainWindow::export_all(const QString& dir) {
+  if (!session_) return;
+  ReportOptions opt;
+  opt.out = dir.toStdString();
+  opt.metric = metric_;
+  opt.eval.eval.num_edges = reliability_->num_bins() + 1;
+  opt.eval.eval.binning = reliability_->binning();
+  opt.source = session_->path.string();
+  QApplication::setOverrideCursor(Qt::WaitCursor);
+  try {
+    const ReportSummary s = write_report(session_->run, opt);
+    QApplication::restoreOverrideCursor();
+    statusBar()->showMessage(tr("wrote %1 figures and Table I into %2").arg(s.num_figures).arg(dir),
+                             8000);
+  } catch (const std::exception& e) {
+    QApplication::restoreOverrideCursor();
+    show_message(this, MessageKind::Error, tr("Export failed"), QString::fromUtf8(e.what()));
+  }
+}
+
+void MainWindow::choose_embedding() {
+  const QString structure =
+      QFileDialog::getOpenFileName(this, tr("Dataset split: structure file"), QDir::homePath(),
+                                   tr("Structure files (*.mat);;All files (*)"));
+  if (structure.isEmpty()) return;
+  const QStringList checkpoints = QFileDialog::getOpenFileNames(
+      this, tr("Checkpoints to embed with"), QFileInfo(structure).path(),
+      tr("Checkpoints (*.pt *.pth *.ckpt);;All files (*)"));
+  if (checkpoints.isEmpty()) return;
+  EmbedRequest request;
+  request.structure = structure.toStdString();
+  for (const QString& c : checkpoints) request.checkpoints.push_back(c.toStdString());
+  if (!choose_embedding_options(request)) return;
+  const QString out =
+      QFileDialog::getSaveFileName(this, tr("Write the run file"),
+                                   QFileInfo(structure).path() + "/run.h5", tr("Run files (*.h5)"));
+  if (out.isEmpty()) return;
+  request.out = out.toStdString();
+  embed(request);
+}
+
+bool MainWindow::choose_embedding_options(EmbedRequest& request) {
+  EmbedOptionsDialog dialog(request, this);
+  if (dialog.exec() != QDialog::Accepted) return false;
+  request = dialog.request();
+  return true;
+}
+
+bool MainWindow::embed(const EmbedRequest& request) {
+  const QString out = QString::fromStdString(request.out.string());
+  JobHandlers h;
+  h.finished = [this, out] { open_file(out); };
+  h.failed = [this](const QString& message) {
+    show_message(this, MessageKind::Error, tr("Embedding failed"), message);
+  };
+  return start_job(
+      kEmbedJob, tr("embedding"),
+      [request](const JobContext& ctx) { embed_to_run_file(request, ctx); }, std::move(h));
+}
+
+void MainWindow::choose_training() {
+  TrainDialog dialog(this);
+  if (dialog.exec() != QDialog::Accepted) return;
+  const TrainRequest request = dialog.request();
+  if (request.data.empty()) {
+    show_message(this, MessageKind::Information, tr("No dataset"),
+                 tr("Choose the dataset folder to train on."));
+    return;
+  }
+  train(request);
+}
+
+bool MainWindow::train(const TrainRequest& request) {
+  const QString out = QString::fromStdString(request.out_dir.string());
+  JobHandlers h;
+  h.finished = [this, out] {
+    statusBar()->showMessage(tr("training finished: checkpoints in %1").arg(out), 10000);
+    emit training_finished(out);
+  };
+  h.failed = [this](const QString& message) {
+    show_message(this, MessageKind::Error, tr("Training failed"), message);
+  };
+  auto job = [this, request](const JobContext& ctx) {
+    train_teacher_job(
+        request,
+        [this](const TrainingCurves& curves) {
+          // Worker thread: hand a copy of the curves to the window.
+          QMetaObject::invokeMethod(
+              this, [this, curves] { show_live_curves(curves); }, Qt::QueuedConnection);
+        },
+        ctx);
+  };
+  if (!start_job(kTrainJob, tr("training"), std::move(job), std::move(h))) return false;
+  training_->set_message(tr("Training: the curves appear after the first epoch."));
+  stack_->setCurrentIndex(1);
+  tabs_->setCurrentWidget(training_);
+  return true;
+}
+
+void MainWindow::show_live_curves(const TrainingCurves& curves) {
+  training_->set_figure(make_training_figure(curves));
+  emit training_epoch(int(curves.series.front().second.size()));
+}
+
+DemoDialog* MainWindow::demo_dialog() const { return demo_dialog_.data(); }
+
+bool MainWindow::run_demo() {
+  if (status_->busy()) {
+    show_message(
+        this, MessageKind::Information, tr("Busy"),
+        tr("Another job is running (%1); cancel it or wait for it to end.").arg(status_->label()));
+    return false;
+  }
+  const DemoOptions options = demo_options_;
+  auto* dialog = new DemoDialog(QString::fromStdString(options.out.string()), this);
+  dialog->setAttribute(Qt::WA_DeleteOnClose);
+  demo_dialog_ = dialog;
+  connect(dialog, &DemoDialog::cancel_requested, jobs_, &JobRunner::cancel);
+  // The pipeline reports on the worker thread; its lines reach the dialog
+  // through the window's event loop.
+  QPointer<DemoDialog> log = dialog;
+  auto say = [this, log](const std::string& line) {
+    QMetaObject::invokeMethod(
+        this,
+        [log, text = QString::fromStdString(line)] {
+          if (log) log->append(text);
+        },
+        Qt::QueuedConnection);
+  };
+  DemoEvents events;
+  events.stage = [say](int n, int total, const std::string& what) {
+    say("[" + std::to_string(n) + "/" + std::to_string(total) + "] " + what);
+  };
+  events.note = say;
+  events.teacher_epoch = [say](const EpochRecord& e) {
+    char line[160];
+    std::snprintf(line, sizeof line, "  epoch %2d: loss %.4f, validation recall@1 %.3f, %.0f s",
+                  e.epoch + 1, e.loss, e.val_recall1, e.seconds);
+    say(line);
+  };
+  events.student_epoch = [say](const StudentEpoch& e) {
+    char line[160];
+    std::snprintf(line, sizeof line,
+                  "  epoch %2d: loss %.4f, validation recall@1 %.3f, ECE_r@1 %.3f, %.0f s",
+                  e.epoch + 1, e.loss, e.val_recall1, e.val_ece_r1, e.seconds);
+    say(line);
+  };
+  auto run_path = std::make_shared<std::filesystem::path>();
+  JobHandlers h;
+  h.finished = [this, log, run_path] {
+    if (log) log->close();
+    open_file(QString::fromStdString(run_path->string()));
+  };
+  h.failed = [this, log](const QString& message) {
+    if (log) {
+      log->append(tr("\nthe demo failed: %1").arg(message));
+      log->set_ended();
+    }
+    show_message(this, MessageKind::Error, tr("The demo failed"), message);
+  };
+  h.cancelled = [this, log] {
+    if (log) {
+      log->append(tr("\ncancelled; run the demo again to resume"));
+      log->set_ended();
+    }
+    statusBar()->showMessage(tr("demo cancelled"), 5000);
+  };
+  auto job = [options, events, run_path](const JobContext& ctx) {
+    *run_path = ::stun::run_demo(options, events, ctx).run_path;
+  };
+  if (!start_job(kDemoJob, tr("demo"), std::move(job), std::move(h))) {
+    dialog->close();
+    return false;
+  }
+  dialog->show();
+  return true;
+}
+
+}  // namespace stun::ui

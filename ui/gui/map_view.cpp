@@ -1,0 +1,238 @@
+#include "ui/gui/map_view.h"
+
+#include <QChart>
+#include <QLineSeries>
+#include <QMenu>
+#include <QMouseEvent>
+#include <QScatterSeries>
+#include <QValueAxis>
+#include <QWheelEvent>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "ui/charts/map_chart.h"
+#include "ui/charts/style.h"
+#include "ui/gui/session.h"
+
+namespace stun::ui {
+namespace {
+
+constexpr const char* kSelected = "selected";
+constexpr const char* kCurrentLine = "current query to top-1";
+constexpr int kDragPixels = 4;
+
+template <class T>
+T* series_named(QChart* chart, const QString& name) {
+  for (QAbstractSeries* s : chart->series()) {
+    if (s->name() == name) return qobject_cast<T*>(s);
+  }
+  return nullptr;
+}
+
+QValueAxis* value_axis(QChart* c, Qt::Orientation o) {
+  return qobject_cast<QValueAxis*>(c->axes(o).value(0));
+}
+
+}  // namespace
+
+MapView::MapView(QWidget* parent) : FigureView(parent) { setObjectName("map_view"); }
+
+QChart* MapView::chart() const { return figure() ? figure()->chart("map") : nullptr; }
+
+void MapView::set_method(const Session* session, int method) {
+  session_ = session;
+  method_ = method;
+  if (!session_ || method_ < 0 || method_ >= int(session_->methods.size())) {
+    set_figure(nullptr);
+    return;
+  }
+  const PlaceDataset& d = session_->run.dataset;
+  // The south-west corner the map chart measures positions from.
+  double x0 = std::numeric_limits<double>::infinity(), y0 = x0;
+  for (const MatrixD* m : {&d.utm_db, &d.utm_q}) {
+    for (int64_t i = 0; i < m->rows; ++i) {
+      x0 = std::min(x0, (*m)(i, 0));
+      y0 = std::min(y0, (*m)(i, 1));
+    }
+  }
+  origin_ = std::isfinite(x0) ? QPointF(std::floor(x0), std::floor(y0)) : QPointF(0, 0);
+  auto fig = make_map_figure(session_->methods[size_t(method_)], session_->run);
+  QChart* c = fig->chart("map");
+  QValueAxis* x = value_axis(c, Qt::Horizontal);
+  QValueAxis* y = value_axis(c, Qt::Vertical);
+  for (QAbstractSeries* s : c->series()) {
+    if (auto* sc = qobject_cast<QScatterSeries*>(s); sc && s->name() != "database") {
+      connect(sc, &QScatterSeries::clicked, this,
+              [this](const QPointF& p) { emit query_clicked(query_at(p)); });
+    }
+  }
+  // The selection and the current query's line to its top-1, on top.
+  auto* selected = new QScatterSeries;
+  selected->setName(kSelected);
+  selected->setMarkerSize(7.0);
+  selected->setColor(Qt::transparent);
+  selected->setBorderColor(QColor(20, 20, 20));
+  auto* line = new QLineSeries;
+  line->setName(kCurrentLine);
+  QPen pen(QColor(20, 20, 20));
+  pen.setWidthF(2.0);
+  line->setPen(pen);
+  line->setPointsVisible(true);
+  attach(c, selected, x, y);
+  attach(c, line, x, y);
+  hide_from_legend(c, selected);
+  // The whole map: the square window the chart was made with.
+  home_centre_ = QPointF((x->min() + x->max()) / 2, (y->min() + y->max()) / 2);
+  home_half_ = std::max(x->max() - x->min(), y->max() - y->min()) / 2;
+  centre_ = home_centre_;
+  half_ = home_half_;
+  connect(c, &QChart::plotAreaChanged, this, &MapView::apply_window);
+  set_figure(std::move(fig));
+}
+
+void MapView::set_selection(const std::vector<int64_t>& selected, int64_t current) {
+  QChart* c = chart();
+  if (!c || !session_) return;
+  const PlaceDataset& d = session_->run.dataset;
+  const QPointF o = origin_;
+  if (auto* s = series_named<QScatterSeries>(c, kSelected)) {
+    QList<QPointF> pts;
+    for (int64_t q : selected) {
+      if (pts.size() >= kMaxSelected) break;
+      if (q >= 0 && q < d.num_queries())
+        pts.append(QPointF(d.utm_q(q, 0) - o.x(), d.utm_q(q, 1) - o.y()));
+    }
+    s->replace(pts);
+  }
+  if (auto* line = series_named<QLineSeries>(c, kCurrentLine)) {
+    QList<QPointF> pts;
+    if (current >= 0 && current < d.num_queries()) {
+      const int64_t db = session_->methods[size_t(method_)].record->retrieval.preds(current, 0);
+      if (db >= 0 && db < d.num_db())
+        pts = {QPointF(d.utm_q(current, 0) - o.x(), d.utm_q(current, 1) - o.y()),
+               QPointF(d.utm_db(db, 0) - o.x(), d.utm_db(db, 1) - o.y())};
+    }
+    line->replace(pts);
+  }
+}
+
+int64_t MapView::query_at(QPointF p) const {
+  if (!session_) return -1;
+  const PlaceDataset& d = session_->run.dataset;
+  int64_t best = -1;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (int64_t q = 0; q < d.num_queries(); ++q) {
+    const double dist =
+        std::hypot(d.utm_q(q, 0) - origin_.x() - p.x(), d.utm_q(q, 1) - origin_.y() - p.y());
+    if (dist < best_d) best_d = dist, best = q;
+  }
+  return best;
+}
+
+QPointF MapView::map_point(QPoint pos) const {
+  QChart* c = chart();
+  if (!c) return {};
+  return c->mapToValue(c->mapFromScene(mapToScene(pos)));
+}
+
+void MapView::zoom(double factor, QPointF at) {
+  if (!chart() || !(factor > 0)) return;
+  // Between a street (a metre per 100 pixels) and twice the whole map.
+  const double half = std::clamp(half_ / factor, 1.0, 2.0 * home_half_);
+  const double f = half_ / half;
+  centre_ = at + (centre_ - at) / f;
+  half_ = half;
+  apply_window();
+}
+
+void MapView::pan(QPointF metres) {
+  centre_ += metres;
+  apply_window();
+}
+
+void MapView::reset_view() {
+  centre_ = home_centre_;
+  half_ = home_half_;
+  apply_window();
+}
+
+void MapView::laid_out() { apply_window(); }
+
+void MapView::apply_window() {
+  QChart* c = chart();
+  if (!c) return;
+  QValueAxis* x = value_axis(c, Qt::Horizontal);
+  QValueAxis* y = value_axis(c, Qt::Vertical);
+  const QRectF area = c->plotArea();
+  if (!x || !y || area.height() <= 0 || area.width() <= 0) return;
+  // Equal metres per pixel on both axes, whatever the tab's shape: the
+  // longer side shows more metres.
+  const double aspect = area.width() / area.height();
+  const double hx = aspect >= 1 ? half_ * aspect : half_, hy = aspect >= 1 ? half_ : half_ / aspect;
+  const double eps = 1e-9 * std::max(1.0, half_);
+  if (std::abs(x->min() - (centre_.x() - hx)) > eps ||
+      std::abs(x->max() - (centre_.x() + hx)) > eps)
+    x->setRange(centre_.x() - hx, centre_.x() + hx);
+  if (std::abs(y->min() - (centre_.y() - hy)) > eps ||
+      std::abs(y->max() - (centre_.y() + hy)) > eps)
+    y->setRange(centre_.y() - hy, centre_.y() + hy);
+}
+
+void MapView::add_context_actions(QMenu& menu) {
+  menu.addAction(tr("Reset view"), this, &MapView::reset_view);
+}
+
+void MapView::wheelEvent(QWheelEvent* event) {
+  if (!chart()) return;
+  const double steps = event->angleDelta().y() / 120.0;
+  if (steps == 0) return;
+  zoom(std::pow(1.25, steps), map_point(event->position().toPoint()));
+  event->accept();
+}
+
+void MapView::mousePressEvent(QMouseEvent* event) {
+  if (event->button() == Qt::LeftButton) {
+    pressed_ = true;
+    panning_ = false;
+    press_pos_ = event->pos();
+  }
+  FigureView::mousePressEvent(event);
+}
+
+void MapView::mouseMoveEvent(QMouseEvent* event) {
+  if (pressed_ && (event->buttons() & Qt::LeftButton)) {
+    if (!panning_ && (event->pos() - press_pos_).manhattanLength() >= kDragPixels) {
+      panning_ = true;
+      setCursor(Qt::ClosedHandCursor);
+    }
+    if (panning_) {
+      // The map point under the press follows the cursor.
+      pan(map_point(press_pos_) - map_point(event->pos()));
+      press_pos_ = event->pos();
+      event->accept();
+      return;
+    }
+  }
+  FigureView::mouseMoveEvent(event);
+}
+
+void MapView::mouseReleaseEvent(QMouseEvent* event) {
+  const bool was_panning = panning_;
+  pressed_ = panning_ = false;
+  if (was_panning) {
+    // A drag is not a click: the point under the release is not selected.
+    unsetCursor();
+    event->accept();
+    return;
+  }
+  FigureView::mouseReleaseEvent(event);
+}
+
+void MapView::mouseDoubleClickEvent(QMouseEvent* event) {
+  reset_view();
+  event->accept();
+}
+
+}  // namespace stun::ui

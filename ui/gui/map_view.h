@@ -1,0 +1,77 @@
+#pragma once
+// The Map tab: database and query positions of the current method (from
+// ui/charts' map chart, the report's figure), the shared selection and the
+// current query's line to its top-1 drawn on top. It fills its tab with
+// equal metres on both axes; the wheel zooms about the cursor, dragging
+// pans, a double click or the context menu's "Reset view" shows the whole
+// map again. A click on a query selects it (query_clicked).
+
+#include <QPointF>
+
+#include <cstdint>
+#include <vector>
+
+#include "ui/gui/figure_view.h"
+
+QT_BEGIN_NAMESPACE
+class QChart;
+QT_END_NAMESPACE
+
+namespace stun::ui {
+
+struct Session;
+
+class MapView : public FigureView {
+  Q_OBJECT
+ public:
+  explicit MapView(QWidget* parent = nullptr);
+
+  // Shows method `method` of `session` (nullptr: nothing), at the whole map.
+  void set_method(const Session* session, int method);
+  // Rings the selected queries (at most kMaxSelected) and draws the line
+  // from `current` (-1: none) to its top-1.
+  void set_selection(const std::vector<int64_t>& selected, int64_t current);
+  static constexpr int kMaxSelected = 2000;
+
+  // The metres shown: the window's centre and half its height (relative to
+  // the map's south-west origin, as the axes are).
+  QPointF centre() const { return centre_; }
+  double half_height() const { return half_; }
+  // Zooms by `factor` (>1: closer) keeping the map point `at` in place.
+  void zoom(double factor, QPointF at);
+  // Moves the window by `metres`.
+  void pan(QPointF metres);
+  void reset_view();
+  // The query nearest to the map point `p` (-1 when none).
+  int64_t query_at(QPointF p) const;
+  // The map point (metres from the origin) under viewport pixel `pos`.
+  QPointF map_point(QPoint pos) const;
+
+ Q_SIGNALS:
+  void query_clicked(int64_t query);
+
+ protected:
+  void laid_out() override;
+  void add_context_actions(QMenu& menu) override;
+  void wheelEvent(QWheelEvent* event) override;
+  void mousePressEvent(QMouseEvent* event) override;
+  void mouseMoveEvent(QMouseEvent* event) override;
+  void mouseReleaseEvent(QMouseEvent* event) override;
+  void mouseDoubleClickEvent(QMouseEvent* event) override;
+
+ private:
+  QChart* chart() const;
+  void apply_window();
+
+  const Session* session_ = nullptr;
+  int method_ = -1;
+  QPointF origin_;          // UTM of the map's south-west corner
+  QPointF home_centre_;     // the whole map
+  double home_half_ = 1.0;  // half height (and width) of the whole map
+  QPointF centre_;
+  double half_ = 1.0;
+  QPoint press_pos_;
+  bool pressed_ = false, panning_ = false;
+};
+
+}  // namespace stun::ui
