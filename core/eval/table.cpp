@@ -5,55 +5,86 @@
 #include <cstdio>
 #include <sstream>
 
+#include "core/eval/uncertainty.h"
+#include "core/util/error.h"
+
 namespace stun {
 namespace {
 
-// One numeric cell of the table: its value (NaN when not applicable) and
-// whether a higher value is better.
-struct Column {
-  std::string header;
-  bool higher_better;
-  double (*get)(const MethodEvaluation&, int n);
-  int n;
-};
+using Better = TableColumn::Better;
+using Kind = MetricSpec::Kind;
 
-double get_recall(const MethodEvaluation& e, int n) { return e.recall.at(n); }
-double get_map(const MethodEvaluation& e, int n) { return e.map.at(n); }
-double get_ap(const MethodEvaluation& e, int) { return e.pr.ap; }
-double ece_of(const MethodEvaluation& e, MetricSpec m) {
+double ece_of(const MethodEvaluation& e, MetricSpec m, bool equal_mass = false) {
   if (!e.has_uncertainty) return NAN;
-  const Calibration* c = e.calibration.find(m);
+  const Calibration* c = (equal_mass ? e.equal_mass : e.calibration).find(m);
   return c ? c->ece : NAN;
 }
-double get_ece_recall(const MethodEvaluation& e, int n) {
-  return ece_of(e, {MetricSpec::Kind::Recall, n});
-}
-double get_ece_map(const MethodEvaluation& e, int n) {
-  return ece_of(e, {MetricSpec::Kind::Map, n});
-}
-double get_ece_ap(const MethodEvaluation& e, int) { return ece_of(e, {MetricSpec::Kind::Ap, 0}); }
 
-// Column groups as in the paper: "r@1/5/10" holds three columns.
+// The evaluated queries' scalar uncertainties (empty without one).
+std::vector<double> evaluated_u(const MethodEvaluation& e) {
+  std::vector<double> u;
+  if (!e.has_uncertainty) return u;
+  for (int64_t q : e.queries) u.push_back(e.u[size_t(q)]);
+  return u;
+}
+
+double u_extreme(const MethodEvaluation& e, bool max) {
+  const auto u = evaluated_u(e);
+  if (u.empty()) return NAN;
+  return max ? *std::max_element(u.begin(), u.end()) : *std::min_element(u.begin(), u.end());
+}
+
+std::string joined(const std::vector<int>& ns) {
+  std::string s;
+  for (size_t i = 0; i < ns.size(); ++i) s += (i ? "/" : "") + std::to_string(ns[i]);
+  return s;
+}
+
+// The experiment's columns beyond Table I.
+std::vector<TableColumn> extra_columns() {
+  auto one = [](std::string key, std::string title, Better b, bool scale,
+                std::function<double(const MethodEvaluation&)> get) {
+    TableColumn c{std::move(key), std::move(title), "", b, scale, std::move(get)};
+    c.group = c.title;
+    return c;
+  };
+  return {
+      one("ECE_r@1_equal_mass", "ECE r@1 (equal-mass)", Better::Lower, false,
+          [](const MethodEvaluation& e) {
+            return ece_of(e, {Kind::Recall, 1}, true);
+          }),
+      one("cleaning_gain", "cleaning +", Better::Higher, false,
+          [](const MethodEvaluation& e) {
+            return e.has_uncertainty ? e.cleaning.improvement : NAN;
+          }),
+      one("AUSE", "AUSE", Better::Lower, false,
+          [](const MethodEvaluation& e) { return e.has_uncertainty ? e.cleaning.ause : NAN; }),
+      one("u_spread", "u spread", Better::Neither, true,
+          [](const MethodEvaluation& e) {
+            return e.has_uncertainty ? uncertainty_spread(evaluated_u(e)) : NAN;
+          }),
+      one("u_min", "u min", Better::Neither, true,
+          [](const MethodEvaluation& e) { return u_extreme(e, false); }),
+      one("u_max", "u max", Better::Neither, true,
+          [](const MethodEvaluation& e) { return u_extreme(e, true); }),
+  };
+}
+
+// Table I's columns in groups as the paper prints them ("r@1/5/10").
 struct Group {
   std::string title;
-  std::vector<Column> cols;
+  std::vector<TableColumn> cols;
 };
 
 std::vector<Group> groups_for(const std::vector<TableRow>& rows) {
-  std::vector<int> ns = rows.empty() ? std::vector<int>{1, 5, 10} : rows.front().eval->n_values;
-  std::string suffix;
-  for (size_t i = 0; i < ns.size(); ++i) suffix += (i ? "/" : "") + std::to_string(ns[i]);
-  Group r{"r@" + suffix, {}}, m{"mAP@" + suffix, {}}, ap{"AP", {}};
-  Group er{"ECE r@" + suffix, {}}, em{"ECE mAP@" + suffix, {}}, eap{"ECE AP", {}};
-  for (int n : ns) {
-    r.cols.push_back({"r@" + std::to_string(n), true, get_recall, n});
-    m.cols.push_back({"mAP@" + std::to_string(n), true, get_map, n});
-    er.cols.push_back({"ECE_r@" + std::to_string(n), false, get_ece_recall, n});
-    em.cols.push_back({"ECE_mAP@" + std::to_string(n), false, get_ece_map, n});
+  const std::vector<int> ns =
+      rows.empty() ? std::vector<int>{1, 5, 10} : rows.front().eval->n_values;
+  std::vector<Group> groups;
+  for (TableColumn& c : table1_columns(ns)) {
+    if (groups.empty() || groups.back().title != c.group) groups.push_back({c.group, {}});
+    groups.back().cols.push_back(std::move(c));
   }
-  ap.cols.push_back({"AP", true, get_ap, 0});
-  eap.cols.push_back({"ECE_AP", false, get_ece_ap, 0});
-  return {r, m, ap, er, em, eap};
+  return groups;
 }
 
 std::string fixed3(double v) {
@@ -65,15 +96,15 @@ std::string fixed3(double v) {
 
 // Whether `row` holds the best value of column c (compared at the printed
 // 3 decimals, so ties are all best). No bold with a single row.
-bool is_best(const std::vector<TableRow>& rows, const Column& c, size_t row) {
-  const double v = c.get(*rows[row].eval, c.n);
-  if (std::isnan(v) || rows.size() < 2) return false;
+bool is_best(const std::vector<TableRow>& rows, const TableColumn& c, size_t row) {
+  const double v = c.get(*rows[row].eval);
+  if (std::isnan(v) || rows.size() < 2 || c.better == Better::Neither) return false;
   const double mine = std::round(v * 1000.0);
   for (const auto& other : rows) {
-    const double o = c.get(*other.eval, c.n);
+    const double o = c.get(*other.eval);
     if (std::isnan(o)) continue;
     const double theirs = std::round(o * 1000.0);
-    if (c.higher_better ? theirs > mine : theirs < mine) return false;
+    if (c.better == Better::Higher ? theirs > mine : theirs < mine) return false;
   }
   return true;
 }
@@ -82,7 +113,7 @@ std::string group_cell(const std::vector<TableRow>& rows, const Group& g, size_t
                        const std::string& bold_open, const std::string& bold_close) {
   std::string cell;
   for (size_t i = 0; i < g.cols.size(); ++i) {
-    const double v = g.cols[i].get(*rows[row].eval, g.cols[i].n);
+    const double v = g.cols[i].get(*rows[row].eval);
     std::string s = fixed3(v);
     if (is_best(rows, g.cols[i], row)) s = bold_open + s + bold_close;
     cell += (i ? " / " : "") + s;
@@ -95,6 +126,72 @@ std::string pad(const std::string& s, size_t w) {
 }
 
 }  // namespace
+
+std::vector<TableColumn> table1_columns(const std::vector<int>& ns) {
+  const std::string all = joined(ns);
+  std::vector<TableColumn> r, m, er, em;
+  for (int n : ns) {
+    const std::string at = "@" + std::to_string(n);
+    r.push_back({"r" + at, "r" + at, "r@" + all, Better::Higher, false,
+                 [n](const MethodEvaluation& e) { return e.recall.at(n); }});
+    m.push_back({"mAP" + at, "mAP" + at, "mAP@" + all, Better::Higher, false,
+                 [n](const MethodEvaluation& e) { return e.map.at(n); }});
+    er.push_back({"ECE_r" + at, "ECE r" + at, "ECE r@" + all, Better::Lower, false,
+                  [n](const MethodEvaluation& e) {
+                    return ece_of(e, {Kind::Recall, n});
+                  }});
+    em.push_back({"ECE_mAP" + at, "ECE mAP" + at, "ECE mAP@" + all, Better::Lower, false,
+                  [n](const MethodEvaluation& e) {
+                    return ece_of(e, {Kind::Map, n});
+                  }});
+  }
+  std::vector<TableColumn> out;
+  out.insert(out.end(), r.begin(), r.end());
+  out.insert(out.end(), m.begin(), m.end());
+  out.push_back(
+      {"AP", "AP", "AP", Better::Higher, false, [](const MethodEvaluation& e) { return e.pr.ap; }});
+  out.insert(out.end(), er.begin(), er.end());
+  out.insert(out.end(), em.begin(), em.end());
+  out.push_back({"ECE_AP", "ECE AP", "ECE AP", Better::Lower, false, [](const MethodEvaluation& e) {
+                   return ece_of(e, {Kind::Ap, 0});
+                 }});
+  return out;
+}
+
+const std::vector<TableColumn>& all_table_columns() {
+  static const std::vector<TableColumn> all = [] {
+    std::vector<TableColumn> c = table1_columns();
+    for (TableColumn& x : extra_columns()) c.push_back(std::move(x));
+    return c;
+  }();
+  return all;
+}
+
+std::vector<TableColumn> table_columns(const std::vector<std::string>& keys) {
+  std::vector<TableColumn> out;
+  for (const std::string& k : keys) {
+    const auto& all = all_table_columns();
+    const auto it =
+        std::find_if(all.begin(), all.end(), [&](const TableColumn& c) { return c.key == k; });
+    if (it == all.end()) throw StunError("unknown table column '" + k + "'");
+    out.push_back(*it);
+  }
+  return out;
+}
+
+std::string csv_number(double v) {
+  if (std::isnan(v)) return "";
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+std::string csv_field(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char ch : s) q += (ch == '"') ? std::string("\"\"") : std::string(1, ch);
+  return q + "\"";
+}
 
 std::string format_table_text(const std::vector<TableRow>& rows) {
   const auto groups = groups_for(rows);
@@ -144,31 +241,16 @@ std::string format_table_markdown(const std::vector<TableRow>& rows) {
 }
 
 std::string format_table_csv(const std::vector<TableRow>& rows) {
-  const auto groups = groups_for(rows);
+  const std::vector<int> ns =
+      rows.empty() ? std::vector<int>{1, 5, 10} : rows.front().eval->n_values;
+  const std::vector<TableColumn> cols = table1_columns(ns);
   std::ostringstream out;
   out << "method";
-  for (const auto& g : groups)
-    for (const auto& c : g.cols) out << "," << c.header;
+  for (const auto& c : cols) out << "," << c.key;
   out << "\n";
   for (const auto& row : rows) {
-    std::string name = row.method;
-    if (name.find_first_of(",\"") != std::string::npos) {
-      std::string q = "\"";
-      for (char ch : name) q += (ch == '"') ? std::string("\"\"") : std::string(1, ch);
-      name = q + "\"";
-    }
-    out << name;
-    for (const auto& g : groups) {
-      for (const auto& c : g.cols) {
-        const double v = c.get(*row.eval, c.n);
-        out << ",";
-        if (!std::isnan(v)) {
-          char buf[40];
-          std::snprintf(buf, sizeof buf, "%.9g", v);
-          out << buf;
-        }
-      }
-    }
+    out << csv_field(row.method);
+    for (const auto& c : cols) out << "," << csv_number(c.get(*row.eval));
     out << "\n";
   }
   return out.str();
@@ -190,7 +272,7 @@ std::string format_table_latex(const std::vector<TableRow>& rows) {
   out << "Method";
   for (const auto& g : groups) {
     std::string t = g.title;
-    const bool lower_better = !g.cols.front().higher_better;
+    const bool lower_better = g.cols.front().better == Better::Lower;
     out << " & " << escape(t) << (lower_better ? " $\\downarrow$" : " $\\uparrow$");
   }
   out << " \\\\\n\\midrule\n";
@@ -224,8 +306,8 @@ std::string format_table_html(const std::vector<TableRow>& rows) {
   std::ostringstream out;
   out << "<table class=\"metrics\">\n<thead><tr><th>method</th>";
   for (const auto& g : groups) {
-    out << "<th>" << escape(g.title) << (g.cols.front().higher_better ? " &uarr;" : " &darr;")
-        << "</th>";
+    out << "<th>" << escape(g.title)
+        << (g.cols.front().better == Better::Higher ? " &uarr;" : " &darr;") << "</th>";
   }
   out << "</tr></thead>\n<tbody>\n";
   for (size_t r = 0; r < rows.size(); ++r) {

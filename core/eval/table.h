@@ -1,13 +1,43 @@
 #pragma once
-// Table I of the paper (recall@1/5/10, mAP@1/5/10, AP, ECE for each) for a
-// set of evaluated methods, as terminal text, Markdown, CSV and LaTeX.
+// Metrics tables: Table I of the paper (recall@1/5/10, mAP@1/5/10, AP, ECE
+// for each) and the experiment's extra columns, from one column registry
+// that `stun eval`, the report, the GUI's overview and `stun experiment`
+// all use. Terminal text, Markdown, LaTeX and HTML group Table I's columns
+// as the paper does ("r@1/5/10"); CSV has one dialect everywhere: one
+// column per number under its key, numbers at full precision (%.9g), empty
+// where a method has no such number.
 
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "core/eval/evaluation.h"
 
 namespace stun {
+
+struct TableColumn {
+  enum class Better { Higher, Lower, Neither };
+  std::string key;    // the CSV header: "r@1", "ECE_r@1", "ECE_r@1_equal_mass", "u_spread"
+  std::string title;  // for people: "r@1", "ECE r@1", "ECE r@1 (equal-mass)", "u spread"
+  std::string group;  // Table I's group ("r@1/5/10", "ECE AP"); the title otherwise
+  Better better = Better::Higher;
+  bool scale = false;  // the uncertainty's own scale: 6 significant digits, not 3 decimals
+  std::function<double(const MethodEvaluation&)> get;  // NaN when the method has none
+};
+
+// Table I's columns for the N values `ns`: r@N..., mAP@N..., AP, ECE r@N...,
+// ECE mAP@N..., ECE AP.
+std::vector<TableColumn> table1_columns(const std::vector<int>& ns = {1, 5, 10});
+// Every registered column: Table I's (N = 1, 5, 10), then ECE_r@1_equal_mass,
+// cleaning_gain, AUSE, u_spread, u_min and u_max.
+const std::vector<TableColumn>& all_table_columns();
+// The registered columns with these keys, in this order. Throws StunError
+// naming an unknown key.
+std::vector<TableColumn> table_columns(const std::vector<std::string>& keys);
+// A number as the CSV dialect writes it: %.9g, "" for NaN.
+std::string csv_number(double v);
+// A name quoted for CSV when it holds a comma or a quote.
+std::string csv_field(const std::string& s);
 
 struct TableRow {
   std::string method;

@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <sstream>
 
-#include "core/eval/uncertainty.h"
+#include "core/eval/table.h"
 #include "core/jobs/experiment.h"
 
 namespace stun {
@@ -19,108 +19,17 @@ std::string table1_label(const std::string& name) {
 
 namespace {
 
-// The metrics of one table cell; NaN when the method has none.
-struct Column {
-  std::string header;
-  double (*get)(const MethodEvaluation&);
-};
-
-double ece(const MethodEvaluation& e, MetricSpec m, bool equal_mass = false) {
-  if (!e.has_uncertainty) return std::nan("");
-  const Calibration* c = (equal_mass ? e.equal_mass : e.calibration).find(m);
-  return c ? c->ece : std::nan("");
-}
-
-// The evaluated queries' scalar uncertainties (empty without one).
-std::vector<double> evaluated_u(const MethodEvaluation& e) {
-  std::vector<double> u;
-  if (!e.has_uncertainty) return u;
-  for (int64_t q : e.queries) u.push_back(e.u[size_t(q)]);
-  return u;
-}
-
-double u_extreme(const MethodEvaluation& e, bool max) {
-  const auto u = evaluated_u(e);
-  if (u.empty()) return std::nan("");
-  return max ? *std::max_element(u.begin(), u.end()) : *std::min_element(u.begin(), u.end());
-}
-
-const std::vector<Column>& table1_columns();
-
-// The ablation's columns: recall, calibration both ways and cleaning as in
-// Table I, then how much the uncertainty varies at all.
-const std::vector<Column>& ablation_columns() {
-  static const std::vector<Column> c = [] {
-    std::vector<Column> out;
-    for (const char* h : {"r@1", "ECE r@1", "ECE r@1 (equal-mass)", "cleaning +", "AUSE"}) {
-      for (const Column& t : table1_columns())
-        if (t.header == h) out.push_back(t);
-    }
-    out.push_back({"u spread", [](const MethodEvaluation& e) {
-                     return e.has_uncertainty ? uncertainty_spread(evaluated_u(e)) : std::nan("");
-                   }});
-    out.push_back({"u min", [](const MethodEvaluation& e) { return u_extreme(e, false); }});
-    out.push_back({"u max", [](const MethodEvaluation& e) { return u_extreme(e, true); }});
-    return out;
-  }();
-  return c;
-}
-
-const std::vector<Column>& columns_of(const std::string& experiment) {
-  return experiment == "ablation" ? ablation_columns() : table1_columns();
-}
-
-const std::vector<Column>& table1_columns() {
-  using K = MetricSpec::Kind;
-  static const std::vector<Column> c{
-      {"r@1", [](const MethodEvaluation& e) { return e.recall.at(1); }},
-      {"r@5", [](const MethodEvaluation& e) { return e.recall.at(5); }},
-      {"r@10", [](const MethodEvaluation& e) { return e.recall.at(10); }},
-      {"mAP@1", [](const MethodEvaluation& e) { return e.map.at(1); }},
-      {"mAP@5", [](const MethodEvaluation& e) { return e.map.at(5); }},
-      {"mAP@10", [](const MethodEvaluation& e) { return e.map.at(10); }},
-      {"AP", [](const MethodEvaluation& e) { return e.pr.ap; }},
-      {"ECE r@1",
-       [](const MethodEvaluation& e) {
-         return ece(e, {K::Recall, 1});
-       }},
-      {"ECE r@5",
-       [](const MethodEvaluation& e) {
-         return ece(e, {K::Recall, 5});
-       }},
-      {"ECE r@10",
-       [](const MethodEvaluation& e) {
-         return ece(e, {K::Recall, 10});
-       }},
-      {"ECE mAP@1",
-       [](const MethodEvaluation& e) {
-         return ece(e, {K::Map, 1});
-       }},
-      {"ECE mAP@5",
-       [](const MethodEvaluation& e) {
-         return ece(e, {K::Map, 5});
-       }},
-      {"ECE mAP@10",
-       [](const MethodEvaluation& e) {
-         return ece(e, {K::Map, 10});
-       }},
-      {"ECE AP",
-       [](const MethodEvaluation& e) {
-         return ece(e, {K::Ap, 0});
-       }},
-      {"ECE r@1 (equal-mass)",
-       [](const MethodEvaluation& e) {
-         return ece(e, {K::Recall, 1}, true);
-       }},
-      {"cleaning +",
-       [](const MethodEvaluation& e) {
-         return e.has_uncertainty ? e.cleaning.improvement : std::nan("");
-       }},
-      {"AUSE",
-       [](const MethodEvaluation& e) {
-         return e.has_uncertainty ? e.cleaning.ause : std::nan("");
-       }},
-  };
+// The experiment's columns, from the one registry (core/eval/table.h):
+// Table I's with calibration over equal-mass bins, cleaning and AUSE; the
+// ablation's recall, calibration both ways and cleaning, then how much the
+// uncertainty varies at all.
+std::vector<TableColumn> columns_of(const std::string& experiment) {
+  if (experiment == "ablation")
+    return table_columns({"r@1", "ECE_r@1", "ECE_r@1_equal_mass", "cleaning_gain", "AUSE",
+                          "u_spread", "u_min", "u_max"});
+  std::vector<TableColumn> c = table1_columns();
+  for (TableColumn& x : table_columns({"ECE_r@1_equal_mass", "cleaning_gain", "AUSE"}))
+    c.push_back(std::move(x));
   return c;
 }
 
@@ -130,7 +39,8 @@ struct Stat {
 };
 
 // Mean and sample standard deviation of column `c` of method `name` over seeds.
-Stat stat_of(const std::vector<Table1SeedResult>& seeds, const std::string& name, const Column& c) {
+Stat stat_of(const std::vector<Table1SeedResult>& seeds, const std::string& name,
+             const TableColumn& c) {
   std::vector<double> v;
   for (const auto& s : seeds) {
     for (const auto& [n, e] : s.evaluated.methods) {
@@ -160,18 +70,11 @@ std::vector<std::string> method_names(const std::vector<Table1SeedResult>& seeds
   return names;
 }
 
-// Lower is better for ECE and AUSE, higher for the rest.
-bool lower_better(const std::string& header) {
-  return header.rfind("ECE", 0) == 0 || header == "AUSE";
-}
-
 // The uncertainty's own scale (u min/max, spread) needs significant digits;
 // the metrics are shown to three decimals.
-bool is_scale_column(const std::string& header) { return header.rfind("u ", 0) == 0; }
-
-std::string cell(const Stat& s, bool several, const std::string& header = "") {
+std::string cell(const Stat& s, bool several, const TableColumn& c) {
   if (s.n == 0) return "-";
-  const char* f = is_scale_column(header) ? "%.6g" : "%.3f";
+  const char* f = c.scale ? "%.6g" : "%.3f";
   const std::string fmt = several && std::isfinite(s.sd) ? std::string(f) + " ± " + f : f;
   char buf[96];
   std::snprintf(buf, sizeof buf, fmt.c_str(), s.mean, s.sd);
@@ -180,11 +83,12 @@ std::string cell(const Stat& s, bool several, const std::string& header = "") {
 
 // Index of the best mean per column (-1 when none).
 std::vector<int> best_rows(const std::vector<Table1SeedResult>& seeds,
-                           const std::vector<std::string>& names, const std::vector<Column>& cols) {
+                           const std::vector<std::string>& names,
+                           const std::vector<TableColumn>& cols) {
   std::vector<int> best;
-  for (const Column& c : cols) {
+  for (const TableColumn& c : cols) {
     int b = -1;
-    if (is_scale_column(c.header)) {  // no better or worse
+    if (c.better == TableColumn::Better::Neither) {
       best.push_back(b);
       continue;
     }
@@ -192,7 +96,7 @@ std::vector<int> best_rows(const std::vector<Table1SeedResult>& seeds,
     for (size_t i = 0; i < names.size(); ++i) {
       const Stat s = stat_of(seeds, names[i], c);
       if (s.n == 0) continue;
-      const bool better = lower_better(c.header) ? s.mean < bv : s.mean > bv;
+      const bool better = c.better == TableColumn::Better::Lower ? s.mean < bv : s.mean > bv;
       if (b < 0 || better) b = int(i), bv = s.mean;
     }
     best.push_back(b);
@@ -204,19 +108,16 @@ std::vector<int> best_rows(const std::vector<Table1SeedResult>& seeds,
 
 std::string format_seed_table_csv(const std::vector<Table1SeedResult>& seeds,
                                   const std::string& experiment) {
-  const auto& cols = columns_of(experiment);
+  const auto cols = columns_of(experiment);
   std::ostringstream out;
   out << "method,label,seeds";
-  for (const Column& c : cols) out << "," << c.header << "," << c.header << " sd";
+  for (const TableColumn& c : cols) out << "," << c.key << "," << c.key << "_sd";
   out << "\n";
   for (const auto& name : method_names(seeds)) {
-    out << name << "," << table1_label(name) << "," << seeds.size();
-    for (const Column& c : cols) {
+    out << csv_field(name) << "," << csv_field(table1_label(name)) << "," << seeds.size();
+    for (const TableColumn& c : cols) {
       const Stat s = stat_of(seeds, name, c);
-      out << ",";
-      if (s.n > 0) out << s.mean;
-      out << ",";
-      if (std::isfinite(s.sd)) out << s.sd;
+      out << "," << csv_number(s.n > 0 ? s.mean : std::nan("")) << "," << csv_number(s.sd);
     }
     out << "\n";
   }
@@ -225,20 +126,20 @@ std::string format_seed_table_csv(const std::vector<Table1SeedResult>& seeds,
 
 std::string format_seed_table_markdown(const std::vector<Table1SeedResult>& seeds,
                                        const std::string& experiment) {
-  const auto& cols = columns_of(experiment);
+  const auto cols = columns_of(experiment);
   const auto names = method_names(seeds);
   const auto best = best_rows(seeds, names, cols);
   const bool several = seeds.size() > 1;
   std::ostringstream out;
   out << "| method |";
-  for (const Column& c : cols) out << " " << c.header << " |";
+  for (const TableColumn& c : cols) out << " " << c.title << " |";
   out << "\n|---|";
   for (size_t i = 0; i < cols.size(); ++i) out << "---|";
   out << "\n";
   for (size_t r = 0; r < names.size(); ++r) {
     out << "| " << table1_label(names[r]) << " |";
     for (size_t i = 0; i < cols.size(); ++i) {
-      const std::string v = cell(stat_of(seeds, names[r], cols[i]), several, cols[i].header);
+      const std::string v = cell(stat_of(seeds, names[r], cols[i]), several, cols[i]);
       out << " " << (best[i] == int(r) ? "**" + v + "**" : v) << " |";
     }
     out << "\n";
@@ -252,18 +153,18 @@ std::string format_seed_table_markdown(const std::vector<Table1SeedResult>& seed
 
 std::string format_seed_table_latex(const std::vector<Table1SeedResult>& seeds,
                                     const std::string& experiment) {
-  const auto& cols = columns_of(experiment);
+  const auto cols = columns_of(experiment);
   const auto names = method_names(seeds);
   const auto best = best_rows(seeds, names, cols);
   const bool several = seeds.size() > 1;
   std::ostringstream out;
   out << "\\begin{tabular}{l" << std::string(cols.size(), 'c') << "}\n\\toprule\nMethod";
-  for (const Column& c : cols) out << " & " << c.header;
+  for (const TableColumn& c : cols) out << " & " << c.title;
   out << " \\\\\n\\midrule\n";
   for (size_t r = 0; r < names.size(); ++r) {
     out << table1_label(names[r]);
     for (size_t i = 0; i < cols.size(); ++i) {
-      std::string v = cell(stat_of(seeds, names[r], cols[i]), several, cols[i].header);
+      std::string v = cell(stat_of(seeds, names[r], cols[i]), several, cols[i]);
       const auto pm = v.find("±");
       if (pm != std::string::npos) v = v.substr(0, pm) + "$\\pm$" + v.substr(pm + 2);
       out << " & " << (best[i] == int(r) ? "\\textbf{" + v + "}" : v);

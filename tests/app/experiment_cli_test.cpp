@@ -130,9 +130,9 @@ class ExperimentCliTest : public QObject {
             std::string::npos);
     const QString csv = slurp(path("exp/ablation.csv"));
     QVERIFY2(
-        csv.startsWith("method,label,seeds,r@1,r@1 sd,ECE r@1,ECE r@1 sd,ECE r@1 (equal-mass)"),
+        csv.startsWith("method,label,seeds,r@1,r@1_sd,ECE_r@1,ECE_r@1_sd,ECE_r@1_equal_mass,"),
         qPrintable(csv));
-    QVERIFY(csv.contains("u spread") && csv.contains("u min") && csv.contains("u max"));
+    QVERIFY(csv.contains(",u_spread,") && csv.contains(",u_min,") && csv.contains(",u_max,"));
     QCOMPARE(int(csv.count('\n')), 8);  // header + 7 rows
     const QString md = slurp(path("exp/ablation.md"));
     QVERIFY(md.contains("STUN from the trained teacher, last epoch"));
