@@ -8,6 +8,7 @@
 #include "core/eval/positives.h"
 #include "core/model/baseline_losses.h"
 #include "core/train/embed.h"
+#include "core/train/epoch_loop.h"
 #include "core/train/model_file.h"
 #include "core/train/training_run.h"
 #include "core/util/error.h"
@@ -73,6 +74,124 @@ std::vector<std::pair<std::string, double>> curve_row(const PfeEpoch& e) {
           {"seconds", e.seconds}};
 }
 
+// One epoch of PFE's variance head for the epoch loop: the positive pairs
+// of the training split in a seeded order, the MLS loss on the frozen
+// backbone's features, validation MLS loss; best.pt by it.
+class PfeEpochs : public EpochTrainer {
+ public:
+  PfeEpochs(const PfeTrainOptions& opt, PlaceNet& net, PfeTrainResult& result,
+            const PairFeatures& train, const PairFeatures& val,
+            std::vector<std::pair<int64_t, int64_t>> train_pairs,
+            std::vector<std::pair<int64_t, int64_t>> val_pairs)
+      : opt_(opt),
+        net_(net),
+        result_(result),
+        tr_(train),
+        va_(val),
+        train_pairs_(std::move(train_pairs)),
+        vq_(index_tensor(val_pairs, true)),
+        vd_(index_tensor(val_pairs, false)) {}
+
+  void restore(const nlohmann::json& s) {
+    result_.best_epoch = s.at("best_epoch").get<int>();
+    best_val_ = s.at("best_val_loss").get<double>();
+  }
+
+  int64_t begin_epoch(int epoch, const nlohmann::json&, const JobContext&) override {
+    order_.resize(train_pairs_.size());
+    std::iota(order_.begin(), order_.end(), size_t(0));
+    std::mt19937_64 rng(opt_.seed * 1000003ULL + uint64_t(epoch));
+    std::shuffle(order_.begin(), order_.end(), rng);
+    int64_t n = int64_t(order_.size());
+    if (opt_.max_steps_per_epoch > 0) n = std::min(n, opt_.max_steps_per_epoch * batch_size());
+    n_ = n;
+    return n;
+  }
+
+  int64_t batch_size() const override { return opt_.preset.student_batch_size; }
+
+  torch::Tensor batch_loss(int64_t b0) override {
+    const int64_t b1 = std::min(n_, b0 + batch_size());
+    std::vector<int64_t> qi, di;
+    for (int64_t i = b0; i < b1; ++i) {
+      qi.push_back(train_pairs_[order_[size_t(i)]].first);
+      di.push_back(train_pairs_[order_[size_t(i)]].second);
+    }
+    return ::stun::batch_loss(net_, tr_, torch::tensor(qi, torch::kInt64),
+                              torch::tensor(di, torch::kInt64));
+  }
+
+  void validate(const JobContext&) override {
+    torch::NoGradGuard no_grad;
+    val_loss_ = ::stun::batch_loss(net_, va_, vq_, vd_).item<double>();
+    sigma_sq_mean_ = head(net_, va_.f_q).mean().item<double>();
+  }
+
+  std::vector<std::pair<std::string, double>> record(const EpochTotals& t) override {
+    rec_ = {};
+    rec_.epoch = t.epoch;
+    rec_.loss = t.loss;
+    rec_.val_loss = val_loss_;
+    rec_.sigma_sq_mean = sigma_sq_mean_;
+    rec_.learning_rate = t.learning_rate;
+    rec_.seconds = t.seconds;
+    result_.epochs.push_back(rec_);
+    return curve_row(rec_);
+  }
+
+  EpochVerdict verdict(const EpochTotals& t, const EpochCurves&) override {
+    EpochVerdict v;
+    v.improved = rec_.val_loss < best_val_;
+    if (v.improved) best_val_ = rec_.val_loss, result_.best_epoch = t.epoch;
+    v.sidecar["preset"] = to_json(opt_.preset);
+    v.sidecar["teacher"] = fs::absolute(opt_.teacher).string();
+    v.sidecar["seed"] = opt_.seed;
+    v.sidecar["epoch"] = t.epoch;
+    v.sidecar["learning_rate"] = t.learning_rate;
+    v.sidecar["best_epoch"] = result_.best_epoch;
+    v.sidecar["best_val_loss"] = best_val_;
+    v.sidecar["metrics"] = {{"val_loss", rec_.val_loss}, {"loss", rec_.loss}};
+    return v;
+  }
+
+  void epoch_saved() override {
+    if (opt_.on_epoch) opt_.on_epoch(rec_);
+  }
+
+  // What last.pt records before the first epoch ends (an interrupt there).
+  nlohmann::ordered_json initial_sidecar(double lr) const {
+    nlohmann::ordered_json j;
+    j["preset"] = to_json(opt_.preset);
+    j["teacher"] = fs::absolute(opt_.teacher).string();
+    j["seed"] = opt_.seed;
+    j["epoch"] = -1;
+    j["learning_rate"] = lr / opt_.preset.lr_decay;
+    j["best_epoch"] = -1;
+    j["best_val_loss"] = best_val_;
+    return j;
+  }
+
+ private:
+  static torch::Tensor index_tensor(const std::vector<std::pair<int64_t, int64_t>>& pairs,
+                                    bool first) {
+    std::vector<int64_t> v;
+    for (const auto& p : pairs) v.push_back(first ? p.first : p.second);
+    return torch::tensor(v, torch::kInt64);
+  }
+
+  const PfeTrainOptions& opt_;
+  PlaceNet& net_;
+  PfeTrainResult& result_;
+  const PairFeatures& tr_;
+  const PairFeatures& va_;
+  const std::vector<std::pair<int64_t, int64_t>> train_pairs_;
+  const torch::Tensor vq_, vd_;
+  std::vector<size_t> order_;
+  int64_t n_ = 0;
+  double best_val_ = 1e300, val_loss_ = 0, sigma_sq_mean_ = 0;
+  PfeEpoch rec_;
+};
+
 }  // namespace
 
 PfeTrainResult train_pfe(const PfeTrainOptions& opt, const JobContext& ctx) {
@@ -101,32 +220,33 @@ PfeTrainResult train_pfe(const PfeTrainOptions& opt, const JobContext& ctx) {
 
   torch::manual_seed(opt.seed);
   PlaceNet net(info.net);
+  const EpochLoop loop(
+      run, {opt.preset.student_epochs, opt.preset.lr_decay, opt.preset.weight_decay, "next_pair"});
   EpochCurves curves;
   int start_epoch = 0;
-  double lr = opt.preset.student_learning_rate, best_val = 1e300;
+  double lr = opt.preset.student_learning_rate;
+  nlohmann::json resume_state, partial;
+  nlohmann::ordered_json last_side;
   if (opt.resume) {
-    LoadedModel lm = run.load_last();
-    net = lm.net;
-    try {
-      const auto& s = lm.info.sidecar;
-      start_epoch = s.at("epoch").get<int>() + 1;
-      lr = s.at("learning_rate").get<double>() * opt.preset.lr_decay;
-      result.best_epoch = s.at("best_epoch").get<int>();
-      best_val = s.at("best_val_loss").get<double>();
-      curves = EpochCurves::from_json(s.at("curves"), run.last().string());
-      for (size_t i = 0; i < curves.size(); ++i) {
-        PfeEpoch e;
-        e.epoch = int(curves.at("epoch", i));
-        e.loss = curves.at("loss", i);
-        e.val_loss = curves.at("val_loss", i);
-        e.sigma_sq_mean = curves.at("sigma_sq_mean", i);
-        e.learning_rate = curves.at("learning_rate", i);
-        e.seconds = curves.at("seconds", i);
-        result.epochs.push_back(e);
-      }
-    } catch (const nlohmann::json::exception& e) {
-      throw StunError(sidecar_path(run.last()).string() + ": cannot resume: " + e.what());
+    ResumePoint r = loop.resume([&](const nlohmann::json& s) {
+      resume_state = {{"best_epoch", s.at("best_epoch")}, {"best_val_loss", s.at("best_val_loss")}};
+    });
+    net = r.last.net;
+    start_epoch = r.start_epoch;
+    lr = r.learning_rate;
+    curves = r.curves;
+    for (size_t i = 0; i < curves.size(); ++i) {
+      PfeEpoch e;
+      e.epoch = int(curves.at("epoch", i));
+      e.loss = curves.at("loss", i);
+      e.val_loss = curves.at("val_loss", i);
+      e.sigma_sq_mean = curves.at("sigma_sq_mean", i);
+      e.learning_rate = curves.at("learning_rate", i);
+      e.seconds = curves.at("seconds", i);
+      result.epochs.push_back(e);
     }
+    partial = r.partial;
+    last_side = r.sidecar;
   } else {
     std::vector<std::pair<std::string, torch::Tensor>> state;
     for (const auto& p : teacher.net->named_parameters()) state.emplace_back(p.key(), p.value());
@@ -140,10 +260,6 @@ PfeTrainResult train_pfe(const PfeTrainOptions& opt, const JobContext& ctx) {
   // Only the variance head trains.
   for (auto& p : net->backbone->parameters()) p.set_requires_grad(false);
   net->eval();
-  torch::optim::Adam optimizer(trainable_parameters(*net),
-                               torch::optim::AdamOptions(lr).weight_decay(opt.preset.weight_decay));
-  if (opt.resume) run.load_optimizer(optimizer);
-  set_learning_rate(optimizer, lr);
 
   EmbedOptions eo;
   eo.input_size = info.input_size;
@@ -154,75 +270,17 @@ PfeTrainResult train_pfe(const PfeTrainOptions& opt, const JobContext& ctx) {
   const PairFeatures va =
       pair_features(features_of(net, val.q_root, val.q_images, eo, "features val queries", ctx),
                     features_of(net, val.db_root, val.db_images, eo, "features val database", ctx));
-  const auto train_pairs = positive_pairs(train), val_pairs = positive_pairs(val);
+  auto train_pairs = positive_pairs(train), val_pairs = positive_pairs(val);
   if (train_pairs.empty()) throw StunError("PFE: no training query has a positive");
   if (val_pairs.empty()) throw StunError("PFE: no validation query has a positive");
-  auto index_tensor = [](const std::vector<std::pair<int64_t, int64_t>>& pairs, bool first) {
-    std::vector<int64_t> v;
-    for (const auto& p : pairs) v.push_back(first ? p.first : p.second);
-    return torch::tensor(v, torch::kInt64);
-  };
-  const torch::Tensor vq = index_tensor(val_pairs, true), vd = index_tensor(val_pairs, false);
-
-  const int64_t bs = opt.preset.student_batch_size;
-  for (int epoch = start_epoch; epoch < opt.preset.student_epochs; ++epoch) {
-    const auto t0 = std::chrono::steady_clock::now();
-    std::vector<size_t> order(train_pairs.size());
-    std::iota(order.begin(), order.end(), size_t(0));
-    std::mt19937_64 rng(opt.seed * 1000003ULL + uint64_t(epoch));
-    std::shuffle(order.begin(), order.end(), rng);
-    int64_t n = int64_t(order.size());
-    if (opt.max_steps_per_epoch > 0) n = std::min(n, opt.max_steps_per_epoch * bs);
-    const std::string stage =
-        "epoch " + std::to_string(epoch + 1) + "/" + std::to_string(opt.preset.student_epochs);
-    double loss_sum = 0;
-    int64_t steps = 0;
-    for (int64_t b0 = 0; b0 < n; b0 += bs) {
-      ctx.check_stop();
-      ctx.report(stage, double(b0), double(n),
-                 steps > 0 ? "loss " + format_loss(loss_sum / double(steps)) : "");
-      const int64_t b1 = std::min(n, b0 + bs);
-      std::vector<int64_t> qi, di;
-      for (int64_t i = b0; i < b1; ++i) {
-        qi.push_back(train_pairs[order[size_t(i)]].first);
-        di.push_back(train_pairs[order[size_t(i)]].second);
-      }
-      const torch::Tensor loss =
-          batch_loss(net, tr, torch::tensor(qi, torch::kInt64), torch::tensor(di, torch::kInt64));
-      optimizer.zero_grad();
-      loss.backward();
-      optimizer.step();
-      loss_sum += loss.item<double>();
-      ++steps;
-    }
-    PfeEpoch rec;
-    rec.epoch = epoch;
-    rec.loss = steps > 0 ? loss_sum / double(steps) : 0.0;
-    {
-      torch::NoGradGuard no_grad;
-      rec.val_loss = batch_loss(net, va, vq, vd).item<double>();
-      rec.sigma_sq_mean = head(net, va.f_q).mean().item<double>();
-    }
-    rec.learning_rate = lr;
-    rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    result.epochs.push_back(rec);
-    curves.add(curve_row(rec));
-    const bool improved = rec.val_loss < best_val;
-    if (improved) best_val = rec.val_loss, result.best_epoch = epoch;
-    nlohmann::ordered_json extra;
-    extra["preset"] = to_json(opt.preset);
-    extra["teacher"] = fs::absolute(opt.teacher).string();
-    extra["seed"] = opt.seed;
-    extra["epoch"] = epoch;
-    extra["learning_rate"] = lr;
-    extra["best_epoch"] = result.best_epoch;
-    extra["best_val_loss"] = best_val;
-    extra["metrics"] = {{"val_loss", rec.val_loss}, {"loss", rec.loss}};
-    run.save_epoch(net, info, optimizer, extra, {}, improved, curves);
-    if (opt.on_epoch) opt.on_epoch(rec);
-    lr *= opt.preset.lr_decay;
-    set_learning_rate(optimizer, lr);
+  PfeEpochs epochs(opt, net, result, tr, va, std::move(train_pairs), std::move(val_pairs));
+  if (opt.resume) {
+    epochs.restore(resume_state);
+  } else {
+    last_side = epochs.initial_sidecar(lr);
+    last_side["curves"] = curves.to_json();
   }
+  loop.run(epochs, net, info, start_epoch, lr, curves, last_side, partial, opt.resume, ctx);
   result.best_checkpoint = run.best();
   result.last_checkpoint = run.last();
   return result;

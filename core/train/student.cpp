@@ -13,6 +13,7 @@
 #include "core/eval/uncertainty.h"
 #include "core/model/losses.h"
 #include "core/train/embed.h"
+#include "core/train/epoch_loop.h"
 #include "core/train/epoch_selection.h"
 #include "core/train/model_file.h"
 #include "core/train/training_run.h"
@@ -134,6 +135,178 @@ std::string collapse_warning(double spread, double threshold) {
   return buf;
 }
 
+namespace {
+
+// One epoch of the STUN student for the epoch loop: every training image
+// (database and queries) in a seeded order, the student loss against the
+// frozen teacher's mu_T, validation recall@1, ECE_r@1 and the uncertainty's
+// spread; the epoch kept by the EpochSelector, its candidates saved.
+class StudentEpochs : public EpochTrainer {
+ public:
+  StudentEpochs(const StudentTrainOptions& opt, const PlaceDataset& train, const PlaceDataset& val,
+                PlaceNet& net, const ModelInfo& info, const TrainingRun& run,
+                EpochSelector& selector, StudentTrainResult& result, StudentLossForm form,
+                TeacherLoss teacher_loss)
+      : opt_(opt),
+        train_(train),
+        val_set_(val),
+        net_(net),
+        info_(info),
+        run_(run),
+        selector_(selector),
+        result_(result),
+        form_(form),
+        teacher_loss_(teacher_loss) {
+    for (const auto& n : train.db_images) images_.push_back({false, n});
+    for (const auto& n : train.q_images) images_.push_back({true, n});
+    eo_.input_size = info.input_size;
+    eo_.batch = 64;
+  }
+
+  // What every sidecar records; --resume reads it back from last.pt's.
+  nlohmann::ordered_json settings() const {
+    nlohmann::ordered_json j;
+    j["preset"] = to_json(opt_.preset);
+    j["teacher"] = fs::absolute(opt_.teacher).string();
+    j["student_loss"] = to_string(form_);
+    j["init"] = result_.init;
+    j["variance_init"] = opt_.variance_init;
+    j["select_by"] = opt_.select_by;
+    j["seed"] = opt_.seed;
+    return j;
+  }
+
+  // The frozen teacher's mu_T of every training image, once: it does not
+  // change between epochs (eval mode, no augmentation). Rows as images_.
+  void embed_teacher(PlaceNet& teacher, const JobContext& ctx) {
+    const Embeddings tdb =
+        embed_images(teacher, train_.db_root, train_.db_images, eo_, "teacher database", ctx);
+    const Embeddings tq =
+        embed_images(teacher, train_.q_root, train_.q_images, eo_, "teacher queries", ctx);
+    auto view = [](const MatrixF& m) {
+      return torch::from_blob(const_cast<float*>(m.data.data()), {m.rows, m.cols}, torch::kFloat);
+    };
+    teacher_mu_ = torch::cat({view(tdb.mu), view(tq.mu)}, 0);  // a copy that owns its memory
+  }
+
+  int64_t begin_epoch(int epoch, const nlohmann::json&, const JobContext&) override {
+    order_.resize(images_.size());
+    std::iota(order_.begin(), order_.end(), size_t(0));
+    std::mt19937_64 rng(opt_.seed * 1000003ULL + uint64_t(epoch));
+    std::shuffle(order_.begin(), order_.end(), rng);
+    n_ = int64_t(order_.size());
+    if (opt_.max_steps_per_epoch > 0) n_ = std::min(n_, opt_.max_steps_per_epoch * batch_size());
+    net_->train();
+    return n_;
+  }
+
+  int64_t batch_size() const override { return opt_.preset.student_batch_size; }
+
+  void start_batches(int64_t first) override { next_ = load(first); }
+
+  torch::Tensor batch_loss(int64_t b0) override {
+    const auto [x, rows] = next_.get();
+    if (b0 + batch_size() < n_) next_ = load(b0 + batch_size());
+    const torch::Tensor mu_t = teacher_mu_.index_select(0, rows);
+    const PlaceOutput o = net_->forward(x);
+    return student_loss(form_, o.mu, mu_t, o.s, teacher_loss_);
+  }
+
+  void validate(const JobContext& ctx) override {
+    val_ = validate_student(net_, val_set_, eo_, ctx);
+  }
+
+  std::vector<std::pair<std::string, double>> record(const EpochTotals& t) override {
+    rec_ = {};
+    rec_.epoch = t.epoch;
+    rec_.loss = t.loss;
+    rec_.learning_rate = t.learning_rate;
+    rec_.val_recall1 = val_.recall1;
+    rec_.val_ece_r1 = val_.ece;
+    rec_.sigma_sq_mean = val_.mean;
+    rec_.sigma_sq_min = val_.min;
+    rec_.sigma_sq_max = val_.max;
+    rec_.spread = val_.spread;
+    rec_.seconds = t.seconds;
+    result_.epochs.push_back(rec_);
+    return curve_row(rec_);
+  }
+
+  EpochVerdict verdict(const EpochTotals& t, const EpochCurves& curves) override {
+    const EpochSelector::Decision d = selector_.add({t.epoch, rec_.val_recall1, rec_.val_ece_r1});
+    result_.best_epoch = d.best;
+    EpochVerdict v;
+    v.sidecar = settings();
+    v.sidecar["epoch"] = t.epoch;
+    v.sidecar["learning_rate"] = t.learning_rate;
+    v.sidecar["selection"] = selector_.to_json();
+    v.sidecar["metrics"] = {{"val_recall@1", rec_.val_recall1},
+                            {"val_ece_recall@1", rec_.val_ece_r1},
+                            {"val_uncertainty_spread", rec_.spread},
+                            {"loss", rec_.loss}};
+    const std::string warning = collapse_warning(rec_.spread, opt_.collapse_spread);
+    if (!warning.empty()) v.sidecar["warning"] = warning;
+    // Candidates first, so best.pt is always a copy of a kept epoch.
+    if (d.keep) {
+      nlohmann::ordered_json side = v.sidecar;
+      side["curves"] = curves.to_json();
+      run_.save_candidate(net_, info_, t.epoch, side);
+    }
+    if (d.best_changed) run_.promote_candidate(d.best);
+    for (int e : d.dropped) run_.drop_candidate(e);
+    return v;
+  }
+
+  void epoch_saved() override {
+    if (opt_.on_epoch) opt_.on_epoch(rec_);
+  }
+
+ private:
+  using Batch = std::pair<torch::Tensor, torch::Tensor>;
+
+  // The next batch decodes while the current one trains; its rows of the
+  // teacher's embeddings (database images first, as in the batch).
+  std::future<Batch> load(int64_t i0) {
+    std::vector<std::string> db_names, q_names;
+    std::vector<int64_t> db_rows, q_rows;
+    for (int64_t i = i0; i < std::min(n_, i0 + batch_size()); ++i) {
+      const size_t k = order_[size_t(i)];
+      const auto& [is_q, name] = images_[k];
+      (is_q ? q_names : db_names).push_back(name);
+      (is_q ? q_rows : db_rows).push_back(int64_t(k));
+    }
+    db_rows.insert(db_rows.end(), q_rows.begin(), q_rows.end());
+    return std::async(std::launch::async, [this, db = std::move(db_names), q = std::move(q_names),
+                                           rows = std::move(db_rows)] {
+      std::vector<torch::Tensor> parts;
+      if (!db.empty()) parts.push_back(load_image_batch(train_.db_root, db, eo_));
+      if (!q.empty()) parts.push_back(load_image_batch(train_.q_root, q, eo_));
+      return Batch{torch::cat(parts, 0), torch::tensor(rows, torch::kInt64)};
+    });
+  }
+
+  const StudentTrainOptions& opt_;
+  const PlaceDataset& train_;
+  const PlaceDataset& val_set_;
+  PlaceNet& net_;
+  const ModelInfo& info_;
+  const TrainingRun& run_;
+  EpochSelector& selector_;
+  StudentTrainResult& result_;
+  const StudentLossForm form_;
+  const TeacherLoss teacher_loss_;
+  torch::Tensor teacher_mu_;
+  std::vector<std::pair<bool, std::string>> images_;  // every training image; true: query
+  EmbedOptions eo_;
+  std::vector<size_t> order_;
+  int64_t n_ = 0;
+  std::future<Batch> next_;
+  ValResult val_;
+  StudentEpoch rec_;
+};
+
+}  // namespace
+
 StudentTrainResult train_student(const StudentTrainOptions& opt, const JobContext& ctx) {
   validate(opt.preset);
   const StudentLossForm form = student_loss_form_from_string(opt.loss_form);
@@ -174,198 +347,38 @@ StudentTrainResult train_student(const StudentTrainOptions& opt, const JobContex
 
   torch::manual_seed(opt.seed);
   PlaceNet net(info.net);
+  StudentEpochs epochs(opt, train, val, net, info, run, selector, result, form, teacher_loss);
+  const EpochLoop loop(
+      run, {opt.preset.student_epochs, opt.preset.lr_decay, opt.preset.weight_decay, "next_image"});
   EpochCurves curves;
   int start_epoch = 0;
   double lr = opt.preset.student_learning_rate;
-  // What every sidecar records; --resume reads it back from last.pt's.
-  auto settings = [&] {
-    nlohmann::ordered_json j;
-    j["preset"] = to_json(opt.preset);
-    j["teacher"] = fs::absolute(opt.teacher).string();
-    j["student_loss"] = to_string(form);
-    j["init"] = result.init;
-    j["variance_init"] = opt.variance_init;
-    j["select_by"] = opt.select_by;
-    j["seed"] = opt.seed;
-    return j;
-  };
   nlohmann::ordered_json last_side;
   nlohmann::json partial;
   if (opt.resume) {
-    LoadedModel lm = run.load_last();
-    net = lm.net;
-    try {
-      const auto& s = lm.info.sidecar;
-      start_epoch = s.at("epoch").get<int>() + 1;
-      lr = s.at("learning_rate").get<double>() * opt.preset.lr_decay;
+    ResumePoint r = loop.resume([&](const nlohmann::json& s) {
       result.init = s.at("init").get<std::string>();
       selector = EpochSelector::from_json(s.at("selection"), sidecar_path(run.last()).string());
       result.best_epoch = selector.best();
-      curves = EpochCurves::from_json(s.at("curves"), run.last().string());
-      for (size_t i = 0; i < curves.size(); ++i) result.epochs.push_back(record_from(curves, i));
-      if (s.contains("partial")) {
-        partial = s.at("partial");
-        start_epoch = partial.at("epoch").get<int>();
-        lr = partial.at("learning_rate").get<double>();
-      }
-      last_side = s;
-      last_side.erase("partial");
-    } catch (const nlohmann::json::exception& e) {
-      throw StunError(sidecar_path(run.last()).string() + ": cannot resume: " + e.what());
-    }
+    });
+    net = r.last.net;
+    start_epoch = r.start_epoch;
+    lr = r.learning_rate;
+    curves = r.curves;
+    for (size_t i = 0; i < curves.size(); ++i) result.epochs.push_back(record_from(curves, i));
+    partial = r.partial;
+    last_side = r.sidecar;
   } else {
     result.init = start_student(net, teacher, opt);
     init_variance_head(net, opt.variance_init);
-    last_side = settings();
+    last_side = epochs.settings();
     last_side["epoch"] = -1;
     last_side["learning_rate"] = lr / opt.preset.lr_decay;
     last_side["selection"] = selector.to_json();
     last_side["curves"] = curves.to_json();
   }
-  torch::optim::Adam optimizer(trainable_parameters(*net),
-                               torch::optim::AdamOptions(lr).weight_decay(opt.preset.weight_decay));
-  if (opt.resume) run.load_optimizer(optimizer);
-  set_learning_rate(optimizer, lr);
-
-  // Every training image, database then queries, as (root, name).
-  std::vector<std::pair<bool, std::string>> images;  // true: query
-  for (const auto& n : train.db_images) images.push_back({false, n});
-  for (const auto& n : train.q_images) images.push_back({true, n});
-  EmbedOptions eo;
-  eo.input_size = info.input_size;
-  eo.batch = 64;
-  // The frozen teacher's mu_T of every training image, once: it does not
-  // change between epochs (eval mode, no augmentation). Rows as `images`.
-  torch::Tensor teacher_mu;
-  {
-    const Embeddings tdb =
-        embed_images(teacher.net, train.db_root, train.db_images, eo, "teacher database", ctx);
-    const Embeddings tq =
-        embed_images(teacher.net, train.q_root, train.q_images, eo, "teacher queries", ctx);
-    auto view = [](const MatrixF& m) {
-      return torch::from_blob(const_cast<float*>(m.data.data()), {m.rows, m.cols}, torch::kFloat);
-    };
-    teacher_mu = torch::cat({view(tdb.mu), view(tq.mu)}, 0);  // a copy that owns its memory
-  }
-  for (int epoch = start_epoch; epoch < opt.preset.student_epochs; ++epoch) {
-    const auto t0 = std::chrono::steady_clock::now();
-    std::vector<size_t> order(images.size());
-    std::iota(order.begin(), order.end(), size_t(0));
-    std::mt19937_64 rng(opt.seed * 1000003ULL + uint64_t(epoch));
-    std::shuffle(order.begin(), order.end(), rng);
-    const int64_t bs = opt.preset.student_batch_size;
-    int64_t n = int64_t(order.size());
-    if (opt.max_steps_per_epoch > 0) n = std::min(n, opt.max_steps_per_epoch * bs);
-    double loss_sum = 0, seconds_before = 0;
-    int64_t steps = 0, b0 = 0;
-    if (!partial.is_null()) {
-      try {
-        b0 = partial.at("next_image").get<int64_t>();
-        steps = partial.at("steps").get<int64_t>();
-        loss_sum = partial.at("loss_sum").get<double>();
-        seconds_before = partial.at("seconds").get<double>();
-      } catch (const nlohmann::json::exception& e) {
-        throw StunError(sidecar_path(run.last()).string() +
-                        ": cannot resume the interrupted epoch: " + e.what());
-      }
-      partial = nullptr;
-    }
-    net->train();
-    const std::string stage =
-        "epoch " + std::to_string(epoch + 1) + "/" + std::to_string(opt.preset.student_epochs);
-    ValResult v;
-    try {
-      // The next batch decodes while the current one trains; its rows of
-      // the teacher's embeddings (database images first, as in the batch).
-      auto load = [&](int64_t i0) {
-        std::vector<std::string> db_names, q_names;
-        std::vector<int64_t> db_rows, q_rows;
-        for (int64_t i = i0; i < std::min(n, i0 + bs); ++i) {
-          const size_t k = order[size_t(i)];
-          const auto& [is_q, name] = images[k];
-          (is_q ? q_names : db_names).push_back(name);
-          (is_q ? q_rows : db_rows).push_back(int64_t(k));
-        }
-        db_rows.insert(db_rows.end(), q_rows.begin(), q_rows.end());
-        return std::async(std::launch::async, [&train, &eo, db = std::move(db_names),
-                                               q = std::move(q_names), rows = std::move(db_rows)] {
-          std::vector<torch::Tensor> parts;
-          if (!db.empty()) parts.push_back(load_image_batch(train.db_root, db, eo));
-          if (!q.empty()) parts.push_back(load_image_batch(train.q_root, q, eo));
-          return std::pair{torch::cat(parts, 0), torch::tensor(rows, torch::kInt64)};
-        });
-      };
-      std::future<std::pair<torch::Tensor, torch::Tensor>> next;
-      if (b0 < n) next = load(b0);
-      for (; b0 < n; b0 += bs) {
-        ctx.check_stop();
-        ctx.report(stage, double(b0), double(n),
-                   steps > 0 ? "loss " + format_loss(loss_sum / double(steps)) : "");
-        const auto [x, rows] = next.get();
-        if (b0 + bs < n) next = load(b0 + bs);
-        const torch::Tensor mu_t = teacher_mu.index_select(0, rows);
-        const PlaceOutput o = net->forward(x);
-        const torch::Tensor loss = student_loss(form, o.mu, mu_t, o.s, teacher_loss);
-        optimizer.zero_grad();
-        loss.backward();
-        optimizer.step();
-        loss_sum += loss.item<double>();
-        ++steps;
-      }
-      v = validate_student(net, val, eo, ctx);
-    } catch (const Cancelled&) {
-      nlohmann::ordered_json p;
-      p["epoch"] = epoch;
-      p["learning_rate"] = lr;
-      p["next_image"] = b0;
-      p["steps"] = steps;
-      p["loss_sum"] = loss_sum;
-      p["seconds"] = seconds_before +
-                     std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      run.save_partial(net, info, optimizer, last_side, p);
-      throw;
-    }
-    StudentEpoch rec;
-    rec.epoch = epoch;
-    rec.loss = steps > 0 ? loss_sum / double(steps) : 0.0;
-    rec.learning_rate = lr;
-    rec.val_recall1 = v.recall1;
-    rec.val_ece_r1 = v.ece;
-    rec.sigma_sq_mean = v.mean;
-    rec.sigma_sq_min = v.min;
-    rec.sigma_sq_max = v.max;
-    rec.spread = v.spread;
-    rec.seconds = seconds_before +
-                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    result.epochs.push_back(rec);
-    curves.add(curve_row(rec));
-    const EpochSelector::Decision d = selector.add({epoch, rec.val_recall1, rec.val_ece_r1});
-    result.best_epoch = d.best;
-    nlohmann::ordered_json extra = settings();
-    extra["epoch"] = epoch;
-    extra["learning_rate"] = lr;
-    extra["selection"] = selector.to_json();
-    extra["metrics"] = {{"val_recall@1", rec.val_recall1},
-                        {"val_ece_recall@1", rec.val_ece_r1},
-                        {"val_uncertainty_spread", rec.spread},
-                        {"loss", rec.loss}};
-    const std::string warning = collapse_warning(rec.spread, opt.collapse_spread);
-    if (!warning.empty()) extra["warning"] = warning;
-    // Candidates first, so best.pt is always a copy of a kept epoch.
-    if (d.keep) {
-      nlohmann::ordered_json side = extra;
-      side["curves"] = curves.to_json();
-      run.save_candidate(net, info, epoch, side);
-    }
-    if (d.best_changed) run.promote_candidate(d.best);
-    for (int e : d.dropped) run.drop_candidate(e);
-    run.save_epoch(net, info, optimizer, extra, {}, false, curves);
-    last_side = extra;
-    last_side["curves"] = curves.to_json();
-    if (opt.on_epoch) opt.on_epoch(rec);
-    lr *= opt.preset.lr_decay;
-    set_learning_rate(optimizer, lr);
-  }
+  epochs.embed_teacher(teacher.net, ctx);
+  loop.run(epochs, net, info, start_epoch, lr, curves, last_side, partial, opt.resume, ctx);
   for (const StudentEpoch& e : result.epochs) {
     if (e.epoch == result.best_epoch)
       result.warning = collapse_warning(e.spread, opt.collapse_spread);

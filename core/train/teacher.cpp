@@ -1,7 +1,6 @@
 #include "core/train/teacher.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <future>
 #include <random>
@@ -13,6 +12,7 @@
 #include "core/model/baseline_losses.h"
 #include "core/model/losses.h"
 #include "core/train/embed.h"
+#include "core/train/epoch_loop.h"
 #include "core/train/mining.h"
 #include "core/train/model_file.h"
 #include "core/train/training_run.h"
@@ -21,10 +21,6 @@
 namespace stun {
 namespace fs = std::filesystem;
 namespace {
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 // recall@1 of the current model on a split (database and queries embedded).
 double validation_recall1(PlaceNet& net, const PlaceDataset& val, const EmbedOptions& eo,
@@ -99,6 +95,230 @@ std::vector<Tuple> tuples_from_json(const nlohmann::json& j) {
   return out;
 }
 
+// One epoch of the teacher (and of MC Dropout and BTL) for the epoch loop:
+// refresh the cache and mine tuples, steps over batches of tuples with the
+// metric-learning loss (BTL's own), validation recall@1; best.pt by it,
+// early stopping after `patience` epochs without a better one.
+class TeacherEpochs : public EpochTrainer {
+ public:
+  TeacherEpochs(const TeacherTrainOptions& opt, PlaceDataset& train, const PlaceDataset& val,
+                PlaceNet& net, TupleMiner& miner, TeacherTrainResult& result, TeacherLoss loss_kind,
+                double margin, bool btl, std::string pretrained_record)
+      : opt_(opt),
+        train_(train),
+        val_(val),
+        net_(net),
+        miner_(miner),
+        result_(result),
+        loss_kind_(loss_kind),
+        margin_(margin),
+        btl_(btl),
+        pretrained_record_(std::move(pretrained_record)) {
+    eo_.input_size = opt.preset.input_size;
+    eo_.batch = 64;
+  }
+
+  // The sidecar's settings and selection state, as every checkpoint records them.
+  nlohmann::ordered_json sidecar(int epoch, double lr) const {
+    nlohmann::ordered_json j;
+    j["preset"] = to_json(opt_.preset);
+    j["seed"] = opt_.seed;
+    j["pretrained"] = pretrained_record_;
+    j["epoch"] = epoch;
+    j["learning_rate"] = lr;
+    j["epochs_since_best"] = since_best_;
+    j["best_epoch"] = result_.best_epoch;
+    j["best_recall@1"] = result_.best_recall1;
+    return j;
+  }
+
+  void restore(const nlohmann::json& s) {
+    since_best_ = s.at("epochs_since_best").get<int>();
+    result_.best_epoch = s.at("best_epoch").get<int>();
+    result_.best_recall1 = s.at("best_recall@1").get<double>();
+    miner_.set_remembered(s.at("remembered_negatives").get<std::vector<std::vector<int64_t>>>());
+  }
+
+  int64_t begin_epoch(int epoch, const nlohmann::json& partial, const JobContext& ctx) override {
+    mined_ = {};
+    rng_ = std::mt19937_64(opt_.seed * 1000003ULL + uint64_t(epoch));
+    if (!partial.is_null()) {
+      // An interrupted epoch: its tuples, shuffled order and random state as saved.
+      try {
+        mined_.tuples = tuples_from_json(partial.at("tuples"));
+        mined_.skipped = partial.at("skipped").get<int64_t>();
+        std::istringstream(partial.at("rng").get<std::string>()) >> rng_;
+        miner_.set_remembered(
+            partial.at("remembered_negatives").get<std::vector<std::vector<int64_t>>>());
+      } catch (const nlohmann::json::exception& e) {
+        throw StunError(sidecar_path(opt_.out_dir / "last.pt").string() +
+                        ": cannot resume the interrupted epoch: " + e.what());
+      }
+    } else {
+      // The cache refresh and mining.
+      const Embeddings db =
+          embed_images(net_, train_.db_root, train_.db_images, eo_, "cache database", ctx);
+      const Embeddings qe =
+          embed_images(net_, train_.q_root, train_.q_images, eo_, "cache queries", ctx);
+      mined_ = miner_.mine(db.mu, qe.mu, epoch, ctx);
+      std::shuffle(mined_.tuples.begin(), mined_.tuples.end(), rng_);
+      if (opt_.preset.tuples_per_epoch > 0 &&
+          int64_t(mined_.tuples.size()) > opt_.preset.tuples_per_epoch) {
+        mined_.tuples.resize(size_t(opt_.preset.tuples_per_epoch));
+      }
+      if (opt_.max_steps_per_epoch > 0) {
+        mined_.tuples.resize(std::min(mined_.tuples.size(),
+                                      size_t(opt_.max_steps_per_epoch * opt_.preset.batch_size)));
+      }
+    }
+    net_->train();
+    return int64_t(mined_.tuples.size());
+  }
+
+  int64_t batch_size() const override { return opt_.preset.batch_size; }
+
+  void start_batches(int64_t first) override { next_ = load(first); }
+
+  torch::Tensor batch_loss(int64_t b0) override {
+    const int64_t bs = batch_size(), nt = int64_t(mined_.tuples.size());
+    const int64_t max_neg = opt_.preset.negatives_per_tuple;
+    const int64_t nb = std::min(nt, b0 + bs) - b0;
+    const auto [qimg, dimg] = next_.get();
+    if (b0 + bs < nt) next_ = load(b0 + bs);
+    const PlaceOutput out_q = net_->forward(qimg);
+    const PlaceOutput out_db = net_->forward(dimg);
+    const torch::Tensor mu_q = out_q.mu;
+    const int64_t per = 1 + max_neg + (loss_kind_ == TeacherLoss::kQuadruplet ? 1 : 0);
+    const torch::Tensor mu_db = out_db.mu.view({nb, per, -1});
+    const torch::Tensor pos = mu_db.select(1, 0);
+    const torch::Tensor negs = mu_db.narrow(1, 1, max_neg);
+    torch::Tensor mask = torch::zeros({nb, max_neg}, torch::kBool);
+    for (int64_t t = 0; t < nb; ++t) {
+      const int64_t k = int64_t(mined_.tuples[size_t(b0 + t)].negatives.size());
+      mask.select(0, t).narrow(0, 0, std::min(k, max_neg)).fill_(true);
+    }
+    if (btl_) {
+      const torch::Tensor var_db = out_db.s.view({nb, per, 1});
+      return bayesian_triplet_loss(mu_q, out_q.s, pos, var_db.select(1, 0), negs,
+                                   var_db.narrow(1, 1, max_neg), mask);
+    }
+    switch (loss_kind_) {
+      case TeacherLoss::kContrastive:
+        return contrastive_loss(mu_q, pos, negs, mask, margin_);
+      case TeacherLoss::kTriplet:
+        return triplet_loss(mu_q, pos, negs, mask, margin_);
+      case TeacherLoss::kQuadruplet:
+        return quadruplet_loss(mu_q, pos, negs, mu_db.select(1, per - 1), mask, margin_, margin_);
+    }
+    throw StunError("unknown teacher loss");
+  }
+
+  void validate(const JobContext& ctx) override {
+    val_recall1_ = validation_recall1(net_, val_, eo_, ctx);
+  }
+
+  nlohmann::ordered_json interrupted(int64_t b0) override {
+    // --resume continues at batch b0 with the same tuples, order and random
+    // state: the state before b0's names were drawn, or (at validation) now.
+    if (next_.valid()) next_.wait();  // the prefetch may be drawing from rng
+    std::ostringstream rng_state;
+    rng_state << (b0 < int64_t(mined_.tuples.size()) ? rng_before_batch_ : rng_);
+    nlohmann::ordered_json p;
+    p["skipped"] = mined_.skipped;
+    p["rng"] = rng_state.str();
+    p["remembered_negatives"] = miner_.remembered();
+    p["tuples"] = tuples_to_json(mined_.tuples);
+    return p;
+  }
+
+  std::vector<std::pair<std::string, double>> record(const EpochTotals& t) override {
+    rec_ = {};
+    rec_.epoch = t.epoch;
+    rec_.loss = t.loss;
+    rec_.tuples = t.items;
+    rec_.skipped = mined_.skipped;
+    rec_.learning_rate = t.learning_rate;
+    rec_.val_recall1 = val_recall1_;
+    rec_.seconds = t.seconds;
+    result_.epochs.push_back(rec_);
+    return curve_row(rec_);
+  }
+
+  EpochVerdict verdict(const EpochTotals& t, const EpochCurves&) override {
+    EpochVerdict v;
+    v.improved = rec_.val_recall1 > result_.best_recall1;
+    if (v.improved) {
+      result_.best_recall1 = rec_.val_recall1;
+      result_.best_epoch = t.epoch;
+      since_best_ = 0;
+    } else {
+      ++since_best_;
+    }
+    v.sidecar = sidecar(t.epoch, t.learning_rate);
+    v.sidecar["metrics"] = {{"val_recall@1", rec_.val_recall1}, {"loss", rec_.loss}};
+    v.resume = {{"remembered_negatives", miner_.remembered()}};
+    v.stop = since_best_ >= opt_.preset.early_stopping_patience;
+    result_.stopped_early = v.stop;
+    return v;
+  }
+
+  void epoch_saved() override {
+    if (opt_.on_epoch) opt_.on_epoch(rec_);
+  }
+
+ private:
+  using Batch = std::pair<torch::Tensor, torch::Tensor>;
+
+  // The image names of the batch starting at tuple t0 (draws the quadruplet
+  // second negatives from rng, in batch order).
+  std::pair<std::vector<std::string>, std::vector<std::string>> batch_names(int64_t t0) {
+    const int64_t bs = batch_size(), nt = int64_t(mined_.tuples.size());
+    const int64_t max_neg = opt_.preset.negatives_per_tuple;
+    std::pair<std::vector<std::string>, std::vector<std::string>> names;  // queries, database
+    for (int64_t t = t0; t < std::min(nt, t0 + bs); ++t) {
+      const Tuple& tu = mined_.tuples[size_t(t)];
+      names.first.push_back(train_.q_images[size_t(tu.query)]);
+      names.second.push_back(train_.db_images[size_t(tu.positive)]);
+      for (int64_t n = 0; n < max_neg; ++n) {
+        const int64_t idx =
+            tu.negatives[size_t(std::min<int64_t>(n, int64_t(tu.negatives.size()) - 1))];
+        names.second.push_back(train_.db_images[size_t(idx)]);
+      }
+      if (loss_kind_ == TeacherLoss::kQuadruplet)
+        names.second.push_back(train_.db_images[size_t(second_negative(train_, tu, rng_))]);
+    }
+    return names;
+  }
+
+  // Images of the next batch decode while the current one trains. The RNG
+  // state before a batch's names were drawn is what an interrupt saves.
+  std::future<Batch> load(int64_t t0) {
+    rng_before_batch_ = rng_;
+    return std::async(std::launch::async, [this, names = batch_names(t0)] {
+      return Batch{load_image_batch(train_.q_root, names.first, eo_),
+                   load_image_batch(train_.db_root, names.second, eo_)};
+    });
+  }
+
+  const TeacherTrainOptions& opt_;
+  PlaceDataset& train_;
+  const PlaceDataset& val_;
+  PlaceNet& net_;
+  TupleMiner& miner_;
+  TeacherTrainResult& result_;
+  const TeacherLoss loss_kind_;
+  const double margin_;
+  const bool btl_;
+  const std::string pretrained_record_;
+  EmbedOptions eo_;
+  int since_best_ = 0;
+  MinedEpoch mined_;
+  std::mt19937_64 rng_, rng_before_batch_;
+  std::future<Batch> next_;
+  double val_recall1_ = 0;
+  EpochRecord rec_;
+};
+
 }  // namespace
 
 TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContext& ctx) {
@@ -137,12 +357,6 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
 
   PlaceNet net =
       initial_net(info.net, opt.seed, opt.resume ? fs::path() : opt.pretrained, info.input_size);
-  // Where the weights started, for a student that starts there too.
-  const std::string pretrained_record =
-      opt.pretrained.empty() ? "" : fs::absolute(opt.pretrained).string();
-  EpochCurves curves;
-  int start_epoch = 0, since_best = 0;
-  double lr = opt.preset.learning_rate;
   MiningConfig mc;
   mc.random_negatives = opt.preset.mining_random_negatives;
   mc.nearest_negatives = opt.preset.mining_nearest;
@@ -151,242 +365,31 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
   mc.contrastive = loss_kind == TeacherLoss::kContrastive;
   mc.seed = opt.seed;
   TupleMiner miner(train, mc);
+  // Where the weights started, for a student that starts there too.
+  TeacherEpochs epochs(opt, train, val, net, miner, result, loss_kind, margin, btl,
+                       opt.pretrained.empty() ? "" : fs::absolute(opt.pretrained).string());
 
-  // The state of last.pt's sidecar: what --resume reads back.
-  nlohmann::ordered_json last_side;
-  last_side["preset"] = to_json(opt.preset);
-  last_side["seed"] = opt.seed;
-  last_side["pretrained"] = pretrained_record;
-  last_side["epoch"] = -1;
-  last_side["learning_rate"] = lr / opt.preset.lr_decay;
-  last_side["epochs_since_best"] = 0;
-  last_side["best_epoch"] = -1;
-  last_side["best_recall@1"] = -1.0;
+  const EpochLoop loop(
+      run, {opt.preset.epochs, opt.preset.lr_decay, opt.preset.weight_decay, "next_tuple"});
+  EpochCurves curves;
+  int start_epoch = 0;
+  double lr = opt.preset.learning_rate;
+  // What last.pt's sidecar records before the first epoch ends.
+  nlohmann::ordered_json last_side = epochs.sidecar(-1, lr / opt.preset.lr_decay);
   last_side["curves"] = curves.to_json();
   last_side["remembered_negatives"] = miner.remembered();
-  nlohmann::json partial;  // set when resuming an interrupted epoch
+  nlohmann::json partial;
   if (opt.resume) {
-    LoadedModel lm = run.load_last();
-    net = lm.net;
-    try {
-      const auto& s = lm.info.sidecar;
-      start_epoch = s.at("epoch").get<int>() + 1;
-      lr = s.at("learning_rate").get<double>() * opt.preset.lr_decay;
-      since_best = s.at("epochs_since_best").get<int>();
-      result.best_epoch = s.at("best_epoch").get<int>();
-      result.best_recall1 = s.at("best_recall@1").get<double>();
-      curves = EpochCurves::from_json(s.at("curves"), run.last().string());
-      for (size_t i = 0; i < curves.size(); ++i) result.epochs.push_back(record_from(curves, i));
-      miner.set_remembered(s.at("remembered_negatives").get<std::vector<std::vector<int64_t>>>());
-      if (s.contains("partial")) {
-        partial = s.at("partial");
-        start_epoch = partial.at("epoch").get<int>();
-        lr = partial.at("learning_rate").get<double>();
-      }
-      last_side = s;
-      last_side.erase("partial");
-    } catch (const nlohmann::json::exception& e) {
-      throw StunError(sidecar_path(run.last()).string() + ": cannot resume: " + e.what());
-    }
+    ResumePoint r = loop.resume([&](const nlohmann::json& s) { epochs.restore(s); });
+    net = r.last.net;
+    start_epoch = r.start_epoch;
+    lr = r.learning_rate;
+    curves = r.curves;
+    for (size_t i = 0; i < curves.size(); ++i) result.epochs.push_back(record_from(curves, i));
+    partial = r.partial;
+    last_side = r.sidecar;
   }
-  torch::optim::Adam optimizer(trainable_parameters(*net),
-                               torch::optim::AdamOptions(lr).weight_decay(opt.preset.weight_decay));
-  if (opt.resume) run.load_optimizer(optimizer);
-  set_learning_rate(optimizer, lr);
-
-  EmbedOptions eo;
-  eo.input_size = info.input_size;
-  eo.batch = 64;
-  for (int epoch = start_epoch; epoch < opt.preset.epochs; ++epoch) {
-    const auto t0 = std::chrono::steady_clock::now();
-    ctx.check_stop();
-    MinedEpoch mined;
-    std::mt19937_64 rng(opt.seed * 1000003ULL + uint64_t(epoch));
-    int64_t first_tuple = 0, steps = 0;
-    double loss_sum = 0, seconds_before = 0;
-    if (!partial.is_null()) {
-      // An interrupted epoch: its tuples, shuffled order and progress as saved.
-      try {
-        mined.tuples = tuples_from_json(partial.at("tuples"));
-        mined.skipped = partial.at("skipped").get<int64_t>();
-        first_tuple = partial.at("next_tuple").get<int64_t>();
-        steps = partial.at("steps").get<int64_t>();
-        loss_sum = partial.at("loss_sum").get<double>();
-        seconds_before = partial.at("seconds").get<double>();
-        std::istringstream(partial.at("rng").get<std::string>()) >> rng;
-        miner.set_remembered(
-            partial.at("remembered_negatives").get<std::vector<std::vector<int64_t>>>());
-      } catch (const nlohmann::json::exception& e) {
-        throw StunError(sidecar_path(run.last()).string() +
-                        ": cannot resume the interrupted epoch: " + e.what());
-      }
-      partial = nullptr;
-    } else {
-      // 1. Cache refresh and mining.
-      const Embeddings db =
-          embed_images(net, train.db_root, train.db_images, eo, "cache database", ctx);
-      const Embeddings qe =
-          embed_images(net, train.q_root, train.q_images, eo, "cache queries", ctx);
-      mined = miner.mine(db.mu, qe.mu, epoch, ctx);
-      std::shuffle(mined.tuples.begin(), mined.tuples.end(), rng);
-      if (opt.preset.tuples_per_epoch > 0 &&
-          int64_t(mined.tuples.size()) > opt.preset.tuples_per_epoch) {
-        mined.tuples.resize(size_t(opt.preset.tuples_per_epoch));
-      }
-      if (opt.max_steps_per_epoch > 0) {
-        mined.tuples.resize(
-            std::min(mined.tuples.size(), size_t(opt.max_steps_per_epoch * opt.preset.batch_size)));
-      }
-    }
-    // 2. Steps over batches of tuples.
-    net->train();
-    const int64_t bs = opt.preset.batch_size, nt = int64_t(mined.tuples.size());
-    const std::string stage =
-        "epoch " + std::to_string(epoch + 1) + "/" + std::to_string(opt.preset.epochs);
-    int64_t b0 = first_tuple;
-    double val_recall1 = 0;
-    const int64_t max_neg = opt.preset.negatives_per_tuple;
-    // The image names of the batch starting at tuple t0 (draws the quadruplet
-    // second negatives from rng, in batch order).
-    auto batch_names = [&](int64_t t0) {
-      std::pair<std::vector<std::string>, std::vector<std::string>> names;  // queries, database
-      for (int64_t t = t0; t < std::min(nt, t0 + bs); ++t) {
-        const Tuple& tu = mined.tuples[size_t(t)];
-        names.first.push_back(train.q_images[size_t(tu.query)]);
-        names.second.push_back(train.db_images[size_t(tu.positive)]);
-        for (int64_t n = 0; n < max_neg; ++n) {
-          const int64_t idx =
-              tu.negatives[size_t(std::min<int64_t>(n, int64_t(tu.negatives.size()) - 1))];
-          names.second.push_back(train.db_images[size_t(idx)]);
-        }
-        if (loss_kind == TeacherLoss::kQuadruplet)
-          names.second.push_back(train.db_images[size_t(second_negative(train, tu, rng))]);
-      }
-      return names;
-    };
-    // Images of the next batch decode while the current one trains. The RNG
-    // state before a batch's names were drawn is what an interrupt saves.
-    std::mt19937_64 rng_before_batch = rng;
-    auto load = [&](int64_t t0) {
-      rng_before_batch = rng;
-      return std::async(std::launch::async, [&train, &eo, names = batch_names(t0)] {
-        return std::pair{load_image_batch(train.q_root, names.first, eo),
-                         load_image_batch(train.db_root, names.second, eo)};
-      });
-    };
-    std::future<std::pair<torch::Tensor, torch::Tensor>> next;
-    if (b0 < nt) next = load(b0);
-    std::mt19937_64 rng_at_b0 = rng_before_batch;
-    try {
-      for (; b0 < nt; b0 += bs) {
-        rng_at_b0 = rng_before_batch;
-        ctx.check_stop();
-        ctx.report(stage, double(b0), double(nt),
-                   steps > 0 ? "loss " + format_loss(loss_sum / double(steps)) : "");
-        const int64_t nb = std::min(nt, b0 + bs) - b0;
-        const auto [qimg, dimg] = next.get();
-        if (b0 + bs < nt) next = load(b0 + bs);
-        const PlaceOutput out_q = net->forward(qimg);
-        const PlaceOutput out_db = net->forward(dimg);
-        const torch::Tensor mu_q = out_q.mu;
-        const int64_t per = 1 + max_neg + (loss_kind == TeacherLoss::kQuadruplet ? 1 : 0);
-        const torch::Tensor mu_db = out_db.mu.view({nb, per, -1});
-        const torch::Tensor pos = mu_db.select(1, 0);
-        const torch::Tensor negs = mu_db.narrow(1, 1, max_neg);
-        torch::Tensor mask = torch::zeros({nb, max_neg}, torch::kBool);
-        for (int64_t t = 0; t < nb; ++t) {
-          const int64_t k = int64_t(mined.tuples[size_t(b0 + t)].negatives.size());
-          mask.select(0, t).narrow(0, 0, std::min(k, max_neg)).fill_(true);
-        }
-        torch::Tensor loss;
-        if (btl) {
-          const torch::Tensor var_db = out_db.s.view({nb, per, 1});
-          loss = bayesian_triplet_loss(mu_q, out_q.s, pos, var_db.select(1, 0), negs,
-                                       var_db.narrow(1, 1, max_neg), mask);
-        } else {
-          switch (loss_kind) {
-            case TeacherLoss::kContrastive:
-              loss = contrastive_loss(mu_q, pos, negs, mask, margin);
-              break;
-            case TeacherLoss::kTriplet:
-              loss = triplet_loss(mu_q, pos, negs, mask, margin);
-              break;
-            case TeacherLoss::kQuadruplet:
-              loss =
-                  quadruplet_loss(mu_q, pos, negs, mu_db.select(1, per - 1), mask, margin, margin);
-              break;
-          }
-        }
-        optimizer.zero_grad();
-        loss.backward();
-        optimizer.step();
-        loss_sum += loss.item<double>();
-        ++steps;
-      }
-      val_recall1 = validation_recall1(net, val, eo, ctx);
-    } catch (const Cancelled&) {
-      // Save where this epoch stands; --resume continues at batch b0 with
-      // the same tuples, order and random state (b0 = nt: at validation).
-      if (next.valid()) next.wait();  // the prefetch may be drawing from rng
-      std::ostringstream rng_state;
-      rng_state << (b0 < nt ? rng_at_b0 : rng);
-      nlohmann::ordered_json p;
-      p["epoch"] = epoch;
-      p["learning_rate"] = lr;
-      p["next_tuple"] = b0;
-      p["steps"] = steps;
-      p["loss_sum"] = loss_sum;
-      p["seconds"] = seconds_before + seconds_since(t0);
-      p["skipped"] = mined.skipped;
-      p["rng"] = rng_state.str();
-      p["remembered_negatives"] = miner.remembered();
-      p["tuples"] = tuples_to_json(mined.tuples);
-      run.save_partial(net, info, optimizer, last_side, p);
-      throw;
-    }
-    // 3. Validation, bookkeeping, checkpoints.
-    EpochRecord rec;
-    rec.epoch = epoch;
-    rec.loss = steps > 0 ? loss_sum / double(steps) : 0.0;
-    rec.tuples = nt;
-    rec.skipped = mined.skipped;
-    rec.learning_rate = lr;
-    rec.val_recall1 = val_recall1;
-    rec.seconds = seconds_before + seconds_since(t0);
-    result.epochs.push_back(rec);
-    curves.add(curve_row(rec));
-    const bool improved = rec.val_recall1 > result.best_recall1;
-    if (improved) {
-      result.best_recall1 = rec.val_recall1;
-      result.best_epoch = epoch;
-      since_best = 0;
-    } else {
-      ++since_best;
-    }
-    nlohmann::ordered_json extra;
-    extra["preset"] = to_json(opt.preset);
-    extra["seed"] = opt.seed;
-    extra["pretrained"] = pretrained_record;
-    extra["epoch"] = epoch;
-    extra["learning_rate"] = lr;
-    extra["epochs_since_best"] = since_best;
-    extra["best_epoch"] = result.best_epoch;
-    extra["best_recall@1"] = result.best_recall1;
-    extra["metrics"] = {{"val_recall@1", rec.val_recall1}, {"loss", rec.loss}};
-    const nlohmann::ordered_json resume{{"remembered_negatives", miner.remembered()}};
-    run.save_epoch(net, info, optimizer, extra, resume, improved, curves);
-    last_side = extra;
-    last_side["curves"] = curves.to_json();
-    last_side["remembered_negatives"] = miner.remembered();
-    if (opt.on_epoch) opt.on_epoch(rec);
-    if (since_best >= opt.preset.early_stopping_patience) {
-      result.stopped_early = true;
-      break;
-    }
-    // Per-epoch decay.
-    lr *= opt.preset.lr_decay;
-    set_learning_rate(optimizer, lr);
-  }
+  loop.run(epochs, net, info, start_epoch, lr, curves, last_side, partial, opt.resume, ctx);
   result.best_checkpoint = run.best();
   result.last_checkpoint = run.last();
   return result;

@@ -1,0 +1,121 @@
+#include "core/train/epoch_loop.h"
+
+#include <chrono>
+
+#include "core/util/error.h"
+
+namespace stun {
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+EpochLoop::EpochLoop(const TrainingRun& run, EpochLoopConfig config)
+    : run_(run), config_(std::move(config)) {}
+
+ResumePoint EpochLoop::resume(
+    const std::function<void(const nlohmann::json& sidecar)>& read_state) const {
+  ResumePoint r;
+  r.last = run_.load_last();
+  try {
+    const auto& s = r.last.info.sidecar;
+    r.start_epoch = s.at("epoch").get<int>() + 1;
+    r.learning_rate = s.at("learning_rate").get<double>() * config_.lr_decay;
+    r.curves = EpochCurves::from_json(s.at("curves"), run_.last().string());
+    if (read_state) read_state(s);
+    if (s.contains("partial")) {
+      r.partial = s.at("partial");
+      r.start_epoch = r.partial.at("epoch").get<int>();
+      r.learning_rate = r.partial.at("learning_rate").get<double>();
+    }
+    r.sidecar = s;
+    r.sidecar.erase("partial");
+  } catch (const nlohmann::json::exception& e) {
+    throw StunError(sidecar_path(run_.last()).string() + ": cannot resume: " + e.what());
+  }
+  return r;
+}
+
+void EpochLoop::run(EpochTrainer& trainer, PlaceNet& net, const ModelInfo& info, int start_epoch,
+                    double lr, EpochCurves& curves, nlohmann::ordered_json last_sidecar,
+                    nlohmann::json partial, bool resuming, const JobContext& ctx) const {
+  torch::optim::Adam optimizer(trainable_parameters(*net),
+                               torch::optim::AdamOptions(lr).weight_decay(config_.weight_decay));
+  if (resuming) run_.load_optimizer(optimizer);
+  set_learning_rate(optimizer, lr);
+  for (int epoch = start_epoch; epoch < config_.epochs; ++epoch) {
+    const auto t0 = std::chrono::steady_clock::now();
+    ctx.check_stop();
+    int64_t b0 = 0, steps = 0;
+    double loss_sum = 0, seconds_before = 0;
+    nlohmann::json trainer_partial;
+    if (!partial.is_null()) {
+      // An interrupted epoch: its progress as saved.
+      try {
+        b0 = partial.at(config_.next_key).get<int64_t>();
+        steps = partial.at("steps").get<int64_t>();
+        loss_sum = partial.at("loss_sum").get<double>();
+        seconds_before = partial.at("seconds").get<double>();
+      } catch (const nlohmann::json::exception& e) {
+        throw StunError(sidecar_path(run_.last()).string() +
+                        ": cannot resume the interrupted epoch: " + e.what());
+      }
+      trainer_partial = std::move(partial);
+      partial = nullptr;
+    }
+    const int64_t n = trainer.begin_epoch(epoch, trainer_partial, ctx);
+    const int64_t bs = trainer.batch_size();
+    const std::string stage =
+        "epoch " + std::to_string(epoch + 1) + "/" + std::to_string(config_.epochs);
+    try {
+      if (b0 < n) trainer.start_batches(b0);
+      for (; b0 < n; b0 += bs) {
+        ctx.check_stop();
+        ctx.report(stage, double(b0), double(n),
+                   steps > 0 ? "loss " + format_loss(loss_sum / double(steps)) : "");
+        const torch::Tensor loss = trainer.batch_loss(b0);
+        optimizer.zero_grad();
+        loss.backward();
+        optimizer.step();
+        loss_sum += loss.item<double>();
+        ++steps;
+      }
+      trainer.validate(ctx);
+    } catch (const Cancelled&) {
+      // Save where this epoch stands; --resume continues at batch b0
+      // (b0 = n: at validation) with the trainer's state as it returns it.
+      nlohmann::ordered_json p;
+      p["epoch"] = epoch;
+      p["learning_rate"] = lr;
+      p[config_.next_key] = b0;
+      p["steps"] = steps;
+      p["loss_sum"] = loss_sum;
+      p["seconds"] = seconds_before + seconds_since(t0);
+      const nlohmann::ordered_json own = trainer.interrupted(b0);
+      for (const auto& [k, v] : own.items()) p[k] = v;
+      run_.save_partial(net, info, optimizer, last_sidecar, p);
+      throw;
+    }
+    EpochTotals totals;
+    totals.epoch = epoch;
+    totals.loss = steps > 0 ? loss_sum / double(steps) : 0.0;
+    totals.items = n;
+    totals.learning_rate = lr;
+    totals.seconds = seconds_before + seconds_since(t0);
+    curves.add(trainer.record(totals));
+    const EpochVerdict v = trainer.verdict(totals, curves);
+    run_.save_epoch(net, info, optimizer, v.sidecar, v.resume, v.improved, curves);
+    last_sidecar = v.sidecar;
+    last_sidecar["curves"] = curves.to_json();
+    for (const auto& [k, x] : v.resume.items()) last_sidecar[k] = x;
+    trainer.epoch_saved();
+    if (v.stop) break;
+    lr *= config_.lr_decay;
+    set_learning_rate(optimizer, lr);
+  }
+}
+
+}  // namespace stun
