@@ -61,8 +61,27 @@ if(CLANG_FORMAT)
        ${PROJECT_SOURCE_DIR}/core/*.h ${PROJECT_SOURCE_DIR}/core/*.cpp
        ${PROJECT_SOURCE_DIR}/ui/*.h ${PROJECT_SOURCE_DIR}/ui/*.cpp
        ${PROJECT_SOURCE_DIR}/app/*.h ${PROJECT_SOURCE_DIR}/app/*.cpp
-       ${PROJECT_SOURCE_DIR}/tests/*.h ${PROJECT_SOURCE_DIR}/tests/*.cpp)
+       ${PROJECT_SOURCE_DIR}/tests/*.h ${PROJECT_SOURCE_DIR}/tests/*.cpp
+       ${PROJECT_SOURCE_DIR}/bench/*.h ${PROJECT_SOURCE_DIR}/bench/*.cpp)
   add_custom_target(format-check COMMAND ${CLANG_FORMAT} --dry-run --Werror ${STUN_FORMAT_SOURCES}
                     COMMENT "Checking formatting" VERBATIM)
   add_custom_target(format COMMAND ${CLANG_FORMAT} -i ${STUN_FORMAT_SOURCES} VERBATIM)
+  # The same check as a test, so the suite (and CI, README command 2) fails
+  # on an unformatted source.
+  if(STUN_BUILD_TESTS)
+    add_test(NAME style/format COMMAND ${CLANG_FORMAT} --dry-run --Werror ${STUN_FORMAT_SOURCES})
+  endif()
+elseif(STUN_BUILD_TESTS)
+  message(WARNING "clang-format not found: no style/format test (scripts/setup.sh --test installs it)")
+endif()
+
+# `cmake --build build --target tidy` runs clang-tidy (.clang-tidy) over the
+# core and ui sources with the build's compile commands: the pre-merge check,
+# not part of the suite (LibTorch's headers make it slow on two cores).
+find_program(CLANG_TIDY clang-tidy)
+if(CLANG_TIDY)
+  file(GLOB_RECURSE STUN_TIDY_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/core/*.cpp
+       ${PROJECT_SOURCE_DIR}/ui/*.cpp ${PROJECT_SOURCE_DIR}/app/*.cpp)
+  add_custom_target(tidy COMMAND ${CLANG_TIDY} -p ${PROJECT_BINARY_DIR} --quiet ${STUN_TIDY_SOURCES}
+                    COMMENT "clang-tidy over core, ui and app" VERBATIM)
 endif()

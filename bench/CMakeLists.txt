@@ -13,3 +13,8 @@ target_compile_definitions(bench_inference PRIVATE
 # re-binning, sorting and filtering response.
 add_executable(bench_gui gui_bench.cpp)
 target_link_libraries(bench_gui PRIVATE stun_gui stun_jobs stun_eval stun_io)
+
+# The synthetic city's renderer, milliseconds per image on one thread.
+add_executable(bench_render render_bench.cpp)
+target_link_libraries(bench_render PRIVATE stun_synth opencv_imgcodecs)
+target_include_directories(bench_render PRIVATE ${PROJECT_SOURCE_DIR})

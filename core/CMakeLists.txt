@@ -41,11 +41,12 @@ stun_add_library(stun_model
   LINKS opencv_imgproc)
 target_precompile_headers(stun_model PRIVATE <torch/torch.h>)
 
-# torch.save (zip) reader: its own pickle subset, because LibTorch 1.13's
-# pickle_load aborts on OrderedDict. zlib (when present) reads deflated records.
+# torch.save (zip) reader, core/torchio (zip container, pickle machine,
+# tensors): its own pickle subset, because LibTorch 1.13's pickle_load aborts
+# on OrderedDict. zlib (when present) reads deflated records.
 find_package(ZLIB QUIET)
 stun_add_library(stun_torchio
-  SOURCES model/torch_file.cpp
+  SOURCES torchio/torch_file.cpp torchio/zip.cpp torchio/pickle.cpp
   PUBLIC_LINKS stun_util torch
   LINKS $<$<BOOL:${ZLIB_FOUND}>:ZLIB::ZLIB>)
 if(ZLIB_FOUND)

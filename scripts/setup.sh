@@ -29,7 +29,7 @@ packages=(
 )
 if [ "$want_test" = 1 ]; then
   packages+=(
-    libbenchmark-dev poppler-utils
+    libbenchmark-dev poppler-utils clang-format clang-tidy
     python3 python3-numpy python3-scipy python3-h5py python3-torch python3-torchvision
   )
 fi

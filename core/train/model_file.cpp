@@ -5,7 +5,7 @@
 #include <map>
 #include <set>
 
-#include "core/model/torch_file.h"
+#include "core/torchio/torch_file.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 

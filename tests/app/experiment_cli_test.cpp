@@ -129,9 +129,8 @@ class ExperimentCliTest : public QObject {
     QVERIFY(run.find_method("stun_nll")->checkpoint.find("student_nll/best.pt") !=
             std::string::npos);
     const QString csv = slurp(path("exp/ablation.csv"));
-    QVERIFY2(
-        csv.startsWith("method,label,seeds,r@1,r@1_sd,ECE_r@1,ECE_r@1_sd,ECE_r@1_equal_mass,"),
-        qPrintable(csv));
+    QVERIFY2(csv.startsWith("method,label,seeds,r@1,r@1_sd,ECE_r@1,ECE_r@1_sd,ECE_r@1_equal_mass,"),
+             qPrintable(csv));
     QVERIFY(csv.contains(",u_spread,") && csv.contains(",u_min,") && csv.contains(",u_max,"));
     QCOMPARE(int(csv.count('\n')), 8);  // header + 7 rows
     const QString md = slurp(path("exp/ablation.md"));

@@ -6,7 +6,6 @@
 #include <QtTest>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <vector>
 
@@ -337,31 +336,6 @@ class RenderTest : public QObject {
     QVERIFY(distinctive / n > 0.05);
     QVERIFY(plain / n > 0.05);
     QVERIFY(objects / n > 0.005);
-  }
-
-  void reports_speed() {
-    // Not a timed test: prints the cost per image for the record.
-    const auto city = City::generate(CityParams{});
-    const auto& streets = city->streets();
-    for (int size : {128, 640}) {
-      const int n = size == 128 ? 300 : 12;
-      const auto t0 = std::chrono::steady_clock::now();
-      for (int i = 0; i < n; ++i) {
-        Camera cam = along(streets[size_t(i * 7) % streets.size()], 0.4, size, size * 3 / 4);
-        cam.heading += 0.5236 * (i % 12);
-        render_view(*city, cam, Conditions{});
-      }
-      const double ms =
-          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() /
-          n;
-      qInfo("render %dx%d: %.2f ms per image (one thread)", size, size * 3 / 4, ms);
-    }
-    // Write a sample when asked (STUN_SYNTH_SAMPLES=dir).
-    if (qEnvironmentVariableIsSet("STUN_SYNTH_SAMPLES")) {
-      const QString dir = qEnvironmentVariable("STUN_SYNTH_SAMPLES");
-      cv::imwrite((dir + "/synth_sample.png").toStdString(),
-                  render_view(*city, along(streets[5], 0.5, 640, 480), Conditions{}).image);
-    }
   }
 };
 

@@ -1,4 +1,4 @@
-// The torch.save reader (core/model/torch_file.h) on real files written by
+// The torch.save reader (core/torchio/torch_file.h) on real files written by
 // Python's torch.save: a torchvision ResNet-18 state_dict, a STUN-layout
 // checkpoint with optimizer and scheduler state, every supported dtype, views
 // with strides and offsets, deflated records; and on damaged files: truncated,
@@ -26,7 +26,7 @@
 #include <string>
 #include <vector>
 
-#include "core/model/torch_file.h"  // IWYU pragma: keep (after ATen, as above)
+#include "core/torchio/torch_file.h"  // IWYU pragma: keep (after ATen, as above)
 #include "core/util/error.h"
 #include "tests/support/expect_error.h"
 
