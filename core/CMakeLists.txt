@@ -17,7 +17,8 @@ target_precompile_headers(stun_eval PRIVATE <ATen/ATen.h> <vector> <string> <alg
 
 stun_add_library(stun_io
   SOURCES io/place_dataset.cpp io/npy.cpp io/structure_file.cpp io/folder_layout.cpp
-          io/run_file.cpp io/metrics_json.cpp io/dataset_folder.cpp
+          io/run_file.cpp io/run_file_checks.cpp io/run_file_writer.cpp io/run_file_reader.cpp
+          io/hdf5_util.cpp io/metrics_json.cpp io/dataset_folder.cpp
   PUBLIC_LINKS stun_eval stun_util nlohmann_json::nlohmann_json
   LINKS PkgConfig::MATIO HDF5::HDF5)
 

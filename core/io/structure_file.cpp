@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "core/io/hdf5_util.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 
@@ -58,14 +59,11 @@ void capture_matio_log(int level, char* message) {
 class MatioSession {
  public:
   MatioSession() : lock_(mutex()) {
-    saved_ = H5Eget_auto2(H5E_DEFAULT, &hdf5_handler_, &hdf5_data_) >= 0;
-    static std::once_flag once;  // also replaces HDF5's handler, hence after saving it
+    // quiet_ saved HDF5's handler first: matio's log setup also replaces it.
+    static std::once_flag once;
     std::call_once(once, [] { Mat_LogInitFunc("stun", &capture_matio_log); });
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
     t_matio_message.clear();
-  }
-  ~MatioSession() {
-    if (saved_) H5Eset_auto2(H5E_DEFAULT, hdf5_handler_, hdf5_data_);
   }
   MatioSession(const MatioSession&) = delete;
   MatioSession& operator=(const MatioSession&) = delete;
@@ -76,9 +74,7 @@ class MatioSession {
     return m;
   }
   std::lock_guard<std::mutex> lock_;
-  H5E_auto2_t hdf5_handler_ = nullptr;
-  void* hdf5_data_ = nullptr;
-  bool saved_ = false;
+  hdf5::QuietHdf5 quiet_;
 };
 
 // " (matio: ...)" when matio said why, else "".
@@ -450,13 +446,12 @@ MatFile open_for_reading(const fs::path& path) {
   }
   // matio opens a v7.3 file whose HDF5 part is damaged without complaint.
   if (version == MAT_FT_MAT73) {
-    const hid_t h5 = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-    if (h5 < 0) {
+    const hdf5::Hid h5(H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+    if (!h5) {
       throw StunError(file +
                       ": not a MATLAB v5 or v7.3 .mat file (its header says v7.3 but the "
                       "HDF5 data cannot be opened: truncated or damaged)");
     }
-    H5Fclose(h5);
   }
   return mat;
 }

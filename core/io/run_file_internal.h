@@ -1,0 +1,48 @@
+#pragma once
+// The run file's parts (internal to core/io; formats.md "Run files"): its
+// constants, the in-memory checks the writer and the reader share
+// (run_file_checks.cpp), the writer (run_file_writer.cpp) and the reader
+// (run_file_reader.cpp). run_file.cpp holds the public functions.
+
+#include <hdf5.h>
+
+#include <filesystem>
+#include <string>
+
+#include "core/io/hdf5_util.h"
+#include "core/io/run_file.h"
+
+namespace stun::run_file {
+
+inline constexpr char kFormat[] = "stun-run";
+inline constexpr int64_t kVersion = 1;
+inline const char* const kKinds[] = {"stun",    "teacher", "mc_dropout", "pfe",
+                                     "pfe_mls", "btl",     "external"};
+// Arrays whose element count exceeds this are treated as damage, not data.
+inline constexpr hsize_t kMaxElements = hsize_t(1) << 40;
+
+std::string method_path(const MethodRecord& m);
+// Not empty, not "." and without '/': an HDF5 link name of its own.
+bool valid_link_name(const std::string& s);
+bool valid_utf8(const std::string& s);
+// Throws StunError naming `what` for a dataset, positives, method or
+// training curves that a run file cannot hold.
+void check_dataset(const RunFile& run, const std::string& what);
+void check_positives(const Positives& p, int64_t nq, int64_t ndb, const std::string& what);
+void check_method(const MethodRecord& m, int64_t nq, int64_t ndb, const std::string& what);
+void check_training(const TrainingCurves& t, const std::string& what);
+// Every text the writer stores is UTF-8 without NUL (h5py decodes it as str).
+void check_all_text(const RunFile& run, const std::string& what);
+// Whether a record holds only shapes (read with load_descriptors = false).
+bool descriptors_absent(const MethodRecord& m);
+std::string utc_now_iso8601();
+
+// Writes `run` (already validated) to `tmp`; messages name `target`.
+void write_run(const std::filesystem::path& target, const std::filesystem::path& tmp,
+               const RunFile& run);
+// Reads the run file at `path`.
+RunFile read_run(const std::filesystem::path& path, const RunReadOptions& opt);
+// Throws StunError unless `path` is an HDF5 file whose root says "stun-run".
+void check_run_format(const std::filesystem::path& path);
+
+}  // namespace stun::run_file
