@@ -2,6 +2,7 @@
 
 stun_add_library(stun_util
   SOURCES util/error.cpp util/progress.cpp util/atomic_file.cpp util/threads.cpp
+  PUBLIC_LINKS Eigen3::Eigen
   LINKS torch OpenMP::OpenMP_CXX)
 
 stun_add_library(stun_eval

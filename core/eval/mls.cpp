@@ -10,18 +10,19 @@
 #include <omp.h>
 #endif
 
+#include "core/util/eigen.h"
 #include "core/util/error.h"
 
 namespace stun {
 
 double mls_score(const float* mu1, const float* s1, const float* mu2, const float* s2, int64_t d) {
-  double sum = 0;
-  for (int64_t i = 0; i < d; ++i) {
-    const double v = double(s1[i]) + double(s2[i]);
-    const double diff = double(mu1[i]) - double(mu2[i]);
-    sum += diff * diff / v + std::log(v);
-  }
-  return -sum;
+  // -sum over dimensions of (mu1 - mu2)^2 / v + log v, v = s1 + s2, in double.
+  // Lazy expressions: nothing is allocated in this innermost loop of MLS retrieval.
+  const auto v =
+      eigen_vector(s1, d).cast<double>().array() + eigen_vector(s2, d).cast<double>().array();
+  const auto diff =
+      eigen_vector(mu1, d).cast<double>().array() - eigen_vector(mu2, d).cast<double>().array();
+  return -(diff.square() / v + v.log()).sum();
 }
 
 namespace {

@@ -6,6 +6,7 @@
 #include <numeric>
 #include <string>
 
+#include "core/util/eigen.h"
 #include "core/util/error.h"
 
 namespace stun {
@@ -34,13 +35,10 @@ double spearman(const std::vector<double>& x, const std::vector<double>& y) {
   const size_t n = x.size();
   if (n < 2) return std::numeric_limits<double>::quiet_NaN();
   const std::vector<double> rx = average_ranks(x), ry = average_ranks(y);
-  const double mean = 0.5 * double(n + 1);
-  double sxy = 0, sxx = 0, syy = 0;
-  for (size_t i = 0; i < n; ++i) {
-    sxy += (rx[i] - mean) * (ry[i] - mean);
-    sxx += (rx[i] - mean) * (rx[i] - mean);
-    syy += (ry[i] - mean) * (ry[i] - mean);
-  }
+  // Pearson's correlation of the ranks, centred on their common mean.
+  const Eigen::ArrayXd cx = eigen_vector(rx.data(), int64_t(n)).array() - 0.5 * double(n + 1);
+  const Eigen::ArrayXd cy = eigen_vector(ry.data(), int64_t(n)).array() - 0.5 * double(n + 1);
+  const double sxy = (cx * cy).sum(), sxx = cx.square().sum(), syy = cy.square().sum();
   if (sxx <= 0 || syy <= 0) return std::numeric_limits<double>::quiet_NaN();
   return sxy / std::sqrt(sxx * syy);
 }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "core/util/eigen.h"
 #include "core/util/error.h"
 
 namespace stun {
@@ -33,41 +34,32 @@ Reduction parse_reduction(const std::string& text) {
 
 std::vector<double> scalar_uncertainty(const MatrixF& sigma_sq, Reduction red) {
   if (sigma_sq.cols < 1) throw StunError("uncertainty needs at least one variance per query");
-  std::vector<double> u(static_cast<size_t>(sigma_sq.rows));
-  const double ds = double(sigma_sq.cols);
-  for (int64_t q = 0; q < sigma_sq.rows; ++q) {
-    const float* row = sigma_sq.row(q);
-    double s = 0.0;
-    for (int64_t d = 0; d < sigma_sq.cols; ++d) {
-      const double v = row[d];
-      switch (red) {
-        case Reduction::MeanSigmaSq:
-          s += v;
-          break;
-        case Reduction::MeanSigma:
-          s += std::sqrt(v);
-          break;
-        case Reduction::MeanLogSigmaSq:
-          s += std::log(v);
-          break;
-        case Reduction::HarmonicMean:
-          s += 1.0 / v;
-          break;
-      }
-    }
-    u[size_t(q)] = (red == Reduction::HarmonicMean) ? ds / s : s / ds;
+  // Per-row reductions over the variances, in double.
+  const RowMajorMatrix<double> v = eigen_map(sigma_sq).cast<double>();
+  Eigen::VectorXd u;
+  switch (red) {
+    case Reduction::MeanSigmaSq:
+      u = v.rowwise().mean();
+      break;
+    case Reduction::MeanSigma:
+      u = v.array().sqrt().matrix().rowwise().mean();
+      break;
+    case Reduction::MeanLogSigmaSq:
+      u = v.array().log().matrix().rowwise().mean();
+      break;
+    case Reduction::HarmonicMean:
+      u = v.array().inverse().matrix().rowwise().mean().cwiseInverse();
+      break;
   }
-  return u;
+  return std::vector<double>(u.data(), u.data() + u.size());
 }
 
 double pair_uncertainty(const MatrixF& q_sigma_sq, const MatrixF& db_sigma_sq, const Retrieval& r,
                         int64_t q, int64_t rank) {
   STUN_CHECK(q_sigma_sq.cols == db_sigma_sq.cols && q_sigma_sq.cols > 0, "variance widths differ");
-  const float* a = q_sigma_sq.row(q);
-  const float* b = db_sigma_sq.row(r.preds(q, rank));
-  double s = 0.0;
-  for (int64_t d = 0; d < q_sigma_sq.cols; ++d) s += double(a[d]) + double(b[d]);
-  return s / double(q_sigma_sq.cols);
+  return (eigen_row(q_sigma_sq, q).cast<double>() +
+          eigen_row(db_sigma_sq, r.preds(q, rank)).cast<double>())
+      .mean();
 }
 
 double uncertainty_spread(std::vector<double> u) {

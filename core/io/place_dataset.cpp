@@ -1,10 +1,35 @@
 #include "core/io/place_dataset.h"
 
+#include <algorithm>
 #include <sstream>
 
+#include "core/util/eigen.h"
 #include "core/util/error.h"
 
 namespace stun {
+
+double metres_between(const PlaceDataset& d, int64_t q, int64_t db) {
+  return (eigen_row(d.utm_q, q) - eigen_row(d.utm_db, db)).norm();
+}
+
+UtmBounds utm_bounds(const PlaceDataset& d) {
+  UtmBounds b;
+  for (const MatrixD* m : {&d.utm_db, &d.utm_q}) {
+    if (m->rows == 0 || m->cols != 2) continue;
+    const auto p = eigen_map(*m);
+    const Eigen::RowVector2d lo = p.colwise().minCoeff(), hi = p.colwise().maxCoeff();
+    if (b.empty) {
+      b = {lo(0), lo(1), hi(0), hi(1), false};
+    } else {
+      b.min_east = std::min(b.min_east, lo(0));
+      b.min_north = std::min(b.min_north, lo(1));
+      b.max_east = std::max(b.max_east, hi(0));
+      b.max_north = std::max(b.max_north, hi(1));
+    }
+  }
+  return b;
+}
+
 namespace {
 
 std::string format_point(const MatrixD& utm, int64_t row) {

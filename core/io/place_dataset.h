@@ -29,6 +29,16 @@ struct PlaceDataset {
   double stun_radius() const { return std::sqrt(non_triv_pos_dist_sq_thr); }
 };
 
+// Metres between query q and database image db (UTM easting and northing).
+double metres_between(const PlaceDataset& d, int64_t q, int64_t db);
+
+// The corners of every database and query position; empty when there are none.
+struct UtmBounds {
+  double min_east = 0, min_north = 0, max_east = 0, max_north = 0;
+  bool empty = true;
+};
+UtmBounds utm_bounds(const PlaceDataset& d);
+
 // Throws StunError naming `what` when names and positions disagree in count,
 // positions are not N x 2, or hold NaN.
 void validate_dataset(const PlaceDataset& d, const std::string& what);

@@ -25,11 +25,6 @@ constexpr double kHistogramHeight = 26.0;
 
 QString fmt(double v, int digits = 3) { return QString::number(v, 'g', digits); }
 
-double metres_between(const PlaceDataset& d, int64_t q, int64_t db) {
-  const double dx = d.utm_q(q, 0) - d.utm_db(db, 0), dy = d.utm_q(q, 1) - d.utm_db(db, 1);
-  return std::sqrt(dx * dx + dy * dy);
-}
-
 // An OpenCV image (BGR, BGRA or grey) as an RGB QImage that owns its pixels.
 QImage to_qimage(const cv::Mat& bgr) {
   cv::Mat rgb;

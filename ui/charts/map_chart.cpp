@@ -33,14 +33,9 @@ QChart* make_map_chart(const MethodData& method, const RunFile& run) {
   chart->setObjectName("map");
   apply_chart_style(chart);
 
-  double x0 = std::numeric_limits<double>::infinity(), y0 = x0, x1 = -x0, y1 = -x0;
-  for (const MatrixD* m : {&d.utm_db, &d.utm_q}) {
-    for (int64_t i = 0; i < m->rows; ++i) {
-      x0 = std::min(x0, (*m)(i, 0)), x1 = std::max(x1, (*m)(i, 0));
-      y0 = std::min(y0, (*m)(i, 1)), y1 = std::max(y1, (*m)(i, 1));
-    }
-  }
-  if (!std::isfinite(x0)) x0 = y0 = 0, x1 = y1 = 1;
+  const UtmBounds box = utm_bounds(d);
+  double x0 = box.min_east, y0 = box.min_north, x1 = box.max_east, y1 = box.max_north;
+  if (box.empty) x0 = y0 = 0, x1 = y1 = 1;
   const double ox = std::floor(x0), oy = std::floor(y0);
   // Equal metres on both axes: a square window around the data.
   const double half = 0.54 * std::max({x1 - x0, y1 - y0, 1.0});

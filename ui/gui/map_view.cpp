@@ -50,14 +50,9 @@ void MapView::set_method(const Session* session, int method) {
   }
   const PlaceDataset& d = session_->run.dataset;
   // The south-west corner the map chart measures positions from.
-  double x0 = std::numeric_limits<double>::infinity(), y0 = x0;
-  for (const MatrixD* m : {&d.utm_db, &d.utm_q}) {
-    for (int64_t i = 0; i < m->rows; ++i) {
-      x0 = std::min(x0, (*m)(i, 0));
-      y0 = std::min(y0, (*m)(i, 1));
-    }
-  }
-  origin_ = std::isfinite(x0) ? QPointF(std::floor(x0), std::floor(y0)) : QPointF(0, 0);
+  const UtmBounds box = utm_bounds(d);
+  origin_ =
+      box.empty ? QPointF(0, 0) : QPointF(std::floor(box.min_east), std::floor(box.min_north));
   auto fig = make_map_figure(session_->methods[size_t(method_)], session_->run);
   QChart* c = fig->chart("map");
   QValueAxis* x = value_axis(c, Qt::Horizontal);

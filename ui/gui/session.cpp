@@ -97,8 +97,4 @@ MethodEvaluation rebinned(const Session& s, const MethodData& m, BinningKind kin
   return out;
 }
 
-double metres_between(const PlaceDataset& d, int64_t q, int64_t db) {
-  return std::hypot(d.utm_q(q, 0) - d.utm_db(db, 0), d.utm_q(q, 1) - d.utm_db(db, 1));
-}
-
 }  // namespace stun::ui

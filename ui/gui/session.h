@@ -56,7 +56,4 @@ std::unique_ptr<Session> make_session(RunFile run, const std::filesystem::path& 
 MethodEvaluation rebinned(const Session& s, const MethodData& m, BinningKind kind, int num_bins,
                           const MetricSpec& metric);
 
-// Metres from query q to database image db.
-double metres_between(const PlaceDataset& d, int64_t q, int64_t db);
-
 }  // namespace stun::ui
