@@ -2,7 +2,7 @@ set(CMAKE_AUTOMOC ON)
 stun_add_test(ui job_runner SOURCES job_runner_test.cpp LINKS stun_ui stun_jobs)
 # Charts and the report on the tiny synthetic city (fixture: city_run.h).
 add_library(stun_ui_test_fixture STATIC city_run.cpp figure_checks.cpp)
-target_link_libraries(stun_ui_test_fixture PUBLIC stun_jobs stun_synth stun_io stun_eval Qt6::Gui)
+target_link_libraries(stun_ui_test_fixture PUBLIC stun_test_support stun_jobs stun_synth stun_io stun_eval Qt6::Gui)
 target_include_directories(stun_ui_test_fixture PUBLIC ${PROJECT_SOURCE_DIR})
 stun_add_test(ui charts SOURCES charts_test.cpp LINKS stun_report stun_charts stun_ui_test_fixture)
 stun_add_test(ui report SOURCES report_test.cpp LINKS stun_report stun_ui_test_fixture)

@@ -8,21 +8,10 @@
 #include "core/io/structure_file.h"
 #include "core/jobs/evaluate_run.h"
 #include "core/jobs/figure_data.h"
-#include "core/synth/synth_job.h"
+#include "tests/support/tiny_city.h"
 
 namespace stun::testing {
 namespace fs = std::filesystem;
-
-fs::path make_tiny_city(const fs::path& dir) {
-  if (!synth::synth_dataset_complete(dir)) {
-    synth::SynthOptions o;
-    o.out = dir;
-    o.preset = "tiny";
-    o.seed = 3;
-    synth::run_synth(o);
-  }
-  return dir / "structure" / "synthcity_test.mat";
-}
 
 RunFile make_city_run(const fs::path& city_dir, const std::vector<std::string>& methods,
                       bool with_training) {

@@ -11,12 +11,9 @@
 #include <vector>
 
 #include "core/io/run_file.h"
+#include "tests/support/tiny_city.h"
 
 namespace stun::testing {
-
-// Renders the tiny city into `dir` (about 2 s) unless it is already there;
-// returns the test split's structure file.
-std::filesystem::path make_tiny_city(const std::filesystem::path& dir);
 
 // The run of the three methods above (those named in `methods`, all when
 // empty) on the city's test split, image roots set to the city's folders,

@@ -14,13 +14,13 @@
 #include "core/io/structure_file.h"
 #include "core/model/baseline_losses.h"
 #include "core/model/losses.h"
-#include "core/synth/synth_job.h"
 #include "core/train/embed.h"
 #include "core/train/model_file.h"
 #include "core/train/pfe.h"
 #include "core/train/teacher.h"
 #include "core/train/training_run.h"
 #include "core/util/error.h"
+#include "tests/support/tiny_city.h"
 
 using namespace stun;
 namespace fs = std::filesystem;
@@ -119,19 +119,10 @@ class BaselinesTest : public QObject {
  private Q_SLOTS:
   void initTestCase() {
     root_ = dir_.path().toStdString();
-    synth::SynthOptions o;
-    o.out = root_ / "city";
-    o.preset = "tiny";
-    o.db_per_split = 120;
-    o.queries_per_split = 40;
-    synth::run_synth(o);
-    for (auto [d, split] :
-         {std::pair{&train_, "train"}, std::pair{&val_, "val"}, std::pair{&test_, "test"}}) {
-      *d = read_structure_file(root_ / "city/structure" /
-                               (std::string("synthcity_") + split + ".mat"));
-      d->db_root = (root_ / "city/database").string();
-      d->q_root = (root_ / "city/queries").string();
-    }
+    testing::make_tiny_city(root_ / "city", 120, 40, 1);
+    train_ = testing::tiny_city_split(root_ / "city", "train");
+    val_ = testing::tiny_city_split(root_ / "city", "val");
+    test_ = testing::tiny_city_split(root_ / "city", "test");
   }
 
   void mcDropoutTrainsAndLowersItsLoss() {

@@ -11,10 +11,10 @@
 
 #include "core/io/run_file.h"
 #include "core/io/structure_file.h"
-#include "core/synth/synth_job.h"
 #include "core/train/embed.h"
 #include "core/train/model_file.h"
 #include "core/util/error.h"
+#include "tests/support/tiny_city.h"
 
 using namespace stun;
 namespace fs = std::filesystem;
@@ -35,12 +35,7 @@ class EmbedTest : public QObject {
  private Q_SLOTS:
   void initTestCase() {
     root_ = dir_.path().toStdString();
-    synth::SynthOptions o;
-    o.out = root_ / "city";
-    o.preset = "tiny";
-    o.db_per_split = 40;
-    o.queries_per_split = 20;
-    synth::run_synth(o);
+    testing::make_tiny_city(root_ / "city", 40, 20, 1);
   }
 
   void checkpointRoundTrip() {
@@ -95,9 +90,7 @@ class EmbedTest : public QObject {
 
   void embedsADataset() {
     PlaceNet net = small_net(true);
-    PlaceDataset d = read_structure_file(root_ / "city/structure/synthcity_test.mat");
-    d.db_root = (root_ / "city/database").string();
-    d.q_root = (root_ / "city/queries").string();
+    PlaceDataset d = testing::tiny_city_split(root_ / "city", "test");
     EmbedOptions eo;
     eo.input_size = 64;
     eo.batch = 7;  // not a divisor: the last batch is short

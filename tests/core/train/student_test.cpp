@@ -16,11 +16,11 @@
 #include <nlohmann/json.hpp>
 
 #include "core/io/structure_file.h"
-#include "core/synth/synth_job.h"
 #include "core/train/model_file.h"
 #include "core/train/student.h"
 #include "core/train/teacher.h"
 #include "core/util/error.h"
+#include "tests/support/tiny_city.h"
 
 using namespace stun;
 namespace fs = std::filesystem;
@@ -31,12 +31,8 @@ class StudentTest : public QObject {
   fs::path root_;
 
   void splits(PlaceDataset& train, PlaceDataset& val) {
-    for (auto [d, split] : {std::pair{&train, "train"}, std::pair{&val, "val"}}) {
-      *d = read_structure_file(root_ / "city/structure" /
-                               (std::string("synthcity_") + split + ".mat"));
-      d->db_root = (root_ / "city/database").string();
-      d->q_root = (root_ / "city/queries").string();
-    }
+    train = testing::tiny_city_split(root_ / "city", "train");
+    val = testing::tiny_city_split(root_ / "city", "val");
   }
 
   StudentTrainOptions options(const std::string& out, int epochs,
@@ -65,12 +61,7 @@ class StudentTest : public QObject {
  private Q_SLOTS:
   void initTestCase() {
     root_ = dir_.path().toStdString();
-    synth::SynthOptions so;
-    so.out = root_ / "city";
-    so.preset = "tiny";
-    so.db_per_split = 80;
-    so.queries_per_split = 30;
-    synth::run_synth(so);
+    testing::make_tiny_city(root_ / "city", 80, 30, 1);
     TeacherTrainOptions t;
     splits(t.train, t.val);
     t.preset = preset_by_name("tiny");

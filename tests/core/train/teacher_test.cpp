@@ -16,6 +16,7 @@
 #include "core/train/model_file.h"
 #include "core/train/teacher.h"
 #include "core/util/error.h"
+#include "tests/support/tiny_city.h"
 
 using namespace stun;
 namespace fs = std::filesystem;
@@ -34,12 +35,8 @@ class TeacherTest : public QObject {
 
   TeacherTrainOptions options(const std::string& out, int epochs) {
     TeacherTrainOptions o;
-    for (auto [d, split] : {std::pair{&o.train, "train"}, std::pair{&o.val, "val"}}) {
-      *d = read_structure_file(root_ / "city/structure" /
-                               (std::string("synthcity_") + split + ".mat"));
-      d->db_root = (root_ / "city/database").string();
-      d->q_root = (root_ / "city/queries").string();
-    }
+    o.train = testing::tiny_city_split(root_ / "city", "train");
+    o.val = testing::tiny_city_split(root_ / "city", "val");
     o.preset = preset_by_name("tiny");
     o.preset.epochs = epochs;
     o.preset.early_stopping_patience = 10;
@@ -61,12 +58,7 @@ class TeacherTest : public QObject {
  private Q_SLOTS:
   void initTestCase() {
     root_ = dir_.path().toStdString();
-    synth::SynthOptions o;
-    o.out = root_ / "city";
-    o.preset = "tiny";
-    o.db_per_split = 120;
-    o.queries_per_split = 40;
-    synth::run_synth(o);
+    testing::make_tiny_city(root_ / "city", 120, 40, 1);
   }
 
   void trainsAndResumesToTheSameResult() {

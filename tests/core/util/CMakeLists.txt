@@ -1,0 +1,1 @@
+stun_add_test(util util SOURCES util_test.cpp LINKS stun_util)

@@ -1,0 +1,103 @@
+// core/util: atomic writes leave either the old file or the new one and no
+// temporary, whatever the writer does; reading names a missing file; the
+// job context's stop check and progress reports; thread counts.
+
+#include <QTemporaryDir>
+#include <QtTest>
+
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+#include "core/util/atomic_file.h"
+#include "core/util/error.h"
+#include "core/util/progress.h"
+#include "core/util/threads.h"
+#include "tests/support/expect_error.h"
+
+using namespace stun;
+namespace fs = std::filesystem;
+
+namespace {
+
+int files_in(const fs::path& dir) {
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    (void)e;
+    ++n;
+  }
+  return n;
+}
+
+}  // namespace
+
+class UtilTest : public QObject {
+  Q_OBJECT
+  QTemporaryDir dir_;
+
+  fs::path root() const { return dir_.path().toStdString(); }
+
+ private slots:
+  void atomicWriteReplacesOrLeavesTheOldFile() {
+    const fs::path f = root() / "a/out.txt";
+    fs::create_directories(f.parent_path());
+    write_text_atomically(f, "first\n");
+    QCOMPARE(read_text_file(f), std::string("first\n"));
+    write_text_atomically(f, "second\n");
+    QCOMPARE(read_text_file(f), std::string("second\n"));
+    // A writer that fails half-way: the old file stays, no temporary is left.
+    QVERIFY_THROWS_EXCEPTION(std::runtime_error, write_atomically(f, [](const fs::path& tmp) {
+                               std::ofstream(tmp) << "half";
+                               throw std::runtime_error("disk full");
+                             }));
+    QCOMPARE(read_text_file(f), std::string("second\n"));
+    QCOMPARE(files_in(f.parent_path()), 1);
+    // A new file whose writer fails is not created at all.
+    const fs::path g = root() / "a/new.txt";
+    QVERIFY_THROWS_EXCEPTION(std::runtime_error, write_atomically(g, [](const fs::path& tmp) {
+                               std::ofstream(tmp) << "x";
+                               throw std::runtime_error("stop");
+                             }));
+    QVERIFY(!fs::exists(g));
+    QCOMPARE(files_in(f.parent_path()), 1);
+  }
+
+  void errorsNameTheFile() {
+    EXPECT_STUN_ERROR_AT(read_text_file(root() / "missing.json"),
+                         (root() / "missing.json").string(), "cannot open");
+    EXPECT_STUN_ERROR_AT(write_text_atomically(root() / "no/such/folder/x.txt", "x"),
+                         (root() / "no/such/folder/x.txt").string(), "does not exist");
+  }
+
+  void jobContextStopsAndReports() {
+    JobContext none;
+    none.check_stop();  // no stop function: never stops
+    none.report("stage", 1, 2);
+    bool stop = false;
+    std::vector<Progress> seen;
+    JobContext ctx;
+    ctx.stop = [&] { return stop; };
+    ctx.progress = [&](const Progress& p) { seen.push_back(p); };
+    ctx.check_stop();
+    ctx.report("kNN", 3, 10, "detail");
+    QCOMPARE(seen.size(), size_t(1));
+    QCOMPARE(seen[0].stage, std::string("kNN"));
+    QCOMPARE(seen[0].done, 3.0);
+    QCOMPARE(seen[0].total, 10.0);
+    QCOMPARE(seen[0].detail, std::string("detail"));
+    stop = true;
+    QVERIFY_THROWS_EXCEPTION(Cancelled, ctx.check_stop());
+  }
+
+  void threadCountsAreSetAndKept() {
+    QVERIFY(hardware_threads() >= 1);
+    const int before = thread_count();
+    QCOMPARE(set_thread_count(1), 1);
+    QCOMPARE(thread_count(), 1);
+    set_thread_count(before);
+    QCOMPARE(thread_count(), before);
+  }
+};
+
+QTEST_GUILESS_MAIN(UtilTest)
+#include "util_test.moc"
