@@ -5,6 +5,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace stun::cli {
@@ -25,6 +26,8 @@ class Args {
   // option or a missing value. Returns false when --help was given (help is
   // then printed to stdout).
   bool parse(const std::vector<std::string>& argv);
+  // Declares one more option (before parse).
+  void add_option(OptionSpec spec) { options_.push_back(std::move(spec)); }
 
   bool has(const std::string& name) const;
   std::optional<std::string> get(const std::string& name) const;

@@ -44,6 +44,10 @@ int cmd_bench(const Argv& argv) {
   std::printf("  all metrics            %8.3f s\n", r.metrics_s);
   std::printf("  whole evaluation       %8.3f s  = %.2fx the product\n", r.total_eval_s,
               r.total_eval_s / r.matmul_s);
+  std::printf(
+      "  derived L2, PA, SUE    %8.3f s  (%lld queries, K = 10; %.1f MB of per-query arrays)\n",
+      r.derive_s, (long long)spec.num_queries, double(r.derived_bytes) / 1e6);
+  std::printf("  their metrics          %8.3f s\n", r.derived_metrics_s);
   std::printf("  peak memory (RSS)      %8.2f GiB\n",
               double(r.peak_rss_bytes) / (1024.0 * 1024 * 1024));
   std::printf("  (data: recall@1 %.3f, ECE_r@1 %.3f; generation %.1f s, not timed above)\n",

@@ -92,7 +92,10 @@ int cmd_demo(const Argv& argv) {
   print_evaluation(std::cout, result);
   const MethodEvaluation* teacher = nullptr;
   const MethodEvaluation* stun = nullptr;
-  for (const auto& [name, m] : result.methods) (name == "teacher" ? teacher : stun) = &m;
+  for (const auto& [name, m] : result.methods) {
+    if (name == "teacher") teacher = &m;
+    if (name == "stun") stun = &m;
+  }
   if (teacher && stun) {
     const double rt = teacher->recall.at(1), rs = stun->recall.at(1);
     std::printf(
@@ -101,6 +104,14 @@ int cmd_demo(const Argv& argv) {
         demo.pixel_recall1, rt, rt - demo.pixel_recall1, rs, rs - rt);
     if (const auto* c = stun->calibration.find({MetricSpec::Kind::Recall, 1}))
       std::printf("STUN ECE_r@1 %.3f\n", c->ece);
+    // The question of issue 13: does the learned variance beat what the
+    // teacher's ranking says for free?
+    std::printf("top-1 AUC-PR (accept when u <= t): STUN sigma^2 %.3f", stun->decision.auc_pr);
+    for (const auto& [name, m] : result.methods) {
+      if (result.derived_from.count(name) && result.derived_from.at(name) == "teacher")
+        std::printf(", %s %.3f", name.c_str(), m.decision.auc_pr);
+    }
+    std::printf("\n");
   }
   for (const MethodRecord& m : run.methods) {
     if (!m.warning.empty()) std::printf("warning: %s: %s\n", m.name.c_str(), m.warning.c_str());

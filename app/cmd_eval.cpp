@@ -5,6 +5,7 @@
 
 #include "app/args.h"
 #include "app/commands.h"
+#include "app/derived_args.h"
 #include "app/print_metrics.h"
 #include "app/terminal.h"
 #include "core/io/npy.h"
@@ -119,8 +120,10 @@ int cmd_eval(const Argv& argv) {
          "[options]",
          "Computes recall@N, mAP@N, AP, and for methods with variances ECE over STUN's zoomed\n"
          "uncertainty bins, equal-mass bins and MCE (labelled variants) and the query-cleaning\n"
-         "curve, exactly as in the STUN evaluation protocol. Prints a table like the paper's\n"
-         "Table I.",
+         "curve, exactly as in the STUN evaluation protocol, and the top-1 decision metrics\n"
+         "(AUC-PR, recall at 100% precision, extended precision). Training-free uncertainties\n"
+         "of each ranking (L2, PA, SUE) are evaluated beside the learned ones (--derived).\n"
+         "Prints a table like the paper's Table I.",
          {{"db-mu", "FILE", "database descriptors, .npy (Ndb x D, float32/float64)"},
           {"q-mu", "FILE", "query descriptors, .npy (Nq x D)"},
           {"db-sigma-sq", "FILE", "database variances, .npy (Ndb x Ds)"},
@@ -141,8 +144,12 @@ int cmd_eval(const Argv& argv) {
            "variance to scalar: mean-sigma-sq (default), mean-sigma, "
            "mean-log-sigma-sq, harmonic-mean"},
           {"methods", "LIST", "evaluate only these methods of a run file (comma separated)"},
-          {"out", "FILE", "write the run (descriptors, retrieval, positives) to this HDF5 file"},
+          {"out", "FILE",
+           "write the run (descriptors, retrieval, positives; not the derived methods) to this "
+           "HDF5 file"},
           {"json", "FILE", "write the metrics JSON to this file"}});
+  for (OptionSpec& o : derived_option_specs("every method without a variance of its own"))
+    a.add_option(std::move(o));
   if (!a.parse(argv)) return 0;
   const EvalOptions eo = eval_options(a);
   TerminalProgress bar;
@@ -160,6 +167,7 @@ int cmd_eval(const Argv& argv) {
   } else {
     run = run_from_descriptors(a, eo, bar);
   }
+  add_derived(run, derived_options(a), std::cout);
   EvaluateRunOptions ro;
   ro.eval = eo;
   if (a.has("radius") && from_run) ro.radius_m = a.get_double("radius", 10.0);

@@ -3,6 +3,7 @@
 // the nuisance analysis and the report. The work is core's run_table1; this
 // file parses and prints.
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -15,6 +16,7 @@
 #include "app/args.h"
 #include "app/commands.h"
 #include "app/dataset_args.h"
+#include "app/derived_args.h"
 #include "app/print_metrics.h"
 #include "app/qt_app.h"
 #include "app/terminal.h"
@@ -96,6 +98,8 @@ int cmd_experiment(const Argv& argv) {
        {"skip-bad-images", "", "train without missing or undecodable images"},
        {"no-report", "", "skip the figures and HTML report"},
        {"platform", "NAME", "Qt platform for the report (default: offscreen without display)"}});
+  for (OptionSpec& o : derived_option_specs("triplet, the triplet teacher; table1 only"))
+    a.add_option(std::move(o));
   if (!a.parse(argv)) return 0;
   if (a.positionals().size() != 1 ||
       (a.positionals()[0] != "table1" && a.positionals()[0] != "ablation")) {
@@ -125,6 +129,8 @@ int cmd_experiment(const Argv& argv) {
   o.dropout_p = a.get_double("dropout", 0.2);
   o.max_steps_per_epoch = a.get_int("max-steps", 0);
   o.skip_bad_images = a.has("skip-bad-images");
+  o.derived = derived_options(a, default_table1_derived().bases);
+  if (!a.has("derived-from")) o.derived.explicit_bases = true;
   TerminalProgress bar;
   o.log = [&](const std::string& line) {
     bar.finish();
@@ -156,7 +162,14 @@ int cmd_experiment(const Argv& argv) {
   }
   if (!a.has("no-report")) {
     std::unique_ptr<QApplication> app = make_application(a.get_or("platform", ""));
-    const RunFile run = read_run_file(r.seeds.front().run_file);
+    RunFile run = read_run_file(r.seeds.front().run_file);
+    if (experiment == "table1") {
+      DerivedOptions d = o.derived;
+      d.bases.erase(std::remove_if(d.bases.begin(), d.bases.end(),
+                                   [&](const std::string& b) { return !run.find_method(b); }),
+                    d.bases.end());
+      add_derived(run, d, std::cout);
+    }
     ui::ReportOptions ro;
     ro.out = fs::path(*out) / "report";
     ro.source = r.seeds.front().run_file.string();

@@ -11,6 +11,7 @@
 
 #include "app/args.h"
 #include "app/commands.h"
+#include "app/derived_args.h"
 #include "app/qt_app.h"
 #include "core/util/error.h"
 #include "ui/gui/main_window.h"
@@ -33,7 +34,12 @@ int cmd_gui(const Argv& argv) {
           {"width", "W", "window width for --screenshot (default: 1400)"},
           {"height", "H", "window height for --screenshot (default: 900)"},
           {"platform", "NAME", "Qt platform plugin (e.g. offscreen, xcb, wayland)"}});
+  for (OptionSpec& o :
+       derived_option_specs("every method without a variance of its own; the Methods menu "
+                            "toggles them per method"))
+    a.add_option(std::move(o));
   if (!a.parse(argv)) return 0;
+  const DerivedOptions derived = derived_options(a);
   if (a.positionals().size() > 1) throw StunError("stun gui: give at most one run file");
   const auto shots = a.get("screenshot");
   if (auto p = a.get("platform")) {
@@ -60,6 +66,7 @@ int cmd_gui(const Argv& argv) {
       std::cerr << "stun gui: " << title.toStdString() << ": " << text.toStdString() << "\n";
     });
     ui::MainWindow w;
+    w.set_derived_options(derived);
     w.resize(int(a.get_int("width", 1400)), int(a.get_int("height", 900)));
     w.show();
     if (a.positionals().empty()) {
@@ -87,6 +94,7 @@ int cmd_gui(const Argv& argv) {
   }
 
   ui::MainWindow w;
+  w.set_derived_options(derived);
   w.show();
   if (!a.positionals().empty()) w.open_file(QString::fromStdString(a.positionals().front()));
   return QApplication::exec();

@@ -6,6 +6,7 @@
 
 #include "app/args.h"
 #include "app/commands.h"
+#include "app/derived_args.h"
 #include "app/qt_app.h"
 #include "app/terminal.h"
 #include "core/io/run_file.h"
@@ -32,6 +33,8 @@ int cmd_report(const Argv& argv) {
        {"dpi", "D", "PNG resolution in dots per inch (default: 200)"},
        {"examples", "N", "query/top-1 pairs per gallery row (default: 4)"},
        {"platform", "NAME", "Qt platform plugin (default: offscreen when there is no display)"}});
+  for (OptionSpec& o : derived_option_specs("every method without a variance of its own"))
+    a.add_option(std::move(o));
   if (!a.parse(argv)) return 0;
   if (a.positionals().size() != 1) throw StunError("stun report: give exactly one run file");
   const auto out = a.get("out");
@@ -55,7 +58,9 @@ int cmd_report(const Argv& argv) {
     throw StunError("--examples must be between 1 and 20, got " + std::to_string(examples));
   opt.gallery_pairs = int(examples);
 
-  const RunFile run = read_run_file(opt.source);
+  RunFile run = read_run_file(opt.source);
+  const DerivedOptions derived = derived_options(a);
+  add_derived(run, derived, std::cout);
   auto app = make_application(a.get_or("platform", ""));
   TerminalProgress bar;
   const ui::ReportSummary s = ui::write_report(run, opt, bar.context());

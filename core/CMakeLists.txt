@@ -9,7 +9,7 @@ stun_add_library(stun_eval
   SOURCES eval/positives.cpp eval/knn.cpp eval/recognition.cpp eval/uncertainty.cpp
           eval/binning.cpp eval/calibration.cpp eval/cleaning.cpp eval/histogram_spread.cpp
           eval/evaluation.cpp eval/table.cpp eval/random_benchmark.cpp eval/pixel_baseline.cpp
-          eval/mls.cpp eval/rank_correlation.cpp
+          eval/mls.cpp eval/rank_correlation.cpp eval/derived_uncertainty.cpp eval/decision.cpp
   PUBLIC_LINKS stun_util opencv_core
   LINKS torch OpenMP::OpenMP_CXX nanoflann::nanoflann opencv_imgproc opencv_imgcodecs)
 # LibTorch headers are slow on two cores: one precompiled header for the
@@ -25,7 +25,7 @@ stun_add_library(stun_io
 
 stun_add_library(stun_jobs
   SOURCES jobs/evaluate_run.cpp jobs/eval_benchmark.cpp jobs/figure_data.cpp
-          jobs/nuisance_analysis.cpp jobs/stage_dir.cpp
+          jobs/nuisance_analysis.cpp jobs/stage_dir.cpp jobs/derived_methods.cpp
   PUBLIC_LINKS stun_io stun_eval stun_util
   LINKS torch OpenMP::OpenMP_CXX)
 target_precompile_headers(stun_jobs REUSE_FROM stun_eval)

@@ -1,6 +1,8 @@
 #include "core/eval/evaluation.h"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 
 #include "core/util/error.h"
 
@@ -28,8 +30,10 @@ CalibrationSet calibration_set(const Bins& bins, ConfidenceKind conf, const Meth
 
 }  // namespace
 
-MethodEvaluation evaluate_method(const Retrieval& r, const Positives& p, const MatrixF* q_sigma_sq,
-                                 const EvalOptions& opt) {
+namespace {
+
+// Everything but the uncertainty.
+MethodEvaluation evaluate_ranking(const Retrieval& r, const Positives& p, const EvalOptions& opt) {
   if (opt.n_values.empty()) throw StunError("evaluation needs at least one N value");
   const int max_n = *std::max_element(opt.n_values.begin(), opt.n_values.end());
   if (max_n > r.k()) {
@@ -58,14 +62,25 @@ MethodEvaluation evaluate_method(const Retrieval& r, const Positives& p, const M
   e.ap_ranked = ranked_ap(r, p, e.queries);
   e.correct.assign(size_t(e.num_queries), 0);
   for (int64_t q = 0; q < e.num_queries; ++q) e.correct[size_t(q)] = top1_correct(r, p, q) ? 1 : 0;
-
-  e.has_uncertainty = q_sigma_sq != nullptr && q_sigma_sq->cols > 0;
-  if (!e.has_uncertainty) return e;
-  if (q_sigma_sq->rows != e.num_queries) {
-    throw StunError("query variances have " + std::to_string(q_sigma_sq->rows) +
-                    " rows but there are " + std::to_string(e.num_queries) + " queries");
+  // Without an uncertainty the decision ranks by the top-1 distance. The
+  // metrics depend on the order alone, so the stored (squared, or -MLS)
+  // value serves; an overflowed score counts as the least certain.
+  std::vector<double> top1(size_t(e.num_queries));
+  for (int64_t q = 0; q < e.num_queries; ++q) {
+    const double d = r.dists(q, 0);
+    top1[size_t(q)] = std::isfinite(d) ? d
+                                       : (d > 0 ? std::numeric_limits<double>::max()
+                                                : std::numeric_limits<double>::lowest());
   }
-  e.u = scalar_uncertainty(*q_sigma_sq, opt.reduction);
+  e.decision = decision_curve(top1, e.correct, e.queries);
+  e.decision_by_distance = true;
+  return e;
+}
+
+// Calibration, cleaning and the decision metrics once e.u is set.
+void evaluate_uncertainty(MethodEvaluation& e, const Retrieval& r, const Positives& p,
+                          const EvalOptions& opt) {
+  e.has_uncertainty = true;
   const Bins headline = make_bins(opt.binning, e.u, e.queries, opt.num_edges);
   e.calibration = calibration_set(headline, opt.confidence, e, r, p);
   e.equal_mass = calibration_set(equal_mass_bins(e.u, e.queries, opt.num_edges),
@@ -74,6 +89,39 @@ MethodEvaluation evaluate_method(const Retrieval& r, const Positives& p, const M
       opt.binning == BinningKind::Zoomed ? headline : zoomed_bins(e.u, e.queries, opt.num_edges);
   e.value_conf = calibration_set(zoomed, ConfidenceKind::Value, e, r, p);
   e.cleaning = query_cleaning(e.u, e.correct, e.queries, opt.cleaning_steps);
+  e.decision = decision_curve(e.u, e.correct, e.queries);
+  e.decision_by_distance = false;
+}
+
+}  // namespace
+
+MethodEvaluation evaluate_method(const Retrieval& r, const Positives& p, const MatrixF* q_sigma_sq,
+                                 const EvalOptions& opt) {
+  MethodEvaluation e = evaluate_ranking(r, p, opt);
+  if (q_sigma_sq == nullptr || q_sigma_sq->cols == 0) return e;
+  if (q_sigma_sq->rows != e.num_queries) {
+    throw StunError("query variances have " + std::to_string(q_sigma_sq->rows) +
+                    " rows but there are " + std::to_string(e.num_queries) + " queries");
+  }
+  e.u = scalar_uncertainty(*q_sigma_sq, opt.reduction);
+  evaluate_uncertainty(e, r, p, opt);
+  return e;
+}
+
+MethodEvaluation evaluate_method_u(const Retrieval& r, const Positives& p,
+                                   const std::vector<double>* u, const EvalOptions& opt) {
+  MethodEvaluation e = evaluate_ranking(r, p, opt);
+  if (u == nullptr) return e;
+  if (int64_t(u->size()) != e.num_queries) {
+    throw StunError("the uncertainty has " + std::to_string(u->size()) + " values but there are " +
+                    std::to_string(e.num_queries) + " queries");
+  }
+  for (size_t q = 0; q < u->size(); ++q) {
+    if (!std::isfinite((*u)[q]))
+      throw StunError("the uncertainty of query " + std::to_string(q) + " is not finite");
+  }
+  e.u = *u;
+  evaluate_uncertainty(e, r, p, opt);
   return e;
 }
 

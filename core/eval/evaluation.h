@@ -10,6 +10,7 @@
 #include "core/eval/binning.h"
 #include "core/eval/calibration.h"
 #include "core/eval/cleaning.h"
+#include "core/eval/decision.h"
 #include "core/eval/recognition.h"
 #include "core/eval/uncertainty.h"
 
@@ -51,11 +52,20 @@ struct MethodEvaluation {
   CalibrationSet equal_mass;     // labelled variant: equal-mass bins, rank targets
   CalibrationSet value_conf;     // labelled variant: zoomed bins, value-based targets
   CleaningCurve cleaning;
+  // Top-1 accept/reject by u (decision.h); without an uncertainty by the
+  // top-1 distance (the L2 score, evaluation.md), and decision_by_distance.
+  DecisionCurve decision;
+  bool decision_by_distance = false;
 };
 
 // q_sigma_sq may be null or have 0 columns (Ds = 0: no calibration).
 // Throws StunError when K < max(n_values) or no query has a positive.
 MethodEvaluation evaluate_method(const Retrieval& r, const Positives& p, const MatrixF* q_sigma_sq,
                                  const EvalOptions& opt = {});
+// The same with the per-query scalar uncertainty given directly (a derived
+// method's, derived_uncertainty.h): `u` (one value per query, finite) takes
+// the place of the reduced variances; null means no uncertainty.
+MethodEvaluation evaluate_method_u(const Retrieval& r, const Positives& p,
+                                   const std::vector<double>* u, const EvalOptions& opt = {});
 
 }  // namespace stun

@@ -70,7 +70,21 @@ std::vector<TableColumn> extra_columns() {
   };
 }
 
-// Table I's columns in groups as the paper prints them ("r@1/5/10").
+// The top-1 decision metrics (decision.h), one group after Table I's.
+std::vector<TableColumn> decision_columns_impl() {
+  const std::string g = "AUC-PR / R@100%P / EP";
+  return {
+      {"AUC-PR", "AUC-PR", g, Better::Higher, false,
+       [](const MethodEvaluation& e) { return e.decision.auc_pr; }},
+      {"R@100P", "R@100%P", g, Better::Higher, false,
+       [](const MethodEvaluation& e) { return e.decision.recall_at_100p; }},
+      {"EP", "EP", g, Better::Higher, false,
+       [](const MethodEvaluation& e) { return e.decision.ep; }},
+  };
+}
+
+// Table I's columns in groups as the paper prints them ("r@1/5/10"), then
+// the decision metrics' group.
 struct Group {
   std::string title;
   std::vector<TableColumn> cols;
@@ -80,7 +94,7 @@ std::vector<Group> groups_for(const std::vector<TableRow>& rows) {
   const std::vector<int> ns =
       rows.empty() ? std::vector<int>{1, 5, 10} : rows.front().eval->n_values;
   std::vector<Group> groups;
-  for (TableColumn& c : table1_columns(ns)) {
+  for (TableColumn& c : metrics_table_columns(ns)) {
     if (groups.empty() || groups.back().title != c.group) groups.push_back({c.group, {}});
     groups.back().cols.push_back(std::move(c));
   }
@@ -110,15 +124,24 @@ bool is_best(const std::vector<TableRow>& rows, const TableColumn& c, size_t row
 }
 
 std::string group_cell(const std::vector<TableRow>& rows, const Group& g, size_t row,
-                       const std::string& bold_open, const std::string& bold_close) {
+                       const std::string& bold_open, const std::string& bold_close,
+                       const std::string& mark = "*") {
   std::string cell;
   for (size_t i = 0; i < g.cols.size(); ++i) {
     const double v = g.cols[i].get(*rows[row].eval);
     std::string s = fixed3(v);
     if (is_best(rows, g.cols[i], row)) s = bold_open + s + bold_close;
+    if (table_cell_marked(g.cols[i], *rows[row].eval)) s += mark;
     cell += (i ? " / " : "") + s;
   }
   return cell;
+}
+
+bool any_marked(const std::vector<TableRow>& rows) {
+  for (const auto& r : rows)
+    for (const auto& c : decision_columns_impl())
+      if (table_cell_marked(c, *r.eval)) return true;
+  return false;
 }
 
 std::string pad(const std::string& s, size_t w) {
@@ -158,9 +181,21 @@ std::vector<TableColumn> table1_columns(const std::vector<int>& ns) {
   return out;
 }
 
+std::vector<TableColumn> decision_columns() { return decision_columns_impl(); }
+
+bool table_cell_marked(const TableColumn& c, const MethodEvaluation& e) {
+  return e.decision_by_distance && (c.key == "AUC-PR" || c.key == "R@100P" || c.key == "EP");
+}
+
+std::vector<TableColumn> metrics_table_columns(const std::vector<int>& ns) {
+  std::vector<TableColumn> c = table1_columns(ns);
+  for (TableColumn& x : decision_columns()) c.push_back(std::move(x));
+  return c;
+}
+
 const std::vector<TableColumn>& all_table_columns() {
   static const std::vector<TableColumn> all = [] {
-    std::vector<TableColumn> c = table1_columns();
+    std::vector<TableColumn> c = metrics_table_columns();
     for (TableColumn& x : extra_columns()) c.push_back(std::move(x));
     return c;
   }();
@@ -221,6 +256,7 @@ std::string format_table_text(const std::vector<TableRow>& rows) {
       out << std::string(total - 2, '-') << "\n";
     }
   }
+  if (any_marked(rows)) out << kDecisionByDistanceNote << "\n";
   return out.str();
 }
 
@@ -234,16 +270,17 @@ std::string format_table_markdown(const std::vector<TableRow>& rows) {
   out << "\n";
   for (size_t r = 0; r < rows.size(); ++r) {
     out << "| " << rows[r].method << " |";
-    for (const auto& g : groups) out << " " << group_cell(rows, g, r, "**", "**") << " |";
+    for (const auto& g : groups) out << " " << group_cell(rows, g, r, "**", "**", "\\*") << " |";
     out << "\n";
   }
+  if (any_marked(rows)) out << "\n\\" << kDecisionByDistanceNote << "\n";
   return out.str();
 }
 
 std::string format_table_csv(const std::vector<TableRow>& rows) {
   const std::vector<int> ns =
       rows.empty() ? std::vector<int>{1, 5, 10} : rows.front().eval->n_values;
-  const std::vector<TableColumn> cols = table1_columns(ns);
+  const std::vector<TableColumn> cols = metrics_table_columns(ns);
   std::ostringstream out;
   out << "method";
   for (const auto& c : cols) out << "," << c.key;
@@ -278,10 +315,11 @@ std::string format_table_latex(const std::vector<TableRow>& rows) {
   out << " \\\\\n\\midrule\n";
   for (size_t r = 0; r < rows.size(); ++r) {
     out << escape(rows[r].method);
-    for (const auto& g : groups) out << " & " << group_cell(rows, g, r, "\\textbf{", "}");
+    for (const auto& g : groups) out << " & " << group_cell(rows, g, r, "\\textbf{", "}", "$^{*}$");
     out << " \\\\\n";
   }
   out << "\\bottomrule\n\\end{tabular}\n";
+  if (any_marked(rows)) out << "% " << kDecisionByDistanceNote << "\n";
   return out.str();
 }
 
@@ -312,10 +350,13 @@ std::string format_table_html(const std::vector<TableRow>& rows) {
   out << "</tr></thead>\n<tbody>\n";
   for (size_t r = 0; r < rows.size(); ++r) {
     out << "<tr><td>" << escape(rows[r].method) << "</td>";
-    for (const auto& g : groups) out << "<td>" << group_cell(rows, g, r, "<b>", "</b>") << "</td>";
+    for (const auto& g : groups)
+      out << "<td>" << group_cell(rows, g, r, "<b>", "</b>", "<sup>*</sup>") << "</td>";
     out << "</tr>\n";
   }
   out << "</tbody>\n</table>\n";
+  if (any_marked(rows))
+    out << "<p class=\"table-note\">" << escape(kDecisionByDistanceNote) << "</p>\n";
   return out.str();
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 // Metrics tables: Table I of the paper (recall@1/5/10, mAP@1/5/10, AP, ECE
-// for each) and the experiment's extra columns, from one column registry
+// for each), then the top-1 decision metrics (AUC-PR, R@100%P, EP), and the
+// experiment's extra columns, from one column registry
 // that `stun eval`, the report, the GUI's overview and `stun experiment`
 // all use. Terminal text, Markdown, LaTeX and HTML group Table I's columns
 // as the paper does ("r@1/5/10"); CSV has one dialect everywhere: one
@@ -28,8 +29,19 @@ struct TableColumn {
 // Table I's columns for the N values `ns`: r@N..., mAP@N..., AP, ECE r@N...,
 // ECE mAP@N..., ECE AP.
 std::vector<TableColumn> table1_columns(const std::vector<int>& ns = {1, 5, 10});
-// Every registered column: Table I's (N = 1, 5, 10), then ECE_r@1_equal_mass,
-// cleaning_gain, AUSE, u_spread, u_min and u_max.
+// The top-1 decision metrics (decision.h): AUC-PR, R@100P (recall at 100%
+// precision), EP (extended precision); one group, higher is better.
+std::vector<TableColumn> decision_columns();
+// Whether a cell is marked "*": a decision metric of a method without an
+// uncertainty, which ranks by its top-1 distance (kDecisionByDistanceNote).
+bool table_cell_marked(const TableColumn& c, const MethodEvaluation& e);
+inline constexpr const char* kDecisionByDistanceNote =
+    "* AUC-PR, R@100%P and EP of a method without an uncertainty rank its queries by the "
+    "top-1 distance (the L2 score).";
+// The metrics table: Table I's columns, then the decision metrics.
+std::vector<TableColumn> metrics_table_columns(const std::vector<int>& ns = {1, 5, 10});
+// Every registered column: the metrics table's (N = 1, 5, 10), then
+// ECE_r@1_equal_mass, cleaning_gain, AUSE, u_spread, u_min and u_max.
 const std::vector<TableColumn>& all_table_columns();
 // The registered columns with these keys, in this order. Throws StunError
 // naming an unknown key.

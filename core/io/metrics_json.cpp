@@ -54,6 +54,12 @@ json method_json(const MethodEvaluation& e) {
   m["ap_ranked"] = e.ap_ranked;
   m["pr_curve"] = {
       {"recall", e.pr.recall}, {"precision", e.pr.precision}, {"thresholds", e.pr.thresholds}};
+  m["decision"] = {{"ranked_by", e.decision_by_distance ? "top-1 distance" : "uncertainty"},
+                   {"auc_pr", e.decision.auc_pr},
+                   {"recall_at_100p", e.decision.recall_at_100p},
+                   {"precision_at_r0", e.decision.precision_at_r0},
+                   {"ep", e.decision.ep},
+                   {"num_correct", e.decision.num_correct}};
   if (!e.has_uncertainty) return m;
 
   const json headline = calibration_json(e.calibration, true);
@@ -83,7 +89,12 @@ nlohmann::ordered_json metrics_to_json(const MetricsDatasetInfo& ds,
                   {"num_evaluated", ds.num_evaluated},
                   {"num_culled", ds.num_culled}};
   json ms = json::object();
-  for (const auto& m : methods) ms[m.name] = method_json(*m.eval);
+  for (const auto& m : methods) {
+    json one;
+    if (!m.derived_from.empty()) one["derived_from"] = m.derived_from;
+    one.update(method_json(*m.eval));
+    ms[m.name] = one;
+  }
   j["methods"] = ms;
   return j;
 }

@@ -20,6 +20,7 @@ struct MetricsDatasetInfo {
 struct NamedEvaluation {
   std::string name;
   const MethodEvaluation* eval = nullptr;
+  std::string derived_from;  // a derived method's base method ("" otherwise)
 };
 
 nlohmann::ordered_json metrics_to_json(const MetricsDatasetInfo& ds,

@@ -37,6 +37,12 @@ void validate_run(const RunFile& run, const std::string& what) {
     }
     check_method(m, nq, ndb, what);
   }
+  for (const MethodRecord& m : run.methods) {
+    if (m.is_derived() && !run.find_method(m.base)) {
+      throw StunError(what + ": derived method '" + m.name + "' names base method '" + m.base +
+                      "', which the run does not hold");
+    }
+  }
   names.clear();
   for (const TrainingCurves& t : run.training) {
     if (!valid_link_name(t.name)) {
@@ -54,7 +60,7 @@ void write_run_file(const fs::path& path, const RunFile& run) {
   validate_run(run, what);
   check_all_text(run, what);
   for (const MethodRecord& m : run.methods) {
-    if (descriptors_absent(m)) {
+    if (!m.is_derived() && descriptors_absent(m)) {
       throw StunError(what + ": " + method_path(m) +
                       " has no descriptors loaded (read with load_descriptors = false), so it "
                       "cannot be written");

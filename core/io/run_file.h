@@ -15,7 +15,10 @@ namespace stun {
 
 struct MethodRecord {
   std::string name;
-  std::string kind = "external";  // stun|teacher|mc_dropout|pfe|pfe_mls|btl|external
+  // Stored kinds: stun|teacher|mc_dropout|pfe|pfe_mls|btl|external. In
+  // memory only: "derived", a training-free uncertainty of another method's
+  // ranking (core/jobs/derived_methods.h), never written to a file.
+  std::string kind = "external";
   std::string backbone, loss, checkpoint, notes;
   // A training warning the checkpoint carried (the student's collapse of its
   // uncertainty); empty for none.
@@ -28,6 +31,13 @@ struct MethodRecord {
   // Dimensions as stored (valid also when descriptors were not loaded).
   int64_t dim = 0;        // D
   int64_t sigma_dim = 0;  // Ds (0 for a deterministic model)
+
+  // A derived method: the method whose ranking it shares (`retrieval` is a
+  // copy of that method's), and its per-query scalar uncertainty (Nq values,
+  // used as is, without a reduction). No descriptors or variances.
+  std::string base;
+  std::vector<double> q_u;
+  bool is_derived() const { return kind == "derived"; }
 };
 
 // Per-epoch curves of a training run: named series of equal length
@@ -49,7 +59,8 @@ struct RunFile {
   const MethodRecord* find_method(const std::string& name) const;
 };
 
-// Validates, then writes atomically (temporary file + rename).
+// Validates, then writes atomically (temporary file + rename). Derived
+// methods are not written: they are recomputed whenever a run is opened.
 void write_run_file(const std::filesystem::path& path, const RunFile& run);
 
 struct RunReadOptions {

@@ -154,7 +154,18 @@ bool descriptors_absent(const MethodRecord& m) {
 void check_method(const MethodRecord& m, int64_t nq, int64_t ndb, const std::string& what) {
   const std::string mp = method_path(m);
   auto fail = [&](const std::string& msg) { throw StunError(what + ": " + msg); };
-  if (std::find(std::begin(kKinds), std::end(kKinds), m.kind) == std::end(kKinds)) {
+  if (m.is_derived()) {
+    if (int64_t(m.q_u.size()) != nq) {
+      fail(mp + ": a derived method holds " + std::to_string(m.q_u.size()) +
+           " uncertainties, expected one per query (" + std::to_string(nq) +
+           "); derived methods are computed when a run is opened and never stored in a file");
+    }
+    for (size_t q = 0; q < m.q_u.size(); ++q) {
+      if (!std::isfinite(m.q_u[q]))
+        fail(mp + ": the derived uncertainty of query " + std::to_string(q) + " is not finite");
+    }
+    if (m.base.empty()) fail(mp + ": a derived method names no base method");
+  } else if (std::find(std::begin(kKinds), std::end(kKinds), m.kind) == std::end(kKinds)) {
     fail(mp + ": kind '" + m.kind +
          "' is not one of stun, teacher, mc_dropout, pfe, pfe_mls, btl, external");
   }

@@ -158,8 +158,9 @@ class RunWriter {
 
   void write_methods(const RunFile& run) {
     Hid methods = group(file_.get(), "methods", "/methods");
-    for (size_t i = 0; i < run.methods.size(); ++i) {
-      const MethodRecord& m = run.methods[i];
+    int64_t order = 0;
+    for (const MethodRecord& m : run.methods) {
+      if (m.is_derived()) continue;  // recomputed on opening, never stored
       const std::string mp = method_path(m);
       Hid g = group(methods.get(), m.name, mp);
       const hid_t gid = g.get();
@@ -170,7 +171,7 @@ class RunWriter {
       attr_int(gid, "input_size", m.input_size, mp);
       attr_text(gid, "notes", m.notes, mp);
       if (!m.warning.empty()) attr_text(gid, "warning", m.warning, mp);
-      attr_int(gid, "order", int64_t(i), mp);
+      attr_int(gid, "order", order++, mp);
       matrix(gid, "db_mu", mp + "/db_mu", m.db_mu);
       matrix(gid, "q_mu", mp + "/q_mu", m.q_mu);
       if (m.db_sigma_sq.cols > 0) {

@@ -9,6 +9,7 @@
 
 #include "core/io/dataset_folder.h"
 #include "core/io/metrics_json.h"
+#include "core/jobs/derived_methods.h"
 #include "core/jobs/stage_dir.h"
 #include "core/synth/synth_job.h"
 #include "core/train/embed.h"
@@ -56,6 +57,8 @@ double pixel_recall1(const fs::path& city) {
 }
 
 struct Pipeline {
+  Pipeline(const DemoOptions& options, const DemoEvents& e, const JobContext& c)
+      : o(options), events(e), ctx(c) {}
   const DemoOptions& o;
   const DemoEvents& events;
   const JobContext& ctx;
@@ -171,6 +174,8 @@ struct Pipeline {
           test, {{"teacher", teacher_dir / "best.pt"}, {"stun", student_dir / "best.pt"}}, {}, ctx);
       write_run_file(result.run_path, result.run);
     }
+    // The teacher's training-free uncertainties beside STUN's (issue 13).
+    add_derived_methods(result.run, {});
     result.evaluated = evaluate_run(result.run, {}, ctx);
     write_metrics_json(o.out / "metrics.json", result.evaluated.to_json());
     result.times.push_back({"embedding + metrics", seconds_since(t0)});
@@ -184,7 +189,7 @@ DemoResult run_demo(const DemoOptions& options, const DemoEvents& events, const 
   std::error_code ec;
   fs::create_directories(options.out, ec);
   if (ec) throw StunError(options.out.string() + ": cannot create folder: " + ec.message());
-  Pipeline p{options, events, ctx};
+  Pipeline p(options, events, ctx);
   p.make_city();
   auto split = [&](const char* name) {
     return read_dataset_split(find_structure_file(p.city, name));

@@ -11,6 +11,7 @@
 #include "core/eval/evaluation.h"
 #include "core/eval/knn.h"
 #include "core/eval/positives.h"
+#include "core/jobs/derived_methods.h"
 #include "core/util/threads.h"
 
 namespace stun {
@@ -56,6 +57,33 @@ EvalBenchmarkResult run_eval_benchmark(const RandomBenchmarkSpec& spec, int repe
   MethodEvaluation e = evaluate_method(r, p, &data.q_sigma_sq);
   res.metrics_s = seconds_since(t0);
   res.total_eval_s = res.knn_s + res.positives_s + res.metrics_s;
+
+  // The derived methods of the same ranking, as a run opened with the
+  // defaults has them.
+  {
+    RunFile run;
+    run.dataset.utm_db = std::move(data.utm_db);
+    run.dataset.utm_q = std::move(data.utm_q);
+    MethodRecord base;
+    base.name = "random";
+    base.dim = spec.dim;
+    base.retrieval = r;
+    run.methods.push_back(std::move(base));
+    ctx.report("derived", 0, 1);
+    t0 = std::chrono::steady_clock::now();
+    add_derived_methods(run, {});
+    res.derive_s = seconds_since(t0);
+    t0 = std::chrono::steady_clock::now();
+    EvalOptions eo;
+    for (const MethodRecord& m : run.methods) {
+      if (!m.is_derived()) continue;
+      evaluate_method_u(m.retrieval, p, &m.q_u, eo);
+      res.derived_bytes +=
+          int64_t(m.q_u.size() * sizeof(double) + m.retrieval.preds.data.size() * sizeof(int64_t) +
+                  m.retrieval.dists.data.size() * sizeof(float));
+    }
+    res.derived_metrics_s = seconds_since(t0);
+  }
   res.gflops =
       2.0 * double(spec.num_queries) * double(spec.num_db) * double(spec.dim) / res.matmul_s / 1e9;
   res.recall1 = e.recall.at(1);

@@ -20,7 +20,13 @@ struct EvalBenchmarkResult {
   double positives_s = 0;   // radius search on UTM
   double metrics_s = 0;     // every metric of evaluation.md
   double total_eval_s = 0;  // knn + positives + metrics
-  double gflops = 0;        // of the plain product
+  // The derived methods (L2, PA, SUE of the kNN's ranking): computing the
+  // three, then every metric of the three, and the bytes they hold (their
+  // per-query arrays: u and a copy of the top-K).
+  double derive_s = 0;
+  double derived_metrics_s = 0;
+  int64_t derived_bytes = 0;
+  double gflops = 0;  // of the plain product
   int64_t peak_rss_bytes = 0;
   double recall1 = 0, ece_r1 = 0;  // sanity figures of the evaluated data
 };

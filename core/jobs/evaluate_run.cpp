@@ -77,7 +77,10 @@ RunFile build_run(const PlaceDataset& dataset, std::vector<MethodDescriptors> me
 
 nlohmann::ordered_json EvaluatedRun::to_json() const {
   std::vector<NamedEvaluation> named;
-  for (const auto& m : methods) named.push_back({m.first, &m.second});
+  for (const auto& m : methods) {
+    const auto it = derived_from.find(m.first);
+    named.push_back({m.first, &m.second, it == derived_from.end() ? "" : it->second});
+  }
   return metrics_to_json(info, named);
 }
 
@@ -113,15 +116,24 @@ EvaluatedRun evaluate_run(const RunFile& run, const EvaluateRunOptions& opt,
     ctx.report("metrics", double(out.methods.size()), double(chosen.size()));
     Retrieval r = m->retrieval;
     const int max_n = *std::max_element(opt.eval.n_values.begin(), opt.eval.n_values.end());
-    // (An MLS-ranked method keeps its own retrieval: L2 kNN would change it.)
-    if (r.k() < max_n && !m->q_mu.empty() && !m->db_mu.empty() && m->kind != "pfe_mls") {
+    // A derived method ranks as its base does, so a deeper ranking comes
+    // from the base's descriptors. (An MLS-ranked method keeps its own
+    // retrieval: L2 kNN would change it.)
+    const MethodRecord* ranker = m->is_derived() ? run.find_method(m->base) : m;
+    if (r.k() < max_n && ranker && !ranker->q_mu.empty() && !ranker->db_mu.empty() &&
+        ranker->kind != "pfe_mls") {
       KnnOptions ko;
       ko.k = max_n;
-      r = knn_search(m->db_mu, m->q_mu, ko, ctx);
+      r = knn_search(ranker->db_mu, ranker->q_mu, ko, ctx);
     }
-    const MatrixF* sigma = m->q_sigma_sq.cols > 0 ? &m->q_sigma_sq : nullptr;
     try {
-      out.methods.emplace_back(m->name, evaluate_method(r, out.positives, sigma, opt.eval));
+      if (m->is_derived()) {
+        out.derived_from[m->name] = m->base;
+        out.methods.emplace_back(m->name, evaluate_method_u(r, out.positives, &m->q_u, opt.eval));
+      } else {
+        const MatrixF* sigma = m->q_sigma_sq.cols > 0 ? &m->q_sigma_sq : nullptr;
+        out.methods.emplace_back(m->name, evaluate_method(r, out.positives, sigma, opt.eval));
+      }
     } catch (const StunError& e) {
       throw StunError("method '" + m->name + "': " + e.what());
     }

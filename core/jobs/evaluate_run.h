@@ -2,6 +2,7 @@
 // The evaluation job shared by the CLI and the GUI: build a run from
 // descriptors (kNN + positives), and evaluate every method of a run.
 
+#include <map>
 #include <optional>
 #include <string>
 #include <utility>
@@ -40,6 +41,7 @@ struct EvaluatedRun {
   MetricsDatasetInfo info;
   Positives positives;  // at info.radius_m
   std::vector<std::pair<std::string, MethodEvaluation>> methods;
+  std::map<std::string, std::string> derived_from;  // derived method -> its base
 
   nlohmann::ordered_json to_json() const;
 };

@@ -280,6 +280,15 @@ Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
       log(tag + "test split embedded by " + std::to_string(specs.size()) + " methods in " +
           minutes(secs) + " -> " + run_path.string());
     }
+    if (table1) {
+      // Derived rows only of bases this run holds (a --methods subset may
+      // leave the triplet teacher out).
+      DerivedOptions d = opt.derived;
+      d.bases.erase(std::remove_if(d.bases.begin(), d.bases.end(),
+                                   [&](const std::string& b) { return !run.find_method(b); }),
+                    d.bases.end());
+      add_derived_methods(run, d);
+    }
     Table1SeedResult sr;
     sr.seed = seed;
     sr.run_file = run_path;

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "core/io/place_dataset.h"
+#include "core/jobs/derived_methods.h"
 #include "core/jobs/evaluate_run.h"
 #include "core/jobs/nuisance_analysis.h"
 #include "core/model/presets.h"
@@ -45,7 +46,8 @@ struct Table1Method {
 const std::vector<Table1Method>& table1_methods();
 
 // The row label of a run-file method name (its own name when not a Table I
-// method).
+// method); a derived method's is its base's with the kind: "Standard
+// Triplet (SUE)".
 std::string table1_label(const std::string& name);
 
 // The rows an experiment trains and embeds by default: "table1" (the
@@ -55,6 +57,10 @@ std::string table1_label(const std::string& name);
 // epoch chosen by validation ECE and at its last epoch). Throws StunError
 // for another name.
 std::vector<std::string> experiment_methods(const std::string& experiment);
+
+// L2, PA and SUE of the triplet teacher ("triplet:l2", "triplet:pa",
+// "triplet:sue").
+DerivedOptions default_table1_derived();
 
 struct Table1Options {
   // "table1" or "ablation": the default rows (experiment_methods), the
@@ -83,6 +89,9 @@ struct Table1Options {
   // STUN student and PFE do by construction, and as the paper's methods all
   // start from one pretrained backbone); false: from random weights.
   bool baselines_from_teacher = true;
+  // Table I's derived rows (training-free uncertainties, derived_methods.h):
+  // by default L2, PA and SUE of the triplet teacher's ranking.
+  DerivedOptions derived = default_table1_derived();
   int64_t max_steps_per_epoch = 0;  // 0: full epochs (tests use a few)
   bool skip_bad_images = false;
   // One line per finished stage ("seed 1: mc_dropout trained in 3:12").

@@ -2,6 +2,7 @@
 // sample standard deviation per method, CSV / Markdown / LaTeX.
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -14,20 +15,35 @@ namespace stun {
 std::string table1_label(const std::string& name) {
   for (const auto& m : table1_methods())
     if (m.name == name) return m.label;
+  const size_t colon = name.rfind(':');
+  if (colon != std::string::npos && colon > 0) {
+    const std::string base = name.substr(0, colon);
+    std::string kind = name.substr(colon + 1);
+    for (char& c : kind) c = char(std::toupper(static_cast<unsigned char>(c)));
+    return table1_label(base) + " (" + kind + ")";
+  }
   return name;
+}
+
+DerivedOptions default_table1_derived() {
+  DerivedOptions d;
+  d.bases = {"triplet"};
+  d.explicit_bases = true;
+  return d;
 }
 
 namespace {
 
 // The experiment's columns, from the one registry (core/eval/table.h):
-// Table I's with calibration over equal-mass bins, cleaning and AUSE; the
+// Table I's and the decision metrics, with calibration over equal-mass bins,
+// cleaning and AUSE; the
 // ablation's recall, calibration both ways and cleaning, then how much the
 // uncertainty varies at all.
 std::vector<TableColumn> columns_of(const std::string& experiment) {
   if (experiment == "ablation")
     return table_columns({"r@1", "ECE_r@1", "ECE_r@1_equal_mass", "cleaning_gain", "AUSE",
                           "u_spread", "u_min", "u_max"});
-  std::vector<TableColumn> c = table1_columns();
+  std::vector<TableColumn> c = metrics_table_columns();
   for (TableColumn& x : table_columns({"ECE_r@1_equal_mass", "cleaning_gain", "AUSE"}))
     c.push_back(std::move(x));
   return c;
@@ -61,6 +77,23 @@ Stat stat_of(const std::vector<Table1SeedResult>& seeds, const std::string& name
     st.sd = std::sqrt(ss / double(v.size() - 1));
   }
   return st;
+}
+
+// Whether method `name`'s cell of column c is marked (table_cell_marked).
+bool marked(const std::vector<Table1SeedResult>& seeds, const std::string& name,
+            const TableColumn& c) {
+  for (const auto& s : seeds)
+    for (const auto& [n, e] : s.evaluated.methods)
+      if (n == name) return table_cell_marked(c, e);
+  return false;
+}
+
+bool any_marked(const std::vector<Table1SeedResult>& seeds, const std::vector<std::string>& names,
+                const std::vector<TableColumn>& cols) {
+  for (const auto& n : names)
+    for (const auto& c : cols)
+      if (marked(seeds, n, c)) return true;
+  return false;
 }
 
 std::vector<std::string> method_names(const std::vector<Table1SeedResult>& seeds) {
@@ -139,8 +172,10 @@ std::string format_seed_table_markdown(const std::vector<Table1SeedResult>& seed
   for (size_t r = 0; r < names.size(); ++r) {
     out << "| " << table1_label(names[r]) << " |";
     for (size_t i = 0; i < cols.size(); ++i) {
-      const std::string v = cell(stat_of(seeds, names[r], cols[i]), several, cols[i]);
-      out << " " << (best[i] == int(r) ? "**" + v + "**" : v) << " |";
+      std::string v = cell(stat_of(seeds, names[r], cols[i]), several, cols[i]);
+      if (best[i] == int(r)) v = "**" + v + "**";
+      if (marked(seeds, names[r], cols[i])) v += "\\*";
+      out << " " << v << " |";
     }
     out << "\n";
   }
@@ -148,6 +183,7 @@ std::string format_seed_table_markdown(const std::vector<Table1SeedResult>& seed
       << seeds.size() << " seed" << (several ? "s (mean ± sample standard deviation)" : "")
       << "; ECE with STUN's zoomed bins (10); cleaning + = recall@1 gain when the 90% most "
          "uncertain queries are removed.\n";
+  if (any_marked(seeds, names, cols)) out << "\n\\" << kDecisionByDistanceNote << "\n";
   return out.str();
 }
 
@@ -167,11 +203,14 @@ std::string format_seed_table_latex(const std::vector<Table1SeedResult>& seeds,
       std::string v = cell(stat_of(seeds, names[r], cols[i]), several, cols[i]);
       const auto pm = v.find("±");
       if (pm != std::string::npos) v = v.substr(0, pm) + "$\\pm$" + v.substr(pm + 2);
-      out << " & " << (best[i] == int(r) ? "\\textbf{" + v + "}" : v);
+      if (best[i] == int(r)) v = "\\textbf{" + v + "}";
+      if (marked(seeds, names[r], cols[i])) v += "$^{*}$";
+      out << " & " << v;
     }
     out << " \\\\\n";
   }
   out << "\\bottomrule\n\\end{tabular}\n";
+  if (any_marked(seeds, names, cols)) out << "% " << kDecisionByDistanceNote << "\n";
   return out.str();
 }
 

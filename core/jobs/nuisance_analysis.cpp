@@ -9,6 +9,7 @@
 
 #include "core/eval/rank_correlation.h"
 #include "core/eval/uncertainty.h"
+#include "core/jobs/derived_methods.h"
 #include "core/util/error.h"
 
 namespace stun {
@@ -93,8 +94,8 @@ std::vector<NuisanceRow> nuisance_correlations(
     const RunFile& run, const std::map<std::string, std::vector<double>>& nuisances) {
   std::vector<NuisanceRow> rows;
   for (const auto& m : run.methods) {
-    if (m.q_sigma_sq.cols == 0) continue;
-    const std::vector<double> u = scalar_uncertainty(m.q_sigma_sq);
+    const std::vector<double> u = query_uncertainty(m);
+    if (u.empty()) continue;
     NuisanceRow row;
     row.method = m.name;
     for (const auto& c : nuisance_columns()) {

@@ -166,6 +166,48 @@ class CliTest : public QObject {
         !read_json(path("m0.json"))["methods"].toObject()["external"].toObject().contains("ece"));
   }
 
+  // Derived methods: by default of every method without a variance, named
+  // with --derived-from, none with --derived none; never written by --out;
+  // an unknown base or kind is an error naming it.
+  void evalDerivedMethods() {
+    // Ds = 0: "external" gets external:l2, external:pa, external:sue.
+    Result r = run_stun({"eval", "--db-mu", path("db.npy"), "--q-mu", path("q.npy"), "--db-utm",
+                         path("db_utm.npy"), "--q-utm", path("q_utm.npy"), "--json", path("d.json"),
+                         "--out", path("plain.h5")});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QVERIFY(r.out.contains("external:sue") && r.out.contains("AUC-PR / R@100%P / EP"));
+    QVERIFY(r.out.contains("top-1 distance"));  // external's own decision metrics, marked
+    const QJsonObject ms = read_json(path("d.json"))["methods"].toObject();
+    QCOMPARE(ms.keys(), (QStringList{"external", "external:l2", "external:pa", "external:sue"}));
+    const QJsonObject sue = ms["external:sue"].toObject();
+    QCOMPARE(sue["derived_from"].toString(), QString("external"));
+    QVERIFY(sue.contains("ece") && sue.contains("cleaning"));
+    QCOMPARE(sue["decision"].toObject()["ranked_by"].toString(), QString("uncertainty"));
+    // The L2 score ranks exactly as the method's own by-distance decision.
+    QCOMPARE(ms["external:l2"].toObject()["decision"].toObject()["auc_pr"].toDouble(),
+             ms["external"].toObject()["decision"].toObject()["auc_pr"].toDouble());
+    r = run_stun({"info", path("plain.h5")});
+    QVERIFY2(r.code == 0 && !r.out.contains("external:l2"), qPrintable(r.out));
+    // From the run file: the same; none; one kind; a named base with a variance.
+    r = run_stun({"eval", path("plain.h5"), "--derived", "none", "--json", path("d0.json")});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QCOMPARE(read_json(path("d0.json"))["methods"].toObject().keys(), QStringList{"external"});
+    r = run_stun({"eval", path("run.h5"), "--derived", "sue", "--derived-from", "mine", "--sue-k",
+                  "5", "--json", path("d1.json")});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QCOMPARE(read_json(path("d1.json"))["methods"].toObject().keys(),
+             (QStringList{"mine", "mine:sue"}));
+    r = run_stun({"eval", path("run.h5"), "--derived-from", "nobody"});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("'nobody'") && r.err.contains("mine"), qPrintable(r.err));
+    r = run_stun({"eval", path("run.h5"), "--derived", "l2,lowe"});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("'lowe'"), qPrintable(r.err));
+    r = run_stun({"eval", path("run.h5"), "--sue-k", "0"});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("--sue-k"), qPrintable(r.err));
+  }
+
   // --data replaces the UTM arrays; the radius is sqrt(nonTrivPosDistSqThr).
   void evalWithStructureFile() {
     PlaceDataset d;

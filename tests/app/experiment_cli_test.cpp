@@ -72,11 +72,19 @@ class ExperimentCliTest : public QObject {
     }
     QVERIFY(slurp(path("exp/table1.tex")).contains("\\toprule"));
     const QString csv = slurp(path("exp/table1.csv"));
-    QCOMPARE(int(csv.count('\n')), 11);  // header + 8 rows of the paper + 2 teachers
-    // Nuisance table: the seven methods with a variance, five columns each.
+    // header + 8 rows of the paper + 2 teachers + the triplet teacher's
+    // derived L2, PA and SUE
+    QCOMPARE(int(csv.count('\n')), 14);
+    for (const char* label :
+         {"Standard triplet (L2)", "Standard triplet (PA)", "Standard triplet (SUE)", "AUC-PR"})
+      QVERIFY2(md.contains(label), label);
+    QVERIFY(csv.contains("triplet:sue,Standard triplet (SUE),1,"));
+    QVERIFY(csv.contains(",AUC-PR,AUC-PR_sd,R@100P,R@100P_sd,EP,EP_sd,"));
+    // Nuisance table: the seven methods with a variance and the three
+    // derived ones, five columns each.
     const QString ncsv = slurp(path("exp/nuisance.csv"));
     QVERIFY(ncsv.startsWith("method,spearman_occluded_fraction,spearman_view_openness"));
-    QCOMPARE(int(ncsv.count('\n')), 8);
+    QCOMPARE(int(ncsv.count('\n')), 11);
     QVERIFY(r.out.contains("Spearman"));
     const RunFile run = read_run_file(path("exp/seed1/run.h5").toStdString());
     QCOMPARE(run.methods.size(), size_t(10));
@@ -137,7 +145,7 @@ class ExperimentCliTest : public QObject {
     QVERIFY(md.contains("STUN from the trained teacher, last epoch"));
     QVERIFY(r.out.contains("The student ablation"));
     // Table I's files are untouched by the ablation.
-    QCOMPARE(int(slurp(path("exp/table1.csv")).count('\n')), 11);
+    QCOMPARE(int(slurp(path("exp/table1.csv")).count('\n')), 14);
   }
 
   // A baseline started from a trained teacher, as `stun experiment` does.

@@ -12,6 +12,7 @@
 #include <QFile>
 #include <QLabel>
 #include <QLineSeries>
+#include <QMenu>
 #include <QPushButton>
 #include <QScatterSeries>
 #include <QSettings>
@@ -171,15 +172,17 @@ class GuiTest : public QObject {
     QVERIFY(open(run_path_));
     QVERIFY(w_->session());
     QVERIFY(w_->tabs()->isVisible());
-    QCOMPARE(w_->overview()->table()->rowCount(), 3);
+    // The three stored methods and pixel16's derived L2, PA and SUE (the
+    // default: every method without a variance).
+    QCOMPARE(w_->overview()->table()->rowCount(), 6);
     QCOMPARE(w_->query_model()->rowCount(), int(w_->session()->run.dataset.num_queries()));
-    QCOMPARE(w_->tabs()->count(), 7);
+    QCOMPARE(w_->tabs()->count(), 8);
     QVERIFY(w_->recent_files().contains(QFileInfo(run_path_).absoluteFilePath()));
     QVERIFY(messages_.empty());
     // Every chart view has its figure (the training curves are in the file).
-    for (ui::FigureView* v :
-         std::initializer_list<ui::FigureView*>{w_->hs_view(), w_->pr_view(), w_->cleaning_view(),
-                                                w_->map_view(), w_->training_view()})
+    for (ui::FigureView* v : std::initializer_list<ui::FigureView*>{
+             w_->hs_view(), w_->pr_view(), w_->cleaning_view(), w_->decision_view(), w_->map_view(),
+             w_->training_view()})
       QVERIFY(v->figure());
     QVERIFY(w_->overview()->table_as("markdown").contains("pixel16-hs"));
     const QString csv = dir_.filePath("table1.csv");
@@ -237,7 +240,9 @@ class GuiTest : public QObject {
       QVERIFY(chart);
       const auto bar_series = series_of<QBarSeries>(chart);
       QCOMPARE(bar_series.size(), 1);
-      QCOMPARE(bar_series.front()->barSets().size(), 2);  // two methods with a variance
+      // One bar set per method with an uncertainty: two variances and
+      // pixel16's three derived ones.
+      QCOMPARE(bar_series.front()->barSets().size(), 5);
       for (QBarSet* set : bar_series.front()->barSets()) QCOMPARE(set->count(), bins);
       const MethodEvaluation* e = rv->binned(method);
       QCOMPARE(e->calibration.bins.num_bins(), int64_t(bins));
@@ -529,7 +534,8 @@ class GuiTest : public QObject {
     QVERIFY2(notes.contains(QString::fromStdString(warned)) &&
                  notes.contains("warning: the uncertainty collapsed: test"),
              qPrintable(notes));
-    const int row = w_->overview()->table()->rowCount() - 1;
+    const int row = method_index(QString::fromStdString(warned));
+    QVERIFY(row > 0);
     QVERIFY(w_->overview()->table()->item(row, 0)->toolTip().contains("collapsed"));
     QVERIFY(!w_->overview()->table()->item(0, 0)->toolTip().contains("collapsed"));
     QVERIFY(open(run_path_));
@@ -576,10 +582,60 @@ class GuiTest : public QObject {
     QVERIFY(messages_.empty());
   }
 
+  // The Methods menu: a toggle per stored method turns its derived L2, PA
+  // and SUE on and off; every view follows, the method and query stay.
+  void derivedMethodsToggleFromTheMethodsMenu() {
+    QVERIFY(open(run_path_));
+    QCOMPARE(w_->derived_bases(), QStringList{"pixel16"});
+    QVERIFY(method_index("pixel16:sue") >= 0);
+    auto action = [&](const QString& text) -> QAction* {
+      for (QAction* a : w_->methods_menu()->actions())
+        if (a->text() == text) return a;
+      return nullptr;
+    };
+    QVERIFY(action("pixel16") && action("pixel16")->isChecked());
+    QVERIFY(action("pixel16-hs") && !action("pixel16-hs")->isChecked());
+    QVERIFY(w_->decision_view()->figure());
+    QVERIFY(w_->decision_view()->figure()->chart("decision"));
+
+    w_->set_method(method_index("pixel8-tex"));
+    const int64_t q = w_->session()->methods.front().eval->queries.at(5);
+    w_->set_current_query(q);
+    QVERIFY(w_->set_derived_enabled("pixel16-hs", true));
+    QCOMPARE(w_->derived_bases(), (QStringList{"pixel16-hs", "pixel16"}));
+    QCOMPARE(w_->overview()->table()->rowCount(), 9);
+    QCOMPARE(w_->session()->methods[size_t(w_->method())].name, QString("pixel8-tex"));
+    QCOMPARE(w_->current_query(), q);
+    // The derived method is evaluated exactly as the evaluation job does it.
+    const ui::Session& s = *w_->session();
+    const ui::MethodData& sue = s.methods[size_t(method_index("pixel16-hs:sue"))];
+    QVERIFY(sue.eval->has_uncertainty);
+    QCOMPARE(sue.eval->u, sue.record->q_u);
+    QCOMPARE(sue.eval->recall.at(1),
+             s.methods[size_t(method_index("pixel16-hs"))].eval->recall.at(1));
+    QVERIFY(w_->overview()->table_as("markdown").contains("pixel16-hs:pa"));
+
+    // Through the menu (the toggle is queued: it rebuilds the menu).
+    action("pixel16")->trigger();
+    QTRY_VERIFY(method_index("pixel16:l2") < 0);
+    QCOMPARE(w_->derived_bases(), QStringList{"pixel16-hs"});
+    QVERIFY(action("pixel16") && !action("pixel16")->isChecked());
+    QVERIFY(action("pixel16-hs") && action("pixel16-hs")->isChecked());
+
+    // Every view takes a derived method like a learned variance.
+    w_->set_method(method_index("pixel16-hs:sue"));
+    QVERIFY(w_->hs_view()->figure());
+    QVERIFY(!w_->set_derived_enabled("nobody", true));
+    QVERIFY(w_->set_derived_enabled("pixel16-hs", false));
+    QVERIFY(w_->derived_bases().isEmpty());
+    QCOMPARE(w_->overview()->table()->rowCount(), 3);
+    QVERIFY(messages_.empty());
+  }
+
   void screenshotsEveryView() {
     const QString out = dir_.filePath("shots");
     const QStringList files = w_->screenshot(out);
-    QCOMPARE(files.size(), 9);
+    QCOMPARE(files.size(), 10);
     for (const QString& f : files) {
       QVERIFY2(testing::png_grey_stddev(f) > 1.0, qPrintable(f));
     }
@@ -616,7 +672,8 @@ class GuiTest : public QObject {
     QVERIFY2(messages_.empty(), qPrintable(messages_.empty() ? "" : messages_.front().text));
     QCOMPARE(loaded.count(), 1);
     QCOMPARE(w_->session()->path, o.out / "run.h5");
-    QCOMPARE(w_->overview()->table()->rowCount(), 2);  // teacher and stun
+    // teacher and stun, and the teacher's derived L2, PA and SUE
+    QCOMPARE(w_->overview()->table()->rowCount(), 5);
     QVERIFY(fs::exists(o.out / "metrics.json"));
     QVERIFY(!dialog || !dialog->isVisible());  // closed when the run opened
     QCOMPARE(ended.count(), 2);                // the pipeline, then opening its run

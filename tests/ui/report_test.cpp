@@ -16,6 +16,7 @@
 #include <filesystem>
 
 #include "core/io/run_file.h"
+#include "core/jobs/derived_methods.h"
 #include "core/jobs/evaluate_run.h"
 #include "tests/ui/city_run.h"
 #include "tests/ui/figure_checks.h"
@@ -116,12 +117,12 @@ class ReportTest : public QObject {
     const ui::ReportSummary s = report(run, out);
     check_folder(out, s);
     QVERIFY(s.missing_images.empty());
-    // 1 reliability + 2 panels + PR + cleaning + 2 galleries + 2 query figures
-    // + 3 maps + 1 training.
-    QCOMPARE(s.num_figures, 13);
-    QCOMPARE(int(s.files.size()), 13 * 3 + 5);
+    // 1 reliability + 2 panels + PR + cleaning + decision + 2 galleries + 2
+    // query figures + 3 maps + 1 training.
+    QCOMPARE(s.num_figures, 14);
+    QCOMPARE(int(s.files.size()), 14 * 3 + 5);
     for (const char* f : {"reliability_recall_1", "bins_pixel16-hs", "bins_pixel8-tex",
-                          "precision_recall", "query_cleaning", "gallery_pixel16-hs",
+                          "precision_recall", "query_cleaning", "decision_pr", "gallery_pixel16-hs",
                           "queries_pixel8-tex", "map_pixel16", "training_pixel16-hs"}) {
       for (const char* ext : {".png", ".svg", ".pdf"})
         QVERIFY2(QFile::exists(out + "/figures/" + f + ext), f);
@@ -179,8 +180,34 @@ class ReportTest : public QObject {
     const QString out = path("one");
     const ui::ReportSummary s = report(run, out);
     check_folder(out, s);
-    QCOMPARE(s.num_figures, 7);  // reliability, panel, PR, cleaning, gallery, queries, map
+    // reliability, panel, PR, cleaning, decision, gallery, queries, map
+    QCOMPARE(s.num_figures, 8);
     QVERIFY(s.notes.empty());
+  }
+
+  // Derived methods (stun report adds them by default): every figure of a
+  // learned variance, the decision curves, and Table I's rows.
+  void derivedMethodsGetEveryFigure() {
+    RunFile run = testing::make_city_run(city_.toStdString(), {}, false);
+    QVERIFY(add_derived_methods(run, {}).empty());
+    const QString out = path("derived");
+    const ui::ReportSummary s = report(run, out);
+    check_folder(out, s);
+    // 1 reliability + 5 panels + PR + cleaning + decision + 5 galleries + 5
+    // query figures + 6 maps.
+    QCOMPARE(s.num_figures, 25);
+    for (const char* f : {"bins_pixel16_sue", "gallery_pixel16_pa", "map_pixel16_l2"})
+      QVERIFY2(QFile::exists(out + "/figures/" + f + ".png"), f);
+    QStringList texts;
+    QVERIFY(testing::svg_parses(out + "/figures/decision_pr.svg", &texts));
+    for (const char* m : {"pixel16:sue (AUC-PR", "pixel16-hs (AUC-PR", "recall", "precision"})
+      QVERIFY2(texts.join("\n").contains(m), m);
+    const QString md = read_all(out + "/table1.md");
+    QVERIFY(md.contains("pixel16:pa"));
+    QVERIFY(md.contains("AUC-PR / R@100%P / EP"));
+    QVERIFY(md.contains("top-1 distance"));  // pixel16's own decision, marked
+    const QString json = read_all(out + "/metrics.json");
+    QVERIFY(json.contains("\"derived_from\": \"pixel16\""));
   }
 
   // Ds = 0: the report says there is no calibration instead of empty axes.

@@ -96,6 +96,44 @@ std::unique_ptr<Figure> make_pr_figure(const std::vector<MethodData>& methods) {
   return fig;
 }
 
+QChart* make_decision_chart(const std::vector<MethodData>& methods) {
+  auto* chart = new QChart;
+  chart->setObjectName("decision");
+  apply_chart_style(chart);
+  auto* x =
+      make_value_axis("recall (share of correct top-1 matches accepted)", 0.0, 1.0, "%.1f", 6);
+  auto* y =
+      make_value_axis("precision (share of accepted top-1 matches correct)", 0.0, 1.05, "%.1f", 8);
+  y->setTickType(QValueAxis::TicksDynamic);
+  y->setTickAnchor(0.0);
+  y->setTickInterval(0.2);
+  chart->addAxis(x, Qt::AlignBottom);
+  chart->addAxis(y, Qt::AlignLeft);
+  for (const auto& m : methods) {
+    if (!m.eval->has_uncertainty) continue;
+    const DecisionCurve& d = m.eval->decision;
+    auto* s = line(m.name + " (AUC-PR " + fmt3(d.auc_pr) + ")", m.colour);
+    s->append(0.0, 1.0);
+    // At most ~800 points a curve (a Pittsburgh-sized split has thousands
+    // of thresholds); the first and last are always kept.
+    const size_t n = d.recall.size(), step = std::max<size_t>(1, n / 800);
+    for (size_t i = 0; i < n; i += step) s->append(d.recall[i], d.precision[i]);
+    if (n > 0 && (n - 1) % step != 0) s->append(d.recall.back(), d.precision.back());
+    attach(chart, s, x, y);
+  }
+  fit_legend(chart);
+  return chart;
+}
+
+std::unique_ptr<Figure> make_decision_figure(const std::vector<MethodData>& methods) {
+  auto fig = std::make_unique<Figure>(
+      "decision_pr",
+      "Accepting the top-1 match when its uncertainty is at most t: precision against recall",
+      one_chart_size(methods.size()));
+  fig->add_chart(make_decision_chart(methods), 0, 0);
+  return fig;
+}
+
 QChart* make_cleaning_chart(const std::vector<MethodData>& methods) {
   auto* chart = new QChart;
   chart->setObjectName("cleaning");

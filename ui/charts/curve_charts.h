@@ -21,6 +21,12 @@ namespace stun::ui {
 QChart* make_pr_chart(const std::vector<MethodData>& methods);
 std::unique_ptr<Figure> make_pr_figure(const std::vector<MethodData>& methods);
 
+// objectName "decision". Per method with uncertainty: "<method> (AUC-PR
+// x.xxx)" through its top-1 decision curve (decision.h: accept the top-1
+// match when u <= t), from (recall 0, precision 1) as its AUC-PR counts it.
+QChart* make_decision_chart(const std::vector<MethodData>& methods);
+std::unique_ptr<Figure> make_decision_figure(const std::vector<MethodData>& methods);
+
 // objectName "cleaning". Per method with uncertainty: "<method>" through
 // (fraction, recall@1), "<method> oracle" dashed, and a one-point label
 // series "<method> improvement" at the last point whose label is the

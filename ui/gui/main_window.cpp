@@ -14,6 +14,7 @@
 #include <QHBoxLayout>
 #include <QHeaderView>
 #include <QLabel>
+#include <QMenu>
 #include <QMenuBar>
 #include <QMimeData>
 #include <QPushButton>
@@ -78,6 +79,7 @@ MainWindow::MainWindow(QWidget* parent)
       hs_(new FigureView),
       pr_(new FigureView),
       cleaning_(new FigureView),
+      decision_(new FigureView),
       training_(new FigureView),
       map_(new MapView),
       browser_(new QTableView),
@@ -136,6 +138,7 @@ void MainWindow::make_tabs() {
   tabs_->addTab(hs_, tr("Histogram spread"));
   tabs_->addTab(pr_, tr("Precision-recall"));
   tabs_->addTab(cleaning_, tr("Query cleaning"));
+  tabs_->addTab(decision_, tr("Top-1 decision"));
   tabs_->addTab(map_, tr("Map"));
   tabs_->addTab(training_, tr("Training"));
   hs_->set_keep_aspect(true);
@@ -253,6 +256,8 @@ void MainWindow::make_menus() {
   file->addAction(tr("&Close"), QKeySequence::Close, this, &MainWindow::close_file);
   file->addSeparator();
   file->addAction(tr("&Quit"), QKeySequence::Quit, this, &QWidget::close);
+  methods_menu_ = menuBar()->addMenu(tr("&Methods"));
+  rebuild_methods_menu();
   QMenu* view = menuBar()->addMenu(tr("&View"));
   for (QDockWidget* d : findChildren<QDockWidget*>()) view->addAction(d->toggleViewAction());
   view->addAction(tr("Show &all queries"), this, &MainWindow::clear_filter);
@@ -266,40 +271,13 @@ void MainWindow::make_menus() {
 QStringList MainWindow::recent_files() const { return recent_->files(); }
 
 void MainWindow::show_session(std::unique_ptr<Session> session) {
-  // Views drop their pointers into the old session before it goes.
-  model_->set_method(nullptr, -1);
-  map_->set_method(nullptr, -1);
-  pair_->set_session(nullptr, -1);
-  reliability_->set_session(nullptr);
-  overview_->set_session(nullptr);
+  detach_views();
   session_ = std::move(session);
   method_ = -1;
-  {
-    const QSignalBlocker block(method_box_);
-    method_box_->clear();
-    for (const MethodData& m : session_->methods) method_box_->addItem(m.name);
-  }
   setWindowTitle(tr("%1 - STUN Studio").arg(QString::fromStdString(session_->path.string())));
-  overview_->set_session(session_.get());
-  const auto& methods = session_->methods;
-  pr_->set_figure(make_pr_figure(methods));
-  if (with_uncertainty(methods).empty())
-    cleaning_->set_message(tr("No method in this run has a variance: no query cleaning curve."));
-  else
-    cleaning_->set_figure(make_cleaning_figure(with_uncertainty(methods)));
-  // The first method with an uncertainty is the most interesting one.
-  int first = 0;
-  for (size_t i = 0; i < methods.size(); ++i) {
-    if (methods[i].eval->has_uncertainty) {
-      first = int(i);
-      break;
-    }
-  }
-  reliability_->set_session(session_.get());
-  pair_->set_session(session_.get(), first);
+  attach_views(-1);
+  rebuild_methods_menu();
   stack_->setCurrentIndex(1);
-  method_box_->setCurrentIndex(first);
-  set_method(first);
   if (session_->num_missing_images > 0) {
     const PlaceDataset& d = session_->run.dataset;
     show_message(this, MessageKind::Warning, tr("Images missing"),
@@ -313,13 +291,131 @@ void MainWindow::show_session(std::unique_ptr<Session> session) {
   emit session_loaded();
 }
 
+void MainWindow::detach_views() {
+  // Views drop their pointers into the session before it changes or goes.
+  model_->set_method(nullptr, -1);
+  map_->set_method(nullptr, -1);
+  pair_->set_session(nullptr, -1);
+  reliability_->set_session(nullptr);
+  overview_->set_session(nullptr);
+}
+
+void MainWindow::attach_views(int method) {
+  {
+    const QSignalBlocker block(method_box_);
+    method_box_->clear();
+    for (const MethodData& m : session_->methods) method_box_->addItem(m.name);
+  }
+  overview_->set_session(session_.get());
+  const auto& methods = session_->methods;
+  pr_->set_figure(make_pr_figure(methods));
+  const auto uncertain = with_uncertainty(methods);
+  if (uncertain.empty()) {
+    cleaning_->set_message(
+        tr("No method in this run has an uncertainty: no query cleaning curve."));
+    decision_->set_message(
+        tr("No method in this run has an uncertainty: no top-1 decision curve. Turn on a "
+           "method's derived uncertainties in the Methods menu."));
+  } else {
+    cleaning_->set_figure(make_cleaning_figure(uncertain));
+    decision_->set_figure(make_decision_figure(uncertain));
+  }
+  // The first method with an uncertainty is the most interesting one.
+  int first = 0;
+  for (size_t i = 0; i < methods.size(); ++i) {
+    if (methods[i].eval->has_uncertainty) {
+      first = int(i);
+      break;
+    }
+  }
+  if (method >= 0 && method < int(methods.size())) first = method;
+  reliability_->set_session(session_.get());
+  pair_->set_session(session_.get(), first);
+  method_ = -1;
+  method_box_->setCurrentIndex(first);
+  set_method(first);
+}
+
+void MainWindow::rebuild_methods_menu() {
+  if (!methods_menu_) return;
+  methods_menu_->clear();
+  QAction* title = methods_menu_->addAction(tr("Derived uncertainties (L2, PA, SUE) of:"));
+  title->setEnabled(false);
+  if (!session_) {
+    methods_menu_->addAction(tr("(open a run file)"))->setEnabled(false);
+    return;
+  }
+  const auto& on = session_->derived.bases;
+  int added = 0;
+  for (const MethodRecord& m : session_->run.methods) {
+    if (m.is_derived()) continue;
+    const QString name = QString::fromStdString(m.name);
+    QAction* a = methods_menu_->addAction(name);
+    a->setCheckable(true);
+    a->setChecked(std::find(on.begin(), on.end(), m.name) != on.end());
+    a->setToolTip(
+        tr("Adds %1:l2, %1:pa and %1:sue, training-free uncertainties of %1's ranking").arg(name));
+    // Queued: the toggle rebuilds this menu, deleting the action.
+    connect(
+        a, &QAction::toggled, this,
+        [this, name](bool checked) { set_derived_enabled(name, checked); }, Qt::QueuedConnection);
+    ++added;
+  }
+  if (added == 0) methods_menu_->addAction(tr("(no methods)"))->setEnabled(false);
+}
+
+bool MainWindow::set_derived_enabled(const QString& base, bool on) {
+  if (!session_) return false;
+  const std::string b = base.toStdString();
+  const MethodRecord* rec = session_->run.find_method(b);
+  if (!rec || rec->is_derived()) return false;
+  std::vector<std::string> bases = session_->derived.bases;
+  const auto it = std::find(bases.begin(), bases.end(), b);
+  if (on == (it != bases.end())) return true;
+  if (on) {
+    // In run order, so a base's derived methods keep their place.
+    bases.push_back(b);
+    std::vector<std::string> ordered;
+    for (const MethodRecord& m : session_->run.methods)
+      if (!m.is_derived() && std::find(bases.begin(), bases.end(), m.name) != bases.end())
+        ordered.push_back(m.name);
+    bases = ordered;
+  } else {
+    bases.erase(it);
+  }
+  const QString method_name = method_ >= 0 ? session_->methods[size_t(method_)].name : QString();
+  const int64_t query = current_query();
+  detach_views();
+  try {
+    set_derived_bases(*session_, bases);
+  } catch (const StunError& e) {
+    show_message(this, MessageKind::Error, tr("Cannot derive uncertainties"),
+                 QString::fromStdString(e.what()));
+  }
+  int keep = session_->method_index(method_name);
+  attach_views(keep);
+  rebuild_methods_menu();
+  if (query >= 0) set_current_query(query);
+  if (on && !session_->derived_notes.empty()) {
+    statusBar()->showMessage(QString::fromStdString(session_->derived_notes.front()), 8000);
+  }
+  return true;
+}
+
+QStringList MainWindow::derived_bases() const {
+  QStringList out;
+  if (session_)
+    for (const auto& b : session_->derived.bases) out << QString::fromStdString(b);
+  return out;
+}
+
 void MainWindow::close_file() {
   model_->set_method(nullptr, -1);
   pair_->set_session(nullptr, -1);
   reliability_->set_session(nullptr);
   overview_->set_session(nullptr);
   map_->set_method(nullptr, -1);
-  for (FigureView* v : {hs_, pr_, cleaning_, training_}) v->set_figure(nullptr);
+  for (FigureView* v : {hs_, pr_, cleaning_, decision_, training_}) v->set_figure(nullptr);
   {
     const QSignalBlocker block(method_box_);
     method_box_->clear();
@@ -329,6 +425,7 @@ void MainWindow::close_file() {
   stack_->setCurrentIndex(0);
   browser_status_->clear();
   setWindowTitle(tr("STUN Studio"));
+  rebuild_methods_menu();
 }
 
 void MainWindow::set_method(int method) {
@@ -498,8 +595,9 @@ QStringList MainWindow::screenshot(const QString& dir) {
     return files;
   }
   const int shown = tabs_->currentIndex();
-  const QStringList names{"overview", "reliability", "histogram_spread", "precision_recall",
-                          "cleaning", "map",         "training"};
+  const QStringList names{
+      "overview", "reliability", "histogram_spread", "precision_recall", "cleaning",
+      "decision", "map",         "training"};
   for (int i = 0; i < tabs_->count(); ++i) {
     tabs_->setCurrentIndex(i);
     save(this, names.value(i, QString("view%1").arg(i)));

@@ -1,7 +1,7 @@
 #pragma once
 // The desktop application's window: a start page until a run file is open,
 // then the views over it (overview, reliability diagram, histogram spread,
-// precision-recall, query cleaning, map, training) in tabs, the query
+// precision-recall, query cleaning, top-1 decision, map, training) in tabs, the query
 // browser and the pair view in docks, one method picker and one metric
 // picker for all of them, and one shared selection: a browser row, a map
 // point, an HS point or a reliability bin selects the same queries
@@ -11,7 +11,8 @@
 // dialogs (EmbedOptionsDialog, TrainDialog, DemoDialog), MapView and one
 // JobStatusBar. Loading, embedding, training and the demo pipeline are core
 // jobs run on the JobStatusBar's worker thread with progress and Cancel;
-// errors go to show_message().
+// errors go to show_message(). The Methods menu turns each method's derived
+// (training-free) uncertainties on and off.
 
 #include <QMainWindow>
 #include <QPointer>
@@ -23,6 +24,7 @@
 
 #include "core/eval/recognition.h"
 #include "core/jobs/demo.h"
+#include "core/jobs/derived_methods.h"
 #include "core/jobs/embed_job.h"
 #include "core/jobs/train_job.h"
 #include "ui/job_runner.h"
@@ -31,6 +33,7 @@ QT_BEGIN_NAMESPACE
 class QComboBox;
 class QDockWidget;
 class QLabel;
+class QMenu;
 class QStackedWidget;
 class QTabWidget;
 class QTableView;
@@ -80,6 +83,15 @@ class MainWindow : public QMainWindow {
   const DemoOptions& demo_options() const { return demo_options_; }
   // The demo's log while it runs (nullptr once closed).
   DemoDialog* demo_dialog() const;
+  // The derived uncertainties (kinds, SUE settings, default bases) of the
+  // next run opened; `stun gui --derived ...` sets them.
+  void set_derived_options(const DerivedOptions& options) { derived_options_ = options; }
+  // Turns the derived methods (L2, PA, SUE) of one base method on or off
+  // in the open run (the Methods menu's toggle per base method); every view
+  // follows, the current query and method stay. False for an unknown base.
+  bool set_derived_enabled(const QString& base, bool on);
+  // The base methods whose derived methods are on.
+  QStringList derived_bases() const;
   // Shows a session built elsewhere (benchmarks, embedding).
   void show_session(std::unique_ptr<Session> session);
   const Session* session() const { return session_.get(); }
@@ -120,6 +132,8 @@ class MainWindow : public QMainWindow {
   FigureView* hs_view() const { return hs_; }
   FigureView* pr_view() const { return pr_; }
   FigureView* cleaning_view() const { return cleaning_; }
+  FigureView* decision_view() const { return decision_; }
+  QMenu* methods_menu() const { return methods_menu_; }
   FigureView* training_view() const { return training_; }
   ImageCache* image_cache() const { return cache_; }
   JobRunner* jobs() const { return jobs_; }
@@ -156,6 +170,11 @@ class MainWindow : public QMainWindow {
   void show_live_curves(const TrainingCurves& curves);
   void choose_export_all();
   void rebuild_method_views();
+  // Views drop (detach) and take up (attach) the session's methods; attach
+  // selects `method` (or the first with an uncertainty when it is -1).
+  void detach_views();
+  void attach_views(int method);
+  void rebuild_methods_menu();
   void update_map_selection();
   void current_row_changed();
   void hs_clicked(const QPointF& p);
@@ -164,6 +183,8 @@ class MainWindow : public QMainWindow {
   int method_ = -1;
   MetricSpec metric_;
   DemoOptions demo_options_;
+  DerivedOptions derived_options_;
+  QMenu* methods_menu_ = nullptr;
 
   ImageCache* cache_;
   JobRunner* jobs_;
@@ -173,7 +194,7 @@ class MainWindow : public QMainWindow {
   QTabWidget* tabs_;
   OverviewView* overview_;
   ReliabilityView* reliability_;
-  FigureView *hs_, *pr_, *cleaning_, *training_;
+  FigureView *hs_, *pr_, *cleaning_, *decision_, *training_;
   MapView* map_;
   QTableView* browser_;
   QueryTableModel* model_;

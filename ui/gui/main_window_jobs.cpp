@@ -78,7 +78,10 @@ bool MainWindow::open_file(const QString& path) {
   };
   return start_job(
       kLoadJob, tr("opening %1").arg(QFileInfo(path).fileName()),
-      [result, p](const JobContext& ctx) { *result = load_session(p, ctx); }, std::move(h));
+      [result, p, derived = derived_options_](const JobContext& ctx) {
+        *result = load_session(p, ctx, derived);
+      },
+      std::move(h));
 }
 
 void MainWindow::choose_export_all() {

@@ -128,10 +128,12 @@ void OverviewView::set_session(const Session* session) {
   QStringList headers{tr("method")};
   for (const auto& m : metrics) headers << QString::fromStdString(m.short_name());
   for (const auto& m : metrics) headers << "ECE\n" + QString::fromStdString(m.short_name());
+  headers << tr("AUC-PR") << tr("R@100%P") << tr("EP");
   table_->setColumnCount(int(headers.size()));
   table_->setHorizontalHeaderLabels(headers);
   table_->setRowCount(int(session_->methods.size()));
   QStringList notes;
+  bool any_by_distance = false;
   for (size_t r = 0; r < session_->methods.size(); ++r) {
     const MethodData& m = session_->methods[r];
     const MethodEvaluation& e = *m.eval;
@@ -140,7 +142,11 @@ void OverviewView::set_session(const Session* session) {
     QFont bold = name->font();
     bold.setBold(true);
     name->setFont(bold);
-    if (m.record)
+    if (m.record && m.record->is_derived())
+      name->setToolTip(tr("derived from %1: %2")
+                           .arg(QString::fromStdString(m.record->base),
+                                QString::fromStdString(m.record->notes)));
+    else if (m.record)
       name->setToolTip(tr("kind %1, D = %2, Ds = %3")
                            .arg(QString::fromStdString(m.record->kind))
                            .arg(m.record->dim)
@@ -161,7 +167,16 @@ void OverviewView::set_session(const Session* session) {
       item->setTextAlignment(Qt::AlignRight | Qt::AlignVCenter);
       table_->setItem(int(r), col++, item);
     }
-    if (m.record && !m.record->notes.empty())
+    for (double v : {e.decision.auc_pr, e.decision.recall_at_100p, e.decision.ep}) {
+      auto* item =
+          new QTableWidgetItem(QString::number(v, 'f', 3) + (e.decision_by_distance ? "*" : ""));
+      if (e.decision_by_distance)
+        item->setToolTip(tr("%1 has no uncertainty: ranked by its top-1 distance").arg(m.name));
+      item->setTextAlignment(Qt::AlignRight | Qt::AlignVCenter);
+      table_->setItem(int(r), col++, item);
+      any_by_distance = any_by_distance || e.decision_by_distance;
+    }
+    if (m.record && !m.record->notes.empty() && !m.record->is_derived())
       notes << "<b>" + m.name.toHtmlEscaped() +
                    "</b>: " + QString::fromStdString(m.record->notes).toHtmlEscaped();
     if (m.record && !m.record->warning.empty()) {
@@ -173,6 +188,21 @@ void OverviewView::set_session(const Session* session) {
                         QString::fromStdString(m.record->warning).toHtmlEscaped());
     }
   }
+  if (any_by_distance) notes << QString::fromUtf8(kDecisionByDistanceNote).toHtmlEscaped();
+  QStringList derived;
+  for (const MethodData& m : session_->methods)
+    if (m.record && m.record->is_derived()) derived << m.name.toHtmlEscaped();
+  if (!derived.isEmpty()) {
+    notes
+        << tr("<b>%1</b> are derived, training-free uncertainties of their base method's "
+              "ranking: <i>l2</i> the top-1 distance, <i>pa</i> d1&sup2;/d2&sup2;, <i>sue</i> the "
+              "spatial spread of the top-%2 database positions. The Methods menu turns them on "
+              "and off.")
+               .arg(derived.join(", "))
+               .arg(session_->derived.sue.k);
+  }
+  for (const std::string& n : session_->derived_notes)
+    notes << QString::fromStdString(n).toHtmlEscaped();
   if (session_->num_missing_images > 0) {
     notes << tr("<span style='color:#ca3e47'>%1 images are missing (placeholders are shown), "
                 "e.g. %2</span>")

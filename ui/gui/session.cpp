@@ -18,7 +18,8 @@ int Session::method_index(const QString& name) const {
   return -1;
 }
 
-std::unique_ptr<Session> load_session(const fs::path& path, const JobContext& ctx) {
+std::unique_ptr<Session> load_session(const fs::path& path, const JobContext& ctx,
+                                      const DerivedOptions& derived) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec))
     throw StunError(path.string() + ": no such file (or not a regular file)");
@@ -31,13 +32,23 @@ std::unique_ptr<Session> load_session(const fs::path& path, const JobContext& ct
   RunFile run = read_run_file(path);
   ctx.report("reading run file", 1, 1);
   ctx.check_stop();
-  return make_session(std::move(run), path, ctx);
+  return make_session(std::move(run), path, ctx, derived);
 }
 
-std::unique_ptr<Session> make_session(RunFile run, const fs::path& path, const JobContext& ctx) {
+std::unique_ptr<Session> make_session(RunFile run, const fs::path& path, const JobContext& ctx,
+                                      const DerivedOptions& derived) {
   auto s = std::make_unique<Session>();
   s->path = path;
   s->run = std::move(run);
+  s->derived = derived;
+  s->derived_notes = add_derived_methods(s->run, derived);
+  s->derived.bases.clear();
+  for (const MethodRecord& m : s->run.methods) {
+    if (m.is_derived() && std::find(s->derived.bases.begin(), s->derived.bases.end(), m.base) ==
+                              s->derived.bases.end())
+      s->derived.bases.push_back(m.base);
+  }
+  s->derived.explicit_bases = true;
   ctx.report("evaluating", 0, 1);
   s->evaluated = evaluate_run(s->run, {}, ctx);
   ctx.check_stop();
@@ -78,6 +89,35 @@ std::unique_ptr<Session> make_session(RunFile run, const fs::path& path, const J
   if (any_uncertain && !present_queries.empty())
     s->hs = query_image_stats(d, present_queries, ctx).hs;
   return s;
+}
+
+void set_derived_bases(Session& s, const std::vector<std::string>& bases, const JobContext& ctx) {
+  s.methods.clear();
+  auto& ev = s.evaluated.methods;
+  ev.erase(std::remove_if(ev.begin(), ev.end(),
+                          [&](const auto& m) { return s.evaluated.derived_from.count(m.first); }),
+           ev.end());
+  s.evaluated.derived_from.clear();
+  s.derived.bases = bases;
+  s.derived.explicit_bases = true;
+  // Bases that cannot give a kind are noted, not refused: a toggle is a view.
+  DerivedOptions lenient = s.derived;
+  lenient.strict = false;
+  if (bases.empty()) {
+    remove_derived_methods(s.run);
+    s.derived_notes.clear();
+  } else {
+    s.derived_notes = add_derived_methods(s.run, lenient);
+    EvaluateRunOptions opt;
+    for (const MethodRecord& m : s.run.methods)
+      if (m.is_derived()) opt.methods.push_back(m.name);
+    if (!opt.methods.empty()) {
+      EvaluatedRun extra = evaluate_run(s.run, opt, ctx);
+      for (auto& m : extra.methods) ev.push_back(std::move(m));
+      s.evaluated.derived_from = std::move(extra.derived_from);
+    }
+  }
+  s.methods = method_data(s.run, s.evaluated);
 }
 
 MethodEvaluation rebinned(const Session& s, const MethodData& m, BinningKind kind, int num_bins,

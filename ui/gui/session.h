@@ -12,6 +12,7 @@
 #include "core/eval/binning.h"
 #include "core/eval/recognition.h"
 #include "core/io/run_file.h"
+#include "core/jobs/derived_methods.h"
 #include "core/jobs/evaluate_run.h"
 #include "core/util/progress.h"
 #include "ui/charts/method_data.h"
@@ -34,21 +35,34 @@ struct Session {
   std::vector<double> hs;                   // histogram spread per query (NaN when unknown)
   std::vector<std::string> missing_images;  // sorted sample of missing image paths
   int64_t num_missing_images = 0;           // of all database and query images
+  // The derived methods' kinds and SUE settings; derived.bases are the
+  // methods whose derived uncertainties are on (set_derived_bases).
+  DerivedOptions derived;
+  std::vector<std::string> derived_notes;  // what could not be derived, and why
 
   // Index into methods of the method called `name`, or -1.
   int method_index(const QString& name) const;
 };
 
-// Reads and evaluates `path`, then checks which images exist and measures
-// the query images' histogram spread. Throws StunError naming the file: not
-// a run file, damaged, or inconsistent. Missing images are recorded, not
-// thrown.
-std::unique_ptr<Session> load_session(const std::filesystem::path& path,
-                                      const JobContext& ctx = {});
+// Reads `path`, adds the derived methods of `derived` (default: L2, PA and
+// SUE of every method without a variance), evaluates, then checks which
+// images exist and measures the query images' histogram spread. Throws
+// StunError naming the file: not a run file, damaged, or inconsistent.
+// Missing images are recorded, not thrown.
+std::unique_ptr<Session> load_session(const std::filesystem::path& path, const JobContext& ctx = {},
+                                      const DerivedOptions& derived = {});
 
 // The same from a run already in memory (tests, benchmarks, embedding).
 std::unique_ptr<Session> make_session(RunFile run, const std::filesystem::path& path,
-                                      const JobContext& ctx = {});
+                                      const JobContext& ctx = {},
+                                      const DerivedOptions& derived = {});
+
+// Turns the derived methods on for exactly the base methods `bases` (names
+// of stored methods): removes the other derived methods, derives and
+// evaluates the new ones, keeps every other evaluation. `methods` is rebuilt,
+// so pointers into the session's methods must be dropped first.
+void set_derived_bases(Session& s, const std::vector<std::string>& bases,
+                       const JobContext& ctx = {});
 
 // Bins and calibration of one method for `metric`, re-binned: a
 // MethodEvaluation holding only what the reliability diagram reads

@@ -149,7 +149,7 @@ ReportFigures build_report_figures(const RunFile& run, const ReportOptions& opt,
   }
 
   int total = 2 + int(uncertain.size()) * 3 + int(methods.size()) + int(run.training.size()) +
-              (uncertain.empty() ? 0 : 1);
+              (uncertain.empty() ? 0 : 2);
   int done = 0;
   auto step = [&] {
     ctx.check_stop();
@@ -168,6 +168,8 @@ ReportFigures build_report_figures(const RunFile& run, const ReportOptions& opt,
   step();
   if (!uncertain.empty()) {
     figs.push_back(make_cleaning_figure(uncertain));
+    step();
+    figs.push_back(make_decision_figure(uncertain));
     step();
   }
   for (const auto& m : uncertain) {

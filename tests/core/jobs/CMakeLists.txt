@@ -1,1 +1,2 @@
 stun_add_test(jobs tables SOURCES tables_test.cpp LINKS stun_train_jobs stun_jobs stun_eval)
+stun_add_test(jobs derived_methods SOURCES derived_methods_test.cpp LINKS stun_jobs stun_io stun_eval)

@@ -83,12 +83,32 @@ class TablesTest : public QObject {
   void registryHoldsTableOneAndTheExtras() {
     std::vector<std::string> keys;
     for (const TableColumn& c : all_table_columns()) keys.push_back(c.key);
-    const std::vector<std::string> want{
-        "r@1",           "r@5",       "r@10",       "mAP@1",   "mAP@5",
-        "mAP@10",        "AP",        "ECE_r@1",    "ECE_r@5", "ECE_r@10",
-        "ECE_mAP@1",     "ECE_mAP@5", "ECE_mAP@10", "ECE_AP",  "ECE_r@1_equal_mass",
-        "cleaning_gain", "AUSE",      "u_spread",   "u_min",   "u_max"};
+    const std::vector<std::string> want{"r@1",
+                                        "r@5",
+                                        "r@10",
+                                        "mAP@1",
+                                        "mAP@5",
+                                        "mAP@10",
+                                        "AP",
+                                        "ECE_r@1",
+                                        "ECE_r@5",
+                                        "ECE_r@10",
+                                        "ECE_mAP@1",
+                                        "ECE_mAP@5",
+                                        "ECE_mAP@10",
+                                        "ECE_AP",
+                                        "AUC-PR",
+                                        "R@100P",
+                                        "EP",
+                                        "ECE_r@1_equal_mass",
+                                        "cleaning_gain",
+                                        "AUSE",
+                                        "u_spread",
+                                        "u_min",
+                                        "u_max"};
     QCOMPARE(keys, want);
+    QCOMPARE(metrics_table_columns().size(), size_t(17));
+    QCOMPARE(decision_columns().front().group, std::string("AUC-PR / R@100%P / EP"));
     const auto t1 = table1_columns({1, 20});
     QCOMPARE(t1.size(), size_t(2 * 4 + 2));
     QCOMPARE(t1.front().group, std::string("r@1/20"));
@@ -107,6 +127,20 @@ class TablesTest : public QObject {
     QVERIFY(c[3].get(sigma) <= c[4].get(sigma));
     QVERIFY(c[3].scale && !c[0].scale);
     QCOMPARE(int(c[3].better), int(TableColumn::Better::Neither));
+    // The decision metrics: by the variance, or (no variance) by the top-1
+    // distance, marked so in every table.
+    const auto d = table_columns({"AUC-PR", "R@100P", "EP"});
+    QCOMPARE(d[0].get(sigma), sigma.decision.auc_pr);
+    QCOMPARE(d[1].get(sigma), sigma.decision.recall_at_100p);
+    QCOMPARE(d[2].get(plain), plain.decision.ep);
+    QVERIFY(table_cell_marked(d[0], plain));
+    QVERIFY(!table_cell_marked(d[0], sigma));
+    QVERIFY(!table_cell_marked(c[0], plain));
+    QVERIFY(format_table_text(rows()).find(kDecisionByDistanceNote) != std::string::npos);
+    QVERIFY(format_table_markdown(rows()).find("\\*") != std::string::npos);
+    QVERIFY(format_table_latex(rows()).find("$^{*}$") != std::string::npos);
+    const std::vector<TableRow> only_sigma{rows()[1]};
+    QVERIFY(format_table_text(only_sigma).find(kDecisionByDistanceNote) == std::string::npos);
   }
 
   // stun eval's CSV: one column per key, numbers at %.9g, empty where a
@@ -118,7 +152,7 @@ class TablesTest : public QObject {
     QCOMPARE(header.front(), std::string("method"));
     header.erase(header.begin());
     std::vector<std::string> keys;
-    for (const TableColumn& c : table1_columns()) keys.push_back(c.key);
+    for (const TableColumn& c : metrics_table_columns()) keys.push_back(c.key);
     QCOMPARE(header, keys);
     const auto plain = split(l[1]);
     QCOMPARE(plain[1], csv_number(run_.methods[0].second.recall.at(1)));
