@@ -153,10 +153,17 @@ void hide_from_legend(QChart* chart, QAbstractSeries* series) {
 QSizeF one_chart_size(size_t methods) { return methods > 4 ? QSizeF(576, 324) : QSizeF(432, 324); }
 
 void fit_legend(QChart* chart) {
+  // One row at the bottom holds about four short entries; more entries, or
+  // long ones ("teacher:sue (AUC-PR 0.877)"), would be cut, so they go to
+  // the right, one per line.
   int shown = 0;
-  for (QLegendMarker* m : chart->legend()->markers())
-    shown += m->property(kHiddenMarker).toBool() ? 0 : 1;
-  chart->legend()->setAlignment(shown > 4 ? Qt::AlignRight : Qt::AlignBottom);
+  qsizetype chars = 0;
+  for (QLegendMarker* m : chart->legend()->markers()) {
+    if (m->property(kHiddenMarker).toBool()) continue;
+    ++shown;
+    chars += m->label().size();
+  }
+  chart->legend()->setAlignment(shown > 4 || chars > 80 ? Qt::AlignRight : Qt::AlignBottom);
 }
 
 }  // namespace stun::ui

@@ -193,13 +193,12 @@ void OverviewView::set_session(const Session* session) {
   for (const MethodData& m : session_->methods)
     if (m.record && m.record->is_derived()) derived << m.name.toHtmlEscaped();
   if (!derived.isEmpty()) {
-    notes
-        << tr("<b>%1</b> are derived, training-free uncertainties of their base method's "
-              "ranking: <i>l2</i> the top-1 distance, <i>pa</i> d1&sup2;/d2&sup2;, <i>sue</i> the "
-              "spatial spread of the top-%2 database positions. The Methods menu turns them on "
-              "and off.")
-               .arg(derived.join(", "))
-               .arg(session_->derived.sue.k);
+    notes << tr("<b>%1</b> are derived, training-free uncertainties of their base method's "
+                "ranking: <i>l2</i> the top-1 distance, <i>pa</i> d1/d2, <i>sue</i> the "
+                "spatial spread of the top-%2 database positions. The Methods menu turns them on "
+                "and off.")
+                 .arg(derived.join(", "))
+                 .arg(session_->derived.sue.k);
   }
   for (const std::string& n : session_->derived_notes)
     notes << QString::fromStdString(n).toHtmlEscaped();
