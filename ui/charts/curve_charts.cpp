@@ -100,10 +100,8 @@ QChart* make_decision_chart(const std::vector<MethodData>& methods) {
   auto* chart = new QChart;
   chart->setObjectName("decision");
   apply_chart_style(chart);
-  auto* x =
-      make_value_axis("recall (share of correct top-1 matches accepted)", 0.0, 1.0, "%.1f", 6);
-  auto* y =
-      make_value_axis("precision (share of accepted top-1 matches correct)", 0.0, 1.05, "%.1f", 8);
+  auto* x = make_value_axis("recall (correct top-1 matches accepted)", 0.0, 1.0, "%.1f", 6);
+  auto* y = make_value_axis("precision (accepted top-1 correct)", 0.0, 1.05, "%.1f", 8);
   y->setTickType(QValueAxis::TicksDynamic);
   y->setTickAnchor(0.0);
   y->setTickInterval(0.2);
