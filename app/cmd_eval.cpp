@@ -11,6 +11,8 @@
 #include "core/io/npy.h"
 #include "core/io/structure_file.h"
 #include "core/jobs/evaluate_run.h"
+#include "core/jobs/stun_pickle.h"
+#include "core/torchio/numpy_pickle.h"
 #include "core/util/error.h"
 
 namespace stun::cli {
@@ -116,6 +118,8 @@ RunFile run_from_descriptors(const Args& a, const EvalOptions& eo, TerminalProgr
 int cmd_eval(const Argv& argv) {
   Args a("eval",
          "stun eval RUN.h5 [options]\n"
+         "       stun eval RESULTS.pickle --data STRUCT.mat [options]  (the released STUN "
+         "evaluation's)\n"
          "       stun eval --db-mu db.npy --q-mu q.npy (--db-utm F --q-utm F | --data STRUCT.mat) "
          "[options]",
          "Computes recall@N, mAP@N, AP, and for methods with variances ECE over STUN's zoomed\n"
@@ -156,7 +160,19 @@ int cmd_eval(const Argv& argv) {
   RunFile run;
   if (a.positionals().size() > 1) throw StunError("stun eval: give at most one run file");
   const bool from_run = !a.positionals().empty();
-  if (from_run) {
+  const bool from_pickle = from_run && looks_like_pickle(a.positionals().front());
+  if (from_pickle) {
+    // The released STUN evaluation's result pickle, with its structure file.
+    const auto data = a.get("data");
+    if (!data)
+      throw StunError("stun eval: " + a.positionals().front() +
+                      " is a pickle; give its split's structure file with --data STRUCT.mat");
+    StunPickleImport im;
+    im.name = a.get_or("name", "stun");
+    run = import_stun_pickle(a.positionals().front(), *data, "", "", im, bar.context());
+    bar.finish();
+    for (const auto& n : im.notes) std::cout << "note: " << n << "\n";
+  } else if (from_run) {
     for (const char* opt :
          {"db-mu", "q-mu", "db-sigma-sq", "q-sigma-sq", "db-utm", "q-utm", "data", "name"}) {
       if (a.has(opt))

@@ -13,6 +13,7 @@
 #include "core/io/npy.h"
 #include "core/io/run_file.h"
 #include "core/io/structure_file.h"
+#include "core/torchio/numpy_pickle.h"
 #include "core/train/model_file.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
@@ -179,13 +180,41 @@ void info_model(const fs::path& p) {
     std::cout << "  curves      " << side["curves"]["epoch"].size() << " epochs\n";
 }
 
+// A plain pickle of numpy arrays (a STUN result pickle, say): each object.
+void info_pickle(const fs::path& p) {
+  const std::vector<PickledObject> objs = read_pickle_stream(p, 64);
+  static const char* const stun_names[] = {"mu_q",  "mu_db", "sigma_q",  "sigma_db", "preds",
+                                           "dists", "gt",    "whole_mu", "whole_var"};
+  const bool stun = objs.size() == 9;
+  std::cout << p.string() << ": Python pickle, " << objs.size() << " object"
+            << (objs.size() == 1 ? "" : "s")
+            << (stun ? " (the layout of the released STUN evaluation's result pickle: 'stun "
+                       "import stun-pickle FILE --data STRUCT.mat')"
+                     : "")
+            << "\n";
+  for (size_t i = 0; i < objs.size(); ++i) {
+    std::cout << "  " << i + 1 << (stun ? std::string(" ") + stun_names[i] : std::string()) << ": ";
+    if (!objs[i].is_array) {
+      std::cout << objs[i].description << "\n";
+      continue;
+    }
+    const NumpyArray& a = objs[i].array;
+    std::cout << "array " << a.dtype << " " << a.shape_text();
+    if (a.is_object() && !a.objects.empty())
+      std::cout << " of arrays (first: " << a.objects.front().dtype << " "
+                << a.objects.front().shape_text() << ")";
+    std::cout << "\n";
+  }
+}
+
 }  // namespace
 
 int cmd_info(const Argv& argv) {
   Args a("info", "stun info FILE_OR_FOLDER",
          "Describes a NetVLAD structure file (.mat, v5 or v7.3), a STUN run file (.h5), a NumPy\n"
-         ".npy array, a model (this project's checkpoint, a torch.save file, TorchScript), or a\n"
-         "dataset folder in the @utm_east@utm_north@ layout.",
+         ".npy array, a model (this project's checkpoint, a torch.save file, TorchScript), a\n"
+         "pickle of numpy arrays (the released STUN evaluation's results), or a dataset folder\n"
+         "in the @utm_east@utm_north@ layout.",
          {{"split", "NAME", "split to read from a folder-layout dataset (train, val, test)"}});
   if (!a.parse(argv)) return 0;
   if (a.positionals().size() != 1)
@@ -211,6 +240,8 @@ int cmd_info(const Argv& argv) {
     PlaceDataset d = read_structure_file(p);
     std::cout << p.string() << ": NetVLAD structure file (dbStruct)\n";
     print_dataset(d);
+  } else if (looks_like_pickle(p)) {
+    info_pickle(p);
   } else if (starts_with_bytes(p, "PK\x03\x04")) {
     info_model(p);  // zip archives: torch::save, torch.save and torch.jit.save files
   } else if (starts_with_bytes(p, "\x89HDF\r\n\x1a\n")) {

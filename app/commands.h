@@ -21,5 +21,7 @@ int cmd_report(const Argv& args);
 int cmd_gui(const Argv& args);
 int cmd_train_baseline(const Argv& args);
 int cmd_experiment(const Argv& args);
+int cmd_import(const Argv& args);
+int cmd_export(const Argv& args);
 
 }  // namespace stun::cli

@@ -25,9 +25,9 @@ stun_add_library(stun_io
 
 stun_add_library(stun_jobs
   SOURCES jobs/evaluate_run.cpp jobs/eval_benchmark.cpp jobs/figure_data.cpp
-          jobs/nuisance_analysis.cpp jobs/stage_dir.cpp jobs/derived_methods.cpp
+          jobs/nuisance_analysis.cpp jobs/stage_dir.cpp jobs/derived_methods.cpp jobs/stun_pickle.cpp jobs/export.cpp
   PUBLIC_LINKS stun_io stun_eval stun_util
-  LINKS torch OpenMP::OpenMP_CXX)
+  LINKS stun_torchio torch OpenMP::OpenMP_CXX)
 target_precompile_headers(stun_jobs REUSE_FROM stun_eval)
 
 stun_add_library(stun_synth
@@ -48,7 +48,7 @@ target_precompile_headers(stun_model PRIVATE <torch/torch.h>)
 # on OrderedDict. zlib (when present) reads deflated records.
 find_package(ZLIB QUIET)
 stun_add_library(stun_torchio
-  SOURCES torchio/torch_file.cpp torchio/zip.cpp torchio/pickle.cpp
+  SOURCES torchio/torch_file.cpp torchio/zip.cpp torchio/pickle.cpp torchio/numpy_pickle.cpp
   PUBLIC_LINKS stun_util torch
   LINKS $<$<BOOL:${ZLIB_FOUND}>:ZLIB::ZLIB>)
 if(ZLIB_FOUND)

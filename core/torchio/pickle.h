@@ -1,7 +1,8 @@
 #pragma once
-// The pickle machine of the torch.save reader (internal to core/torchio):
-// the subset of pickle torch.save emits, interpreted, never executed, with
-// every count and index bounded.
+// The pickle machine of the torch.save reader and of the numpy pickle reader
+// (internal to core/torchio): the subset of pickle that torch.save, and
+// pickle.dump of numpy arrays (protocols 2 to 5), emit; interpreted, never
+// executed, with every count and index bounded.
 
 #include <ATen/ATen.h>
 
@@ -35,6 +36,8 @@ enum class Kind : uint8_t {
   Global,
   Storage,
   Tensor,
+  Array,  // a numpy ndarray (index into the machine's arrays)
+  Dtype,  // a numpy dtype; s = its descr with byte order ("<f4", "|O8")
   Object
 };
 
@@ -59,6 +62,24 @@ struct TensorRef {
   int64_t offset = 0;
   std::vector<int64_t> size, stride;
 };
+
+// A numpy array as its pickle describes it: made by _reconstruct and given
+// its state by BUILD (protocols 2-4, and object arrays), or by _frombuffer
+// with the data in band (protocol 5).
+struct ArrayRef {
+  std::string dtype;  // descr with byte order: "<f4", "<i8", "|O8"
+  std::vector<int64_t> shape;
+  bool fortran = false;
+  const Obj* data = nullptr;     // Bytes: the raw data (numeric dtypes)
+  const Obj* objects = nullptr;  // List: the elements (object arrays)
+  bool built = false;            // shape, dtype and data are set
+};
+
+// Which pickles the machine reads. TorchSave: torch.save's data.pkl, where an
+// unknown callable becomes an opaque object (optimizer state, say). Numpy: a
+// plain pickle of numpy arrays, where every global outside numpy's array
+// reconstruction is refused by name.
+enum class Dialect { TorchSave, Numpy };
 
 inline std::optional<at::ScalarType> dtype_of_storage(const std::string& name) {
   static const std::map<std::string, at::ScalarType> types = {
@@ -132,35 +153,71 @@ inline std::string describe(const Obj* o) {
       return "a bare storage";
     case Kind::Tensor:
       return "a tensor";
+    case Kind::Array:
+      return "a numpy array";
+    case Kind::Dtype:
+      return "a numpy dtype";
     case Kind::Object:
       return "an object built by " + o->s;
   }
   return "an unknown object";
 }
 
-// A pickle virtual machine for the subset torch.save emits. Nothing is ever
-// imported or called: GLOBAL yields a name, REDUCE builds an OrderedDict, a
-// tensor description, or an opaque object that only records its callable.
+// A pickle virtual machine for the subset torch.save and numpy emit. Nothing
+// is ever imported or called: GLOBAL yields a name, REDUCE builds an
+// OrderedDict, a tensor description, a numpy array or dtype description, or
+// (TorchSave only) an opaque object that only records its callable.
 class PickleMachine {
  public:
+  // torch.save's data.pkl; storages are records of `zip` under `prefix`.
   PickleMachine(const uint8_t* data, size_t size, ZipArchive& zip, std::string prefix)
-      : data_(data), size_(size), zip_(zip), prefix_(std::move(prefix)) {
+      : PickleMachine(data, size, &zip, std::move(prefix), Dialect::TorchSave, "data.pkl") {}
+  // A plain pickle (no zip archive: persistent ids are refused). `source`
+  // names it in messages ("pickle 3").
+  PickleMachine(const uint8_t* data, size_t size, Dialect dialect, std::string source)
+      : PickleMachine(data, size, nullptr, std::string(), dialect, std::move(source)) {}
+
+  // Runs the pickle to its STOP; returns the top-level object.
+  Obj* run();
+  // Bytes read, up to and including STOP: where a following pickle starts.
+  size_t consumed() const { return pos_; }
+
+  const std::vector<StorageRef>& storages() const { return storages_; }
+  const std::vector<TensorRef>& tensors() const { return tensors_; }
+  const std::vector<ArrayRef>& arrays() const { return arrays_; }
+
+ private:
+  PickleMachine(const uint8_t* data, size_t size, ZipArchive* zip, std::string prefix,
+                Dialect dialect, std::string source)
+      : data_(data),
+        size_(size),
+        zip_(zip),
+        prefix_(std::move(prefix)),
+        dialect_(dialect),
+        source_(std::move(source)) {
     none_ = make(Kind::None);
     true_ = make(Kind::Bool);
     true_->i = 1;
     false_ = make(Kind::Bool);
   }
 
-  // Runs the pickle to its STOP; returns the top-level object.
-  Obj* run();
+  // The opcode groups of run(); each returns false for an opcode not its own.
+  bool step_framing(uint8_t op);
+  bool step_scalar(uint8_t op);
+  bool step_container(uint8_t op);
+  bool step_memo(uint8_t op);
+  bool step_object(uint8_t op);
+  [[noreturn]] void unsupported(uint8_t op) const;
 
-  const std::vector<StorageRef>& storages() const { return storages_; }
-  const std::vector<TensorRef>& tensors() const { return tensors_; }
+  // numpy: the globals a Numpy pickle may name, and what REDUCE and BUILD
+  // make of them.
+  void check_global(const std::string& name) const;
+  Obj* reduce_numpy(const std::string& name, const std::vector<Obj*>& a);
+  void build(Obj* target, Obj* state);
 
- private:
   [[noreturn]] void fail_at(const std::string& what) const {
     fail(what + " (pickle opcode " + opcode_label() + " at byte " + std::to_string(op_pos_) +
-         " of data.pkl)");
+         " of " + source_ + ")");
   }
 
   std::string opcode_label() const {
@@ -307,6 +364,7 @@ class PickleMachine {
       fail_at("REDUCE arguments are " + describe(args) + ", not a tuple");
     const std::string name = callable->kind == Kind::Global ? callable->s : std::string();
     const std::vector<Obj*>& a = args->items;
+    if (dialect_ == Dialect::Numpy) return reduce_numpy(name, a);
     if (name == "collections.OrderedDict") {
       Obj* d = make(Kind::Dict);
       if (!a.empty() && (a[0]->kind == Kind::List || a[0]->kind == Kind::Tuple)) {
@@ -346,6 +404,7 @@ class PickleMachine {
 
   // ('storage', torch.FloatStorage, key, location, numel)
   Obj* persistent_load(const Obj* pid) {
+    if (!zip_) fail_at("a persistent id in a plain pickle (only torch.save files have them)");
     const std::vector<Obj*>& p = pid->items;
     if (pid->kind != Kind::Tuple || p.size() != 5 || p[0]->kind != Kind::String ||
         p[0]->s != "storage" || p[1]->kind != Kind::Global || p[2]->kind != Kind::String ||
@@ -366,7 +425,7 @@ class PickleMachine {
     s.dtype = dtype_of_storage(s.type_name);
     s.numel = p[4]->i;
     const std::string record = prefix_ + "data/" + key;
-    s.record = zip_.find(record);
+    s.record = zip_->find(record);
     if (!s.record)
       fail_at("tensor storage '" + key + "' refers to record '" + record +
               "', which is not in the archive");
@@ -389,8 +448,10 @@ class PickleMachine {
   size_t size_;
   size_t pos_ = 0;
   size_t op_pos_ = 0;
-  ZipArchive& zip_;
+  ZipArchive* zip_;
   std::string prefix_;
+  Dialect dialect_;
+  std::string source_;
   std::deque<Obj> arena_;
   std::vector<Obj*> stack_;
   std::vector<size_t> marks_;
@@ -402,6 +463,7 @@ class PickleMachine {
   std::vector<StorageRef> storages_;
   std::unordered_map<std::string, size_t> storage_by_key_;
   std::vector<TensorRef> tensors_;
+  std::vector<ArrayRef> arrays_;
 };
 
 }  // namespace stun::torchio

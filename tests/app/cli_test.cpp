@@ -209,6 +209,154 @@ class CliTest : public QObject {
   }
 
   // --data replaces the UTM arrays; the radius is sqrt(nonTrivPosDistSqThr).
+  // The released STUN evaluation's result pickle, written by the peer's
+  // code path (tests/python/stun_pickle_writer.py) against a structure file:
+  // import, eval directly, and a wrong .mat refused with no output file.
+  void importStunPickle() {
+    PlaceDataset d;
+    d.name = "city";
+    d.split = "test";
+    d.utm_db = data_.utm_db;
+    d.utm_q = data_.utm_q;
+    for (int i = 0; i < 600; ++i) d.db_images.push_back("db/" + std::to_string(i) + ".jpg");
+    for (int i = 0; i < 300; ++i) d.q_images.push_back("q/" + std::to_string(i) + ".jpg");
+    write_structure_file(spath("pk_test.mat"), d);
+    d.utm_q.rows = 299;  // another split: one query fewer
+    d.utm_q.data.resize(299 * 2);
+    d.q_images.pop_back();
+    write_structure_file(spath("pk_other.mat"), d);
+    QProcess py;
+    py.start("/usr/bin/python3",
+             {qEnvironmentVariable("STUN_TEST_SOURCE_DIR") + "/python/stun_pickle_writer.py",
+              path("pk_test.mat"), path("db.npy"), path("q.npy"), path("db_var.npy"),
+              path("q_var.npy"), path("results.pickle")});
+    QVERIFY(py.waitForFinished(120000));
+    QVERIFY2(py.exitCode() == 0, py.readAllStandardError().constData());
+
+    Result r = run_stun({"info", path("results.pickle")});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QVERIFY2(r.out.contains("9 objects") && r.out.contains("whole_var: array <f4 (900, 32)") &&
+                 r.out.contains("gt: array |O8") && r.out.contains("of arrays (first: <i8"),
+             qPrintable(r.out));
+    r = run_stun({"import", "stun-pickle", path("results.pickle"), "--data", path("pk_test.mat"),
+                  "--out", path("pk.h5"), "--name", "released"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QVERIFY2(r.out.contains("method released, D = 32, Ds = 32, K = 10"), qPrintable(r.out));
+    r = run_stun({"eval", path("pk.h5"), "--json", path("pk1.json"), "--derived", "none"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    r = run_stun({"eval", path("results.pickle"), "--data", path("pk_test.mat"), "--name",
+                  "released", "--json", path("pk2.json"), "--derived", "none"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    const QJsonObject a = read_json(path("pk1.json"))["methods"].toObject()["released"].toObject();
+    const QJsonObject b = read_json(path("pk2.json"))["methods"].toObject()["released"].toObject();
+    QCOMPARE(a["recall"], b["recall"]);
+    QCOMPARE(a["ece"], b["ece"]);
+    // The same descriptors from .npy: the same numbers (the pickle's faiss
+    // ranking is the exact kNN here).
+    r = run_stun({"eval", "--db-mu", path("db.npy"), "--q-mu", path("q.npy"), "--q-sigma-sq",
+                  path("q_var.npy"), "--db-sigma-sq", path("db_var.npy"), "--data",
+                  path("pk_test.mat"), "--name", "released", "--json", path("pk3.json"),
+                  "--derived", "none"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    const QJsonObject c = read_json(path("pk3.json"))["methods"].toObject()["released"].toObject();
+    QCOMPARE(a["recall"], c["recall"]);
+    QCOMPARE(a["ece"], c["ece"]);
+
+    r = run_stun({"import", "stun-pickle", path("results.pickle"), "--data", path("pk_other.mat"),
+                  "--out", path("bad.h5")});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("pk_other.mat") && r.err.contains("results.pickle"), qPrintable(r.err));
+    QVERIFY(!QFile::exists(path("bad.h5")));
+    r = run_stun({"eval", path("results.pickle")});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("--data"), qPrintable(r.err));
+    r = run_stun({"import", "stun-pickle", path("db.npy"), "--data", path("pk_test.mat"), "--out",
+                  path("bad.h5")});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("db.npy") && r.err.contains("PROTO"), qPrintable(r.err));
+    QVERIFY(!QFile::exists(path("bad.h5")));
+    r = run_stun({"import", "msls", path("db.npy")});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("stun-pickle"), qPrintable(r.err));
+  }
+
+  // stun export: descriptors as VPR-methods-evaluation names them (read
+  // back with numpy), predictions as csv, txt and MSLS submission lines.
+  // Runs after importStunPickle, whose run file has image names.
+  void exportDescriptorsAndPredictions() {
+    QVERIFY(QFile::exists(path("pk.h5")));
+    Result r = run_stun(
+        {"export", "descriptors", path("pk.h5"), "--method", "released", "--out", path("exp")});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QCOMPARE(read_npy_f32(spath("exp/database_descriptors.npy")).data, data_.db_mu.data);
+    QCOMPARE(read_npy_f32(spath("exp/queries_variances.npy")).data, data_.q_sigma_sq.data);
+    QCOMPARE(read_npy_f64(spath("exp/queries_utm.npy")).data, data_.utm_q.data);
+    QProcess py;
+    py.start("/usr/bin/python3", {"-c",
+                                  "import numpy as np, sys; d = sys.argv[1]; "
+                                  "a = np.load(d + '/database_descriptors.npy'); "
+                                  "b = np.load(d + '/queries_descriptors.npy'); "
+                                  "print(a.shape, b.shape, a.dtype)",
+                                  path("exp")});
+    QVERIFY(py.waitForFinished(60000));
+    QCOMPARE(QString::fromUtf8(py.readAllStandardOutput()).trimmed(),
+             QString("(600, 32) (300, 32) float32"));
+
+    r = run_stun({"export", "predictions", path("pk.h5"), "--method", "released", "--format", "csv",
+                  "--k", "3", "--out", path("p.csv")});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QFile csv(path("p.csv"));
+    QVERIFY(csv.open(QIODevice::ReadOnly));
+    const QStringList lines = QString::fromUtf8(csv.readAll()).split('\n', Qt::SkipEmptyParts);
+    QCOMPARE(lines.size(), 301);
+    QCOMPARE(lines[0], QString("query,uncertainty,db_1,distance_1,metres_1,correct_1,db_2,"
+                               "distance_2,metres_2,correct_2,db_3,distance_3,metres_3,correct_3"));
+    const QStringList row = lines[1].split(',');
+    QCOMPARE(row.size(), 14);
+    QCOMPARE(row[0], QString("q/0.jpg"));
+    QVERIFY(row[1].toDouble() > 0);
+    QVERIFY(row[2].startsWith("db/"));
+    QVERIFY(row[5] == "0" || row[5] == "1");
+    r = run_stun(
+        {"export", "predictions", path("pk.h5"), "--format", "txt", "--out", path("p.txt")});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QFile txt(path("p.txt"));
+    QVERIFY(txt.open(QIODevice::ReadOnly));
+    const QStringList tl = QString::fromUtf8(txt.readAll()).split('\n', Qt::SkipEmptyParts);
+    QCOMPARE(tl.size(), 300);
+    QCOMPARE(tl[0].split(' ').size(), 11);
+    QVERIFY(tl[0].split(' ').front().endsWith("q/0.jpg"));
+    r = run_stun({"export", "predictions", path("pk.h5"), "--format", "msls", "--k", "5", "--out",
+                  path("p.msls")});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QFile msls(path("p.msls"));
+    QVERIFY(msls.open(QIODevice::ReadOnly));
+    const QString first = QString::fromUtf8(msls.readLine()).trimmed();
+    QCOMPARE(first.split(' ').size(), 6);
+    QCOMPARE(first.split(' ').front(), QString("0"));
+    // A derived method: its base's ranking with its own uncertainty.
+    r = run_stun({"export", "predictions", path("pk.h5"), "--derived-from", "released", "--method",
+                  "released:sue", "--out", path("sue.csv")});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    // Bad input: named, exit 1, no file.
+    r = run_stun(
+        {"export", "predictions", path("pk.h5"), "--method", "nobody", "--out", path("none.csv")});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("'nobody'"), qPrintable(r.err));
+    QVERIFY(!QFile::exists(path("none.csv")));
+    r = run_stun(
+        {"export", "predictions", path("pk.h5"), "--format", "xml", "--out", path("none.csv")});
+    QCOMPARE(r.code, 1);
+    QVERIFY(!QFile::exists(path("none.csv")));
+    r = run_stun({"export", "predictions", path("pk.h5"), "--k", "11", "--out", path("none.csv")});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("top 10"), qPrintable(r.err));
+    r = run_stun({"export", "predictions", path("run.h5"), "--out", path("none.csv")});
+    QCOMPARE(r.code, 1);  // made from positions alone: no image names
+    QVERIFY2(r.err.contains("no image names"), qPrintable(r.err));
+    QVERIFY(!QFile::exists(path("none.csv")));
+  }
+
   void evalWithStructureFile() {
     PlaceDataset d;
     d.name = "city";

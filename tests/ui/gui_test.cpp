@@ -13,6 +13,7 @@
 #include <QLabel>
 #include <QLineSeries>
 #include <QMenu>
+#include <QProcess>
 #include <QPushButton>
 #include <QScatterSeries>
 #include <QSettings>
@@ -32,8 +33,12 @@
 #include <fstream>
 #include <type_traits>
 
+#include "core/eval/random_benchmark.h"
+#include "core/io/npy.h"
 #include "core/io/run_file.h"
+#include "core/io/structure_file.h"
 #include "core/model/presets.h"
+#include "tests/support/tiny_city.h"
 #include "tests/ui/city_run.h"
 #include "tests/ui/figure_checks.h"
 #include "ui/gui/demo_dialog.h"
@@ -630,6 +635,56 @@ class GuiTest : public QObject {
     QVERIFY(w_->derived_bases().isEmpty());
     QCOMPARE(w_->overview()->table()->rowCount(), 3);
     QVERIFY(messages_.empty());
+  }
+
+  // A released STUN result pickle (written as the STUN test phase does, by
+  // tests/python/stun_pickle_writer.py) opens with its structure file; the
+  // wrong structure file gives a message and leaves the window as it was.
+  void opensAStunResultPickle() {
+    const fs::path root = dir_.path().toStdString();
+    const fs::path mat = testing::make_tiny_city(root / "city");
+    const PlaceDataset d = read_structure_file(mat);
+    RandomBenchmarkSpec spec;
+    spec.num_db = d.num_db();
+    spec.num_queries = d.num_queries();
+    spec.dim = 8;
+    const RandomBenchmark b = make_random_benchmark(spec);
+    write_npy(root / "db_mu.npy", b.db_mu);
+    write_npy(root / "q_mu.npy", b.q_mu);
+    write_npy(root / "db_var.npy", b.db_sigma_sq);
+    write_npy(root / "q_var.npy", b.q_sigma_sq);
+    const QString pickle = dir_.filePath("results.pickle");
+    QProcess p;
+    p.start("/usr/bin/python3",
+            {qEnvironmentVariable("STUN_TEST_SOURCE_DIR") + "/python/stun_pickle_writer.py",
+             QString::fromStdString(mat.string()),
+             QString::fromStdString((root / "db_mu.npy").string()),
+             QString::fromStdString((root / "q_mu.npy").string()),
+             QString::fromStdString((root / "db_var.npy").string()),
+             QString::fromStdString((root / "q_var.npy").string()), pickle});
+    QVERIFY(p.waitForFinished(120000));
+    QVERIFY2(p.exitCode() == 0, p.readAllStandardError().constData());
+    messages_.clear();
+    QSignalSpy loaded(w_.get(), &ui::MainWindow::session_loaded);
+    QSignalSpy failed(w_.get(), &ui::MainWindow::load_failed);
+    QVERIFY(w_->open_stun_pickle(pickle, QString::fromStdString(mat.string())));
+    QTRY_VERIFY_WITH_TIMEOUT(!loaded.isEmpty() || !failed.isEmpty(), 60000);
+    QVERIFY(!loaded.isEmpty());
+    QCOMPARE(w_->session()->run.methods.front().name, std::string("stun"));
+    QCOMPARE(w_->session()->run.dataset.num_queries(), d.num_queries());
+    QVERIFY(w_->session()->methods.front().eval->has_uncertainty);
+    QVERIFY(messages_.empty());
+    // The train split's structure file: refused by name, the run stays.
+    const fs::path train = mat.parent_path() / "synthcity_train.mat";
+    QVERIFY(fs::exists(train));
+    QVERIFY(w_->open_stun_pickle(pickle, QString::fromStdString(train.string())));
+    QTRY_VERIFY_WITH_TIMEOUT(!failed.isEmpty(), 60000);
+    QCOMPARE(int(messages_.size()), 1);
+    QVERIFY(messages_.front().text.contains("synthcity_train.mat"));
+    QVERIFY(messages_.front().text.contains("different split"));
+    QCOMPARE(w_->session()->path.filename().string(), std::string("results.pickle"));
+    QVERIFY(open(run_path_));
+    messages_.clear();
   }
 
   void screenshotsEveryView() {

@@ -63,8 +63,12 @@ class MainWindow : public QMainWindow {
   ~MainWindow() override;
 
   // Starts loading `path` in the background; session_loaded() or
-  // load_failed() follows. Returns false when a job is already running.
+  // load_failed() follows. Returns false when a job is already running. A
+  // STUN result pickle asks for its structure file first.
   bool open_file(const QString& path);
+  // A released STUN result pickle with its split's structure file (what
+  // open_file() does for a pickle after asking for the structure file).
+  bool open_stun_pickle(const QString& pickle, const QString& structure);
   // Embeds a dataset split with checkpoints in the background, writes the
   // run file and opens it. Returns false when a job is already running.
   bool embed(const EmbedRequest& request);

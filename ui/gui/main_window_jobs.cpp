@@ -12,6 +12,8 @@
 
 #include <cstdio>
 
+#include "core/jobs/stun_pickle.h"
+#include "core/torchio/numpy_pickle.h"
 #include "ui/charts/curve_charts.h"
 #include "ui/gui/demo_dialog.h"
 #include "ui/gui/figure_view.h"
@@ -53,12 +55,27 @@ bool MainWindow::start_job(const QString& name, const QString& label, JobRunner:
 void MainWindow::choose_file() {
   const QStringList recent = recent_files();
   const QString start = recent.isEmpty() ? QDir::homePath() : QFileInfo(recent.front()).path();
-  const QString f = QFileDialog::getOpenFileName(this, tr("Open run file"), start,
-                                                 tr("Run files (*.h5);;All files (*)"));
+  const QString f = QFileDialog::getOpenFileName(
+      this, tr("Open run file"), start,
+      tr("Run files and STUN result pickles (*.h5 *.pickle *.pkl);;All files (*)"));
   if (!f.isEmpty()) open_file(f);
 }
 
 bool MainWindow::open_file(const QString& path) {
+  if (looks_like_pickle(path.toStdString())) {
+    // The released STUN evaluation's result pickle needs its split's
+    // structure file.
+    const QString mat = QFileDialog::getOpenFileName(
+        this, tr("Structure file of %1").arg(QFileInfo(path).fileName()), QFileInfo(path).path(),
+        tr("NetVLAD structure files (*.mat);;All files (*)"));
+    if (mat.isEmpty()) {
+      statusBar()->showMessage(
+          tr("opening %1 cancelled: it needs its structure file").arg(QFileInfo(path).fileName()),
+          8000);
+      return false;
+    }
+    return open_stun_pickle(path, mat);
+  }
   auto result = std::make_shared<std::unique_ptr<Session>>();
   const std::filesystem::path p = path.toStdString();
   JobHandlers h;
@@ -80,6 +97,36 @@ bool MainWindow::open_file(const QString& path) {
       kLoadJob, tr("opening %1").arg(QFileInfo(path).fileName()),
       [result, p, derived = derived_options_](const JobContext& ctx) {
         *result = load_session(p, ctx, derived);
+      },
+      std::move(h));
+}
+
+bool MainWindow::open_stun_pickle(const QString& pickle, const QString& structure) {
+  auto result = std::make_shared<std::unique_ptr<Session>>();
+  const std::filesystem::path p = pickle.toStdString(), mat = structure.toStdString();
+  JobHandlers h;
+  h.finished = [this, result] {
+    if (!*result) return;
+    const std::vector<std::string> notes = (*result)->import_notes;
+    show_session(std::move(*result));
+    if (!notes.empty()) statusBar()->showMessage(QString::fromStdString(notes.front()), 10000);
+  };
+  h.failed = [this, pickle](const QString& message) {
+    show_message(this, MessageKind::Error, tr("Cannot open the STUN result pickle"),
+                 tr("%1\n\n%2\n\nThe window stays as it was.").arg(pickle, message));
+    emit load_failed(message);
+  };
+  h.cancelled = [this] {
+    statusBar()->showMessage(tr("opening cancelled"), 5000);
+    emit load_failed(tr("cancelled"));
+  };
+  return start_job(
+      kLoadJob, tr("importing %1").arg(QFileInfo(pickle).fileName()),
+      [result, p, mat, derived = derived_options_](const JobContext& ctx) {
+        StunPickleImport im;
+        RunFile run = import_stun_pickle(p, mat, {}, {}, im, ctx);
+        *result = make_session(std::move(run), p, ctx, derived);
+        (*result)->import_notes = im.notes;
       },
       std::move(h));
 }

@@ -157,22 +157,31 @@ void MapView::laid_out() { apply_window(); }
 
 void MapView::apply_window() {
   QChart* c = chart();
-  if (!c) return;
-  QValueAxis* x = value_axis(c, Qt::Horizontal);
-  QValueAxis* y = value_axis(c, Qt::Vertical);
-  const QRectF area = c->plotArea();
-  if (!x || !y || area.height() <= 0 || area.width() <= 0) return;
-  // Equal metres per pixel on both axes, whatever the tab's shape: the
-  // longer side shows more metres.
-  const double aspect = area.width() / area.height();
-  const double hx = aspect >= 1 ? half_ * aspect : half_, hy = aspect >= 1 ? half_ : half_ / aspect;
-  const double eps = 1e-9 * std::max(1.0, half_);
-  if (std::abs(x->min() - (centre_.x() - hx)) > eps ||
-      std::abs(x->max() - (centre_.x() + hx)) > eps)
-    x->setRange(centre_.x() - hx, centre_.x() + hx);
-  if (std::abs(y->min() - (centre_.y() - hy)) > eps ||
-      std::abs(y->max() - (centre_.y() + hy)) > eps)
-    y->setRange(centre_.y() - hy, centre_.y() + hy);
+  if (!c || applying_) return;
+  // Setting a range can change the axis labels' width and so the plot area,
+  // which calls back here: the loop settles it (a few passes at most)
+  // instead of recursing without end when two label widths alternate.
+  applying_ = true;
+  for (int pass = 0; pass < 4; ++pass) {
+    QValueAxis* x = value_axis(c, Qt::Horizontal);
+    QValueAxis* y = value_axis(c, Qt::Vertical);
+    const QRectF area = c->plotArea();
+    if (!x || !y || area.height() <= 0 || area.width() <= 0) break;
+    // Equal metres per pixel on both axes, whatever the tab's shape: the
+    // longer side shows more metres.
+    const double aspect = area.width() / area.height();
+    const double hx = aspect >= 1 ? half_ * aspect : half_,
+                 hy = aspect >= 1 ? half_ : half_ / aspect;
+    const double eps = 1e-9 * std::max(1.0, half_);
+    if (std::abs(x->min() - (centre_.x() - hx)) > eps ||
+        std::abs(x->max() - (centre_.x() + hx)) > eps)
+      x->setRange(centre_.x() - hx, centre_.x() + hx);
+    if (std::abs(y->min() - (centre_.y() - hy)) > eps ||
+        std::abs(y->max() - (centre_.y() + hy)) > eps)
+      y->setRange(centre_.y() - hy, centre_.y() + hy);
+    if (c->plotArea() == area) break;
+  }
+  applying_ = false;
 }
 
 void MapView::add_context_actions(QMenu& menu) {

@@ -72,6 +72,7 @@ class MapView : public FigureView {
   double half_ = 1.0;
   QPoint press_pos_;
   bool pressed_ = false, panning_ = false;
+  bool applying_ = false;  // apply_window() is running (plot-area changes call back)
 };
 
 }  // namespace stun::ui

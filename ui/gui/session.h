@@ -39,6 +39,7 @@ struct Session {
   // methods whose derived uncertainties are on (set_derived_bases).
   DerivedOptions derived;
   std::vector<std::string> derived_notes;  // what could not be derived, and why
+  std::vector<std::string> import_notes;   // an imported file's (a STUN pickle's) notes
 
   // Index into methods of the method called `name`, or -1.
   int method_index(const QString& name) const;
