@@ -2,6 +2,7 @@
 // structure file and from a run file, info, and every kind of bad input
 // giving a message that names the file, a non-zero exit and no output file.
 
+#include <QDir>
 #include <QJsonArray>
 #include <QJsonDocument>
 #include <QJsonObject>
@@ -9,6 +10,7 @@
 #include <QTemporaryDir>
 #include <QtTest>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -338,6 +340,21 @@ class CliTest : public QObject {
     r = run_stun({"export", "predictions", path("pk.h5"), "--derived-from", "released", "--method",
                   "released:sue", "--out", path("sue.csv")});
     QVERIFY2(r.code == 0, qPrintable(r.err));
+    // Pairs: one PNG per query (placeholders here: the run's images do not exist).
+    r = run_stun({"export", "pairs", path("pk.h5"), "--method", "released", "--most-uncertain", "3",
+                  "--k", "4", "--out", path("pairs"), "--platform", "offscreen"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QCOMPARE(QDir(path("pairs")).entryList({"q*.png"}).size(), 3);
+    QVERIFY(r.out.contains("missing images"));
+    const QJsonObject m1 = read_json(path("pk1.json"))["methods"].toObject()["released"].toObject();
+    const int evaluated =
+        read_json(path("pk1.json"))["dataset"].toObject()["num_evaluated"].toInt();
+    const int wrong =
+        evaluated - int(std::lround(m1["recall"].toObject()["1"].toDouble() * evaluated));
+    r = run_stun({"export", "pairs", path("pk.h5"), "--only-wrong", "--k", "2", "--out",
+                  path("wrong"), "--platform", "offscreen"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QCOMPARE(QDir(path("wrong")).entryList({"q*.png"}).size(), wrong);
     // Bad input: named, exit 1, no file.
     r = run_stun(
         {"export", "predictions", path("pk.h5"), "--method", "nobody", "--out", path("none.csv")});

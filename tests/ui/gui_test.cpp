@@ -687,6 +687,21 @@ class GuiTest : public QObject {
     messages_.clear();
   }
 
+  // File > Export the selected queries' matches: one PNG per selected query
+  // with the pair view's k matches, as `stun export pairs` draws them.
+  void exportsTheSelectedQueriesMatches() {
+    QVERIFY(open(run_path_));
+    w_->set_method(method_index("pixel16-hs"));
+    const auto& qs = w_->session()->methods.front().eval->queries;
+    w_->select_queries({qs.at(0), qs.at(2)});
+    w_->pair_view()->set_k(3);
+    const QStringList files = w_->export_selected_matches(dir_.filePath("matches"));
+    QCOMPARE(files.size(), 2);
+    for (const QString& f : files) QVERIFY2(testing::png_grey_stddev(f) > 1.0, qPrintable(f));
+    w_->clear_filter();
+    QVERIFY(messages_.empty());
+  }
+
   void screenshotsEveryView() {
     const QString out = dir_.filePath("shots");
     const QStringList files = w_->screenshot(out);

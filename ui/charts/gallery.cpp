@@ -167,6 +167,58 @@ std::unique_ptr<Figure> make_pair_gallery(const MethodData& method, const RunFil
   return fig;
 }
 
+std::unique_ptr<Figure> make_matches_figure(const MethodData& method, const RunFile& run, int64_t q,
+                                            int k, MissingImages* missing) {
+  STUN_CHECK(method.record, "matches figure needs a record");
+  const PlaceDataset& d = run.dataset;
+  const Retrieval& r = method.record->retrieval;
+  STUN_CHECK(q >= 0 && q < r.num_queries(), "query out of range");
+  k = int(std::min<int64_t>(std::max(1, k), r.k()));
+  const std::string& qn = d.q_images[size_t(q)];
+  auto fig =
+      std::make_unique<Figure>("matches_" + method.name + "_q" + QString::number(q),
+                               "Query " + QString::number(q) + " (" + QString::fromStdString(qn) +
+                                   ") and its top-" + QString::number(k) + " matches by " +
+                                   method.name + " (purple: query, green: correct, red: wrong)",
+                               QSizeF(110.0 * (k + 1), 150));
+  auto tile = [&](const std::string& root, const std::string& name, QColor border,
+                  const QString& caption, int col) {
+    QImage img = load_dataset_image(root, name);
+    const QString path = QString::fromStdString(dataset_image_path(root, name).string());
+    if (missing && img.isNull()) missing->push_back(path.toStdString());
+    fig->add(new ImageTile(img, path, border, caption), 0, col);
+  };
+  const bool has_u = method.eval && method.eval->has_uncertainty;
+  tile(d.q_root, qn, kQueryColour,
+       "query " + QString::number(q) + (has_u ? "  u " + fmt(method.eval->u[size_t(q)], 6) : ""),
+       0);
+  for (int i = 0; i < k; ++i) {
+    const int64_t j = r.preds(q, i);
+    const bool correct = std::binary_search(run.positives.begin(q), run.positives.end(q), j);
+    tile(d.db_root, d.db_images[size_t(j)], correct ? kCorrectColour : kWrongColour,
+         "#" + QString::number(i + 1) + "  d " + fmt(r.dists(q, i), 4) + "  " +
+             QString::number(metres_between(d, q, j), 'f', 0) + " m",
+         i + 1);
+  }
+  return fig;
+}
+
+std::vector<int64_t> queries_to_export(const MethodData& method, bool only_wrong,
+                                       int64_t most_uncertain) {
+  STUN_CHECK(method.eval, "queries_to_export needs an evaluation");
+  const MethodEvaluation& e = *method.eval;
+  std::vector<int64_t> out;
+  for (int64_t q : e.queries)
+    if (!only_wrong || !e.correct[size_t(q)]) out.push_back(q);
+  if (most_uncertain > 0) {
+    STUN_CHECK(e.has_uncertainty, "most uncertain needs an uncertainty");
+    std::stable_sort(out.begin(), out.end(),
+                     [&](int64_t a, int64_t b) { return e.u[size_t(a)] > e.u[size_t(b)]; });
+    if (int64_t(out.size()) > most_uncertain) out.resize(size_t(most_uncertain));
+  }
+  return out;
+}
+
 std::unique_ptr<Figure> make_query_figure(const MethodData& method, const RunFile& run,
                                           const std::vector<double>& hs, int count,
                                           MissingImages* missing) {

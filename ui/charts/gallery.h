@@ -61,6 +61,20 @@ using MissingImages = std::vector<std::string>;
 std::unique_ptr<Figure> make_pair_gallery(const MethodData& method, const RunFile& run,
                                           int pairs = 4, MissingImages* missing = nullptr);
 
+// "matches_<method>_q<query>": one query (purple border, its uncertainty
+// when the method has one) beside its top-k matches (green correct, red
+// wrong; rank, distance and metres to the query in the caption): what
+// `stun export pairs` writes per query.
+std::unique_ptr<Figure> make_matches_figure(const MethodData& method, const RunFile& run,
+                                            int64_t query, int k, MissingImages* missing = nullptr);
+
+// The queries `stun export pairs` writes: the evaluated ones (only the wrong
+// ones with only_wrong), and with most_uncertain > 0 the most uncertain that
+// many of them, most uncertain first (the method needs an uncertainty);
+// else in query order.
+std::vector<int64_t> queries_to_export(const MethodData& method, bool only_wrong,
+                                       int64_t most_uncertain);
+
 // "queries_<method>": `count` lowest- and highest-uncertainty queries with
 // their grey histograms, and chart "hs_per_bin": series "mean HS" with
 // (bin index + 1, mean HS of the bin), "HS per query" scatter. `hs` is the

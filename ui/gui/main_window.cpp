@@ -253,6 +253,8 @@ void MainWindow::make_menus() {
   file->addSeparator();
   file->addAction(tr("Export &all figures..."), QKeySequence(tr("Ctrl+E")), this,
                   &MainWindow::choose_export_all);
+  file->addAction(tr("Export the selected queries' &matches..."), this,
+                  &MainWindow::choose_export_matches);
   file->addAction(tr("&Close"), QKeySequence::Close, this, &MainWindow::close_file);
   file->addSeparator();
   file->addAction(tr("&Quit"), QKeySequence::Quit, this, &QWidget::close);

@@ -120,6 +120,10 @@ class MainWindow : public QMainWindow {
 
   // Writes every figure, Table I and the metrics into `dir` (as stun report).
   void export_all(const QString& dir);
+  // One PNG per selected query (the current one when none is selected) of
+  // the current method into `dir`, the query beside its top-k matches with
+  // the pair view's k, as `stun export pairs` writes them. Returns the files.
+  QStringList export_selected_matches(const QString& dir);
   // Renders every view to DIR/<view>.png (whole window, one per tab, plus
   // the pair view and browser on their own). Returns the files written.
   QStringList screenshot(const QString& dir);
@@ -173,6 +177,7 @@ class MainWindow : public QMainWindow {
   void choose_training();
   void show_live_curves(const TrainingCurves& curves);
   void choose_export_all();
+  void choose_export_matches();
   void rebuild_method_views();
   // Views drop (detach) and take up (attach) the session's methods; attach
   // selects `method` (or the first with an uncertainty when it is -1).

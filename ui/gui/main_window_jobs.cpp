@@ -14,13 +14,17 @@
 
 #include "core/jobs/stun_pickle.h"
 #include "core/torchio/numpy_pickle.h"
+#include "core/util/error.h"
 #include "ui/charts/curve_charts.h"
+#include "ui/charts/export.h"
+#include "ui/charts/gallery.h"
 #include "ui/gui/demo_dialog.h"
 #include "ui/gui/figure_view.h"
 #include "ui/gui/job_dialogs.h"
 #include "ui/gui/job_status_bar.h"
 #include "ui/gui/main_window.h"
 #include "ui/gui/message.h"
+#include "ui/gui/pair_view.h"
 #include "ui/gui/recent_files.h"
 #include "ui/gui/reliability_view.h"
 #include "ui/gui/session.h"
@@ -129,6 +133,43 @@ bool MainWindow::open_stun_pickle(const QString& pickle, const QString& structur
         (*result)->import_notes = im.notes;
       },
       std::move(h));
+}
+
+void MainWindow::choose_export_matches() {
+  if (!session_ || method_ < 0) {
+    show_message(this, MessageKind::Information, tr("Nothing to export"),
+                 tr("Open a run file first."));
+    return;
+  }
+  const QString dir =
+      QFileDialog::getExistingDirectory(this, tr("Export the selected queries' matches into"));
+  if (dir.isEmpty()) return;
+  const QStringList files = export_selected_matches(dir);
+  statusBar()->showMessage(tr("%1 images written to %2").arg(files.size()).arg(dir), 8000);
+}
+
+QStringList MainWindow::export_selected_matches(const QString& dir) {
+  QStringList files;
+  if (!session_ || method_ < 0) return files;
+  std::vector<int64_t> queries = selected_queries();
+  if (queries.empty() && current_query() >= 0) queries.push_back(current_query());
+  if (!QDir().mkpath(dir)) {
+    show_message(this, MessageKind::Error, tr("Cannot export"),
+                 tr("%1: cannot create the folder").arg(dir));
+    return files;
+  }
+  const MethodData& m = session_->methods[size_t(method_)];
+  try {
+    for (int64_t q : queries) {
+      auto fig = make_matches_figure(m, session_->run, q, pair_->k());
+      const QString f = dir + QString::asprintf("/q%06lld.png", (long long)q);
+      export_png(*fig, f.toStdString(), 150.0);
+      files << f;
+    }
+  } catch (const StunError& e) {
+    show_message(this, MessageKind::Error, tr("Cannot export"), QString::fromStdString(e.what()));
+  }
+  return files;
 }
 
 void MainWindow::choose_export_all() {
