@@ -57,6 +57,18 @@ class CliTest : public QObject {
   QString path(const QString& name) const { return dir_.path() + "/" + name; }
   std::string spath(const QString& name) const { return path(name).toStdString(); }
 
+  // The random benchmark's positions as a split with image names.
+  PlaceDataset city_dataset() const {
+    PlaceDataset d;
+    d.name = "city";
+    d.split = "test";
+    d.utm_db = data_.utm_db;
+    d.utm_q = data_.utm_q;
+    for (int i = 0; i < 600; ++i) d.db_images.push_back("db/" + std::to_string(i) + ".jpg");
+    for (int i = 0; i < 300; ++i) d.q_images.push_back("q/" + std::to_string(i) + ".jpg");
+    return d;
+  }
+
  private slots:
   void initTestCase() {
     QVERIFY(dir_.isValid());
@@ -215,13 +227,7 @@ class CliTest : public QObject {
   // code path (tests/python/stun_pickle_writer.py) against a structure file:
   // import, eval directly, and a wrong .mat refused with no output file.
   void importStunPickle() {
-    PlaceDataset d;
-    d.name = "city";
-    d.split = "test";
-    d.utm_db = data_.utm_db;
-    d.utm_q = data_.utm_q;
-    for (int i = 0; i < 600; ++i) d.db_images.push_back("db/" + std::to_string(i) + ".jpg");
-    for (int i = 0; i < 300; ++i) d.q_images.push_back("q/" + std::to_string(i) + ".jpg");
+    PlaceDataset d = city_dataset();
     write_structure_file(spath("pk_test.mat"), d);
     d.utm_q.rows = 299;  // another split: one query fewer
     d.utm_q.data.resize(299 * 2);
@@ -375,13 +381,7 @@ class CliTest : public QObject {
   }
 
   void evalWithStructureFile() {
-    PlaceDataset d;
-    d.name = "city";
-    d.split = "test";
-    d.utm_db = data_.utm_db;
-    d.utm_q = data_.utm_q;
-    for (int i = 0; i < 600; ++i) d.db_images.push_back("db/" + std::to_string(i) + ".jpg");
-    for (int i = 0; i < 300; ++i) d.q_images.push_back("q/" + std::to_string(i) + ".jpg");
+    PlaceDataset d = city_dataset();
     d.non_triv_pos_dist_sq_thr = 144.0;  // 12 m
     write_structure_file(spath("city_test.mat"), d);
     Result r =

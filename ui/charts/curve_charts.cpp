@@ -65,19 +65,32 @@ QValueAxis* round_axis(const QString& title, double lo, double hi) {
   return axis;
 }
 
-}  // namespace
-
-QChart* make_pr_chart(const std::vector<MethodData>& methods) {
+// A styled chart with recall (0-1) and precision (0-1.05, ticks every 0.2)
+// axes, for the threshold and the decision PR curves.
+struct PrAxes {
+  QChart* chart;
+  QValueAxis* x;
+  QValueAxis* y;
+};
+PrAxes precision_recall_chart(const char* name, const char* x_title, const char* y_title) {
   auto* chart = new QChart;
-  chart->setObjectName("pr");
+  chart->setObjectName(name);
   apply_chart_style(chart);
-  auto* x = make_value_axis("recall (share of correct top-1 accepted)", 0.0, 1.0, "%.1f", 6);
-  auto* y = make_value_axis("precision (share of accepted top-1 correct)", 0.0, 1.05, "%.1f", 8);
+  auto* x = make_value_axis(x_title, 0.0, 1.0, "%.1f", 6);
+  auto* y = make_value_axis(y_title, 0.0, 1.05, "%.1f", 8);
   y->setTickType(QValueAxis::TicksDynamic);
   y->setTickAnchor(0.0);
   y->setTickInterval(0.2);
   chart->addAxis(x, Qt::AlignBottom);
   chart->addAxis(y, Qt::AlignLeft);
+  return {chart, x, y};
+}
+
+}  // namespace
+
+QChart* make_pr_chart(const std::vector<MethodData>& methods) {
+  auto [chart, x, y] = precision_recall_chart("pr", "recall (share of correct top-1 accepted)",
+                                              "precision (share of accepted top-1 correct)");
   for (const auto& m : methods) {
     auto* s = line(m.name + " (AP " + fmt3(m.eval->pr.ap) + ")", m.colour);
     const PrCurve& pr = m.eval->pr;
@@ -97,16 +110,8 @@ std::unique_ptr<Figure> make_pr_figure(const std::vector<MethodData>& methods) {
 }
 
 QChart* make_decision_chart(const std::vector<MethodData>& methods) {
-  auto* chart = new QChart;
-  chart->setObjectName("decision");
-  apply_chart_style(chart);
-  auto* x = make_value_axis("recall (correct top-1 matches accepted)", 0.0, 1.0, "%.1f", 6);
-  auto* y = make_value_axis("precision (accepted top-1 correct)", 0.0, 1.05, "%.1f", 8);
-  y->setTickType(QValueAxis::TicksDynamic);
-  y->setTickAnchor(0.0);
-  y->setTickInterval(0.2);
-  chart->addAxis(x, Qt::AlignBottom);
-  chart->addAxis(y, Qt::AlignLeft);
+  auto [chart, x, y] = precision_recall_chart("decision", "recall (correct top-1 matches accepted)",
+                                              "precision (accepted top-1 correct)");
   for (const auto& m : methods) {
     if (!m.eval->has_uncertainty) continue;
     const DecisionCurve& d = m.eval->decision;
