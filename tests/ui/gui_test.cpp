@@ -698,6 +698,16 @@ class GuiTest : public QObject {
     const QStringList files = w_->export_selected_matches(dir_.filePath("matches"));
     QCOMPARE(files.size(), 2);
     for (const QString& f : files) QVERIFY2(testing::png_grey_stddev(f) > 1.0, qPrintable(f));
+    // The pair view offers the same: its button asks the window, which
+    // opens a folder dialog (a modal dialog a test cannot answer, so the
+    // window's connection is cut here and the request counted instead).
+    auto* button = w_->pair_view()->findChild<QPushButton*>("pair_export");
+    QVERIFY(button && button->isVisibleTo(w_->pair_view()));
+    QVERIFY(
+        QObject::disconnect(w_->pair_view(), &ui::PairView::export_requested, w_.get(), nullptr));
+    QSignalSpy asked(w_->pair_view(), &ui::PairView::export_requested);
+    button->click();
+    QCOMPARE(asked.count(), 1);
     w_->clear_filter();
     QVERIFY(messages_.empty());
   }

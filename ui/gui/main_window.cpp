@@ -201,6 +201,7 @@ QDockWidget* MainWindow::make_pair_dock() {
   dock->setWidget(pair_);
   addDockWidget(Qt::BottomDockWidgetArea, dock);
   connect(pair_, &PairView::step, this, &MainWindow::step_query);
+  connect(pair_, &PairView::export_requested, this, &MainWindow::choose_export_matches);
   return dock;
 }
 

@@ -5,6 +5,7 @@
 #include <QKeyEvent>
 #include <QLabel>
 #include <QPainter>
+#include <QPushButton>
 #include <QScrollArea>
 #include <QSpinBox>
 #include <QVBoxLayout>
@@ -84,6 +85,13 @@ PairView::PairView(ImageCache* cache, QWidget* parent)
   k_->setValue(5);
   k_->setToolTip(tr("Number of retrieved images shown beside the query"));
   top->addWidget(k_);
+  auto* export_button = new QPushButton(tr("Export..."));
+  export_button->setObjectName("pair_export");
+  export_button->setToolTip(
+      tr("Write one image per selected query (the current one when none is selected): the "
+         "query beside its top-k matches, as stun export pairs"));
+  connect(export_button, &QPushButton::clicked, this, &PairView::export_requested);
+  top->addWidget(export_button);
   row_ = new QHBoxLayout;
   row_->setSpacing(10);
   row_->addStretch(1);

@@ -74,6 +74,9 @@ class PairView : public QWidget {
   const QList<PairTile*>& tiles() const { return tiles_; }
 
  Q_SIGNALS:
+  // The Export button: write the selected queries' matches (MainWindow
+  // asks for the folder, as File > Export the selected queries' matches).
+  void export_requested();
   // -1 previous, +1 next query in the browser's order.
   void step(int delta);
 
