@@ -13,6 +13,7 @@
 #include "app/commands.h"
 #include "app/derived_args.h"
 #include "app/qt_app.h"
+#include "core/torchio/numpy_pickle.h"
 #include "core/util/error.h"
 #include "ui/gui/main_window.h"
 #include "ui/gui/message.h"
@@ -33,6 +34,8 @@ int cmd_gui(const Argv& argv) {
           {"query", "Q", "for --screenshot: the query shown in the pair view (default: 0)"},
           {"width", "W", "window width for --screenshot (default: 1400)"},
           {"height", "H", "window height for --screenshot (default: 900)"},
+          {"data", "STRUCT_FILE",
+           "the structure file of a STUN result pickle given as RUN (else the GUI asks for it)"},
           {"platform", "NAME", "Qt platform plugin (e.g. offscreen, xcb, wayland)"}});
   for (OptionSpec& o :
        derived_option_specs("every method without a variance of its own; the Methods menu "
@@ -40,6 +43,18 @@ int cmd_gui(const Argv& argv) {
     a.add_option(std::move(o));
   if (!a.parse(argv)) return 0;
   const DerivedOptions derived = derived_options(a);
+  // A STUN result pickle needs its structure file; a scripted run cannot
+  // answer the dialog that asks for it.
+  const bool pickle = !a.positionals().empty() && looks_like_pickle(a.positionals().front());
+  if (pickle && a.get("screenshot") && !a.has("data"))
+    throw StunError("stun gui: " + a.positionals().front() +
+                    " is a STUN result pickle; give its structure file with --data STRUCT.mat");
+  auto open = [&](ui::MainWindow& w) {
+    const QString f = QString::fromStdString(a.positionals().front());
+    if (pickle && a.has("data"))
+      return w.open_stun_pickle(f, QString::fromStdString(*a.get("data")));
+    return w.open_file(f);
+  };
   if (a.positionals().size() > 1) throw StunError("stun gui: give at most one run file");
   const auto shots = a.get("screenshot");
   if (auto p = a.get("platform")) {
@@ -83,7 +98,7 @@ int cmd_gui(const Argv& argv) {
       loop.quit();
     });
     QObject::connect(&w, &ui::MainWindow::load_failed, &loop, &QEventLoop::quit);
-    w.open_file(QString::fromStdString(a.positionals().front()));
+    open(w);
     loop.exec();
     ui::set_message_hook({});
     if (!ok) throw StunError("stun gui: cannot open " + a.positionals().front());
@@ -96,7 +111,7 @@ int cmd_gui(const Argv& argv) {
   ui::MainWindow w;
   w.set_derived_options(derived);
   w.show();
-  if (!a.positionals().empty()) w.open_file(QString::fromStdString(a.positionals().front()));
+  if (!a.positionals().empty()) open(w);
   return QApplication::exec();
 }
 

@@ -188,6 +188,7 @@ RunFile run_from_stun_pickle(const StunPickle& p, const PlaceDataset& dataset,
                            " m in the structure file; the run uses the structure file's");
 
   RunFile run;
+  run.tool = "the released STUN evaluation (result pickle " + pickle_name + ")";
   run.dataset = dataset;
   run.radius_m = radius;
   run.positives = pos;

@@ -275,6 +275,11 @@ class CliTest : public QObject {
     QCOMPARE(r.code, 1);
     QVERIFY2(r.err.contains("pk_other.mat") && r.err.contains("results.pickle"), qPrintable(r.err));
     QVERIFY(!QFile::exists(path("bad.h5")));
+    // A scripted GUI cannot answer the structure-file dialog: --data.
+    r = run_stun(
+        {"gui", path("results.pickle"), "--screenshot", path("shots"), "--platform", "offscreen"});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("--data"), qPrintable(r.err));
     r = run_stun({"eval", path("results.pickle")});
     QCOMPARE(r.code, 1);
     QVERIFY2(r.err.contains("--data"), qPrintable(r.err));
