@@ -2,12 +2,14 @@
 
 #include <filesystem>
 #include <iostream>
+#include <set>
 
 #include "app/args.h"
 #include "app/commands.h"
 #include "app/print_metrics.h"
 #include "app/terminal.h"
 #include "core/io/dataset_folder.h"
+#include "core/io/msls.h"
 #include "core/jobs/evaluate_run.h"
 #include "core/train/embed.h"
 #include "core/train/model_file.h"
@@ -20,6 +22,8 @@ int cmd_embed(const Argv& argv) {
       "embed",
       "stun embed --data STRUCT_FILE [--db-root DIR] [--q-root DIR] --model NAME=CKPT [--model "
       "...] "
+      "--out run.h5\n"
+      "       stun embed --data MSLS_DIR [--cities cph,sf] [--keep-panoramas] --model NAME=CKPT "
       "--out run.h5",
       "Embeds the database and queries of a dataset split with each model and writes the run file\n"
       "(descriptors, variances, retrieval, positives) that eval, report and the GUI read. A\n"
@@ -29,8 +33,14 @@ int cmd_embed(const Argv& argv) {
       "(torch.jit.save)\n"
       "whose forward returns mu or (mu, sigma_sq). The baselines are recognised from their\n"
       "sidecar: MC Dropout (N stochastic passes, mu = their mean, sigma^2 = their variance), BTL\n"
-      "(Ds = 1), PFE (sigma^2 from its head; NAME=CKPT:mls gives the 'PFE w/ MLS' ranking).",
-      {{"data", "STRUCT_FILE", "NetVLAD structure .mat of the split"},
+      "(Ds = 1), PFE (sigma^2 from its head; NAME=CKPT:mls gives the 'PFE w/ MLS' ranking).\n"
+      "An MSLS folder (the root holding train_val/, or one city's folder) is embedded city by\n"
+      "city: each city's queries are ranked against its own database, positives lie within\n"
+      "25 m, panoramas are left out, and night / view_direction / control_panel / sequence\n"
+      "become query attributes. The run pools the cities; eval shows each city and the pool.",
+      {{"data", "STRUCT_FILE|MSLS_DIR", "NetVLAD structure .mat of the split, or an MSLS folder"},
+       {"cities", "LIST", "MSLS cities to embed, comma separated (default: every train_val city)"},
+       {"keep-panoramas", "", "MSLS: keep the panoramas raw.csv marks (left out by default)"},
        {"db-root", "DIR", "database image root (default: the dataset's database/ folder)"},
        {"q-root", "DIR", "query image root (default: the dataset's queries/ folder)"},
        {"model", "NAME=CKPT[:mls]",
@@ -48,7 +58,22 @@ int cmd_embed(const Argv& argv) {
   if (!out) throw StunError("stun embed: --out FILE is required");
   const auto models = a.get_all("model");
   if (models.empty()) throw StunError("stun embed: give at least one --model NAME=CKPT");
-  PlaceDataset d = read_dataset_split(*data, a.get_or("db-root", ""), a.get_or("q-root", ""));
+  DatasetSource source;
+  source.path = *data;
+  source.db_root = a.get_or("db-root", "");
+  source.q_root = a.get_or("q-root", "");
+  if (auto c = a.get("cities")) {
+    source.cities = split_city_list(*c);
+    if (source.cities.empty()) throw StunError("stun embed: --cities names no city");
+  }
+  source.keep_panoramas = a.has("keep-panoramas");
+  const auto places = read_dataset_source(source);
+  for (const auto& [city, d] : places) {
+    if (city.empty()) continue;
+    std::cout << "MSLS city " << city << ": " << d.num_db() << " database images, "
+              << d.num_queries() << " queries\n";
+  }
+  const PlaceDataset& d = places.front().second;
   EmbedRunOptions eo;
   eo.input_size_override = int(a.get_int("input-size", 0));
   eo.batch = a.get_int("batch", 32);
@@ -58,7 +83,9 @@ int cmd_embed(const Argv& argv) {
   std::vector<ModelSpec> specs;
   for (const auto& spec : models) specs.push_back(parse_model_spec(spec));
   TerminalProgress bar;
+  std::set<std::string> described;  // an MSLS run loads each model once per city
   eo.on_model = [&](const ModelSpec& m, const ModelInfo& info) {
+    if (!described.insert(m.name).second) return;
     bar.finish();
     const std::string arch =
         info.source == "TorchScript" ? "TorchScript" : to_string(info.net.arch);
@@ -66,11 +93,9 @@ int cmd_embed(const Argv& argv) {
               << info.source << "), D = " << info.dim << ", Ds = " << info.sigma_dim << ", input "
               << info.input_size << " px\n";
   };
-  RunFile run = embed_run(d, specs, eo, bar.context());
+  RunFile run = embed_places(places, specs, eo, bar.context());
   write_run_file(*out, run);
-  EvaluatedRun result = evaluate_run(run, {}, bar.context());
-  bar.finish();
-  print_evaluation(std::cout, result);
+  evaluate_and_print(std::cout, run, {}, bar.context(), [&] { bar.finish(); });
   std::cout << "run file: " << *out << "\n";
   return 0;
 }

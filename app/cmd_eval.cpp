@@ -188,15 +188,14 @@ int cmd_eval(const Argv& argv) {
   ro.eval = eo;
   if (a.has("radius") && from_run) ro.radius_m = a.get_double("radius", 10.0);
   if (auto m = a.get("methods")) ro.methods = split_list(*m);
-  EvaluatedRun result = evaluate_run(run, ro, bar.context());
-  bar.finish();
-  print_evaluation(std::cout, result);
+  const nlohmann::ordered_json metrics =
+      evaluate_and_print(std::cout, run, ro, bar.context(), [&] { bar.finish(); });
   if (auto out = a.get("out")) {
     write_run_file(*out, run);
     std::cout << "run file: " << *out << "\n";
   }
   if (auto js = a.get("json")) {
-    write_metrics_json(*js, result.to_json());
+    write_metrics_json(*js, metrics);
     std::cout << "metrics JSON: " << *js << "\n";
   }
   return 0;

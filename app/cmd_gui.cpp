@@ -13,6 +13,7 @@
 #include "app/commands.h"
 #include "app/derived_args.h"
 #include "app/qt_app.h"
+#include "core/io/msls.h"
 #include "core/torchio/numpy_pickle.h"
 #include "core/util/error.h"
 #include "ui/gui/main_window.h"
@@ -49,6 +50,12 @@ int cmd_gui(const Argv& argv) {
   if (pickle && a.get("screenshot") && !a.has("data"))
     throw StunError("stun gui: " + a.positionals().front() +
                     " is a STUN result pickle; give its structure file with --data STRUCT.mat");
+  // An MSLS folder is a dataset: the GUI embeds it after asking for the
+  // checkpoints, which a scripted run cannot answer either.
+  if (!a.positionals().empty() && a.get("screenshot") && is_msls_folder(a.positionals().front()))
+    throw StunError("stun gui: " + a.positionals().front() +
+                    " is an MSLS folder, a dataset: embed it first (stun embed --data " +
+                    a.positionals().front() + " --model NAME=CKPT --out run.h5)");
   auto open = [&](ui::MainWindow& w) {
     const QString f = QString::fromStdString(a.positionals().front());
     if (pickle && a.has("data"))

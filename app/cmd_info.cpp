@@ -2,14 +2,17 @@
 // dataset folder.
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 
 #include "app/args.h"
 #include "app/commands.h"
 #include "core/io/folder_layout.h"
+#include "core/io/msls.h"
 #include "core/io/npy.h"
 #include "core/io/run_file.h"
 #include "core/io/structure_file.h"
@@ -42,6 +45,45 @@ void print_extent(const char* label, const MatrixD& utm) {
             << fmt("%.0f", e1 - e0) << " x " << fmt("%.0f", n1 - n0) << " m)\n";
 }
 
+// "night: number, 0 .. 1, mean 0.12" or "view_direction: Forward 812, Sideways 97".
+std::string describe_attribute(const Attribute& a) {
+  std::string out = "    " + a.name + ": ";
+  if (a.is_text()) {
+    const auto levels = a.levels();
+    if (levels.size() > 12)
+      return out + "text, " + std::to_string(levels.size()) + " distinct values";
+    std::map<std::string, int64_t> count;
+    for (const auto& l : a.labels) ++count[l];
+    for (size_t i = 0; i < levels.size(); ++i) {
+      out += (i ? ", " : "") + (levels[i].empty() ? "(empty)" : levels[i]) + " " +
+             std::to_string(count[levels[i]]);
+    }
+    return out;
+  }
+  double lo = 0, hi = 0, sum = 0;
+  int64_t n = 0;
+  for (double v : a.numbers) {
+    if (!std::isfinite(v)) continue;
+    lo = n ? std::min(lo, v) : v;
+    hi = n ? std::max(hi, v) : v;
+    sum += v;
+    ++n;
+  }
+  out += "number";
+  if (n > 0)
+    out += ", " + fmt("%.4g", lo) + " .. " + fmt("%.4g", hi) + ", mean " +
+           fmt("%.4g", sum / double(n));
+  if (n < int64_t(a.numbers.size()))
+    out += ", " + std::to_string(int64_t(a.numbers.size()) - n) + " unknown";
+  return out;
+}
+
+void print_attributes(const char* label, const std::vector<Attribute>& list) {
+  if (list.empty()) return;
+  std::cout << "  " << label << " attributes: " << list.size() << "\n";
+  for (const Attribute& a : list) std::cout << describe_attribute(a) << "\n";
+}
+
 void print_dataset(const PlaceDataset& d) {
   std::cout << "  name: " << d.name << "\n  split: " << d.split
             << "\n  database images: " << d.num_db() << "\n  queries: " << d.num_queries() << "\n";
@@ -56,6 +98,45 @@ void print_dataset(const PlaceDataset& d) {
     std::cout << "  first database image: " << d.db_images.front() << "\n";
   if (!d.q_images.empty() && !d.q_images.front().empty())
     std::cout << "  first query image: " << d.q_images.front() << "\n";
+  print_attributes("query", d.q_attributes);
+  print_attributes("database", d.db_attributes);
+}
+
+// An MSLS root or city folder: its cities, and each train_val city read as
+// `stun embed` reads it. Returns false when a city could not be read.
+bool info_msls(const fs::path& p, const MslsOptions& opt) {
+  const MslsLayout layout = scan_msls(p);
+  std::cout << p.string() << ": MSLS " << (layout.single_city ? "city folder" : "folder") << "\n";
+  auto list = [](const std::vector<std::string>& v) {
+    std::string s;
+    for (const auto& c : v) s += (s.empty() ? "" : ", ") + c;
+    return s.empty() ? std::string("none") : s;
+  };
+  if (!layout.single_city) {
+    std::cout << "  train_val cities (" << layout.train_val.size()
+              << "): " << list(layout.train_val) << "\n  test cities (" << layout.test.size()
+              << ", no positions: scored by the "
+              << "MSLS server): " << list(layout.test) << "\n";
+  }
+  std::cout << "  positives within " << fmt("%.3g", kMslsRadius) << " m; panoramas "
+            << (opt.keep_panoramas ? "kept" : "left out") << "\n";
+  bool ok = true;
+  for (const auto& c : opt.cities.empty() ? layout.train_val : opt.cities) {
+    try {
+      const MslsCity city = read_msls_city(layout, c, opt);
+      std::cout << "city " << c << ": " << city.data.num_db() << " database images, "
+                << city.data.num_queries() << " queries (" << city.db_panoramas << " + "
+                << city.q_panoramas << " panoramas " << (opt.keep_panoramas ? "kept" : "left out")
+                << (city.has_sequences ? "" : "; no seq_info.csv") << ")\n";
+      print_extent("database", city.data.utm_db);
+      print_extent("query", city.data.utm_q);
+      print_attributes("query", city.data.q_attributes);
+    } catch (const StunError& e) {
+      std::cerr << "city " << c << ": " << e.what() << "\n";
+      ok = false;
+    }
+  }
+  return ok;
 }
 
 bool starts_with_bytes(const fs::path& p, const std::string& magic) {
@@ -213,9 +294,12 @@ int cmd_info(const Argv& argv) {
   Args a("info", "stun info FILE_OR_FOLDER",
          "Describes a NetVLAD structure file (.mat, v5 or v7.3), a STUN run file (.h5), a NumPy\n"
          ".npy array, a model (this project's checkpoint, a torch.save file, TorchScript), a\n"
-         "pickle of numpy arrays (the released STUN evaluation's results), or a dataset folder\n"
-         "in the @utm_east@utm_north@ layout.",
-         {{"split", "NAME", "split to read from a folder-layout dataset (train, val, test)"}});
+         "pickle of numpy arrays (the released STUN evaluation's results), an MSLS folder (the\n"
+         "root holding train_val/, or one city), or a dataset folder in the @utm_east@utm_north@\n"
+         "layout.",
+         {{"split", "NAME", "split to read from a folder-layout dataset (train, val, test)"},
+          {"cities", "LIST", "MSLS: the cities to read (default: every train_val city)"},
+          {"keep-panoramas", "", "MSLS: count the panoramas in, as stun embed --keep-panoramas"}});
   if (!a.parse(argv)) return 0;
   if (a.positionals().size() != 1)
     throw StunError("stun info: give one file or folder (see --help)");
@@ -225,6 +309,12 @@ int cmd_info(const Argv& argv) {
   if (fs::is_directory(p, ec) && fs::is_regular_file(p / "manifest.json", ec)) {
     info_synth(p);
     return 0;
+  }
+  if (is_msls_folder(p)) {
+    MslsOptions mo;
+    if (auto c = a.get("cities")) mo.cities = split_city_list(*c);
+    mo.keep_panoramas = a.has("keep-panoramas");
+    return info_msls(p, mo) ? 0 : 1;
   }
   if (fs::is_directory(p, ec)) {
     PlaceDataset d = read_folder_layout(p, a.get_or("split", ""));

@@ -3,6 +3,8 @@
 #include <cstdio>
 
 #include "core/eval/table.h"
+#include "core/jobs/nuisance_analysis.h"
+#include "core/jobs/pooled_run.h"
 
 namespace stun::cli {
 
@@ -43,6 +45,34 @@ void print_evaluation(std::ostream& out, const EvaluatedRun& run) {
     out << "(EM = equal-mass bins, a labelled variant; cleaning + = recall@1 gain after removing "
            "the most uncertain 90%)\n";
   }
+}
+
+nlohmann::ordered_json evaluate_and_print(std::ostream& out, const RunFile& run,
+                                          const EvaluateRunOptions& opt, const JobContext& ctx,
+                                          const std::function<void()>& before_print) {
+  const auto cities = evaluate_cities(run, opt, ctx);
+  const EvaluatedRun pooled = evaluate_run(run, opt, ctx);
+  const AttributeCorrelations corr = attribute_correlations(run);
+  if (before_print) before_print();
+  nlohmann::ordered_json js = pooled.to_json();
+  if (!cities.empty()) {
+    nlohmann::ordered_json by_city = nlohmann::ordered_json::object();
+    for (const auto& [name, e] : cities) {
+      out << "city " << name << ": ";
+      print_evaluation(out, e);
+      out << "\n";
+      by_city[name] = e.to_json();
+    }
+    js["cities"] = std::move(by_city);
+    out << "pooled, " << cities.size() << " cities (each query ranked within its own city): ";
+  }
+  print_evaluation(out, pooled);
+  if (!corr.empty()) {
+    out << "\nSpearman's rho of each uncertainty with the query attributes (rho > 0: more "
+           "uncertain where the attribute is larger or the level holds)\n"
+        << format_attribute_correlations(corr);
+  }
+  return js;
 }
 
 }  // namespace stun::cli

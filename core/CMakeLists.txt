@@ -19,13 +19,14 @@ target_precompile_headers(stun_eval PRIVATE <ATen/ATen.h> <vector> <string> <alg
 stun_add_library(stun_io
   SOURCES io/place_dataset.cpp io/npy.cpp io/structure_file.cpp io/folder_layout.cpp
           io/run_file.cpp io/run_file_checks.cpp io/run_file_writer.cpp io/run_file_reader.cpp
-          io/hdf5_util.cpp io/metrics_json.cpp io/dataset_folder.cpp
+          io/hdf5_util.cpp io/metrics_json.cpp io/dataset_folder.cpp io/csv.cpp io/msls.cpp
   PUBLIC_LINKS stun_eval stun_util nlohmann_json::nlohmann_json
   LINKS PkgConfig::MATIO HDF5::HDF5)
 
 stun_add_library(stun_jobs
   SOURCES jobs/evaluate_run.cpp jobs/eval_benchmark.cpp jobs/figure_data.cpp
           jobs/nuisance_analysis.cpp jobs/stage_dir.cpp jobs/derived_methods.cpp jobs/stun_pickle.cpp jobs/export.cpp
+          jobs/pooled_run.cpp jobs/query_condition.cpp
   PUBLIC_LINKS stun_io stun_eval stun_util
   LINKS stun_torchio torch OpenMP::OpenMP_CXX)
 target_precompile_headers(stun_jobs REUSE_FROM stun_eval)

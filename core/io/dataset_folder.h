@@ -7,6 +7,8 @@
 
 #include <filesystem>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "core/io/place_dataset.h"
 
@@ -25,11 +27,40 @@ std::filesystem::path find_structure_file(const std::filesystem::path& data,
 std::filesystem::path image_root_of(const std::filesystem::path& structure,
                                     const std::string& folder);
 
+// The per-image table `<stem>_queries.csv` or `<stem>_database.csv` beside
+// a structure file (the synthetic city writes both per split, with its
+// nuisance ground truth); empty when there is none.
+std::filesystem::path image_table_of(const std::filesystem::path& structure,
+                                     const std::string& side);
+
+// Every column of a per-image table except index, image and the positions,
+// as attributes in the order of `names` (rows matched on the `image`
+// column): numbers when every cell is one, else text. Throws StunError
+// naming the file for a missing image column or a name without a row.
+std::vector<Attribute> read_attribute_table(const std::filesystem::path& csv,
+                                            const std::vector<std::string>& names);
+
 // Reads `structure` and sets its image roots: `db_root` and `q_root` when
-// given (each must be a folder), else image_root_of(). Throws StunError
+// given (each must be a folder), else image_root_of(). Attaches the
+// attributes of image_table_of() when there are tables. Throws StunError
 // naming the file or folder at fault.
 PlaceDataset read_dataset_split(const std::filesystem::path& structure,
                                 const std::filesystem::path& db_root = {},
                                 const std::filesystem::path& q_root = {});
+
+// What `stun embed --data` and the GUI's embedding accept: a NetVLAD
+// structure file (with its image roots), or an MSLS root or city folder
+// (core/io/msls.h) with the cities to read.
+struct DatasetSource {
+  std::filesystem::path path;
+  std::filesystem::path db_root, q_root;  // structure files only
+  std::vector<std::string> cities;        // MSLS only; empty: every train_val city
+  bool keep_panoramas = false;            // MSLS only
+};
+
+// One dataset per place: a structure file gives one (named ""), an MSLS
+// folder one per city (named after it). Throws StunError naming the path at
+// fault, or an option that does not apply to the kind of dataset given.
+std::vector<std::pair<std::string, PlaceDataset>> read_dataset_source(const DatasetSource& s);
 
 }  // namespace stun

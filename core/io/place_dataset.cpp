@@ -1,12 +1,37 @@
 #include "core/io/place_dataset.h"
 
 #include <algorithm>
+#include <cstdio>
+#include <set>
 #include <sstream>
 
 #include "core/util/eigen.h"
 #include "core/util/error.h"
 
 namespace stun {
+
+std::string Attribute::text(size_t i) const {
+  if (kind == Kind::Text) return labels.at(i);
+  const double v = numbers.at(i);
+  if (!std::isfinite(v)) return "";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+std::vector<std::string> Attribute::levels() const {
+  std::vector<std::string> out;
+  std::set<std::string> seen;
+  for (const auto& l : labels)
+    if (seen.insert(l).second) out.push_back(l);
+  return out;
+}
+
+const Attribute* find_attribute(const std::vector<Attribute>& attributes, const std::string& name) {
+  for (const auto& a : attributes)
+    if (a.name == name) return &a;
+  return nullptr;
+}
 
 double metres_between(const PlaceDataset& d, int64_t q, int64_t db) {
   return (eigen_row(d.utm_q, q) - eigen_row(d.utm_db, db)).norm();
@@ -69,6 +94,23 @@ void check_threshold(double value, const std::string& field, const std::string& 
   }
 }
 
+void check_attributes(const std::vector<Attribute>& attributes, size_t count,
+                      const std::string& kind, const std::string& what) {
+  std::set<std::string> names;
+  for (const auto& a : attributes) {
+    if (a.name.empty()) throw StunError(what + ": a " + kind + " attribute has no name");
+    if (!names.insert(a.name).second) {
+      throw StunError(what + ": two " + kind + " attributes are named '" + a.name + "'");
+    }
+    const size_t other = a.kind == Attribute::Kind::Number ? a.labels.size() : a.numbers.size();
+    if (a.size() != count || other != 0) {
+      throw StunError(what + ": " + kind + " attribute '" + a.name + "' has " +
+                      std::to_string(a.size()) + " values for " + std::to_string(count) + " " +
+                      kind + " images");
+    }
+  }
+}
+
 }  // namespace
 
 void validate_dataset(const PlaceDataset& d, const std::string& what) {
@@ -77,6 +119,55 @@ void validate_dataset(const PlaceDataset& d, const std::string& what) {
   check_threshold(d.pos_dist_thr, "posDistThr", what);
   check_threshold(d.pos_dist_sq_thr, "posDistSqThr", what);
   check_threshold(d.non_triv_pos_dist_sq_thr, "nonTrivPosDistSqThr", what);
+  validate_attributes(d, what);
+}
+
+void validate_attributes(const PlaceDataset& d, const std::string& what) {
+  check_attributes(d.q_attributes, d.q_images.size(), "query", what);
+  check_attributes(d.db_attributes, d.db_images.size(), "database", what);
+}
+
+namespace {
+
+void drop_side(std::vector<std::string>& names, MatrixD& utm, std::vector<Attribute>& attributes,
+               const std::vector<bool>& gone) {
+  auto dropped = [&](size_t i) { return i < gone.size() && gone[i]; };
+  std::vector<std::string> kept_names;
+  std::vector<double> kept_utm;
+  for (size_t i = 0; i < names.size(); ++i) {
+    if (dropped(i)) continue;
+    kept_names.push_back(names[i]);
+    if (utm.cols == 2 && int64_t(i) < utm.rows) {
+      kept_utm.push_back(utm(int64_t(i), 0));
+      kept_utm.push_back(utm(int64_t(i), 1));
+    }
+  }
+  for (Attribute& a : attributes) {
+    std::vector<double> n;
+    std::vector<std::string> l;
+    for (size_t i = 0; i < a.size(); ++i) {
+      if (dropped(i)) continue;
+      if (a.is_text()) {
+        l.push_back(a.labels[i]);
+      } else {
+        n.push_back(a.numbers[i]);
+      }
+    }
+    a.numbers = std::move(n);
+    a.labels = std::move(l);
+  }
+  MatrixD m(int64_t(kept_utm.size() / 2), 2);
+  std::copy(kept_utm.begin(), kept_utm.end(), m.data.begin());
+  names = std::move(kept_names);
+  utm = std::move(m);
+}
+
+}  // namespace
+
+void drop_images(PlaceDataset& d, const std::vector<bool>& drop_db,
+                 const std::vector<bool>& drop_q) {
+  drop_side(d.db_images, d.utm_db, d.db_attributes, drop_db);
+  drop_side(d.q_images, d.utm_q, d.q_attributes, drop_q);
 }
 
 }  // namespace stun

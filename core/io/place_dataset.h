@@ -10,6 +10,27 @@
 
 namespace stun {
 
+// A per-image attribute: MSLS's night and view_direction, the synthetic
+// city's nuisance ground truth, the city of a pooled MSLS run. Numbers (NaN
+// where unknown) or text labels, one per image.
+struct Attribute {
+  enum class Kind { Number, Text };
+  std::string name;
+  Kind kind = Kind::Number;
+  std::vector<double> numbers;      // Kind::Number
+  std::vector<std::string> labels;  // Kind::Text
+
+  size_t size() const { return kind == Kind::Number ? numbers.size() : labels.size(); }
+  bool is_text() const { return kind == Kind::Text; }
+  // The value of image i as text (numbers in shortest form, "" for NaN).
+  std::string text(size_t i) const;
+  // The distinct labels in order of first appearance (Kind::Text).
+  std::vector<std::string> levels() const;
+};
+
+// The attribute named `name` of `attributes`, or null.
+const Attribute* find_attribute(const std::vector<Attribute>& attributes, const std::string& name);
+
 struct PlaceDataset {
   std::string name;     // e.g. "pitts30k"
   std::string split;    // dbStruct.whichSet: "train", "val" or "test"
@@ -22,6 +43,8 @@ struct PlaceDataset {
   double pos_dist_thr = 25.0;
   double pos_dist_sq_thr = 625.0;
   double non_triv_pos_dist_sq_thr = 100.0;
+  // Per-image attributes, each with one value per query (per database image).
+  std::vector<Attribute> q_attributes, db_attributes;
 
   int64_t num_db() const { return utm_db.rows; }
   int64_t num_queries() const { return utm_q.rows; }
@@ -40,7 +63,17 @@ struct UtmBounds {
 UtmBounds utm_bounds(const PlaceDataset& d);
 
 // Throws StunError naming `what` when names and positions disagree in count,
-// positions are not N x 2, or hold NaN.
+// positions are not N x 2, or hold NaN; or an attribute has no name, a name
+// used twice, or not one value per image.
 void validate_dataset(const PlaceDataset& d, const std::string& what);
+
+// Removes the database images with drop_db[i] and the queries with
+// drop_q[i] (shorter vectors keep the rest): names, positions and attribute
+// values together.
+void drop_images(PlaceDataset& d, const std::vector<bool>& drop_db,
+                 const std::vector<bool>& drop_q);
+
+// The attribute part of validate_dataset (the run file's checks call it).
+void validate_attributes(const PlaceDataset& d, const std::string& what);
 
 }  // namespace stun

@@ -104,6 +104,7 @@ void check_dataset(const RunFile& run, const std::string& what) {
   }
   check_finite(d.utm_db, what, "/dataset/db_utm");
   check_finite(d.utm_q, what, "/dataset/q_utm");
+  validate_attributes(d, what);
   check_positive(run.radius_m, what, "radius_m");
   check_positive(d.pos_dist_thr, what, "pos_dist_thr");
   check_positive(d.pos_dist_sq_thr, what, "pos_dist_sq_thr");
@@ -289,6 +290,19 @@ void check_all_text(const RunFile& run, const std::string& what) {
   }
   for (size_t i = 0; i < d.q_images.size(); ++i) {
     check_text(d.q_images[i], what, "/dataset/q_image[" + std::to_string(i) + "]");
+  }
+  for (const auto* list : {&d.q_attributes, &d.db_attributes}) {
+    const std::string gp =
+        list == &d.q_attributes ? "/dataset/q_attributes/" : "/dataset/db_attributes/";
+    for (const Attribute& a : *list) {
+      if (!valid_link_name(a.name)) {
+        throw StunError(what + ": attribute name '" + a.name + "' is empty or contains '/'");
+      }
+      check_text(a.name, what, gp + a.name);
+      for (size_t i = 0; i < a.labels.size(); ++i) {
+        check_text(a.labels[i], what, gp + a.name + "[" + std::to_string(i) + "]");
+      }
+    }
   }
   for (const MethodRecord& m : run.methods) {
     const std::string mp = method_path(m);

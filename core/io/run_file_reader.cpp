@@ -378,6 +378,42 @@ class RunReader {
     expect_shape(indices, {-1}, "N (1-D)");
     run.positives.offsets = read_i64_vector(offsets);
     run.positives.indices = read_i64_vector(indices);
+    d.q_attributes = read_attributes(gid, gp, "q_attributes", nq);
+    d.db_attributes = read_attributes(gid, gp, "db_attributes", ndb);
+  }
+
+  // Optional (runs written before 0.2 have none): one 1-D float or string
+  // dataset per attribute, with one value per image.
+  std::vector<Attribute> read_attributes(hid_t parent, const std::string& parent_path,
+                                         const std::string& name, int64_t count) const {
+    std::vector<Attribute> out;
+    const std::string path = parent_path + "/" + name;
+    if (!has_link(parent, name, path)) return out;
+    Hid g = open_group(parent, name, path);
+    const std::string per = std::to_string(count) + " (one value per " +
+                            (name == "q_attributes" ? "query" : "database image") + ")";
+    for (const std::string& member : member_names(g.get(), path)) {
+      Attribute a;
+      a.name = member;
+      Hid obj = open(g.get(), member, path + "/" + member, H5I_DATASET);
+      Hid type(H5Dget_type(obj.get()), H5Tclose);
+      if (!type) fail(with_detail("cannot read the type of " + path + "/" + member));
+      const H5T_class_t cls = H5Tget_class(type.get());
+      if (cls == H5T_STRING) {
+        a.kind = Attribute::Kind::Text;
+        Array arr = open_array(g.get(), path, member, H5T_STRING);
+        expect_shape(arr, {count}, per);
+        a.labels = read_strings(arr);
+      } else if (cls == H5T_FLOAT || cls == H5T_INTEGER) {
+        Array arr = open_array(g.get(), path, member, cls);
+        expect_shape(arr, {count}, per);
+        a.numbers = read_f64_vector(arr);
+      } else {
+        fail(path + "/" + member + " has type " + class_text(cls) + ", expected float or string");
+      }
+      out.push_back(std::move(a));
+    }
+    return out;
   }
 
   void read_methods(RunFile& run) const {

@@ -154,6 +154,23 @@ class RunWriter {
     Hid p = group(gid, "positives", "/dataset/positives");
     vector_i64(p.get(), "offsets", "/dataset/positives/offsets", run.positives.offsets);
     vector_i64(p.get(), "indices", "/dataset/positives/indices", run.positives.indices);
+    attributes(gid, "q_attributes", d.q_attributes);
+    attributes(gid, "db_attributes", d.db_attributes);
+  }
+
+  // One 1-D dataset per attribute: float64 numbers or UTF-8 strings. The
+  // group is only written when there are attributes.
+  void attributes(hid_t parent, const std::string& name, const std::vector<Attribute>& list) {
+    if (list.empty()) return;
+    const std::string path = "/dataset/" + name;
+    Hid g = group(parent, name, path);
+    for (const Attribute& a : list) {
+      if (a.is_text()) {
+        strings(g.get(), a.name, path + "/" + a.name, a.labels);
+      } else {
+        vector_f64(g.get(), a.name, path + "/" + a.name, a.numbers);
+      }
+    }
   }
 
   void write_methods(const RunFile& run) {

@@ -66,13 +66,15 @@ void embed_to_run_file(const EmbedRequest& request, const JobContext& ctx) {
   if (request.checkpoints.empty()) throw StunError("embedding needs at least one checkpoint");
   if (request.mc_passes < 1) throw StunError("the number of MC Dropout passes must be at least 1");
   // The image folders by the rule `stun embed` uses (core/io/dataset_folder.h).
-  PlaceDataset d = read_dataset_split(request.structure, request.db_root, request.q_root);
+  DatasetSource source{request.structure, request.db_root, request.q_root, request.cities,
+                       request.keep_panoramas};
+  const auto places = read_dataset_source(source);
   std::vector<ModelSpec> models;
   for (const PlannedMethod& m : plan_embedding(request))
     models.push_back({m.name, m.checkpoint, m.mls});
   EmbedRunOptions options;
   options.mc_passes = request.mc_passes;
-  RunFile run = embed_run(d, models, options, ctx);
+  RunFile run = embed_places(places, models, options, ctx);
   ctx.check_stop();
   write_run_file(request.out, run);
 }

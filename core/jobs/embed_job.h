@@ -12,7 +12,9 @@
 namespace stun {
 
 struct EmbedRequest {
-  std::filesystem::path structure;  // *_<split>.mat
+  std::filesystem::path structure;  // *_<split>.mat, or an MSLS root or city folder
+  std::vector<std::string> cities;  // MSLS: the cities (empty: every train_val city)
+  bool keep_panoramas = false;      // MSLS: keep raw.csv's panoramas
   // Image folders; empty: found beside the structure file as `stun embed`
   // finds them (core/io/dataset_folder.h).
   std::filesystem::path db_root, q_root;

@@ -5,6 +5,7 @@
 
 #include "core/eval/knn.h"
 #include "core/eval/positives.h"
+#include "core/jobs/pooled_run.h"
 #include "core/util/error.h"
 
 namespace stun {
@@ -55,7 +56,8 @@ RunFile build_run(const PlaceDataset& dataset, std::vector<MethodDescriptors> me
   RunFile run;
   run.dataset = dataset;
   run.radius_m = radius_m;
-  run.positives = positives_within_radius(dataset.utm_db, dataset.utm_q, radius_m, ctx);
+  const std::optional<Partition> partition = partition_of(dataset);
+  run.positives = partitioned_positives(dataset, partition, radius_m, ctx);
   for (auto& m : methods) {
     validate_descriptors(m, dataset);
     MethodRecord rec;
@@ -63,7 +65,7 @@ RunFile build_run(const PlaceDataset& dataset, std::vector<MethodDescriptors> me
     rec.kind = m.kind;
     KnnOptions ko;
     ko.k = k;
-    rec.retrieval = knn_search(m.db_mu, m.q_mu, ko, ctx);
+    rec.retrieval = partitioned_knn(m.db_mu, m.q_mu, ko, partition, ctx);
     rec.db_mu = std::move(m.db_mu);
     rec.q_mu = std::move(m.q_mu);
     rec.db_sigma_sq = std::move(m.db_sigma_sq);
@@ -88,8 +90,10 @@ EvaluatedRun evaluate_run(const RunFile& run, const EvaluateRunOptions& opt,
                           const JobContext& ctx) {
   EvaluatedRun out;
   const double radius = opt.radius_m.value_or(run.radius_m);
+  // A pooled run (MSLS cities) keeps positives and rankings within each city.
+  const std::optional<Partition> partition = partition_of(run.dataset);
   if (opt.radius_m && std::fabs(*opt.radius_m - run.radius_m) > 1e-12) {
-    out.positives = positives_within_radius(run.dataset.utm_db, run.dataset.utm_q, radius, ctx);
+    out.positives = partitioned_positives(run.dataset, partition, radius, ctx);
   } else {
     out.positives = run.positives;
   }
@@ -124,7 +128,7 @@ EvaluatedRun evaluate_run(const RunFile& run, const EvaluateRunOptions& opt,
         ranker->kind != "pfe_mls") {
       KnnOptions ko;
       ko.k = max_n;
-      r = knn_search(ranker->db_mu, ranker->q_mu, ko, ctx);
+      r = partitioned_knn(ranker->db_mu, ranker->q_mu, ko, partition, ctx);
     }
     try {
       if (m->is_derived()) {

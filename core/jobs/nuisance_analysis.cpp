@@ -1,14 +1,14 @@
 #include "core/jobs/nuisance_analysis.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <sstream>
-#include <stdexcept>
 #include <unordered_map>
 
 #include "core/eval/rank_correlation.h"
 #include "core/eval/uncertainty.h"
+#include "core/io/csv.h"
 #include "core/jobs/derived_methods.h"
 #include "core/util/error.h"
 
@@ -23,15 +23,6 @@ const std::vector<std::string>& nuisance_columns() {
 
 namespace {
 
-std::vector<std::string> split_csv_line(const std::string& line) {
-  std::vector<std::string> out;
-  std::string cell;
-  std::istringstream in(line);
-  while (std::getline(in, cell, ',')) out.push_back(cell);
-  if (!line.empty() && line.back() == ',') out.emplace_back();
-  return out;
-}
-
 std::string format_rho(double v) {
   if (!std::isfinite(v)) return "-";
   char buf[32];
@@ -43,49 +34,20 @@ std::string format_rho(double v) {
 
 std::map<std::string, std::vector<double>> read_query_nuisances(
     const fs::path& csv, const std::vector<std::string>& q_images) {
-  std::ifstream in(csv);
-  if (!in) throw StunError(csv.string() + ": cannot open the query nuisance file");
-  std::string line;
-  if (!std::getline(in, line)) throw StunError(csv.string() + ": empty file");
-  const auto header = split_csv_line(line);
-  auto column = [&](const std::string& name) {
-    for (size_t i = 0; i < header.size(); ++i)
-      if (header[i] == name) return i;
-    throw StunError(csv.string() + ": no column '" + name + "'");
-  };
-  const size_t image_col = column("image");
+  const CsvTable t = read_csv(csv);
+  const size_t image_col = t.column("image");
   std::vector<size_t> cols;
-  for (const auto& c : nuisance_columns()) cols.push_back(column(c));
-  std::unordered_map<std::string, std::vector<double>> by_image;
-  int64_t line_no = 1;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (line.empty()) continue;
-    const auto cells = split_csv_line(line);
-    if (cells.size() < header.size()) {
-      throw StunError(csv.string() + ":" + std::to_string(line_no) + ": has " +
-                      std::to_string(cells.size()) + " cells, expected " +
-                      std::to_string(header.size()));
-    }
-    std::vector<double> values;
-    for (size_t c : cols) {
-      try {
-        size_t used = 0;
-        values.push_back(std::stod(cells[c], &used));
-        if (used != cells[c].size()) throw std::invalid_argument("trailing");
-      } catch (const std::exception&) {
-        throw StunError(csv.string() + ":" + std::to_string(line_no) + ": '" + header[c] +
-                        "' is not a number: '" + cells[c] + "'");
-      }
-    }
-    by_image[cells[image_col]] = std::move(values);
-  }
+  for (const auto& c : nuisance_columns()) cols.push_back(t.column(c));
+  std::unordered_map<std::string, size_t> row_of;
+  for (size_t r = 0; r < t.num_rows(); ++r) row_of[t.rows[r][image_col]] = r;
   std::map<std::string, std::vector<double>> out;
   for (const auto& c : nuisance_columns()) out[c].reserve(q_images.size());
   for (const auto& name : q_images) {
-    const auto it = by_image.find(name);
-    if (it == by_image.end()) throw StunError(csv.string() + ": no row for query '" + name + "'");
-    for (size_t i = 0; i < cols.size(); ++i) out[nuisance_columns()[i]].push_back(it->second[i]);
+    const auto it = row_of.find(name);
+    if (it == row_of.end()) throw StunError(csv.string() + ": no row for query '" + name + "'");
+    for (size_t i = 0; i < cols.size(); ++i) {
+      out[nuisance_columns()[i]].push_back(t.number(it->second, cols[i]));
+    }
   }
   return out;
 }
@@ -134,6 +96,96 @@ std::string format_nuisance_markdown(const std::vector<NuisanceRow>& rows) {
   for (const auto& r : rows) {
     out << "| " << r.method << " |";
     for (double v : r.rho) out << " " << format_rho(v) << " |";
+    out << "\n";
+  }
+  return out.str();
+}
+
+std::vector<std::pair<std::string, std::vector<double>>> correlatable_attributes(
+    const PlaceDataset& d) {
+  std::vector<std::pair<std::string, std::vector<double>>> out;
+  for (const Attribute& a : d.q_attributes) {
+    if (!a.is_text()) {
+      out.emplace_back(a.name, a.numbers);
+      continue;
+    }
+    const auto levels = a.levels();
+    if (levels.size() < 2 || levels.size() > 12) continue;
+    for (const auto& level : levels) {
+      std::vector<double> v(a.labels.size());
+      for (size_t i = 0; i < v.size(); ++i) v[i] = a.labels[i] == level ? 1.0 : 0.0;
+      out.emplace_back(a.name + "=" + level, std::move(v));
+    }
+  }
+  return out;
+}
+
+AttributeCorrelations attribute_correlations(const RunFile& run) {
+  AttributeCorrelations c;
+  const auto attrs = correlatable_attributes(run.dataset);
+  for (const auto& a : attrs) {
+    c.attributes.push_back(a.first);
+    int64_t n = 0;
+    for (double v : a.second) n += std::isfinite(v) ? 1 : 0;
+    c.counts.push_back(n);
+  }
+  if (attrs.empty()) return c;
+  for (const auto& m : run.methods) {
+    const std::vector<double> u = query_uncertainty(m);
+    if (u.empty()) continue;
+    NuisanceRow row;
+    row.method = m.name;
+    for (const auto& a : attrs) {
+      std::vector<double> x, y;
+      for (size_t i = 0; i < u.size() && i < a.second.size(); ++i) {
+        if (!std::isfinite(a.second[i]) || !std::isfinite(u[i])) continue;
+        x.push_back(u[i]);
+        y.push_back(a.second[i]);
+      }
+      row.rho.push_back(x.size() >= 2 ? spearman(x, y) : std::nan(""));
+    }
+    c.rows.push_back(std::move(row));
+  }
+  return c;
+}
+
+std::string format_attribute_correlations(const AttributeCorrelations& c) {
+  size_t w = std::string("attribute").size();
+  for (const auto& a : c.attributes) w = std::max(w, a.size());
+  std::ostringstream out;
+  auto pad = [](const std::string& s, size_t n) {
+    return s + std::string(n > s.size() ? n - s.size() : 0, ' ');
+  };
+  out << pad("attribute", w) << "  queries";
+  std::vector<size_t> widths;
+  for (const auto& r : c.rows) {
+    widths.push_back(std::max<size_t>(r.method.size(), 6));
+    out << "  " << pad(r.method, widths.back());
+  }
+  out << "\n";
+  for (size_t i = 0; i < c.attributes.size(); ++i) {
+    char n[24];
+    std::snprintf(n, sizeof n, "%7lld", static_cast<long long>(c.counts[i]));
+    out << pad(c.attributes[i], w) << "  " << n;
+    for (size_t j = 0; j < c.rows.size(); ++j)
+      out << "  " << pad(format_rho(c.rows[j].rho[i]), widths[j]);
+    out << "\n";
+  }
+  return out.str();
+}
+
+std::string attribute_correlations_csv(const AttributeCorrelations& c) {
+  std::ostringstream out;
+  out << "attribute,queries";
+  for (const auto& r : c.rows) out << ",spearman_" << r.method;
+  out << "\n";
+  out.precision(9);
+  for (size_t i = 0; i < c.attributes.size(); ++i) {
+    out << c.attributes[i] << "," << c.counts[i];
+    for (const auto& r : c.rows) {
+      out << ",";
+      if (std::isfinite(r.rho[i])) out << r.rho[i];
+    }
     out << "\n";
   }
   return out.str();

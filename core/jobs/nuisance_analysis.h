@@ -4,9 +4,11 @@
 // (mean of sigma^2, evaluation.md) and each ground-truth nuisance of the
 // query, read from the city's DIR/structure/synthcity_<split>_queries.csv.
 
+#include <cstdint>
 #include <filesystem>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/io/run_file.h"
@@ -36,5 +38,27 @@ std::vector<NuisanceRow> nuisance_correlations(
 // The table as CSV (method, then one column per nuisance) and Markdown.
 std::string format_nuisance_csv(const std::vector<NuisanceRow>& rows);
 std::string format_nuisance_markdown(const std::vector<NuisanceRow>& rows);
+
+// The query attributes of a dataset that uncertainty is correlated with:
+// every number attribute, and for each text attribute with 2 to 12 levels one
+// 0/1 indicator per level ("view_direction=Sideways"). In dataset order.
+std::vector<std::pair<std::string, std::vector<double>>> correlatable_attributes(
+    const PlaceDataset& d);
+
+struct AttributeCorrelations {
+  std::vector<std::string> attributes;  // correlatable_attributes() names
+  std::vector<int64_t> counts;          // queries with a value, per attribute
+  std::vector<NuisanceRow> rows;        // per method with an uncertainty: rho per attribute
+  bool empty() const { return attributes.empty() || rows.empty(); }
+};
+
+// Spearman's rho between each method's per-query uncertainty (a learned
+// variance's mean, or a derived score) and each correlatable attribute, over
+// the queries where the attribute is known (NaN dropped).
+AttributeCorrelations attribute_correlations(const RunFile& run);
+
+// Attribute rows, one column per method: a text table for the terminal, and CSV.
+std::string format_attribute_correlations(const AttributeCorrelations& c);
+std::string attribute_correlations_csv(const AttributeCorrelations& c);
 
 }  // namespace stun

@@ -9,6 +9,7 @@
 
 #include "core/eval/histogram_spread.h"
 #include "core/eval/mls.h"
+#include "core/jobs/pooled_run.h"
 #include "core/model/preprocess.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
@@ -343,6 +344,24 @@ RunFile embed_run(const PlaceDataset& dataset, const std::vector<ModelSpec>& mod
     }
   }
   return run;
+}
+
+RunFile embed_places(const std::vector<std::pair<std::string, PlaceDataset>>& places,
+                     const std::vector<ModelSpec>& models, const EmbedRunOptions& opt,
+                     const JobContext& ctx) {
+  if (places.empty()) throw StunError("embed: no dataset given");
+  if (places.size() == 1 && places.front().first.empty()) {
+    return embed_run(places.front().second, models, opt, ctx);
+  }
+  std::vector<std::pair<std::string, RunFile>> runs;
+  for (const auto& [name, dataset] : places) {
+    try {
+      runs.emplace_back(name, embed_run(dataset, models, opt, ctx));
+    } catch (const StunError& e) {
+      throw StunError("city '" + name + "': " + e.what());
+    }
+  }
+  return pool_runs(runs);
 }
 
 }  // namespace stun

@@ -117,4 +117,11 @@ struct EmbedRunOptions {
 RunFile embed_run(const PlaceDataset& dataset, const std::vector<ModelSpec>& models,
                   const EmbedRunOptions& opt, const JobContext& ctx = {});
 
+// Several places (MSLS cities, read_dataset_source): each embedded and
+// ranked alone with embed_run, then pooled into one run (pool_runs in
+// core/jobs/pooled_run.h). One unnamed place is embed_run itself.
+RunFile embed_places(const std::vector<std::pair<std::string, PlaceDataset>>& places,
+                     const std::vector<ModelSpec>& models, const EmbedRunOptions& opt,
+                     const JobContext& ctx = {});
+
 }  // namespace stun

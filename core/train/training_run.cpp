@@ -221,24 +221,7 @@ std::vector<BadImage> check_split_images(PlaceDataset& split, bool drop, const s
     bad.push_back({path, problem});
     (items[k].query ? bad_q : bad_db)[items[k].index] = true;
   }
-  if (drop && !bad.empty()) {
-    auto keep = [](std::vector<std::string>& names, MatrixD& utm, const std::vector<bool>& gone) {
-      std::vector<std::string> kept_names;
-      std::vector<double> kept_utm;
-      for (size_t i = 0; i < names.size(); ++i) {
-        if (gone[i]) continue;
-        kept_names.push_back(names[i]);
-        kept_utm.push_back(utm(int64_t(i), 0));
-        kept_utm.push_back(utm(int64_t(i), 1));
-      }
-      MatrixD m(int64_t(kept_names.size()), 2);
-      std::copy(kept_utm.begin(), kept_utm.end(), m.data.begin());
-      names = std::move(kept_names);
-      utm = std::move(m);
-    };
-    keep(split.db_images, split.utm_db, bad_db);
-    keep(split.q_images, split.utm_q, bad_q);
-  }
+  if (drop && !bad.empty()) drop_images(split, bad_db, bad_q);
   return bad;
 }
 

@@ -1,5 +1,6 @@
 #include "tests/support/tiny_city.h"
 
+#include "core/io/dataset_folder.h"
 #include "core/io/structure_file.h"
 #include "core/synth/synth_job.h"
 
@@ -21,10 +22,10 @@ fs::path make_tiny_city(const fs::path& dir, int64_t db_per_split, int64_t queri
 }
 
 PlaceDataset tiny_city_split(const fs::path& dir, const std::string& split) {
-  PlaceDataset d = read_structure_file(dir / "structure" / ("synthcity_" + split + ".mat"));
-  d.db_root = (dir / "database").string();
-  d.q_root = (dir / "queries").string();
-  return d;
+  // As every command reads a split: its image roots, and the per-image
+  // tables beside the structure file as attributes.
+  return read_dataset_split(dir / "structure" / ("synthcity_" + split + ".mat"), dir / "database",
+                            dir / "queries");
 }
 
 }  // namespace stun::testing

@@ -15,9 +15,9 @@ namespace fs = std::filesystem;
 
 RunFile make_city_run(const fs::path& city_dir, const std::vector<std::string>& methods,
                       bool with_training) {
-  PlaceDataset d = read_structure_file(make_tiny_city(city_dir));
-  d.db_root = (city_dir / "database").string();
-  d.q_root = (city_dir / "queries").string();
+  make_tiny_city(city_dir);
+  // Image roots and the per-image tables' attributes, as `stun embed` reads it.
+  PlaceDataset d = tiny_city_split(city_dir, "test");
   auto wanted = [&](const std::string& n) {
     return methods.empty() || std::find(methods.begin(), methods.end(), n) != methods.end();
   };

@@ -8,9 +8,11 @@
 #include <QBarSeries>
 #include <QBarSet>
 #include <QChart>
+#include <QCheckBox>
 #include <QDialog>
 #include <QFile>
 #include <QLabel>
+#include <QLineEdit>
 #include <QLineSeries>
 #include <QMenu>
 #include <QProcess>
@@ -37,6 +39,8 @@
 #include "core/io/npy.h"
 #include "core/io/run_file.h"
 #include "core/io/structure_file.h"
+#include "core/jobs/embed_job.h"
+#include "core/jobs/pooled_run.h"
 #include "core/model/presets.h"
 #include "tests/support/tiny_city.h"
 #include "tests/ui/city_run.h"
@@ -44,6 +48,7 @@
 #include "ui/gui/demo_dialog.h"
 #include "ui/gui/figure_view.h"
 #include "ui/gui/image_cache.h"
+#include "ui/gui/job_dialogs.h"
 #include "ui/gui/main_window.h"
 #include "ui/gui/map_view.h"
 #include "ui/gui/message.h"
@@ -635,6 +640,92 @@ class GuiTest : public QObject {
     QVERIFY(w_->derived_bases().isEmpty());
     QCOMPARE(w_->overview()->table()->rowCount(), 3);
     QVERIFY(messages_.empty());
+  }
+
+  // A run pooled from two cities (as `stun embed` writes an MSLS folder's):
+  // the overview shows each city alone and the correlations with the query
+  // attributes; the browser shows the attributes as columns, sorts on them,
+  // and filters on a typed condition.
+  void pooledRunShowsEachCityAndFiltersOnAttributes() {
+    const fs::path root = dir_.path().toStdString();
+    const RunFile one = testing::make_city_run(root / "city", {"pixel16-hs", "pixel16"});
+    const QString path = dir_.filePath("pooled.h5");
+    write_run_file(path.toStdString(), pool_runs({{"cph", one}, {"sf", one}}));
+    QVERIFY(open(path));
+    const ui::Session& s = *w_->session();
+    const int64_t nq = s.run.dataset.num_queries();
+    QCOMPARE(s.cities.size(), size_t(2));
+    QTableWidget* cities = w_->overview()->cities_table();
+    QVERIFY(cities->isVisibleTo(w_.get()));
+    QCOMPARE(cities->rowCount(), 2 * int(s.methods.size()));
+    QCOMPARE(cities->item(0, 0)->text(), QString("cph"));
+    QCOMPARE(cities->item(int(s.methods.size()), 0)->text(), QString("sf"));
+    // The same images in both cities: each city alone has the pool's recall.
+    QCOMPARE(cities->item(0, 3)->text(),
+             QString::number(s.methods.front().eval->recall.at(1), 'f', 3));
+    QTableWidget* attrs = w_->overview()->attributes_table();
+    QVERIFY(attrs->isVisibleTo(w_.get()));
+    QVERIFY(!attrs->findItems("city=sf", Qt::MatchExactly).isEmpty());
+    QVERIFY(!attrs->findItems("haze", Qt::MatchExactly).isEmpty());
+
+    // Attribute columns, sortable.
+    ui::QueryTableModel* model = w_->query_model();
+    int city_col = -1;
+    for (int c = ui::QueryTableModel::NumColumns; c < model->columnCount(); ++c)
+      if (model->headerData(c, Qt::Horizontal).toString() == "city") city_col = c;
+    QVERIFY(city_col > 0);
+    QCOMPARE(model->index(0, city_col).data().toString(), QString("cph"));
+    w_->browser()->sortByColumn(city_col, Qt::DescendingOrder);
+    QCOMPARE(w_->proxy()->index(0, city_col).data().toString(), QString("sf"));
+    w_->browser()->sortByColumn(ui::QueryTableModel::Query, Qt::AscendingOrder);
+
+    // Conditions: typed into the box, Enter applies; a bad one is named and
+    // leaves the rows as they were.
+    QVERIFY(w_->condition_edit()->isEnabled());
+    w_->condition_edit()->setText("city = sf");
+    QTest::keyClick(w_->condition_edit(), Qt::Key_Return);
+    QCOMPARE(w_->proxy()->rowCount(), int(nq / 2));
+    auto* status = w_->findChild<QLabel*>("browser_status");
+    QVERIFY(status && status->text().contains("where city = sf"));
+    QVERIFY(w_->set_query_condition("city = sf and haze > 0"));
+    const int hazy = w_->proxy()->rowCount();
+    QVERIFY(hazy > 0 && hazy < int(nq / 2));
+    QVERIFY(!w_->set_query_condition("fog > 1"));
+    QVERIFY(status->text().contains("no query attribute 'fog'"));
+    QCOMPARE(w_->proxy()->rowCount(), hazy);
+    // Clearing the box lifts it.
+    w_->condition_edit()->clear();
+    QCOMPARE(w_->proxy()->rowCount(), int(nq));
+    QVERIFY(messages_.empty());
+  }
+
+  // Embedding an MSLS folder asks which cities and whether to keep the
+  // panoramas; a structure file does not.
+  void embeddingOptionsOfAnMslsFolder() {
+    const fs::path msls = fs::path(dir_.path().toStdString()) / "msls";
+    for (const char* c : {"cph", "sf"}) {
+      for (const char* side : {"database", "query"}) {
+        fs::create_directories(msls / "train_val" / c / side);
+        std::ofstream(msls / "train_val" / c / side / "postprocessed.csv")
+            << ",key,easting,northing\n";
+      }
+    }
+    EmbedRequest r;
+    r.structure = msls;
+    ui::EmbedOptionsDialog d(r);
+    auto* cities = d.findChild<QLineEdit*>("embed_cities");
+    auto* panos = d.findChild<QCheckBox*>("embed_keep_panoramas");
+    QVERIFY(cities && panos);
+    QVERIFY(cities->placeholderText().contains("cph,sf"));
+    cities->setText("sf");
+    panos->setChecked(true);
+    QCOMPARE(d.request().cities, std::vector<std::string>{"sf"});
+    QVERIFY(d.request().keep_panoramas);
+    EmbedRequest mat;
+    mat.structure = dir_.filePath("x_test.mat").toStdString();
+    ui::EmbedOptionsDialog plain(mat);
+    QVERIFY(!plain.findChild<QLineEdit*>("embed_cities")->isVisibleTo(&plain));
+    QVERIFY(plain.request().cities.empty());
   }
 
   // A released STUN result pickle (written as the STUN test phase does, by

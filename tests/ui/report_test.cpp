@@ -18,6 +18,7 @@
 #include "core/io/run_file.h"
 #include "core/jobs/derived_methods.h"
 #include "core/jobs/evaluate_run.h"
+#include "core/jobs/pooled_run.h"
 #include "tests/ui/city_run.h"
 #include "tests/ui/figure_checks.h"
 #include "ui/report/report_writer.h"
@@ -120,7 +121,9 @@ class ReportTest : public QObject {
     // 1 reliability + 2 panels + PR + cleaning + decision + 2 galleries + 2
     // query figures + 3 maps + 1 training.
     QCOMPARE(s.num_figures, 14);
-    QCOMPARE(int(s.files.size()), 14 * 3 + 5);
+    // Figures in three formats, Table I three ways, metrics.json, index.html
+    // and attributes.csv (the city's query tables are attributes).
+    QCOMPARE(int(s.files.size()), 14 * 3 + 5 + 1);
     for (const char* f : {"reliability_recall_1", "bins_pixel16-hs", "bins_pixel8-tex",
                           "precision_recall", "query_cleaning", "decision_pr", "gallery_pixel16-hs",
                           "queries_pixel8-tex", "map_pixel16", "training_pixel16-hs"}) {
@@ -183,6 +186,27 @@ class ReportTest : public QObject {
     // reliability, panel, PR, cleaning, decision, gallery, queries, map
     QCOMPARE(s.num_figures, 8);
     QVERIFY(s.notes.empty());
+  }
+
+  // A run pooled from two cities: each city's Table I beside the pool's,
+  // in metrics.json and index.html; the query attributes' correlations.
+  void pooledCitiesAndAttributes() {
+    const RunFile one = testing::make_city_run(city_.toStdString(), {"pixel8-tex"}, false);
+    const RunFile run = pool_runs({{"cph", one}, {"sf", one}});
+    const QString out = path("pooled");
+    const ui::ReportSummary s = report(run, out);
+    check_folder(out, s);
+    for (const char* f : {"table1_cph.csv", "table1_sf.csv", "attributes.csv"})
+      QVERIFY2(QFile::exists(out + "/" + f), f);
+    // The same images in both cities: each city's table is the pool's.
+    QCOMPARE(read_all(out + "/table1_cph.csv"), read_all(out + "/table1.csv"));
+    const QString html = read_all(out + "/index.html");
+    QVERIFY(html.contains("<h2>Each city alone</h2>") && html.contains("<h3>sf</h3>"));
+    QVERIFY(html.contains("Uncertainty and the query attributes"));
+    QVERIFY(html.contains("<td>city=sf</td>"));
+    QVERIFY(read_all(out + "/metrics.json").contains("\"cities\""));
+    QVERIFY(read_all(out + "/attributes.csv")
+                .startsWith("attribute,queries,spearman_pixel8-tex\nheading_deg"));
   }
 
   // Derived methods (stun report adds them by default): every figure of a

@@ -15,6 +15,7 @@
 
 #include <exception>
 
+#include "core/io/msls.h"
 #include "core/model/presets.h"
 
 namespace stun::ui {
@@ -34,7 +35,9 @@ EmbedOptionsDialog::EmbedOptionsDialog(const EmbedRequest& request, QWidget* par
       request_(request),
       methods_(new QLabel),
       passes_(new QSpinBox),
-      mls_(new QCheckBox(tr("also rank PFE models by the mutual likelihood score"))) {
+      mls_(new QCheckBox(tr("also rank PFE models by the mutual likelihood score"))),
+      cities_(new QLineEdit),
+      panoramas_(new QCheckBox(tr("keep the panoramas (raw.csv pano = True)"))) {
   setWindowTitle(tr("Embedding"));
   methods_->setObjectName("embed_methods");
   methods_->setTextFormat(Qt::RichText);
@@ -50,6 +53,33 @@ EmbedOptionsDialog::EmbedOptionsDialog(const EmbedRequest& request, QWidget* par
   auto* form = new QFormLayout;
   form->addRow(tr("MC Dropout passes"), passes_);
   form->addRow(QString(), mls_);
+  // An MSLS folder: which cities, and whether panoramas count (rows hidden
+  // for a structure file).
+  cities_->setObjectName("embed_cities");
+  panoramas_->setObjectName("embed_keep_panoramas");
+  form->addRow(tr("MSLS cities"), cities_);
+  form->addRow(QString(), panoramas_);
+  const bool msls = is_msls_folder(request.structure);
+  form->setRowVisible(cities_, msls);
+  form->setRowVisible(panoramas_, msls);
+  if (msls) {
+    QString all;
+    try {
+      for (const auto& c : scan_msls(request.structure).train_val)
+        all += (all.isEmpty() ? "" : ",") + QString::fromStdString(c);
+    } catch (const std::exception&) {
+      all = tr("(none found)");
+    }
+    cities_->setPlaceholderText(tr("every train_val city: %1").arg(all));
+    QString given;
+    for (const auto& c : request.cities)
+      given += (given.isEmpty() ? "" : ",") + QString::fromStdString(c);
+    cities_->setText(given);
+    cities_->setToolTip(
+        tr("Comma-separated MSLS cities. Each is ranked against its own database; the run "
+           "pools them, and the overview shows each city alone."));
+    panoramas_->setChecked(request.keep_panoramas);
+  }
   auto* layout = new QVBoxLayout(this);
   layout->addWidget(methods_);
   layout->addLayout(form);
@@ -61,6 +91,10 @@ EmbedRequest EmbedOptionsDialog::request() const {
   EmbedRequest r = request_;
   r.mc_passes = passes_->value();
   r.pfe_by_mls = mls_->isChecked();
+  if (is_msls_folder(r.structure)) {
+    r.cities = split_city_list(cities_->text().toStdString());
+    r.keep_panoramas = panoramas_->isChecked();
+  }
   return r;
 }
 

@@ -33,6 +33,8 @@ class EmbedOptionsDialog : public QDialog {
   QLabel* methods_;
   QSpinBox* passes_;
   QCheckBox* mls_;
+  QLineEdit* cities_;     // MSLS only
+  QCheckBox* panoramas_;  // MSLS only
 };
 
 class TrainDialog : public QDialog {

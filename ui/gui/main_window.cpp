@@ -14,11 +14,13 @@
 #include <QHBoxLayout>
 #include <QHeaderView>
 #include <QLabel>
+#include <QLineEdit>
 #include <QMenu>
 #include <QMenuBar>
 #include <QMimeData>
 #include <QPushButton>
 #include <QScatterSeries>
+#include <QScrollArea>
 #include <QSettings>
 #include <QStackedWidget>
 #include <QStandardPaths>
@@ -86,6 +88,7 @@ MainWindow::MainWindow(QWidget* parent)
       model_(new QueryTableModel(this)),
       proxy_(new QueryFilterProxy(this)),
       browser_status_(new QLabel),
+      condition_(new QLineEdit),
       pair_(new PairView(cache_)),
       method_box_(new QComboBox),
       metric_box_(new QComboBox) {
@@ -133,7 +136,14 @@ MainWindow::~MainWindow() {
 
 void MainWindow::make_tabs() {
   tabs_->setDocumentMode(true);
-  tabs_->addTab(overview_, tr("Overview"));
+  // A pooled MSLS run's per-city table and the attribute correlations can
+  // make the overview taller than the window.
+  auto* overview_scroll = new QScrollArea;
+  overview_scroll->setObjectName("overview_scroll");
+  overview_scroll->setWidget(overview_);
+  overview_scroll->setWidgetResizable(true);
+  overview_scroll->setFrameShape(QFrame::NoFrame);
+  tabs_->addTab(overview_scroll, tr("Overview"));
   tabs_->addTab(reliability_, tr("Reliability diagram"));
   tabs_->addTab(hs_, tr("Histogram spread"));
   tabs_->addTab(pr_, tr("Precision-recall"));
@@ -177,9 +187,18 @@ QDockWidget* MainWindow::make_browser_dock() {
   top->addWidget(browser_status_, 1);
   top->addWidget(only);
   top->addWidget(clear);
+  browser_status_->setObjectName("browser_status");
+  condition_->setObjectName("browser_condition");
+  condition_->setClearButtonEnabled(true);
+  connect(condition_, &QLineEdit::returnPressed, this,
+          [this] { set_query_condition(condition_->text()); });
+  connect(condition_, &QLineEdit::textChanged, this, [this](const QString& t) {
+    if (t.isEmpty() && !condition_text_.isEmpty()) set_query_condition({});
+  });
   auto* layout = new QVBoxLayout(box);
   layout->setContentsMargins(4, 4, 4, 4);
   layout->addLayout(top);
+  layout->addWidget(condition_);
   layout->addWidget(browser_);
   auto* dock = new QDockWidget(tr("Query browser"));
   dock->setObjectName("browser_dock");
@@ -249,6 +268,8 @@ void MainWindow::make_menus() {
   connect(recent_, &RecentFiles::changed, start_, &StartPage::set_recent);
   start_->set_recent(recent_->files());
   file->addAction(tr("&Embed dataset + checkpoints..."), this, &MainWindow::choose_embedding);
+  file->addAction(tr("Embed an MS&LS folder + checkpoints..."), this,
+                  &MainWindow::choose_msls_embedding);
   file->addAction(tr("&Train a teacher..."), this, &MainWindow::choose_training);
   file->addAction(tr("Run the &demo"), this, &MainWindow::run_demo);
   file->addSeparator();
@@ -278,7 +299,9 @@ void MainWindow::show_session(std::unique_ptr<Session> session) {
   session_ = std::move(session);
   method_ = -1;
   setWindowTitle(tr("%1 - STUN Studio").arg(QString::fromStdString(session_->path.string())));
+  set_query_condition({});
   attach_views(-1);
+  size_attribute_columns();
   rebuild_methods_menu();
   stack_->setCurrentIndex(1);
   if (session_->num_missing_images > 0) {
@@ -352,6 +375,7 @@ void MainWindow::close_file() {
   }
   session_.reset();
   method_ = -1;
+  set_query_condition({});
   stack_->setCurrentIndex(0);
   browser_status_->clear();
   setWindowTitle(tr("STUN Studio"));
@@ -460,11 +484,9 @@ void MainWindow::select_queries(const std::vector<int64_t>& queries) {
   if (!session_) return;
   proxy_->set_query_filter(queries, session_->run.dataset.num_queries());
   const int rows = proxy_->rowCount();
-  browser_status_->setText(
-      tr("%1 of %2 queries (filtered)").arg(rows).arg(session_->run.dataset.num_queries()));
+  update_browser_status(tr("filtered"));
   if (rows == 0) return;
-  const QItemSelection all(proxy_->index(0, 0),
-                           proxy_->index(rows - 1, QueryTableModel::NumColumns - 1));
+  const QItemSelection all(proxy_->index(0, 0), proxy_->index(rows - 1, proxy_->columnCount() - 1));
   browser_->selectionModel()->setCurrentIndex(proxy_->index(0, 0), QItemSelectionModel::NoUpdate);
   browser_->selectionModel()->select(all, QItemSelectionModel::ClearAndSelect);
   browser_->scrollToTop();
@@ -476,17 +498,14 @@ void MainWindow::show_only_selected() {
   const int64_t current = current_query();
   if (selected.empty()) return;
   proxy_->set_query_filter(selected, session_->run.dataset.num_queries());
-  browser_status_->setText(tr("%1 selected of %2 queries")
-                               .arg(selected.size())
-                               .arg(session_->run.dataset.num_queries()));
+  update_browser_status(tr("selected"));
   const QModelIndex i = proxy_->mapFromSource(model_->index(int(current), 0));
   if (i.isValid()) browser_->scrollTo(i);
 }
 
 void MainWindow::clear_filter() {
   proxy_->clear_query_filter();
-  if (session_)
-    browser_status_->setText(tr("all %1 queries").arg(session_->run.dataset.num_queries()));
+  update_browser_status();
 }
 
 void MainWindow::current_row_changed() {

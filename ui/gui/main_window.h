@@ -33,6 +33,7 @@ QT_BEGIN_NAMESPACE
 class QComboBox;
 class QDockWidget;
 class QLabel;
+class QLineEdit;
 class QMenu;
 class QStackedWidget;
 class QTabWidget;
@@ -110,6 +111,12 @@ class MainWindow : public QMainWindow {
   void clear_filter();
   // Filters the browser to the selected queries.
   void show_only_selected();
+  // Restricts the browser to the queries whose attributes satisfy `text`
+  // (core/jobs/query_condition.h, e.g. "night = 1 and view_direction =
+  // Sideways"); empty lifts it. On a parse error the condition is left as it
+  // was, the error is shown under the browser and false returned.
+  bool set_query_condition(const QString& text);
+  QLineEdit* condition_edit() const { return condition_; }
   // Moves the current query `delta` rows in the browser's order (the pair
   // view's arrows); nothing when the browser shows no rows.
   void step_query(int delta);
@@ -174,6 +181,11 @@ class MainWindow : public QMainWindow {
                  JobHandlers handlers);
   void choose_file();
   void choose_embedding();
+  // An MSLS folder, then as choose_embedding_of().
+  void choose_msls_embedding();
+  // Checkpoints, options and the output for embedding `dataset` (a
+  // structure file or an MSLS folder), then embed().
+  void choose_embedding_of(const QString& dataset);
   void choose_training();
   void show_live_curves(const TrainingCurves& curves);
   void choose_export_all();
@@ -209,6 +221,12 @@ class MainWindow : public QMainWindow {
   QueryTableModel* model_;
   QueryFilterProxy* proxy_;
   QLabel* browser_status_;
+  QLineEdit* condition_;
+  QString condition_text_;  // the condition in force (canonical), empty for none
+  // "N of M queries" with the condition and the filter in force.
+  void update_browser_status(const QString& filter = {});
+  // Widths of the attribute columns, from their headers.
+  void size_attribute_columns();
   PairView* pair_;
   QComboBox* method_box_;
   QComboBox* metric_box_;

@@ -12,6 +12,7 @@
 
 #include <cstdio>
 
+#include "core/io/msls.h"
 #include "core/jobs/stun_pickle.h"
 #include "core/torchio/numpy_pickle.h"
 #include "core/util/error.h"
@@ -66,6 +67,11 @@ void MainWindow::choose_file() {
 }
 
 bool MainWindow::open_file(const QString& path) {
+  if (is_msls_folder(path.toStdString())) {
+    // An MSLS folder is a dataset, not a run: embed it (with checkpoints).
+    choose_embedding_of(path);
+    return false;
+  }
   if (looks_like_pickle(path.toStdString())) {
     // The released STUN evaluation's result pickle needs its split's
     // structure file.
@@ -207,6 +213,24 @@ void MainWindow::choose_embedding() {
       QFileDialog::getOpenFileName(this, tr("Dataset split: structure file"), QDir::homePath(),
                                    tr("Structure files (*.mat);;All files (*)"));
   if (structure.isEmpty()) return;
+  choose_embedding_of(structure);
+}
+
+void MainWindow::choose_msls_embedding() {
+  const QString dir = QFileDialog::getExistingDirectory(
+      this, tr("MSLS folder (the root holding train_val/, or one city)"), QDir::homePath());
+  if (dir.isEmpty()) return;
+  if (!is_msls_folder(dir.toStdString())) {
+    show_message(this, MessageKind::Error, tr("Not an MSLS folder"),
+                 tr("%1\n\nexpected train_val/<city>/{database,query}/ with postprocessed.csv, "
+                    "or one city's folder holding database/ and query/.")
+                     .arg(dir));
+    return;
+  }
+  choose_embedding_of(dir);
+}
+
+void MainWindow::choose_embedding_of(const QString& structure) {
   const QStringList checkpoints = QFileDialog::getOpenFileNames(
       this, tr("Checkpoints to embed with"), QFileInfo(structure).path(),
       tr("Checkpoints (*.pt *.pth *.ckpt);;All files (*)"));

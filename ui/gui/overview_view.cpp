@@ -11,6 +11,9 @@
 #include <QTableWidget>
 #include <QVBoxLayout>
 
+#include <cmath>
+#include <cstdio>
+
 #include "core/eval/table.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
@@ -19,6 +22,34 @@
 
 namespace stun::ui {
 namespace {
+
+QTableWidget* compact_table(const QString& name) {
+  auto* t = new QTableWidget;
+  t->setObjectName(name);
+  t->setEditTriggers(QAbstractItemView::NoEditTriggers);
+  t->setSelectionMode(QAbstractItemView::ContiguousSelection);
+  t->verticalHeader()->setVisible(false);
+  t->horizontalHeader()->setSectionResizeMode(QHeaderView::ResizeToContents);
+  t->setAlternatingRowColors(true);
+  return t;
+}
+
+QTableWidgetItem* number_item(double v, const char* format = "%.3f") {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, format, v);
+  auto* item = new QTableWidgetItem(std::isfinite(v) ? QString(buf) : QString("-"));
+  item->setTextAlignment(Qt::AlignRight | Qt::AlignVCenter);
+  return item;
+}
+
+// As tall as its rows, with room for a horizontal scroll bar.
+void fit_height(QTableWidget* t, int max_height) {
+  t->resizeRowsToContents();
+  int h = t->horizontalHeader()->sizeHint().height() + 2 * t->frameWidth() +
+          t->horizontalScrollBar()->sizeHint().height() + 4;
+  for (int r = 0; r < t->rowCount(); ++r) h += t->rowHeight(r);
+  t->setFixedHeight(std::min(h, max_height));
+}
 
 std::vector<TableRow> rows_of(const Session& s) {
   std::vector<TableRow> rows;
@@ -29,7 +60,14 @@ std::vector<TableRow> rows_of(const Session& s) {
 }  // namespace
 
 OverviewView::OverviewView(QWidget* parent)
-    : QWidget(parent), header_(new QLabel), table_(new QTableWidget), notes_(new QLabel) {
+    : QWidget(parent),
+      header_(new QLabel),
+      table_(new QTableWidget),
+      notes_(new QLabel),
+      cities_label_(new QLabel),
+      cities_(compact_table("overview_cities")),
+      attributes_label_(new QLabel),
+      attributes_(compact_table("overview_attributes")) {
   header_->setTextFormat(Qt::RichText);
   header_->setTextInteractionFlags(Qt::TextSelectableByMouse);
   header_->setWordWrap(true);
@@ -71,6 +109,20 @@ OverviewView::OverviewView(QWidget* parent)
   layout->addWidget(table_);
   layout->addLayout(buttons);
   layout->addWidget(notes_);
+  cities_label_->setText(
+      tr("<b>Each city alone</b> <span style='color:#666'>(the table above pools them; "
+         "every query is ranked within its own city)</span>"));
+  attributes_label_->setText(
+      tr("<b>Uncertainty and the query attributes</b> <span style='color:#666'>(Spearman's "
+         "rho; &gt; 0: more uncertain where the attribute is larger or the level holds)</span>"));
+  for (QLabel* l : {cities_label_, attributes_label_}) l->setTextFormat(Qt::RichText);
+  layout->addWidget(cities_label_);
+  layout->addWidget(cities_);
+  layout->addWidget(attributes_label_);
+  layout->addWidget(attributes_);
+  for (QWidget* w :
+       std::initializer_list<QWidget*>{cities_label_, cities_, attributes_label_, attributes_})
+    w->hide();
   layout->addStretch(1);
 }
 
@@ -94,6 +146,7 @@ void OverviewView::set_session(const Session* session) {
   session_ = session;
   table_->clear();
   table_->setRowCount(0);
+  fill_breakdowns();
   if (!session_) {
     header_->clear();
     notes_->clear();
@@ -211,13 +264,66 @@ void OverviewView::set_session(const Session* session) {
   notes_->setText(notes.join("<br>"));
   // The table as tall as its rows (Table I has one row per method), with
   // room for the horizontal scroll bar a narrow window needs.
-  table_->resizeRowsToContents();
-  int h = table_->horizontalHeader()->sizeHint().height() + 2 * table_->frameWidth() +
-          table_->horizontalScrollBar()->sizeHint().height() + 4;
-  for (int r = 0; r < table_->rowCount(); ++r) h += table_->rowHeight(r);
-  table_->setFixedHeight(std::min(h, 420));
+  fit_height(table_, 420);
 }
 
 QString OverviewView::notes_text() const { return notes_->text(); }
+
+void OverviewView::fill_breakdowns() {
+  for (QTableWidget* t : {cities_, attributes_}) {
+    t->clear();
+    t->setRowCount(0);
+  }
+  const bool pooled = session_ && !session_->cities.empty();
+  const bool attrs = session_ && !session_->correlations.empty();
+  cities_label_->setVisible(pooled);
+  cities_->setVisible(pooled);
+  attributes_label_->setVisible(attrs);
+  attributes_->setVisible(attrs);
+  if (pooled) {
+    cities_->setColumnCount(8);
+    cities_->setHorizontalHeaderLabels({tr("city"), tr("method"), tr("queries"), tr("r@1"),
+                                        tr("r@5"), tr("AP"), tr("ECE r@1"), tr("AUC-PR")});
+    int row = 0;
+    for (const auto& [city, ev] : session_->cities) {
+      for (const auto& [name, e] : ev.methods) {
+        cities_->insertRow(row);
+        cities_->setItem(row, 0, new QTableWidgetItem(QString::fromStdString(city)));
+        auto* m = new QTableWidgetItem(QString::fromStdString(name));
+        const int mi = session_->method_index(QString::fromStdString(name));
+        if (mi >= 0) m->setForeground(session_->methods[size_t(mi)].colour);
+        cities_->setItem(row, 1, m);
+        cities_->setItem(row, 2, number_item(double(e.num_evaluated), "%.0f"));
+        cities_->setItem(row, 3, number_item(e.recall.count(1) ? e.recall.at(1) : NAN));
+        cities_->setItem(row, 4, number_item(e.recall.count(5) ? e.recall.at(5) : NAN));
+        cities_->setItem(row, 5, number_item(e.pr.ap));
+        const Calibration* c =
+            e.has_uncertainty ? e.calibration.find({MetricSpec::Kind::Recall, 1}) : nullptr;
+        cities_->setItem(row, 6, number_item(c ? c->ece : NAN));
+        auto* auc = number_item(e.decision.auc_pr);
+        if (e.decision_by_distance) auc->setText(auc->text() + "*");
+        cities_->setItem(row, 7, auc);
+        ++row;
+      }
+    }
+    fit_height(cities_, 360);
+  }
+  if (attrs) {
+    const AttributeCorrelations& c = session_->correlations;
+    QStringList headers{tr("attribute"), tr("queries")};
+    for (const auto& r : c.rows) headers << QString::fromStdString(r.method);
+    attributes_->setColumnCount(int(headers.size()));
+    attributes_->setHorizontalHeaderLabels(headers);
+    attributes_->setRowCount(int(c.attributes.size()));
+    for (size_t i = 0; i < c.attributes.size(); ++i) {
+      attributes_->setItem(int(i), 0,
+                           new QTableWidgetItem(QString::fromStdString(c.attributes[i])));
+      attributes_->setItem(int(i), 1, number_item(double(c.counts[i]), "%.0f"));
+      for (size_t j = 0; j < c.rows.size(); ++j)
+        attributes_->setItem(int(i), int(j) + 2, number_item(c.rows[j].rho[i], "%+.3f"));
+    }
+    fit_height(attributes_, 420);
+  }
+}
 
 }  // namespace stun::ui

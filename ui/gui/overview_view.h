@@ -25,6 +25,11 @@ class OverviewView : public QWidget {
   // by the buttons).
   QString table_as(const QString& format) const;
   QTableWidget* table() const { return table_; }
+  // A pooled run's cities, each evaluated alone (rows city x method; hidden
+  // for other runs), and Spearman's rho of each uncertainty with each query
+  // attribute (hidden without attributes).
+  QTableWidget* cities_table() const { return cities_; }
+  QTableWidget* attributes_table() const { return attributes_; }
   // The notes under the table: each method's notes and training warnings.
   QString notes_text() const;
   // Writes Table I to `path` (atomically); the format follows the extension:
@@ -32,10 +37,16 @@ class OverviewView : public QWidget {
   void save_table(const std::filesystem::path& path) const;
 
  private:
+  void fill_breakdowns();
+
   const Session* session_ = nullptr;
   QLabel* header_;
   QTableWidget* table_;
   QLabel* notes_;
+  QLabel* cities_label_;
+  QTableWidget* cities_;
+  QLabel* attributes_label_;
+  QTableWidget* attributes_;
 };
 
 }  // namespace stun::ui

@@ -3,8 +3,10 @@
 #include <QBrush>
 #include <QColor>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 
 #include "ui/charts/style.h"
 
@@ -25,6 +27,21 @@ void QueryTableModel::set_method(const Session* session, int method) {
       metres_[size_t(q)] = metres_between(d, q, r.preds(q, 0));
   }
   if (!session_) bin_.clear();
+  text_rank_.clear();
+  if (session_) {
+    for (const Attribute& a : session_->run.dataset.q_attributes) {
+      std::vector<double> rank;
+      if (a.is_text()) {
+        std::vector<std::string> levels = a.levels();
+        std::sort(levels.begin(), levels.end());
+        std::map<std::string, double> at;
+        for (size_t i = 0; i < levels.size(); ++i) at[levels[i]] = double(i);
+        rank.reserve(a.labels.size());
+        for (const auto& l : a.labels) rank.push_back(at[l]);
+      }
+      text_rank_.push_back(std::move(rank));
+    }
+  }
   endResetModel();
 }
 
@@ -39,7 +56,15 @@ int QueryTableModel::rowCount(const QModelIndex& parent) const {
 }
 
 int QueryTableModel::columnCount(const QModelIndex& parent) const {
-  return parent.isValid() ? 0 : NumColumns;
+  if (parent.isValid()) return 0;
+  return NumColumns + (session_ ? int(session_->run.dataset.q_attributes.size()) : 0);
+}
+
+const Attribute* QueryTableModel::attribute_of_column(int column) const {
+  if (!session_ || column < NumColumns) return nullptr;
+  const auto& list = session_->run.dataset.q_attributes;
+  const size_t i = size_t(column - NumColumns);
+  return i < list.size() ? &list[i] : nullptr;
 }
 
 double QueryTableModel::sort_value(int row, int column) const {
@@ -63,6 +88,10 @@ double QueryTableModel::sort_value(int row, int column) const {
     case Bin:
       return q < bin_.size() && bin_[q] >= 0 ? double(bin_[q] + 1) : nan;
   }
+  if (const Attribute* a = attribute_of_column(column)) {
+    if (a->is_text()) return text_rank_[size_t(column - NumColumns)][q];
+    return a->numbers[q];
+  }
   return nan;
 }
 
@@ -80,6 +109,10 @@ QVariant QueryTableModel::data(const QModelIndex& index, int role) const {
   if (role == Qt::ToolTipRole && culled)
     return tr("No database image within the evaluation radius: not evaluated (culled).");
   if (role != Qt::DisplayRole) return {};
+  if (const Attribute* a = attribute_of_column(col)) {
+    const std::string t = a->text(size_t(row));
+    return t.empty() ? QString("-") : QString::fromStdString(t);
+  }
   const double v = sort_value(row, col);
   switch (col) {
     case Query:
@@ -117,6 +150,7 @@ QVariant QueryTableModel::headerData(int section, Qt::Orientation o, int role) c
     case Bin:
       return tr("bin");
   }
+  if (const Attribute* a = attribute_of_column(section)) return QString::fromStdString(a->name);
   return {};
 }
 
@@ -139,7 +173,14 @@ void QueryFilterProxy::clear_query_filter() {
   invalidateFilter();
 }
 
+void QueryFilterProxy::set_condition(std::vector<char> pass) {
+  condition_ = std::move(pass);
+  invalidateFilter();
+}
+
 bool QueryFilterProxy::filterAcceptsRow(int row, const QModelIndex&) const {
+  if (!condition_.empty() && !(size_t(row) < condition_.size() && condition_[size_t(row)]))
+    return false;
   return !active_ || (size_t(row) < pass_.size() && pass_[size_t(row)]);
 }
 

@@ -1,8 +1,10 @@
 #pragma once
 // The query browser's data: one row per query of the run for the current
 // method (index, top-1 correct, uncertainty, distance and metres to the
-// top-1, histogram spread, bin), and a proxy that sorts on the raw numbers
-// and filters to a set of queries (a reliability bin, a selection).
+// top-1, histogram spread, bin, then one column per query attribute of the
+// dataset: MSLS's night and view_direction, the synthetic city's nuisances),
+// and a proxy that sorts on the raw numbers and filters to a set of queries
+// (a reliability bin, a selection) and to a condition on the attributes.
 
 #include <QAbstractTableModel>
 #include <QSortFilterProxyModel>
@@ -33,10 +35,15 @@ class QueryTableModel : public QAbstractTableModel {
   // Value sorted on (NaN sorts last in ascending order).
   double sort_value(int row, int column) const;
   int64_t query_of_row(int row) const { return row; }
+  // The query attribute shown in `column`, or null for the fixed columns.
+  const Attribute* attribute_of_column(int column) const;
 
  private:
   const Session* session_ = nullptr;
   int method_ = -1;
+  // Per text attribute column: each query's label's rank among the sorted
+  // labels (what that column sorts on).
+  std::vector<std::vector<double>> text_rank_;
   std::vector<int64_t> bin_;
   std::vector<double> metres_;
 };
@@ -50,6 +57,10 @@ class QueryFilterProxy : public QSortFilterProxyModel {
   void set_query_filter(const std::vector<int64_t>& queries, int64_t num_queries);
   void clear_query_filter();
   bool filter_active() const { return active_; }
+  // Only queries with pass[q] != 0 (match_query_condition), on top of the
+  // query filter; an empty vector lifts it.
+  void set_condition(std::vector<char> pass);
+  bool condition_active() const { return !condition_.empty(); }
 
  protected:
   bool filterAcceptsRow(int row, const QModelIndex& parent) const override;
@@ -58,6 +69,7 @@ class QueryFilterProxy : public QSortFilterProxyModel {
  private:
   std::vector<char> pass_;
   bool active_ = false;
+  std::vector<char> condition_;
 };
 
 }  // namespace stun::ui

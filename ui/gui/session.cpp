@@ -6,6 +6,7 @@
 
 #include "core/eval/calibration.h"
 #include "core/jobs/figure_data.h"
+#include "core/jobs/pooled_run.h"
 #include "core/util/error.h"
 
 namespace stun::ui {
@@ -35,6 +36,17 @@ std::unique_ptr<Session> load_session(const fs::path& path, const JobContext& ct
   return make_session(std::move(run), path, ctx, derived);
 }
 
+namespace {
+
+// What depends on the set of methods besides their evaluation: each city of
+// a pooled run, and the correlations with the query attributes.
+void update_breakdowns(Session& s, const JobContext& ctx) {
+  s.cities = evaluate_cities(s.run, {}, ctx);
+  s.correlations = attribute_correlations(s.run);
+}
+
+}  // namespace
+
 std::unique_ptr<Session> make_session(RunFile run, const fs::path& path, const JobContext& ctx,
                                       const DerivedOptions& derived) {
   auto s = std::make_unique<Session>();
@@ -53,6 +65,7 @@ std::unique_ptr<Session> make_session(RunFile run, const fs::path& path, const J
   s->evaluated = evaluate_run(s->run, {}, ctx);
   ctx.check_stop();
   s->methods = method_data(s->run, s->evaluated);
+  update_breakdowns(*s, ctx);
 
   // Missing images: a placeholder is drawn for each, and the user is told.
   const PlaceDataset& d = s->run.dataset;
@@ -118,6 +131,7 @@ void set_derived_bases(Session& s, const std::vector<std::string>& bases, const 
     }
   }
   s.methods = method_data(s.run, s.evaluated);
+  update_breakdowns(s, ctx);
 }
 
 MethodEvaluation rebinned(const Session& s, const MethodData& m, BinningKind kind, int num_bins,

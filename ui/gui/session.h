@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/eval/binning.h"
@@ -14,6 +15,7 @@
 #include "core/io/run_file.h"
 #include "core/jobs/derived_methods.h"
 #include "core/jobs/evaluate_run.h"
+#include "core/jobs/nuisance_analysis.h"
 #include "core/util/progress.h"
 #include "ui/charts/method_data.h"
 
@@ -40,6 +42,10 @@ struct Session {
   DerivedOptions derived;
   std::vector<std::string> derived_notes;  // what could not be derived, and why
   std::vector<std::string> import_notes;   // an imported file's (a STUN pickle's) notes
+  // A run pooled from several cities (MSLS): each city evaluated alone.
+  std::vector<std::pair<std::string, EvaluatedRun>> cities;
+  // Spearman's rho of each uncertainty with each query attribute.
+  AttributeCorrelations correlations;
 
   // Index into methods of the method called `name`, or -1.
   int method_index(const QString& name) const;

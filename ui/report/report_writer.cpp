@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <ctime>
 #include <set>
 #include <sstream>
@@ -12,6 +14,8 @@
 #include "core/eval/table.h"
 #include "core/io/metrics_json.h"
 #include "core/jobs/figure_data.h"
+#include "core/jobs/nuisance_analysis.h"
+#include "core/jobs/pooled_run.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "ui/charts/calibration_charts.h"
@@ -223,8 +227,31 @@ ReportSummary write_report(const RunFile& run, const ReportOptions& opt, const J
   wrote("table1.md");
   write_text_atomically(opt.out / "table1.tex", format_table_latex(rows));
   wrote("table1.tex");
-  write_metrics_json(opt.out / "metrics.json", built.evaluated.to_json());
+  // A run pooled from several cities (MSLS): each city alone as well.
+  const auto cities = evaluate_cities(run, opt.eval, ctx);
+  nlohmann::ordered_json metrics = built.evaluated.to_json();
+  std::vector<std::pair<std::string, std::vector<TableRow>>> city_rows;
+  if (!cities.empty()) {
+    nlohmann::ordered_json by_city = nlohmann::ordered_json::object();
+    for (const auto& [city, e] : cities) {
+      std::vector<TableRow> r;
+      for (const auto& [name, m] : e.methods) r.push_back({name, &m});
+      const std::string stem = "table1_" + file_stem(city);
+      write_text_atomically(opt.out / (stem + ".csv"), format_table_csv(r));
+      wrote(stem + ".csv");
+      by_city[city] = e.to_json();
+      city_rows.emplace_back(city, std::move(r));
+    }
+    metrics["cities"] = std::move(by_city);
+  }
+  write_metrics_json(opt.out / "metrics.json", metrics);
   wrote("metrics.json");
+  // Spearman's rho of each uncertainty with each query attribute.
+  const AttributeCorrelations corr = attribute_correlations(run);
+  if (!corr.empty()) {
+    write_text_atomically(opt.out / "attributes.csv", attribute_correlations_csv(corr));
+    wrote("attributes.csv");
+  }
 
   // Figures, three formats each.
   const int total = int(built.figures.size()) * 3;
@@ -286,6 +313,34 @@ ReportSummary write_report(const RunFile& run, const ReportOptions& opt, const J
        "<a href=\"table1.tex\">LaTeX</a> (booktabs); every number in "
        "<a href=\"metrics.json\">metrics.json</a>.</p>\n";
   for (const auto& n : summary.notes) h << "<p class=\"note\">" << html_escape(n) << "</p>\n";
+  if (!city_rows.empty()) {
+    h << "<h2>Each city alone</h2>\n<p>Table I above pools the cities; each query is ranked "
+         "within its own city.</p>\n";
+    for (const auto& [city, r] : city_rows) {
+      h << "<h3>" << html_escape(city) << "</h3>\n"
+        << format_table_html(r) << "<p>As <a href=\""
+        << url_of("table1_" + file_stem(city) + ".csv") << "\">CSV</a>.</p>\n";
+    }
+  }
+  if (!corr.empty()) {
+    h << "<h2>Uncertainty and the query attributes</h2>\n<p>Spearman's rho between each "
+         "method's per-query uncertainty and each attribute (&gt; 0: more uncertain where the "
+         "attribute is larger or the level holds). Also as <a href=\"attributes.csv\">CSV</a>."
+         "</p>\n<table class=\"metrics\">\n<tr><th>attribute</th><th>queries</th>";
+    for (const auto& r : corr.rows) h << "<th>" << html_escape(r.method) << "</th>";
+    h << "</tr>\n";
+    for (size_t i = 0; i < corr.attributes.size(); ++i) {
+      h << "<tr><td>" << html_escape(corr.attributes[i]) << "</td><td>" << corr.counts[i]
+        << "</td>";
+      for (const auto& r : corr.rows) {
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%+.3f", r.rho[i]);
+        h << "<td>" << (std::isfinite(r.rho[i]) ? buf : "-") << "</td>";
+      }
+      h << "</tr>\n";
+    }
+    h << "</table>\n";
+  }
   h << "<h2>Figures</h2>\n";
   for (const auto& [f, base] : shown) {
     const std::string title = f->title().isEmpty() ? stem_of(*f) : f->title().toStdString();

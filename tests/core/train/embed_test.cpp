@@ -7,14 +7,20 @@
 #include <QTemporaryDir>
 #include <QtTest>
 
+#include <cmath>
 #include <filesystem>
+#include <fstream>
 
 #include "core/io/run_file.h"
 #include "core/io/structure_file.h"
+#include "core/jobs/pooled_run.h"
 #include "core/train/embed.h"
 #include "core/train/model_file.h"
 #include "core/util/error.h"
 #include "tests/support/tiny_city.h"
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 using namespace stun;
 namespace fs = std::filesystem;
@@ -158,6 +164,13 @@ class EmbedTest : public QObject {
     QCOMPARE(run.methods[1].backbone, std::string("small"));
     QCOMPARE(run.methods[1].input_size, int64_t(64));
     QCOMPARE(run.radius_m, 10.0);
+    // The synthetic city's per-query table rides along as query attributes.
+    const Attribute* haze = find_attribute(run.dataset.q_attributes, "haze");
+    QVERIFY(haze && !haze->is_text());
+    QCOMPARE(int64_t(haze->numbers.size()), run.dataset.num_queries());
+    QVERIFY(find_attribute(run.dataset.q_attributes, "limited_view"));
+    QVERIFY(find_attribute(run.dataset.db_attributes, "heading_deg"));
+    QVERIFY(printed.contains("Spearman's rho of each uncertainty with the query attributes"));
     // A bad model spec is a clear error.
     p.start(qEnvironmentVariable("STUN_BINARY"),
             {"embed", "--data",
@@ -167,6 +180,160 @@ class EmbedTest : public QObject {
     QVERIFY(p.exitCode() != 0);
     QVERIFY(QString(p.readAllStandardError()).contains("NAME=CKPT"));
     QVERIFY(!QFile::exists(out + ".x"));
+  }
+
+  // An MSLS folder laid out by tests/python/msls_writer.py from the tiny
+  // city (two cities with the same images and UTM positions): embedded city
+  // by city, evaluated alone and pooled, described by stun info, exported as
+  // an MSLS submission. Runs after embedCommandWritesARunFile (its models).
+  void mslsFolderEmbedsCityByCity() {
+    const fs::path msls = root_ / "msls";
+    const std::string stun = qEnvironmentVariable("STUN_BINARY").toStdString();
+    QProcess py;
+    py.start("/usr/bin/python3",
+             {qEnvironmentVariable("STUN_TEST_SOURCE_DIR") + "/python/msls_writer.py",
+              QString::fromStdString((root_ / "city/structure/synthcity_test.mat").string()),
+              QString::fromStdString((root_ / "city/database").string()),
+              QString::fromStdString((root_ / "city/queries").string()),
+              QString::fromStdString(msls.string()), "--city", "cph", "--city", "sf", "--test-city",
+              "miami"});
+    QVERIFY(py.waitForFinished(60000));
+    QVERIFY2(py.exitCode() == 0, py.readAllStandardError().constData());
+    auto run_stun = [&](const QStringList& args, QString* out = nullptr, QString* err = nullptr) {
+      QProcess p;
+      p.start(QString::fromStdString(stun), args);
+      p.waitForFinished(180000);
+      if (out) *out = p.readAllStandardOutput();
+      if (err) *err = p.readAllStandardError();
+      return p.exitCode();
+    };
+    QString out, err;
+    QCOMPARE(run_stun({"info", QString::fromStdString(msls.string())}, &out, &err), 0);
+    QVERIFY2(out.contains("train_val cities (2): cph, sf"), qPrintable(out));
+    QVERIFY(out.contains("test cities (1"));
+    QVERIFY(out.contains("view_direction: Forward"));
+    QVERIFY(out.contains("panoramas left out"));
+
+    const QString run = QString::fromStdString((root_ / "msls_run.h5").string());
+    QCOMPARE(
+        run_stun({"embed", "--data", QString::fromStdString(msls.string()), "--cities", "cph,sf",
+                  "--model", QString::fromStdString("stun=" + (root_ / "stun.pt").string()),
+                  "--out", run, "--threads", "2"},
+                 &out, &err),
+        0);
+    QVERIFY2(out.contains("city cph: dataset msls (cph), radius 25 m"), qPrintable(out + err));
+    QVERIFY(out.contains("city sf: dataset msls (sf)"));
+    QVERIFY(out.contains("pooled, 2 cities"));
+    QVERIFY(out.contains("view_direction=Sideways"));
+    const RunFile r = read_run_file(run.toStdString());
+    QCOMPARE(r.radius_m, 25.0);
+    QVERIFY(partition_of(r.dataset));
+    QVERIFY(find_attribute(r.dataset.q_attributes, "night"));
+    // The two cities are the same images in the same places: evaluated
+    // alone they agree, and the pool agrees with both. A ranking across
+    // cities would find sf's images for cph's queries.
+    const auto cities = evaluate_cities(r, {});
+    QCOMPARE(cities.size(), size_t(2));
+    const double r1 = cities[0].second.methods[0].second.recall.at(1);
+    QCOMPARE(cities[1].second.methods[0].second.recall.at(1), r1);
+    QVERIFY(std::fabs(evaluate_run(r).methods[0].second.recall.at(1) - r1) < 1e-12);
+    const int64_t half = r.dataset.num_db() / 2;
+    for (int64_t q = 0; q < r.dataset.num_queries(); ++q) {
+      const bool sf = find_attribute(r.dataset.q_attributes, "city")->labels[size_t(q)] == "sf";
+      for (int64_t k = 0; k < r.methods[0].retrieval.k(); ++k)
+        QCOMPARE(r.methods[0].retrieval.preds(q, k) >= half, sf);
+    }
+
+    // eval: the metrics JSON has each city; the MSLS submission has keys.
+    const QString js = QString::fromStdString((root_ / "msls.json").string());
+    QCOMPARE(run_stun({"eval", run, "--json", js}, &out, &err), 0);
+    const auto j = nlohmann::json::parse(std::ifstream(js.toStdString()));
+    QVERIFY(j.contains("cities") && j["cities"].contains("cph") && j["cities"].contains("sf"));
+    const QString sub = QString::fromStdString((root_ / "msls.txt").string());
+    QCOMPARE(run_stun({"export", "predictions", run, "--method", "stun", "--format", "msls",
+                       "--out", sub},
+                      &out, &err),
+             0);
+    std::ifstream in(sub.toStdString());
+    std::string line;
+    std::getline(in, line);
+    QVERIFY2(line.size() > 22 && line[22] == ' ' && line.find('/') == std::string::npos,
+             line.c_str());
+
+    // Bad input: a named message, exit 1, no run file.
+    const QString bad = run + ".bad";
+    QCOMPARE(
+        run_stun({"embed", "--data", QString::fromStdString(msls.string()), "--cities", "miami",
+                  "--model", QString::fromStdString("stun=" + (root_ / "stun.pt").string()),
+                  "--out", bad},
+                 &out, &err),
+        1);
+    QVERIFY2(err.contains("miami") && err.contains("without positions"), qPrintable(err));
+    QVERIFY(!QFile::exists(bad));
+    QCOMPARE(
+        run_stun({"embed", "--data", QString::fromStdString(msls.string()), "--db-root",
+                  QString::fromStdString(root_.string()), "--model",
+                  QString::fromStdString("stun=" + (root_ / "stun.pt").string()), "--out", bad},
+                 &out, &err),
+        1);
+    QVERIFY(err.contains("--db-root"));
+    QVERIFY(!QFile::exists(bad));
+  }
+
+  // Tokyo 24/7 and Pittsburgh250k structure files: NetVLAD's field shapes
+  // (cells Nx1, positions 2xN, numImages / numQueries, thresholds 25 / 625 /
+  // 100) written by tests/python/netvlad_struct_writer.py from the tiny
+  // city. Tokyo's database images are .png: the same pixels as the city's
+  // .jpg decodes, so the run must equal embedCommandWritesARunFile's.
+  void tokyoAndPittsburgh250kStructureFiles() {
+    const fs::path tokyo = root_ / "tokyo";
+    fs::create_directories(tokyo / "database");
+    auto write_struct = [&](const char* kind, const fs::path& out) {
+      QProcess py;
+      py.start("/usr/bin/python3",
+               {qEnvironmentVariable("STUN_TEST_SOURCE_DIR") + "/python/netvlad_struct_writer.py",
+                QString::fromStdString((root_ / "city/structure/synthcity_test.mat").string()),
+                QString::fromStdString(out.string()), "--kind", kind});
+      return py.waitForFinished(60000) && py.exitCode() == 0;
+    };
+    QVERIFY(write_struct("tokyo247", tokyo / "tokyo247.mat"));
+    QVERIFY(write_struct("pitts250k", root_ / "pitts250k_test.mat"));
+    const PlaceDataset t = read_structure_file(tokyo / "tokyo247.mat");
+    const PlaceDataset city = read_structure_file(root_ / "city/structure/synthcity_test.mat");
+    QCOMPARE(t.split, std::string("test"));
+    QCOMPARE(t.num_db(), city.num_db());
+    QCOMPARE(t.utm_db.data, city.utm_db.data);
+    QCOMPARE(t.stun_radius(), 10.0);
+    QCOMPARE(t.pos_dist_thr, 25.0);
+    for (size_t i = 0; i < t.db_images.size(); ++i) {
+      QVERIFY(t.db_images[i].size() > 4 &&
+              t.db_images[i].compare(t.db_images[i].size() - 4, 4, ".png") == 0);
+      const cv::Mat img = cv::imread((root_ / "city/database" / city.db_images[i]).string());
+      fs::create_directories((tokyo / "database" / t.db_images[i]).parent_path());
+      QVERIFY(cv::imwrite((tokyo / "database" / t.db_images[i]).string(), img));
+    }
+    const PlaceDataset p = read_structure_file(root_ / "pitts250k_test.mat");
+    QCOMPARE(p.name, std::string("pitts250k"));
+    QVERIFY(p.db_images.front().rfind("000/", 0) == 0);
+    QVERIFY(p.q_images.front().rfind("queries_real/000/", 0) == 0);
+    QCOMPARE(p.num_queries(), city.num_queries());
+
+    const QString run = QString::fromStdString((tokyo / "run.h5").string());
+    QProcess e;
+    e.start(qEnvironmentVariable("STUN_BINARY"),
+            {"embed", "--data", QString::fromStdString((tokyo / "tokyo247.mat").string()),
+             "--db-root", QString::fromStdString((tokyo / "database").string()), "--q-root",
+             QString::fromStdString((root_ / "city/queries").string()), "--model",
+             QString::fromStdString("stun=" + (root_ / "stun.pt").string()), "--out", run,
+             "--threads", "2"});
+    QVERIFY(e.waitForFinished(120000));
+    QVERIFY2(e.exitCode() == 0, e.readAllStandardError().constData());
+    const RunFile png = read_run_file(run.toStdString());
+    const RunFile jpg = read_run_file((root_ / "run.h5").string());
+    QCOMPARE(png.dataset.name, std::string("tokyo247"));
+    QCOMPARE(png.methods[0].retrieval.preds.data, jpg.methods[1].retrieval.preds.data);
+    QCOMPARE(evaluate_run(png).methods[0].second.recall.at(1),
+             evaluate_run(jpg).methods[1].second.recall.at(1));
   }
 };
 

@@ -166,6 +166,7 @@ class TeacherTest : public QObject {
     TeacherTrainOptions o = options("empty", 1);
     o.train.q_images.clear();
     o.train.utm_q = MatrixD(0, 2);
+    o.train.q_attributes.clear();
     try {
       train_teacher(o);
       QFAIL("no error for a split without queries");
