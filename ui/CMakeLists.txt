@@ -11,7 +11,8 @@ target_link_libraries(stun_ui PUBLIC stun_jobs Qt6::Core)
 find_package(Qt6 REQUIRED COMPONENTS Charts Svg)
 add_library(stun_charts STATIC
   charts/style.cpp charts/figure.cpp charts/method_data.cpp charts/export.cpp
-  charts/calibration_charts.cpp charts/curve_charts.cpp charts/gallery.cpp charts/map_chart.cpp)
+  charts/calibration_charts.cpp charts/curve_charts.cpp charts/gallery.cpp charts/map_chart.cpp
+  charts/attribute_charts.cpp)
 target_include_directories(stun_charts PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stun_charts PUBLIC stun_jobs stun_eval Qt6::Charts Qt6::Widgets Qt6::Gui
                       PRIVATE Qt6::Svg opencv_imgproc)

@@ -191,4 +191,46 @@ std::string attribute_correlations_csv(const AttributeCorrelations& c) {
   return out.str();
 }
 
+AttributeScatter attribute_scatter(const MethodEvaluation& e, const Attribute& a, int num_bins) {
+  if (!e.has_uncertainty) throw StunError("the method has no uncertainty to plot");
+  if (a.is_text()) throw StunError("attribute '" + a.name + "' is text, not a number");
+  AttributeScatter s;
+  for (int64_t q : e.queries) {
+    if (size_t(q) >= a.numbers.size() || !std::isfinite(a.numbers[size_t(q)])) continue;
+    s.queries.push_back(q);
+    s.x.push_back(a.numbers[size_t(q)]);
+    s.u.push_back(e.u[size_t(q)]);
+    s.correct.push_back(e.correct[size_t(q)]);
+  }
+  s.rho = s.x.size() >= 2 ? spearman(s.u, s.x) : std::nan("");
+  std::vector<size_t> order(s.x.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](size_t i, size_t j) { return s.x[i] < s.x[j]; });
+  std::vector<double> distinct;
+  for (size_t i : order)
+    if (distinct.empty() || distinct.back() != s.x[i]) distinct.push_back(s.x[i]);
+  // Bin boundaries in `order`: at value changes, or every n / num_bins points.
+  std::vector<size_t> starts;
+  const size_t n = order.size();
+  if (int(distinct.size()) <= num_bins) {
+    for (size_t k = 0; k < n; ++k)
+      if (k == 0 || s.x[order[k]] != s.x[order[k - 1]]) starts.push_back(k);
+  } else {
+    for (int b = 0; b < num_bins; ++b) starts.push_back(n * size_t(b) / size_t(num_bins));
+  }
+  starts.push_back(n);
+  for (size_t b = 0; b + 1 < starts.size(); ++b) {
+    if (starts[b + 1] <= starts[b]) continue;
+    double sx = 0, su = 0;
+    for (size_t k = starts[b]; k < starts[b + 1]; ++k) {
+      sx += s.x[order[k]];
+      su += s.u[order[k]];
+    }
+    const double m = double(starts[b + 1] - starts[b]);
+    s.bin_x.push_back(sx / m);
+    s.bin_u.push_back(su / m);
+  }
+  return s;
+}
+
 }  // namespace stun

@@ -11,6 +11,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/eval/evaluation.h"
 #include "core/io/run_file.h"
 
 namespace stun {
@@ -60,5 +61,20 @@ AttributeCorrelations attribute_correlations(const RunFile& run);
 // Attribute rows, one column per method: a text table for the terminal, and CSV.
 std::string format_attribute_correlations(const AttributeCorrelations& c);
 std::string attribute_correlations_csv(const AttributeCorrelations& c);
+
+// One method's per-query uncertainty against one number attribute, for the
+// nuisance scatter: the evaluated queries with a known value, the mean
+// attribute and uncertainty per bin (one bin per distinct value when there
+// are at most `num_bins` of them, else equal-count bins along the
+// attribute), and Spearman's rho over the points.
+struct AttributeScatter {
+  std::vector<int64_t> queries;
+  std::vector<double> x, u;
+  std::vector<char> correct;
+  std::vector<double> bin_x, bin_u;
+  double rho = 0;
+};
+AttributeScatter attribute_scatter(const MethodEvaluation& e, const Attribute& a,
+                                   int num_bins = 10);
 
 }  // namespace stun

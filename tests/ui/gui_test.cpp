@@ -9,6 +9,7 @@
 #include <QBarSet>
 #include <QChart>
 #include <QCheckBox>
+#include <QComboBox>
 #include <QDialog>
 #include <QFile>
 #include <QLabel>
@@ -186,7 +187,7 @@ class GuiTest : public QObject {
     // default: every method without a variance).
     QCOMPARE(w_->overview()->table()->rowCount(), 6);
     QCOMPARE(w_->query_model()->rowCount(), int(w_->session()->run.dataset.num_queries()));
-    QCOMPARE(w_->tabs()->count(), 8);
+    QCOMPARE(w_->tabs()->count(), 9);
     QVERIFY(w_->recent_files().contains(QFileInfo(run_path_).absoluteFilePath()));
     QVERIFY(messages_.empty());
     // Every chart view has its figure (the training curves are in the file).
@@ -699,6 +700,104 @@ class GuiTest : public QObject {
     QVERIFY(messages_.empty());
   }
 
+  // The Attributes tab: the current method's uncertainty against a number
+  // attribute, the binned mean, rho in the title; clicking a point selects
+  // its query. Defaults to the attribute the uncertainty follows most.
+  void attributesTabScattersUncertaintyAgainstAnAttribute() {
+    QVERIFY(open(run_path_));
+    w_->set_method(method_index("pixel16-hs"));
+    QComboBox* box = w_->attribute_box();
+    QVERIFY(box->count() > 5);
+    QCOMPARE(box->findText("limited_view"), -1);  // text: not a scatter
+    const ui::Session& s = *w_->session();
+    double best = -1;
+    QString strongest;
+    for (size_t i = 0; i < s.correlations.attributes.size(); ++i) {
+      const QString name = QString::fromStdString(s.correlations.attributes[i]);
+      const double r = std::fabs(s.correlations.rows.front().rho[i]);
+      if (box->findText(name) >= 0 && std::isfinite(r) && r > best) best = r, strongest = name;
+    }
+    QCOMPARE(box->currentText(), strongest);
+    box->setCurrentText("haze");
+    ui::Figure* f = w_->attribute_view()->figure();
+    QVERIFY(f && f->chart("attribute_scatter"));
+    QVERIFY(f->title().contains("against haze"));
+    QVERIFY(f->title().contains("Spearman's rho"));
+    auto scatters = series_of<QScatterSeries>(f->chart("attribute_scatter"));
+    QCOMPARE(scatters.size(), 2);
+    const ui::MethodData& m = s.methods[size_t(w_->method())];
+    QCOMPARE(int(scatters[0]->count() + scatters[1]->count()), int(m.eval->queries.size()));
+    QCOMPARE(series_of<QLineSeries>(f->chart("attribute_scatter")).size(), 1);
+    // Click exactly on a point: its query becomes current.
+    const QPointF p = scatters[1]->count() > 0 ? scatters[1]->at(0) : scatters[0]->at(0);
+    emit(scatters[1]->count() > 0 ? scatters[1] : scatters[0])->clicked(p);
+    const int64_t q = w_->current_query();
+    const Attribute* haze = find_attribute(s.run.dataset.q_attributes, "haze");
+    QCOMPARE(haze->numbers[size_t(q)], p.x());
+    QCOMPARE(m.eval->u[size_t(q)], p.y());
+    // A method without uncertainty says so.
+    w_->set_method(method_index("pixel16"));
+    QVERIFY(!w_->attribute_view()->figure());
+    // The report's export path draws it too.
+    w_->set_method(method_index("pixel16-hs"));
+    const QString svg = dir_.filePath("attribute.svg");
+    w_->attribute_view()->export_to(svg.toStdString());
+    QVERIFY(testing::svg_parses(svg));
+  }
+
+  // Getting around: the search box, the next wrong query by uncertainty,
+  // and the browser's rows as CSV.
+  void searchNextWrongAndExportRows() {
+    QVERIFY(open(run_path_));
+    w_->set_method(method_index("pixel16-hs"));
+    const ui::Session& s = *w_->session();
+    QVERIFY(w_->search("7"));
+    QCOMPARE(w_->current_query(), int64_t(7));
+    const std::string name = s.run.dataset.q_images[12];
+    w_->search_edit()->setText(QString::fromStdString(name));
+    QTest::keyClick(w_->search_edit(), Qt::Key_Return);
+    QCOMPARE(w_->current_query(), int64_t(12));
+    QVERIFY(!w_->search("no such image"));
+    QVERIFY(!w_->search("100000"));
+    QCOMPARE(w_->current_query(), int64_t(12));
+
+    const MethodEvaluation& e = *s.methods[size_t(w_->method())].eval;
+    std::vector<int64_t> wrong;
+    for (int64_t q : e.queries)
+      if (!e.correct[size_t(q)]) wrong.push_back(q);
+    QVERIFY(wrong.size() >= 2);
+    // From a query that is right, the first is the most uncertain wrong one.
+    for (int64_t q : e.queries) {
+      if (e.correct[size_t(q)]) {
+        w_->set_current_query(q);
+        break;
+      }
+    }
+    std::stable_sort(wrong.begin(), wrong.end(),
+                     [&](int64_t a, int64_t b) { return e.u[size_t(a)] > e.u[size_t(b)]; });
+    QVERIFY(w_->next_wrong(true));
+    QCOMPARE(w_->current_query(), wrong[0]);
+    QVERIFY(w_->next_wrong(true));
+    QCOMPARE(w_->current_query(), wrong[1]);
+    QVERIFY(w_->next_wrong(false));
+    QCOMPARE(w_->current_query(), wrong.back());
+    w_->set_method(method_index("pixel16"));
+    QVERIFY(!w_->next_wrong(true));  // no uncertainty to rank by
+    w_->set_method(method_index("pixel16-hs"));
+
+    QVERIFY(w_->set_query_condition("haze > 0"));
+    const QString csv = dir_.filePath("rows.csv");
+    w_->export_browser_rows(csv.toStdString());
+    QFile f(csv);
+    QVERIFY(f.open(QIODevice::ReadOnly));
+    const QStringList lines = QString::fromUtf8(f.readAll()).split('\n', Qt::SkipEmptyParts);
+    QCOMPARE(lines.size(), w_->proxy()->rowCount() + 1);
+    QVERIFY(lines.front().startsWith("query,top-1 ok,uncertainty"));
+    QVERIFY(lines.front().contains(",haze,"));
+    QVERIFY(lines.front().endsWith(",image"));
+    QVERIFY(w_->set_query_condition(""));
+  }
+
   // Embedding an MSLS folder asks which cities and whether to keep the
   // panoramas; a structure file does not.
   void embeddingOptionsOfAnMslsFolder() {
@@ -806,7 +905,7 @@ class GuiTest : public QObject {
   void screenshotsEveryView() {
     const QString out = dir_.filePath("shots");
     const QStringList files = w_->screenshot(out);
-    QCOMPARE(files.size(), 10);
+    QCOMPARE(files.size(), 11);  // nine tabs, the pair view and the browser
     for (const QString& f : files) {
       QVERIFY2(testing::png_grey_stddev(f) > 1.0, qPrintable(f));
     }

@@ -119,11 +119,18 @@ class ReportTest : public QObject {
     check_folder(out, s);
     QVERIFY(s.missing_images.empty());
     // 1 reliability + 2 panels + PR + cleaning + decision + 2 galleries + 2
-    // query figures + 3 maps + 1 training.
-    QCOMPARE(s.num_figures, 14);
+    // query figures + 3 maps + 2 attribute scatters + 1 training.
+    QCOMPARE(s.num_figures, 16);
     // Figures in three formats, Table I three ways, metrics.json, index.html
     // and attributes.csv (the city's query tables are attributes).
-    QCOMPARE(int(s.files.size()), 14 * 3 + 5 + 1);
+    QCOMPARE(int(s.files.size()), 16 * 3 + 5 + 1);
+    // Each uncertainty against the attribute it follows most closely.
+    int scatters = 0;
+    for (const auto& f : s.files) {
+      const std::string n = f.filename().string();
+      if (n.rfind("attribute_pixel", 0) == 0 && f.extension() == ".svg") ++scatters;
+    }
+    QCOMPARE(scatters, 2);
     for (const char* f : {"reliability_recall_1", "bins_pixel16-hs", "bins_pixel8-tex",
                           "precision_recall", "query_cleaning", "decision_pr", "gallery_pixel16-hs",
                           "queries_pixel8-tex", "map_pixel16", "training_pixel16-hs"}) {
@@ -183,8 +190,9 @@ class ReportTest : public QObject {
     const QString out = path("one");
     const ui::ReportSummary s = report(run, out);
     check_folder(out, s);
-    // reliability, panel, PR, cleaning, decision, gallery, queries, map
-    QCOMPARE(s.num_figures, 8);
+    // reliability, panel, PR, cleaning, decision, gallery, queries, map,
+    // attribute scatter
+    QCOMPARE(s.num_figures, 9);
     QVERIFY(s.notes.empty());
   }
 
@@ -218,8 +226,8 @@ class ReportTest : public QObject {
     const ui::ReportSummary s = report(run, out);
     check_folder(out, s);
     // 1 reliability + 5 panels + PR + cleaning + decision + 5 galleries + 5
-    // query figures + 6 maps.
-    QCOMPARE(s.num_figures, 25);
+    // query figures + 6 maps + 5 attribute scatters.
+    QCOMPARE(s.num_figures, 30);
     for (const char* f : {"bins_pixel16_sue", "gallery_pixel16_pa", "map_pixel16_l2"})
       QVERIFY2(QFile::exists(out + "/figures/" + f + ".png"), f);
     QStringList texts;

@@ -89,6 +89,9 @@ MainWindow::MainWindow(QWidget* parent)
       proxy_(new QueryFilterProxy(this)),
       browser_status_(new QLabel),
       condition_(new QLineEdit),
+      attribute_view_(new FigureView),
+      attribute_box_(new QComboBox),
+      search_(new QLineEdit),
       pair_(new PairView(cache_)),
       method_box_(new QComboBox),
       metric_box_(new QComboBox) {
@@ -151,6 +154,7 @@ void MainWindow::make_tabs() {
   tabs_->addTab(decision_, tr("Top-1 decision"));
   tabs_->addTab(map_, tr("Map"));
   tabs_->addTab(training_, tr("Training"));
+  tabs_->addTab(make_attribute_tab(), tr("Attributes"));
   hs_->set_keep_aspect(true);
 }
 
@@ -237,6 +241,13 @@ void MainWindow::make_toolbar() {
   for (const MetricSpec& m : standard_metrics({1, 5, 10}))
     metric_box_->addItem(QString::fromStdString(m.short_name()));
   bar->addWidget(metric_box_);
+  bar->addSeparator();
+  search_->setObjectName("search_box");
+  search_->setPlaceholderText(tr("find a query: index or image name (Enter)"));
+  search_->setClearButtonEnabled(true);
+  search_->setMinimumWidth(260);
+  bar->addWidget(search_);
+  connect(search_, &QLineEdit::returnPressed, this, [this] { search(search_->text()); });
   connect(method_box_, &QComboBox::currentIndexChanged, this, &MainWindow::set_method);
   connect(metric_box_, &QComboBox::currentTextChanged, this,
           [this](const QString& t) { set_metric(MetricSpec::parse(t.toStdString())); });
@@ -277,6 +288,18 @@ void MainWindow::make_menus() {
                   &MainWindow::choose_export_all);
   file->addAction(tr("Export the selected queries' &matches..."), this,
                   &MainWindow::choose_export_matches);
+  file->addAction(tr("Export the browser's &rows as CSV..."), this, [this] {
+    if (!session_) return;
+    const QString f = QFileDialog::getSaveFileName(this, tr("Export the browser's rows"),
+                                                   "queries.csv", tr("CSV (*.csv)"));
+    if (f.isEmpty()) return;
+    try {
+      export_browser_rows(f.toStdString());
+      statusBar()->showMessage(tr("wrote %1 rows to %2").arg(proxy_->rowCount()).arg(f), 8000);
+    } catch (const std::exception& e) {
+      show_message(this, MessageKind::Error, tr("Export failed"), QString::fromUtf8(e.what()));
+    }
+  });
   file->addAction(tr("&Close"), QKeySequence::Close, this, &MainWindow::close_file);
   file->addSeparator();
   file->addAction(tr("&Quit"), QKeySequence::Quit, this, &QWidget::close);
@@ -286,6 +309,15 @@ void MainWindow::make_menus() {
   for (QDockWidget* d : findChildren<QDockWidget*>()) view->addAction(d->toggleViewAction());
   view->addAction(tr("Show &all queries"), this, &MainWindow::clear_filter);
   view->addAction(tr("Reset the &map view"), map_, &MapView::reset_view);
+  QMenu* go = menuBar()->addMenu(tr("&Go"));
+  go->addAction(tr("Next wrong, most &uncertain query"), QKeySequence(tr("Ctrl+U")), this,
+                [this] { next_wrong(true); });
+  go->addAction(tr("Next wrong, most &certain query"), QKeySequence(tr("Ctrl+Shift+U")), this,
+                [this] { next_wrong(false); });
+  go->addAction(tr("&Find a query..."), QKeySequence::Find, this, [this] {
+    search_->setFocus();
+    search_->selectAll();
+  });
   QMenu* help = menuBar()->addMenu(tr("&Help"));
   help->addAction(tr("&About STUN Studio"), this, [this] {
     show_message(this, MessageKind::Information, tr("About STUN Studio"), about_text());
@@ -300,6 +332,7 @@ void MainWindow::show_session(std::unique_ptr<Session> session) {
   method_ = -1;
   setWindowTitle(tr("%1 - STUN Studio").arg(QString::fromStdString(session_->path.string())));
   set_query_condition({});
+  fill_attribute_box();
   attach_views(-1);
   size_attribute_columns();
   rebuild_methods_menu();
@@ -368,7 +401,9 @@ void MainWindow::close_file() {
   reliability_->set_session(nullptr);
   overview_->set_session(nullptr);
   map_->set_method(nullptr, -1);
-  for (FigureView* v : {hs_, pr_, cleaning_, decision_, training_}) v->set_figure(nullptr);
+  for (FigureView* v : {hs_, pr_, cleaning_, decision_, training_, attribute_view_})
+    v->set_figure(nullptr);
+  scatter_q_.clear();
   {
     const QSignalBlocker block(method_box_);
     method_box_->clear();
@@ -425,6 +460,7 @@ void MainWindow::rebuild_method_views() {
                          .arg(m.name));
   }
   map_->set_method(session_.get(), method_);
+  rebuild_attribute_view();
   const TrainingCurves* curves = nullptr;
   for (const auto& t : run.training) {
     if (!curves || t.name == m.name.toStdString()) curves = &t;
@@ -546,7 +582,7 @@ QStringList MainWindow::screenshot(const QString& dir) {
   const int shown = tabs_->currentIndex();
   const QStringList names{
       "overview", "reliability", "histogram_spread", "precision_recall", "cleaning",
-      "decision", "map",         "training"};
+      "decision", "map",         "training",         "attributes"};
   for (int i = 0; i < tabs_->count(); ++i) {
     tabs_->setCurrentIndex(i);
     save(this, names.value(i, QString("view%1").arg(i)));

@@ -117,6 +117,22 @@ class MainWindow : public QMainWindow {
   // was, the error is shown under the browser and false returned.
   bool set_query_condition(const QString& text);
   QLineEdit* condition_edit() const { return condition_; }
+  // Jumps to a query by its index or by (part of) its image name, searching
+  // from the one after the current query; false (and a status message) when
+  // none matches.
+  bool search(const QString& text);
+  // Makes current the next wrong (top-1 incorrect) evaluated query after the
+  // current one in order of uncertainty: most uncertain first, or most
+  // certain first. False when the method has no uncertainty or none is wrong.
+  bool next_wrong(bool most_uncertain);
+  // The browser's rows as CSV (atomically), in their current order and
+  // filter, every column as shown. Throws StunError on a failed write.
+  void export_browser_rows(const std::filesystem::path& path) const;
+  // The Attributes tab: the nuisance scatter of the current method against
+  // the attribute chosen in its box (number attributes of the queries).
+  FigureView* attribute_view() const { return attribute_view_; }
+  QComboBox* attribute_box() const { return attribute_box_; }
+  QLineEdit* search_edit() const { return search_; }
   // Moves the current query `delta` rows in the browser's order (the pair
   // view's arrows); nothing when the browser shows no rows.
   void step_query(int delta);
@@ -227,6 +243,16 @@ class MainWindow : public QMainWindow {
   void update_browser_status(const QString& filter = {});
   // Widths of the attribute columns, from their headers.
   void size_attribute_columns();
+  QWidget* make_attribute_tab();
+  void fill_attribute_box();
+  void rebuild_attribute_view();
+  void attribute_clicked(const QPointF& p);
+  FigureView* attribute_view_;
+  QComboBox* attribute_box_;
+  QLineEdit* search_;
+  // The points of the nuisance scatter (query, attribute, uncertainty).
+  std::vector<int64_t> scatter_q_;
+  std::vector<double> scatter_x_, scatter_u_;
   PairView* pair_;
   QComboBox* method_box_;
   QComboBox* metric_box_;

@@ -1,16 +1,30 @@
-// The query browser's condition on the query attributes and its status line
-// (MainWindow's members for them; the browser dock itself is built in
-// main_window.cpp).
+// Getting around the queries: the browser's condition on the query
+// attributes and its status line, the search box, the next wrong query by
+// uncertainty, the browser's rows as CSV, and the Attributes tab (the
+// nuisance scatter). MainWindow's members for them; the docks and tabs are
+// built in main_window.cpp.
 
+#include <QChart>
+#include <QComboBox>
+#include <QHBoxLayout>
 #include <QHeaderView>
 #include <QLabel>
 #include <QLineEdit>
+#include <QScatterSeries>
+#include <QStatusBar>
 #include <QTableView>
+#include <QVBoxLayout>
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
 
 #include "core/jobs/query_condition.h"
+#include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "ui/charts/attribute_charts.h"
+#include "ui/gui/figure_view.h"
 #include "ui/gui/main_window.h"
 #include "ui/gui/query_model.h"
 #include "ui/gui/session.h"
@@ -28,13 +42,14 @@ bool MainWindow::set_query_condition(const QString& text) {
   }
   const PlaceDataset& d = session_->run.dataset;
   condition_->setEnabled(!d.q_attributes.empty());
-  if (d.q_attributes.empty()) {
+  if (d.q_attributes.empty() || d.num_queries() == 0) {
     condition_->setPlaceholderText(tr("this run has no query attributes to filter on"));
   } else {
     // An example from the run's own first attribute.
     const Attribute& a = d.q_attributes.front();
     const QString example = a.is_text() ? QString::fromStdString(a.name + " = " + a.labels.front())
-                                        : QString::fromStdString(a.name + " > " + a.text(0));
+                                        : QString::fromStdString(a.name) + " > " +
+                                              QString::number(a.numbers.front(), 'g', 3);
     condition_->setPlaceholderText(
         tr("condition on the query attributes, e.g. %1 (Enter applies)").arg(example));
   }
@@ -76,6 +91,191 @@ void MainWindow::size_attribute_columns() {
     const QString h = model_->headerData(c, Qt::Horizontal).toString();
     browser_->setColumnWidth(c, std::max(68, browser_->fontMetrics().horizontalAdvance(h) + 18));
   }
+}
+
+bool MainWindow::search(const QString& text) {
+  if (!session_) return false;
+  const QString t = text.trimmed();
+  if (t.isEmpty()) return false;
+  const PlaceDataset& d = session_->run.dataset;
+  const int64_t n = d.num_queries();
+  bool is_index = false;
+  const qlonglong index = t.toLongLong(&is_index);
+  int64_t found = -1;
+  if (is_index) {
+    if (index >= 0 && index < n) found = index;
+  } else {
+    // By name, from the query after the current one, wrapping around.
+    const std::string needle = t.toStdString();
+    const int64_t start = std::max<int64_t>(current_query(), -1) + 1;
+    for (int64_t k = 0; k < n && found < 0; ++k) {
+      const int64_t q = (start + k) % n;
+      if (d.q_images[size_t(q)].find(needle) != std::string::npos) found = q;
+    }
+  }
+  if (found < 0) {
+    statusBar()->showMessage(is_index
+                                 ? tr("no query %1: the run has queries 0 to %2").arg(t).arg(n - 1)
+                                 : tr("no query image name contains '%1'").arg(t),
+                             8000);
+    return false;
+  }
+  set_current_query(found);
+  statusBar()->showMessage(
+      tr("query %1: %2").arg(found).arg(QString::fromStdString(d.q_images[size_t(found)])), 5000);
+  return true;
+}
+
+bool MainWindow::next_wrong(bool most_uncertain) {
+  if (!session_ || method_ < 0) return false;
+  const MethodData& m = session_->methods[size_t(method_)];
+  const MethodEvaluation& e = *m.eval;
+  if (!e.has_uncertainty) {
+    statusBar()->showMessage(
+        tr("%1 has no uncertainty: pick a method with one to rank its failures").arg(m.name), 8000);
+    return false;
+  }
+  std::vector<int64_t> wrong;
+  for (int64_t q : e.queries)
+    if (!e.correct[size_t(q)]) wrong.push_back(q);
+  if (wrong.empty()) {
+    statusBar()->showMessage(tr("%1 has no wrong top-1 match").arg(m.name), 8000);
+    return false;
+  }
+  // Most uncertain first (or most certain), ties by query index.
+  std::stable_sort(wrong.begin(), wrong.end(), [&](int64_t a, int64_t b) {
+    return most_uncertain ? e.u[size_t(a)] > e.u[size_t(b)] : e.u[size_t(a)] < e.u[size_t(b)];
+  });
+  const auto at = std::find(wrong.begin(), wrong.end(), current_query());
+  const int64_t next =
+      at == wrong.end() || std::next(at) == wrong.end() ? wrong.front() : *std::next(at);
+  const size_t rank = size_t(std::find(wrong.begin(), wrong.end(), next) - wrong.begin()) + 1;
+  set_current_query(next);
+  statusBar()->showMessage(
+      tr("wrong query %1 of %2, %3 (uncertainty %4)")
+          .arg(rank)
+          .arg(wrong.size())
+          .arg(most_uncertain ? tr("most uncertain first") : tr("most certain first"))
+          .arg(e.u[size_t(next)], 0, 'g', 6),
+      8000);
+  return true;
+}
+
+void MainWindow::export_browser_rows(const std::filesystem::path& path) const {
+  auto cell = [](QString v) {
+    if (v.contains(',') || v.contains('"') || v.contains('\n'))
+      v = '"' + v.replace('"', "\"\"") + '"';
+    return v.toStdString();
+  };
+  std::ostringstream out;
+  const int cols = proxy_->columnCount();
+  for (int c = 0; c < cols; ++c)
+    out << (c ? "," : "") << cell(proxy_->headerData(c, Qt::Horizontal).toString());
+  out << ",image\n";
+  for (int r = 0; r < proxy_->rowCount(); ++r) {
+    for (int c = 0; c < cols; ++c)
+      out << (c ? "," : "") << cell(proxy_->index(r, c).data().toString());
+    const int64_t q = proxy_->mapToSource(proxy_->index(r, 0)).row();
+    out << "," << cell(QString::fromStdString(session_->run.dataset.q_images[size_t(q)])) << "\n";
+  }
+  write_text_atomically(path, out.str());
+}
+
+QWidget* MainWindow::make_attribute_tab() {
+  auto* box = new QWidget;
+  box->setObjectName("attribute_tab");
+  attribute_box_->setObjectName("attribute_box");
+  attribute_box_->setSizeAdjustPolicy(QComboBox::AdjustToContents);
+  auto* top = new QHBoxLayout;
+  top->addWidget(new QLabel(tr("uncertainty of the current method against the query attribute")));
+  top->addWidget(attribute_box_);
+  top->addStretch(1);
+  auto* layout = new QVBoxLayout(box);
+  layout->setContentsMargins(4, 4, 4, 4);
+  layout->addLayout(top);
+  layout->addWidget(attribute_view_, 1);
+  connect(attribute_box_, &QComboBox::currentTextChanged, this,
+          [this] { rebuild_attribute_view(); });
+  return box;
+}
+
+void MainWindow::fill_attribute_box() {
+  const QSignalBlocker block(attribute_box_);
+  const QString keep = attribute_box_->currentText();
+  attribute_box_->clear();
+  if (!session_) return;
+  for (const Attribute& a : session_->run.dataset.q_attributes)
+    if (!a.is_text()) attribute_box_->addItem(QString::fromStdString(a.name));
+  if (attribute_box_->findText(keep) >= 0) {
+    attribute_box_->setCurrentText(keep);
+    return;
+  }
+  // Else the attribute the first uncertainty follows most closely.
+  const AttributeCorrelations& c = session_->correlations;
+  double best = -1;
+  for (size_t i = 0; !c.rows.empty() && i < c.attributes.size(); ++i) {
+    const double r = std::fabs(c.rows.front().rho[i]);
+    if (std::isfinite(r) && r > best &&
+        attribute_box_->findText(QString::fromStdString(c.attributes[i])) >= 0) {
+      best = r;
+      attribute_box_->setCurrentText(QString::fromStdString(c.attributes[i]));
+    }
+  }
+}
+
+void MainWindow::rebuild_attribute_view() {
+  scatter_q_.clear();
+  scatter_x_.clear();
+  scatter_u_.clear();
+  if (!session_ || method_ < 0) {
+    attribute_view_->set_figure(nullptr);
+    return;
+  }
+  const MethodData& m = session_->methods[size_t(method_)];
+  const Attribute* a = find_attribute(session_->run.dataset.q_attributes,
+                                      attribute_box_->currentText().toStdString());
+  if (!a) {
+    attribute_view_->set_message(
+        tr("This run has no number attributes of its queries. MSLS runs have night and "
+           "control_panel, the synthetic city's its nuisance ground truth."));
+    return;
+  }
+  if (!m.eval->has_uncertainty) {
+    attribute_view_->set_message(tr("%1 has no uncertainty: pick a method with one to see it "
+                                    "against %2.")
+                                     .arg(m.name, attribute_box_->currentText()));
+    return;
+  }
+  const AttributeScatter s = attribute_scatter(*m.eval, *a);
+  scatter_q_ = s.queries;
+  scatter_x_ = s.x;
+  scatter_u_ = s.u;
+  auto fig = make_attribute_figure(m, *a);
+  if (QChart* c = fig->chart("attribute_scatter")) {
+    for (QAbstractSeries* series : c->series()) {
+      if (auto* sc = qobject_cast<QScatterSeries*>(series))
+        connect(sc, &QScatterSeries::clicked, this, &MainWindow::attribute_clicked);
+    }
+  }
+  attribute_view_->set_figure(std::move(fig));
+}
+
+void MainWindow::attribute_clicked(const QPointF& p) {
+  if (scatter_q_.empty()) return;
+  // The nearest point, distances scaled by each axis's spread.
+  auto spread = [](const std::vector<double>& v) {
+    const auto [a, b] = std::minmax_element(v.begin(), v.end());
+    return *b > *a ? *b - *a : 1.0;
+  };
+  const double sx = spread(scatter_x_), su = spread(scatter_u_);
+  size_t best = 0;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < scatter_q_.size(); ++i) {
+    const double dx = (scatter_x_[i] - p.x()) / sx, du = (scatter_u_[i] - p.y()) / su;
+    const double d = dx * dx + du * du;
+    if (d < best_d) best_d = d, best = i;
+  }
+  set_current_query(scatter_q_[best]);
 }
 
 }  // namespace stun::ui

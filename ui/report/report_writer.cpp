@@ -18,6 +18,7 @@
 #include "core/jobs/pooled_run.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "ui/charts/attribute_charts.h"
 #include "ui/charts/calibration_charts.h"
 #include "ui/charts/curve_charts.h"
 #include "ui/charts/export.h"
@@ -186,6 +187,23 @@ ReportFigures build_report_figures(const RunFile& run, const ReportOptions& opt,
   for (const auto& m : methods) {
     figs.push_back(make_map_figure(m, run));
     step();
+  }
+  // The nuisance scatter of each uncertainty against the number attribute
+  // it follows most closely (|Spearman's rho|), when the run has any.
+  const AttributeCorrelations corr = attribute_correlations(run);
+  for (const auto& m : uncertain) {
+    const std::string name = m.name.toStdString();
+    const auto row = std::find_if(corr.rows.begin(), corr.rows.end(),
+                                  [&](const NuisanceRow& r) { return r.method == name; });
+    if (row == corr.rows.end()) continue;
+    const Attribute* best = nullptr;
+    double best_rho = -1;
+    for (size_t i = 0; i < corr.attributes.size(); ++i) {
+      const Attribute* a = find_attribute(run.dataset.q_attributes, corr.attributes[i]);
+      const double r = std::fabs(row->rho[i]);
+      if (a && !a->is_text() && std::isfinite(r) && r > best_rho) best = a, best_rho = r;
+    }
+    if (best) figs.push_back(make_attribute_figure(m, *best));
   }
   for (const auto& t : run.training) {
     auto f = make_training_figure(t);
