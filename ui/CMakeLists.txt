@@ -12,7 +12,7 @@ find_package(Qt6 REQUIRED COMPONENTS Charts Svg)
 add_library(stun_charts STATIC
   charts/style.cpp charts/figure.cpp charts/method_data.cpp charts/export.cpp
   charts/calibration_charts.cpp charts/curve_charts.cpp charts/gallery.cpp charts/map_chart.cpp
-  charts/attribute_charts.cpp)
+  charts/attribute_charts.cpp charts/database_charts.cpp)
 target_include_directories(stun_charts PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stun_charts PUBLIC stun_jobs stun_eval Qt6::Charts Qt6::Widgets Qt6::Gui
                       PRIVATE Qt6::Svg opencv_imgproc)
@@ -33,7 +33,7 @@ add_library(stun_gui STATIC ${STUN_QRC_SOURCES} gui/resources.cpp
   gui/pair_view.cpp gui/overview_view.cpp gui/reliability_view.cpp gui/job_status_bar.cpp
   gui/start_page.cpp gui/recent_files.cpp gui/job_dialogs.cpp gui/map_view.cpp
   gui/demo_dialog.cpp gui/main_window.cpp gui/main_window_jobs.cpp gui/main_window_methods.cpp
-  gui/main_window_browser.cpp)
+  gui/main_window_browser.cpp gui/database_view.cpp)
 target_include_directories(stun_gui PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stun_gui PUBLIC stun_report stun_charts stun_ui Qt6::Widgets
                       PRIVATE stun_train_jobs stun_eval stun_io)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <nanoflann.hpp>
 
 #include "core/util/error.h"
@@ -91,6 +92,27 @@ Positives positives_within_radius(const MatrixD& utm_db, const MatrixD& utm_q, d
   }
   ctx.report("positives", double(utm_q.rows), double(utm_q.rows));
   return p;
+}
+
+std::vector<double> nearest_metres(const MatrixD& from, const MatrixD& to) {
+  if (from.cols != 2 || to.cols != 2) {
+    throw StunError("UTM positions must be N x 2 (easting, northing); got " + from.shape() +
+                    " and " + to.shape());
+  }
+  std::vector<double> out(size_t(from.rows), std::numeric_limits<double>::infinity());
+  if (to.rows == 0) return out;
+  if (to.rows >= int64_t(UINT32_MAX)) throw StunError("too many positions for the UTM index");
+  UtmCloud cloud{to};
+  UtmTree tree(2, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  for (int64_t i = 0; i < from.rows; ++i) {
+    const double pt[2] = {from(i, 0), from(i, 1)};
+    uint32_t index = 0;
+    double d2 = 0;
+    tree.knnSearch(pt, 1, &index, &d2);
+    const double dx = to(int64_t(index), 0) - pt[0], dy = to(int64_t(index), 1) - pt[1];
+    out[size_t(i)] = std::sqrt(dx * dx + dy * dy);
+  }
+  return out;
 }
 
 void validate_positives(const Positives& p, int64_t num_queries, int64_t num_db,

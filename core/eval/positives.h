@@ -28,6 +28,10 @@ struct Positives {
 Positives positives_within_radius(const MatrixD& utm_db, const MatrixD& utm_q, double radius_m,
                                   const JobContext& ctx = {});
 
+// Metres from each row of `from` to the nearest row of `to` (both N x 2 UTM),
+// through the same k-d tree; +inf for every row when `to` is empty.
+std::vector<double> nearest_metres(const MatrixD& from, const MatrixD& to);
+
 // Checks the CSR structure against Nq and Ndb; throws StunError naming `what`.
 void validate_positives(const Positives& p, int64_t num_queries, int64_t num_db,
                         const std::string& what);

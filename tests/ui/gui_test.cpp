@@ -15,6 +15,7 @@
 #include <QLabel>
 #include <QLineEdit>
 #include <QLineSeries>
+#include <QListWidget>
 #include <QMenu>
 #include <QProcess>
 #include <QPushButton>
@@ -40,12 +41,14 @@
 #include "core/io/npy.h"
 #include "core/io/run_file.h"
 #include "core/io/structure_file.h"
+#include "core/jobs/database_stats.h"
 #include "core/jobs/embed_job.h"
 #include "core/jobs/pooled_run.h"
 #include "core/model/presets.h"
 #include "tests/support/tiny_city.h"
 #include "tests/ui/city_run.h"
 #include "tests/ui/figure_checks.h"
+#include "ui/gui/database_view.h"
 #include "ui/gui/demo_dialog.h"
 #include "ui/gui/figure_view.h"
 #include "ui/gui/image_cache.h"
@@ -745,6 +748,57 @@ class GuiTest : public QObject {
     QVERIFY(testing::svg_parses(svg));
   }
 
+  // The database browser: per image its top-1 count, distractor count,
+  // metres to the nearest query and mean uncertainty; the most retrieved
+  // image first, with the queries that have it in their top-k; activating
+  // one selects it; the hubness chart's bars select an image by count.
+  void databaseBrowserShowsHubsAndTheirQueries() {
+    QVERIFY(open(run_path_));
+    w_->set_method(method_index("pixel16-hs"));
+    ui::DatabaseView* v = w_->database_view();
+    const ui::Session& s = *w_->session();
+    const ui::MethodData& m = s.methods[size_t(w_->method())];
+    const DatabaseStats& st = v->stats();
+    QCOMPARE(int64_t(st.top1.size()), s.run.dataset.num_db());
+    int64_t sum = 0, wrong = 0;
+    for (size_t i = 0; i < st.top1.size(); ++i) sum += st.top1[i], wrong += st.wrong_top1[i];
+    QCOMPARE(sum, int64_t(m.eval->queries.size()));
+    int64_t wrong_queries = 0;
+    for (int64_t q : m.eval->queries) wrong_queries += m.eval->correct[size_t(q)] ? 0 : 1;
+    QCOMPARE(wrong, wrong_queries);
+    QCOMPARE(v->table()->model()->rowCount(), int(s.run.dataset.num_db()));
+    // The most retrieved image is selected, its retrievers listed.
+    const int64_t db = v->current_database_image();
+    QCOMPARE(st.top1[size_t(db)], *std::max_element(st.top1.begin(), st.top1.end()));
+    QVERIFY(v->retrievers()->count() >= st.top1[size_t(db)]);
+    // The pair view's k is the depth searched.
+    const int shown = v->retrievers()->count(), k0 = w_->pair_view()->k();
+    w_->pair_view()->set_k(k0 == 1 ? 2 : 1);
+    if (k0 != 1) QCOMPARE(int64_t(v->retrievers()->count()), st.top1[size_t(db)]);
+    w_->pair_view()->set_k(k0);
+    QCOMPARE(v->retrievers()->count(), shown);
+    const int64_t q = v->retrievers()->item(0)->data(Qt::UserRole).toLongLong();
+    emit v->retrievers()->itemClicked(v->retrievers()->item(0));
+    QCOMPARE(w_->current_query(), q);
+    // Sorting on a column sorts on its numbers.
+    v->table()->sortByColumn(3, Qt::AscendingOrder);
+    QVERIFY(v->table()->model()->index(0, 3).data(Qt::UserRole).toDouble() <=
+            v->table()->model()->index(1, 3).data(Qt::UserRole).toDouble());
+    // Hubness: the bars add up to the database; a bar selects an image.
+    ui::Figure* f = v->hubness_view()->figure();
+    QVERIFY(f && f->chart("hubness"));
+    auto bars = series_of<QBarSeries>(f->chart("hubness"));
+    QCOMPARE(bars.size(), 1);
+    double total = 0;
+    for (int i = 0; i < bars[0]->barSets()[0]->count(); ++i) total += bars[0]->barSets()[0]->at(i);
+    QCOMPARE(int64_t(total), s.run.dataset.num_db());
+    emit bars[0]->clicked(0, bars[0]->barSets()[0]);
+    QCOMPARE(st.top1[size_t(v->current_database_image())], int64_t(0));
+    const QString svg = dir_.filePath("hubness.svg");
+    v->hubness_view()->export_to(svg.toStdString());
+    QVERIFY(testing::svg_parses(svg));
+  }
+
   // Getting around: the search box, the next wrong query by uncertainty,
   // and the browser's rows as CSV.
   void searchNextWrongAndExportRows() {
@@ -905,7 +959,7 @@ class GuiTest : public QObject {
   void screenshotsEveryView() {
     const QString out = dir_.filePath("shots");
     const QStringList files = w_->screenshot(out);
-    QCOMPARE(files.size(), 11);  // nine tabs, the pair view and the browser
+    QCOMPARE(files.size(), 12);  // nine tabs, the pair view and both browsers
     for (const QString& f : files) {
       QVERIFY2(testing::png_grey_stddev(f) > 1.0, qPrintable(f));
     }

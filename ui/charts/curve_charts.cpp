@@ -37,34 +37,6 @@ std::pair<double, double> padded(double lo, double hi, double step) {
   return {std::floor(lo / step) * step, std::ceil(hi / step) * step};
 }
 
-// A value axis over [lo, hi] with round ticks: the step is 1, 2 or 5 x 10^k
-// (about five intervals), the ends are multiples of it, the labels carry
-// as many decimals as the step needs.
-QValueAxis* round_axis(const QString& title, double lo, double hi) {
-  if (!std::isfinite(lo) || !std::isfinite(hi)) lo = 0, hi = 1;
-  if (hi <= lo) {
-    const double pad = std::max(std::abs(lo) * 0.05, 1e-3);
-    lo -= pad;
-    hi += pad;
-  }
-  const double raw = (hi - lo) / 5.0;
-  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
-  double step = 10 * mag;
-  for (double f : {1.0, 2.0, 5.0}) {
-    if (f * mag >= raw) {
-      step = f * mag;
-      break;
-    }
-  }
-  const double a = std::floor(lo / step + 1e-9) * step, b = std::ceil(hi / step - 1e-9) * step;
-  const int decimals = std::max(0, int(-std::floor(std::log10(step) + 1e-9)));
-  auto* axis = make_value_axis(title, a, b, "%." + QString::number(decimals) + "f", 6);
-  axis->setTickType(QValueAxis::TicksDynamic);
-  axis->setTickAnchor(a);
-  axis->setTickInterval(step);
-  return axis;
-}
-
 // A styled chart with recall (0-1) and precision (0-1.05, ticks every 0.2)
 // axes, for the threshold and the decision PR curves.
 struct PrAxes {
@@ -155,7 +127,7 @@ QChart* make_cleaning_chart(const std::vector<MethodData>& methods) {
   x->setTickType(QValueAxis::TicksDynamic);
   x->setTickAnchor(0.0);
   x->setTickInterval(0.1);
-  auto* y = round_axis("recall@1 of the remaining queries", y0, y1);
+  auto* y = make_round_axis("recall@1 of the remaining queries", y0, y1);
   chart->addAxis(x, Qt::AlignBottom);
   chart->addAxis(y, Qt::AlignLeft);
   // With many methods one legend entry stands for every dashed oracle curve.
@@ -278,7 +250,7 @@ std::unique_ptr<Figure> make_training_figure(const TrainingCurves& curves) {
     }
     if (!losses) lo = std::min(lo, 0.0);
     auto* x = make_value_axis("epoch", e0, e1, "%d", int(std::min<double>(e1 - e0, 10.0)) + 1);
-    auto* y = round_axis(losses ? "loss (training objective)" : "fraction of queries", lo, hi);
+    auto* y = make_round_axis(losses ? "loss (training objective)" : "fraction of queries", lo, hi);
     chart->addAxis(x, Qt::AlignBottom);
     chart->addAxis(y, Qt::AlignLeft);
     for (QLineSeries* s : made) attach(chart, s, x, y);

@@ -166,4 +166,29 @@ void fit_legend(QChart* chart) {
   chart->legend()->setAlignment(shown > 4 || chars > 80 ? Qt::AlignRight : Qt::AlignBottom);
 }
 
+QValueAxis* make_round_axis(const QString& title, double lo, double hi) {
+  if (!std::isfinite(lo) || !std::isfinite(hi)) lo = 0, hi = 1;
+  if (hi <= lo) {
+    const double pad = std::max(std::abs(lo) * 0.05, 1e-3);
+    lo -= pad;
+    hi += pad;
+  }
+  const double raw = (hi - lo) / 5.0;
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  double step = 10 * mag;
+  for (double f : {1.0, 2.0, 5.0}) {
+    if (f * mag >= raw) {
+      step = f * mag;
+      break;
+    }
+  }
+  const double a = std::floor(lo / step + 1e-9) * step, b = std::ceil(hi / step - 1e-9) * step;
+  const int decimals = std::max(0, int(-std::floor(std::log10(step) + 1e-9)));
+  auto* axis = make_value_axis(title, a, b, "%." + QString::number(decimals) + "f", 6);
+  axis->setTickType(QValueAxis::TicksDynamic);
+  axis->setTickAnchor(a);
+  axis->setTickInterval(step);
+  return axis;
+}
+
 }  // namespace stun::ui

@@ -60,6 +60,11 @@ void apply_chart_style(QChart* chart, const QString& title = {});
 QValueAxis* make_value_axis(const QString& title, double min, double max,
                             const QString& format = "%.1f", int ticks = 6);
 
+// A value axis over [lo, hi] with round ticks: the step is 1, 2 or 5 x 10^k
+// (about five intervals), the ends are multiples of it, the labels carry
+// as many decimals as the step needs.
+QValueAxis* make_round_axis(const QString& title, double lo, double hi);
+
 // Styles an axis created elsewhere (category axes) the same way.
 void style_axis(QAbstractAxis* axis, const QString& title);
 

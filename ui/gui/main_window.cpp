@@ -38,6 +38,7 @@
 #include "ui/charts/curve_charts.h"
 #include "ui/charts/gallery.h"
 #include "ui/charts/style.h"
+#include "ui/gui/database_view.h"
 #include "ui/gui/demo_dialog.h"
 #include "ui/gui/figure_view.h"
 #include "ui/gui/image_cache.h"
@@ -92,6 +93,7 @@ MainWindow::MainWindow(QWidget* parent)
       attribute_view_(new FigureView),
       attribute_box_(new QComboBox),
       search_(new QLineEdit),
+      database_(new DatabaseView),
       pair_(new PairView(cache_)),
       method_box_(new QComboBox),
       metric_box_(new QComboBox) {
@@ -110,6 +112,15 @@ MainWindow::MainWindow(QWidget* parent)
   setCentralWidget(stack_);
   QDockWidget* browser_dock = make_browser_dock();
   QDockWidget* pair_dock = make_pair_dock();
+  // The database browser shares the query browser's place, one tab each.
+  auto* database_dock = new QDockWidget(tr("Database browser"));
+  database_dock->setObjectName("database_dock");
+  database_dock->setWidget(database_);
+  addDockWidget(Qt::RightDockWidgetArea, database_dock);
+  tabifyDockWidget(browser_dock, database_dock);
+  browser_dock->raise();
+  connect(database_, &DatabaseView::query_activated, this, &MainWindow::set_current_query);
+  connect(pair_, &PairView::k_changed, database_, &DatabaseView::set_k);
   make_toolbar();
   statusBar()->addPermanentWidget(status_);
 
@@ -353,6 +364,7 @@ void MainWindow::show_session(std::unique_ptr<Session> session) {
 void MainWindow::detach_views() {
   // Views drop their pointers into the session before it changes or goes.
   model_->set_method(nullptr, -1);
+  database_->set_method(nullptr, -1, 5);
   map_->set_method(nullptr, -1);
   pair_->set_session(nullptr, -1);
   reliability_->set_session(nullptr);
@@ -397,6 +409,7 @@ void MainWindow::attach_views(int method) {
 
 void MainWindow::close_file() {
   model_->set_method(nullptr, -1);
+  database_->set_method(nullptr, -1, 5);
   pair_->set_session(nullptr, -1);
   reliability_->set_session(nullptr);
   overview_->set_session(nullptr);
@@ -427,6 +440,7 @@ void MainWindow::set_method(int method) {
   method_ = method;
   model_->set_method(session_.get(), method_);
   model_->set_bins(reliability_->bin_of_query(method_));
+  database_->set_method(session_.get(), method_, pair_->k());
   pair_->set_method(method_);
   rebuild_method_views();
   clear_filter();
@@ -590,6 +604,16 @@ QStringList MainWindow::screenshot(const QString& dir) {
   tabs_->setCurrentIndex(shown);
   save(pair_, "pair_view");
   save(browser_->parentWidget(), "query_browser");
+  // The database browser shares its dock area: show it for its shot.
+  if (auto* dock = qobject_cast<QDockWidget*>(database_->parentWidget())) {
+    dock->raise();
+    QCoreApplication::processEvents();
+    save(database_, "database_browser");
+    if (auto* browser_dock = qobject_cast<QDockWidget*>(browser_->parentWidget()->parentWidget()))
+      browser_dock->raise();
+  } else {
+    save(database_, "database_browser");
+  }
   return files;
 }
 

@@ -50,6 +50,7 @@ class MapView;
 class OverviewView;
 class PairView;
 class QueryFilterProxy;
+class DatabaseView;
 class QueryTableModel;
 class RecentFiles;
 class ReliabilityView;
@@ -133,6 +134,7 @@ class MainWindow : public QMainWindow {
   FigureView* attribute_view() const { return attribute_view_; }
   QComboBox* attribute_box() const { return attribute_box_; }
   QLineEdit* search_edit() const { return search_; }
+  DatabaseView* database_view() const { return database_; }
   // Moves the current query `delta` rows in the browser's order (the pair
   // view's arrows); nothing when the browser shows no rows.
   void step_query(int delta);
@@ -250,6 +252,7 @@ class MainWindow : public QMainWindow {
   FigureView* attribute_view_;
   QComboBox* attribute_box_;
   QLineEdit* search_;
+  DatabaseView* database_;
   // The points of the nuisance scatter (query, attribute, uncertainty).
   std::vector<int64_t> scatter_q_;
   std::vector<double> scatter_x_, scatter_u_;

@@ -105,7 +105,10 @@ PairView::PairView(ImageCache* cache, QWidget* parent)
   auto* layout = new QVBoxLayout(this);
   layout->addLayout(top);
   layout->addWidget(scroll, 1);
-  connect(k_, &QSpinBox::valueChanged, this, [this] { rebuild(); });
+  connect(k_, &QSpinBox::valueChanged, this, [this](int k) {
+    rebuild();
+    emit k_changed(k);
+  });
   connect(cache_, &ImageCache::loaded, this, &PairView::image_arrived);
   connect(cache_, &ImageCache::failed, this, &PairView::image_failed);
   rebuild();

@@ -79,6 +79,8 @@ class PairView : public QWidget {
   void export_requested();
   // -1 previous, +1 next query in the browser's order.
   void step(int delta);
+  // The number of matches shown changed (the database browser follows it).
+  void k_changed(int k);
 
  protected:
   void keyPressEvent(QKeyEvent* event) override;

@@ -1,0 +1,73 @@
+#pragma once
+// The database browser: every database image of the run with how often it
+// is an evaluated query's top-1 for the current method, how often wrongly
+// (a distractor), its metres to the nearest query and the mean uncertainty
+// of the queries whose top-1 it is, sortable on every column. Selecting an
+// image shows it, with the queries that have it in their top-k (green
+// right, red wrong; activating one makes it the current query). Below, the
+// hubness chart; clicking a bar selects the first image with that count.
+
+#include <QWidget>
+
+#include <cstdint>
+#include <memory>
+
+#include "core/jobs/database_stats.h"
+
+QT_BEGIN_NAMESPACE
+class QLabel;
+class QListWidget;
+class QSortFilterProxyModel;
+class QTableView;
+QT_END_NAMESPACE
+
+namespace stun::ui {
+
+struct Session;
+class FigureView;
+class DatabaseTableModel;
+
+class DatabaseView : public QWidget {
+  Q_OBJECT
+ public:
+  explicit DatabaseView(QWidget* parent = nullptr);
+  ~DatabaseView() override;
+
+  // Shows `method` of `session` (null clears); `k` is the depth searched for
+  // the queries that retrieved an image (the pair view's k).
+  void set_method(const Session* session, int method, int k);
+  void set_k(int k);
+  // Selects database image `db` (scrolls to it, shows it); -1 clears.
+  void select_database_image(int64_t db);
+  int64_t current_database_image() const { return current_; }
+  // Selects the first image, in descending top-1 order, that is the top-1
+  // of exactly `count` queries (what a hubness bar click does).
+  bool select_by_top1_count(int64_t count);
+
+  const DatabaseStats& stats() const { return stats_; }
+  QTableView* table() const { return table_; }
+  QListWidget* retrievers() const { return retrievers_; }
+  FigureView* hubness_view() const { return hubness_; }
+
+ Q_SIGNALS:
+  void query_activated(int64_t query);
+
+ private:
+  void show_current();
+
+  const Session* session_ = nullptr;
+  int method_ = -1;
+  int k_ = 5;
+  int64_t current_ = -1;
+  DatabaseStats stats_;
+  DatabaseTableModel* model_;
+  QSortFilterProxyModel* proxy_;
+  QTableView* table_;
+  QLabel* summary_;
+  QLabel* image_;
+  QLabel* caption_;
+  QListWidget* retrievers_;
+  FigureView* hubness_;
+};
+
+}  // namespace stun::ui
