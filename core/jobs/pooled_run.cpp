@@ -30,24 +30,6 @@ void append_rows(Matrix<T>& to, const Matrix<T>& from) {
   to.rows += from.rows;
 }
 
-std::vector<Attribute> subset_attributes(const std::vector<Attribute>& list,
-                                         const std::vector<int64_t>& rows) {
-  std::vector<Attribute> out;
-  for (const Attribute& a : list) {
-    if (a.name == kCityAttribute) continue;
-    Attribute s{a.name, a.kind, {}, {}};
-    for (int64_t r : rows) {
-      if (a.is_text()) {
-        s.labels.push_back(a.labels[size_t(r)]);
-      } else {
-        s.numbers.push_back(a.numbers[size_t(r)]);
-      }
-    }
-    out.push_back(std::move(s));
-  }
-  return out;
-}
-
 // Attributes every city has with the same kind, concatenated; plus "city".
 std::vector<Attribute> pool_attributes(const std::vector<std::pair<std::string, RunFile>>& cities,
                                        bool queries) {
@@ -204,20 +186,19 @@ RunFile city_run(const RunFile& pooled, const Partition& p, size_t g) {
   out.training = pooled.training;
   PlaceDataset& d = out.dataset;
   const PlaceDataset& s = pooled.dataset;
-  d = PlaceDataset{};
-  d.name = s.name;
+  // The pooled dataset without the other cities' images (drop_images keeps
+  // names, positions and attributes together), less the partition itself.
+  d = s;
   d.split = p.names[g];
-  d.db_root = s.db_root;
-  d.q_root = s.q_root;
-  d.pos_dist_thr = s.pos_dist_thr;
-  d.pos_dist_sq_thr = s.pos_dist_sq_thr;
-  d.non_triv_pos_dist_sq_thr = s.non_triv_pos_dist_sq_thr;
-  for (int64_t i : dbs) d.db_images.push_back(s.db_images[size_t(i)]);
-  for (int64_t i : qs) d.q_images.push_back(s.q_images[size_t(i)]);
-  d.utm_db = rows_of(s.utm_db, dbs);
-  d.utm_q = rows_of(s.utm_q, qs);
-  d.db_attributes = subset_attributes(s.db_attributes, dbs);
-  d.q_attributes = subset_attributes(s.q_attributes, qs);
+  std::vector<bool> drop_db(size_t(s.num_db()), true), drop_q(size_t(s.num_queries()), true);
+  for (int64_t i : dbs) drop_db[size_t(i)] = false;
+  for (int64_t i : qs) drop_q[size_t(i)] = false;
+  drop_images(d, drop_db, drop_q);
+  for (auto* list : {&d.db_attributes, &d.q_attributes}) {
+    list->erase(std::remove_if(list->begin(), list->end(),
+                               [](const Attribute& a) { return a.name == kCityAttribute; }),
+                list->end());
+  }
   auto to_local = [&](int64_t db, int64_t q) {
     const int64_t l = db >= 0 && db < int64_t(local.size()) ? local[size_t(db)] : -1;
     if (l < 0) {

@@ -190,7 +190,8 @@ ReportFigures build_report_figures(const RunFile& run, const ReportOptions& opt,
   }
   // The nuisance scatter of each uncertainty against the number attribute
   // it follows most closely (|Spearman's rho|), when the run has any.
-  const AttributeCorrelations corr = attribute_correlations(run);
+  out.correlations = attribute_correlations(run);
+  const AttributeCorrelations& corr = out.correlations;
   for (const auto& m : uncertain) {
     const std::string name = m.name.toStdString();
     const auto row = std::find_if(corr.rows.begin(), corr.rows.end(),
@@ -265,7 +266,7 @@ ReportSummary write_report(const RunFile& run, const ReportOptions& opt, const J
   write_metrics_json(opt.out / "metrics.json", metrics);
   wrote("metrics.json");
   // Spearman's rho of each uncertainty with each query attribute.
-  const AttributeCorrelations corr = attribute_correlations(run);
+  const AttributeCorrelations& corr = built.correlations;
   if (!corr.empty()) {
     write_text_atomically(opt.out / "attributes.csv", attribute_correlations_csv(corr));
     wrote("attributes.csv");

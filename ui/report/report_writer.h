@@ -12,6 +12,7 @@
 
 #include "core/eval/recognition.h"
 #include "core/jobs/evaluate_run.h"
+#include "core/jobs/nuisance_analysis.h"
 #include "core/util/progress.h"
 #include "ui/charts/figure.h"
 
@@ -29,6 +30,7 @@ struct ReportOptions {
 // Every figure of a run with the notes and missing images found on the way.
 struct ReportFigures {
   EvaluatedRun evaluated;
+  AttributeCorrelations correlations;            // of each uncertainty with the query attributes
   std::vector<std::unique_ptr<Figure>> figures;  // names are unique file stems
   std::vector<std::string> notes;                // figures left out, and why
   std::vector<std::string> missing_images;       // sorted, unique
