@@ -18,6 +18,7 @@
 #include "core/util/error.h"
 #include "ui/gui/main_window.h"
 #include "ui/gui/message.h"
+#include "ui/gui/session.h"
 
 namespace stun::cli {
 
@@ -33,6 +34,10 @@ int cmd_gui(const Argv& argv) {
            "render every view of RUN.h5 (without one: the start page) to PNG files in DIR and "
            "exit"},
           {"query", "Q", "for --screenshot: the query shown in the pair view (default: 0)"},
+          {"method", "NAME", "the method shown first (default: the first with an uncertainty)"},
+          {"against", "NAME",
+           "a second method to compare with: its browser columns, its row in the pair view, "
+           "the Versus tab"},
           {"width", "W", "window width for --screenshot (default: 1400)"},
           {"height", "H", "window height for --screenshot (default: 900)"},
           {"data", "STRUCT_FILE",
@@ -56,6 +61,28 @@ int cmd_gui(const Argv& argv) {
     throw StunError("stun gui: " + a.positionals().front() +
                     " is an MSLS folder, a dataset: embed it first (stun embed --data " +
                     a.positionals().front() + " --model NAME=CKPT --out run.h5)");
+  // --method and --against, once the run is open; an unknown name is an
+  // error that lists the run's methods.
+  auto pick_methods = [&](ui::MainWindow& w) -> std::string {
+    const ui::Session* s = w.session();
+    for (const char* option : {"method", "against"}) {
+      const auto name = a.get(option);
+      if (!name || !s) continue;
+      const int i = s->method_index(QString::fromStdString(*name));
+      if (i < 0) {
+        std::string list;
+        for (const ui::MethodData& m : s->methods)
+          list += (list.empty() ? "" : ", ") + m.name.toStdString();
+        return "stun gui: --" + std::string(option) + " " + *name + ": " + a.positionals().front() +
+               " has no method of that name (it has " + list + ")";
+      }
+      if (std::string(option) == "method")
+        w.set_method(i);
+      else
+        w.set_second_method(i);
+    }
+    return {};
+  };
   auto open = [&](ui::MainWindow& w) {
     const QString f = QString::fromStdString(a.positionals().front());
     if (pickle && a.has("data"))
@@ -109,6 +136,7 @@ int cmd_gui(const Argv& argv) {
     loop.exec();
     ui::set_message_hook({});
     if (!ok) throw StunError("stun gui: cannot open " + a.positionals().front());
+    if (const std::string why = pick_methods(w); !why.empty()) throw StunError(why);
     if (a.has("query")) w.set_current_query(a.get_int("query", 0));
     const QStringList files = w.screenshot(QString::fromStdString(*shots));
     for (const QString& f : files) std::cout << f.toStdString() << "\n";
@@ -118,6 +146,16 @@ int cmd_gui(const Argv& argv) {
   ui::MainWindow w;
   w.set_derived_options(derived);
   w.show();
+  if (a.has("method") || a.has("against")) {
+    QObject::connect(
+        &w, &ui::MainWindow::session_loaded, &w,
+        [&] {
+          if (const std::string why = pick_methods(w); !why.empty())
+            ui::show_message(&w, ui::MessageKind::Warning, QObject::tr("Unknown method"),
+                             QString::fromStdString(why));
+        },
+        Qt::SingleShotConnection);
+  }
   if (!a.positionals().empty()) open(w);
   return QApplication::exec();
 }

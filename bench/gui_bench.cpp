@@ -3,13 +3,15 @@
 // core/eval/random_benchmark.h, as `stun demo` uses): time from "file
 // chosen" to the window showing the overview, and how fast re-binning the
 // reliability diagram, sorting the query browser, filtering to a bin and
-// stepping through queries respond (targets: < 3 s and < 100 ms).
+// stepping through queries respond (targets: < 3 s and < 100 ms), and how
+// fast the database browser opens and the second method switches (< 100 ms).
 //
 //   bench_gui [RUN.h5]      (default: generates the run into a temporary folder)
 //
 // Runs under the offscreen platform unless a display is given.
 
 #include <QApplication>
+#include <QDockWidget>
 #include <QElapsedTimer>
 #include <QEventLoop>
 #include <QTabWidget>
@@ -25,6 +27,7 @@
 #include "core/eval/random_benchmark.h"
 #include "core/io/run_file.h"
 #include "core/jobs/evaluate_run.h"
+#include "ui/gui/database_view.h"
 #include "ui/gui/figure_view.h"
 #include "ui/gui/main_window.h"
 #include "ui/gui/message.h"
@@ -168,6 +171,61 @@ int main(int argc, char** argv) {
       1);
   std::printf("select 100 consecutive queries:          %8.1f ms   (%.2f ms per query)\n", step,
               step / 100.0);
+
+  // The database browser: raising its dock (it shares the query browser's
+  // place) and drawing it; rebuilding it for a method (the per-image counts
+  // over 10,000 images, the table and the hubness chart).
+  ui::DatabaseView* db = w.database_view();
+  auto* db_dock = qobject_cast<QDockWidget*>(db->parentWidget());
+  auto* q_dock = qobject_cast<QDockWidget*>(w.browser()->parentWidget()->parentWidget());
+  double db_open = 1e300;
+  for (int i = 0; i < 3; ++i) {
+    q_dock->raise();
+    QCoreApplication::processEvents();
+    QElapsedTimer t;
+    t.start();
+    db_dock->raise();
+    (void)db->grab();
+    db_open = std::min(db_open, ms(t));
+  }
+  std::printf("open the database browser (+ draw):      %8.1f ms   (target < 100 ms)\n", db_open);
+  const double db_rebuild = time_ms([&] {
+    db->set_method(&s, w.method(), w.pair_view()->k());
+    (void)db->grab();
+  });
+  std::printf("database browser for a method (+ draw):  %8.1f ms   (target < 100 ms)\n",
+              db_rebuild);
+  q_dock->raise();
+
+  // Method against method: switching the second method rebuilds the
+  // comparison, the browser's columns, the pair view's row and the Versus
+  // scatter (drawn, on its tab).
+  int versus_tab = -1;
+  for (int i = 0; i < w.tabs()->count(); ++i)
+    if (w.tabs()->tabText(i) == "Versus") versus_tab = i;
+  w.tabs()->setCurrentIndex(versus_tab);
+  std::vector<int> others;
+  for (int i = 0; i < int(s.methods.size()); ++i)
+    if (i != w.method() && s.methods[size_t(i)].eval->has_uncertainty) others.push_back(i);
+  if (others.empty()) {
+    std::printf("switch the second method: needs a second method with an uncertainty\n");
+  } else {
+    size_t next = 0;
+    const double second = time_ms([&] {
+      w.set_second_method(others[next++ % others.size()]);
+      (void)w.grab();
+    });
+    std::printf(
+        "switch the second method (+ draw all):   %8.1f ms   (target < 100 ms, %zu methods)\n",
+        second, others.size());
+    int g = 0;
+    const double agree = time_ms([&] {
+      w.set_agreement_filter(g++ % 4);
+      (void)table->grab();
+    });
+    std::printf("filter on the two top-1 outcomes:        %8.1f ms   (target < 100 ms)\n", agree);
+    w.set_agreement_filter(-1);
+  }
   (void)shown;
   return 0;
 }

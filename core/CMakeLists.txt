@@ -27,6 +27,7 @@ stun_add_library(stun_jobs
   SOURCES jobs/evaluate_run.cpp jobs/eval_benchmark.cpp jobs/figure_data.cpp
           jobs/nuisance_analysis.cpp jobs/stage_dir.cpp jobs/derived_methods.cpp jobs/stun_pickle.cpp jobs/export.cpp
           jobs/pooled_run.cpp jobs/query_condition.cpp jobs/database_stats.cpp
+          jobs/method_comparison.cpp
   PUBLIC_LINKS stun_io stun_eval stun_util
   LINKS stun_torchio torch OpenMP::OpenMP_CXX)
 target_precompile_headers(stun_jobs REUSE_FROM stun_eval)

@@ -6,6 +6,7 @@
 #include <QBarSeries>
 #include <QBarSet>
 #include <QChart>
+#include <QFile>
 #include <QLegend>
 #include <QLegendMarker>
 #include <QLineSeries>
@@ -21,8 +22,10 @@
 
 #include "core/eval/histogram_spread.h"
 #include "core/jobs/figure_data.h"
+#include "core/jobs/method_comparison.h"
 #include "tests/ui/city_run.h"
 #include "tests/ui/figure_checks.h"
+#include "ui/charts/attribute_charts.h"
 #include "ui/charts/calibration_charts.h"
 #include "ui/charts/curve_charts.h"
 #include "ui/charts/export.h"
@@ -405,6 +408,66 @@ class ChartsTest : public QObject {
     QCOMPARE(testing::pdfinfo(pdf, &info), 0);
     QVERIFY2(info.contains(QRegularExpression("Pages:\\s+1\\n")), qPrintable(info));
     QVERIFY2(info.contains(QRegularExpression("Page size:\\s+360 x 270 pts")), qPrintable(info));
+  }
+
+  // The method-against-method scatter: a large one draws light markers on
+  // screen, every export draws vector circles and gives the light ones back,
+  // and an update in place draws the same as a new figure.
+  void versusScatterLightOnScreenVectorOnPaper() {
+    MethodEvaluation a, b;
+    const int n = 2 * ui::kLightMarkerPoints;
+    a.num_queries = b.num_queries = n;
+    a.num_evaluated = b.num_evaluated = n;
+    a.has_uncertainty = b.has_uncertainty = true;
+    for (int q = 0; q < n; ++q) {
+      a.queries.push_back(q);
+      a.correct.push_back(q % 3 != 0);
+      b.correct.push_back(q % 5 != 0);
+      a.u.push_back(std::sin(0.1 * q) + 2.0);
+      b.u.push_back(std::cos(0.07 * q) + 3.0);
+    }
+    b.queries = a.queries;
+    const MethodComparison c = compare_methods(a, b);
+    ui::MethodData ma{"alpha", &a, nullptr, ui::method_colour(0)};
+    ui::MethodData mb{"beta", &b, nullptr, ui::method_colour(1)};
+    auto fig = ui::make_versus_figure(ma, mb, c);
+    QChart* chart = fig->chart("versus_scatter");
+    QVERIFY(chart);
+    QVERIFY(fig->light_markers());
+    const auto series = chart->series();
+    QCOMPARE(series.size(), 4);
+    int total = 0;
+    for (int g = 0; g < 4; ++g) {
+      auto* sc = qobject_cast<QScatterSeries*>(series[g]);
+      QCOMPARE(int64_t(sc->count()), c.counts[size_t(g)]);
+      QVERIFY(!sc->lightMarker().isNull());
+      total += sc->count();
+    }
+    QCOMPARE(total, n);
+    QVERIFY(fig->title().contains(QString::asprintf("%+.3f", c.rho)));
+    const QString svg = dir_.filePath("versus.svg");
+    ui::export_svg(*fig, svg.toStdString());
+    QFile f(svg);
+    QVERIFY(f.open(QIODevice::ReadOnly));
+    const QByteArray text = f.readAll();
+    QVERIFY2(!text.contains("<image"), "light markers leaked into the SVG");
+    QVERIFY(text.count("<circle") + text.count("<ellipse") + text.count("<path") > n / 2);
+    QVERIFY(fig->light_markers());  // back on screen
+    // In place, for the ranks, as a new figure would be.
+    ui::update_versus_figure(*fig, ma, mb, c, true);
+    auto fresh = ui::make_versus_figure(ma, mb, c, true);
+    QCOMPARE(fig->name(), fresh->name());
+    QCOMPARE(fig->title(), fresh->title());
+    const auto again = fresh->chart("versus_scatter")->series();
+    for (int g = 0; g < 4; ++g) {
+      QCOMPARE(qobject_cast<QScatterSeries*>(series[g])->points(),
+               qobject_cast<QScatterSeries*>(again[g])->points());
+      QCOMPARE(series[g]->name(), again[g]->name());
+    }
+    auto* x = qobject_cast<QValueAxis*>(chart->axes(Qt::Horizontal).value(0));
+    QCOMPARE(x->min(), 0.0);
+    QCOMPARE(x->max(), 1.0);
+    QVERIFY(x->titleText().contains("rank"));
   }
 };
 

@@ -38,16 +38,20 @@
 #include <type_traits>
 
 #include "core/eval/random_benchmark.h"
+#include "core/eval/rank_correlation.h"
 #include "core/io/npy.h"
 #include "core/io/run_file.h"
 #include "core/io/structure_file.h"
 #include "core/jobs/database_stats.h"
 #include "core/jobs/embed_job.h"
+#include "core/jobs/figure_data.h"
+#include "core/jobs/method_comparison.h"
 #include "core/jobs/pooled_run.h"
 #include "core/model/presets.h"
 #include "tests/support/tiny_city.h"
 #include "tests/ui/city_run.h"
 #include "tests/ui/figure_checks.h"
+#include "ui/charts/attribute_charts.h"
 #include "ui/gui/database_view.h"
 #include "ui/gui/demo_dialog.h"
 #include "ui/gui/figure_view.h"
@@ -190,7 +194,7 @@ class GuiTest : public QObject {
     // default: every method without a variance).
     QCOMPARE(w_->overview()->table()->rowCount(), 6);
     QCOMPARE(w_->query_model()->rowCount(), int(w_->session()->run.dataset.num_queries()));
-    QCOMPARE(w_->tabs()->count(), 9);
+    QCOMPARE(w_->tabs()->count(), 10);
     QVERIFY(w_->recent_files().contains(QFileInfo(run_path_).absoluteFilePath()));
     QVERIFY(messages_.empty());
     // Every chart view has its figure (the training curves are in the file).
@@ -852,6 +856,155 @@ class GuiTest : public QObject {
     QVERIFY(w_->set_query_condition(""));
   }
 
+  // A database image found by the search box is shown in the database
+  // browser and marked on the map; a query name still finds the query.
+  void searchFindsDatabaseImagesAndTheMapMarksThem() {
+    QVERIFY(open(run_path_));
+    w_->set_method(method_index("pixel16-hs"));
+    const PlaceDataset& d = w_->session()->run.dataset;
+    QVERIFY(w_->search("db 3"));
+    QCOMPARE(w_->database_view()->current_database_image(), int64_t(3));
+    QCOMPARE(w_->map_view()->database_mark(), int64_t(3));
+    QChart* map = w_->map_view()->figure()->chart("map");
+    QScatterSeries* mark = nullptr;
+    for (QScatterSeries* sc : series_of<QScatterSeries>(map))
+      if (sc->name() == "database image") mark = sc;
+    QVERIFY(mark);
+    QCOMPARE(mark->count(), 1);
+    const QPointF at = mark->at(0);
+    const std::string name = d.db_images[8];
+    QVERIFY(w_->search(QString::fromStdString("db:" + name)));
+    QCOMPARE(w_->database_view()->current_database_image(), int64_t(8));
+    QCOMPARE(mark->count(), 1);
+    // The mark moved by database image 8's offset from image 3, in metres.
+    QCOMPARE(mark->at(0) - at,
+             QPointF(d.utm_db(8, 0) - d.utm_db(3, 0), d.utm_db(8, 1) - d.utm_db(3, 1)));
+    // A database name no query has is found without the "db" prefix.
+    const std::string only_db = d.db_images[5];
+    bool in_queries = false;
+    for (const auto& q : d.q_images) in_queries |= q.find(only_db) != std::string::npos;
+    if (!in_queries) {
+      QVERIFY(w_->search(QString::fromStdString(only_db)));
+      QCOMPARE(w_->database_view()->current_database_image(), int64_t(5));
+    }
+    QVERIFY(!w_->search("db 100000"));
+    QVERIFY(!w_->search("db:no such image"));
+    const int64_t last = in_queries ? 8 : 5;
+    QCOMPARE(w_->database_view()->current_database_image(), last);
+    // A query index is still a query.
+    QVERIFY(w_->search("4"));
+    QCOMPARE(w_->current_query(), int64_t(4));
+  }
+
+  // Method against method: the second method's columns, the filters on the
+  // two top-1 outcomes, the scatter of the two uncertainties (a click
+  // selects its query) and the pair view's second row.
+  void secondMethodComparesTwoMethods() {
+    QVERIFY(open(run_path_));
+    const int a = method_index("pixel16-hs"), b = method_index("pixel16:l2");
+    QVERIFY(a >= 0 && b >= 0);
+    w_->set_method(a);
+    const ui::Session& s = *w_->session();
+    const int base_columns = w_->query_model()->columnCount();
+    QCOMPARE(w_->second_method(), -1);
+    QVERIFY(!w_->set_agreement_filter(int(Agreement::BothWrong)));
+    QVERIFY(w_->versus_view()->figure() == nullptr);  // a message: choose a second method
+    // The toolbar's box: entry 0 is "none", then the methods.
+    QCOMPARE(w_->second_box()->count(), int(s.methods.size()) + 1);
+    w_->second_box()->setCurrentIndex(b + 1);
+    emit w_->second_box()->activated(b + 1);
+    QCOMPARE(w_->second_method(), b);
+    QCOMPARE(w_->query_model()->columnCount(), base_columns + 3);
+    const int c0 = ui::QueryTableModel::NumColumns;
+    QCOMPARE(w_->query_model()->headerData(c0, Qt::Horizontal).toString(),
+             QString("pixel16:l2 ok"));
+    // The columns are the second method's numbers.
+    const MethodEvaluation& eb = *s.methods[size_t(b)].eval;
+    const Retrieval& rb = s.methods[size_t(b)].record->retrieval;
+    for (int q : {0, 5, 9}) {
+      QCOMPARE(w_->query_model()->sort_value(q, c0 + 1), eb.u[size_t(q)]);
+      QCOMPARE(w_->query_model()->sort_value(q, c0 + 2), double(rb.preds(q, 0)));
+    }
+    // Attribute columns moved along.
+    QVERIFY(w_->query_model()->attribute_of_column(c0 + 3) != nullptr);
+    // The comparison counts add up to the evaluated queries, by hand.
+    const MethodEvaluation& ea = *s.methods[size_t(a)].eval;
+    std::array<int64_t, 4> n{};
+    for (int64_t q : ea.queries)
+      ++n[size_t(ea.correct[size_t(q)] ? (eb.correct[size_t(q)] ? 0 : 1)
+                                       : (eb.correct[size_t(q)] ? 2 : 3))];
+    QCOMPARE(w_->comparison().counts, n);
+    QCOMPARE(w_->agreement_box()->count(), 5);
+    // Each filter leaves exactly its case's queries.
+    for (int g = 0; g < 4; ++g) {
+      QVERIFY(w_->set_agreement_filter(g));
+      QCOMPARE(int64_t(w_->proxy()->rowCount()), n[size_t(g)]);
+      for (int r = 0; r < w_->proxy()->rowCount(); ++r) {
+        const int64_t q = w_->proxy()->mapToSource(w_->proxy()->index(r, 0)).row();
+        QCOMPARE(int(w_->comparison().agreement[size_t(q)]), g);
+      }
+    }
+    QVERIFY(w_->set_agreement_filter(int(Agreement::OnlyARight)));
+    if (n[1] > 0) {
+      QVERIFY(w_->current_query() >= 0);
+      QCOMPARE(int(w_->comparison().agreement[size_t(w_->current_query())]), 1);
+    }
+    QVERIFY(w_->set_agreement_filter(-1));
+    QCOMPARE(int64_t(w_->proxy()->rowCount()), s.run.dataset.num_queries());
+    // The scatter: four series, rho in the title, a click picks the query
+    // whose point is nearest.
+    ui::Figure* f = w_->versus_view()->figure();
+    QVERIFY(f && f->chart("versus_scatter"));
+    QVERIFY(f->title().contains("Spearman's rho"));
+    const auto pts = series_of<QScatterSeries>(f->chart("versus_scatter"));
+    QCOMPARE(pts.size(), 4);
+    int total = 0;
+    for (QScatterSeries* sc : pts) total += sc->count();
+    QCOMPARE(int64_t(total), int64_t(ea.queries.size()));
+    const MethodComparison& cmp = w_->comparison();
+    const size_t i = cmp.queries.size() / 2;
+    for (QScatterSeries* sc : pts) {
+      if (sc->count() == 0) continue;
+      emit sc->clicked(QPointF(cmp.u_a[i], cmp.u_b[i]));
+      break;
+    }
+    QCOMPARE(w_->current_query(), cmp.queries[i]);
+    // On rank axes the points are the ranks over N, and a click still picks.
+    w_->set_versus_ranks(true);
+    QVERIFY(w_->versus_view()->figure()->name().endsWith("_ranks"));
+    const auto [rx, ry] = ui::versus_points(cmp, true);
+    QCOMPARE(rx, [&] {
+      std::vector<double> r = average_ranks(cmp.u_a);
+      for (double& v : r) v /= double(r.size());
+      return r;
+    }());
+    const size_t j = cmp.queries.size() / 3;
+    emit series_of<QScatterSeries>(w_->versus_view()->figure()->chart("versus_scatter"))[0]
+        ->clicked(QPointF(rx[j], ry[j]));
+    QCOMPARE(w_->current_query(), cmp.queries[j]);
+    w_->set_versus_ranks(false);
+    const QString svg = dir_.filePath("versus.svg");
+    w_->versus_view()->export_to(svg.toStdString());
+    QVERIFY(testing::svg_parses(svg));
+    // The pair view: the second method's k matches under the first's.
+    const int k = w_->pair_view()->k();
+    QCOMPARE(w_->pair_view()->second_tiles().size(), k);
+    const int64_t q = w_->current_query();
+    const QString first = QString::fromStdString(
+        dataset_image_path(s.run.dataset.db_root, s.run.dataset.db_images[size_t(rb.preds(q, 0))])
+            .string());
+    QCOMPARE(w_->pair_view()->second_tiles().front()->path(), first);
+    // Changing the derived methods keeps the second method by name.
+    QVERIFY(w_->set_derived_enabled("pixel16-hs", true));
+    QCOMPARE(w_->second_method(), method_index("pixel16:l2"));
+    QVERIFY(w_->set_derived_enabled("pixel16-hs", false));
+    // Back to none: the columns and the row go.
+    w_->set_second_method(-1);
+    QCOMPARE(w_->query_model()->columnCount(), base_columns);
+    QVERIFY(w_->pair_view()->second_tiles().isEmpty());
+    QVERIFY(!w_->agreement_box()->isEnabled());
+  }
+
   // Embedding an MSLS folder asks which cities and whether to keep the
   // panoramas; a structure file does not.
   void embeddingOptionsOfAnMslsFolder() {
@@ -959,7 +1112,7 @@ class GuiTest : public QObject {
   void screenshotsEveryView() {
     const QString out = dir_.filePath("shots");
     const QStringList files = w_->screenshot(out);
-    QCOMPARE(files.size(), 12);  // nine tabs, the pair view and both browsers
+    QCOMPARE(files.size(), 13);  // ten tabs, the pair view and both browsers
     for (const QString& f : files) {
       QVERIFY2(testing::png_grey_stddev(f) > 1.0, qPrintable(f));
     }

@@ -119,11 +119,12 @@ class ReportTest : public QObject {
     check_folder(out, s);
     QVERIFY(s.missing_images.empty());
     // 1 reliability + 2 panels + PR + cleaning + decision + 2 galleries + 2
-    // query figures + 3 maps + 2 attribute scatters + 1 training.
-    QCOMPARE(s.num_figures, 16);
-    // Figures in three formats, Table I three ways, metrics.json, index.html
-    // and attributes.csv (the city's query tables are attributes).
-    QCOMPARE(int(s.files.size()), 16 * 3 + 5 + 1);
+    // query figures + 3 maps + 2 attribute scatters + 1 versus scatter + 1
+    // training.
+    QCOMPARE(s.num_figures, 17);
+    // Figures in three formats, Table I three ways, metrics.json, index.html,
+    // attributes.csv (the city's query tables are attributes) and versus.csv.
+    QCOMPARE(int(s.files.size()), 17 * 3 + 5 + 2);
     // Each uncertainty against the attribute it follows most closely.
     int scatters = 0;
     for (const auto& f : s.files) {
@@ -131,9 +132,10 @@ class ReportTest : public QObject {
       if (n.rfind("attribute_pixel", 0) == 0 && f.extension() == ".svg") ++scatters;
     }
     QCOMPARE(scatters, 2);
-    for (const char* f : {"reliability_recall_1", "bins_pixel16-hs", "bins_pixel8-tex",
-                          "precision_recall", "query_cleaning", "decision_pr", "gallery_pixel16-hs",
-                          "queries_pixel8-tex", "map_pixel16", "training_pixel16-hs"}) {
+    for (const char* f :
+         {"reliability_recall_1", "bins_pixel16-hs", "bins_pixel8-tex", "precision_recall",
+          "query_cleaning", "decision_pr", "gallery_pixel16-hs", "queries_pixel8-tex",
+          "map_pixel16", "training_pixel16-hs", "versus_pixel16-hs_pixel8-tex"}) {
       for (const char* ext : {".png", ".svg", ".pdf"})
         QVERIFY2(QFile::exists(out + "/figures/" + f + ext), f);
     }
@@ -153,7 +155,13 @@ class ReportTest : public QObject {
     QVERIFY(tex.contains("\\toprule") && tex.contains("\\midrule") && tex.contains("\\bottomrule"));
     QVERIFY(tex.contains("\\textbf{"));
     QVERIFY(read_all(out + "/table1.md").contains("**"));
+    // Every pair of the three methods, with rho where both are uncertain.
+    const QStringList versus = read_all(out + "/versus.csv").split('\n', Qt::SkipEmptyParts);
+    QCOMPARE(versus.size(), 1 + 3);
+    QVERIFY(versus[1].startsWith("pixel16-hs,pixel8-tex,"));
+    QVERIFY(!versus[1].endsWith(","));  // both uncertain: a rho
     const QString html = read_all(out + "/index.html");
+    QVERIFY(html.contains("Method against method"));
     for (const char* h : {"synthcity", "test", "radius", "database images", "evaluated",
                           "report date", "stun-studio", "Ds = 0", "<b>"})
       QVERIFY2(html.contains(h), h);
@@ -226,8 +234,9 @@ class ReportTest : public QObject {
     const ui::ReportSummary s = report(run, out);
     check_folder(out, s);
     // 1 reliability + 5 panels + PR + cleaning + decision + 5 galleries + 5
-    // query figures + 6 maps + 5 attribute scatters.
-    QCOMPARE(s.num_figures, 30);
+    // query figures + 6 maps + 5 attribute scatters + 4 versus scatters (the
+    // first uncertainty against each other one).
+    QCOMPARE(s.num_figures, 34);
     for (const char* f : {"bins_pixel16_sue", "gallery_pixel16_pa", "map_pixel16_l2"})
       QVERIFY2(QFile::exists(out + "/figures/" + f + ".png"), f);
     QStringList texts;

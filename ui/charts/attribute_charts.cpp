@@ -9,7 +9,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/eval/rank_correlation.h"
 #include "core/jobs/nuisance_analysis.h"
+#include "core/util/error.h"
 #include "ui/charts/style.h"
 
 namespace stun::ui {
@@ -85,6 +87,90 @@ std::unique_ptr<Figure> make_attribute_figure(const MethodData& method, const At
   fit_legend(chart);
   fig->add_chart(chart, 0, 0);
   return fig;
+}
+
+std::pair<std::vector<double>, std::vector<double>> versus_points(const MethodComparison& c,
+                                                                  bool ranks) {
+  if (!ranks) return {c.u_a, c.u_b};
+  std::vector<double> ra = average_ranks(c.u_a), rb = average_ranks(c.u_b);
+  const double n = double(std::max<size_t>(1, ra.size()));
+  for (double& r : ra) r /= n;
+  for (double& r : rb) r /= n;
+  return {std::move(ra), std::move(rb)};
+}
+
+std::unique_ptr<Figure> make_versus_figure(const MethodData& a, const MethodData& b,
+                                           const MethodComparison& c, bool ranks) {
+  if (!c.both_uncertain)
+    throw StunError("method against method: " + a.name.toStdString() + " and " +
+                    b.name.toStdString() + " do not both have an uncertainty");
+  auto fig = std::make_unique<Figure>("versus", "versus", one_chart_size(4));
+  auto* chart = new QChart;
+  chart->setObjectName("versus_scatter");
+  apply_chart_style(chart);
+  auto* x = make_value_axis("", 0, 1);
+  auto* y = make_value_axis("", 0, 1);
+  chart->addAxis(x, Qt::AlignBottom);
+  chart->addAxis(y, Qt::AlignLeft);
+  for (int g = 0; g < kNumAgreements; ++g) {
+    QScatterSeries* s = points(QString::number(g), kInkColour);
+    prefer_light_markers(s, qsizetype(c.queries.size()));
+    attach(chart, s, x, y);
+  }
+  fig->add_chart(chart, 0, 0);
+  update_versus_figure(*fig, a, b, c, ranks);
+  return fig;
+}
+
+void update_versus_figure(Figure& fig, const MethodData& a, const MethodData& b,
+                          const MethodComparison& c, bool ranks) {
+  if (!c.both_uncertain)
+    throw StunError("method against method: " + a.name.toStdString() + " and " +
+                    b.name.toStdString() + " do not both have an uncertainty");
+  QChart* chart = fig.chart("versus_scatter");
+  STUN_CHECK(chart, "update_versus_figure: not a versus figure");
+  const QString rho =
+      std::isfinite(c.rho) ? QString::asprintf("%+.3f", c.rho) : QString("undefined");
+  fig.set_name("versus_" + a.name + "_" + b.name + (ranks ? "_ranks" : ""));
+  fig.set_title(QString("%1 against %2: uncertainty per query (Spearman's rho %3, %4 queries)")
+                    .arg(a.name, b.name, rho)
+                    .arg(c.queries.size()));
+  const auto [px, py] = versus_points(c, ranks);
+  double x0 = 0, x1 = 1, y0 = 0, y1 = 1;
+  if (!px.empty() && !ranks) {
+    const auto [xa, xb] = std::minmax_element(px.begin(), px.end());
+    const auto [ya, yb] = std::minmax_element(py.begin(), py.end());
+    std::tie(x0, x1) = margin(*xa, *xb);
+    std::tie(y0, y1) = margin(*ya, *yb);
+  }
+  const QString unit = ranks ? " uncertainty rank / N" : " uncertainty";
+  auto* x = qobject_cast<QValueAxis*>(chart->axes(Qt::Horizontal).value(0));
+  auto* y = qobject_cast<QValueAxis*>(chart->axes(Qt::Vertical).value(0));
+  x->setTitleText(a.name + unit);
+  y->setTitleText(b.name + unit);
+  x->setRange(x0, x1);
+  y->setRange(y0, y1);
+  x->setLabelFormat(ranks ? "%.1f" : format_for(x0, x1, 6));
+  y->setLabelFormat(ranks ? "%.1f" : format_for(y0, y1, 6));
+  const std::string na = a.name.toStdString(), nb = b.name.toStdString();
+  const QColor colours[kNumAgreements] = {kCorrectColour, a.colour, b.colour, kWrongColour};
+  QList<QPointF> pts[kNumAgreements];
+  for (size_t i = 0; i < c.queries.size(); ++i)
+    pts[c.agreement[size_t(c.queries[i])]].append(QPointF(px[i], py[i]));
+  const QList<QAbstractSeries*> series = chart->series();
+  for (int g = 0; g < kNumAgreements && g < series.size(); ++g) {
+    auto* s = qobject_cast<QScatterSeries*>(series[g]);
+    const std::string label = agreement_label(Agreement(g), na, nb);
+    s->setName(QString::fromStdString(label) + QString(" (%1)").arg(c.counts[size_t(g)]));
+    s->setObjectName(QString::fromStdString(label));
+    QColor colour = colours[g];
+    colour.setAlpha(150);
+    s->setColor(colour);
+    // A light marker is an image of the colour: redraw it (at any count).
+    if (s->property(kLightMarkerProperty).toBool()) prefer_light_markers(s, kLightMarkerPoints);
+    s->replace(pts[g]);
+  }
+  fit_legend(chart);
 }
 
 }  // namespace stun::ui

@@ -23,6 +23,13 @@ namespace {
 // temporary scene is used (and left again) when the figure has none.
 void with_scene(Figure& figure, QSizeF paper_size,
                 const std::function<void(QGraphicsScene&, const QRectF&)>& draw) {
+  // Vector markers on paper, whatever the screen uses.
+  struct Restore {
+    Figure& f;
+    bool light;
+    ~Restore() { f.set_light_markers(light); }
+  } restore{figure, figure.light_markers()};
+  figure.set_light_markers(false);
   std::unique_ptr<QGraphicsScene> own;
   QGraphicsScene* scene = figure.scene();
   if (!scene) {

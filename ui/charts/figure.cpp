@@ -4,7 +4,12 @@
 #include <QFontMetricsF>
 #include <QGraphicsGridLayout>
 #include <QGraphicsLinearLayout>
+#include <QImage>
 #include <QPainter>
+#include <QScatterSeries>
+
+#include <algorithm>
+#include <cmath>
 
 namespace stun::ui {
 
@@ -19,6 +24,12 @@ TextBlock::TextBlock(const QString& text, FontRole role, Qt::Alignment align, do
     setSizePolicy(QSizePolicy::Preferred, QSizePolicy::Fixed);
   else
     setSizePolicy(QSizePolicy::Fixed, QSizePolicy::Preferred);
+}
+
+void TextBlock::set_text(const QString& text) {
+  text_ = text;
+  updateGeometry();
+  update();
 }
 
 QSizeF TextBlock::sizeHint(Qt::SizeHint which, const QSizeF& constraint) const {
@@ -46,15 +57,21 @@ Figure::Figure(const QString& name, const QString& title, QSizeF paper_size)
   auto* column = new QGraphicsLinearLayout(Qt::Vertical);
   column->setContentsMargins(6, 6, 6, 6);
   column->setSpacing(2);
-  if (!title.isEmpty())
-    column->addItem(
-        new TextBlock(title, FontRole::Title, Qt::AlignCenter, paper_size.width() - 12));
+  if (!title.isEmpty()) {
+    title_block_ = new TextBlock(title, FontRole::Title, Qt::AlignCenter, paper_size.width() - 12);
+    column->addItem(title_block_);
+  }
   grid_ = new QGraphicsGridLayout;
   grid_->setSpacing(4);
   column->addItem(grid_);
   column->setStretchFactor(grid_, 1);
   setLayout(column);
   resize(paper_size);
+}
+
+void Figure::set_title(const QString& title) {
+  title_ = title;
+  if (title_block_) title_block_->set_text(title);
 }
 
 void Figure::add(QGraphicsLayoutItem* item, int row, int col, int row_span, int col_span) {
@@ -70,6 +87,29 @@ void Figure::add_chart(QChart* chart, int row, int col, int row_span, int col_sp
 void Figure::set_row_stretch(int row, int stretch) { grid_->setRowStretchFactor(row, stretch); }
 void Figure::set_column_stretch(int col, int stretch) {
   grid_->setColumnStretchFactor(col, stretch);
+}
+
+void Figure::set_light_markers(bool on) {
+  for (QChart* c : charts_) {
+    for (QAbstractSeries* a : c->series()) {
+      auto* s = qobject_cast<QScatterSeries*>(a);
+      if (!s) continue;
+      if (on) {
+        prefer_light_markers(s);
+      } else if (s->property(kLightMarkerProperty).toBool()) {
+        s->setLightMarker(QImage());
+        s->setProperty(kLightMarkerProperty, false);
+      }
+    }
+  }
+}
+
+bool Figure::light_markers() const {
+  for (QChart* c : charts_) {
+    for (QAbstractSeries* a : c->series())
+      if (a->property(kLightMarkerProperty).toBool()) return true;
+  }
+  return false;
 }
 
 QChart* Figure::chart(const QString& object_name) const {

@@ -27,6 +27,7 @@ class TextBlock : public QGraphicsWidget {
   TextBlock(const QString& text, FontRole role, Qt::Alignment align = Qt::AlignCenter,
             double wrap_width = 0.0, QGraphicsItem* parent = nullptr);
   const QString& text() const { return text_; }
+  void set_text(const QString& text);
   void paint(QPainter* painter, const QStyleOptionGraphicsItem*, QWidget*) override;
 
  protected:
@@ -48,6 +49,8 @@ class Figure : public QGraphicsWidget {
   const QString& name() const { return name_; }
   void set_name(const QString& name) { name_ = name; }
   const QString& title() const { return title_; }
+  // A new title for a figure made with one (figures updated in place).
+  void set_title(const QString& title);
   QSizeF paper_size() const { return paper_size_; }
   void set_paper_size(QSizeF size) { paper_size_ = size; }
 
@@ -65,10 +68,19 @@ class Figure : public QGraphicsWidget {
   // The chart whose objectName() is `object_name`, or null.
   QChart* chart(const QString& object_name) const;
 
+  // Scatter series of at least kLightMarkerPoints points are drawn with
+  // light markers on screen (prefer_light_markers in style.h). Every export turns them
+  // into vector markers for its drawing and back (export.cpp), so PDF and
+  // SVG keep vector circles. On: every large scatter series light; off:
+  // none. light_markers(): some series is light.
+  void set_light_markers(bool on);
+  bool light_markers() const;
+
   void paint(QPainter* painter, const QStyleOptionGraphicsItem*, QWidget*) override;
 
  private:
   QString name_, title_;
+  TextBlock* title_block_ = nullptr;
   QSizeF paper_size_;
   QGraphicsGridLayout* grid_;
   QList<QChart*> charts_;

@@ -3,8 +3,11 @@
 #include <QAbstractAxis>
 #include <QChart>
 #include <QGraphicsLayout>
+#include <QImage>
 #include <QLegend>
 #include <QLegendMarker>
+#include <QPainter>
+#include <QScatterSeries>
 #include <QValueAxis>
 
 #include <algorithm>
@@ -129,7 +132,30 @@ QValueAxis* make_value_axis(const QString& title, double min, double max, const 
   return axis;
 }
 
+void prefer_light_markers(QScatterSeries* s, qsizetype points) {
+  if ((points < 0 ? s->count() : points) < kLightMarkerPoints) return;
+  // The marker the series would draw: its size, fill and border.
+  const double size = s->markerSize();
+  const int px = std::max(2, int(std::ceil(size)) + 2);
+  QImage img(px, px, QImage::Format_ARGB32_Premultiplied);
+  img.fill(Qt::transparent);
+  QPainter p(&img);
+  p.setRenderHint(QPainter::Antialiasing);
+  const QColor border = s->borderColor();
+  p.setPen(border.alpha() == 0 ? QPen(Qt::NoPen) : QPen(border, 1.0));
+  p.setBrush(s->color());
+  const QRectF r((px - size) / 2, (px - size) / 2, size, size);
+  if (s->markerShape() == QScatterSeries::MarkerShapeRectangle)
+    p.drawRect(r);
+  else
+    p.drawEllipse(r);
+  p.end();
+  s->setLightMarker(img);
+  s->setProperty(kLightMarkerProperty, true);
+}
+
 void attach(QChart* chart, QAbstractSeries* series, QAbstractAxis* x, QAbstractAxis* y) {
+  if (auto* s = qobject_cast<QScatterSeries*>(series)) prefer_light_markers(s);
   chart->addSeries(series);
   series->attachAxis(x);
   series->attachAxis(y);

@@ -21,6 +21,7 @@ class QValueAxis;
 class QAbstractAxis;
 class QAbstractSeries;
 class QLegendMarker;
+class QScatterSeries;
 QT_END_NAMESPACE
 
 namespace stun::ui {
@@ -68,8 +69,23 @@ QValueAxis* make_round_axis(const QString& title, double lo, double hi);
 // Styles an axis created elsewhere (category axes) the same way.
 void style_axis(QAbstractAxis* axis, const QString& title);
 
-// Attaches `series` to the chart and to both axes.
+// Attaches `series` to the chart and to both axes (a large scatter series
+// with light markers, prefer_light_markers).
 void attach(QChart* chart, QAbstractSeries* series, QAbstractAxis* x, QAbstractAxis* y);
+
+// A scatter series of at least kLightMarkerPoints points draws each point
+// as one image (a Qt Charts light marker, the series' own size, fill and
+// border) instead of a marker item each: laying out a 7,000-point scatter
+// takes about 60 ms instead of 140 (Qt 6.4, this machine), and replacing
+// its points in place 2-7 ms. Call it before the series is added to its
+// chart or gets its points (the markers are made then). Clicks work the same. The series is marked
+// with property kLightMarkerProperty, which Figure::set_light_markers(false) undoes. `points`: the
+// number of points it is about to get (-1: its count now); calling it again redraws the image
+// (after a change of colour).
+void prefer_light_markers(QScatterSeries* series, qsizetype points = -1);
+
+inline constexpr int kLightMarkerPoints = 500;
+inline constexpr const char* kLightMarkerProperty = "stun_light_marker";
 
 // Hides the legend entry of `series` (trend lines, labels), or one marker.
 void hide_from_legend(QChart* chart, QAbstractSeries* series);

@@ -240,6 +240,7 @@ bool DatabaseView::select_by_top1_count(int64_t count) {
 
 void DatabaseView::show_current() {
   retrievers_->clear();
+  emit database_image_changed(session_ && method_ >= 0 ? current_ : -1);
   if (!session_ || method_ < 0 || current_ < 0) {
     image_->clear();
     caption_->clear();

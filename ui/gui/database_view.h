@@ -6,6 +6,7 @@
 // image shows it, with the queries that have it in their top-k (green
 // right, red wrong; activating one makes it the current query). Below, the
 // hubness chart; clicking a bar selects the first image with that count.
+// The image selected is announced (database_image_changed) for the map.
 
 #include <QWidget>
 
@@ -51,6 +52,8 @@ class DatabaseView : public QWidget {
 
  Q_SIGNALS:
   void query_activated(int64_t query);
+  // The database image shown changed (-1: none).
+  void database_image_changed(int64_t db);
 
  private:
   void show_current();

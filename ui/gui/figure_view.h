@@ -31,6 +31,8 @@ class FigureView : public QGraphicsView {
   void set_keep_aspect(bool keep);
   // A message instead of a figure ("no method with an uncertainty").
   void set_message(const QString& text);
+  // Lays the figure out again after it changed in place.
+  void refit() { fit(); }
 
   // Exports the figure; the format follows the extension (.png, .svg, .pdf).
   // Throws StunError on an unknown extension or a failed write.

@@ -94,6 +94,9 @@ MainWindow::MainWindow(QWidget* parent)
       attribute_box_(new QComboBox),
       search_(new QLineEdit),
       database_(new DatabaseView),
+      second_box_(new QComboBox),
+      agreement_box_(new QComboBox),
+      versus_view_(new FigureView),
       pair_(new PairView(cache_)),
       method_box_(new QComboBox),
       metric_box_(new QComboBox) {
@@ -120,6 +123,7 @@ MainWindow::MainWindow(QWidget* parent)
   tabifyDockWidget(browser_dock, database_dock);
   browser_dock->raise();
   connect(database_, &DatabaseView::query_activated, this, &MainWindow::set_current_query);
+  connect(database_, &DatabaseView::database_image_changed, map_, &MapView::set_database_mark);
   connect(pair_, &PairView::k_changed, database_, &DatabaseView::set_k);
   make_toolbar();
   statusBar()->addPermanentWidget(status_);
@@ -166,6 +170,7 @@ void MainWindow::make_tabs() {
   tabs_->addTab(map_, tr("Map"));
   tabs_->addTab(training_, tr("Training"));
   tabs_->addTab(make_attribute_tab(), tr("Attributes"));
+  tabs_->addTab(make_versus_tab(), tr("Versus"));
   hs_->set_keep_aspect(true);
 }
 
@@ -210,10 +215,21 @@ QDockWidget* MainWindow::make_browser_dock() {
   connect(condition_, &QLineEdit::textChanged, this, [this](const QString& t) {
     if (t.isEmpty() && !condition_text_.isEmpty()) set_query_condition({});
   });
+  agreement_box_->setObjectName("agreement_box");
+  agreement_box_->setSizeAdjustPolicy(QComboBox::AdjustToMinimumContentsLengthWithIcon);
+  agreement_box_->setMinimumContentsLength(16);
+  agreement_box_->setToolTip(
+      tr("With a second method (the toolbar's 'against' box): only the queries where the two "
+         "methods' top-1 outcomes are as chosen"));
+  connect(agreement_box_, &QComboBox::activated, this,
+          [this](int index) { set_agreement_filter(agreement_box_->itemData(index).toInt()); });
+  auto* filters = new QHBoxLayout;
+  filters->addWidget(condition_, 1);
+  filters->addWidget(agreement_box_);
   auto* layout = new QVBoxLayout(box);
   layout->setContentsMargins(4, 4, 4, 4);
   layout->addLayout(top);
-  layout->addWidget(condition_);
+  layout->addLayout(filters);
   layout->addWidget(browser_);
   auto* dock = new QDockWidget(tr("Query browser"));
   dock->setObjectName("browser_dock");
@@ -247,6 +263,16 @@ void MainWindow::make_toolbar() {
   method_box_->setMinimumContentsLength(14);
   method_box_->setSizeAdjustPolicy(QComboBox::AdjustToContents);
   bar->addWidget(method_box_);
+  bar->addWidget(new QLabel(tr(" against ")));
+  second_box_->setObjectName("second_box");
+  second_box_->setMinimumContentsLength(10);
+  second_box_->setSizeAdjustPolicy(QComboBox::AdjustToContents);
+  second_box_->setToolTip(
+      tr("A second method to compare the current one with: its columns in "
+         "the browser, its matches in the pair view, the Versus tab"));
+  bar->addWidget(second_box_);
+  connect(second_box_, &QComboBox::activated, this,
+          [this](int index) { set_second_method(index - 1); });
   bar->addSeparator();
   bar->addWidget(new QLabel(tr(" metric ")));
   for (const MetricSpec& m : standard_metrics({1, 5, 10}))
@@ -254,9 +280,9 @@ void MainWindow::make_toolbar() {
   bar->addWidget(metric_box_);
   bar->addSeparator();
   search_->setObjectName("search_box");
-  search_->setPlaceholderText(tr("find a query: index or image name (Enter)"));
+  search_->setPlaceholderText(tr("find: query index, db N, or an image name (Enter)"));
   search_->setClearButtonEnabled(true);
-  search_->setMinimumWidth(260);
+  search_->setMinimumWidth(200);
   bar->addWidget(search_);
   connect(search_, &QLineEdit::returnPressed, this, [this] { search(search_->text()); });
   connect(method_box_, &QComboBox::currentIndexChanged, this, &MainWindow::set_method);
@@ -342,6 +368,8 @@ void MainWindow::show_session(std::unique_ptr<Session> session) {
   session_ = std::move(session);
   method_ = -1;
   setWindowTitle(tr("%1 - STUN Studio").arg(QString::fromStdString(session_->path.string())));
+  second_name_.clear();
+  agreement_ = -1;
   set_query_condition({});
   fill_attribute_box();
   attach_views(-1);
@@ -366,7 +394,11 @@ void MainWindow::detach_views() {
   model_->set_method(nullptr, -1);
   database_->set_method(nullptr, -1, 5);
   map_->set_method(nullptr, -1);
+  pair_->set_second(-1);
   pair_->set_session(nullptr, -1);
+  second_ = -1;
+  comparison_ = {};
+  proxy_->set_agreement({});
   reliability_->set_session(nullptr);
   overview_->set_session(nullptr);
 }
@@ -402,27 +434,27 @@ void MainWindow::attach_views(int method) {
   if (method >= 0 && method < int(methods.size())) first = method;
   reliability_->set_session(session_.get());
   pair_->set_session(session_.get(), first);
+  fill_second_box();
   method_ = -1;
   method_box_->setCurrentIndex(first);
   set_method(first);
 }
 
 void MainWindow::close_file() {
-  model_->set_method(nullptr, -1);
-  database_->set_method(nullptr, -1, 5);
-  pair_->set_session(nullptr, -1);
-  reliability_->set_session(nullptr);
-  overview_->set_session(nullptr);
-  map_->set_method(nullptr, -1);
-  for (FigureView* v : {hs_, pr_, cleaning_, decision_, training_, attribute_view_})
+  detach_views();
+  for (FigureView* v : {hs_, pr_, cleaning_, decision_, training_, attribute_view_, versus_view_})
     v->set_figure(nullptr);
-  scatter_q_.clear();
+  attribute_points_.clear();
+  versus_points_.clear();
+  second_name_.clear();
+  agreement_ = -1;
   {
     const QSignalBlocker block(method_box_);
     method_box_->clear();
   }
   session_.reset();
   method_ = -1;
+  fill_second_box();
   set_query_condition({});
   stack_->setCurrentIndex(0);
   browser_status_->clear();
@@ -442,6 +474,7 @@ void MainWindow::set_method(int method) {
   model_->set_bins(reliability_->bin_of_query(method_));
   database_->set_method(session_.get(), method_, pair_->k());
   pair_->set_method(method_);
+  apply_second();
   rebuild_method_views();
   clear_filter();
   set_current_query(current >= 0 ? current : 0);
@@ -525,6 +558,15 @@ void MainWindow::set_current_query(int64_t query) {
     clear_filter();
     i = proxy_->mapFromSource(model_->index(int(query), 0));
   }
+  if (!i.isValid() && proxy_->agreement_active()) {
+    // Hidden by the method-against-method filter: lift it to show the query.
+    agreement_ = -1;
+    proxy_->set_agreement({});
+    const QSignalBlocker block(agreement_box_);
+    agreement_box_->setCurrentIndex(0);
+    update_browser_status();
+    i = proxy_->mapFromSource(model_->index(int(query), 0));
+  }
   browser_->selectionModel()->setCurrentIndex(
       i, QItemSelectionModel::ClearAndSelect | QItemSelectionModel::Rows);
   browser_->scrollTo(i);
@@ -596,7 +638,7 @@ QStringList MainWindow::screenshot(const QString& dir) {
   const int shown = tabs_->currentIndex();
   const QStringList names{
       "overview", "reliability", "histogram_spread", "precision_recall", "cleaning",
-      "decision", "map",         "training",         "attributes"};
+      "decision", "map",         "training",         "attributes",       "versus"};
   for (int i = 0; i < tabs_->count(); ++i) {
     tabs_->setCurrentIndex(i);
     save(this, names.value(i, QString("view%1").arg(i)));

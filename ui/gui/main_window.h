@@ -26,7 +26,9 @@
 #include "core/jobs/demo.h"
 #include "core/jobs/derived_methods.h"
 #include "core/jobs/embed_job.h"
+#include "core/jobs/method_comparison.h"
 #include "core/jobs/train_job.h"
+#include "ui/gui/scatter_picker.h"
 #include "ui/job_runner.h"
 
 QT_BEGIN_NAMESPACE
@@ -119,8 +121,10 @@ class MainWindow : public QMainWindow {
   bool set_query_condition(const QString& text);
   QLineEdit* condition_edit() const { return condition_; }
   // Jumps to a query by its index or by (part of) its image name, searching
-  // from the one after the current query; false (and a status message) when
-  // none matches.
+  // from the one after the current query; a name no query has is looked up
+  // among the database images, and "db N" or "db NAME" searches only them
+  // (the database browser shows the image found). False (and a status
+  // message) when none matches.
   bool search(const QString& text);
   // Makes current the next wrong (top-1 incorrect) evaluated query after the
   // current one in order of uncertainty: most uncertain first, or most
@@ -141,6 +145,23 @@ class MainWindow : public QMainWindow {
 
   void set_method(int method);
   int method() const { return method_; }
+  // Method against method: the method compared with the current one (index
+  // into the session's methods, -1 none; the toolbar's "against" box). The
+  // browser gains its correctness, uncertainty and top-1 columns, the pair
+  // view its top-k row, the Versus tab the scatter of the two uncertainties.
+  // It is kept by name across a change of the derived methods.
+  void set_second_method(int method);
+  int second_method() const { return second_; }
+  // The browser's filter on the two methods' top-1 outcomes: -1 all queries,
+  // else an Agreement (A right and B wrong, ...). False without a second method.
+  bool set_agreement_filter(int agreement);
+  const MethodComparison& comparison() const { return comparison_; }
+  QComboBox* second_box() const { return second_box_; }
+  QComboBox* agreement_box() const { return agreement_box_; }
+  FigureView* versus_view() const { return versus_view_; }
+  // The Versus tab's axes: the uncertainties themselves or their ranks.
+  void set_versus_ranks(bool ranks);
+  bool versus_ranks() const { return versus_ranks_; }
   void set_metric(const MetricSpec& metric);
 
   // Writes every figure, Table I and the metrics into `dir` (as stun report).
@@ -249,13 +270,28 @@ class MainWindow : public QMainWindow {
   void fill_attribute_box();
   void rebuild_attribute_view();
   void attribute_clicked(const QPointF& p);
+  // The second method: its box's entries, the comparison, the columns, the
+  // pair view's row, the agreement filter and the Versus tab follow it.
+  QWidget* make_versus_tab();
+  void fill_second_box();
+  void apply_second();
+  void rebuild_versus_view();
   FigureView* attribute_view_;
   QComboBox* attribute_box_;
   QLineEdit* search_;
   DatabaseView* database_;
-  // The points of the nuisance scatter (query, attribute, uncertainty).
-  std::vector<int64_t> scatter_q_;
-  std::vector<double> scatter_x_, scatter_u_;
+  // The points of the nuisance scatter (attribute, uncertainty) and of the
+  // Versus tab (A's uncertainty, B's).
+  ScatterPicker attribute_points_, versus_points_;
+  int second_ = -1;
+  QString second_name_;  // kept across a rebuild of the methods
+  int agreement_ = -1;   // the agreement filter in force (-1 none)
+  bool versus_ranks_ = false;
+  QComboBox* versus_scale_ = nullptr;
+  MethodComparison comparison_;
+  QComboBox* second_box_;
+  QComboBox* agreement_box_;
+  FigureView* versus_view_;
   PairView* pair_;
   QComboBox* method_box_;
   QComboBox* metric_box_;

@@ -1,11 +1,13 @@
 // Getting around the queries: the browser's condition on the query
-// attributes and its status line, the search box, the next wrong query by
+// attributes and its status line, the search box (queries and database
+// images), the next wrong query by
 // uncertainty, the browser's rows as CSV, and the Attributes tab (the
 // nuisance scatter). MainWindow's members for them; the docks and tabs are
 // built in main_window.cpp.
 
 #include <QChart>
 #include <QComboBox>
+#include <QDockWidget>
 #include <QHBoxLayout>
 #include <QHeaderView>
 #include <QLabel>
@@ -17,16 +19,17 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <sstream>
 
 #include "core/jobs/query_condition.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "ui/charts/attribute_charts.h"
+#include "ui/gui/database_view.h"
 #include "ui/gui/figure_view.h"
 #include "ui/gui/main_window.h"
 #include "ui/gui/query_model.h"
+#include "ui/gui/scatter_picker.h"
 #include "ui/gui/session.h"
 
 namespace stun::ui {
@@ -78,10 +81,18 @@ void MainWindow::update_browser_status(const QString& filter) {
   }
   const int64_t total = session_->run.dataset.num_queries();
   const int rows = proxy_->rowCount();
-  QString text = rows == total && condition_text_.isEmpty() && !proxy_->filter_active()
+  QString text = rows == total && condition_text_.isEmpty() && !proxy_->filter_active() &&
+                         !proxy_->agreement_active()
                      ? tr("all %1 queries").arg(total)
                      : tr("%1 of %2 queries").arg(rows).arg(total);
   if (!condition_text_.isEmpty()) text += tr(" where %1").arg(condition_text_.toHtmlEscaped());
+  if (agreement_ >= 0 && second_ >= 0 && method_ >= 0)
+    text +=
+        tr(", %1").arg(QString::fromStdString(
+                           agreement_label(Agreement(agreement_),
+                                           session_->methods[size_t(method_)].name.toStdString(),
+                                           session_->methods[size_t(second_)].name.toStdString()))
+                           .toHtmlEscaped());
   if (!filter.isEmpty() && proxy_->filter_active()) text += " (" + filter + ")";
   browser_status_->setText(text);
 }
@@ -93,37 +104,82 @@ void MainWindow::size_attribute_columns() {
   }
 }
 
+namespace {
+
+// The first of `names` after `after` (wrapping around) that contains
+// `needle`, or -1.
+int64_t find_name(const std::vector<std::string>& names, const std::string& needle, int64_t after) {
+  const int64_t n = int64_t(names.size());
+  const int64_t start = std::max<int64_t>(after, -1) + 1;
+  for (int64_t k = 0; k < n; ++k) {
+    const int64_t i = (start + k) % n;
+    if (names[size_t(i)].find(needle) != std::string::npos) return i;
+  }
+  return -1;
+}
+
+}  // namespace
+
 bool MainWindow::search(const QString& text) {
   if (!session_) return false;
-  const QString t = text.trimmed();
+  QString t = text.trimmed();
   if (t.isEmpty()) return false;
   const PlaceDataset& d = session_->run.dataset;
-  const int64_t n = d.num_queries();
+  // "db 12", "db:12" or "db name": the database side only.
+  bool database_only = false;
+  if (t.startsWith("db", Qt::CaseInsensitive) && t.size() > 2 && (t[2] == ' ' || t[2] == ':')) {
+    database_only = true;
+    t = t.mid(3).trimmed();
+    if (t.isEmpty()) return false;
+  }
   bool is_index = false;
   const qlonglong index = t.toLongLong(&is_index);
-  int64_t found = -1;
-  if (is_index) {
-    if (index >= 0 && index < n) found = index;
-  } else {
-    // By name, from the query after the current one, wrapping around.
-    const std::string needle = t.toStdString();
-    const int64_t start = std::max<int64_t>(current_query(), -1) + 1;
-    for (int64_t k = 0; k < n && found < 0; ++k) {
-      const int64_t q = (start + k) % n;
-      if (d.q_images[size_t(q)].find(needle) != std::string::npos) found = q;
+  const std::string needle = t.toStdString();
+  int64_t query = -1, db = -1;
+  if (!database_only) {
+    if (is_index)
+      query = index >= 0 && index < d.num_queries() ? index : -1;
+    else
+      query = find_name(d.q_images, needle, current_query());
+  }
+  if (query < 0 && (database_only || !is_index)) {
+    if (is_index)
+      db = index >= 0 && index < d.num_db() ? index : -1;
+    else
+      db = find_name(d.db_images, needle, database_->current_database_image());
+  }
+  if (query >= 0) {
+    set_current_query(query);
+    statusBar()->showMessage(
+        tr("query %1: %2").arg(query).arg(QString::fromStdString(d.q_images[size_t(query)])), 5000);
+    return true;
+  }
+  if (db >= 0) {
+    // Show the database browser (it shares the query browser's dock area).
+    if (auto* dock = qobject_cast<QDockWidget*>(database_->parentWidget())) {
+      dock->show();
+      dock->raise();
     }
+    database_->select_database_image(db);
+    statusBar()->showMessage(
+        tr("database image %1: %2").arg(db).arg(QString::fromStdString(d.db_images[size_t(db)])),
+        5000);
+    return true;
   }
-  if (found < 0) {
-    statusBar()->showMessage(is_index
-                                 ? tr("no query %1: the run has queries 0 to %2").arg(t).arg(n - 1)
-                                 : tr("no query image name contains '%1'").arg(t),
-                             8000);
-    return false;
-  }
-  set_current_query(found);
-  statusBar()->showMessage(
-      tr("query %1: %2").arg(found).arg(QString::fromStdString(d.q_images[size_t(found)])), 5000);
-  return true;
+  QString why;
+  if (database_only)
+    why = is_index ? tr("no database image %1: the run has database images 0 to %2")
+                         .arg(t)
+                         .arg(d.num_db() - 1)
+                   : tr("no database image name contains '%1'").arg(t);
+  else
+    why = is_index ? tr("no query %1: the run has queries 0 to %2 (type 'db %1' for a database "
+                        "image)")
+                         .arg(t)
+                         .arg(d.num_queries() - 1)
+                   : tr("no query or database image name contains '%1'").arg(t);
+  statusBar()->showMessage(why, 8000);
+  return false;
 }
 
 bool MainWindow::next_wrong(bool most_uncertain) {
@@ -224,9 +280,7 @@ void MainWindow::fill_attribute_box() {
 }
 
 void MainWindow::rebuild_attribute_view() {
-  scatter_q_.clear();
-  scatter_x_.clear();
-  scatter_u_.clear();
+  attribute_points_.clear();
   if (!session_ || method_ < 0) {
     attribute_view_->set_figure(nullptr);
     return;
@@ -247,9 +301,9 @@ void MainWindow::rebuild_attribute_view() {
     return;
   }
   const AttributeScatter s = attribute_scatter(*m.eval, *a);
-  scatter_q_ = s.queries;
-  scatter_x_ = s.x;
-  scatter_u_ = s.u;
+  attribute_points_.queries = s.queries;
+  attribute_points_.x = s.x;
+  attribute_points_.y = s.u;
   auto fig = make_attribute_figure(m, *a);
   if (QChart* c = fig->chart("attribute_scatter")) {
     for (QAbstractSeries* series : c->series()) {
@@ -261,21 +315,8 @@ void MainWindow::rebuild_attribute_view() {
 }
 
 void MainWindow::attribute_clicked(const QPointF& p) {
-  if (scatter_q_.empty()) return;
-  // The nearest point, distances scaled by each axis's spread.
-  auto spread = [](const std::vector<double>& v) {
-    const auto [a, b] = std::minmax_element(v.begin(), v.end());
-    return *b > *a ? *b - *a : 1.0;
-  };
-  const double sx = spread(scatter_x_), su = spread(scatter_u_);
-  size_t best = 0;
-  double best_d = std::numeric_limits<double>::infinity();
-  for (size_t i = 0; i < scatter_q_.size(); ++i) {
-    const double dx = (scatter_x_[i] - p.x()) / sx, du = (scatter_u_[i] - p.y()) / su;
-    const double d = dx * dx + du * du;
-    if (d < best_d) best_d = d, best = i;
-  }
-  set_current_query(scatter_q_[best]);
+  const int64_t q = attribute_points_.pick(p);
+  if (q >= 0) set_current_query(q);
 }
 
 }  // namespace stun::ui

@@ -21,6 +21,7 @@ namespace {
 
 constexpr const char* kSelected = "selected";
 constexpr const char* kCurrentLine = "current query to top-1";
+constexpr const char* kDatabaseMark = "database image";
 constexpr int kDragPixels = 4;
 
 template <class T>
@@ -75,9 +76,17 @@ void MapView::set_method(const Session* session, int method) {
   pen.setWidthF(2.0);
   line->setPen(pen);
   line->setPointsVisible(true);
+  auto* mark = new QScatterSeries;
+  mark->setName(kDatabaseMark);
+  mark->setMarkerShape(QScatterSeries::MarkerShapeRotatedRectangle);
+  mark->setMarkerSize(13.0);
+  mark->setColor(QColor(243, 156, 18));
+  mark->setBorderColor(QColor(20, 20, 20));
   attach(c, selected, x, y);
   attach(c, line, x, y);
+  attach(c, mark, x, y);
   hide_from_legend(c, selected);
+  hide_from_legend(c, mark);
   // The whole map: the square window the chart was made with.
   home_centre_ = QPointF((x->min() + x->max()) / 2, (y->min() + y->max()) / 2);
   home_half_ = std::max(x->max() - x->min(), y->max() - y->min()) / 2;
@@ -85,6 +94,20 @@ void MapView::set_method(const Session* session, int method) {
   half_ = home_half_;
   connect(c, &QChart::plotAreaChanged, this, &MapView::apply_window);
   set_figure(std::move(fig));
+  set_database_mark(mark_);
+}
+
+void MapView::set_database_mark(int64_t db) {
+  mark_ = db;
+  QChart* c = chart();
+  if (!c || !session_) return;
+  const PlaceDataset& d = session_->run.dataset;
+  if (auto* s = series_named<QScatterSeries>(c, kDatabaseMark)) {
+    QList<QPointF> pts;
+    if (db >= 0 && db < d.num_db())
+      pts.append(QPointF(d.utm_db(db, 0) - origin_.x(), d.utm_db(db, 1) - origin_.y()));
+    s->replace(pts);
+  }
 }
 
 void MapView::set_selection(const std::vector<int64_t>& selected, int64_t current) {

@@ -4,7 +4,8 @@
 // current query's line to its top-1 drawn on top. It fills its tab with
 // equal metres on both axes; the wheel zooms about the cursor, dragging
 // pans, a double click or the context menu's "Reset view" shows the whole
-// map again. A click on a query selects it (query_clicked).
+// map again. A click on a query selects it (query_clicked). The database
+// browser's image is marked with a diamond.
 
 #include <QPointF>
 
@@ -32,6 +33,9 @@ class MapView : public FigureView {
   // from `current` (-1: none) to its top-1.
   void set_selection(const std::vector<int64_t>& selected, int64_t current);
   static constexpr int kMaxSelected = 2000;
+  // Marks database image `db` (-1: none), the database browser's selection.
+  void set_database_mark(int64_t db);
+  int64_t database_mark() const { return mark_; }
 
   // The metres shown: the window's centre and half its height (relative to
   // the map's south-west origin, as the axes are).
@@ -65,6 +69,7 @@ class MapView : public FigureView {
 
   const Session* session_ = nullptr;
   int method_ = -1;
+  int64_t mark_ = -1;
   QPointF origin_;          // UTM of the map's south-west corner
   QPointF home_centre_;     // the whole map
   double home_half_ = 1.0;  // half height (and width) of the whole map

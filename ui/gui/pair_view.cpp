@@ -95,9 +95,25 @@ PairView::PairView(ImageCache* cache, QWidget* parent)
   row_ = new QHBoxLayout;
   row_->setSpacing(10);
   row_->addStretch(1);
+  second_row_ = new QHBoxLayout;
+  second_row_->setSpacing(10);
+  second_label_ = new QLabel;
+  second_label_->setObjectName("pair_second_label");
+  second_label_->setFixedSize(kImageSide + 2 * PairTile::kBorder,
+                              kImageSide + 2 * PairTile::kBorder + kCaptionHeight);
+  second_label_->setAlignment(Qt::AlignCenter);
+  second_label_->setWordWrap(true);
+  second_label_->hide();
+  second_row_->addWidget(second_label_);
+  second_row_->addStretch(1);
   auto* strip = new QWidget;
-  strip->setLayout(row_);
+  auto* rows = new QVBoxLayout(strip);
+  rows->setContentsMargins(0, 0, 0, 0);
+  rows->addLayout(row_);
+  rows->addLayout(second_row_);
+  rows->addStretch(1);
   auto* scroll = new QScrollArea;
+  scroll_ = scroll;
   scroll->setWidget(strip);
   scroll->setWidgetResizable(true);
   scroll->setFrameShape(QFrame::NoFrame);
@@ -130,6 +146,17 @@ void PairView::set_method(int method) {
   rebuild();
 }
 
+int PairView::preferred_height() const {
+  const int rows = second_ >= 0 && second_ != method_ ? 2 : 1;
+  return rows * (kImageSide + 2 * PairTile::kBorder + kCaptionHeight + 10) +
+         header_->sizeHint().height() + 40;
+}
+
+void PairView::set_second(int method) {
+  second_ = method;
+  rebuild();
+}
+
 void PairView::set_query(int64_t query) {
   if (query == query_) return;
   query_ = query;
@@ -141,7 +168,12 @@ int PairView::k() const { return k_->value(); }
 
 void PairView::rebuild() {
   for (PairTile* t : tiles_) delete t;
+  for (PairTile* t : second_tiles_) delete t;
   tiles_.clear();
+  second_tiles_.clear();
+  const bool two =
+      session_ && second_ >= 0 && second_ < int(session_->methods.size()) && second_ != method_;
+  second_label_->setVisible(two && method_ >= 0 && query_ >= 0);
   if (!session_ || method_ < 0 || query_ < 0) {
     header_->setText(session_ ? tr("Select a query in the browser, the map or a reliability bin.")
                               : QString());
@@ -162,8 +194,8 @@ void PairView::rebuild() {
                        .arg(u)
                        .arg(positives)
                        .arg(session_->evaluated.info.radius_m, 0, 'f', 1));
-  auto add = [&](const std::string& root, const std::string& name, QColor border,
-                 const QString& caption) {
+  auto add = [&](QHBoxLayout* row, QList<PairTile*>& list, const std::string& root,
+                 const std::string& name, QColor border, const QString& caption) {
     const QString path = QString::fromStdString(dataset_image_path(root, name).string());
     auto* tile = new PairTile(path, border, caption);
     connect(tile, &PairTile::open_full, this, &PairView::show_full);
@@ -172,32 +204,57 @@ void PairView::rebuild() {
       tile->set_image(img);
     else if (cache_->is_missing(path))
       tile->set_missing();
-    row_->insertWidget(row_->count() - 1, tile);
-    tiles_.append(tile);
+    row->insertWidget(row->count() - 1, tile);
+    list.append(tile);
   };
-  add(d.q_root, d.q_images[size_t(q)], kQueryColour, tr("query %1\nuncertainty %2").arg(q).arg(u));
-  const int k = std::min<int>(k_->value(), int(r.k()));
-  for (int i = 0; i < k; ++i) {
-    const int64_t db = r.preds(q, i);
-    const bool ok = session_->evaluated.positives.contains(q, db);
-    add(d.db_root, d.db_images[size_t(db)], ok ? kCorrectColour : kWrongColour,
-        tr("#%1  db %2\ndistance %3\n%4 m from query")
-            .arg(i + 1)
-            .arg(db)
-            .arg(double(r.dists(q, i)), 0, 'f', 4)
-            .arg(metres_between(d, q, db), 0, 'f', 1));
+  auto add_matches = [&](QHBoxLayout* row, QList<PairTile*>& list, const Retrieval& ranking) {
+    const int k = std::min<int>(k_->value(), int(ranking.k()));
+    for (int i = 0; i < k; ++i) {
+      const int64_t db = ranking.preds(q, i);
+      const bool ok = session_->evaluated.positives.contains(q, db);
+      add(row, list, d.db_root, d.db_images[size_t(db)], ok ? kCorrectColour : kWrongColour,
+          tr("#%1  db %2\ndistance %3\n%4 m from query")
+              .arg(i + 1)
+              .arg(db)
+              .arg(double(ranking.dists(q, i)), 0, 'f', 4)
+              .arg(metres_between(d, q, db), 0, 'f', 1));
+    }
+  };
+  add(row_, tiles_, d.q_root, d.q_images[size_t(q)], kQueryColour,
+      tr("query %1\nuncertainty %2").arg(q).arg(u));
+  add_matches(row_, tiles_, r);
+  if (two) {
+    const MethodData& b = session_->methods[size_t(second_)];
+    const Retrieval& rb = b.record->retrieval;
+    const QString ub =
+        b.eval->has_uncertainty ? QString::number(b.eval->u[size_t(q)], 'g', 6) : tr("none");
+    const bool culled = positives == 0;
+    const bool ok = !culled && b.eval->correct[size_t(q)];
+    second_label_->setText(
+        tr("<b>%1</b><br>uncertainty %2<br><span style='color:%3'>top-1 %4</span>")
+            .arg(b.name.toHtmlEscaped(), ub,
+                 culled ? QString("#828282") : (ok ? kCorrectColour : kWrongColour).name(),
+                 culled ? tr("not evaluated")
+                 : ok   ? tr("right")
+                        : tr("wrong")));
+    add_matches(second_row_, second_tiles_, rb);
+    header_->setText(header_->text() + tr(" &nbsp; below: <b>%1</b>").arg(b.name.toHtmlEscaped()));
   }
 }
 
 void PairView::image_arrived(const QString& path) {
-  for (PairTile* t : tiles_) {
-    if (t->path() == path) t->set_image(cache_->image(path));
+  for (const QList<PairTile*>* list : {&tiles_, &second_tiles_}) {
+    for (PairTile* t : *list) {
+      if (t->path() == path) t->set_image(cache_->image(path));
+    }
   }
 }
 
 void PairView::image_failed(const QString& path) {
-  for (PairTile* t : tiles_) {
-    if (t->path() == path) t->set_missing();
+  for (const QList<PairTile*>* list : {&tiles_, &second_tiles_}) {
+    for (PairTile* t : *list) {
+      if (t->path() == path) t->set_missing();
+    }
   }
 }
 

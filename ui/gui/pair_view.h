@@ -3,7 +3,8 @@
 // the paper's borders (query purple, correct green, wrong red) and each
 // match's descriptor distance, metres to the query and uncertainty.
 // Double-click opens an image at full resolution; arrow keys ask for the
-// previous / next query of the browser's (filtered) list.
+// previous / next query of the browser's (filtered) list. With a second
+// method to compare against, its top-k row is shown under the first.
 
 #include <QColor>
 #include <QImage>
@@ -64,6 +65,12 @@ class PairView : public QWidget {
   // Shows queries of `method` (index into session->methods); null clears.
   void set_session(const Session* session, int method);
   void set_method(int method);
+  // The method compared against (-1 none, or the same as the first: one row).
+  void set_second(int method);
+  int second() const { return second_; }
+  // The height that shows every row without scrolling (the dock is resized
+  // to it when the second row appears; the minimum stays one row).
+  int preferred_height() const;
   // The query shown (-1: none).
   void set_query(int64_t query);
   int64_t query() const { return query_; }
@@ -72,6 +79,8 @@ class PairView : public QWidget {
 
   // The tiles shown: the query first, then the matches by rank.
   const QList<PairTile*>& tiles() const { return tiles_; }
+  // The second method's matches by rank (empty without a second method).
+  const QList<PairTile*>& second_tiles() const { return second_tiles_; }
 
  Q_SIGNALS:
   // The Export button: write the selected queries' matches (MainWindow
@@ -94,11 +103,15 @@ class PairView : public QWidget {
   ImageCache* cache_;
   const Session* session_ = nullptr;
   int method_ = -1;
+  int second_ = -1;
   int64_t query_ = -1;
   QSpinBox* k_;
   QLabel* header_;
   QHBoxLayout* row_;
-  QList<PairTile*> tiles_;
+  QHBoxLayout* second_row_;
+  QLabel* second_label_;  // the second row's first cell: its method, u, outcome
+  QWidget* scroll_;
+  QList<PairTile*> tiles_, second_tiles_;
 };
 
 }  // namespace stun::ui

@@ -27,6 +27,7 @@ void QueryTableModel::set_method(const Session* session, int method) {
       metres_[size_t(q)] = metres_between(d, q, r.preds(q, 0));
   }
   if (!session_) bin_.clear();
+  if (!session_ || second_ >= int(session_->methods.size())) second_ = -1;
   text_rank_.clear();
   if (session_) {
     for (const Attribute& a : session_->run.dataset.q_attributes) {
@@ -45,6 +46,18 @@ void QueryTableModel::set_method(const Session* session, int method) {
   endResetModel();
 }
 
+void QueryTableModel::set_second(int method) {
+  if (!session_ || method < 0 || method >= int(session_->methods.size())) method = -1;
+  if (method == second_) return;
+  beginResetModel();
+  second_ = method;
+  endResetModel();
+}
+
+int QueryTableModel::first_attribute_column() const {
+  return NumColumns + (second_ >= 0 ? NumSecondColumns : 0);
+}
+
 void QueryTableModel::set_bins(std::vector<int64_t> bin_of_query) {
   bin_ = std::move(bin_of_query);
   if (rowCount() > 0) emit dataChanged(index(0, Bin), index(rowCount() - 1, Bin));
@@ -57,13 +70,13 @@ int QueryTableModel::rowCount(const QModelIndex& parent) const {
 
 int QueryTableModel::columnCount(const QModelIndex& parent) const {
   if (parent.isValid()) return 0;
-  return NumColumns + (session_ ? int(session_->run.dataset.q_attributes.size()) : 0);
+  return first_attribute_column() + (session_ ? int(session_->run.dataset.q_attributes.size()) : 0);
 }
 
 const Attribute* QueryTableModel::attribute_of_column(int column) const {
-  if (!session_ || column < NumColumns) return nullptr;
+  if (!session_ || column < first_attribute_column()) return nullptr;
   const auto& list = session_->run.dataset.q_attributes;
-  const size_t i = size_t(column - NumColumns);
+  const size_t i = size_t(column - first_attribute_column());
   return i < list.size() ? &list[i] : nullptr;
 }
 
@@ -88,8 +101,19 @@ double QueryTableModel::sort_value(int row, int column) const {
     case Bin:
       return q < bin_.size() && bin_[q] >= 0 ? double(bin_[q] + 1) : nan;
   }
+  if (second_ >= 0 && column < first_attribute_column()) {
+    const MethodData& b = session_->methods[size_t(second_)];
+    switch (column - NumColumns) {
+      case SecondCorrect:
+        return b.eval->correct[q];
+      case SecondUncertainty:
+        return b.eval->has_uncertainty ? b.eval->u[q] : nan;
+      case SecondTop1:
+        return double(b.record->retrieval.preds(row, 0));
+    }
+  }
   if (const Attribute* a = attribute_of_column(column)) {
-    if (a->is_text()) return text_rank_[size_t(column - NumColumns)][q];
+    if (a->is_text()) return text_rank_[size_t(column - first_attribute_column())][q];
     return a->numbers[q];
   }
   return nan;
@@ -102,13 +126,35 @@ QVariant QueryTableModel::data(const QModelIndex& index, int role) const {
   const bool culled = session_->evaluated.positives.count(row) == 0;
   if (role == Qt::UserRole) return sort_value(row, col);
   if (role == Qt::TextAlignmentRole) return int(Qt::AlignRight | Qt::AlignVCenter);
-  if (role == Qt::ForegroundRole && col == Correct) {
+  const bool second_col = second_ >= 0 && col >= NumColumns && col < first_attribute_column();
+  const MethodEvaluation* be = second_ >= 0 ? session_->methods[size_t(second_)].eval : nullptr;
+  if (role == Qt::ForegroundRole && (col == Correct || (second_col && col == NumColumns))) {
     if (culled) return QBrush(QColor(130, 130, 130));
-    return QBrush(e.correct[size_t(row)] ? kCorrectColour : kWrongColour);
+    const auto& correct = col == Correct ? e.correct : be->correct;
+    return QBrush(correct[size_t(row)] ? kCorrectColour : kWrongColour);
   }
   if (role == Qt::ToolTipRole && culled)
     return tr("No database image within the evaluation radius: not evaluated (culled).");
+  if (role == Qt::ToolTipRole && second_col && col - NumColumns == SecondTop1) {
+    const int64_t a = session_->methods[size_t(method_)].record->retrieval.preds(row, 0);
+    const int64_t b = session_->methods[size_t(second_)].record->retrieval.preds(row, 0);
+    return a == b ? tr("the same top-1 as %1").arg(session_->methods[size_t(method_)].name)
+                  : tr("%1's top-1 is database image %2")
+                        .arg(session_->methods[size_t(method_)].name)
+                        .arg(a);
+  }
   if (role != Qt::DisplayRole) return {};
+  if (second_col) {
+    const double v = sort_value(row, col);
+    switch (col - NumColumns) {
+      case SecondCorrect:
+        return culled ? tr("culled") : be->correct[size_t(row)] ? tr("yes") : tr("no");
+      case SecondUncertainty:
+        return std::isnan(v) ? QString("-") : QString::number(v, 'g', 6);
+      default:
+        return QString::number(qlonglong(v));
+    }
+  }
   if (const Attribute* a = attribute_of_column(col)) {
     const std::string t = a->text(size_t(row));
     return t.empty() ? QString("-") : QString::fromStdString(t);
@@ -150,6 +196,17 @@ QVariant QueryTableModel::headerData(int section, Qt::Orientation o, int role) c
     case Bin:
       return tr("bin");
   }
+  if (second_ >= 0 && section >= NumColumns && section < first_attribute_column()) {
+    const QString b = session_->methods[size_t(second_)].name;
+    switch (section - NumColumns) {
+      case SecondCorrect:
+        return tr("%1 ok").arg(b);
+      case SecondUncertainty:
+        return tr("%1 uncertainty").arg(b);
+      default:
+        return tr("%1 top-1").arg(b);
+    }
+  }
   if (const Attribute* a = attribute_of_column(section)) return QString::fromStdString(a->name);
   return {};
 }
@@ -178,9 +235,16 @@ void QueryFilterProxy::set_condition(std::vector<char> pass) {
   invalidateFilter();
 }
 
+void QueryFilterProxy::set_agreement(std::vector<char> pass) {
+  agreement_ = std::move(pass);
+  invalidateFilter();
+}
+
 bool QueryFilterProxy::filterAcceptsRow(int row, const QModelIndex&) const {
-  if (!condition_.empty() && !(size_t(row) < condition_.size() && condition_[size_t(row)]))
-    return false;
+  auto passes = [row](const std::vector<char>& mask) {
+    return mask.empty() || (size_t(row) < mask.size() && mask[size_t(row)]);
+  };
+  if (!passes(condition_) || !passes(agreement_)) return false;
   return !active_ || (size_t(row) < pass_.size() && pass_[size_t(row)]);
 }
 

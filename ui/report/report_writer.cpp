@@ -206,6 +206,16 @@ ReportFigures build_report_figures(const RunFile& run, const ReportOptions& opt,
     }
     if (best) figs.push_back(make_attribute_figure(m, *best));
   }
+  // Method against method: the first uncertainty against each other one.
+  for (size_t i = 1; i < uncertain.size(); ++i) {
+    try {
+      const MethodComparison c = compare_methods(*uncertain[0].eval, *uncertain[i].eval);
+      figs.push_back(make_versus_figure(uncertain[0], uncertain[i], c));
+    } catch (const StunError& e) {
+      out.notes.push_back(std::string("No scatter of ") + uncertain[0].name.toStdString() +
+                          " against " + uncertain[i].name.toStdString() + ": " + e.what());
+    }
+  }
   for (const auto& t : run.training) {
     auto f = make_training_figure(t);
     if (f->charts().empty()) {
@@ -270,6 +280,14 @@ ReportSummary write_report(const RunFile& run, const ReportOptions& opt, const J
   if (!corr.empty()) {
     write_text_atomically(opt.out / "attributes.csv", attribute_correlations_csv(corr));
     wrote("attributes.csv");
+  }
+
+  // Every pair of methods: the four top-1 outcomes and Spearman's rho.
+  std::vector<std::pair<std::string, const MethodEvaluation*>> pairs;
+  for (const auto& [name, e] : built.evaluated.methods) pairs.emplace_back(name, &e);
+  if (pairs.size() >= 2) {
+    write_text_atomically(opt.out / "versus.csv", method_comparisons_csv(pairs));
+    wrote("versus.csv");
   }
 
   // Figures, three formats each.
@@ -357,6 +375,30 @@ ReportSummary write_report(const RunFile& run, const ReportOptions& opt, const J
         h << "<td>" << (std::isfinite(r.rho[i]) ? buf : "-") << "</td>";
       }
       h << "</tr>\n";
+    }
+    h << "</table>\n";
+  }
+  if (pairs.size() >= 2) {
+    // The first method against each other: where one is right and the other not.
+    const auto& [first, fe] = pairs.front();
+    h << "<h2>Method against method</h2>\n<p>" << html_escape(first)
+      << " against each other method: the evaluated queries by the two top-1 outcomes, and "
+         "Spearman's rho of the two uncertainties. Every pair in <a href=\"versus.csv\">CSV</a>."
+         "</p>\n<table class=\"metrics\">\n<tr><th>against</th><th>both right</th><th>"
+      << html_escape(first)
+      << " only</th><th>other only</th><th>both wrong</th><th>rho</th></tr>\n";
+    for (size_t i = 1; i < pairs.size(); ++i) {
+      MethodComparison c;
+      try {
+        c = compare_methods(*fe, *pairs[i].second);
+      } catch (const StunError&) {
+        continue;
+      }
+      h << "<tr><td>" << html_escape(pairs[i].first) << "</td>";
+      for (int64_t n : c.counts) h << "<td>" << n << "</td>";
+      char buf[32] = "-";
+      if (c.both_uncertain && std::isfinite(c.rho)) std::snprintf(buf, sizeof buf, "%+.3f", c.rho);
+      h << "<td>" << buf << "</td></tr>\n";
     }
     h << "</table>\n";
   }
