@@ -35,6 +35,9 @@ int cmd_gui(const Argv& argv) {
            "exit"},
           {"query", "Q", "for --screenshot: the query shown in the pair view (default: 0)"},
           {"method", "NAME", "the method shown first (default: the first with an uncertainty)"},
+          {"slice", "CONDITION",
+           "restrict every chart to the queries satisfying CONDITION on their attributes "
+           "(e.g. 'haze > 0.3'), as the toolbar's slice box"},
           {"against", "NAME",
            "a second method to compare with: its browser columns, its row in the pair view, "
            "the Versus tab"},
@@ -137,6 +140,8 @@ int cmd_gui(const Argv& argv) {
     ui::set_message_hook({});
     if (!ok) throw StunError("stun gui: cannot open " + a.positionals().front());
     if (const std::string why = pick_methods(w); !why.empty()) throw StunError(why);
+    if (const auto c = a.get("slice"); c && !w.set_slice(QString::fromStdString(*c)))
+      throw StunError("stun gui: --slice " + *c + ": " + w.slice_error().toStdString());
     if (a.has("query")) w.set_current_query(a.get_int("query", 0));
     const QStringList files = w.screenshot(QString::fromStdString(*shots));
     for (const QString& f : files) std::cout << f.toStdString() << "\n";

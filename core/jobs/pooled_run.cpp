@@ -237,6 +237,64 @@ RunFile city_run(const RunFile& pooled, const Partition& p, size_t g) {
   return out;
 }
 
+RunFile query_slice(const RunFile& run, const std::vector<int64_t>& queries) {
+  const int64_t nq = run.dataset.num_queries();
+  std::vector<bool> drop(size_t(nq), true);
+  for (int64_t q : queries) {
+    if (q < 0 || q >= nq)
+      throw StunError("query slice: query " + std::to_string(q) + " is out of range (the run has " +
+                      std::to_string(nq) + " queries)");
+    if (!drop[size_t(q)])
+      throw StunError("query slice: query " + std::to_string(q) + " is given twice");
+    drop[size_t(q)] = false;
+  }
+  RunFile out;
+  out.created = run.created;
+  out.tool = run.tool;
+  out.radius_m = run.radius_m;
+  out.training = run.training;
+  out.dataset = run.dataset;
+  // drop_images keeps names, positions and attribute values together, but
+  // in index order: reorder when `queries` is not sorted.
+  const bool sorted = std::is_sorted(queries.begin(), queries.end());
+  if (sorted) {
+    drop_images(out.dataset, {}, drop);
+  } else {
+    PlaceDataset& d = out.dataset;
+    const PlaceDataset& s = run.dataset;
+    d.q_images.clear();
+    for (int64_t q : queries) d.q_images.push_back(s.q_images[size_t(q)]);
+    d.utm_q = rows_of(s.utm_q, queries);
+    for (Attribute& a : d.q_attributes) {
+      const Attribute* from = find_attribute(s.q_attributes, a.name);
+      if (a.is_text()) {
+        a.labels.clear();
+        for (int64_t q : queries) a.labels.push_back(from->labels[size_t(q)]);
+      } else {
+        a.numbers.clear();
+        for (int64_t q : queries) a.numbers.push_back(from->numbers[size_t(q)]);
+      }
+    }
+  }
+  for (int64_t q : queries) {
+    for (const int64_t* it = run.positives.begin(q); it != run.positives.end(q); ++it)
+      out.positives.indices.push_back(*it);
+    out.positives.offsets.push_back(int64_t(out.positives.indices.size()));
+  }
+  for (const MethodRecord& m : run.methods) {
+    MethodRecord c = m;
+    c.q_mu = rows_of(m.q_mu, queries);
+    c.q_sigma_sq = rows_of(m.q_sigma_sq, queries);
+    c.retrieval.preds = rows_of(m.retrieval.preds, queries);
+    c.retrieval.dists = rows_of(m.retrieval.dists, queries);
+    c.q_u.clear();
+    if (!m.q_u.empty())
+      for (int64_t q : queries) c.q_u.push_back(m.q_u[size_t(q)]);
+    out.methods.push_back(std::move(c));
+  }
+  return out;
+}
+
 Positives partitioned_positives(const PlaceDataset& d, const std::optional<Partition>& p,
                                 double radius_m, const JobContext& ctx) {
   if (!p) return positives_within_radius(d.utm_db, d.utm_q, radius_m, ctx);

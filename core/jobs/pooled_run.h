@@ -42,6 +42,13 @@ RunFile pool_runs(const std::vector<std::pair<std::string, RunFile>>& cities);
 // StunError when a query's retrieval leaves its city.
 RunFile city_run(const RunFile& pooled, const Partition& p, size_t g);
 
+// A slice of `run`: the queries `queries` (indices, in that order, each
+// once) with the whole database, their positives, descriptors, variances,
+// rankings, derived uncertainties and attribute values. What the GUI's
+// slice control evaluates. Throws StunError for an index out of range or
+// given twice.
+RunFile query_slice(const RunFile& run, const std::vector<int64_t>& queries);
+
 // Positives at `radius_m`, within each query's own group when `p` is set.
 Positives partitioned_positives(const PlaceDataset& d, const std::optional<Partition>& p,
                                 double radius_m, const JobContext& ctx = {});

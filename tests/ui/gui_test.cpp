@@ -1005,6 +1005,98 @@ class GuiTest : public QObject {
     QVERIFY(!w_->agreement_box()->isEnabled());
   }
 
+  // The slice control: every chart evaluated over the queries satisfying a
+  // condition, each title saying so; clicks in a chart select the run's
+  // query; the reliability diagram overlays the slice on the whole set.
+  void sliceRestrictsEveryChart() {
+    QVERIFY(open(run_path_));
+    const int a = method_index("pixel16-hs");
+    w_->set_method(a);
+    const ui::Session& s = *w_->session();
+    const Attribute* haze = find_attribute(s.run.dataset.q_attributes, "haze");
+    QVERIFY(haze);
+    std::vector<int64_t> expected;
+    for (int64_t q = 0; q < s.run.dataset.num_queries(); ++q)
+      if (haze->numbers[size_t(q)] > 0) expected.push_back(q);
+    QVERIFY(!expected.empty() && int64_t(expected.size()) < s.run.dataset.num_queries());
+    w_->slice_edit()->setText("haze > 0");
+    QTest::keyClick(w_->slice_edit(), Qt::Key_Return);
+    QVERIFY(s.slice);
+    QCOMPARE(s.slice_queries, expected);
+    QVERIFY(w_->slice_label().contains(
+        QString("%1 of %2 queries").arg(expected.size()).arg(s.run.dataset.num_queries())));
+    // Every chart's title states the slice.
+    for (ui::FigureView* v : std::initializer_list<ui::FigureView*>{
+             w_->reliability_view()->view(), w_->hs_view(), w_->pr_view(), w_->cleaning_view(),
+             w_->decision_view(), w_->map_view(), w_->attribute_view()}) {
+      QVERIFY(v->figure());
+      QVERIFY2(v->figure()->title().contains("slice haze > 0"), qPrintable(v->figure()->title()));
+    }
+    // The diagram is the slice's own evaluation: its bins hold only slice queries.
+    const MethodEvaluation& e = *w_->reliability_view()->binned(a);
+    QCOMPARE(e.num_queries, int64_t(expected.size()));
+    QCOMPARE(e.num_evaluated, s.slice->methods[size_t(a)].eval->num_evaluated);
+    // A bin click selects the run's queries, each one in the slice.
+    int bin = 0;
+    while (e.calibration.bins.members[size_t(bin)].empty()) ++bin;
+    w_->reliability_view()->select_bin(a, bin);
+    const std::vector<int64_t> picked = w_->selected_queries();
+    QCOMPARE(picked.size(), e.calibration.bins.members[size_t(bin)].size());
+    for (int64_t q : picked) QVERIFY(haze->numbers[size_t(q)] > 0);
+    // The browser's bin column: only slice queries have a bin.
+    const auto bins = w_->reliability_view()->bin_of_query(a);
+    QCOMPARE(int64_t(bins.size()), s.run.dataset.num_queries());
+    for (int64_t q = 0; q < s.run.dataset.num_queries(); ++q)
+      if (haze->numbers[size_t(q)] <= 0) QCOMPARE(bins[size_t(q)], int64_t(-1));
+    // A map click on a slice query selects that query of the run.
+    QChart* map = w_->map_view()->figure()->chart("map");
+    const int64_t target = expected.back();
+    double x0 = 1e300, y0 = 1e300;
+    const PlaceDataset& d = s.run.dataset;
+    // The slice's map measures from the south-west corner of its own images.
+    const PlaceDataset& sd = s.slice->run.dataset;
+    for (const MatrixD* m : {&sd.utm_db, &sd.utm_q})
+      for (int64_t i = 0; i < m->rows; ++i)
+        x0 = std::min(x0, (*m)(i, 0)), y0 = std::min(y0, (*m)(i, 1));
+    QScatterSeries* level = nullptr;
+    for (QScatterSeries* sc : series_of<QScatterSeries>(map))
+      if (sc->name().startsWith("u ")) level = sc;
+    QVERIFY(level);
+    emit level->clicked(
+        QPointF(d.utm_q(target, 0) - std::floor(x0), d.utm_q(target, 1) - std::floor(y0)));
+    const int64_t got = w_->current_query();
+    QVERIFY(got >= 0 && haze->numbers[size_t(got)] > 0);
+    QVERIFY(std::hypot(d.utm_q(got, 0) - d.utm_q(target, 0), d.utm_q(got, 1) - d.utm_q(target, 1)) <
+            1e-6);
+    // Overlay: the whole set's lines and the slice's.
+    w_->reliability_view()->set_overlay(true);
+    QChart* rel = w_->reliability_view()->view()->figure()->chart("reliability");
+    int whole = 0, sliced = 0;
+    for (QLineSeries* l : series_of<QLineSeries>(rel)) {
+      if (l->name().startsWith("pixel16-hs | slice (ECE"))
+        ++sliced;
+      else if (l->name().startsWith("pixel16-hs (ECE"))
+        ++whole;
+    }
+    QCOMPARE(whole, 1);
+    QCOMPARE(sliced, 1);
+    QCOMPARE(w_->reliability_view()->binned(a)->num_queries, s.run.dataset.num_queries());
+    w_->reliability_view()->set_overlay(false);
+    // A bad condition keeps the slice and says why; the derived methods'
+    // toggle keeps it; empty lifts it.
+    QVERIFY(!w_->set_slice("haze > 1000"));
+    QVERIFY(w_->slice_error().contains("no query matches"));
+    QCOMPARE(s.slice_queries, expected);
+    QVERIFY(w_->set_derived_enabled("pixel16-hs", true));
+    QVERIFY(w_->session()->slice);
+    QCOMPARE(w_->session()->slice->methods.size(), w_->session()->methods.size());
+    QVERIFY(w_->set_derived_enabled("pixel16-hs", false));
+    QVERIFY(w_->set_slice(""));
+    QVERIFY(!w_->session()->slice);
+    QVERIFY(!w_->pr_view()->figure()->title().contains("slice"));
+    QCOMPARE(w_->reliability_view()->binned(a)->num_queries, s.run.dataset.num_queries());
+  }
+
   // Embedding an MSLS folder asks which cities and whether to keep the
   // panoramas; a structure file does not.
   void embeddingOptionsOfAnMslsFolder() {

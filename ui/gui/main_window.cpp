@@ -133,7 +133,8 @@ MainWindow::MainWindow(QWidget* parent)
   connect(start_, &StartPage::train_requested, this, &MainWindow::choose_training);
   connect(start_, &StartPage::demo_requested, this, &MainWindow::run_demo);
   connect(start_, &StartPage::recent_activated, this, &MainWindow::open_file);
-  connect(map_, &MapView::query_clicked, this, &MainWindow::set_current_query);
+  connect(map_, &MapView::query_clicked, this,
+          [this](int64_t q) { set_current_query(to_whole(q)); });
   connect(reliability_, &ReliabilityView::bin_selected, this,
           [this](int method, int, const std::vector<int64_t>& queries) {
             if (method != method_) method_box_->setCurrentIndex(method);
@@ -279,6 +280,21 @@ void MainWindow::make_toolbar() {
     metric_box_->addItem(QString::fromStdString(m.short_name()));
   bar->addWidget(metric_box_);
   bar->addSeparator();
+  bar->addWidget(new QLabel(tr(" slice ")));
+  slice_edit_ = new QLineEdit;
+  slice_edit_->setObjectName("slice_box");
+  slice_edit_->setPlaceholderText(tr("every chart: a condition (Enter)"));
+  slice_edit_->setToolTip(
+      tr("Restricts every chart to the queries satisfying a condition on their attributes, "
+         "e.g. haze > 0.3 or limited_view = close-wall (Enter applies, empty lifts it)"));
+  slice_edit_->setClearButtonEnabled(true);
+  slice_edit_->setMinimumWidth(170);
+  bar->addWidget(slice_edit_);
+  connect(slice_edit_, &QLineEdit::returnPressed, this, [this] { set_slice(slice_edit_->text()); });
+  connect(slice_edit_, &QLineEdit::textChanged, this, [this](const QString& t) {
+    if (t.isEmpty() && session_ && session_->slice) set_slice({});
+  });
+  bar->addSeparator();
   search_->setObjectName("search_box");
   search_->setPlaceholderText(tr("find: query index, db N, or an image name (Enter)"));
   search_->setClearButtonEnabled(true);
@@ -370,6 +386,11 @@ void MainWindow::show_session(std::unique_ptr<Session> session) {
   setWindowTitle(tr("%1 - STUN Studio").arg(QString::fromStdString(session_->path.string())));
   second_name_.clear();
   agreement_ = -1;
+  chart_index_.clear();
+  {
+    const QSignalBlocker block(slice_edit_);
+    slice_edit_->clear();
+  }
   set_query_condition({});
   fill_attribute_box();
   attach_views(-1);
@@ -396,6 +417,7 @@ void MainWindow::detach_views() {
   map_->set_method(nullptr, -1);
   pair_->set_second(-1);
   pair_->set_session(nullptr, -1);
+  reliability_->set_slice(nullptr, nullptr, {});
   second_ = -1;
   comparison_ = {};
   proxy_->set_agreement({});
@@ -411,8 +433,9 @@ void MainWindow::attach_views(int method) {
   }
   overview_->set_session(session_.get());
   const auto& methods = session_->methods;
-  pr_->set_figure(make_pr_figure(methods));
-  const auto uncertain = with_uncertainty(methods);
+  pr_->set_figure(make_pr_figure(charts().methods));
+  mark_slice(pr_);
+  const auto uncertain = with_uncertainty(charts().methods);
   if (uncertain.empty()) {
     cleaning_->set_message(
         tr("No method in this run has an uncertainty: no query cleaning curve."));
@@ -422,6 +445,8 @@ void MainWindow::attach_views(int method) {
   } else {
     cleaning_->set_figure(make_cleaning_figure(uncertain));
     decision_->set_figure(make_decision_figure(uncertain));
+    mark_slice(cleaning_);
+    mark_slice(decision_);
   }
   // The first method with an uncertainty is the most interesting one.
   int first = 0;
@@ -433,6 +458,7 @@ void MainWindow::attach_views(int method) {
   }
   if (method >= 0 && method < int(methods.size())) first = method;
   reliability_->set_session(session_.get());
+  reliability_->set_slice(session_->slice.get(), &session_->slice_queries, slice_label());
   pair_->set_session(session_.get(), first);
   fill_second_box();
   method_ = -1;
@@ -454,6 +480,11 @@ void MainWindow::close_file() {
   }
   session_.reset();
   method_ = -1;
+  chart_index_.clear();
+  {
+    const QSignalBlocker block(slice_edit_);
+    slice_edit_->clear();
+  }
   fill_second_box();
   set_query_condition({});
   stack_->setCurrentIndex(0);
@@ -492,21 +523,24 @@ void MainWindow::set_metric(const MetricSpec& metric) {
 }
 
 void MainWindow::rebuild_method_views() {
-  const MethodData& m = session_->methods[size_t(method_)];
+  const Session& shown = charts();
+  const MethodData& m = shown.methods[size_t(method_)];
   const RunFile& run = session_->run;
   if (m.eval->has_uncertainty) {
-    auto fig = make_query_figure(m, run, session_->hs, 4);
+    auto fig = make_query_figure(m, shown.run, shown.hs, 4);
     if (QChart* c = fig->chart("hs_per_bin")) {
       if (auto* s = series_named<QScatterSeries>(c, "HS per query"))
         connect(s, &QScatterSeries::clicked, this, &MainWindow::hs_clicked);
     }
     hs_->set_figure(std::move(fig));
+    mark_slice(hs_);
   } else {
     hs_->set_message(tr("%1 has no variance (Ds = 0): pick a method with an uncertainty to see "
                         "histogram spread against it.")
                          .arg(m.name));
   }
-  map_->set_method(session_.get(), method_);
+  map_->set_method(&shown, method_);
+  mark_slice(map_);
   rebuild_attribute_view();
   const TrainingCurves* curves = nullptr;
   for (const auto& t : run.training) {
@@ -534,7 +568,9 @@ void MainWindow::step_query(int delta) {
 
 void MainWindow::update_map_selection() {
   if (!session_) return;
-  map_->set_selection(selected_queries(), method_ >= 0 ? current_query() : -1);
+  const int64_t current = method_ >= 0 ? current_query() : -1;
+  const std::vector<int64_t> at = to_charts({current});
+  map_->set_selection(to_charts(selected_queries()), at.empty() ? -1 : at.front());
 }
 
 int64_t MainWindow::current_query() const {
@@ -607,17 +643,18 @@ void MainWindow::current_row_changed() {
 
 void MainWindow::hs_clicked(const QPointF& p) {
   if (!session_ || method_ < 0) return;
-  const MethodEvaluation& e = *session_->methods[size_t(method_)].eval;
+  const Session& shown = charts();
+  const MethodEvaluation& e = *shown.methods[size_t(method_)].eval;
   const Bins& b = e.calibration.bins;
   const int64_t bin = std::lround(p.x()) - 1;
   if (bin < 0 || bin >= b.num_bins()) return;
   int64_t best = -1;
   double best_d = std::numeric_limits<double>::infinity();
   for (int64_t q : b.members[size_t(bin)]) {
-    const double h = session_->hs[size_t(q)];
+    const double h = shown.hs[size_t(q)];
     if (!std::isnan(h) && std::abs(h - p.y()) < best_d) best_d = std::abs(h - p.y()), best = q;
   }
-  set_current_query(best);
+  if (best >= 0) set_current_query(to_whole(best));
 }
 
 QStringList MainWindow::screenshot(const QString& dir) {

@@ -120,6 +120,20 @@ class MainWindow : public QMainWindow {
   // was, the error is shown under the browser and false returned.
   bool set_query_condition(const QString& text);
   QLineEdit* condition_edit() const { return condition_; }
+  // The slice control (the toolbar's slice box): restricts every chart
+  // (reliability, histogram spread, precision-recall, cleaning, decision,
+  // map, attributes, versus) to the queries satisfying `text`, a condition
+  // as the browser's; each chart's title states the slice and its count.
+  // The browser, the pair view, the overview and the database browser keep
+  // the whole set. Empty lifts it. On an error (no parse, no query, nothing
+  // evaluable) the slice stays as it was, the message goes to the status
+  // bar, and false is returned.
+  bool set_slice(const QString& text);
+  QLineEdit* slice_edit() const { return slice_edit_; }
+  // Why the last set_slice() failed (empty after one that worked).
+  const QString& slice_error() const { return slice_error_; }
+  // "haze > 0.3: 412 of 1500 queries", empty without a slice.
+  QString slice_label() const;
   // Jumps to a query by its index or by (part of) its image name, searching
   // from the one after the current query; a name no query has is looked up
   // among the database images, and "db N" or "db NAME" searches only them
@@ -270,6 +284,14 @@ class MainWindow : public QMainWindow {
   void fill_attribute_box();
   void rebuild_attribute_view();
   void attribute_clicked(const QPointF& p);
+  // The session the charts draw: the slice when there is one, else the run.
+  const Session& charts() const;
+  // A chart's query (an index into charts()) as an index into the run, and
+  // the run's queries that are in the slice as chart indices.
+  int64_t to_whole(int64_t chart_query) const;
+  std::vector<int64_t> to_charts(const std::vector<int64_t>& queries) const;
+  // Adds the slice and its count to the title of the figure in `view`.
+  void mark_slice(FigureView* view) const;
   // The second method: its box's entries, the comparison, the columns, the
   // pair view's row, the agreement filter and the Versus tab follow it.
   QWidget* make_versus_tab();
@@ -289,6 +311,9 @@ class MainWindow : public QMainWindow {
   bool versus_ranks_ = false;
   QComboBox* versus_scale_ = nullptr;
   MethodComparison comparison_;
+  QLineEdit* slice_edit_ = nullptr;
+  QString slice_error_;
+  std::vector<int64_t> chart_index_;  // per query of the run: its index in the slice, or -1
   QComboBox* second_box_;
   QComboBox* agreement_box_;
   FigureView* versus_view_;

@@ -285,9 +285,10 @@ void MainWindow::rebuild_attribute_view() {
     attribute_view_->set_figure(nullptr);
     return;
   }
-  const MethodData& m = session_->methods[size_t(method_)];
-  const Attribute* a = find_attribute(session_->run.dataset.q_attributes,
-                                      attribute_box_->currentText().toStdString());
+  const Session& shown = charts();
+  const MethodData& m = shown.methods[size_t(method_)];
+  const Attribute* a =
+      find_attribute(shown.run.dataset.q_attributes, attribute_box_->currentText().toStdString());
   if (!a) {
     attribute_view_->set_message(
         tr("This run has no number attributes of its queries. MSLS runs have night and "
@@ -301,7 +302,7 @@ void MainWindow::rebuild_attribute_view() {
     return;
   }
   const AttributeScatter s = attribute_scatter(*m.eval, *a);
-  attribute_points_.queries = s.queries;
+  for (int64_t q : s.queries) attribute_points_.queries.push_back(to_whole(q));
   attribute_points_.x = s.x;
   attribute_points_.y = s.u;
   auto fig = make_attribute_figure(m, *a);
@@ -312,6 +313,7 @@ void MainWindow::rebuild_attribute_view() {
     }
   }
   attribute_view_->set_figure(std::move(fig));
+  mark_slice(attribute_view_);
 }
 
 void MainWindow::attribute_clicked(const QPointF& p) {

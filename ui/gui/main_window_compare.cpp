@@ -153,7 +153,8 @@ void MainWindow::rebuild_versus_view() {
     versus_view_->set_figure(nullptr);
     return;
   }
-  const MethodData& a = session_->methods[size_t(method_)];
+  const Session& shown = charts();
+  const MethodData& a = shown.methods[size_t(method_)];
   if (second_ < 0) {
     versus_view_->set_message(
         tr("Choose a second method in the toolbar's 'against' box to see %1's uncertainty "
@@ -161,8 +162,19 @@ void MainWindow::rebuild_versus_view() {
             .arg(a.name));
     return;
   }
-  const MethodData& b = session_->methods[size_t(second_)];
-  const auto& n = comparison_.counts;
+  const MethodData& b = shown.methods[size_t(second_)];
+  // The charts' comparison: over the slice when there is one.
+  MethodComparison sliced;
+  if (session_->slice) {
+    try {
+      sliced = compare_methods(*a.eval, *b.eval);
+    } catch (const StunError& e) {
+      versus_view_->set_message(QString::fromUtf8(e.what()));
+      return;
+    }
+  }
+  const MethodComparison& cmp = session_->slice ? sliced : comparison_;
+  const auto& n = cmp.counts;
   const QString counts = tr("both right %1, %2 right and %3 wrong %4, %2 wrong and %3 right %5, "
                             "both wrong %6")
                              .arg(n[0])
@@ -170,7 +182,7 @@ void MainWindow::rebuild_versus_view() {
                              .arg(n[1])
                              .arg(n[2])
                              .arg(n[3]);
-  if (!comparison_.both_uncertain) {
+  if (!cmp.both_uncertain) {
     const QString which = a.eval->has_uncertainty ? b.name : a.name;
     versus_view_->set_message(
         tr("%1 has no uncertainty, so there is no scatter of one uncertainty against the other. "
@@ -178,16 +190,17 @@ void MainWindow::rebuild_versus_view() {
             .arg(which, counts));
     return;
   }
-  versus_points_.queries = comparison_.queries;
-  std::tie(versus_points_.x, versus_points_.y) = versus_points(comparison_, versus_ranks_);
+  for (int64_t q : cmp.queries) versus_points_.queries.push_back(to_whole(q));
+  std::tie(versus_points_.x, versus_points_.y) = versus_points(cmp, versus_ranks_);
   // Redrawn in place when the tab shows one already: making the chart's
   // markers again would cost about 100 ms at Pittsburgh30k size.
-  if (Figure* shown = versus_view_->figure(); shown && shown->chart("versus_scatter")) {
-    update_versus_figure(*shown, a, b, comparison_, versus_ranks_);
+  if (Figure* figure = versus_view_->figure(); figure && figure->chart("versus_scatter")) {
+    update_versus_figure(*figure, a, b, cmp, versus_ranks_);
     versus_view_->refit();
+    mark_slice(versus_view_);
     return;
   }
-  auto fig = make_versus_figure(a, b, comparison_, versus_ranks_);
+  auto fig = make_versus_figure(a, b, cmp, versus_ranks_);
   if (QChart* c = fig->chart("versus_scatter")) {
     for (QAbstractSeries* s : c->series()) {
       if (auto* sc = qobject_cast<QScatterSeries*>(s)) {
@@ -199,6 +212,7 @@ void MainWindow::rebuild_versus_view() {
     }
   }
   versus_view_->set_figure(std::move(fig));
+  mark_slice(versus_view_);
 }
 
 }  // namespace stun::ui

@@ -3,6 +3,7 @@
 #include <QBarSeries>
 #include <QBarSet>
 #include <QChart>
+#include <QCheckBox>
 #include <QComboBox>
 #include <QCursor>
 #include <QHBoxLayout>
@@ -24,6 +25,7 @@ ReliabilityView::ReliabilityView(QWidget* parent)
     : QWidget(parent),
       bins_(new QSpinBox),
       kind_(new QComboBox),
+      overlay_box_(new QCheckBox(tr("overlay on the whole set"))),
       status_(new QLabel),
       view_(new FigureView) {
   bins_->setRange(2, 50);
@@ -41,14 +43,43 @@ ReliabilityView::ReliabilityView(QWidget* parent)
   controls->addWidget(new QLabel(tr("binning:")));
   controls->addWidget(kind_);
   controls->addSpacing(12);
+  overlay_box_->setObjectName("reliability_overlay");
+  overlay_box_->setEnabled(false);
+  overlay_box_->setToolTip(
+      tr("With a slice (the toolbar's slice box): draw the whole set's "
+         "lines and the slice's over them"));
+  controls->addWidget(overlay_box_);
+  controls->addSpacing(12);
   controls->addWidget(status_, 1);
   status_->setText(tr("hover a bin for its numbers; click it to select its queries"));
+  status_->setSizePolicy(QSizePolicy::Ignored, QSizePolicy::Preferred);  // never widens the tab
   status_->setObjectName("reliability_status");  // styled by resources/style/stun.qss
   auto* layout = new QVBoxLayout(this);
   layout->addLayout(controls);
   layout->addWidget(view_, 1);
   connect(bins_, &QSpinBox::valueChanged, this, [this] { rebuild(); });
   connect(kind_, &QComboBox::currentIndexChanged, this, [this] { rebuild(); });
+  connect(overlay_box_, &QCheckBox::toggled, this, &ReliabilityView::set_overlay);
+}
+
+const Session* ReliabilityView::primary() const { return slice_alone() ? slice_ : session_; }
+
+void ReliabilityView::set_slice(const Session* slice, const std::vector<int64_t>* slice_queries,
+                                const QString& label) {
+  slice_ = slice_queries ? slice : nullptr;
+  slice_queries_ = slice_ ? slice_queries : nullptr;
+  slice_label_ = slice_ ? label : QString();
+  overlay_box_->setEnabled(slice_ != nullptr);
+  rebuild();
+}
+
+void ReliabilityView::set_overlay(bool on) {
+  overlay_ = on;
+  {
+    const QSignalBlocker block(overlay_box_);
+    overlay_box_->setChecked(on);
+  }
+  rebuild();
 }
 
 void ReliabilityView::set_session(const Session* session) {
@@ -78,7 +109,13 @@ const MethodEvaluation* ReliabilityView::binned(int method) const {
 std::vector<int64_t> ReliabilityView::bin_of_query(int method) const {
   const MethodEvaluation* e = binned(method);
   if (!e) return {};
-  return stun::bin_of_query(e->calibration.bins, e->num_queries);
+  std::vector<int64_t> bins = stun::bin_of_query(e->calibration.bins, e->num_queries);
+  if (!slice_alone()) return bins;
+  // The slice's query i is the whole set's slice_queries[i].
+  std::vector<int64_t> whole(size_t(session_->run.dataset.num_queries()), -1);
+  for (size_t i = 0; i < bins.size() && i < slice_queries_->size(); ++i)
+    whole[size_t((*slice_queries_)[i])] = bins[i];
+  return whole;
 }
 
 QString ReliabilityView::bin_text(int method, int bin) const {
@@ -89,7 +126,7 @@ QString ReliabilityView::bin_text(int method, int bin) const {
   const double v = c.per_bin[size_t(bin)], t = c.target[size_t(bin)];
   const QString metric = QString::fromStdString(metric_.short_name());
   QString text = tr("<b>%1</b>, bin %2 of %3<br>uncertainty %4 - %5<br>%6 queries")
-                     .arg(session_->methods[size_t(method)].name.toHtmlEscaped())
+                     .arg(primary()->methods[size_t(method)].name.toHtmlEscaped())
                      .arg(bin + 1)
                      .arg(b.num_bins())
                      .arg(b.edges[size_t(bin)], 0, 'g', 7)
@@ -109,10 +146,12 @@ QString ReliabilityView::bin_text(int method, int bin) const {
 void ReliabilityView::select_bin(int method, int bin) {
   const MethodEvaluation* e = binned(method);
   if (!e || bin < 0 || bin >= e->calibration.bins.num_bins()) return;
-  const auto& members = e->calibration.bins.members[size_t(bin)];
+  std::vector<int64_t> members = e->calibration.bins.members[size_t(bin)];
+  if (slice_alone())
+    for (int64_t& q : members) q = (*slice_queries_)[size_t(q)];
   status_->setText(tr("selected bin %1 of %2: %3 queries")
                        .arg(bin + 1)
-                       .arg(session_->methods[size_t(method)].name)
+                       .arg(primary()->methods[size_t(method)].name)
                        .arg(members.size()));
   emit bin_selected(method, bin, members);
 }
@@ -120,15 +159,24 @@ void ReliabilityView::select_bin(int method, int bin) {
 void ReliabilityView::rebuild() {
   binned_.clear();
   session_index_.clear();
+  overlaid_.clear();
   if (!session_) {
     view_->set_figure(nullptr);
     return;
   }
-  for (size_t i = 0; i < session_->methods.size(); ++i) {
-    const MethodData& m = session_->methods[i];
+  const Session* p = primary();
+  for (size_t i = 0; i < p->methods.size(); ++i) {
+    const MethodData& m = p->methods[i];
     if (!m.eval->has_uncertainty) continue;
-    binned_.push_back(rebinned(*session_, m, binning(), num_bins(), metric_));
+    binned_.push_back(rebinned(*p, m, binning(), num_bins(), metric_));
     session_index_.push_back(int(i));
+  }
+  if (slice_ && overlay_) {
+    for (int i : session_index_) {
+      const MethodData& m = slice_->methods[size_t(i)];
+      if (m.eval->has_uncertainty)
+        overlaid_.push_back(rebinned(*slice_, m, binning(), num_bins(), metric_));
+    }
   }
   if (binned_.empty()) {
     view_->set_message(
@@ -138,17 +186,29 @@ void ReliabilityView::rebuild() {
   }
   std::vector<MethodData> shown;
   for (size_t i = 0; i < binned_.size(); ++i) {
-    MethodData m = session_->methods[size_t(session_index_[i])];
+    MethodData m = p->methods[size_t(session_index_[i])];
     m.eval = &binned_[i];
     shown.push_back(m);
   }
+  // The slice over the whole set: each method again, lighter, its name marked.
+  for (size_t i = 0; i < overlaid_.size(); ++i) {
+    MethodData m = slice_->methods[size_t(session_index_[i])];
+    m.eval = &overlaid_[i];
+    m.name += tr(" | slice");
+    m.colour = m.colour.lighter(150);
+    shown.push_back(m);
+  }
   auto fig = make_reliability_figure(shown, metric_);
+  if (slice_)
+    fig->set_title(
+        fig->title() +
+        (overlay_ ? tr(" - whole set, and the slice %1") : tr(" - slice %1")).arg(slice_label_));
   QChart* chart = fig->chart("reliability");
   // Interaction: the bar set of method i and its line share the method.
   for (QAbstractSeries* s : chart->series()) {
     if (auto* bars = qobject_cast<QBarSeries*>(s)) {
       for (QBarSet* set : bars->barSets()) {
-        const int method = session_->method_index(set->label());
+        const int method = p->method_index(set->label());
         connect(set, &QBarSet::hovered, this, [this, method](bool on, int index) {
           if (on)
             QToolTip::showText(QCursor::pos(), bin_text(method, index));
@@ -160,7 +220,7 @@ void ReliabilityView::rebuild() {
       }
     } else if (auto* line = qobject_cast<QLineSeries*>(s)) {
       const QString name = line->name().section(" (ECE", 0, 0);
-      const int method = session_->method_index(name);
+      const int method = p->method_index(name);
       if (method < 0) continue;
       connect(line, &QLineSeries::hovered, this, [this, method](const QPointF& p, bool on) {
         if (on)

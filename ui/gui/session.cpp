@@ -7,6 +7,7 @@
 #include "core/eval/calibration.h"
 #include "core/jobs/figure_data.h"
 #include "core/jobs/pooled_run.h"
+#include "core/jobs/query_condition.h"
 #include "core/util/error.h"
 
 namespace stun::ui {
@@ -132,6 +133,41 @@ void set_derived_bases(Session& s, const std::vector<std::string>& bases, const 
   }
   s.methods = method_data(s.run, s.evaluated);
   update_breakdowns(s, ctx);
+  // The slice holds the methods too: build it again over the new ones.
+  if (!s.slice_condition.empty()) set_slice(s, s.slice_condition, ctx);
+}
+
+void set_slice(Session& s, const std::string& condition, const JobContext& ctx) {
+  const PlaceDataset& d = s.run.dataset;
+  const QueryCondition c = parse_query_condition(condition, d.q_attributes);
+  if (c.empty()) {
+    s.slice.reset();
+    s.slice_queries.clear();
+    s.slice_condition.clear();
+    return;
+  }
+  const std::vector<char> pass = match_query_condition(c, d.q_attributes, d.num_queries());
+  std::vector<int64_t> queries;
+  for (int64_t q = 0; q < d.num_queries(); ++q)
+    if (pass[size_t(q)]) queries.push_back(q);
+  const std::string text = to_string(c);
+  if (queries.empty()) throw StunError("no query matches the slice '" + text + "'");
+  auto slice = std::make_unique<Session>();
+  slice->path = s.path;
+  slice->run = query_slice(s.run, queries);
+  slice->derived = s.derived;
+  try {
+    slice->evaluated = evaluate_run(slice->run, {}, ctx);
+  } catch (const StunError& e) {
+    throw StunError("the slice '" + text + "' (" + std::to_string(queries.size()) +
+                    " queries) cannot be evaluated: " + e.what());
+  }
+  slice->methods = method_data(slice->run, slice->evaluated);
+  update_breakdowns(*slice, ctx);
+  for (int64_t q : queries) slice->hs.push_back(s.hs[size_t(q)]);
+  s.slice = std::move(slice);
+  s.slice_queries = std::move(queries);
+  s.slice_condition = text;
 }
 
 MethodEvaluation rebinned(const Session& s, const MethodData& m, BinningKind kind, int num_bins,

@@ -46,6 +46,12 @@ struct Session {
   std::vector<std::pair<std::string, EvaluatedRun>> cities;
   // Spearman's rho of each uncertainty with each query attribute.
   AttributeCorrelations correlations;
+  // The slice the charts show (set_slice): the queries matching
+  // `slice_condition`, evaluated alone; query i of slice->run is the whole
+  // set's slice_queries[i]. Null for none.
+  std::unique_ptr<Session> slice;
+  std::vector<int64_t> slice_queries;
+  std::string slice_condition;  // canonical (query_condition.h's to_string)
 
   // Index into methods of the method called `name`, or -1.
   int method_index(const QString& name) const;
@@ -70,6 +76,14 @@ std::unique_ptr<Session> make_session(RunFile run, const std::filesystem::path& 
 // so pointers into the session's methods must be dropped first.
 void set_derived_bases(Session& s, const std::vector<std::string>& bases,
                        const JobContext& ctx = {});
+
+// Restricts the charts to the queries whose attributes satisfy `condition`
+// (core/jobs/query_condition.h): builds s.slice from query_slice() of the
+// run (the methods as they are, derived ones included), evaluated alone,
+// with the histogram spread of those queries. An empty condition removes
+// the slice. Throws StunError, leaving the slice as it was, for a condition
+// that does not parse, matches no query, or whose queries have no positive.
+void set_slice(Session& s, const std::string& condition, const JobContext& ctx = {});
 
 // Bins and calibration of one method for `metric`, re-binned: a
 // MethodEvaluation holding only what the reliability diagram reads

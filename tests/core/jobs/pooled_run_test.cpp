@@ -234,6 +234,55 @@ class PooledRunTest : public QObject {
     QVERIFY(attribute_correlations_csv(c).find("attribute,queries,spearman_stun") == 0);
   }
 
+  // A slice of queries keeps the whole database and carries every per-query
+  // row along, in the order given; evaluating it is evaluating those queries.
+  void a_query_slice_is_those_queries_alone() {
+    const RunFile run = city(1, "cph");
+    const std::vector<int64_t> qs = {7, 3, 40, 12};
+    const RunFile s = query_slice(run, qs);
+    QCOMPARE(s.dataset.num_queries(), int64_t(4));
+    QCOMPARE(s.dataset.num_db(), run.dataset.num_db());
+    QCOMPARE(s.positives.num_queries(), int64_t(4));
+    for (size_t i = 0; i < qs.size(); ++i) {
+      const int64_t q = qs[i];
+      QCOMPARE(s.dataset.q_images[i], run.dataset.q_images[size_t(q)]);
+      QCOMPARE(s.dataset.utm_q(int64_t(i), 1), run.dataset.utm_q(q, 1));
+      QCOMPARE(s.dataset.q_attributes[0].numbers[i],
+               run.dataset.q_attributes[0].numbers[size_t(q)]);
+      QCOMPARE(s.dataset.q_attributes[1].labels[i], run.dataset.q_attributes[1].labels[size_t(q)]);
+      QCOMPARE(std::vector<int64_t>(s.positives.begin(int64_t(i)), s.positives.end(int64_t(i))),
+               std::vector<int64_t>(run.positives.begin(q), run.positives.end(q)));
+      for (size_t m = 0; m < run.methods.size(); ++m) {
+        const MethodRecord& a = s.methods[m];
+        const MethodRecord& b = run.methods[m];
+        QCOMPARE(a.retrieval.preds(int64_t(i), 0), b.retrieval.preds(q, 0));
+        QCOMPARE(a.retrieval.dists(int64_t(i), 2), b.retrieval.dists(q, 2));
+        QCOMPARE(a.q_mu(int64_t(i), 5), b.q_mu(q, 5));
+        if (b.q_sigma_sq.cols > 0) QCOMPARE(a.q_sigma_sq(int64_t(i), 0), b.q_sigma_sq(q, 0));
+        QCOMPARE(a.db_mu.rows, b.db_mu.rows);
+      }
+    }
+    // Sorted indices take the other path through drop_images: the same rows.
+    const RunFile sorted = query_slice(run, {3, 7, 12, 40});
+    QCOMPARE(sorted.dataset.q_images[1], s.dataset.q_images[0]);
+    QCOMPARE(sorted.dataset.q_attributes[1].labels[3], s.dataset.q_attributes[1].labels[2]);
+    // Evaluated alone: the slice's recall is the mean over those queries.
+    const EvaluatedRun whole = evaluate_run(run);
+    const EvaluatedRun part = evaluate_run(sorted);
+    const MethodEvaluation& w = whole.methods[1].second;
+    const MethodEvaluation& p = part.methods[1].second;
+    int right = 0, evaluated = 0;
+    for (int64_t q : {3, 7, 12, 40}) {
+      if (run.positives.count(q) == 0) continue;
+      ++evaluated;
+      right += w.correct[size_t(q)];
+    }
+    QCOMPARE(p.num_evaluated, int64_t(evaluated));
+    QCOMPARE(p.recall.at(1), double(right) / evaluated);
+    QVERIFY_THROWS_EXCEPTION(StunError, query_slice(run, {1, 1}));
+    QVERIFY_THROWS_EXCEPTION(StunError, query_slice(run, {60}));
+  }
+
   void conditions_filter_on_numbers_and_text() {
     const RunFile run = city(1, "cph");
     const auto& attrs = run.dataset.q_attributes;
