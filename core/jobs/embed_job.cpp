@@ -1,10 +1,12 @@
 #include "core/jobs/embed_job.h"
 
+#include <algorithm>
 #include <fstream>
 #include <set>
 
 #include "core/io/dataset_folder.h"
 #include "core/io/run_file.h"
+#include "core/jobs/pooled_run.h"
 #include "core/train/embed.h"
 #include "core/train/model_file.h"
 #include "core/util/error.h"
@@ -77,6 +79,45 @@ void embed_to_run_file(const EmbedRequest& request, const JobContext& ctx) {
   RunFile run = embed_places(places, models, options, ctx);
   ctx.check_stop();
   write_run_file(request.out, run);
+}
+
+std::vector<std::string> add_to_run_file(const fs::path& run_path,
+                                         const std::vector<fs::path>& checkpoints, int mc_passes,
+                                         const JobContext& ctx) {
+  if (checkpoints.empty()) throw StunError("adding to a run needs at least one checkpoint");
+  RunFile run = read_run_file(run_path);
+  if (partition_of(run.dataset))
+    throw StunError(run_path.string() +
+                    ": a run pooled from several cities; embed its MSLS folder with every "
+                    "checkpoint instead (stun embed --data DIR --model NAME=CKPT ...)");
+  if (run.methods.empty()) throw StunError(run_path.string() + ": the run has no method");
+  EmbedRequest request;
+  request.checkpoints = checkpoints;
+  std::set<std::string> used;
+  for (const MethodRecord& m : run.methods) used.insert(m.name);
+  std::vector<ModelSpec> models;
+  std::vector<std::string> names;
+  for (const PlannedMethod& m : plan_embedding(request)) {
+    std::string n = m.name;
+    for (int i = 2; used.count(n); ++i) n = m.name + "_" + std::to_string(i);
+    used.insert(n);
+    models.push_back({n, m.checkpoint, m.mls});
+    names.push_back(n);
+  }
+  EmbedRunOptions options;
+  options.mc_passes = mc_passes;
+  options.radius_m = run.radius_m;
+  options.k = run.methods.front().retrieval.k();
+  RunFile extra = embed_run(run.dataset, models, options, ctx);
+  ctx.check_stop();
+  for (MethodRecord& m : extra.methods) run.methods.push_back(std::move(m));
+  for (TrainingCurves& t : extra.training) {
+    const bool known = std::any_of(run.training.begin(), run.training.end(),
+                                   [&](const TrainingCurves& c) { return c.name == t.name; });
+    if (!known) run.training.push_back(std::move(t));
+  }
+  write_run_file(run_path, run);
+  return names;
 }
 
 }  // namespace stun

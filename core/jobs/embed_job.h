@@ -43,4 +43,16 @@ std::vector<PlannedMethod> plan_embedding(const EmbedRequest& request);
 // file at fault; Cancelled when ctx.stop says so.
 void embed_to_run_file(const EmbedRequest& request, const JobContext& ctx = {});
 
+// Adds the methods of `checkpoints` to the run file `run_path` (File >
+// Train's "add the result to the open run"): the run's own dataset (names,
+// positions, image roots) embedded with each, ranked to the run's depth K,
+// named as plan_embedding() names them and made unique against the run's
+// methods, appended with their training curves; the run's positives and
+// radius are kept and the file is rewritten atomically. Returns the names
+// added. Throws StunError naming the file at fault, and for a run pooled
+// from several cities (embed its MSLS folder with every checkpoint instead).
+std::vector<std::string> add_to_run_file(const std::filesystem::path& run_path,
+                                         const std::vector<std::filesystem::path>& checkpoints,
+                                         int mc_passes = 40, const JobContext& ctx = {});
+
 }  // namespace stun

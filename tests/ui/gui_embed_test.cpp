@@ -2,8 +2,10 @@
 // small untrained network saved as a checkpoint embeds the city in the
 // background, the run file is written and opened under the checkpoint's
 // name; every method kind (MC Dropout passes, PFE by L2 and by MLS) with the
-// options dialog. "Train a teacher": two short epochs, their curves drawn live in the
-// Training view. A failed job before a successful one leaves nothing behind.
+// options dialog. "Train a model": a teacher's two short epochs, their curves
+// drawn live in the Training view; a STUN student from it, cancelled, resumed
+// and added to the open run; BTL. A failed job before a successful one
+// leaves nothing behind.
 // Compiled with QT_NO_KEYWORDS (LibTorch defines `slots`).
 
 #include <QApplication>
@@ -19,12 +21,14 @@
 #include <QtTest>
 
 #include <filesystem>
+#include <fstream>
 
 #include "core/io/run_file.h"
 #include "core/model/stun_net.h"
 #include "core/train/model_file.h"
 #include "tests/ui/city_run.h"
 #include "ui/gui/figure_view.h"
+#include "ui/gui/job_status_bar.h"
 #include "ui/gui/main_window.h"
 #include "ui/gui/message.h"
 #include "ui/gui/session.h"
@@ -274,6 +278,103 @@ class GuiEmbedTest : public QObject {
     QVERIFY(line);
     QCOMPARE(line->count(), 2);
     QVERIFY(fs::exists(request.out_dir / "best.pt"));
+    ui::set_message_hook({});
+  }
+
+  // Every trainer live: a STUN student from the teacher trained above, its
+  // live curves with the validation ECE, cancelled after an epoch and
+  // resumed, then added to the open run; BTL through the teacher's loop.
+  void trainsEveryMethodLiveAndAddsToTheRun() {
+    const fs::path root = dir_.path().toStdString();
+    QVERIFY(fs::exists(root / "teacher" / "best.pt"));
+    QStringList messages;
+    ui::set_message_hook([&](ui::MessageKind, const QString& t, const QString& text) {
+      messages << t + ": " + text;
+    });
+    ui::MainWindow w;
+    QSignalSpy loaded(&w, &ui::MainWindow::session_loaded);
+    QVERIFY(w.open_file(QString::fromStdString((root / "embedded.h5").string())));
+    for (int i = 0; i < 600 && loaded.isEmpty(); ++i) loaded.wait(100);
+    QCOMPARE(loaded.count(), 1);
+    const size_t before = w.session()->run.methods.size();
+    QSignalSpy epochs(&w, &ui::MainWindow::training_epoch);
+    QSignalSpy done(&w, &ui::MainWindow::training_finished);
+    QSignalSpy added(&w, &ui::MainWindow::result_added);
+    auto idle = [&] {
+      for (int i = 0; i < 1200 && w.job_status()->busy(); ++i) QTest::qWait(50);
+      return !w.job_status()->busy();
+    };
+    // A student without its teacher is refused with a message saying so.
+    TrainRequest orphan;
+    orphan.method = "student";
+    orphan.data = root / "city";
+    orphan.out_dir = root / "orphan";
+    QVERIFY(w.train(orphan));
+    QVERIFY(idle());
+    QCOMPARE(messages.size(), 1);
+    QVERIFY2(messages.front().contains("teacher"), qPrintable(messages.front()));
+    messages.clear();
+    // The live curves carry the student's validation ECE.
+    bool saw_ece = false;
+    connect(&w, &ui::MainWindow::training_epoch, this, [&] {
+      ui::Figure* f = w.training_view()->figure();
+      QChart* c = f ? f->chart("metrics") : nullptr;
+      if (!c) return;
+      for (QAbstractSeries* s : c->series()) saw_ece |= s->name() == "validation ECE r@1";
+    });
+    TrainRequest r;
+    r.method = "student";
+    r.data = root / "city";
+    r.teacher = root / "teacher" / "best.pt";
+    r.out_dir = root / "student";
+    r.preset = "tiny";
+    r.epochs = 3;
+    r.max_steps_per_epoch = 2;
+    QVERIFY(w.train(r, true));
+    for (int i = 0; i < 1200 && epochs.isEmpty() && messages.isEmpty(); ++i) epochs.wait(100);
+    QVERIFY2(messages.isEmpty(), qPrintable(messages.join("\n")));
+    QVERIFY(!epochs.isEmpty());
+    w.jobs()->cancel();
+    QVERIFY(idle());
+    QCOMPARE(done.count(), 0);  // cancelled: not finished, nothing added
+    QCOMPARE(added.count(), 0);
+    QVERIFY(messages.isEmpty());
+    QVERIFY(fs::exists(r.out_dir / "last.pt"));
+    QVERIFY(saw_ece);
+    const int first = epochs.count();
+    r.resume = true;
+    QVERIFY(w.train(r, true));
+    for (int i = 0; i < 1200 && loaded.count() < 2 && messages.isEmpty(); ++i) loaded.wait(100);
+    QVERIFY2(messages.isEmpty(), qPrintable(messages.join("\n")));
+    QCOMPARE(done.count(), 1);
+    // Resumed after the epochs already done: three in all, none twice (a
+    // restart from scratch would train three more).
+    QVERIFY(epochs.count() - first >= 1);
+    QVERIFY(epochs.count() <= 3);
+    QCOMPARE(added.count(), 1);
+    QCOMPARE(added.front().front().toStringList(), QStringList{"student"});
+    QCOMPARE(loaded.count(), 2);
+    const MethodRecord* m = w.session()->run.find_method("student");
+    QVERIFY(m);
+    QCOMPARE(m->kind, std::string("stun"));
+    QVERIFY(m->q_sigma_sq.cols > 0);
+    QCOMPARE(w.session()->run.methods.size(), before + 1);
+    QCOMPARE(w.session()->run.dataset.num_queries(), int64_t(120));
+    // BTL: the teacher's loop with its own loss and head.
+    TrainRequest btl;
+    btl.method = "btl";
+    btl.data = root / "city";
+    btl.out_dir = root / "btl";
+    btl.preset = "tiny";
+    btl.epochs = 1;
+    btl.max_steps_per_epoch = 2;
+    QVERIFY(w.train(btl));
+    QVERIFY(idle());
+    QVERIFY2(messages.isEmpty(), qPrintable(messages.join("\n")));
+    QCOMPARE(done.count(), 2);
+    QVERIFY(fs::exists(btl.out_dir / "best.pt"));
+    std::ifstream side(sidecar_path(btl.out_dir / "best.pt"));
+    QVERIFY(nlohmann::json::parse(side).value("kind", std::string()) == "btl");
     ui::set_message_hook({});
   }
 };

@@ -11,6 +11,7 @@
 #include <QCheckBox>
 #include <QComboBox>
 #include <QDialog>
+#include <QDir>
 #include <QFile>
 #include <QLabel>
 #include <QLineEdit>
@@ -1095,6 +1096,51 @@ class GuiTest : public QObject {
     QVERIFY(!w_->session()->slice);
     QVERIFY(!w_->pr_view()->figure()->title().contains("slice"));
     QCOMPARE(w_->reliability_view()->binned(a)->num_queries, s.run.dataset.num_queries());
+  }
+
+  // File > Train a model: every trainer, the teacher a student or PFE
+  // learns from, resume, and adding the result to the open run.
+  void trainDialogCoversEveryTrainer() {
+    ui::TrainDialog d(nullptr, true);
+    auto* method = d.findChild<QComboBox*>("train_method");
+    auto* teacher = d.findChild<QLineEdit*>("train_teacher");
+    auto* out = d.findChild<QLineEdit*>("train_out");
+    auto* resume = d.findChild<QCheckBox*>("train_resume");
+    auto* add = d.findChild<QCheckBox*>("train_add_to_run");
+    QVERIFY(method && teacher && out && resume && add);
+    QCOMPARE(method->count(), int(trainable_methods().size()));
+    QVERIFY(!teacher->isEnabled());  // a teacher learns from none
+    method->setCurrentIndex(method->findData("student"));
+    QVERIFY(teacher->isEnabled());
+    QVERIFY(out->text().endsWith("/stun-student"));
+    teacher->setText("/runs/teacher/best.pt");
+    resume->setChecked(true);
+    add->setChecked(true);
+    TrainRequest r = d.request();
+    QCOMPARE(r.method, std::string("student"));
+    QCOMPARE(r.teacher, fs::path("/runs/teacher/best.pt"));
+    QVERIFY(r.resume);
+    QVERIFY(d.add_to_run());
+    // With STUN_GUI_SHOT_DIR set, the dialog is kept there (the README's picture).
+    if (const QString shots = qEnvironmentVariable("STUN_GUI_SHOT_DIR"); !shots.isEmpty()) {
+      QDir().mkpath(shots);
+      d.findChild<QLineEdit*>("train_data")->setText("/data/synthcity");
+      d.show();
+      QVERIFY(d.grab().save(shots + "/train_dialog.png"));
+      d.hide();
+    }
+    // A folder the user typed stays when the method changes.
+    out->setText("/runs/mine");
+    method->setCurrentIndex(method->findData("btl"));
+    QVERIFY(!teacher->isEnabled());
+    r = d.request();
+    QCOMPARE(r.out_dir, fs::path("/runs/mine"));
+    QVERIFY(r.teacher.empty());
+    QCOMPARE(trained_kind("student"), std::string("stun"));
+    // Without an open run there is nothing to add to.
+    ui::TrainDialog none(nullptr, false);
+    none.findChild<QCheckBox*>("train_add_to_run")->setChecked(true);
+    QVERIFY(!none.add_to_run());
   }
 
   // Embedding an MSLS folder asks which cities and whether to keep the

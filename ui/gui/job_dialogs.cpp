@@ -116,14 +116,26 @@ void EmbedOptionsDialog::refresh() {
   passes_->setEnabled(any_mc);
 }
 
-TrainDialog::TrainDialog(QWidget* parent)
+TrainDialog::TrainDialog(QWidget* parent, bool run_open)
     : QDialog(parent),
+      method_(new QComboBox),
       data_(new QLineEdit),
-      out_(new QLineEdit(QDir::homePath() + "/stun-teacher")),
+      teacher_(new QLineEdit),
+      out_(new QLineEdit),
       preset_(new QComboBox),
       loss_(new QComboBox),
-      epochs_(new QSpinBox) {
-  setWindowTitle(tr("Train a teacher"));
+      epochs_(new QSpinBox),
+      resume_(new QCheckBox(tr("resume from the output folder's last.pt"))),
+      add_(new QCheckBox(tr("add the result to the open run when training ends"))) {
+  setWindowTitle(tr("Train a model"));
+  method_->setObjectName("train_method");
+  const QStringList labels{tr("teacher (metric learning)"), tr("STUN student (from a teacher)"),
+                           tr("MC Dropout baseline"), tr("BTL baseline (Bayesian triplet loss)"),
+                           tr("PFE baseline (from a teacher)")};
+  const auto& methods = trainable_methods();
+  for (size_t i = 0; i < methods.size(); ++i)
+    method_->addItem(labels.value(int(i), QString::fromStdString(methods[i])),
+                     QString::fromStdString(methods[i]));
   data_->setObjectName("train_data");
   data_->setPlaceholderText(tr("dataset folder (structure/, database/, queries/)"));
   auto* browse = new QPushButton(tr("Browse..."));
@@ -134,31 +146,71 @@ TrainDialog::TrainDialog(QWidget* parent)
   auto* data_row = new QHBoxLayout;
   data_row->addWidget(data_, 1);
   data_row->addWidget(browse);
+  teacher_->setObjectName("train_teacher");
+  teacher_->setPlaceholderText(tr("the trained teacher's best.pt"));
+  auto* browse_teacher = new QPushButton(tr("Browse..."));
+  connect(browse_teacher, &QPushButton::clicked, this, [this] {
+    const QString f = QFileDialog::getOpenFileName(this, tr("Teacher checkpoint"), {},
+                                                   tr("Checkpoints (*.pt *.pth)"));
+    if (!f.isEmpty()) teacher_->setText(f);
+  });
+  auto* teacher_row = new QHBoxLayout;
+  teacher_row->addWidget(teacher_, 1);
+  teacher_row->addWidget(browse_teacher);
   out_->setObjectName("train_out");
   for (const Preset& p : presets()) preset_->addItem(QString::fromStdString(p.name));
   preset_->setCurrentText("tiny");
   loss_->addItems({"triplet", "contrastive", "quadruplet"});
   epochs_->setRange(0, 1000);
   epochs_->setSpecialValueText(tr("the preset's"));
+  resume_->setObjectName("train_resume");
+  add_->setObjectName("train_add_to_run");
+  add_->setEnabled(run_open);
+  add_->setToolTip(run_open ? tr("Embed the open run's images with the best checkpoint and add "
+                                 "it to the run file as a new method")
+                            : tr("Open a run file first"));
   auto* form = new QFormLayout;
+  form->addRow(tr("train"), method_);
   form->addRow(tr("dataset"), data_row);
+  form->addRow(tr("teacher"), teacher_row);
   form->addRow(tr("output folder"), out_);
   form->addRow(tr("preset"), preset_);
   form->addRow(tr("loss"), loss_);
   form->addRow(tr("epochs"), epochs_);
+  form->addRow(QString(), resume_);
+  form->addRow(QString(), add_);
   auto* layout = new QVBoxLayout(this);
   layout->addLayout(form);
   layout->addWidget(ok_cancel(this));
-  resize(560, sizeHint().height());
+  connect(method_, &QComboBox::currentIndexChanged, this, &TrainDialog::method_changed);
+  method_changed();
+  resize(600, sizeHint().height());
 }
+
+void TrainDialog::method_changed() {
+  const std::string m = method_->currentData().toString().toStdString();
+  const bool from_teacher = m == "student" || m == "pfe";
+  teacher_->setEnabled(from_teacher);
+  // The loss is the teacher loop's; BTL has its own, the student and PFE theirs.
+  loss_->setEnabled(m == "teacher" || m == "mc_dropout");
+  // The output folder follows the method unless the user typed one.
+  const QString out = QDir::homePath() + "/stun-" + QString::fromStdString(m);
+  if (out_->text().isEmpty() || out_->text() == default_out_) out_->setText(out);
+  default_out_ = out;
+}
+
+bool TrainDialog::add_to_run() const { return add_->isEnabled() && add_->isChecked(); }
 
 TrainRequest TrainDialog::request() const {
   TrainRequest r;
+  r.method = method_->currentData().toString().toStdString();
   r.data = data_->text().toStdString();
+  if (teacher_->isEnabled()) r.teacher = teacher_->text().toStdString();
   r.out_dir = out_->text().toStdString();
   r.preset = preset_->currentText().toStdString();
   r.loss = loss_->currentText().toStdString();
   r.epochs = epochs_->value();
+  r.resume = resume_->isChecked();
   return r;
 }
 

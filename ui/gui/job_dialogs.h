@@ -1,7 +1,9 @@
 #pragma once
 // The dialogs that set up a background job: the embedding options (which
 // methods the run file will have, MC Dropout passes, PFE by MLS) and a
-// teacher's training (dataset, output, preset, loss, epochs).
+// training (what to train: a teacher, a STUN student, MC Dropout, BTL or
+// PFE; dataset, the teacher a student or PFE learns from, output, preset,
+// loss, epochs, resume, and whether to add the result to the open run).
 
 #include <QDialog>
 
@@ -40,16 +42,26 @@ class EmbedOptionsDialog : public QDialog {
 class TrainDialog : public QDialog {
   Q_OBJECT
  public:
-  explicit TrainDialog(QWidget* parent = nullptr);
+  // `run_open`: a run file is open, so the result can be added to it.
+  explicit TrainDialog(QWidget* parent = nullptr, bool run_open = false);
   // The request; its data is empty when no dataset folder was given.
   TrainRequest request() const;
+  // Embed the best checkpoint into the open run when training ends.
+  bool add_to_run() const;
 
  private:
+  void method_changed();
+
+  QComboBox* method_;
   QLineEdit* data_;
+  QLineEdit* teacher_;
   QLineEdit* out_;
   QComboBox* preset_;
   QComboBox* loss_;
   QSpinBox* epochs_;
+  QCheckBox* resume_;
+  QCheckBox* add_;
+  QString default_out_;  // the output folder the method filled in
 };
 
 }  // namespace stun::ui

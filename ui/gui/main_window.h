@@ -79,9 +79,18 @@ class MainWindow : public QMainWindow {
   // The embedding options dialog (MC Dropout passes, PFE by MLS) listing the
   // methods the run file will have; fills `request`, false when cancelled.
   bool choose_embedding_options(EmbedRequest& request);
-  // Trains a teacher in the background; the Training view draws its curves
-  // after every epoch (training_epoch), Cancel in the status bar stops it.
-  bool train(const TrainRequest& request);
+  // Trains `request.method` (teacher, student, mc_dropout, btl, pfe: the
+  // core job of the CLI's train commands) in the background; the Training
+  // view draws its curves after every epoch (training_epoch), Cancel in the
+  // status bar stops it with last.pt intact (request.resume continues).
+  // With `add_to_run` and a run open, the best checkpoint is then embedded
+  // into the open run (add_to_open_run). False when a job is running.
+  bool train(const TrainRequest& request, bool add_to_run = false);
+  // Embeds the open run's images with `checkpoints` and adds them to its
+  // file as new methods (core/jobs/embed_job's add_to_run_file), then opens
+  // it again; result_added names them. False when no run is open or a job
+  // is running.
+  bool add_to_open_run(const std::vector<std::filesystem::path>& checkpoints);
   // Runs the demo pipeline (core/jobs/demo) in the background with its log
   // in a dialog, then opens its run file. False when a job is running.
   bool run_demo();
@@ -215,6 +224,8 @@ class MainWindow : public QMainWindow {
   void training_epoch(int epochs);
   // The training job ended normally; checkpoints are in `out_dir`.
   void training_finished(const QString& out_dir);
+  // add_to_open_run() wrote these methods into the open run's file.
+  void result_added(const QStringList& names);
 
  protected:
   void closeEvent(QCloseEvent* event) override;

@@ -9,8 +9,10 @@
 #include <QStackedWidget>
 #include <QStatusBar>
 #include <QTabWidget>
+#include <QTimer>
 
 #include <cstdio>
+#include <memory>
 
 #include "core/io/msls.h"
 #include "core/jobs/stun_pickle.h"
@@ -267,7 +269,7 @@ bool MainWindow::embed(const EmbedRequest& request) {
 }
 
 void MainWindow::choose_training() {
-  TrainDialog dialog(this);
+  TrainDialog dialog(this, session_ != nullptr);
   if (dialog.exec() != QDialog::Accepted) return;
   const TrainRequest request = dialog.request();
   if (request.data.empty()) {
@@ -275,21 +277,27 @@ void MainWindow::choose_training() {
                  tr("Choose the dataset folder to train on."));
     return;
   }
-  train(request);
+  train(request, dialog.add_to_run());
 }
 
-bool MainWindow::train(const TrainRequest& request) {
+bool MainWindow::train(const TrainRequest& request, bool add_to_run) {
   const QString out = QString::fromStdString(request.out_dir.string());
+  auto best = std::make_shared<std::filesystem::path>();
   JobHandlers h;
-  h.finished = [this, out] {
+  h.finished = [this, out, best, add_to_run] {
     statusBar()->showMessage(tr("training finished: checkpoints in %1").arg(out), 10000);
     emit training_finished(out);
+    // The next job once this one has left the status bar.
+    if (add_to_run && session_ && !best->empty()) {
+      const std::filesystem::path checkpoint = *best;
+      QTimer::singleShot(0, this, [this, checkpoint] { add_to_open_run({checkpoint}); });
+    }
   };
   h.failed = [this](const QString& message) {
     show_message(this, MessageKind::Error, tr("Training failed"), message);
   };
-  auto job = [this, request](const JobContext& ctx) {
-    train_teacher_job(
+  auto job = [this, request, best](const JobContext& ctx) {
+    *best = train_job(
         request,
         [this](const TrainingCurves& curves) {
           // Worker thread: hand a copy of the curves to the window.
@@ -303,6 +311,29 @@ bool MainWindow::train(const TrainRequest& request) {
   stack_->setCurrentIndex(1);
   tabs_->setCurrentWidget(training_);
   return true;
+}
+
+bool MainWindow::add_to_open_run(const std::vector<std::filesystem::path>& checkpoints) {
+  if (!session_) return false;
+  const std::filesystem::path path = session_->path;
+  auto names = std::make_shared<std::vector<std::string>>();
+  JobHandlers h;
+  h.finished = [this, path, names] {
+    QStringList added;
+    for (const auto& n : *names) added << QString::fromStdString(n);
+    statusBar()->showMessage(
+        tr("added %1 to %2").arg(added.join(", "), QString::fromStdString(path.string())), 10000);
+    emit result_added(added);
+    const QString file = QString::fromStdString(path.string());
+    QTimer::singleShot(0, this, [this, file] { open_file(file); });
+  };
+  h.failed = [this](const QString& message) {
+    show_message(this, MessageKind::Error, tr("Adding to the run failed"), message);
+  };
+  auto job = [path, checkpoints, names](const JobContext& ctx) {
+    *names = add_to_run_file(path, checkpoints, 40, ctx);
+  };
+  return start_job(kEmbedJob, tr("adding to the run"), std::move(job), std::move(h));
 }
 
 void MainWindow::show_live_curves(const TrainingCurves& curves) {

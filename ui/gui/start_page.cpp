@@ -54,9 +54,10 @@ StartPage::StartPage(QWidget* parent) : QWidget(parent), recent_(new QLabel) {
              tr("Embed a dataset split (its structure .mat) with one or more trained models "
                 "into a new run file, in the background."),
              &StartPage::embed_requested);
-  add_button(tr("Train a teacher..."),
-             tr("Train on a dataset folder (e.g. from 'stun synth') with live curves in the "
-                "Training view; Cancel stops cleanly after writing last.pt."),
+  add_button(tr("Train a model..."),
+             tr("A teacher, a STUN student, or the MC Dropout, BTL and PFE baselines on a "
+                "dataset folder (e.g. from 'stun synth'), with live curves in the Training "
+                "view; Cancel stops cleanly after writing last.pt, and training resumes."),
              &StartPage::train_requested);
   add_button(tr("Run the demo"),
              tr("The 'stun demo' pipeline in the background (synthetic city, teacher, STUN "
