@@ -799,6 +799,26 @@ class GuiTest : public QObject {
     QCOMPARE(int64_t(total), s.run.dataset.num_db());
     emit bars[0]->clicked(0, bars[0]->barSets()[0]);
     QCOMPARE(st.top1[size_t(v->current_database_image())], int64_t(0));
+    // A double click on the image opens it at full resolution.
+    auto* image = v->findChild<QLabel*>("database_image");
+    QVERIFY(image);
+    QTest::mouseDClick(image, Qt::LeftButton);
+    QDialog* full = nullptr;
+    for (QDialog* dl : v->findChildren<QDialog*>())
+      if (dl->isVisible()) full = dl;
+    QVERIFY(full);
+    const QString want = QString::fromStdString(
+        dataset_image_path(s.run.dataset.db_root,
+                           s.run.dataset.db_images[size_t(v->current_database_image())])
+            .string());
+    QCOMPARE(full->windowTitle(), want);
+    const QImage on_disk(want);
+    QVERIFY(!on_disk.isNull());
+    bool full_size = false;
+    for (QLabel* l : full->findChildren<QLabel*>())
+      full_size |= !l->pixmap().isNull() && l->pixmap().size() == on_disk.size();
+    QVERIFY(full_size);
+    full->close();
     const QString svg = dir_.filePath("hubness.svg");
     v->hubness_view()->export_to(svg.toStdString());
     QVERIFY(testing::svg_parses(svg));

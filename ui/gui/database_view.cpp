@@ -4,6 +4,8 @@
 #include <QBarSeries>
 #include <QBarSet>
 #include <QChart>
+#include <QDialog>
+#include <QEvent>
 #include <QHBoxLayout>
 #include <QHeaderView>
 #include <QImage>
@@ -23,6 +25,7 @@
 #include "ui/charts/database_charts.h"
 #include "ui/charts/style.h"
 #include "ui/gui/figure_view.h"
+#include "ui/gui/pair_view.h"
 #include "ui/gui/session.h"
 
 namespace stun::ui {
@@ -128,6 +131,8 @@ DatabaseView::DatabaseView(QWidget* parent)
   image_->setMinimumWidth(200);
   image_->setFixedHeight(150);
   image_->setAlignment(Qt::AlignCenter);
+  image_->setToolTip(tr("double-click: full resolution"));
+  image_->installEventFilter(this);
   caption_->setWordWrap(true);
   connect(table_->selectionModel(), &QItemSelectionModel::currentRowChanged, this,
           [this](const QModelIndex& i) {
@@ -236,6 +241,22 @@ bool DatabaseView::select_by_top1_count(int64_t count) {
   table_->sortByColumn(DatabaseTableModel::Top1, Qt::DescendingOrder);
   select_database_image(best);
   return true;
+}
+
+bool DatabaseView::eventFilter(QObject* watched, QEvent* event) {
+  if (watched == image_ && event->type() == QEvent::MouseButtonDblClick) {
+    open_full_image();
+    return true;
+  }
+  return QWidget::eventFilter(watched, event);
+}
+
+QDialog* DatabaseView::open_full_image() {
+  if (!session_ || current_ < 0) return nullptr;
+  const PlaceDataset& d = session_->run.dataset;
+  return show_full_image(
+      this, QString::fromStdString(
+                dataset_image_path(d.db_root, d.db_images[size_t(current_)]).string()));
 }
 
 void DatabaseView::show_current() {

@@ -16,6 +16,7 @@
 #include "core/jobs/database_stats.h"
 
 QT_BEGIN_NAMESPACE
+class QDialog;
 class QLabel;
 class QListWidget;
 class QSortFilterProxyModel;
@@ -44,6 +45,9 @@ class DatabaseView : public QWidget {
   // Selects the first image, in descending top-1 order, that is the top-1
   // of exactly `count` queries (what a hubness bar click does).
   bool select_by_top1_count(int64_t count);
+  // The selected image at full resolution in its own window (what a double
+  // click on the image does); null when none is selected or it is missing.
+  QDialog* open_full_image();
 
   const DatabaseStats& stats() const { return stats_; }
   QTableView* table() const { return table_; }
@@ -57,6 +61,7 @@ class DatabaseView : public QWidget {
 
  private:
   void show_current();
+  bool eventFilter(QObject* watched, QEvent* event) override;
 
   const Session* session_ = nullptr;
   int method_ = -1;

@@ -258,14 +258,14 @@ void PairView::image_failed(const QString& path) {
   }
 }
 
-void PairView::show_full(const QString& path) {
+QDialog* show_full_image(QWidget* parent, const QString& path) {
   const QImage img = ImageCache::load_full(path);
   if (img.isNull()) {
-    show_message(this, MessageKind::Warning, tr("Image missing"),
-                 tr("%1: the file is missing or cannot be decoded.").arg(path));
-    return;
+    show_message(parent, MessageKind::Warning, QObject::tr("Image missing"),
+                 QObject::tr("%1: the file is missing or cannot be decoded.").arg(path));
+    return nullptr;
   }
-  auto* dialog = new QDialog(this);
+  auto* dialog = new QDialog(parent);
   dialog->setAttribute(Qt::WA_DeleteOnClose);
   dialog->setWindowTitle(path);
   auto* label = new QLabel;
@@ -274,10 +274,13 @@ void PairView::show_full(const QString& path) {
   scroll->setWidget(label);
   auto* layout = new QVBoxLayout(dialog);
   layout->addWidget(scroll);
-  layout->addWidget(new QLabel(tr("%1 x %2 pixels").arg(img.width()).arg(img.height())));
+  layout->addWidget(new QLabel(QObject::tr("%1 x %2 pixels").arg(img.width()).arg(img.height())));
   dialog->resize(std::min(img.width() + 40, 1400), std::min(img.height() + 70, 1000));
   dialog->show();
+  return dialog;
 }
+
+void PairView::show_full(const QString& path) { show_full_image(this, path); }
 
 void PairView::keyPressEvent(QKeyEvent* event) {
   switch (event->key()) {

@@ -13,6 +13,7 @@
 #include <QWidget>
 
 QT_BEGIN_NAMESPACE
+class QDialog;
 class QHBoxLayout;
 class QLabel;
 class QSpinBox;
@@ -22,6 +23,11 @@ namespace stun::ui {
 
 class ImageCache;
 struct Session;
+
+// Opens `path` at full resolution in a non-modal window (scrolling when it
+// is larger than the screen) and returns it; a message and null when the
+// file is missing or cannot be decoded.
+QDialog* show_full_image(QWidget* parent, const QString& path);
 
 // One image with a coloured border and a caption; a marked placeholder
 // while the image loads or when it is missing.
