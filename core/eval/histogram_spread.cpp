@@ -64,7 +64,14 @@ cv::Mat read_image(const std::filesystem::path& path) {
   if (!std::filesystem::is_regular_file(path, ec)) {
     throw StunError(path.string() + ": image file not found");
   }
-  cv::Mat img = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+  cv::Mat img;
+  try {
+    img = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    // OpenCV refuses what its header declares (65500 x 65500 pixels is
+    // past its limit) with an assertion.
+    throw StunError(path.string() + ": cannot decode image: " + e.err);
+  }
   if (img.empty())
     throw StunError(path.string() + ": cannot decode image (damaged or unsupported)");
   if (img.depth() == CV_16U) img.convertTo(img, CV_8U, 1.0 / 257.0);

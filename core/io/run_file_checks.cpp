@@ -72,6 +72,20 @@ void check_finite(const Matrix<T>& m, const std::string& what, const std::string
   }
 }
 
+// A variance is never negative (a zero is a point estimate).
+void check_non_negative(const MatrixF& m, const std::string& what, const std::string& where) {
+  for (size_t i = 0; i < m.data.size(); ++i) {
+    if (m.data[i] < 0) {
+      const int64_t r = m.cols ? int64_t(i) / m.cols : 0;
+      const int64_t c = m.cols ? int64_t(i) % m.cols : 0;
+      std::ostringstream v;
+      v << m.data[i];
+      throw StunError(what + ": " + where + "[" + std::to_string(r) + "][" + std::to_string(c) +
+                      "] is " + v.str() + ": a variance cannot be negative");
+    }
+  }
+}
+
 void check_positive(double v, const std::string& what, const std::string& name) {
   if (!std::isfinite(v) || v <= 0) {
     std::ostringstream text;
@@ -220,6 +234,8 @@ void check_method(const MethodRecord& m, int64_t nq, int64_t ndb, const std::str
     check_finite(m.q_mu, what, mp + "/q_mu");
     check_finite(m.db_sigma_sq, what, mp + "/db_sigma_sq");
     check_finite(m.q_sigma_sq, what, mp + "/q_sigma_sq");
+    check_non_negative(m.db_sigma_sq, what, mp + "/db_sigma_sq");
+    check_non_negative(m.q_sigma_sq, what, mp + "/q_sigma_sq");
   }
 
   const MatrixI64& preds = m.retrieval.preds;

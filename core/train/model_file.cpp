@@ -163,15 +163,44 @@ LoadedModel load_model(const fs::path& path, int default_input_size) {
     nlohmann::ordered_json j;
     try {
       j = nlohmann::ordered_json::parse(read_text_file(side));
+      // What the sidecar claims is checked before anything is built from it:
+      // a damaged or foreign sidecar must not size an allocation.
+      if (j.contains("format") && j.at("format") != "stun-checkpoint")
+        throw StunError(side.string() + ": format is " + j.at("format").dump() +
+                        ", expected \"stun-checkpoint\"");
+      if (j.contains("version") &&
+          !(j.at("version").is_number_integer() && j.at("version").get<int64_t>() == 1))
+        throw StunError(side.string() + ": version " + j.at("version").dump() +
+                        " is not one this tool reads (1)");
       out.info.net.arch = backbone_arch_from_string(j.at("arch").get<std::string>());
       out.info.net.has_variance = j.at("has_variance").get<bool>();
-      out.info.input_size = j.at("input_size").get<int>();
+      const nlohmann::ordered_json& size = j.at("input_size");
+      if (!size.is_number_integer() || size.get<int64_t>() < kMinInputSize ||
+          size.get<int64_t>() > kMaxInputSize)
+        throw StunError(side.string() + ": input_size is " + size.dump() +
+                        ", expected an integer " + std::to_string(kMinInputSize) + ".." +
+                        std::to_string(kMaxInputSize));
+      out.info.input_size = size.get<int>();
+      const int64_t d = embedding_dim(out.info.net.arch);
+      if (j.contains("embedding_dim") &&
+          !(j.at("embedding_dim").is_number_integer() && j.at("embedding_dim").get<int64_t>() == d))
+        throw StunError(side.string() + ": embedding_dim is " + j.at("embedding_dim").dump() +
+                        ", but the " + j.at("arch").get<std::string>() +
+                        " network has D = " + std::to_string(d));
       out.info.kind = j.value("kind", out.info.net.has_variance ? "stun" : "teacher");
+      static const std::set<std::string> kinds = {"stun", "teacher", "mc_dropout", "pfe", "btl"};
+      if (!kinds.count(out.info.kind))
+        throw StunError(side.string() + ": kind '" + out.info.kind +
+                        "' is not one of stun, teacher, mc_dropout, pfe, btl");
       out.info.loss = j.value("loss", "");
       const std::string act = j.value("variance_activation", "sigmoid");
       if (act == "identity") out.info.net.variance_activation = VarianceActivation::kIdentity;
       if (act == "softplus") out.info.net.variance_activation = VarianceActivation::kSoftplus;
       out.info.net.variance_dim = j.value("variance_dim", int64_t(0));
+      if (out.info.net.variance_dim < 0 || out.info.net.variance_dim > d)
+        throw StunError(side.string() + ": variance_dim is " +
+                        std::to_string(out.info.net.variance_dim) + ", expected 0.." +
+                        std::to_string(d));
       out.info.net.dropout_p = j.value("dropout_p", 0.0);
       if (out.info.net.dropout_p < 0 || out.info.net.dropout_p >= 1)
         throw StunError(side.string() + ": dropout_p must be in [0, 1)");

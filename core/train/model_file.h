@@ -31,6 +31,12 @@ struct ModelInfo {
   int64_t sigma_dim = 0;           // Ds of sigma^2 (0: deterministic)
 };
 
+// The image sizes a checkpoint's sidecar may give (input_size): a size
+// outside them is a damaged or foreign sidecar, refused before a batch of
+// that size is allocated.
+inline constexpr int64_t kMinInputSize = 16;
+inline constexpr int64_t kMaxInputSize = 2048;
+
 // A loaded model: a PlaceNet (own checkpoints and torch.save files, which can
 // be trained further) or a TorchScript module (embedding only).
 struct LoadedModel {

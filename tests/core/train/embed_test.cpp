@@ -11,11 +11,13 @@
 #include <filesystem>
 #include <fstream>
 
+#include "core/eval/histogram_spread.h"
 #include "core/io/run_file.h"
 #include "core/io/structure_file.h"
 #include "core/jobs/pooled_run.h"
 #include "core/train/embed.h"
 #include "core/train/model_file.h"
+#include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "tests/support/tiny_city.h"
 
@@ -72,6 +74,69 @@ class EmbedTest : public QObject {
       if (p.key().find(".bn") != std::string::npos || p.key() == "backbone.1.weight") {
         QVERIFY2(!p.value().requires_grad(), p.key().c_str());
       }
+    }
+  }
+
+  // A sidecar's claims are checked before a network or a batch is built
+  // from them: each bad value is named with the sidecar.
+  void sidecarValuesAreChecked() {
+    PlaceNet net = small_net(true);
+    ModelInfo info;
+    info.net = net->options();
+    info.input_size = 64;
+    info.kind = "stun";
+    const fs::path file = root_ / "checked.pt";
+    save_model(net, info, file);
+    const fs::path side = sidecar_path(file);
+    const nlohmann::ordered_json good = nlohmann::ordered_json::parse(read_text_file(side));
+    QCOMPARE(good.at("embedding_dim").get<int64_t>(), net->dim());
+    const std::vector<std::pair<std::string, nlohmann::ordered_json>> bad = {
+        {"embedding_dim", 1000000000},
+        {"embedding_dim", -1},
+        {"embedding_dim", "256"},
+        {"input_size", 100000},
+        {"input_size", 0},
+        {"input_size", "64"},
+        {"format", "nope"},
+        {"version", 99},
+        {"kind", "magic"},
+        {"variance_dim", -3}};
+    for (const auto& [key, value] : bad) {
+      nlohmann::ordered_json j = good;
+      j[key] = value;
+      write_text_atomically(side, j.dump());
+      try {
+        load_model(file);
+        QFAIL(qPrintable(QString::fromStdString("no error for " + key + " = " + value.dump())));
+      } catch (const StunError& e) {
+        const std::string m = e.what();
+        QVERIFY2(m.find(side.string()) != std::string::npos && m.find(key) != std::string::npos,
+                 e.what());
+      }
+    }
+    write_text_atomically(side, good.dump());
+    QCOMPARE(load_model(file).info.input_size, 64);
+  }
+
+  // A JPEG whose header declares 65500 x 65500 pixels: OpenCV's assertion
+  // becomes an error naming the file.
+  void hugeJpegHeaderIsNamed() {
+    const fs::path file = root_ / "huge.jpg";
+    QVERIFY(cv::imwrite(file.string(), cv::Mat(8, 8, CV_8UC3, cv::Scalar(40, 90, 160))));
+    std::string bytes = read_text_file(file);
+    const size_t sof = bytes.find("\xFF\xC0");
+    QVERIFY(sof != std::string::npos);
+    // SOF0: marker, length (2), precision (1), height (2), width (2).
+    for (size_t at : {sof + 5, sof + 7}) {
+      bytes[at] = char(0xFF);
+      bytes[at + 1] = char(0xDC);
+    }
+    write_text_atomically(file, bytes);
+    try {
+      read_image(file);
+      QFAIL("no error for a 65500 x 65500 JPEG header");
+    } catch (const StunError& e) {
+      QVERIFY2(std::string(e.what()).find(file.string()) != std::string::npos, e.what());
     }
   }
 
