@@ -15,6 +15,11 @@ namespace stun {
 void write_atomically(const std::filesystem::path& path,
                       const std::function<void(const std::filesystem::path& tmp)>& write);
 
+// Removes the temporaries write_atomically() left in `dir` (not below it)
+// when its process was killed: files named ".NAME.tmp-PID-N" whose process
+// PID no longer runs (a live writer's are kept). Returns how many went.
+int remove_stale_temporaries(const std::filesystem::path& dir);
+
 // Writes `text` to `path` atomically.
 void write_text_atomically(const std::filesystem::path& path, const std::string& text);
 

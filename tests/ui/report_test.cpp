@@ -6,6 +6,7 @@
 // as a user runs it, with bad input.
 
 #include <QDir>
+#include <QDirIterator>
 #include <QFile>
 #include <QProcess>
 #include <QRegularExpression>
@@ -19,6 +20,7 @@
 #include "core/jobs/derived_methods.h"
 #include "core/jobs/evaluate_run.h"
 #include "core/jobs/pooled_run.h"
+#include "core/util/error.h"
 #include "tests/ui/city_run.h"
 #include "tests/ui/figure_checks.h"
 #include "ui/report/report_writer.h"
@@ -249,6 +251,57 @@ class ReportTest : public QObject {
     QVERIFY(md.contains("top-1 distance"));  // pixel16's own decision, marked
     const QString json = read_all(out + "/metrics.json");
     QVERIFY(json.contains("\"derived_from\": \"pixel16\""));
+  }
+
+  // Faults: a 300-character method name still fits the file system; a run
+  // with no method fails before a folder exists; a write that fails midway
+  // takes the report's new files with it; a killed report's temporaries go.
+  void faultsLeaveNoHalfReport() {
+    RunFile run = testing::make_city_run(city_.toStdString(), {"pixel16"}, false);
+    run.methods.front().name = std::string(300, 'm');
+    for (auto& t : run.training) t.name = run.methods.front().name;
+    const QString longname = path("long");
+    const ui::ReportSummary s = report(run, longname);
+    check_folder(longname, s);
+    for (const auto& f : s.files) QVERIFY(f.filename().string().size() <= 255);
+    QCOMPARE(ui::file_stem(std::string(300, 'm')).size(), ui::kMaxStem);
+    QVERIFY(ui::file_stem(std::string(300, 'm')) != ui::file_stem(std::string(301, 'm')));
+
+    RunFile empty = run;
+    empty.methods.clear();
+    const QString none = path("no-methods");
+    QVERIFY_THROWS_EXCEPTION(StunError, report(empty, none));
+    QVERIFY(!QFileInfo::exists(none));
+
+    // precision_recall.png cannot be written (a folder is in its place).
+    const QString broken = path("broken");
+    QVERIFY(QDir().mkpath(broken + "/figures/precision_recall.png/in-the-way"));
+    QFile keep(broken + "/notes.txt");
+    QVERIFY(keep.open(QIODevice::WriteOnly));
+    keep.write("mine\n");
+    keep.close();
+    QVERIFY_THROWS_EXCEPTION(StunError, report(run, broken));
+    QStringList left;
+    for (QDirIterator it(broken, QDir::Files | QDir::Hidden, QDirIterator::Subdirectories);
+         it.hasNext();)
+      left << QDir(broken).relativeFilePath(it.next());
+    QCOMPARE(left, QStringList{"notes.txt"});  // the user's file stays, nothing of the report
+
+    // A killed writer's temporary goes; a live process's stays.
+    const QString stale = path("stale");
+    QVERIFY(QDir().mkpath(stale + "/figures"));
+    const QString dead = stale + "/figures/.map_pixel16.png.tmp-2147483000-0";
+    const QString live =
+        stale + QString("/.index.html.tmp-%1-7").arg(QCoreApplication::applicationPid());
+    for (const QString& f : {dead, live}) {
+      QFile t(f);
+      QVERIFY(t.open(QIODevice::WriteOnly));
+      t.write("half");
+    }
+    report(run, stale);
+    QVERIFY(!QFileInfo::exists(dead));
+    QVERIFY(QFileInfo::exists(live));
+    QFile::remove(live);
   }
 
   // Ds = 0: the report says there is no calibration instead of empty axes.

@@ -116,6 +116,15 @@ std::string file_stem(const std::string& name) {
   for (unsigned char c : name)
     o += (std::isalnum(c) || c == '-' || c == '_' || c == '.') ? char(c) : '_';
   if (o.empty() || o[0] == '.') o.insert(o.begin(), '_');
+  if (o.size() > kMaxStem) {
+    // A file name has 255 bytes at most: keep the start, and a hash of the
+    // whole name so that two long names stay apart.
+    uint64_t h = 1469598103934665603ull;  // FNV-1a
+    for (unsigned char c : name) h = (h ^ c) * 1099511628211ull;
+    char tail[20];
+    std::snprintf(tail, sizeof tail, "_%016llx", static_cast<unsigned long long>(h));
+    o = o.substr(0, kMaxStem - 17) + tail;
+  }
   return o;
 }
 
@@ -233,17 +242,12 @@ ReportFigures build_report_figures(const RunFile& run, const ReportOptions& opt,
   return out;
 }
 
-ReportSummary write_report(const RunFile& run, const ReportOptions& opt, const JobContext& ctx) {
-  if (opt.out.empty()) throw StunError("no output folder given for the report");
-  std::error_code ec;
-  fs::create_directories(opt.out / "figures", ec);
-  if (ec) throw StunError(opt.out.string() + ": cannot create the report folder: " + ec.message());
+namespace {
 
-  ReportFigures built = build_report_figures(run, opt, ctx);
-  ReportSummary summary;
-  summary.notes = built.notes;
-  summary.missing_images = built.missing_images;
-  summary.num_figures = int(built.figures.size());
+// Every file of the report into opt.out, each listed in summary.files as it
+// is written.
+void write_report_files(const RunFile& run, const ReportOptions& opt, const JobContext& ctx,
+                        ReportFigures& built, ReportSummary& summary) {
   auto wrote = [&](const fs::path& rel) { summary.files.push_back(rel); };
 
   // Tables and metrics.
@@ -421,6 +425,52 @@ ReportSummary write_report(const RunFile& run, const ReportOptions& opt, const J
   h << "</body>\n</html>\n";
   write_text_atomically(opt.out / "index.html", h.str());
   wrote("index.html");
+}
+
+// The regular files under `dir` (relative), to tell a report's new files
+// from the ones that were there before.
+std::set<fs::path> files_under(const fs::path& dir) {
+  std::set<fs::path> out;
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return out;
+  for (auto it = fs::recursive_directory_iterator(dir, ec);
+       !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    if (it->is_regular_file(ec)) out.insert(fs::relative(it->path(), dir, ec));
+  }
+  return out;
+}
+
+}  // namespace
+
+ReportSummary write_report(const RunFile& run, const ReportOptions& opt, const JobContext& ctx) {
+  if (opt.out.empty()) throw StunError("no output folder given for the report");
+  // Everything that can fail on the run (no method, an unknown metric)
+  // fails here, before the folder exists.
+  ReportFigures built = build_report_figures(run, opt, ctx);
+  std::error_code ec;
+  const bool out_existed = fs::exists(opt.out, ec);
+  const bool figures_existed = fs::exists(opt.out / "figures", ec);
+  const std::set<fs::path> before = files_under(opt.out);
+  fs::create_directories(opt.out / "figures", ec);
+  if (ec) throw StunError(opt.out.string() + ": cannot create the report folder: " + ec.message());
+  // What a killed report left half-written goes first.
+  remove_stale_temporaries(opt.out);
+  remove_stale_temporaries(opt.out / "figures");
+  ReportSummary summary;
+  summary.notes = built.notes;
+  summary.missing_images = built.missing_images;
+  summary.num_figures = int(built.figures.size());
+  try {
+    write_report_files(run, opt, ctx, built, summary);
+  } catch (...) {
+    // No half report: the files this call added go again (files it replaced
+    // were replaced whole, atomically), and the folders it made when empty.
+    for (const fs::path& rel : files_under(opt.out))
+      if (!before.count(rel)) fs::remove(opt.out / rel, ec);
+    if (!figures_existed) fs::remove(opt.out / "figures", ec);
+    if (!out_existed) fs::remove(opt.out, ec);
+    throw;
+  }
   return summary;
 }
 

@@ -5,6 +5,7 @@
 // GUI shows (ui/charts), so a figure in the report is the figure on screen.
 // Needs a QApplication (the offscreen platform is enough) on this thread.
 
+#include <cstddef>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -54,7 +55,11 @@ ReportSummary write_report(const RunFile& run, const ReportOptions& opt,
                            const JobContext& ctx = {});
 
 // A name safe as a file stem: letters, digits, '-', '_' and '.' kept, the
-// rest replaced by '_'.
+// rest replaced by '_'; at most kMaxStem bytes (a longer name keeps its
+// start and a hash of the whole, so a figure named after a 300-character
+// method still fits a file name with its extension and the atomic writer's
+// temporary suffix).
+inline constexpr size_t kMaxStem = 120;
 std::string file_stem(const std::string& name);
 
 }  // namespace stun::ui
