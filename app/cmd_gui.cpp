@@ -18,34 +18,37 @@
 #include "core/util/error.h"
 #include "ui/gui/main_window.h"
 #include "ui/gui/message.h"
+#include "ui/gui/reliability_view.h"
 #include "ui/gui/session.h"
 
 namespace stun::cli {
 
 int cmd_gui(const Argv& argv) {
-  Args a("gui", "stun gui [RUN.h5] [--screenshot DIR] [--platform NAME]",
-         "The desktop application: overview (Table I), query browser and pair view, interactive\n"
-         "reliability diagram, histogram spread, precision-recall, query cleaning, map and\n"
-         "training curves over one run file. Also what 'stun' with no command opens.\n"
-         "With --screenshot DIR every view is rendered to DIR/<view>.png (without RUN.h5: the\n"
-         "start page to DIR/start.png) and the program exits; works under '--platform\n"
-         "offscreen'.",
-         {{"screenshot", "DIR",
-           "render every view of RUN.h5 (without one: the start page) to PNG files in DIR and "
-           "exit"},
-          {"query", "Q", "for --screenshot: the query shown in the pair view (default: 0)"},
-          {"method", "NAME", "the method shown first (default: the first with an uncertainty)"},
-          {"slice", "CONDITION",
-           "restrict every chart to the queries satisfying CONDITION on their attributes "
-           "(e.g. 'haze > 0.3'), as the toolbar's slice box"},
-          {"against", "NAME",
-           "a second method to compare with: its browser columns, its row in the pair view, "
-           "the Versus tab"},
-          {"width", "W", "window width for --screenshot (default: 1400)"},
-          {"height", "H", "window height for --screenshot (default: 900)"},
-          {"data", "STRUCT_FILE",
-           "the structure file of a STUN result pickle given as RUN (else the GUI asks for it)"},
-          {"platform", "NAME", "Qt platform plugin (e.g. offscreen, xcb, wayland)"}});
+  Args a(
+      "gui", "stun gui [RUN.h5] [--screenshot DIR] [--platform NAME]",
+      "The desktop application: overview (Table I), query browser and pair view, interactive\n"
+      "reliability diagram, histogram spread, precision-recall, query cleaning, map and\n"
+      "training curves over one run file. Also what 'stun' with no command opens.\n"
+      "With --screenshot DIR every view is rendered to DIR/<view>.png (without RUN.h5: the\n"
+      "start page to DIR/start.png) and the program exits; works under '--platform\n"
+      "offscreen'.",
+      {{"screenshot", "DIR",
+        "render every view of RUN.h5 (without one: the start page) to PNG files in DIR and "
+        "exit"},
+       {"query", "Q", "for --screenshot: the query shown in the pair view (default: 0)"},
+       {"method", "NAME", "the method shown first (default: the first with an uncertainty)"},
+       {"slice", "CONDITION",
+        "restrict every chart to the queries satisfying CONDITION on their attributes "
+        "(e.g. 'haze > 0.3'), as the toolbar's slice box"},
+       {"overlay", "", "with --slice: the reliability diagram draws the slice over the whole set"},
+       {"against", "NAME",
+        "a second method to compare with: its browser columns, its row in the pair view, "
+        "the Versus tab"},
+       {"width", "W", "window width for --screenshot (default: 1400)"},
+       {"height", "H", "window height for --screenshot (default: 900)"},
+       {"data", "STRUCT_FILE",
+        "the structure file of a STUN result pickle given as RUN (else the GUI asks for it)"},
+       {"platform", "NAME", "Qt platform plugin (e.g. offscreen, xcb, wayland)"}});
   for (OptionSpec& o :
        derived_option_specs("every method without a variance of its own; the Methods menu "
                             "toggles them per method"))
@@ -142,6 +145,10 @@ int cmd_gui(const Argv& argv) {
     if (const std::string why = pick_methods(w); !why.empty()) throw StunError(why);
     if (const auto c = a.get("slice"); c && !w.set_slice(QString::fromStdString(*c)))
       throw StunError("stun gui: --slice " + *c + ": " + w.slice_error().toStdString());
+    if (a.has("overlay")) {
+      if (!a.has("slice")) throw StunError("stun gui: --overlay needs --slice CONDITION");
+      w.reliability_view()->set_overlay(true);
+    }
     if (a.has("query")) w.set_current_query(a.get_int("query", 0));
     const QStringList files = w.screenshot(QString::fromStdString(*shots));
     for (const QString& f : files) std::cout << f.toStdString() << "\n";

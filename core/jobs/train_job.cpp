@@ -22,6 +22,25 @@ std::string trained_kind(const std::string& method) {
   return method == "student" ? "stun" : method;
 }
 
+namespace {
+
+// What a student and a PFE head share: the splits, the teacher they learn
+// from, the preset with its student epochs, the output and resume.
+template <class Options>
+void learn_from_teacher(Options& o, const TrainRequest& r, const PlaceDataset& train,
+                        const PlaceDataset& val, const Preset& preset) {
+  o.train = train;
+  o.val = val;
+  o.teacher = r.teacher;
+  o.preset = preset;
+  if (r.epochs > 0) o.preset.student_epochs = r.epochs;
+  o.out_dir = r.out_dir;
+  o.resume = r.resume;
+  o.max_steps_per_epoch = r.max_steps_per_epoch;
+}
+
+}  // namespace
+
 fs::path train_job(const TrainRequest& request,
                    const std::function<void(const TrainingCurves&)>& on_epoch,
                    const JobContext& ctx) {
@@ -53,14 +72,7 @@ fs::path train_job(const TrainRequest& request,
 
   if (request.method == "student") {
     StudentTrainOptions o;
-    o.train = train;
-    o.val = val;
-    o.teacher = request.teacher;
-    o.preset = preset;
-    if (request.epochs > 0) o.preset.student_epochs = request.epochs;
-    o.out_dir = request.out_dir;
-    o.resume = request.resume;
-    o.max_steps_per_epoch = request.max_steps_per_epoch;
+    learn_from_teacher(o, request, train, val, preset);
     o.on_epoch = [&](const StudentEpoch& e) {
       epoch_done({{"epoch", e.epoch},
                   {"loss", e.loss},
@@ -73,14 +85,7 @@ fs::path train_job(const TrainRequest& request,
   }
   if (request.method == "pfe") {
     PfeTrainOptions o;
-    o.train = train;
-    o.val = val;
-    o.teacher = request.teacher;
-    o.preset = preset;
-    if (request.epochs > 0) o.preset.student_epochs = request.epochs;
-    o.out_dir = request.out_dir;
-    o.resume = request.resume;
-    o.max_steps_per_epoch = request.max_steps_per_epoch;
+    learn_from_teacher(o, request, train, val, preset);
     o.on_epoch = [&](const PfeEpoch& e) {
       epoch_done({{"epoch", e.epoch},
                   {"loss", e.loss},

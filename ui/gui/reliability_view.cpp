@@ -195,7 +195,9 @@ void ReliabilityView::rebuild() {
     MethodData m = slice_->methods[size_t(session_index_[i])];
     m.eval = &overlaid_[i];
     m.name += tr(" | slice");
-    m.colour = m.colour.lighter(150);
+    // Halfway to white (lighter() leaves black black).
+    const QColor c = m.colour;
+    m.colour = QColor((c.red() + 255) / 2, (c.green() + 255) / 2, (c.blue() + 255) / 2);
     shown.push_back(m);
   }
   auto fig = make_reliability_figure(shown, metric_);
