@@ -124,6 +124,17 @@ class GuiTest : public QObject {
 
   int method_index(const QString& name) const { return w_->session()->method_index(name); }
 
+  // Where UTM (east, north) is on the map of `frame`: metres from the
+  // south-west corner of its images, whole metres down, as the map chart
+  // measures.
+  static QPointF map_point(const PlaceDataset& frame, double east, double north) {
+    double x0 = 1e300, y0 = 1e300;
+    for (const MatrixD* m : {&frame.utm_db, &frame.utm_q})
+      for (int64_t i = 0; i < m->rows; ++i)
+        x0 = std::min(x0, (*m)(i, 0)), y0 = std::min(y0, (*m)(i, 1));
+    return {east - std::floor(x0), north - std::floor(y0)};
+  }
+
  private slots:
   void initTestCase() {
     QVERIFY(dir_.isValid());
@@ -351,15 +362,11 @@ class GuiTest : public QObject {
     QVERIFY(map);
     const PlaceDataset& d = w_->session()->run.dataset;
     const int64_t q = w_->session()->methods.front().eval->queries.at(7);
-    double x0 = 1e300, y0 = 1e300;
-    for (const MatrixD* m : {&d.utm_db, &d.utm_q})
-      for (int64_t i = 0; i < m->rows; ++i)
-        x0 = std::min(x0, (*m)(i, 0)), y0 = std::min(y0, (*m)(i, 1));
     QScatterSeries* level = nullptr;
     for (QScatterSeries* s : series_of<QScatterSeries>(map))
       if (s->name().startsWith("u ")) level = s;
     QVERIFY(level);
-    const QPointF at(d.utm_q(q, 0) - std::floor(x0), d.utm_q(q, 1) - std::floor(y0));
+    const QPointF at = map_point(d, d.utm_q(q, 0), d.utm_q(q, 1));
     QVERIFY(QMetaObject::invokeMethod(level, "clicked", Q_ARG(QPointF, at)));
     // The nearest query to that point (the query itself or one at the same place).
     const int64_t got = w_->current_query();
@@ -1072,19 +1079,13 @@ class GuiTest : public QObject {
     // A map click on a slice query selects that query of the run.
     QChart* map = w_->map_view()->figure()->chart("map");
     const int64_t target = expected.back();
-    double x0 = 1e300, y0 = 1e300;
     const PlaceDataset& d = s.run.dataset;
-    // The slice's map measures from the south-west corner of its own images.
-    const PlaceDataset& sd = s.slice->run.dataset;
-    for (const MatrixD* m : {&sd.utm_db, &sd.utm_q})
-      for (int64_t i = 0; i < m->rows; ++i)
-        x0 = std::min(x0, (*m)(i, 0)), y0 = std::min(y0, (*m)(i, 1));
     QScatterSeries* level = nullptr;
     for (QScatterSeries* sc : series_of<QScatterSeries>(map))
       if (sc->name().startsWith("u ")) level = sc;
     QVERIFY(level);
-    emit level->clicked(
-        QPointF(d.utm_q(target, 0) - std::floor(x0), d.utm_q(target, 1) - std::floor(y0)));
+    // The slice's map measures from the south-west corner of its own images.
+    emit level->clicked(map_point(s.slice->run.dataset, d.utm_q(target, 0), d.utm_q(target, 1)));
     const int64_t got = w_->current_query();
     QVERIFY(got >= 0 && haze->numbers[size_t(got)] > 0);
     QVERIFY(std::hypot(d.utm_q(got, 0) - d.utm_q(target, 0), d.utm_q(got, 1) - d.utm_q(target, 1)) <
