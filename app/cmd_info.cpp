@@ -1,5 +1,5 @@
-// stun info: describe a structure .mat, a run file, a .npy array or a
-// dataset folder.
+// stun info: describe a structure .mat, a run file, a .npy array, a model,
+// a pickle, an image or a dataset folder.
 
 #include <algorithm>
 #include <cmath>
@@ -11,6 +11,7 @@
 
 #include "app/args.h"
 #include "app/commands.h"
+#include "core/eval/histogram_spread.h"
 #include "core/io/folder_layout.h"
 #include "core/io/msls.h"
 #include "core/io/npy.h"
@@ -294,7 +295,8 @@ int cmd_info(const Argv& argv) {
   Args a("info", "stun info FILE_OR_FOLDER",
          "Describes a NetVLAD structure file (.mat, v5 or v7.3), a STUN run file (.h5), a NumPy\n"
          ".npy array, a model (this project's checkpoint, a torch.save file, TorchScript), a\n"
-         "pickle of numpy arrays (the released STUN evaluation's results), an MSLS folder (the\n"
+         "pickle of numpy arrays (the released STUN evaluation's results), a JPEG or PNG image\n"
+         "(decoded whole), an MSLS folder (the\n"
          "root holding train_val/, or one city), or a dataset folder in the @utm_east@utm_north@\n"
          "layout.",
          {{"split", "NAME", "split to read from a folder-layout dataset (train, val, test)"},
@@ -322,7 +324,12 @@ int cmd_info(const Argv& argv) {
     print_dataset(d);
     return 0;
   }
-  if (starts_with_bytes(p, "\x93NUMPY")) {
+  if (starts_with_bytes(p, "\xff\xd8\xff") || starts_with_bytes(p, "\x89PNG\r\n\x1a\n")) {
+    const cv::Mat img = read_image(p);  // decodes it whole: a damaged image says so here
+    std::cout << p.string() << ": " << (starts_with_bytes(p, "\xff\xd8") ? "JPEG" : "PNG")
+              << " image, " << img.cols << " x " << img.rows << " px, " << img.channels()
+              << " channel" << (img.channels() == 1 ? "" : "s") << "\n";
+  } else if (starts_with_bytes(p, "\x93NUMPY")) {
     info_npy(p);
   } else if (is_run_file(p)) {
     info_run(p);

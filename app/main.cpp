@@ -8,6 +8,7 @@
 #include "app/commands.h"
 #include "app/qt_app.h"
 #include "app/terminal.h"
+#include "core/io/place_dataset.h"
 #include "core/util/error.h"
 #include "core/util/threads.h"
 
@@ -48,14 +49,18 @@ const Command kCommands[] = {
 };
 
 void print_help() {
-  std::cout << "STUN Studio " STUN_VERSION
-               " - uncertainty-aware visual place recognition (STUN, self-teaching uncertainty)\n\n"
-               "usage: stun [--threads N] <command> [options]\n\ncommands:\n";
+  std::cout
+      << "STUN Studio " STUN_VERSION
+         " - uncertainty-aware visual place recognition (STUN, self-teaching uncertainty)\n\n"
+         "usage: stun [--threads N] [--allow-outside-root] <command> [options]\n\ncommands:\n";
   for (const auto& c : kCommands) {
     std::cout << "  " << c.name << std::string(15 - std::strlen(c.name), ' ') << c.summary << "\n";
   }
   std::cout << "\nglobal options:\n"
                "  --threads N   threads for BLAS/LibTorch/OpenMP (default: all cores)\n"
+               "  --allow-outside-root\n"
+               "                read images whose names are absolute or leave their root\n"
+               "                folder with '..' (refused by default)\n"
                "  --help        this help; 'stun <command> --help' for a command's options\n"
                "  --version     print the version\n";
 }
@@ -98,7 +103,9 @@ int main(int argc, char** argv) {
         std::cout << "stun " STUN_VERSION "\n";
         return 0;
       }
-      if (args[pos] == "--threads")
+      if (args[pos] == "--allow-outside-root")
+        pos += 1;
+      else if (args[pos] == "--threads")
         pos += 2;
       else if (args[pos].rfind("--threads=", 0) == 0)
         pos += 1;
@@ -112,13 +119,16 @@ int main(int argc, char** argv) {
       return 0;
     }
     stun::set_thread_count(thread_option(args));
+    // --allow-outside-root anywhere: image names may leave their roots.
+    for (const std::string& a : args)
+      if (a == "--allow-outside-root") stun::set_allow_outside_root(true);
     const std::string name = args[pos];
     std::vector<std::string> rest;
     for (size_t i = 0; i < args.size(); ++i) {
       if (i == pos) continue;
       // Global --threads before the command is already applied; pass the
       // rest, where the command's own parser also accepts --threads.
-      if (i < pos) continue;
+      if (i < pos || args[i] == "--allow-outside-root") continue;
       rest.push_back(args[i]);
     }
     for (const auto& c : kCommands) {

@@ -1,7 +1,7 @@
 # core: the engine. No Qt here: none of these targets links a Qt library.
 
 stun_add_library(stun_util
-  SOURCES util/error.cpp util/progress.cpp util/atomic_file.cpp util/threads.cpp
+  SOURCES util/error.cpp util/progress.cpp util/atomic_file.cpp util/threads.cpp util/isolated.cpp
   PUBLIC_LINKS Eigen3::Eigen
   LINKS torch OpenMP::OpenMP_CXX)
 

@@ -1,7 +1,9 @@
 #include "core/eval/histogram_spread.h"
 
 #include <cmath>
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <vector>
 
 #include "core/util/error.h"
 
@@ -64,9 +66,26 @@ cv::Mat read_image(const std::filesystem::path& path) {
   if (!std::filesystem::is_regular_file(path, ec)) {
     throw StunError(path.string() + ": image file not found");
   }
+  const auto size = std::filesystem::file_size(path, ec);
+  if (ec) throw StunError(path.string() + ": cannot read image: " + ec.message());
+  if (size > kMaxImageFileBytes) {
+    throw StunError(path.string() + ": image file of " + std::to_string(size) +
+                    " bytes is larger than the " + std::to_string(kMaxImageFileBytes >> 20) +
+                    " MB stun reads");
+  }
+  std::vector<uchar> bytes(size);
+  {
+    std::ifstream in(path, std::ios::binary);
+    if (!in.read(reinterpret_cast<char*>(bytes.data()), std::streamsize(size)))
+      throw StunError(path.string() + ": cannot read image file");
+  }
+  if (is_truncated_jpeg(bytes)) {
+    throw StunError(path.string() +
+                    ": truncated JPEG (its data ends before the end-of-image marker)");
+  }
   cv::Mat img;
   try {
-    img = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+    img = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
     // OpenCV refuses what its header declares (65500 x 65500 pixels is
     // past its limit) with an assertion.
@@ -76,6 +95,26 @@ cv::Mat read_image(const std::filesystem::path& path) {
     throw StunError(path.string() + ": cannot decode image (damaged or unsupported)");
   if (img.depth() == CV_16U) img.convertTo(img, CV_8U, 1.0 / 257.0);
   return img;
+}
+
+bool is_truncated_jpeg(const std::vector<unsigned char>& bytes) {
+  const size_t n = bytes.size();
+  if (n < 4 || bytes[0] != 0xFF || bytes[1] != 0xD8) return false;  // not a JPEG
+  // Entropy-coded data stuffs every 0xFF with 0x00, so an 0xFF 0xD9 pair
+  // after the first start-of-scan marker can only be the end-of-image.
+  // (An EXIF thumbnail's own end-of-image lies before the scan.)
+  size_t sos = 0;
+  for (size_t i = 2; i + 1 < n; ++i) {
+    if (bytes[i] == 0xFF && bytes[i + 1] == 0xDA) {
+      sos = i;
+      break;
+    }
+  }
+  if (sos == 0) return true;  // no scan at all: a header and nothing more
+  for (size_t i = n - 1; i > sos + 1; --i) {
+    if (bytes[i] == 0xD9 && bytes[i - 1] == 0xFF) return false;
+  }
+  return true;
 }
 
 }  // namespace stun

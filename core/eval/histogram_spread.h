@@ -2,7 +2,9 @@
 // Histogram spread (HS) of an image, exactly as evaluation.md defines it.
 
 #include <array>
+#include <cstdint>
 #include <filesystem>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -18,8 +20,15 @@ std::array<double, 255> grey_histogram(const cv::Mat& image);
 double histogram_spread(const std::array<double, 255>& hist);
 double histogram_spread(const cv::Mat& image);
 
-// Reads the image; throws StunError naming the file when it is missing or
-// cannot be decoded.
+// Reads the image; throws StunError naming the file when it is missing,
+// too large, a truncated JPEG, or cannot be decoded.
 cv::Mat read_image(const std::filesystem::path& path);
+
+// Image files larger than this are refused before they are read.
+constexpr uint64_t kMaxImageFileBytes = uint64_t(512) << 20;
+
+// True for a JPEG whose data stops before its end-of-image marker (a file
+// cut short); libjpeg decodes those with only a warning.
+bool is_truncated_jpeg(const std::vector<unsigned char>& bytes);
 
 }  // namespace stun

@@ -114,6 +114,7 @@ PlaceDataset read_dataset_split(const fs::path& structure, const fs::path& db_ro
     d.db_attributes = read_attribute_table(t, d.db_images);
   }
   validate_dataset(d, structure.string());
+  check_image_names(d, structure.string());
   return d;
 }
 

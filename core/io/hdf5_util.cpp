@@ -25,6 +25,42 @@ std::string with_detail(const std::string& msg) {
   return d.empty() ? msg : msg + " (" + d + ")";
 }
 
+void refuse_outside_references(hid_t file, const std::string& what) {
+  struct Visit {
+    hid_t file;
+    std::string problem;
+  } visit{file, {}};
+  const herr_t r = H5Lvisit(
+      file, H5_INDEX_NAME, H5_ITER_NATIVE,
+      [](hid_t group, const char* name, const H5L_info_t* info, void* data) -> herr_t {
+        auto* v = static_cast<Visit*>(data);
+        if (info->type == H5L_TYPE_EXTERNAL) {
+          v->problem = std::string("/") + name + " is an HDF5 external link to another file";
+        } else if (info->type != H5L_TYPE_HARD) {
+          v->problem = std::string("/") + name + " is a soft or user-defined HDF5 link";
+        } else {
+          H5O_info_t oi;
+          if (H5Oget_info_by_name2(group, name, &oi, H5O_INFO_BASIC, H5P_DEFAULT) < 0) {
+            v->problem = std::string("/") + name + " cannot be read (damaged)";
+          } else if (oi.type == H5O_TYPE_DATASET) {
+            const Hid ds(H5Dopen2(group, name, H5P_DEFAULT), H5Dclose);
+            const Hid dcpl(ds ? H5Dget_create_plist(ds.get()) : H5I_INVALID_HID, H5Pclose);
+            if (!dcpl) {
+              v->problem = std::string("/") + name + " cannot be opened (damaged)";
+            } else if (H5Pget_external_count(dcpl.get()) != 0 ||
+                       H5Pget_layout(dcpl.get()) == H5D_VIRTUAL) {
+              v->problem = std::string("/") + name + " keeps its data in other files";
+            }
+          }
+        }
+        return v->problem.empty() ? 0 : 1;
+      },
+      &visit);
+  if (!visit.problem.empty())
+    throw StunError(what + ": " + visit.problem + "; stun reads only what is inside the file");
+  if (r < 0) throw StunError(with_detail(what + ": cannot list the file's objects (damaged)"));
+}
+
 std::string shape_text(const std::vector<hsize_t>& dims) {
   if (dims.empty()) return "scalar";
   std::string s;

@@ -84,6 +84,11 @@ std::string class_text(H5T_class_t c);
 Hid vlen_string_type(H5T_cset_t cset);
 // Frees what HDF5 allocated for variable-length data read into `buf`.
 herr_t reclaim_vlen(hid_t type, hid_t space, void* buf);
+// Throws StunError(what + ...) when the file reaches outside itself: an
+// external, soft or user-defined link anywhere below the root, or a dataset
+// with external storage or a virtual layout (data in other files). Only hard
+// links are followed, so nothing outside the file is opened on the way.
+void refuse_outside_references(hid_t file, const std::string& what);
 // Bytes of a fixed-length HDF5 string up to its padding.
 std::string fixed_string(const char* p, size_t size, H5T_str_t pad);
 

@@ -1,5 +1,7 @@
 #include "core/io/place_dataset.h"
 
+#include <atomic>
+
 #include <algorithm>
 #include <cstdio>
 #include <set>
@@ -112,6 +114,55 @@ void check_attributes(const std::vector<Attribute>& attributes, size_t count,
 }
 
 }  // namespace
+
+namespace {
+
+std::atomic<bool> g_allow_outside_root{false};
+
+}  // namespace
+
+std::string image_name_problem(const std::string& name) {
+  if (name.empty()) return "is empty";
+  if (name.find('\0') != std::string::npos) return "holds a NUL byte";
+  const std::filesystem::path p(name);
+  if (p.is_absolute() || name.front() == '/') return "is an absolute path";
+  const std::filesystem::path n = p.lexically_normal();
+  if (!n.empty() && *n.begin() == "..") return "leaves its root with '..'";
+  return "";
+}
+
+void set_allow_outside_root(bool allow) { g_allow_outside_root = allow; }
+bool allow_outside_root() { return g_allow_outside_root; }
+
+void check_image_names(const PlaceDataset& d, const std::string& what, bool allow_empty) {
+  auto check = [&](const std::vector<std::string>& names, const std::string& root,
+                   const char* side) {
+    for (size_t i = 0; i < names.size(); ++i) {
+      if (allow_empty && names[i].empty()) continue;
+      const std::string problem = image_name_problem(names[i]);
+      if (problem.empty()) continue;
+      const bool outside = problem != "is empty" && problem != "holds a NUL byte";
+      if (outside && allow_outside_root()) continue;
+      throw StunError(what + ": " + side + " image " + std::to_string(i + 1) + " '" + names[i] +
+                      "' " + problem +
+                      (outside ? " (root '" + (root.empty() ? std::string(".") : root) +
+                                     "'); image names must lie inside their root folder "
+                                     "(stun --allow-outside-root reads them anyway)"
+                               : std::string()));
+    }
+  };
+  check(d.db_images, d.db_root, "database");
+  check(d.q_images, d.q_root, "query");
+}
+
+std::filesystem::path dataset_image_path(const std::string& root, const std::string& name) {
+  const std::string problem = image_name_problem(name);
+  if (!problem.empty() &&
+      !(allow_outside_root() && problem != "is empty" && problem != "holds a NUL byte"))
+    return {};
+  if (root.empty()) return std::filesystem::path(name);
+  return std::filesystem::path(root) / name;
+}
 
 void validate_dataset(const PlaceDataset& d, const std::string& what) {
   check_positions(d.utm_db, d.db_images, "database", "utm_db", what);

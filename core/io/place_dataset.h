@@ -3,6 +3,7 @@
 // database and queries, plus the thresholds of the NetVLAD structure files.
 
 #include <cmath>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -51,6 +52,29 @@ struct PlaceDataset {
   // The STUN protocol's evaluation radius: sqrt(nonTrivPosDistSqThr).
   double stun_radius() const { return std::sqrt(non_triv_pos_dist_sq_thr); }
 };
+
+// Image names are relative paths inside their root folder. The problem with
+// `name` ("is empty", "is an absolute path", "leaves its root with '..'", "holds a NUL
+// byte"), or "" when it is fine. Judged on the normalised name alone, so
+// nothing is opened to decide.
+std::string image_name_problem(const std::string& name);
+
+// Whether names outside their roots are allowed: stun --allow-outside-root,
+// the explicit escape for a user whose names are absolute paths on purpose.
+// Process-wide; off by default.
+void set_allow_outside_root(bool allow);
+bool allow_outside_root();
+
+// Throws StunError(what + ...) naming the first database or query image
+// whose name leaves its root (unless allow_outside_root()). Empty names are
+// refused too unless `allow_empty` (a run file evaluated from descriptors
+// alone has no image names).
+void check_image_names(const PlaceDataset& d, const std::string& what, bool allow_empty = false);
+
+// `root`/`name`, the one way every reader finds a dataset image. An empty
+// path when the name leaves its root and that is not allowed: nothing
+// outside the dataset is ever opened.
+std::filesystem::path dataset_image_path(const std::string& root, const std::string& name);
 
 // Metres between query q and database image db (UTM easting and northing).
 double metres_between(const PlaceDataset& d, int64_t q, int64_t db);

@@ -7,6 +7,7 @@
 #include "core/io/run_file_internal.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/isolated.h"
 
 // The run file: the public functions. Its checks, writer and reader are in
 // run_file_checks.cpp, run_file_writer.cpp and run_file_reader.cpp.
@@ -73,6 +74,14 @@ void write_run_file(const fs::path& path, const RunFile& run) {
 RunFile read_run_file(const fs::path& path, const RunReadOptions& opt) {
   hdf5::QuietHdf5 quiet;
   try {
+    // First in a child process: every object and attribute, the retrieval
+    // and positives (the descriptors are contiguous raw data, without any
+    // index HDF5 could trip on). A crash inside HDF5 stays in the child.
+    run_isolated(path.string(), "the HDF5 library", [&] {
+      RunReadOptions shapes;
+      shapes.load_descriptors = false;
+      (void)read_run(path, shapes);
+    });
     return read_run(path, opt);
   } catch (const std::bad_alloc&) {
     throw StunError(path.string() + ": damaged (an array is too large to load)");
@@ -84,6 +93,7 @@ RunFile read_run_file(const fs::path& path, const RunReadOptions& opt) {
 bool is_run_file(const fs::path& path) {
   try {
     hdf5::QuietHdf5 quiet;
+    run_isolated(path.string(), "the HDF5 library", [&] { check_run_format(path); });
     check_run_format(path);
     return true;
   } catch (...) {

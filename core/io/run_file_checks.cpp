@@ -98,6 +98,7 @@ void check_positive(double v, const std::string& what, const std::string& name) 
 void check_dataset(const RunFile& run, const std::string& what) {
   const PlaceDataset& d = run.dataset;
   auto fail = [&](const std::string& msg) { throw StunError(what + ": " + msg); };
+  check_image_names(d, what, /*allow_empty=*/true);
   check_storage(d.utm_db, what, "/dataset/db_utm");
   check_storage(d.utm_q, what, "/dataset/q_utm");
   if (d.utm_db.cols != 2 && d.utm_db.rows != 0) {

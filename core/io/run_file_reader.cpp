@@ -55,6 +55,7 @@ class RunReader {
 
   RunFile read() {
     check_format();
+    refuse_outside_references(id_.get(), file_);
     RunFile run;
     const hid_t root = id_.get();
     std::optional<int64_t> version = int_attr(root, "version", "/");
@@ -340,6 +341,23 @@ class RunReader {
     return out;
   }
 
+  // An image root as stored; when that folder is not there, the same root
+  // relative to the run file's folder (a run moved with its dataset, or a
+  // root written relative by an older version).
+  std::string image_root(hid_t gid, const char* name, const std::string& gp) const {
+    const std::string stored = text_attr(gid, name, gp).value_or("");
+    std::error_code ec;
+    if (stored.empty() || fs::is_directory(stored, ec)) return stored;
+    const fs::path here = fs::absolute(fs::path(file_)).parent_path();
+    const std::string relative =
+        text_attr(gid, (std::string(name) + "_from_run").c_str(), gp).value_or("");
+    if (!relative.empty() && fs::is_directory(here / relative, ec))
+      return (here / relative).lexically_normal().string();
+    if (fs::path(stored).is_relative() && fs::is_directory(here / stored, ec))
+      return (here / stored).lexically_normal().string();
+    return stored;
+  }
+
   void read_dataset(RunFile& run) const {
     PlaceDataset& d = run.dataset;
     Hid g = open_group(id_.get(), "dataset", "/dataset");
@@ -347,8 +365,8 @@ class RunReader {
     const std::string gp = "/dataset";
     d.name = text_attr(gid, "name", gp).value_or("");
     d.split = text_attr(gid, "split", gp).value_or("");
-    d.db_root = text_attr(gid, "db_root", gp).value_or("");
-    d.q_root = text_attr(gid, "q_root", gp).value_or("");
+    d.db_root = image_root(gid, "db_root", gp);
+    d.q_root = image_root(gid, "q_root", gp);
     run.radius_m = required_number(gid, "radius_m", gp);
     d.pos_dist_thr = required_number(gid, "pos_dist_thr", gp);
     d.non_triv_pos_dist_sq_thr = required_number(gid, "non_triv_pos_dist_sq_thr", gp);

@@ -141,8 +141,19 @@ class RunWriter {
     const hid_t gid = g.get();
     attr_text(gid, "name", d.name, "/dataset");
     attr_text(gid, "split", d.split, "/dataset");
-    attr_text(gid, "db_root", d.db_root, "/dataset");
-    attr_text(gid, "q_root", d.q_root, "/dataset");
+    // Roots are stored absolute, so the run opens from any working folder,
+    // and relative to the run file's folder, so a run moved together with
+    // its dataset still finds the images.
+    const fs::path here = fs::absolute(fs::path(target_)).parent_path();
+    for (const auto& [name, root] :
+         {std::pair<const char*, const std::string*>{"db_root", &d.db_root},
+          {"q_root", &d.q_root}}) {
+      const fs::path abs = root->empty() ? fs::path() : fs::absolute(*root).lexically_normal();
+      attr_text(gid, name, abs.string(), "/dataset");
+      if (!abs.empty())
+        attr_text(gid, (std::string(name) + "_from_run").c_str(),
+                  abs.lexically_relative(here).string(), "/dataset");
+    }
     attr_double(gid, "radius_m", run.radius_m, "/dataset");
     attr_double(gid, "pos_dist_thr", d.pos_dist_thr, "/dataset");
     attr_double(gid, "pos_dist_sq_thr", d.pos_dist_sq_thr, "/dataset");

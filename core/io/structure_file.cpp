@@ -14,6 +14,7 @@
 #include "core/io/hdf5_util.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/isolated.h"
 
 namespace stun {
 namespace fs = std::filesystem;
@@ -583,7 +584,9 @@ MatVar make_db_struct(const PlaceDataset& d, MatVersion version, NameStorage sto
 
 }  // namespace
 
-PlaceDataset read_structure_file(const fs::path& path) {
+namespace {
+
+PlaceDataset read_structure_file_here(const fs::path& path) {
   const MatioSession session;
   const std::string file = path.string();
   MatFile mat = open_for_reading(path);
@@ -605,6 +608,21 @@ PlaceDataset read_structure_file(const fs::path& path) {
   d.non_triv_pos_dist_sq_thr = s.scalar("nonTrivPosDistSqThr");
   validate_dataset(d, file);
   return d;
+}
+
+}  // namespace
+
+PlaceDataset read_structure_file(const fs::path& path) {
+  // libmatio trusts the file's structure (nesting, declared counts) and can
+  // crash or allocate without bound on a damaged one: the file is read in a
+  // child process first, so that such a crash becomes a message.
+  std::error_code ec;
+  const uint64_t size = fs::file_size(path, ec);
+  IsolationLimits limits;
+  limits.extra_memory_bytes = (uint64_t(1) << 30) + (ec ? 0 : 32 * size);
+  run_isolated(
+      path.string(), "libmatio", [&] { (void)read_structure_file_here(path); }, limits);
+  return read_structure_file_here(path);
 }
 
 void write_structure_file(const fs::path& path, const PlaceDataset& d, MatVersion version,

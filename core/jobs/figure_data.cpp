@@ -9,11 +9,6 @@
 
 namespace stun {
 
-std::filesystem::path dataset_image_path(const std::string& root, const std::string& name) {
-  if (root.empty()) return std::filesystem::path(name);
-  return std::filesystem::path(root) / name;
-}
-
 std::vector<int64_t> extreme_queries(const MethodEvaluation& e, int count, bool most_uncertain) {
   if (!e.has_uncertainty || count <= 0) return {};
   std::vector<int64_t> q = e.queries;

@@ -16,9 +16,6 @@
 
 namespace stun {
 
-// root/name, or name alone when root is empty.
-std::filesystem::path dataset_image_path(const std::string& root, const std::string& name);
-
 // The `count` evaluated queries with the lowest u (most_uncertain = false)
 // or the highest u, from the extreme inward; ties by lower query index.
 // Empty when the method has no uncertainty.

@@ -177,6 +177,10 @@ class PickleMachine {
   PickleMachine(const uint8_t* data, size_t size, Dialect dialect, std::string source)
       : PickleMachine(data, size, nullptr, std::string(), dialect, std::move(source)) {}
 
+  // The folder of the archive, under `prefix`, that holds the storages'
+  // records: "data/" for data.pkl, "constants/" for TorchScript's constants.pkl.
+  void set_storage_folder(std::string folder) { storage_folder_ = std::move(folder); }
+
   // Runs the pickle to its STOP; returns the top-level object.
   Obj* run();
   // Bytes read, up to and including STOP: where a following pickle starts.
@@ -424,7 +428,7 @@ class PickleMachine {
     s.type_name = p[1]->s;
     s.dtype = dtype_of_storage(s.type_name);
     s.numel = p[4]->i;
-    const std::string record = prefix_ + "data/" + key;
+    const std::string record = prefix_ + storage_folder_ + key;
     s.record = zip_->find(record);
     if (!s.record)
       fail_at("tensor storage '" + key + "' refers to record '" + record +
@@ -450,6 +454,7 @@ class PickleMachine {
   size_t op_pos_ = 0;
   ZipArchive* zip_;
   std::string prefix_;
+  std::string storage_folder_ = "data/";
   Dialect dialect_;
   std::string source_;
   std::deque<Obj> arena_;

@@ -20,6 +20,38 @@ inline std::string shape_text(const std::vector<int64_t>& v) {
   return out + "]";
 }
 
+// Checks that a tensor's view (size, stride, offset) lies inside its
+// storage; returns its element count. Fails naming `what`.
+inline int64_t check_view(const TensorRef& t, const StorageRef& s, const std::string& what) {
+  int64_t numel = 1;
+  int64_t last = t.offset;  // largest element index the view touches
+  if (t.offset < 0) fail(what + " has a negative storage offset");
+  for (size_t k = 0; k < t.size.size(); ++k) {
+    if (t.size[k] < 0 || t.stride[k] < 0)
+      fail(what + " has a negative size or stride: size " + shape_text(t.size) + ", stride " +
+           shape_text(t.stride));
+    if (t.size[k] > 0 && numel > std::numeric_limits<int64_t>::max() / t.size[k])
+      fail(what + " has an impossibly large size " + shape_text(t.size));
+    numel *= t.size[k];
+  }
+  if (numel > 0) {
+    for (size_t k = 0; k < t.size.size(); ++k) {
+      const int64_t span = t.size[k] - 1;
+      if (span > 0 && t.stride[k] > (std::numeric_limits<int64_t>::max() - last) / span)
+        fail(what + " has an impossibly large stride " + shape_text(t.stride));
+      last += span * t.stride[k];
+    }
+    if (last >= s.numel)
+      fail(what + " (size " + shape_text(t.size) + ", stride " + shape_text(t.stride) +
+           ", offset " + std::to_string(t.offset) + ") needs " + std::to_string(last + 1) +
+           " elements but its storage '" + s.key + "' holds " + std::to_string(s.numel));
+    if (numel > s.numel && numel > kMaxExpandedElements)
+      fail(what + " expands its storage to " + std::to_string(numel) +
+           " elements, more than this reader allows");
+  }
+  return numel;
+}
+
 class TensorBuilder {
  public:
   TensorBuilder(ZipArchive& zip, const PickleMachine& vm) : zip_(zip), vm_(vm) {}
@@ -35,32 +67,7 @@ class TensorBuilder {
       fail(what + " has unsupported dtype (" + s.type_name +
            "); supported: float32, float64, float16, bfloat16, int64, int32, int16, int8, "
            "uint8, bool");
-    int64_t numel = 1;
-    int64_t last = t.offset;  // largest element index the view touches
-    if (t.offset < 0) fail(what + " has a negative storage offset");
-    for (size_t k = 0; k < t.size.size(); ++k) {
-      if (t.size[k] < 0 || t.stride[k] < 0)
-        fail(what + " has a negative size or stride: size " + shape_text(t.size) + ", stride " +
-             shape_text(t.stride));
-      if (t.size[k] > 0 && numel > std::numeric_limits<int64_t>::max() / t.size[k])
-        fail(what + " has an impossibly large size " + shape_text(t.size));
-      numel *= t.size[k];
-    }
-    if (numel > 0) {
-      for (size_t k = 0; k < t.size.size(); ++k) {
-        const int64_t span = t.size[k] - 1;
-        if (span > 0 && t.stride[k] > (std::numeric_limits<int64_t>::max() - last) / span)
-          fail(what + " has an impossibly large stride " + shape_text(t.stride));
-        last += span * t.stride[k];
-      }
-      if (last >= s.numel)
-        fail(what + " (size " + shape_text(t.size) + ", stride " + shape_text(t.stride) +
-             ", offset " + std::to_string(t.offset) + ") needs " + std::to_string(last + 1) +
-             " elements but its storage '" + s.key + "' holds " + std::to_string(s.numel));
-      if (numel > s.numel && numel > kMaxExpandedElements)
-        fail(what + " expands its storage to " + std::to_string(numel) +
-             " elements, more than this reader allows");
-    }
+    const int64_t numel = check_view(t, s, what);
     const auto options = at::TensorOptions().dtype(*s.dtype);
     if (numel == 0) return at::empty(t.size, options);
     at::Tensor storage = load(t.storage);

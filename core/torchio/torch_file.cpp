@@ -179,6 +179,41 @@ TorchFile read_archive(InputFile& file) {
 
 }  // namespace
 
+void check_torchscript_file(const std::filesystem::path& path) {
+  const std::string name = path.string();
+  try {
+    InputFile file(path);
+    check_not_legacy(file);
+    ZipArchive zip(file);
+    const std::string prefix = archive_prefix(zip);
+    // data.pkl holds the module's parameters and buffers, constants.pkl the
+    // tensors its code uses; each refers to its own folder of records.
+    const std::pair<const char*, const char*> pickles[] = {{"data.pkl", "data/"},
+                                                           {"constants.pkl", "constants/"}};
+    for (const auto& [pkl_name, folder] : pickles) {
+      const ZipEntry* pkl = zip.find(prefix + pkl_name);
+      if (!pkl) continue;
+      if (pkl->size > kMaxPickleBytes)
+        fail(std::string(pkl_name) + " is " + std::to_string(pkl->size) +
+             " bytes, more than this reader allows");
+      const std::vector<uint8_t> pickle = zip.read(*pkl);
+      PickleMachine vm(pickle.data(), pickle.size(), zip, prefix);
+      vm.set_storage_folder(folder);
+      vm.run();  // every storage's record is checked against its declared size
+      for (size_t i = 0; i < vm.tensors().size(); ++i) {
+        const TensorRef& t = vm.tensors()[i];
+        check_view(t, vm.storages()[size_t(t.storage)],
+                   std::string("tensor ") + std::to_string(i + 1) + " of " + pkl_name);
+      }
+      for (const StorageRef& st : vm.storages()) zip.validate(*st.record);
+    }
+  } catch (const Malformed& e) {
+    throw StunError(name + ": damaged TorchScript archive: " + e.message);
+  } catch (const std::bad_alloc&) {
+    throw StunError(name + ": damaged TorchScript archive (it declares sizes beyond memory)");
+  }
+}
+
 bool is_torchscript_file(const std::filesystem::path& path) {
   try {
     InputFile file(path);

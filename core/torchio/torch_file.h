@@ -48,4 +48,12 @@ TorchFile read_torch_file(const std::filesystem::path& path);
 // unreadable files included; never throws.
 bool is_torchscript_file(const std::filesystem::path& path);
 
+// Checks a TorchScript archive (torch.jit.save, and LibTorch's torch::save)
+// before LibTorch loads it: every tensor storage of data.pkl and
+// constants.pkl must be a record of exactly its declared size, and every
+// tensor's view must lie inside its storage. LibTorch sizes a storage by the
+// pickle's count, not by its record, so a record cut short would be read
+// past its end. Throws StunError naming the file.
+void check_torchscript_file(const std::filesystem::path& path);
+
 }  // namespace stun

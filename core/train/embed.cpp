@@ -69,7 +69,8 @@ class ImagePipeline {
       }
       Slot s;
       try {
-        s.tensor = preprocess_image(read_image(root_ / names_[i]), size_);
+        s.tensor =
+            preprocess_image(read_image(dataset_image_path(root_.string(), names_[i])), size_);
       } catch (...) {
         s.error = std::current_exception();
       }
@@ -297,6 +298,13 @@ RunFile embed_run(const PlaceDataset& dataset, const std::vector<ModelSpec>& mod
     }
     MethodDescriptors md = embed_dataset(embedder, label, lm.info.kind, dataset, eo, ctx);
     md.name = spec.name;
+    try {
+      validate_descriptors(md, dataset);
+    } catch (const StunError& e) {
+      // NaN or infinite output: the weights themselves are damaged.
+      throw StunError(spec.file.string() +
+                      ": the model's output is unusable (damaged weights?): " + e.what());
+    }
     methods.push_back(std::move(md));
     infos.push_back(lm.info);
   }

@@ -93,11 +93,15 @@ namespace {
 // pass on a blank image.
 LoadedModel load_torchscript(const fs::path& path, int input_size) {
   LoadedModel out;
+  check_torchscript_file(path);
   try {
     out.script = std::make_shared<torch::jit::Module>(torch::jit::load(path.string()));
   } catch (const c10::Error& e) {
     throw StunError(path.string() + ": cannot load the TorchScript model: " +
                     std::string(e.what_without_backtrace()).substr(0, 300));
+  } catch (const std::exception& e) {  // the TorchScript compiler's ErrorReport
+    throw StunError(path.string() + ": cannot load the TorchScript model (damaged code?): " +
+                    std::string(e.what()).substr(0, 300));
   }
   out.script->eval();
   c10::IValue result;
@@ -210,6 +214,7 @@ LoadedModel load_model(const fs::path& path, int default_input_size) {
     out.info.sidecar = j;
     out.info.source = "stun-checkpoint";
     out.net = PlaceNet(out.info.net);
+    check_torchscript_file(path);  // LibTorch's archive: its records before LibTorch reads them
     try {
       torch::load(out.net, path.string());
     } catch (const c10::Error& e) {
@@ -217,6 +222,9 @@ LoadedModel load_model(const fs::path& path, int default_input_size) {
                       ": cannot read the checkpoint (damaged, or written for another "
                       "architecture than its sidecar says): " +
                       std::string(e.what_without_backtrace()).substr(0, 300));
+    } catch (const std::exception& e) {  // the TorchScript compiler's ErrorReport
+      throw StunError(path.string() + ": cannot read the checkpoint (damaged code?): " +
+                      std::string(e.what()).substr(0, 300));
     }
     if (out.info.net.freeze_bn_affine) freeze_batchnorm_affine(*out.net);
     fill_dims(out);

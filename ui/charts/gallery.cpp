@@ -41,12 +41,17 @@ QImage to_qimage(const cv::Mat& bgr) {
 
 }  // namespace
 
-QImage load_dataset_image(const std::string& root, const std::string& name) {
+QImage load_image_file(const std::string& path) {
+  if (path.empty()) return {};  // a name outside its root (dataset_image_path)
   try {
-    return to_qimage(read_image(dataset_image_path(root, name)));
+    return to_qimage(read_image(path));
   } catch (const StunError&) {
     return {};
   }
+}
+
+QImage load_dataset_image(const std::string& root, const std::string& name) {
+  return load_image_file(dataset_image_path(root, name).string());
 }
 
 ImageTile::ImageTile(QImage image, QString path, QColor border, QString caption,

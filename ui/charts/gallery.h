@@ -21,8 +21,11 @@
 
 namespace stun::ui {
 
-// root/name read with OpenCV (the same decoder as the metrics), as a QImage;
-// null when the file is missing or cannot be decoded.
+// The image at a path already resolved by dataset_image_path(), read with
+// OpenCV (the same decoder as the metrics), as a QImage; null when the path
+// is empty, or the file is missing or cannot be decoded.
+QImage load_image_file(const std::string& path);
+// root/name the same way; null when the name leaves its root, too.
 QImage load_dataset_image(const std::string& root, const std::string& name);
 
 // One image with a coloured border, a caption and, optionally, its

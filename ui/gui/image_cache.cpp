@@ -16,9 +16,7 @@ ImageCache::~ImageCache() {
   pool_.waitForDone();
 }
 
-QImage ImageCache::load_full(const QString& path) {
-  return load_dataset_image({}, path.toStdString());
-}
+QImage ImageCache::load_full(const QString& path) { return load_image_file(path.toStdString()); }
 
 QImage ImageCache::image(const QString& path) {
   if (QImage* hit = cache_.object(path)) return *hit;

@@ -842,6 +842,73 @@ print(json.dumps({
     QCOMPARE(o["series"].toArray(), (QJsonArray{"epoch", "loss", "recall@1", "sigma_sq_mean"}));
   }
 
+  void rootsAreStoredAbsoluteAndFoundBesideTheRun() {
+    const fs::path a = path("roots_a"), b = path("roots_b");
+    fs::create_directories(a / "images" / "db");
+    fs::create_directories(a / "images" / "q");
+    RunFile run = make_run();
+    run.dataset.db_root = "images/db";  // relative to the working folder, as a user types it
+    run.dataset.q_root = (a / "images" / "q").string();
+    const QString before = QDir::currentPath();
+    QVERIFY(QDir::setCurrent(QString::fromStdString(a.string())));
+    write_run_file(a / "run.h5", run);
+    QVERIFY(QDir::setCurrent(before));
+    // Read from another working folder: the roots are absolute.
+    RunFile back = read_run_file(a / "run.h5");
+    QCOMPARE(back.dataset.db_root, (a / "images" / "db").lexically_normal().string());
+    QCOMPARE(back.dataset.q_root, (a / "images" / "q").lexically_normal().string());
+    // Moved together with its images, the run finds them beside itself.
+    fs::rename(a, b);
+    back = read_run_file(b / "run.h5");
+    QCOMPARE(back.dataset.db_root, (b / "images" / "db").lexically_normal().string());
+    QCOMPARE(back.dataset.q_root, (b / "images" / "q").lexically_normal().string());
+  }
+
+  void imageNamesOutsideTheirRootAreRefused() {
+    QCOMPARE(image_name_problem("000/a.jpg"), std::string());
+    QCOMPARE(image_name_problem("a/../b.jpg"), std::string());
+    QCOMPARE(image_name_problem("../../x.jpg"), std::string("leaves its root with '..'"));
+    QCOMPARE(image_name_problem("a/../../x.jpg"), std::string("leaves its root with '..'"));
+    QCOMPARE(image_name_problem("/etc/shadow"), std::string("is an absolute path"));
+    QCOMPARE(image_name_problem(""), std::string("is empty"));
+    QVERIFY(dataset_image_path("/data/db", "/etc/shadow").empty());
+    QVERIFY(dataset_image_path("/data/db", "../../etc/shadow").empty());
+    QCOMPARE(dataset_image_path("/data/db", "000/a.jpg"), fs::path("/data/db/000/a.jpg"));
+
+    RunFile run = make_run();
+    run.dataset.q_images[2] = "/etc/shadow";
+    const fs::path p = path("outside_root.h5");
+    EXPECT_STUN_ERROR(write_run_file(p, run), p.string(), "query image 3 '/etc/shadow'");
+    set_allow_outside_root(true);
+    write_run_file(p, run);
+    QCOMPARE(dataset_image_path("/data/q", "/etc/shadow"), fs::path("/etc/shadow"));
+    set_allow_outside_root(false);
+    EXPECT_STUN_ERROR(read_run_file(p), p.string(), "--allow-outside-root");
+    set_allow_outside_root(true);
+    QCOMPARE(read_run_file(p).dataset.q_images[2], std::string("/etc/shadow"));
+    set_allow_outside_root(false);
+  }
+
+  void externalLinksAreRefused() {
+    const QString python = python_with_h5py();
+    if (python.isEmpty()) QSKIP("python3 with h5py is not available");
+    const fs::path p = fresh("external_link.h5");
+    const char* script = R"PY(
+import sys, os, h5py, numpy as np
+other = os.path.join(os.path.dirname(sys.argv[1]), "elsewhere.h5")
+with h5py.File(other, "w") as f:
+    f["q_utm"] = np.zeros((12, 2))
+with h5py.File(sys.argv[1], "r+") as f:
+    del f["dataset/q_utm"]
+    f["dataset/q_utm"] = h5py.ExternalLink(other, "/q_utm")
+)PY";
+    QProcess proc;
+    proc.start(python, {"-c", script, QString::fromStdString(p.string())});
+    QVERIFY(proc.waitForFinished(60000));
+    QVERIFY2(proc.exitCode() == 0, proc.readAllStandardError().constData());
+    EXPECT_STUN_ERROR(read_run_file(p), p.string(), "/dataset/q_utm is an HDF5 external link");
+  }
+
   void readsFileWrittenByH5py() {
     // Another tool's run file: fixed-length byte strings, float64
     // descriptors, int32 indices, no order attributes, no /training.

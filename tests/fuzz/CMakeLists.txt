@@ -1,0 +1,11 @@
+# The fuzzing suite (tests/fuzz/fuzz.py and faults.py). CI runs a short,
+# fixed-seed subset; `fuzz.py --iterations N` is the long mode for a person.
+add_executable(fuzz_mat73 fuzz_mat73.cpp)
+target_link_libraries(fuzz_mat73 PRIVATE stun_io opencv_imgcodecs)
+target_include_directories(fuzz_mat73 PRIVATE ${PROJECT_SOURCE_DIR})
+
+add_test(NAME fuzz/readers
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/fuzz.py --stun $<TARGET_FILE:stun>
+                 --helper $<TARGET_FILE:fuzz_mat73> --work ${CMAKE_CURRENT_BINARY_DIR}/readers
+                 --iterations 8 --seed 1 --jobs 2)
+set_tests_properties(fuzz/readers PROPERTIES TIMEOUT 1200)
