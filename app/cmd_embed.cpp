@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <iostream>
 #include <set>
+#include <sstream>
 
 #include "app/args.h"
 #include "app/commands.h"
@@ -94,9 +95,12 @@ int cmd_embed(const Argv& argv) {
               << info.input_size << " px\n";
   };
   RunFile run = embed_places(places, specs, eo, bar.context());
+  // Evaluated before the file is written: a run whose evaluation fails (no
+  // query with a positive, say) is not left behind as if it were complete.
+  std::ostringstream table;
+  evaluate_and_print(table, run, {}, bar.context(), [&] { bar.finish(); });
   write_run_file(*out, run);
-  evaluate_and_print(std::cout, run, {}, bar.context(), [&] { bar.finish(); });
-  std::cout << "run file: " << *out << "\n";
+  std::cout << table.str() << "run file: " << *out << "\n";
   return 0;
 }
 

@@ -82,6 +82,12 @@ MatrixF read_sigma(const Args& a, const std::string& opt, int64_t rows,
 RunFile run_from_descriptors(const Args& a, const EvalOptions& eo, TerminalProgress& bar) {
   auto db_file = a.get("db-mu"), q_file = a.get("q-mu");
   if (!db_file || !q_file) throw StunError("give a run file, or both --db-mu and --q-mu");
+  // Checked before any work: at Pittsburgh250k size the evaluation is a minute.
+  if (a.has("out") && a.has("q-sigma-sq") != a.has("db-sigma-sq"))
+    throw StunError(std::string("stun eval: --out needs both --q-sigma-sq and --db-sigma-sq (a run "
+                                "file holds a method's variances for both sides); give ") +
+                    (a.has("q-sigma-sq") ? "--db-sigma-sq" : "--q-sigma-sq") +
+                    " too, or evaluate without --out");
   PlaceDataset dataset = dataset_from_args(a);
   MethodDescriptors m;
   m.name = a.get_or("name", "external");

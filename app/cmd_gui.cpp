@@ -3,6 +3,8 @@
 
 #include <QApplication>
 #include <QEventLoop>
+#include <QSettings>
+#include <QTemporaryDir>
 #include <QTimer>
 
 #include <cstdlib>
@@ -113,6 +115,14 @@ int cmd_gui(const Argv& argv) {
   QApplication::setOrganizationName("STUN Studio");
   QApplication::setApplicationName("stun");
 
+  // A headless screenshot must not change the user's settings (recent
+  // files, the chosen metric): they go to a folder that is removed after.
+  QTemporaryDir scratch_settings;
+  if (shots) {
+    QSettings::setPath(QSettings::NativeFormat, QSettings::UserScope, scratch_settings.path());
+    QSettings::setPath(QSettings::IniFormat, QSettings::UserScope, scratch_settings.path());
+  }
+
   if (shots) {
     // Scripted: messages go to stderr, not to a modal box nobody can see.
     int warnings = 0;
@@ -133,15 +143,21 @@ int cmd_gui(const Argv& argv) {
     }
     QEventLoop loop;
     bool ok = false;
+    QString why;
     QObject::connect(&w, &ui::MainWindow::session_loaded, &loop, [&] {
       ok = true;
       loop.quit();
     });
-    QObject::connect(&w, &ui::MainWindow::load_failed, &loop, &QEventLoop::quit);
+    QObject::connect(&w, &ui::MainWindow::load_failed, &loop, [&](const QString& message) {
+      why = message;
+      loop.quit();
+    });
     open(w);
     loop.exec();
     ui::set_message_hook({});
-    if (!ok) throw StunError("stun gui: cannot open " + a.positionals().front());
+    if (!ok)
+      throw StunError("stun gui: cannot open " + a.positionals().front() +
+                      (why.isEmpty() ? std::string() : ": " + why.toStdString()));
     if (const std::string why = pick_methods(w); !why.empty()) throw StunError(why);
     if (const auto c = a.get("slice"); c && !w.set_slice(QString::fromStdString(*c)))
       throw StunError("stun gui: --slice " + *c + ": " + w.slice_error().toStdString());

@@ -115,6 +115,10 @@ PlaceDataset read_dataset_split(const fs::path& structure, const fs::path& db_ro
   }
   validate_dataset(d, structure.string());
   check_image_names(d, structure.string());
+  if (d.db_images.empty() || d.q_images.empty())
+    throw StunError(structure.string() + ": the split has " + std::to_string(d.db_images.size()) +
+                    " database images and " + std::to_string(d.q_images.size()) +
+                    " queries; embedding and training need both");
   return d;
 }
 

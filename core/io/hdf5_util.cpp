@@ -4,6 +4,16 @@
 
 namespace stun::hdf5 {
 
+namespace {
+
+// HDF5 closes what is still open when the process exits. A file whose last
+// flush failed (a full disk) stays open inside the library, and closing it
+// again at exit crashed (issue 18, crash 7): stun closes every file itself,
+// so the library's exit handler is turned off before its first use.
+[[maybe_unused]] const herr_t g_no_atexit = H5dont_atexit();
+
+}  // namespace
+
 // The innermost description on HDF5's error stack (what actually went
 // wrong), then clears the stack.
 std::string detail() {
@@ -17,6 +27,18 @@ std::string detail() {
       },
       &out);
   H5Eclear2(H5E_DEFAULT);
+  // A failed system call comes as "file write failed: time = ..., filename =
+  // ..., errno = 28, error message = 'No space left on device', buf = ...":
+  // keep what failed and the system's reason.
+  const std::string key = "error message = '";
+  const size_t at = out.find(key);
+  if (at != std::string::npos) {
+    const size_t end = out.find('\'', at + key.size());
+    const size_t colon = out.find(':');
+    const std::string what = colon == std::string::npos ? std::string() : out.substr(0, colon);
+    if (end != std::string::npos)
+      out = (what.empty() ? "" : what + ": ") + out.substr(at + key.size(), end - at - key.size());
+  }
   return out;
 }
 

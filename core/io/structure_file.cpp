@@ -432,7 +432,15 @@ std::string join(const std::vector<std::string>& items) {
 MatFile open_for_reading(const fs::path& path) {
   const std::string file = path.string();
   std::error_code ec;
-  if (!fs::exists(path, ec)) throw StunError(file + ": file does not exist");
+  if (!fs::exists(path, ec)) {
+    // stun synth writes its structure files under pending names until the
+    // whole dataset is rendered.
+    if (fs::exists(path.parent_path() / ("." + path.filename().string() + ".pending"), ec))
+      throw StunError(file +
+                      ": does not exist: the stun synth that makes it was interrupted before "
+                      "the dataset was whole; run it again");
+    throw StunError(file + ": file does not exist");
+  }
   if (!fs::is_regular_file(path, ec)) throw StunError(file + ": not a regular file");
   const auto size = fs::file_size(path, ec);
   if (ec || size < kMinMatFileSize) {

@@ -260,6 +260,37 @@ SynthSummary run_synth(const SynthOptions& opt, const JobContext& ctx) {
   summary.seed = opt.seed;
   const fs::path structure_dir = opt.out / "structure";
   fs::create_directories(structure_dir);
+  // Until every split is rendered the folder is not a dataset: a previous
+  // run's manifest and structure files go first, the new ones are written
+  // under pending names and put in place together at the end, the manifest
+  // last. A killed run leaves images but no structure file that looks whole.
+  std::error_code ec;
+  fs::remove(opt.out / "manifest.json", ec);
+  for (const SplitPlan& plan : plans) {
+    const std::string stem = std::string(kDatasetName) + "_" + plan.region.name;
+    for (const char* suffix : {".mat", "_queries.csv", "_database.csv"}) {
+      fs::remove(structure_dir / (stem + suffix), ec);
+      fs::remove(structure_dir / ("." + stem + suffix + ".pending"), ec);  // a killed run's
+    }
+  }
+  remove_stale_temporaries(structure_dir);
+  remove_stale_temporaries(opt.out);
+  std::vector<std::pair<fs::path, fs::path>> pending;  // (written, final)
+  // A failure (a full disk, Ctrl-C) takes the pending files with it.
+  struct PendingGuard {
+    std::vector<std::pair<fs::path, fs::path>>& files;
+    bool done = false;
+    ~PendingGuard() {
+      std::error_code e;
+      if (!done)
+        for (const auto& f : files) fs::remove(f.first, e);
+    }
+  } guard{pending};
+  auto pending_name = [&](const std::string& file) {
+    const fs::path final_path = structure_dir / file;
+    pending.emplace_back(structure_dir / ("." + file + ".pending"), final_path);
+    return pending.back().first;
+  };
   for (SplitPlan& plan : plans) {
     const std::string& split = plan.region.name;
     fs::create_directories(opt.out / "database" / split);
@@ -296,10 +327,10 @@ SynthSummary run_synth(const SynthOptions& opt, const JobContext& ctx) {
     s.pixel_recall1 = evaluated.empty() ? 0.0 : recall_at(r, pos, evaluated, 1);
 
     const std::string stem = std::string(kDatasetName) + "_" + split;
-    write_text_atomically(structure_dir / (stem + "_queries.csv"), query_csv(plan));
-    write_text_atomically(structure_dir / (stem + "_database.csv"), database_csv(plan));
+    write_text_atomically(pending_name(stem + "_queries.csv"), query_csv(plan));
+    write_text_atomically(pending_name(stem + "_database.csv"), database_csv(plan));
     s.structure_file = structure_dir / (stem + ".mat");
-    write_structure_file(s.structure_file, d);
+    write_structure_file(pending_name(stem + ".mat"), d);
     if (split == "test") write_sample_sheet(plan, opt.out, opt.out / "samples_test.png");
     summary.splits.push_back(s);
   }
@@ -325,6 +356,12 @@ SynthSummary run_synth(const SynthOptions& opt, const JobContext& ctx) {
                            {"queries_with_positive_10m", s.with_positive_10m},
                            {"pixel_baseline_recall@1", s.pixel_recall1}};
   }
+  ctx.check_stop();
+  for (const auto& [written, final_path] : pending) {
+    fs::rename(written, final_path, ec);
+    if (ec) throw StunError(final_path.string() + ": cannot write: " + ec.message());
+  }
+  guard.done = true;
   write_text_atomically(opt.out / "manifest.json", m.dump(2) + "\n");
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;

@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <set>
+#include <sstream>
 
 #include "core/torchio/torch_file.h"
 #include "core/util/atomic_file.h"
@@ -211,6 +213,16 @@ LoadedModel load_model(const fs::path& path, int default_input_size) {
     } catch (const nlohmann::json::exception& e) {
       throw StunError(side.string() + ": not a valid checkpoint sidecar: " + e.what());
     }
+    if (j.contains("checkpoint_bytes")) {
+      const auto size = fs::file_size(path, ec);
+      if (!j.at("checkpoint_bytes").is_number_unsigned() ||
+          j.at("checkpoint_bytes").get<uint64_t>() != uint64_t(size))
+        throw StunError(side.string() + ": records a checkpoint of " +
+                        j.at("checkpoint_bytes").dump() + " bytes, but " + path.string() + " has " +
+                        std::to_string(size) +
+                        ": the two do not belong together (an interrupted write, or a file "
+                        "copied over the other)");
+    }
     out.info.sidecar = j;
     out.info.source = "stun-checkpoint";
     out.net = PlaceNet(out.info.net);
@@ -310,15 +322,29 @@ void save_model(PlaceNet& net, const ModelInfo& info, const fs::path& path,
   j["kind"] = info.kind;
   j["loss"] = info.loss;
   for (const auto& [k, v] : extra.items()) j[k] = v;
-  write_atomically(path, [&](const fs::path& tmp) {
-    try {
-      torch::save(net, tmp.string());
-    } catch (const c10::Error& e) {
-      throw StunError(path.string() +
-                      ": cannot write the checkpoint: " + e.what_without_backtrace());
-    }
-  });
-  write_text_atomically(sidecar_path(path), j.dump(2) + "\n");
+  // Serialised in memory first: LibTorch finishes its archive in a
+  // destructor, where a failed write would terminate the process. Then the
+  // checkpoint and its sidecar are written as one step, the sidecar
+  // recording the checkpoint's size so that a pair that does not belong
+  // together is recognised.
+  const std::string bytes =
+      serialize_to_bytes(path, [&](std::ostream& out) { torch::save(net, out); });
+  j["checkpoint_bytes"] = bytes.size();
+  write_files_atomically({{path, bytes}, {sidecar_path(path), j.dump(2) + "\n"}});
+}
+
+std::string serialize_to_bytes(const fs::path& path,
+                               const std::function<void(std::ostream&)>& save) {
+  std::ostringstream out;
+  try {
+    save(out);
+  } catch (const c10::Error& e) {
+    throw StunError(path.string() + ": cannot serialise: " + e.what_without_backtrace());
+  } catch (const std::exception& e) {
+    throw StunError(path.string() + ": cannot serialise: " + e.what());
+  }
+  if (!out) throw StunError(path.string() + ": cannot serialise (out of memory?)");
+  return std::move(out).str();
 }
 
 }  // namespace stun

@@ -8,6 +8,8 @@
 // This header includes torch/torch.h: include it only from torch-heavy targets.
 
 #include <filesystem>
+#include <functional>
+#include <ostream>
 #include <string>
 
 #include <torch/script.h>
@@ -68,6 +70,11 @@ void assign_state(PlaceNet& net, const std::vector<std::pair<std::string, torch:
 // architecture, input size, kind, loss, plus `extra`), both atomically.
 void save_model(PlaceNet& net, const ModelInfo& info, const std::filesystem::path& path,
                 const nlohmann::ordered_json& extra = {});
+
+// What `save` writes to a stream, as bytes; a LibTorch error becomes a
+// StunError naming `path` (the file the bytes are meant for).
+std::string serialize_to_bytes(const std::filesystem::path& path,
+                               const std::function<void(std::ostream&)>& save);
 
 // Path of the sidecar of a checkpoint.
 std::filesystem::path sidecar_path(const std::filesystem::path& checkpoint);

@@ -99,8 +99,10 @@ void TrainingRun::save_epoch(PlaceNet& net, const ModelInfo& info, torch::optim:
   side["curves"] = curves.to_json();
   if (improved) save_model(net, info, best(), side);
   for (const auto& [k, v] : resume_extra.items()) side[k] = v;
-  write_atomically(optimizer_file(),
-                   [&](const fs::path& tmp) { torch::save(optimizer, tmp.string()); });
+  write_files_atomically(
+      {{optimizer_file(), serialize_to_bytes(optimizer_file(), [&](std::ostream& out) {
+          torch::save(optimizer, out);
+        })}});
   save_model(net, info, last(), side);
   write_text_atomically(dir_ / "curves.json", curves.to_json().dump(2) + "\n");
 }
@@ -123,16 +125,9 @@ void TrainingRun::save_candidate(PlaceNet& net, const ModelInfo& info, int epoch
 }
 
 void TrainingRun::promote_candidate(int epoch) const {
-  auto copy = [](const fs::path& from, const fs::path& to) {
-    write_atomically(to, [&](const fs::path& tmp) {
-      std::error_code ec;
-      fs::copy_file(from, tmp, fs::copy_options::overwrite_existing, ec);
-      if (ec)
-        throw StunError(from.string() + ": cannot copy to " + to.string() + ": " + ec.message());
-    });
-  };
-  copy(candidate(epoch), best());
-  copy(sidecar_path(candidate(epoch)), sidecar_path(best()));
+  // Both files as one step, so best.pt never lacks its sidecar.
+  write_files_atomically({{best(), read_text_file(candidate(epoch))},
+                          {sidecar_path(best()), read_text_file(sidecar_path(candidate(epoch)))}});
 }
 
 void TrainingRun::drop_candidate(int epoch) const {
@@ -147,8 +142,10 @@ void TrainingRun::save_partial(PlaceNet& net, const ModelInfo& info, torch::opti
                                nlohmann::ordered_json sidecar,
                                const nlohmann::ordered_json& partial) const {
   sidecar["partial"] = partial;
-  write_atomically(optimizer_file(),
-                   [&](const fs::path& tmp) { torch::save(optimizer, tmp.string()); });
+  write_files_atomically(
+      {{optimizer_file(), serialize_to_bytes(optimizer_file(), [&](std::ostream& out) {
+          torch::save(optimizer, out);
+        })}});
   save_model(net, info, last(), sidecar);
 }
 

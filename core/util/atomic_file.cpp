@@ -14,6 +14,13 @@
 namespace stun {
 namespace fs = std::filesystem;
 
+namespace {
+
+// Numbers the temporaries of this process: ".NAME.tmp-PID-N".
+std::atomic<unsigned> g_temp_counter{0};
+
+}  // namespace
+
 int remove_stale_temporaries(const fs::path& dir) {
   int removed = 0;
   std::error_code ec;
@@ -40,14 +47,13 @@ int remove_stale_temporaries(const fs::path& dir) {
 }
 
 void write_atomically(const fs::path& path, const std::function<void(const fs::path&)>& write) {
-  static std::atomic<unsigned> counter{0};
   fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) {
     throw StunError(path.string() + ": folder '" + dir.string() + "' does not exist");
   }
   fs::path tmp = dir / ("." + path.filename().string() + ".tmp-" + std::to_string(::getpid()) +
-                        "-" + std::to_string(counter++));
+                        "-" + std::to_string(g_temp_counter++));
   try {
     write(tmp);
   } catch (...) {
@@ -61,14 +67,53 @@ void write_atomically(const fs::path& path, const std::function<void(const fs::p
   }
 }
 
+namespace {
+
+// Writes `bytes` to `tmp` and closes it, checking both (a full disk shows
+// at the write, the flush or the close).
+void write_bytes(const fs::path& target, const fs::path& tmp, const std::string& bytes) {
+  std::ofstream out(tmp, std::ios::binary);
+  if (!out) throw StunError(target.string() + ": cannot write: " + std::strerror(errno));
+  out.write(bytes.data(), std::streamsize(bytes.size()));
+  out.flush();
+  if (!out) throw StunError(target.string() + ": write failed: " + std::strerror(errno));
+  out.close();
+  if (!out) throw StunError(target.string() + ": write failed: " + std::strerror(errno));
+}
+
+}  // namespace
+
 void write_text_atomically(const fs::path& path, const std::string& text) {
-  write_atomically(path, [&](const fs::path& tmp) {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out) throw StunError(path.string() + ": cannot write: " + std::strerror(errno));
-    out << text;
-    out.flush();
-    if (!out) throw StunError(path.string() + ": write failed: " + std::strerror(errno));
-  });
+  write_atomically(path, [&](const fs::path& tmp) { write_bytes(path, tmp, text); });
+}
+
+void write_files_atomically(const std::vector<std::pair<fs::path, std::string>>& files) {
+  std::vector<fs::path> temps;
+  std::error_code ec;
+  auto remove_all = [&] {
+    for (const fs::path& t : temps) fs::remove(t, ec);
+  };
+  try {
+    for (const auto& [path, bytes] : files) {
+      const fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
+      if (!fs::is_directory(dir, ec))
+        throw StunError(path.string() + ": folder '" + dir.string() + "' does not exist");
+      temps.push_back(dir / ("." + path.filename().string() + ".tmp-" + std::to_string(::getpid()) +
+                             "-" + std::to_string(g_temp_counter++)));
+      write_bytes(path, temps.back(), bytes);
+    }
+  } catch (...) {
+    remove_all();
+    throw;
+  }
+  for (size_t i = 0; i < files.size(); ++i) {
+    fs::rename(temps[i], files[i].first, ec);
+    if (ec) {
+      const std::string why = ec.message();
+      for (size_t j = i; j < temps.size(); ++j) fs::remove(temps[j], ec);
+      throw StunError(files[i].first.string() + ": cannot write: " + why);
+    }
+  }
 }
 
 std::string read_text_file(const fs::path& path) {

@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace stun {
 
@@ -19,6 +21,13 @@ void write_atomically(const std::filesystem::path& path,
 // when its process was killed: files named ".NAME.tmp-PID-N" whose process
 // PID no longer runs (a live writer's are kept). Returns how many went.
 int remove_stale_temporaries(const std::filesystem::path& dir);
+
+// Writes several files as one step: every temporary is written in full and
+// checked (a full disk fails here, before anything is replaced), then each
+// is renamed over its target in the order given. On any failure every
+// temporary is removed and no target has changed.
+void write_files_atomically(
+    const std::vector<std::pair<std::filesystem::path, std::string>>& files);
 
 // Writes `text` to `path` atomically.
 void write_text_atomically(const std::filesystem::path& path, const std::string& text);

@@ -180,6 +180,51 @@ class CliTest : public QObject {
         !read_json(path("m0.json"))["methods"].toObject()["external"].toObject().contains("ece"));
   }
 
+  // Issue 18's rough edges, as a user meets them on the command line.
+  void roughEdgesFailEarlyAndSayWhy() {
+    // Query variances without database variances cannot go to a run file:
+    // refused before the descriptors are read (no run file, no evaluation).
+    Result r = run_stun({"eval", "--db-mu", path("db.npy"), "--q-mu", path("q.npy"), "--db-utm",
+                         path("db_utm.npy"), "--q-utm", path("q_utm.npy"), "--q-sigma-sq",
+                         path("no_such_sigma.npy"), "--out", path("half.h5")});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("--db-sigma-sq") && !r.err.contains("no_such_sigma"),
+             qPrintable(r.err));
+    QVERIFY(!QFile::exists(path("half.h5")));
+
+    // A headless screenshot writes no settings (recent files) into the user's
+    // configuration; a run it cannot open is refused with the reason.
+    r = run_stun({"eval", "--db-mu", path("db.npy"), "--q-mu", path("q.npy"), "--db-utm",
+                  path("db_utm.npy"), "--q-utm", path("q_utm.npy"), "--out", path("shot.h5")});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    const QString config = path("config");
+    QVERIFY(QDir().mkpath(config));
+    QProcess p;
+    QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
+    env.insert("XDG_CONFIG_HOME", config);
+    env.insert("HOME", config);
+    p.setProcessEnvironment(env);
+    p.start(qEnvironmentVariable("STUN_BINARY"),
+            {"gui", path("shot.h5"), "--screenshot", path("shots_settings"), "--platform",
+             "offscreen"});
+    QVERIFY(p.waitForFinished(120000));
+    QVERIFY2(p.exitCode() == 0, p.readAllStandardError().constData());
+    QVERIFY(QFile::exists(path("shots_settings")));
+    QVERIFY2(
+        QDir(config).entryList(QDir::AllEntries | QDir::NoDotAndDotDot | QDir::Hidden).isEmpty(),
+        qPrintable(QDir(config).entryList(QDir::AllEntries | QDir::NoDotAndDotDot).join(", ")));
+
+    QFile junk(path("junk.h5"));
+    QVERIFY(junk.open(QIODevice::WriteOnly));
+    junk.write("\x89HDF\r\n\x1a\nnot really an HDF5 file, only its signature");
+    junk.close();
+    r = run_stun(
+        {"gui", path("junk.h5"), "--screenshot", path("shots_junk"), "--platform", "offscreen"});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("cannot open " + path("junk.h5") + ": "), qPrintable(r.err));
+    QVERIFY2(!r.err.contains("HDF5-DIAG"), qPrintable(r.err));
+  }
+
   // Derived methods: by default of every method without a variance, named
   // with --derived-from, none with --derived none; never written by --out;
   // an unknown base or kind is an error naming it.

@@ -9,3 +9,11 @@ add_test(NAME fuzz/readers
                  --helper $<TARGET_FILE:fuzz_mat73> --work ${CMAKE_CURRENT_BINARY_DIR}/readers
                  --iterations 8 --seed 1 --jobs 2)
 set_tests_properties(fuzz/readers PROPERTIES TIMEOUT 1200)
+
+# kill -9 at seeded moments and a full disk (RLIMIT_FSIZE) for every long
+# command, on the seeds fuzz/readers makes.
+add_test(NAME fuzz/faults
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/faults.py --stun $<TARGET_FILE:stun>
+                 --work ${CMAKE_CURRENT_BINARY_DIR}/readers --kills 2 --disk-rounds 2 --seed 1)
+set_tests_properties(fuzz/readers PROPERTIES FIXTURES_SETUP fuzz_seeds)
+set_tests_properties(fuzz/faults PROPERTIES FIXTURES_REQUIRED fuzz_seeds TIMEOUT 1200)
