@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <optional>
 
 #include "app/args.h"
 #include "app/commands.h"
@@ -247,19 +248,31 @@ void info_model(const fs::path& p) {
             << (m.info.source == "stun-checkpoint" ? "" : " (not recorded in the file: default)")
             << "\n";
   if (!m.info.loss.empty()) std::cout << "  loss        " << m.info.loss << "\n";
+  // The sidecar's other entries are described, never trusted to have a type.
   const auto& side = m.info.sidecar;
-  if (side.contains("preset"))
-    std::cout << "  preset      " << side["preset"].value("name", "?") << "\n";
-  if (side.contains("epoch")) {
-    std::cout << "  epoch       " << side["epoch"].get<int>() + 1;
+  auto integer = [](const nlohmann::ordered_json& o, const char* key) -> std::optional<int64_t> {
+    if (!o.is_object() || !o.contains(key) || !o.at(key).is_number_integer()) return std::nullopt;
+    return o.at(key).get<int64_t>();
+  };
+  if (side.contains("preset")) {
+    const auto& preset = side.at("preset");
+    std::cout << "  preset      "
+              << (preset.is_object() && preset.contains("name") && preset.at("name").is_string()
+                      ? preset.at("name").get<std::string>()
+                      : preset.dump())
+              << "\n";
+  }
+  if (const auto epoch = integer(side, "epoch")) {
+    std::cout << "  epoch       " << *epoch + 1;
     if (side.contains("partial"))
-      std::cout << " finished; interrupted in epoch " << side["partial"]["epoch"].get<int>() + 1
-                << " (resumable)";
+      if (const auto partial = integer(side.at("partial"), "epoch"))
+        std::cout << " finished; interrupted in epoch " << *partial + 1 << " (resumable)";
     std::cout << "\n";
   }
-  if (side.contains("metrics")) std::cout << "  metrics     " << side["metrics"].dump() << "\n";
-  if (side.contains("curves") && side["curves"].contains("epoch"))
-    std::cout << "  curves      " << side["curves"]["epoch"].size() << " epochs\n";
+  if (side.contains("metrics")) std::cout << "  metrics     " << side.at("metrics").dump() << "\n";
+  if (side.contains("curves") && side.at("curves").is_object() &&
+      side.at("curves").contains("epoch") && side.at("curves").at("epoch").is_array())
+    std::cout << "  curves      " << side.at("curves").at("epoch").size() << " epochs\n";
 }
 
 // A plain pickle of numpy arrays (a STUN result pickle, say): each object.

@@ -77,11 +77,16 @@ RunFile read_run_file(const fs::path& path, const RunReadOptions& opt) {
     // First in a child process: every object and attribute, the retrieval
     // and positives (the descriptors are contiguous raw data, without any
     // index HDF5 could trip on). A crash inside HDF5 stays in the child.
-    run_isolated(path.string(), "the HDF5 library", [&] {
-      RunReadOptions shapes;
-      shapes.load_descriptors = false;
-      (void)read_run(path, shapes);
-    });
+    IsolationLimits limits;
+    limits.seconds = 60;  // a damaged file can send HDF5 into an endless loop
+    run_isolated(
+        path.string(), "the HDF5 library",
+        [&] {
+          RunReadOptions shapes;
+          shapes.load_descriptors = false;
+          (void)read_run(path, shapes);
+        },
+        limits);
     return read_run(path, opt);
   } catch (const std::bad_alloc&) {
     throw StunError(path.string() + ": damaged (an array is too large to load)");
@@ -93,7 +98,10 @@ RunFile read_run_file(const fs::path& path, const RunReadOptions& opt) {
 bool is_run_file(const fs::path& path) {
   try {
     hdf5::QuietHdf5 quiet;
-    run_isolated(path.string(), "the HDF5 library", [&] { check_run_format(path); });
+    IsolationLimits limits;
+    limits.seconds = 20;  // one attribute: a second at most unless HDF5 loops
+    run_isolated(
+        path.string(), "the HDF5 library", [&] { check_run_format(path); }, limits);
     check_run_format(path);
     return true;
   } catch (...) {

@@ -207,6 +207,9 @@ void check_torchscript_file(const std::filesystem::path& path) {
       }
       for (const StorageRef& st : vm.storages()) zip.validate(*st.record);
     }
+    // Every record's CRC: LibTorch does not check them, and a flipped byte
+    // in the archive's code/ would run as a different program.
+    for (const ZipEntry& e : zip.entries()) (void)zip.read(e);
   } catch (const Malformed& e) {
     throw StunError(name + ": damaged TorchScript archive: " + e.message);
   } catch (const std::bad_alloc&) {

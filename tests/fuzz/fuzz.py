@@ -32,7 +32,7 @@ and the deep sidecar (an unknown key is harmless) must be refused.
 
 Each mutant is read by the stun commands that read that format (stun info,
 and for some stun embed), each in a fresh folder, under a 2 GB address-space
-limit and a 60 s timeout. A run fails when any of them
+limit and a 150 s timeout. A run fails when any of them
 
   - dies on a signal (a crash) or runs out of time (a hang),
   - exits with a code other than 0 (accepted) or 1 (refused),
@@ -61,7 +61,7 @@ import time
 import zipfile
 
 MEMORY_LIMIT = 2 << 30
-TIMEOUT_S = 60
+TIMEOUT_S = 150  # above the 60 s the run-file reader gives HDF5 in its child
 FORMATS = ["npy", "mat5", "mat5u", "mat73", "run", "checkpoint", "sidecar", "torchsave",
            "torchscript", "pickle", "jpeg", "png", "csv"]
 
@@ -454,7 +454,9 @@ def check_mutant(stun, fmt, label, path, seeds, use_embed, must_refuse=False):
         if rc == 1:
             accepted = False
             named = os.path.basename(path) in err or (fmt == "sidecar" and ".json" in err) or (
-                fmt == "csv" and ".csv" in err)
+                fmt == "csv" and ".csv" in err) or (
+                # a name the mutation changed: the message names the missing image
+                fmt.startswith("mat") and argv[0] == "embed" and "image file not found" in err)
             if not named:
                 problems.append("%s: refused without naming the file: %s" % (cmd, err.strip()[-300:]))
             if new:
