@@ -131,6 +131,16 @@ std::string image_name_problem(const std::string& name) {
   return "";
 }
 
+namespace {
+
+// Whether an image_name_problem() is a name leaving its root (which
+// --allow-outside-root permits), not a name that is broken.
+bool leaves_root(const std::string& problem) {
+  return problem == "is an absolute path" || problem == "leaves its root with '..'";
+}
+
+}  // namespace
+
 void set_allow_outside_root(bool allow) { g_allow_outside_root = allow; }
 bool allow_outside_root() { return g_allow_outside_root; }
 
@@ -141,7 +151,7 @@ void check_image_names(const PlaceDataset& d, const std::string& what, bool allo
       if (allow_empty && names[i].empty()) continue;
       const std::string problem = image_name_problem(names[i]);
       if (problem.empty()) continue;
-      const bool outside = problem != "is empty" && problem != "holds a NUL byte";
+      const bool outside = leaves_root(problem);
       if (outside && allow_outside_root()) continue;
       throw StunError(what + ": " + side + " image " + std::to_string(i + 1) + " '" + names[i] +
                       "' " + problem +
@@ -157,9 +167,7 @@ void check_image_names(const PlaceDataset& d, const std::string& what, bool allo
 
 std::filesystem::path dataset_image_path(const std::string& root, const std::string& name) {
   const std::string problem = image_name_problem(name);
-  if (!problem.empty() &&
-      !(allow_outside_root() && problem != "is empty" && problem != "holds a NUL byte"))
-    return {};
+  if (!problem.empty() && !(leaves_root(problem) && allow_outside_root())) return {};
   if (root.empty()) return std::filesystem::path(name);
   return std::filesystem::path(root) / name;
 }

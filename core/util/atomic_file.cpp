@@ -19,6 +19,17 @@ namespace {
 // Numbers the temporaries of this process: ".NAME.tmp-PID-N".
 std::atomic<unsigned> g_temp_counter{0};
 
+// The temporary beside `path` that a writer fills before renaming it;
+// throws when the folder does not exist.
+fs::path temporary_for(const fs::path& path) {
+  const fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec))
+    throw StunError(path.string() + ": folder '" + dir.string() + "' does not exist");
+  return dir / ("." + path.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
+                std::to_string(g_temp_counter++));
+}
+
 }  // namespace
 
 int remove_stale_temporaries(const fs::path& dir) {
@@ -47,13 +58,8 @@ int remove_stale_temporaries(const fs::path& dir) {
 }
 
 void write_atomically(const fs::path& path, const std::function<void(const fs::path&)>& write) {
-  fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
+  const fs::path tmp = temporary_for(path);
   std::error_code ec;
-  if (!fs::is_directory(dir, ec)) {
-    throw StunError(path.string() + ": folder '" + dir.string() + "' does not exist");
-  }
-  fs::path tmp = dir / ("." + path.filename().string() + ".tmp-" + std::to_string(::getpid()) +
-                        "-" + std::to_string(g_temp_counter++));
   try {
     write(tmp);
   } catch (...) {
@@ -95,11 +101,7 @@ void write_files_atomically(const std::vector<std::pair<fs::path, std::string>>&
   };
   try {
     for (const auto& [path, bytes] : files) {
-      const fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
-      if (!fs::is_directory(dir, ec))
-        throw StunError(path.string() + ": folder '" + dir.string() + "' does not exist");
-      temps.push_back(dir / ("." + path.filename().string() + ".tmp-" + std::to_string(::getpid()) +
-                             "-" + std::to_string(g_temp_counter++)));
+      temps.push_back(temporary_for(path));
       write_bytes(path, temps.back(), bytes);
     }
   } catch (...) {
