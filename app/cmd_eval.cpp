@@ -83,11 +83,12 @@ RunFile run_from_descriptors(const Args& a, const EvalOptions& eo, TerminalProgr
   auto db_file = a.get("db-mu"), q_file = a.get("q-mu");
   if (!db_file || !q_file) throw StunError("give a run file, or both --db-mu and --q-mu");
   // Checked before any work: at Pittsburgh250k size the evaluation is a minute.
-  if (a.has("out") && a.has("q-sigma-sq") != a.has("db-sigma-sq"))
-    throw StunError(std::string("stun eval: --out needs both --q-sigma-sq and --db-sigma-sq (a run "
-                                "file holds a method's variances for both sides); give ") +
-                    (a.has("q-sigma-sq") ? "--db-sigma-sq" : "--q-sigma-sq") +
-                    " too, or evaluate without --out");
+  // Query-only variances are what most evaluations have, and all the
+  // per-query uncertainty needs; database variances alone give nothing.
+  if (a.has("db-sigma-sq") && !a.has("q-sigma-sq"))
+    throw StunError(
+        "stun eval: --db-sigma-sq needs --q-sigma-sq (the per-query uncertainty and every "
+        "calibration metric come from the query variances); give --q-sigma-sq too");
   PlaceDataset dataset = dataset_from_args(a);
   MethodDescriptors m;
   m.name = a.get_or("name", "external");
@@ -122,42 +123,43 @@ RunFile run_from_descriptors(const Args& a, const EvalOptions& eo, TerminalProgr
 }  // namespace
 
 int cmd_eval(const Argv& argv) {
-  Args a("eval",
-         "stun eval RUN.h5 [options]\n"
-         "       stun eval RESULTS.pickle --data STRUCT.mat [options]  (the released STUN "
-         "evaluation's)\n"
-         "       stun eval --db-mu db.npy --q-mu q.npy (--db-utm F --q-utm F | --data STRUCT.mat) "
-         "[options]",
-         "Computes recall@N, mAP@N, AP, and for methods with variances ECE over STUN's zoomed\n"
-         "uncertainty bins, equal-mass bins and MCE (labelled variants) and the query-cleaning\n"
-         "curve, exactly as in the STUN evaluation protocol, and the top-1 decision metrics\n"
-         "(AUC-PR, recall at 100% precision, extended precision). Training-free uncertainties\n"
-         "of each ranking (L2, PA, SUE) are evaluated beside the learned ones (--derived).\n"
-         "Prints a table like the paper's Table I.",
-         {{"db-mu", "FILE", "database descriptors, .npy (Ndb x D, float32/float64)"},
-          {"q-mu", "FILE", "query descriptors, .npy (Nq x D)"},
-          {"db-sigma-sq", "FILE", "database variances, .npy (Ndb x Ds)"},
-          {"q-sigma-sq", "FILE", "query variances, .npy (Nq x Ds); enables calibration metrics"},
-          {"db-utm", "FILE", "database positions, .npy (Ndb x 2, easting/northing in metres)"},
-          {"q-utm", "FILE", "query positions, .npy (Nq x 2)"},
-          {"data", "STRUCT_FILE", "NetVLAD structure .mat giving positions, names and the radius"},
-          {"name", "NAME", "method name for descriptor input (default: external)"},
-          {"radius", "M",
-           "positive radius in metres (default: the run's; sqrt(nonTrivPosDistSqThr) "
-           "with --data; else 10)"},
-          {"k", "K", "retrieval depth to store (default: max N value)"},
-          {"n-values", "LIST", "N values for recall@N and mAP@N (default: 1,5,10)"},
-          {"bins", "B", "number of uncertainty bins (default: 10, i.e. the paper's M = 11 edges)"},
-          {"binning", "KIND", "headline binning: zoomed (STUN, default) or equal-mass"},
-          {"confidence", "KIND", "bin targets: rank (STUN, default) or value"},
-          {"reduction", "R",
-           "variance to scalar: mean-sigma-sq (default), mean-sigma, "
-           "mean-log-sigma-sq, harmonic-mean"},
-          {"methods", "LIST", "evaluate only these methods of a run file (comma separated)"},
-          {"out", "FILE",
-           "write the run (descriptors, retrieval, positives; not the derived methods) to this "
-           "HDF5 file"},
-          {"json", "FILE", "write the metrics JSON to this file"}});
+  Args a(
+      "eval",
+      "stun eval RUN.h5 [options]\n"
+      "       stun eval RESULTS.pickle --data STRUCT.mat [options]  (the released STUN "
+      "evaluation's)\n"
+      "       stun eval --db-mu db.npy --q-mu q.npy (--db-utm F --q-utm F | --data STRUCT.mat) "
+      "[options]",
+      "Computes recall@N, mAP@N, AP, and for methods with variances ECE over STUN's zoomed\n"
+      "uncertainty bins, equal-mass bins and MCE (labelled variants) and the query-cleaning\n"
+      "curve, exactly as in the STUN evaluation protocol, and the top-1 decision metrics\n"
+      "(AUC-PR, recall at 100% precision, extended precision). Training-free uncertainties\n"
+      "of each ranking (L2, PA, SUE) are evaluated beside the learned ones (--derived).\n"
+      "Prints a table like the paper's Table I.",
+      {{"db-mu", "FILE", "database descriptors, .npy (Ndb x D, float32/float64)"},
+       {"q-mu", "FILE", "query descriptors, .npy (Nq x D)"},
+       {"db-sigma-sq", "FILE", "database variances, .npy (Ndb x Ds); optional, needs --q-sigma-sq"},
+       {"q-sigma-sq", "FILE", "query variances, .npy (Nq x Ds); enables calibration metrics"},
+       {"db-utm", "FILE", "database positions, .npy (Ndb x 2, easting/northing in metres)"},
+       {"q-utm", "FILE", "query positions, .npy (Nq x 2)"},
+       {"data", "STRUCT_FILE", "NetVLAD structure .mat giving positions, names and the radius"},
+       {"name", "NAME", "method name for descriptor input (default: external)"},
+       {"radius", "M",
+        "positive radius in metres (default: the run's; sqrt(nonTrivPosDistSqThr) "
+        "with --data; else 10)"},
+       {"k", "K", "retrieval depth to store (default: max N value)"},
+       {"n-values", "LIST", "N values for recall@N and mAP@N (default: 1,5,10)"},
+       {"bins", "B", "number of uncertainty bins (default: 10, i.e. the paper's M = 11 edges)"},
+       {"binning", "KIND", "headline binning: zoomed (STUN, default) or equal-mass"},
+       {"confidence", "KIND", "bin targets: rank (STUN, default) or value"},
+       {"reduction", "R",
+        "variance to scalar: mean-sigma-sq (default), mean-sigma, "
+        "mean-log-sigma-sq, harmonic-mean"},
+       {"methods", "LIST", "evaluate only these methods of a run file (comma separated)"},
+       {"out", "FILE",
+        "write the run (descriptors, retrieval, positives; not the derived methods) to this "
+        "HDF5 file"},
+       {"json", "FILE", "write the metrics JSON to this file"}});
   for (OptionSpec& o : derived_option_specs("every method without a variance of its own"))
     a.add_option(std::move(o));
   if (!a.parse(argv)) return 0;

@@ -28,6 +28,10 @@ function(stun_add_test folder name)
           "STUN_BINARY=$<TARGET_FILE:stun>"
           "STUN_TEST_SOURCE_DIR=${PROJECT_SOURCE_DIR}/tests"
           ${ARG_ENVIRONMENT})
+  if(STUN_SANITIZE)
+    list(APPEND env "ASAN_OPTIONS=detect_leaks=1:strict_string_checks=1"
+         "UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1")
+  endif()
   set_tests_properties("${folder}/${name}" PROPERTIES ENVIRONMENT "${env}" TIMEOUT 600)
   if(ARG_LABELS)
     set_tests_properties("${folder}/${name}" PROPERTIES LABELS "${ARG_LABELS}")

@@ -13,3 +13,14 @@ add_subdirectory(core/train)
 add_subdirectory(core/jobs)
 add_subdirectory(core/util)
 add_subdirectory(fuzz)
+
+# The file readers' tests (every damaged-file case) and the process isolation
+# they rely on, labelled "readers": README command (2) builds them a second
+# time with AddressSanitizer and UBSan (-DSTUN_SANITIZE=ON) and runs them
+# with `ctest -L readers`.
+add_custom_target(readers
+  DEPENDS test_io_npy test_io_structure_file test_io_folder_layout test_io_run_file
+          test_io_dataset_folder test_io_msls test_torchio_torch_file test_util_util)
+if(TARGET sanitizer_canary)
+  add_dependencies(readers sanitizer_canary)
+endif()

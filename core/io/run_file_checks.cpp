@@ -209,19 +209,29 @@ void check_method(const MethodRecord& m, int64_t nq, int64_t ndb, const std::str
       fail(mp + ": dim is " + std::to_string(m.dim) +
            " but the descriptors have D = " + std::to_string(d));
     }
-    const int64_t ds = m.db_sigma_sq.cols;
+    // The query variances carry the per-query uncertainty; the database's are
+    // optional (only MLS re-ranking needs them) but must match when present.
+    const int64_t ds = m.q_sigma_sq.cols;
     if (ds > 0) {
-      if (m.db_sigma_sq.rows != ndb) {
+      if (m.db_sigma_sq.cols != 0 && m.db_sigma_sq.rows != ndb) {
         fail(mp + "/db_sigma_sq has shape " + m.db_sigma_sq.shape() + ", expected " +
              std::to_string(ndb) + "xDs");
       }
-      if (m.q_sigma_sq.rows != nq || m.q_sigma_sq.cols != ds) {
+      if (m.q_sigma_sq.rows != nq ||
+          (m.db_sigma_sq.cols != 0 && m.db_sigma_sq.cols != m.q_sigma_sq.cols)) {
         fail(mp + "/q_sigma_sq has shape " + m.q_sigma_sq.shape() + ", expected " +
-             std::to_string(nq) + "x" + std::to_string(ds) + " (Ds of db_sigma_sq)");
+             std::to_string(nq) + "x" +
+             (m.db_sigma_sq.cols != 0 ? std::to_string(m.db_sigma_sq.cols) + " (Ds of db_sigma_sq)"
+                                      : std::string("Ds")));
       }
-    } else if (m.q_sigma_sq.cols != 0) {
-      fail(mp + "/q_sigma_sq has shape " + m.q_sigma_sq.shape() +
-           " but db_sigma_sq has no columns (Ds must agree)");
+      if (m.db_sigma_sq.cols == 0 && m.db_sigma_sq.rows != 0 && m.db_sigma_sq.rows != ndb) {
+        fail(mp + "/db_sigma_sq has shape " + m.db_sigma_sq.shape() + ", expected " +
+             std::to_string(ndb) + "x0 for query-only variances");
+      }
+    } else if (m.db_sigma_sq.cols != 0) {
+      fail(mp + "/db_sigma_sq has shape " + m.db_sigma_sq.shape() +
+           " but q_sigma_sq has no columns: database variances need query variances "
+           "(the per-query uncertainty comes from them)");
     } else if ((m.db_sigma_sq.rows != 0 && m.db_sigma_sq.rows != ndb) ||
                (m.q_sigma_sq.rows != 0 && m.q_sigma_sq.rows != nq)) {
       fail(mp + ": sigma_sq has shapes " + m.db_sigma_sq.shape() + " and " + m.q_sigma_sq.shape() +

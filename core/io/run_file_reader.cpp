@@ -465,22 +465,27 @@ class RunReader {
 
       const bool has_db_sigma = has_link(gid, "db_sigma_sq", mp + "/db_sigma_sq");
       const bool has_q_sigma = has_link(gid, "q_sigma_sq", mp + "/q_sigma_sq");
-      if (has_db_sigma != has_q_sigma) {
-        fail(mp + (has_db_sigma ? "/q_sigma_sq is missing (db_sigma_sq is present)"
-                                : "/db_sigma_sq is missing (q_sigma_sq is present)"));
+      // Query-only variances are allowed (most evaluations have nothing else);
+      // database-only ones are not: the per-query uncertainty needs the queries'.
+      if (has_db_sigma && !has_q_sigma) {
+        fail(mp +
+             "/q_sigma_sq is missing (db_sigma_sq is present; the per-query uncertainty "
+             "needs the query variances)");
       }
       std::optional<Array> db_sigma, q_sigma;
-      if (has_db_sigma) {
-        db_sigma = open_array(gid, mp, "db_sigma_sq", H5T_FLOAT);
-        expect_shape(*db_sigma, {ndb, -1}, ndb_s + "xDs");
-        m.sigma_dim = int64_t(db_sigma->dim(1));
+      if (has_q_sigma) {
+        q_sigma = open_array(gid, mp, "q_sigma_sq", H5T_FLOAT);
+        expect_shape(*q_sigma, {nq, -1}, nq_s + "xDs");
+        m.sigma_dim = int64_t(q_sigma->dim(1));
         if (m.sigma_dim < 1) {
-          fail(db_sigma->path + " has shape " + shape_text(db_sigma->dims) + ", expected " + ndb_s +
+          fail(q_sigma->path + " has shape " + shape_text(q_sigma->dims) + ", expected " + nq_s +
                "xDs with Ds >= 1 (leave it out when Ds = 0)");
         }
-        q_sigma = open_array(gid, mp, "q_sigma_sq", H5T_FLOAT);
-        expect_shape(*q_sigma, {nq, m.sigma_dim},
-                     nq_s + "x" + std::to_string(m.sigma_dim) + " (Ds of db_sigma_sq)");
+      }
+      if (has_db_sigma) {
+        db_sigma = open_array(gid, mp, "db_sigma_sq", H5T_FLOAT);
+        expect_shape(*db_sigma, {ndb, m.sigma_dim},
+                     ndb_s + "x" + std::to_string(m.sigma_dim) + " (Ds of q_sigma_sq)");
       }
 
       Array preds = open_array(gid, mp, "preds", H5T_INTEGER);
@@ -492,13 +497,8 @@ class RunReader {
       if (opt_.load_descriptors) {
         m.db_mu = read_f32(db_mu);
         m.q_mu = read_f32(q_mu);
-        if (db_sigma) {
-          m.db_sigma_sq = read_f32(*db_sigma);
-          m.q_sigma_sq = read_f32(*q_sigma);
-        } else {
-          m.db_sigma_sq = MatrixF(ndb, 0);
-          m.q_sigma_sq = MatrixF(nq, 0);
-        }
+        m.q_sigma_sq = q_sigma ? read_f32(*q_sigma) : MatrixF(nq, 0);
+        m.db_sigma_sq = db_sigma ? read_f32(*db_sigma) : MatrixF(ndb, 0);
       }
       m.retrieval.preds = read_i64(preds);
       m.retrieval.dists = read_f32(dists);

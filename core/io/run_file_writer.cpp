@@ -202,10 +202,8 @@ class RunWriter {
       attr_int(gid, "order", order++, mp);
       matrix(gid, "db_mu", mp + "/db_mu", m.db_mu);
       matrix(gid, "q_mu", mp + "/q_mu", m.q_mu);
-      if (m.db_sigma_sq.cols > 0) {
-        matrix(gid, "db_sigma_sq", mp + "/db_sigma_sq", m.db_sigma_sq);
-        matrix(gid, "q_sigma_sq", mp + "/q_sigma_sq", m.q_sigma_sq);
-      }
+      if (m.db_sigma_sq.cols > 0) matrix(gid, "db_sigma_sq", mp + "/db_sigma_sq", m.db_sigma_sq);
+      if (m.q_sigma_sq.cols > 0) matrix(gid, "q_sigma_sq", mp + "/q_sigma_sq", m.q_sigma_sq);
       matrix(gid, "preds", mp + "/preds", m.retrieval.preds);
       matrix(gid, "dists", mp + "/dists", m.retrieval.dists);
     }

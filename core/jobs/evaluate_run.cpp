@@ -28,6 +28,11 @@ void validate_descriptors(const MethodDescriptors& m, const PlaceDataset& d) {
   require_finite(m.db_mu, w + " database descriptors");
   require_finite(m.q_mu, w + " query descriptors");
   const bool has_q = m.q_sigma_sq.cols > 0, has_db = m.db_sigma_sq.cols > 0;
+  if (has_db && !has_q) {
+    throw StunError(w +
+                    ": database variances without query variances (the per-query "
+                    "uncertainty needs the query variances)");
+  }
   if (has_q && m.q_sigma_sq.rows != m.q_mu.rows) {
     throw StunError(w + ": query variances have " + std::to_string(m.q_sigma_sq.rows) +
                     " rows but there are " + std::to_string(m.q_mu.rows) + " query descriptors");

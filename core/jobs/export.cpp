@@ -55,10 +55,8 @@ std::vector<fs::path> export_descriptors(const RunFile& run, const std::string& 
   };
   put("database_descriptors.npy", m.db_mu);
   put("queries_descriptors.npy", m.q_mu);
-  if (m.q_sigma_sq.cols > 0) {
-    put("database_variances.npy", m.db_sigma_sq);
-    put("queries_variances.npy", m.q_sigma_sq);
-  }
+  if (m.db_sigma_sq.cols > 0) put("database_variances.npy", m.db_sigma_sq);
+  if (m.q_sigma_sq.cols > 0) put("queries_variances.npy", m.q_sigma_sq);
   put("database_utm.npy", run.dataset.utm_db);
   put("queries_utm.npy", run.dataset.utm_q);
   return files;

@@ -151,7 +151,8 @@ RunFile pool_runs(const std::vector<std::pair<std::string, RunFile>>& cities) {
       const MethodRecord& from = run.methods[i];
       MethodRecord& to = out.methods[i];
       if (from.name != to.name || from.kind != to.kind || from.dim != to.dim ||
-          from.sigma_dim != to.sigma_dim || from.retrieval.k() != to.retrieval.k()) {
+          from.sigma_dim != to.sigma_dim || from.db_sigma_sq.cols != to.db_sigma_sq.cols ||
+          from.retrieval.k() != to.retrieval.k()) {
         throw StunError("city '" + city + "': method '" + from.name +
                         "' does not match the first city's method '" + to.name +
                         "' (name, kind, dimensions and retrieval depth must agree)");

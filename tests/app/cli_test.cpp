@@ -182,15 +182,32 @@ class CliTest : public QObject {
 
   // Issue 18's rough edges, as a user meets them on the command line.
   void roughEdgesFailEarlyAndSayWhy() {
-    // Query variances without database variances cannot go to a run file:
-    // refused before the descriptors are read (no run file, no evaluation).
+    // Database variances without query variances give no uncertainty:
+    // refused before any file is read (no run file, no evaluation).
     Result r = run_stun({"eval", "--db-mu", path("db.npy"), "--q-mu", path("q.npy"), "--db-utm",
-                         path("db_utm.npy"), "--q-utm", path("q_utm.npy"), "--q-sigma-sq",
+                         path("db_utm.npy"), "--q-utm", path("q_utm.npy"), "--db-sigma-sq",
                          path("no_such_sigma.npy"), "--out", path("half.h5")});
     QCOMPARE(r.code, 1);
-    QVERIFY2(r.err.contains("--db-sigma-sq") && !r.err.contains("no_such_sigma"),
-             qPrintable(r.err));
+    QVERIFY2(r.err.contains("--q-sigma-sq") && !r.err.contains("no_such_sigma"), qPrintable(r.err));
     QVERIFY(!QFile::exists(path("half.h5")));
+
+    // Query-only variances, what most evaluations have, go to a run file,
+    // which evaluates to the same numbers, calibration included.
+    r = run_stun({"eval", "--db-mu", path("db.npy"), "--q-mu", path("q.npy"), "--db-utm",
+                  path("db_utm.npy"), "--q-utm", path("q_utm.npy"), "--q-sigma-sq",
+                  path("q_var.npy"), "--out", path("qonly.h5"), "--json", path("qonly.json")});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    r = run_stun({"eval", path("qonly.h5"), "--json", path("qonly2.json")});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    const QJsonObject direct =
+        read_json(path("qonly.json"))["methods"].toObject()["external"].toObject();
+    const QJsonObject stored =
+        read_json(path("qonly2.json"))["methods"].toObject()["external"].toObject();
+    QVERIFY(direct.contains("ece"));
+    QCOMPARE(stored["ece"], direct["ece"]);
+    QCOMPARE(stored["recall"], direct["recall"]);
+    r = run_stun({"info", path("qonly.h5")});
+    QVERIFY2(r.code == 0 && r.out.contains("Ds = 32"), qPrintable(r.out + r.err));
 
     // A headless screenshot writes no settings (recent files) into the user's
     // configuration; a run it cannot open is refused with the reason.

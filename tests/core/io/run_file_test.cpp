@@ -169,7 +169,7 @@ void compare_runs(const RunFile& got, const RunFile& want, bool descriptors) {
     QCOMPARE(g.warning, w.warning);  // empty for the teacher: no attribute written
     QCOMPARE(g.input_size, w.input_size);
     QCOMPARE(g.dim, w.db_mu.cols);
-    QCOMPARE(g.sigma_dim, w.db_sigma_sq.cols);
+    QCOMPARE(g.sigma_dim, w.q_sigma_sq.cols);
     QVERIFY(same(g.retrieval.preds, w.retrieval.preds));
     QVERIFY(same(g.retrieval.dists, w.retrieval.dists));
     if (descriptors) {
@@ -177,10 +177,8 @@ void compare_runs(const RunFile& got, const RunFile& want, bool descriptors) {
       QVERIFY(same(g.q_mu, w.q_mu));
       QCOMPARE(g.db_sigma_sq.cols, w.db_sigma_sq.cols);
       QCOMPARE(g.q_sigma_sq.cols, w.q_sigma_sq.cols);
-      if (w.db_sigma_sq.cols > 0) {
-        QVERIFY(same(g.db_sigma_sq, w.db_sigma_sq));
-        QVERIFY(same(g.q_sigma_sq, w.q_sigma_sq));
-      }
+      if (w.db_sigma_sq.cols > 0) QVERIFY(same(g.db_sigma_sq, w.db_sigma_sq));
+      if (w.q_sigma_sq.cols > 0) QVERIFY(same(g.q_sigma_sq, w.q_sigma_sq));
     } else {
       QVERIFY(g.db_mu.data.empty() && g.q_mu.data.empty());
       QVERIFY(g.db_sigma_sq.data.empty() && g.q_sigma_sq.data.empty());
@@ -216,6 +214,7 @@ class H5Edit {
   bool ok() const { return id_ >= 0; }
 
   bool remove(const char* path) { return H5Ldelete(id_, path, H5P_DEFAULT) >= 0; }
+  bool exists(const char* path) const { return H5Lexists(id_, path, H5P_DEFAULT) > 0; }
   bool remove_attr(const char* obj, const char* name) {
     return H5Adelete_by_name(id_, obj, name, H5P_DEFAULT) >= 0;
   }
@@ -309,8 +308,8 @@ const RunMutation kMutations[] = {
      [](RunFile& r) { stun_of(r).q_sigma_sq = MatrixF(12, 4); }},
     {"/methods/stun/db_sigma_sq has shape 30x16, expected 40xDs",
      [](RunFile& r) { stun_of(r).db_sigma_sq = MatrixF(30, 16); }},
-    {"/methods/teacher/q_sigma_sq has shape 12x3 but db_sigma_sq has no columns",
-     [](RunFile& r) { teacher_of(r).q_sigma_sq = MatrixF(12, 3); }},
+    {"/methods/teacher/db_sigma_sq has shape 40x3 but q_sigma_sq has no columns",
+     [](RunFile& r) { teacher_of(r).db_sigma_sq = MatrixF(40, 3); }},
     {"/methods/stun/dists has shape 12x4, expected 12x5",
      [](RunFile& r) { stun_of(r).retrieval.dists = MatrixF(12, 4); }},
     {"/methods/stun/preds has shape 11x5, expected 12xK",
@@ -630,13 +629,62 @@ class RunFileTest : public QObject {
     EXPECT_STUN_ERROR_AT(read_run_file(p, {false}), p.string(), name + " is missing");
   }
 
-  void missingOneSigma() {
+  // Database variances alone carry no per-query uncertainty: refused.
+  void databaseVariancesAloneAreRefused() {
     const fs::path p = fresh("one_sigma.h5");
     {
       H5Edit e(p);
       QVERIFY(e.remove("/methods/stun/q_sigma_sq"));
     }
     EXPECT_STUN_ERROR_AT(read_run_file(p), p.string(), "/methods/stun/q_sigma_sq is missing");
+    EXPECT_STUN_ERROR_AT(read_run_file(p, {false}), p.string(),
+                         "/methods/stun/q_sigma_sq is missing");
+    RunFile run = make_run();
+    run.methods[1].q_sigma_sq = MatrixF(run.dataset.num_queries(), 0);
+    run.methods[1].sigma_dim = 0;
+    EXPECT_STUN_ERROR(validate_run(run, "mem"), "mem", "database variances need query variances");
+  }
+
+  // Query-only variances (what most evaluations have) write, read back and
+  // keep their Ds; a file with them removed from the database side reads too.
+  void queryOnlyVariances() {
+    RunFile run = make_run();
+    MethodRecord& stun = run.methods[1];
+    stun.db_sigma_sq = MatrixF(run.dataset.num_db(), 0);
+    const fs::path p = path("query_only.h5");
+    write_run_file(p, run);
+    {
+      H5Edit e(p);
+      QVERIFY(e.ok());
+      QVERIFY(!e.exists("/methods/stun/db_sigma_sq"));  // never written
+      QVERIFY(e.exists("/methods/stun/q_sigma_sq"));
+    }
+    const RunFile back = read_run_file(p);
+    compare_runs(back, run, true);
+    if (QTest::currentTestFailed()) return;
+    QCOMPARE(back.methods[1].sigma_dim, int64_t(16));
+    QCOMPARE(back.methods[1].q_sigma_sq.cols, int64_t(16));
+    QCOMPARE(back.methods[1].db_sigma_sq.cols, int64_t(0));
+    QCOMPARE(back.methods[1].db_sigma_sq.rows, run.dataset.num_db());
+    QCOMPARE(read_run_file(p, {false}).methods[1].sigma_dim, int64_t(16));
+
+    const fs::path cut = fresh("cut_db_sigma.h5");
+    {
+      H5Edit e(cut);
+      QVERIFY(e.remove("/methods/stun/db_sigma_sq"));
+    }
+    QCOMPARE(read_run_file(cut).methods[1].q_sigma_sq.data, make_run().methods[1].q_sigma_sq.data);
+
+    // Present database variances must still match the queries' Ds.
+    const fs::path narrow = fresh("narrow_db_sigma.h5");
+    {
+      H5Edit e(narrow);
+      std::vector<float> s(40, 1.f);
+      QVERIFY(e.put("/methods/stun/db_sigma_sq", H5T_NATIVE_FLOAT, {40, 1}, s.data()));
+    }
+    EXPECT_STUN_ERROR_AT(read_run_file(narrow), narrow.string(),
+                         "/methods/stun/db_sigma_sq has shape 40x1, expected 40x16 (Ds of "
+                         "q_sigma_sq)");
   }
 
   void wrongShape() {
