@@ -31,8 +31,14 @@ list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(StunHelpers)
 
 # Third-party libraries, all from Debian 12 packages (scripts/setup.sh).
+# Any LibTorch: Debian's by default, another (a CUDA build) through Torch_DIR or
+# CMAKE_PREFIX_PATH (README, "Building against another LibTorch").
 find_package(Torch REQUIRED)
+message(STATUS "LibTorch ${Torch_VERSION} from ${Torch_DIR}")
 find_package(OpenMP REQUIRED)
+# The evaluation engine's products go straight to BLAS (cblas_sgemm); on
+# Debian libblas.so.3 is OpenBLAS once setup.sh has made it the alternative.
+find_package(BLAS REQUIRED)
 include(StunOpenCV)
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(nanoflann REQUIRED)

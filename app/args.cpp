@@ -14,6 +14,8 @@ Args::Args(std::string command, std::string usage, std::string summary,
       summary_(std::move(summary)),
       options_(std::move(options)) {
   options_.push_back({"threads", "N", "threads for BLAS/LibTorch/OpenMP (default: all cores)"});
+  options_.push_back({"device", "auto|cpu|cuda",
+                      "where models train and embed (default auto: CUDA when available)"});
   options_.push_back({"help", "", "show this help"});
 }
 

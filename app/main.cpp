@@ -9,6 +9,7 @@
 #include "app/qt_app.h"
 #include "app/terminal.h"
 #include "core/io/place_dataset.h"
+#include "core/util/device.h"
 #include "core/util/error.h"
 #include "core/util/threads.h"
 
@@ -52,12 +53,15 @@ void print_help() {
   std::cout
       << "STUN Studio " STUN_VERSION
          " - uncertainty-aware visual place recognition (STUN, self-teaching uncertainty)\n\n"
-         "usage: stun [--threads N] [--allow-outside-root] <command> [options]\n\ncommands:\n";
+         "usage: stun [--threads N] [--device D] [--allow-outside-root] <command> [options]\n\n"
+         "commands:\n";
   for (const auto& c : kCommands) {
     std::cout << "  " << c.name << std::string(15 - std::strlen(c.name), ' ') << c.summary << "\n";
   }
   std::cout << "\nglobal options:\n"
                "  --threads N   threads for BLAS/LibTorch/OpenMP (default: all cores)\n"
+               "  --device D    auto, cpu or cuda: where models train and embed (default\n"
+               "                auto: CUDA when this LibTorch sees a GPU, else the CPU)\n"
                "  --allow-outside-root\n"
                "                read images whose names are absolute or leave their root\n"
                "                folder with '..' (refused by default)\n"
@@ -86,6 +90,18 @@ int thread_option(const std::vector<std::string>& args) {
   return 0;
 }
 
+// Finds --device D / --device=D anywhere; "auto" when absent.
+std::string device_option(const std::vector<std::string>& args) {
+  for (size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == "--device") {
+      if (i + 1 >= args.size()) throw stun::StunError("--device expects auto, cpu or cuda");
+      return args[i + 1];
+    }
+    if (args[i].rfind("--device=", 0) == 0) return args[i].substr(9);
+  }
+  return "auto";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -105,20 +121,21 @@ int main(int argc, char** argv) {
       }
       if (args[pos] == "--allow-outside-root")
         pos += 1;
-      else if (args[pos] == "--threads")
+      else if (args[pos] == "--threads" || args[pos] == "--device")
         pos += 2;
-      else if (args[pos].rfind("--threads=", 0) == 0)
+      else if (args[pos].rfind("--threads=", 0) == 0 || args[pos].rfind("--device=", 0) == 0)
         pos += 1;
       else
         throw stun::StunError("unknown option '" + args[pos] + "' (see 'stun --help')");
     }
+    stun::set_thread_count(thread_option(args));
+    stun::set_device(device_option(args));
     if (pos >= args.size()) {
       // No command: the GUI when there is a display to show it on.
       if (stun::cli::display_available()) return stun::cli::cmd_gui({});
       print_help();
       return 0;
     }
-    stun::set_thread_count(thread_option(args));
     // --allow-outside-root anywhere: image names may leave their roots.
     for (const std::string& a : args)
       if (a == "--allow-outside-root") stun::set_allow_outside_root(true);

@@ -2,6 +2,7 @@
 
 stun_add_library(stun_util
   SOURCES util/error.cpp util/progress.cpp util/atomic_file.cpp util/threads.cpp util/isolated.cpp
+          util/device.cpp util/memory.cpp
   PUBLIC_LINKS Eigen3::Eigen
   LINKS torch OpenMP::OpenMP_CXX)
 
@@ -11,7 +12,7 @@ stun_add_library(stun_eval
           eval/evaluation.cpp eval/table.cpp eval/random_benchmark.cpp eval/pixel_baseline.cpp
           eval/mls.cpp eval/rank_correlation.cpp eval/derived_uncertainty.cpp eval/decision.cpp
   PUBLIC_LINKS stun_util opencv_core
-  LINKS torch OpenMP::OpenMP_CXX nanoflann::nanoflann opencv_imgproc opencv_imgcodecs)
+  LINKS torch OpenMP::OpenMP_CXX BLAS::BLAS nanoflann::nanoflann opencv_imgproc opencv_imgcodecs)
 # LibTorch headers are slow on two cores: one precompiled header for the
 # targets that use ATen, reused by the others.
 target_precompile_headers(stun_eval PRIVATE <ATen/ATen.h> <vector> <string> <algorithm>)
@@ -29,7 +30,7 @@ stun_add_library(stun_jobs
           jobs/pooled_run.cpp jobs/query_condition.cpp jobs/database_stats.cpp
           jobs/method_comparison.cpp
   PUBLIC_LINKS stun_io stun_eval stun_util
-  LINKS stun_torchio torch OpenMP::OpenMP_CXX)
+  LINKS stun_torchio torch OpenMP::OpenMP_CXX BLAS::BLAS)
 target_precompile_headers(stun_jobs REUSE_FROM stun_eval)
 
 stun_add_library(stun_synth
@@ -40,7 +41,7 @@ stun_add_library(stun_synth
 
 stun_add_library(stun_model
   SOURCES model/backbone.cpp model/stun_net.cpp model/presets.cpp model/losses.cpp model/preprocess.cpp
-          model/baseline_losses.cpp
+          model/baseline_losses.cpp model/device.cpp
   PUBLIC_LINKS stun_util torch opencv_core nlohmann_json::nlohmann_json
   LINKS opencv_imgproc)
 target_precompile_headers(stun_model PRIVATE <torch/torch.h>)

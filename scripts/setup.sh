@@ -18,7 +18,7 @@ packages=(
   # toolchain
   build-essential cmake ninja-build ccache pkg-config git
   # numerics: LibTorch (CPU) on OpenBLAS (OpenMP) instead of the reference BLAS
-  libtorch-dev libopenblas0-openmp libeigen3-dev
+  libtorch-dev libopenblas0-openmp libblas-dev libeigen3-dev
   # images, data files
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
   libhdf5-dev libmatio-dev libnanoflann-dev nlohmann-json3-dev

@@ -21,8 +21,10 @@ struct Retrieval {
 
 struct KnnOptions {
   int64_t k = 10;
-  int64_t query_block = 1024;  // queries per distance block
-  int64_t db_block = 16384;    // database rows per distance block
+  // Queries and database rows per distance block; 0 takes the tuned
+  // defaults of knn.cpp (kDefaultQueryBlock, kDefaultDbBlock).
+  int64_t query_block = 0;
+  int64_t db_block = 0;
 };
 
 // Searches `db` (Ndb x D) for each row of `queries` (Nq x D). K is clamped to

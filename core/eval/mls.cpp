@@ -64,8 +64,9 @@ Retrieval mls_search(const MatrixF& db_mu, const MatrixF& db_sigma_sq, const Mat
   if (opt.k < 1) throw StunError("MLS retrieval: K must be at least 1");
   const int64_t nq = q_mu.rows, ndb = db_mu.rows, d = q_mu.cols;
   const int64_t k = std::min(opt.k, ndb);
-  const int64_t qb = std::max<int64_t>(1, opt.query_block);
-  const int64_t dbb = std::max<int64_t>(1, opt.db_block);
+  // 0 in KnnOptions: the blocks MLS has always used.
+  const int64_t qb = opt.query_block > 0 ? opt.query_block : 1024;
+  const int64_t dbb = opt.db_block > 0 ? opt.db_block : 16384;
   Retrieval r;
   r.preds = MatrixI64(nq, k);
   r.dists = MatrixF(nq, k);

@@ -24,6 +24,8 @@ RandomBenchmark make_random_benchmark(const RandomBenchmarkSpec& spec) {
   if (spec.num_db < 1 || spec.num_queries < 1 || spec.dim < 1 || spec.num_clusters < 1) {
     throw StunError("random benchmark: sizes must be positive");
   }
+  const int64_t sdim = spec.sigma_dim < 0 ? spec.dim : spec.sigma_dim;
+  if (sdim < 1) throw StunError("random benchmark: the variance width must be positive");
   std::mt19937_64 rng(spec.seed);
   std::normal_distribution<float> gauss(0.0f, 1.0f);
   std::uniform_real_distribution<double> uni(0.0, 1.0);
@@ -36,7 +38,7 @@ RandomBenchmark make_random_benchmark(const RandomBenchmarkSpec& spec) {
   }
   b.utm_db = MatrixD(spec.num_db, 2);
   b.db_mu = MatrixF(spec.num_db, spec.dim);
-  b.db_sigma_sq = MatrixF(spec.num_db, spec.dim);
+  b.db_sigma_sq = MatrixF(spec.num_db, sdim);
   for (int64_t i = 0; i < spec.num_db; ++i) {
     const auto& c = centres[size_t(rng() % uint64_t(spec.num_clusters))];
     b.utm_db(i, 0) = c.first + spec.cluster_sigma_m * double(gauss(rng));
@@ -46,11 +48,11 @@ RandomBenchmark make_random_benchmark(const RandomBenchmarkSpec& spec) {
     normalise_row(row, spec.dim);
     float* sig = b.db_sigma_sq.row(i);
     const float base = float(0.01 + 0.02 * uni(rng));
-    for (int64_t j = 0; j < spec.dim; ++j) sig[j] = base * (0.8f + 0.4f * float(uni(rng)));
+    for (int64_t j = 0; j < sdim; ++j) sig[j] = base * (0.8f + 0.4f * float(uni(rng)));
   }
   b.utm_q = MatrixD(spec.num_queries, 2);
   b.q_mu = MatrixF(spec.num_queries, spec.dim);
-  b.q_sigma_sq = MatrixF(spec.num_queries, spec.dim);
+  b.q_sigma_sq = MatrixF(spec.num_queries, sdim);
   // Noise amplitude relative to the unit signal, log-uniform: small values
   // give easy queries, large ones push the true place out of the top ranks.
   const double scale = std::sqrt(double(spec.dim));
@@ -66,7 +68,7 @@ RandomBenchmark make_random_benchmark(const RandomBenchmarkSpec& spec) {
     normalise_row(row, spec.dim);
     float* sig = b.q_sigma_sq.row(q);
     const double level = 0.002 * noise * (0.7 + 0.6 * uni(rng));
-    for (int64_t j = 0; j < spec.dim; ++j) sig[j] = float(level * (0.8 + 0.4 * uni(rng)));
+    for (int64_t j = 0; j < sdim; ++j) sig[j] = float(level * (0.8 + 0.4 * uni(rng)));
   }
   return b;
 }

@@ -20,11 +20,12 @@ struct RandomBenchmarkSpec {
   double noise_min = 2.0;         // query noise amplitude relative to the unit signal,
   double noise_max = 60.0;        // log-uniform between these
   uint64_t seed = 1;
+  int64_t sigma_dim = -1;  // Ds of the variances: -1 for D, 1 for one value per image
 };
 
 struct RandomBenchmark {
   MatrixF db_mu, q_mu;              // unit rows
-  MatrixF db_sigma_sq, q_sigma_sq;  // same width as mu
+  MatrixF db_sigma_sq, q_sigma_sq;  // Ds = spec.sigma_dim columns (D when -1)
   MatrixD utm_db, utm_q;            // metres, offset to look like UTM
 };
 

@@ -1,17 +1,16 @@
 #include "core/jobs/eval_benchmark.h"
 
-#include <ATen/ATen.h>
-#include <ATen/Parallel.h>
-#include <c10/core/InferenceMode.h>
-#include <sys/resource.h>
+#include <cblas.h>
 
 #include <algorithm>
 #include <chrono>
+#include <vector>
 
 #include "core/eval/evaluation.h"
 #include "core/eval/knn.h"
 #include "core/eval/positives.h"
 #include "core/jobs/derived_methods.h"
+#include "core/util/memory.h"
 #include "core/util/threads.h"
 
 namespace stun {
@@ -33,19 +32,31 @@ EvalBenchmarkResult run_eval_benchmark(const RandomBenchmarkSpec& spec, int repe
   ctx.report("generate", 0, 1);
   RandomBenchmark data = make_random_benchmark(spec);
   res.generate_s = seconds_since(t0);
+  auto bytes_of = [](const auto& m) { return int64_t(m.data.size() * sizeof(m.data[0])); };
+  res.data_bytes = bytes_of(data.db_mu) + bytes_of(data.q_mu) + bytes_of(data.db_sigma_sq) +
+                   bytes_of(data.q_sigma_sq) + bytes_of(data.utm_db) + bytes_of(data.utm_q);
 
-  c10::InferenceMode guard;
-  at::Tensor q = at::from_blob(data.q_mu.data.data(), {spec.num_queries, spec.dim}, at::kFloat);
-  at::Tensor db = at::from_blob(data.db_mu.data.data(), {spec.num_db, spec.dim}, at::kFloat);
   res.matmul_s = res.knn_s = 1e300;
   Retrieval r;
+  const int64_t nq = spec.num_queries, ndb = spec.num_db, dim = spec.dim;
   for (int i = 0; i < res.repeats; ++i) {
     ctx.check_stop();
     ctx.report("matmul", i, res.repeats);
-    t0 = std::chrono::steady_clock::now();
-    at::Tensor g = at::mm(q, db.t());
-    res.matmul_s = std::min(res.matmul_s, seconds_since(t0));
-    g = at::Tensor();
+    {
+      // The reference: one BLAS product Q (Nq x D) times DB^T into an output
+      // whose pages are already mapped (written before the clock starts), so
+      // it times the arithmetic alone, as the strictest anchor for the kNN.
+      std::vector<float> out(size_t(nq * ndb), 0.0f);
+      t0 = std::chrono::steady_clock::now();
+      cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, int(nq), int(ndb), int(dim), 1.0f,
+                  data.q_mu.data.data(), int(dim), data.db_mu.data.data(), int(dim), 0.0f,
+                  out.data(), int(ndb));
+      res.matmul_s = std::min(res.matmul_s, seconds_since(t0));
+      res.peak_rss_bytes = std::max(res.peak_rss_bytes, peak_rss_bytes());
+    }
+    // The reference product's Nq x Ndb output is gone: what follows is the
+    // evaluation's own memory.
+    res.eval_peak_exact = reset_peak_rss();
     t0 = std::chrono::steady_clock::now();
     r = knn_search(data.db_mu, data.q_mu, KnnOptions{}, ctx);
     res.knn_s = std::min(res.knn_s, seconds_since(t0));
@@ -88,9 +99,8 @@ EvalBenchmarkResult run_eval_benchmark(const RandomBenchmarkSpec& spec, int repe
       2.0 * double(spec.num_queries) * double(spec.num_db) * double(spec.dim) / res.matmul_s / 1e9;
   res.recall1 = e.recall.at(1);
   if (const Calibration* c = e.calibration.find({MetricSpec::Kind::Recall, 1})) res.ece_r1 = c->ece;
-  struct rusage ru {};
-  getrusage(RUSAGE_SELF, &ru);
-  res.peak_rss_bytes = int64_t(ru.ru_maxrss) * 1024;
+  res.eval_peak_rss_bytes = peak_rss_bytes();
+  res.peak_rss_bytes = std::max(res.peak_rss_bytes, res.eval_peak_rss_bytes);
   return res;
 }
 

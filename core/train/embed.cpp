@@ -10,6 +10,7 @@
 #include "core/eval/histogram_spread.h"
 #include "core/eval/mls.h"
 #include "core/jobs/pooled_run.h"
+#include "core/model/device.h"
 #include "core/model/preprocess.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
@@ -98,7 +99,9 @@ class ImagePipeline {
 }  // namespace
 
 Embedder::Embedder(PlaceNet net)
-    : net_(std::move(net)), dim_(net_->dim()), sigma_dim_(net_->sigma_dim()) {}
+    : net_(std::move(net)), dim_(net_->dim()), sigma_dim_(net_->sigma_dim()) {
+  net_->to(compute_device());
+}
 
 Embedder::Embedder(const LoadedModel& model)
     : net_(model.net),
@@ -140,8 +143,9 @@ void Embedder::set_training(bool on) {
 
 std::pair<torch::Tensor, torch::Tensor> Embedder::run(const torch::Tensor& images) {
   torch::Tensor mu, var;
+  const torch::Tensor on_device = to_compute(images);
   const torch::Tensor input =
-      net_ && channels_last_ ? images.contiguous(at::MemoryFormat::ChannelsLast) : images;
+      net_ && channels_last_ ? on_device.contiguous(at::MemoryFormat::ChannelsLast) : on_device;
   if (net_ && net_->options().dropout_p > 0 && passes_ > 1) {
     std::vector<torch::Tensor> mus;
     for (int i = 0; i < passes_; ++i) mus.push_back(net_->forward(input).mu);
@@ -156,7 +160,7 @@ std::pair<torch::Tensor, torch::Tensor> Embedder::run(const torch::Tensor& image
       var = net_->options().variance_activation == VarianceActivation::kSoftplus ? o.s : o.s.exp();
     }
   } else {
-    const c10::IValue r = script_->forward({images});
+    const c10::IValue r = script_->forward({input});
     if (r.isTuple()) {
       mu = r.toTupleRef().elements()[0].toTensor();
       var = r.toTupleRef().elements()[1].toTensor();
@@ -167,11 +171,11 @@ std::pair<torch::Tensor, torch::Tensor> Embedder::run(const torch::Tensor& image
   const int64_t b = images.size(0);
   STUN_CHECK(mu.dim() == 2 && mu.size(0) == b && mu.size(1) == dim_,
              "model returned mu of another shape");
-  mu = mu.contiguous().to(torch::kFloat32);
+  mu = to_host(mu).to(torch::kFloat32);
   if (sigma_dim_ > 0) {
     STUN_CHECK(var.defined() && var.dim() == 2 && var.size(0) == b && var.size(1) == sigma_dim_,
                "model returned sigma_sq of another shape");
-    var = var.contiguous().to(torch::kFloat32);
+    var = to_host(var).to(torch::kFloat32);
   }
   return {mu, var};
 }

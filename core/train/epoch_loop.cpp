@@ -2,6 +2,7 @@
 
 #include <chrono>
 
+#include "core/model/device.h"
 #include "core/util/error.h"
 
 namespace stun {
@@ -42,6 +43,7 @@ ResumePoint EpochLoop::resume(
 void EpochLoop::run(EpochTrainer& trainer, PlaceNet& net, const ModelInfo& info, int start_epoch,
                     double lr, EpochCurves& curves, nlohmann::ordered_json last_sidecar,
                     nlohmann::json partial, bool resuming, const JobContext& ctx) const {
+  net->to(compute_device());  // before the optimizer takes its parameters
   torch::optim::Adam optimizer(trainable_parameters(*net),
                                torch::optim::AdamOptions(lr).weight_decay(config_.weight_decay));
   if (resuming) run_.load_optimizer(optimizer);

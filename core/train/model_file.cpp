@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 
+#include "core/model/device.h"
 #include "core/torchio/torch_file.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
@@ -97,7 +98,8 @@ LoadedModel load_torchscript(const fs::path& path, int input_size) {
   LoadedModel out;
   check_torchscript_file(path);
   try {
-    out.script = std::make_shared<torch::jit::Module>(torch::jit::load(path.string()));
+    out.script = std::make_shared<torch::jit::Module>(
+        torch::jit::load(path.string(), torch::Device(torch::kCPU)));
   } catch (const c10::Error& e) {
     throw StunError(path.string() + ": cannot load the TorchScript model: " +
                     std::string(e.what_without_backtrace()).substr(0, 300));
@@ -159,7 +161,24 @@ PlaceNet trainable_net(const LoadedModel& model, const std::string& what) {
   return model.net;
 }
 
+namespace {
+
+LoadedModel load_model_on_cpu(const fs::path& path, int default_input_size);
+
+}  // namespace
+
+// Every loaded model, whatever its file, ends on the compute device.
 LoadedModel load_model(const fs::path& path, int default_input_size) {
+  LoadedModel m = load_model_on_cpu(path, default_input_size);
+  const torch::Device device = compute_device();
+  if (m.net) m.net->to(device);
+  if (m.script) m.script->to(device);
+  return m;
+}
+
+namespace {
+
+LoadedModel load_model_on_cpu(const fs::path& path, int default_input_size) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw StunError(path.string() + ": model file not found");
   LoadedModel out;
@@ -228,7 +247,7 @@ LoadedModel load_model(const fs::path& path, int default_input_size) {
     out.net = PlaceNet(out.info.net);
     check_torchscript_file(path);  // LibTorch's archive: its records before LibTorch reads them
     try {
-      torch::load(out.net, path.string());
+      torch::load(out.net, path.string(), torch::Device(torch::kCPU));
     } catch (const c10::Error& e) {
       throw StunError(path.string() +
                       ": cannot read the checkpoint (damaged, or written for another "
@@ -296,6 +315,8 @@ LoadedModel load_model(const fs::path& path, int default_input_size) {
   }
   throw StunError(path.string() + ": not a network this tool knows (closest, " + closest + ")");
 }
+
+}  // namespace
 
 void save_model(PlaceNet& net, const ModelInfo& info, const fs::path& path,
                 const nlohmann::ordered_json& extra) {

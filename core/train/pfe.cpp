@@ -7,6 +7,7 @@
 
 #include "core/eval/positives.h"
 #include "core/model/baseline_losses.h"
+#include "core/model/device.h"
 #include "core/train/embed.h"
 #include "core/train/epoch_loop.h"
 #include "core/train/model_file.h"
@@ -30,7 +31,7 @@ torch::Tensor features_of(PlaceNet& net, const fs::path& root,
     const std::vector<std::string> chunk(names.begin() + b0, names.begin() + b1);
     const torch::Tensor x = load_image_batch(root, chunk, eo);
     torch::NoGradGuard no_grad;
-    parts.push_back(net->features(x));
+    parts.push_back(net->features(to_compute(x)));
   }
   ctx.report(stage, double(n), double(n));
   return torch::cat(parts, 0);
@@ -117,8 +118,8 @@ class PfeEpochs : public EpochTrainer {
       qi.push_back(train_pairs_[order_[size_t(i)]].first);
       di.push_back(train_pairs_[order_[size_t(i)]].second);
     }
-    return ::stun::batch_loss(net_, tr_, torch::tensor(qi, torch::kInt64),
-                              torch::tensor(di, torch::kInt64));
+    return ::stun::batch_loss(net_, tr_, to_compute(torch::tensor(qi, torch::kInt64)),
+                              to_compute(torch::tensor(di, torch::kInt64)));
   }
 
   void validate(const JobContext&) override {
@@ -176,7 +177,7 @@ class PfeEpochs : public EpochTrainer {
                                     bool first) {
     std::vector<int64_t> v;
     for (const auto& p : pairs) v.push_back(first ? p.first : p.second);
-    return torch::tensor(v, torch::kInt64);
+    return to_compute(torch::tensor(v, torch::kInt64));
   }
 
   const PfeTrainOptions& opt_;
@@ -220,6 +221,7 @@ PfeTrainResult train_pfe(const PfeTrainOptions& opt, const JobContext& ctx) {
 
   torch::manual_seed(opt.seed);
   PlaceNet net(info.net);
+  net->to(compute_device());
   const EpochLoop loop(
       run, {opt.preset.student_epochs, opt.preset.lr_decay, opt.preset.weight_decay, "next_pair"});
   EpochCurves curves;

@@ -11,6 +11,7 @@
 #include "core/eval/knn.h"
 #include "core/eval/positives.h"
 #include "core/eval/uncertainty.h"
+#include "core/model/device.h"
 #include "core/model/losses.h"
 #include "core/train/embed.h"
 #include "core/train/epoch_loop.h"
@@ -186,7 +187,8 @@ class StudentEpochs : public EpochTrainer {
     auto view = [](const MatrixF& m) {
       return torch::from_blob(const_cast<float*>(m.data.data()), {m.rows, m.cols}, torch::kFloat);
     };
-    teacher_mu_ = torch::cat({view(tdb.mu), view(tq.mu)}, 0);  // a copy that owns its memory
+    // A copy that owns its memory, on the device the student trains on.
+    teacher_mu_ = to_compute(torch::cat({view(tdb.mu), view(tq.mu)}, 0));
   }
 
   int64_t begin_epoch(int epoch, const nlohmann::json&, const JobContext&) override {
@@ -207,8 +209,8 @@ class StudentEpochs : public EpochTrainer {
   torch::Tensor batch_loss(int64_t b0) override {
     const auto [x, rows] = next_.get();
     if (b0 + batch_size() < n_) next_ = load(b0 + batch_size());
-    const torch::Tensor mu_t = teacher_mu_.index_select(0, rows);
-    const PlaceOutput o = net_->forward(x);
+    const torch::Tensor mu_t = teacher_mu_.index_select(0, to_compute(rows));
+    const PlaceOutput o = net_->forward(to_compute(x));
     return student_loss(form_, o.mu, mu_t, o.s, teacher_loss_);
   }
 
@@ -347,6 +349,7 @@ StudentTrainResult train_student(const StudentTrainOptions& opt, const JobContex
 
   torch::manual_seed(opt.seed);
   PlaceNet net(info.net);
+  net->to(compute_device());
   StudentEpochs epochs(opt, train, val, net, info, run, selector, result, form, teacher_loss);
   const EpochLoop loop(
       run, {opt.preset.student_epochs, opt.preset.lr_decay, opt.preset.weight_decay, "next_image"});

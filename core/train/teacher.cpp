@@ -10,6 +10,7 @@
 #include "core/eval/positives.h"
 #include "core/eval/recognition.h"
 #include "core/model/baseline_losses.h"
+#include "core/model/device.h"
 #include "core/model/losses.h"
 #include "core/train/embed.h"
 #include "core/train/epoch_loop.h"
@@ -185,8 +186,8 @@ class TeacherEpochs : public EpochTrainer {
     const int64_t nb = std::min(nt, b0 + bs) - b0;
     const auto [qimg, dimg] = next_.get();
     if (b0 + bs < nt) next_ = load(b0 + bs);
-    const PlaceOutput out_q = net_->forward(qimg);
-    const PlaceOutput out_db = net_->forward(dimg);
+    const PlaceOutput out_q = net_->forward(to_compute(qimg));
+    const PlaceOutput out_db = net_->forward(to_compute(dimg));
     const torch::Tensor mu_q = out_q.mu;
     const int64_t per = 1 + max_neg + (loss_kind_ == TeacherLoss::kQuadruplet ? 1 : 0);
     const torch::Tensor mu_db = out_db.mu.view({nb, per, -1});
@@ -197,6 +198,7 @@ class TeacherEpochs : public EpochTrainer {
       const int64_t k = int64_t(mined_.tuples[size_t(b0 + t)].negatives.size());
       mask.select(0, t).narrow(0, 0, std::min(k, max_neg)).fill_(true);
     }
+    mask = to_compute(mask);  // built on the CPU: one transfer, not one kernel per tuple
     if (btl_) {
       const torch::Tensor var_db = out_db.s.view({nb, per, 1});
       return bayesian_triplet_loss(mu_q, out_q.s, pos, var_db.select(1, 0), negs,

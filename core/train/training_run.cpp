@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "core/eval/histogram_spread.h"
+#include "core/model/device.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/threads.h"
@@ -84,7 +85,7 @@ LoadedModel TrainingRun::load_last() const {
 void TrainingRun::load_optimizer(torch::optim::Adam& optimizer) const {
   if (!fs::exists(optimizer_file())) return;
   try {
-    torch::load(optimizer, optimizer_file().string());
+    torch::load(optimizer, optimizer_file().string(), compute_device());
   } catch (const c10::Error& e) {
     throw StunError(optimizer_file().string() + ": cannot read the optimizer state: " +
                     std::string(e.what_without_backtrace()).substr(0, 300));
@@ -273,6 +274,7 @@ PlaceNet initial_net(const PlaceNetOptions& options, uint64_t seed, const fs::pa
   torch::manual_seed(seed);
   PlaceNet net(options);
   if (!pretrained.empty()) load_pretrained(net, pretrained, input_size);
+  net->to(compute_device());
   return net;
 }
 

@@ -15,10 +15,12 @@
 #include "core/io/run_file.h"
 #include "core/io/structure_file.h"
 #include "core/jobs/pooled_run.h"
+#include "core/model/device.h"
 #include "core/train/embed.h"
 #include "core/train/model_file.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "tests/support/expect_error.h"
 #include "tests/support/tiny_city.h"
 
 #include <nlohmann/json.hpp>
@@ -196,6 +198,41 @@ class EmbedTest : public QObject {
     }
   }
 
+  // One device for every model and batch: auto is the CPU on a machine
+  // without CUDA, cuda there is refused with the reason, a loaded model and
+  // its outputs live where they should.
+  void deviceFollowsTheChoice() {
+    QCOMPARE(set_device("cpu"), DeviceKind::kCpu);
+    QCOMPARE(compute_device(), torch::Device(torch::kCPU));
+    QCOMPARE(device_name(), std::string("cpu"));
+    EXPECT_STUN_ERROR(set_device("gpu"), "--device", "expects auto, cpu or cuda, got 'gpu'");
+    const torch::Tensor t = torch::ones({2, 3});
+    QVERIFY(to_compute(t).is_same(t));  // on the CPU no copy is made
+    QVERIFY(to_host(t).device().is_cpu());
+    if (cuda_available()) {
+      QCOMPARE(set_device("auto"), DeviceKind::kCuda);
+      QVERIFY(to_compute(t).device().is_cuda());
+      QVERIFY(to_host(to_compute(t)).equal(t));
+      set_device("cpu");
+    } else {
+      QCOMPARE(set_device("auto"), DeviceKind::kCpu);
+      EXPECT_STUN_ERROR(set_device("cuda"), "--device cuda", "this LibTorch sees no CUDA device");
+      QCOMPARE(device_kind(), DeviceKind::kCpu);  // a refused choice changes nothing
+    }
+    // A saved model loads onto the compute device and embeds from there.
+    PlaceNet net = small_net(true);
+    ModelInfo info;
+    info.net = net->options();
+    info.input_size = 64;
+    info.kind = "stun";
+    save_model(net, info, root_ / "device.pt");
+    const LoadedModel lm = load_model(root_ / "device.pt");
+    for (const auto& p : lm.net->parameters()) QCOMPARE(p.device(), compute_device());
+    const auto [mu, var] = Embedder(lm).run(torch::zeros({2, 3, 64, 64}));
+    QVERIFY(mu.device().is_cpu() && var.device().is_cpu());
+    QCOMPARE(mu.size(0), int64_t(2));
+  }
+
   // The command as a user runs it.
   void embedCommandWritesARunFile() {
     PlaceNet teacher = small_net(false);
@@ -214,7 +251,7 @@ class EmbedTest : public QObject {
              QString::fromStdString((root_ / "city/structure/synthcity_test.mat").string()),
              "--model", QString::fromStdString("teacher=" + (root_ / "teacher.pt").string()),
              "--model", QString::fromStdString("stun=" + (root_ / "stun.pt").string()), "--out",
-             out, "--threads", "2"});
+             out, "--threads", "2", "--device", "cpu"});
     QVERIFY(p.waitForFinished(120000));
     QVERIFY2(p.exitCode() == 0, p.readAllStandardError().constData());
     const QString printed = p.readAllStandardOutput();
@@ -236,6 +273,19 @@ class EmbedTest : public QObject {
     QVERIFY(find_attribute(run.dataset.q_attributes, "limited_view"));
     QVERIFY(find_attribute(run.dataset.db_attributes, "heading_deg"));
     QVERIFY(printed.contains("Spearman's rho of each uncertainty with the query attributes"));
+    // A device this machine lacks is refused before any work, with the reason.
+    if (!cuda_available()) {
+      p.start(qEnvironmentVariable("STUN_BINARY"),
+              {"embed", "--data",
+               QString::fromStdString((root_ / "city/structure/synthcity_test.mat").string()),
+               "--model", QString::fromStdString("stun=" + (root_ / "stun.pt").string()), "--out",
+               out + ".cuda", "--device", "cuda"});
+      QVERIFY(p.waitForFinished(60000));
+      QCOMPARE(p.exitCode(), 1);
+      const QString err = p.readAllStandardError();
+      QVERIFY2(err.contains("--device cuda") && err.contains("--device cpu"), qPrintable(err));
+      QVERIFY(!QFile::exists(out + ".cuda"));
+    }
     // A bad model spec is a clear error.
     p.start(qEnvironmentVariable("STUN_BINARY"),
             {"embed", "--data",
