@@ -2,14 +2,17 @@
 # Installs every Debian 12 package STUN Studio needs to build, run and test.
 #   scripts/setup.sh          build + run dependencies
 #   scripts/setup.sh --test   also the packages the test suite uses
+#   scripts/setup.sh --bench  also faiss, the anchor of bench/eval_process_bench.py
 # Runs as root, or through sudo when not root. A no-op when all is present.
 set -euo pipefail
 
 want_test=0
+want_bench=0
 for arg in "$@"; do
   case "$arg" in
     --test) want_test=1 ;;
-    -h|--help) sed -n '2,5p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --bench) want_bench=1 ;;
+    -h|--help) sed -n '2,6p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "setup.sh: unknown option '$arg'" >&2; exit 2 ;;
   esac
 done
@@ -32,6 +35,9 @@ if [ "$want_test" = 1 ]; then
     libbenchmark-dev poppler-utils clang-format clang-tidy
     python3 python3-numpy python3-scipy python3-h5py python3-torch python3-torchvision
   )
+fi
+if [ "$want_bench" = 1 ]; then
+  packages+=(python3 python3-numpy python3-faiss)
 fi
 
 missing=()
