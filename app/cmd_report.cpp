@@ -58,7 +58,8 @@ int cmd_report(const Argv& argv) {
     throw StunError("--examples must be between 1 and 20, got " + std::to_string(examples));
   opt.gallery_pairs = int(examples);
 
-  RunFile run = read_run_file(opt.source);
+  // Like the GUI: the figures need no descriptors (gigabytes at scale).
+  RunFile run = read_run_file(opt.source, viewing_options());
   const DerivedOptions derived = derived_options(a);
   add_derived(run, derived, std::cout);
   auto app = make_application(a.get_or("platform", ""));

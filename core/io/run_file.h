@@ -64,8 +64,28 @@ struct RunFile {
 void write_run_file(const std::filesystem::path& path, const RunFile& run);
 
 struct RunReadOptions {
-  bool load_descriptors = true;  // db_mu/q_mu/sigma: false reads shapes only
+  // RunReadOptions{false}: shapes only.
+  RunReadOptions(bool load = true)
+      : load_descriptors(load) {}  // NOLINT(google-explicit-constructor)
+  bool load_descriptors = true;    // db_mu/q_mu/sigma: false reads shapes only
+  // With load_descriptors false: still read q_sigma_sq (the per-query
+  // uncertainty, Nq x Ds, small beside the descriptors), and read everything
+  // for methods of these kinds (pfe_mls, whose L2 distances need its means).
+  // What the GUI opens a run with: at Pittsburgh250k size the descriptors
+  // are gigabytes that no view shows.
+  bool load_query_variances = false;
+  std::vector<std::string> descriptor_kinds;
 };
+
+// How the GUI and `stun report` open a run: no descriptors, the query
+// variances, pfe_mls methods whole.
+inline RunReadOptions viewing_options() {
+  RunReadOptions ro;
+  ro.load_descriptors = false;
+  ro.load_query_variances = true;
+  ro.descriptor_kinds = {"pfe_mls"};
+  return ro;
+}
 
 // Reads and validates; throws StunError naming the file and the dataset at
 // fault on anything missing, mis-shaped or damaged. Never crashes.

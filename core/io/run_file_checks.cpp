@@ -160,11 +160,11 @@ void check_positives(const Positives& p, int64_t nq, int64_t ndb, const std::str
   }
 }
 
-// Whether a record holds only shapes (read with load_descriptors = false).
+// Whether a record holds only shapes (read with load_descriptors = false),
+// perhaps with its query variances (load_query_variances).
 bool descriptors_absent(const MethodRecord& m) {
   return m.db_mu.rows == 0 && m.db_mu.cols == 0 && m.q_mu.rows == 0 && m.q_mu.cols == 0 &&
-         m.db_sigma_sq.rows == 0 && m.db_sigma_sq.cols == 0 && m.q_sigma_sq.rows == 0 &&
-         m.q_sigma_sq.cols == 0 && m.dim > 0;
+         m.db_sigma_sq.rows == 0 && m.db_sigma_sq.cols == 0 && m.dim > 0;
 }
 
 void check_method(const MethodRecord& m, int64_t nq, int64_t ndb, const std::string& what) {
@@ -195,6 +195,17 @@ void check_method(const MethodRecord& m, int64_t nq, int64_t ndb, const std::str
 
   if (descriptors_absent(m)) {
     if (m.sigma_dim < 0) fail(mp + ": sigma_dim is negative");
+    if (!m.q_sigma_sq.empty()) {
+      if (m.q_sigma_sq.rows != nq || m.q_sigma_sq.cols != m.sigma_dim) {
+        fail(mp + "/q_sigma_sq has shape " + m.q_sigma_sq.shape() + ", expected " +
+             std::to_string(nq) + "x" + std::to_string(m.sigma_dim) + " (sigma_dim)");
+      }
+      check_finite(m.q_sigma_sq, what, mp + "/q_sigma_sq");
+      check_non_negative(m.q_sigma_sq, what, mp + "/q_sigma_sq");
+    } else if (m.q_sigma_sq.rows != 0 || m.q_sigma_sq.cols != 0) {
+      fail(mp + "/q_sigma_sq has shape " + m.q_sigma_sq.shape() +
+           " in a record read without descriptors");
+    }
   } else {
     const int64_t d = m.db_mu.cols;
     if (m.db_mu.rows != ndb || d < 1) {

@@ -494,11 +494,16 @@ class RunReader {
       Array dists = open_array(gid, mp, "dists", H5T_FLOAT);
       expect_shape(dists, {nq, k}, nq_s + "x" + std::to_string(k) + " (the shape of preds)");
 
-      if (opt_.load_descriptors) {
+      const bool all = opt_.load_descriptors ||
+                       std::find(opt_.descriptor_kinds.begin(), opt_.descriptor_kinds.end(),
+                                 m.kind) != opt_.descriptor_kinds.end();
+      if (all) {
         m.db_mu = read_f32(db_mu);
         m.q_mu = read_f32(q_mu);
         m.q_sigma_sq = q_sigma ? read_f32(*q_sigma) : MatrixF(nq, 0);
         m.db_sigma_sq = db_sigma ? read_f32(*db_sigma) : MatrixF(ndb, 0);
+      } else if (opt_.load_query_variances && q_sigma) {
+        m.q_sigma_sq = read_f32(*q_sigma);
       }
       m.retrieval.preds = read_i64(preds);
       m.retrieval.dists = read_f32(dists);

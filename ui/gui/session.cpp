@@ -31,7 +31,10 @@ std::unique_ptr<Session> load_session(const fs::path& path, const JobContext& ct
                     "as written by 'stun embed' or 'stun eval --out')");
   }
   ctx.report("reading run file", 0, 1);
-  RunFile run = read_run_file(path);
+  // No view shows descriptors, so they stay in the file: at Pittsburgh250k
+  // size they are gigabytes. The query variances (every uncertainty) are
+  // read, and pfe_mls methods whole (their L2 distances need their means).
+  RunFile run = read_run_file(path, viewing_options());
   ctx.report("reading run file", 1, 1);
   ctx.check_stop();
   return make_session(std::move(run), path, ctx, derived);

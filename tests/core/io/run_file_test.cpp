@@ -629,6 +629,26 @@ class RunFileTest : public QObject {
     EXPECT_STUN_ERROR_AT(read_run_file(p, {false}), p.string(), name + " is missing");
   }
 
+  // How the GUI and stun report open a run: no descriptors, the query
+  // variances, and pfe_mls methods whole. Such a run cannot be written.
+  void viewingOptionsLeaveDescriptorsInTheFile() {
+    RunFile run = make_run();
+    run.methods[0].kind = "pfe_mls";
+    const fs::path p = path("viewing.h5");
+    write_run_file(p, run);
+    const RunFile v = read_run_file(p, viewing_options());
+    const MethodRecord& stun = v.methods[1];
+    QVERIFY(stun.db_mu.empty() && stun.q_mu.empty() && stun.db_sigma_sq.empty());
+    QCOMPARE(stun.q_sigma_sq.data, run.methods[1].q_sigma_sq.data);
+    QCOMPARE(stun.sigma_dim, int64_t(16));
+    QCOMPARE(stun.retrieval.preds.data, run.methods[1].retrieval.preds.data);
+    QCOMPARE(v.methods[0].q_mu.data, run.methods[0].q_mu.data);  // pfe_mls: whole
+    QCOMPARE(v.methods[0].db_mu.data, run.methods[0].db_mu.data);
+    EXPECT_STUN_ERROR(write_run_file(path("viewing_out.h5"), v), "viewing_out.h5",
+                      "has no descriptors loaded");
+    QVERIFY(!fs::exists(path("viewing_out.h5")));
+  }
+
   // Database variances alone carry no per-query uncertainty: refused.
   void databaseVariancesAloneAreRefused() {
     const fs::path p = fresh("one_sigma.h5");
