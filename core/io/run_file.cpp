@@ -68,6 +68,8 @@ void write_run_file(const fs::path& path, const RunFile& run) {
     }
   }
   hdf5::QuietHdf5 quiet;
+  // A killed earlier write of this folder's runs left its temporaries.
+  remove_stale_temporaries(path.has_parent_path() ? path.parent_path() : fs::path("."));
   write_atomically(path, [&](const fs::path& tmp) { write_run(path, tmp, run); });
 }
 

@@ -72,6 +72,11 @@ TrainingRun::TrainingRun(const fs::path& out_dir, const std::string& what)
   std::error_code ec;
   fs::create_directories(out_dir, ec);
   if (ec) throw StunError(out_dir.string() + ": cannot create folder: " + ec.message());
+  // A run killed while it wrote a checkpoint, its sidecar or the optimizer
+  // state left ".NAME.tmp-PID-N" files: this run (fresh or --resume) removes
+  // those of dead processes.
+  remove_stale_temporaries(out_dir);
+  remove_stale_temporaries(out_dir / "candidates");
 }
 
 LoadedModel TrainingRun::load_last() const {

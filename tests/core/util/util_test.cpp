@@ -9,6 +9,9 @@
 #include <fstream>
 #include <stdexcept>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/progress.h"
@@ -60,6 +63,32 @@ class UtilTest : public QObject {
                              }));
     QVERIFY(!fs::exists(g));
     QCOMPARE(files_in(f.parent_path()), 1);
+  }
+
+  // What a killed writer leaves (".NAME.tmp-PID-N" of a dead process) is
+  // removed; a live process's temporary and other names are kept.
+  void staleTemporariesOfDeadProcessesAreRemoved() {
+    QTemporaryDir tmp;
+    const std::filesystem::path dir = tmp.path().toStdString();
+    const pid_t child = fork();
+    if (child == 0) _exit(0);
+    QVERIFY(child > 0);
+    int status = 0;
+    QCOMPARE(waitpid(child, &status, 0), child);  // now a dead PID
+    const std::string dead = std::to_string(child), alive = std::to_string(getpid());
+    for (const std::string& name :
+         {".last.pt.json.tmp-" + dead + "-8", ".run.h5.tmp-" + alive + "-0",
+          "last.pt.tmp-" + dead + "-1", std::string(".x.tmp-abc-0"), ".y.tmp-" + dead + "-z",
+          std::string("best.pt")}) {
+      std::ofstream(dir / name) << "x";
+    }
+    QCOMPARE(remove_stale_temporaries(dir), 1);
+    QVERIFY(!std::filesystem::exists(dir / (".last.pt.json.tmp-" + dead + "-8")));
+    for (const std::string& kept :
+         {".run.h5.tmp-" + alive + "-0", "last.pt.tmp-" + dead + "-1", std::string(".x.tmp-abc-0"),
+          ".y.tmp-" + dead + "-z", std::string("best.pt")})
+      QVERIFY2(std::filesystem::exists(dir / kept), kept.c_str());
+    QCOMPARE(remove_stale_temporaries(dir / "missing"), 0);
   }
 
   void errorsNameTheFile() {
