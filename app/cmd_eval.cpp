@@ -187,7 +187,11 @@ int cmd_eval(const Argv& argv) {
         throw StunError(std::string("stun eval: --") + opt +
                         " is for descriptor input, not with a run file");
     }
-    run = read_run_file(a.positionals().front());
+    // The metrics need the retrieval, the positions and the query variances,
+    // not the descriptors (several GB at Pittsburgh250k size); --out
+    // rewrites the whole run, so then everything is read.
+    run =
+        read_run_file(a.positionals().front(), a.has("out") ? RunReadOptions() : viewing_options());
   } else {
     run = run_from_descriptors(a, eo, bar);
   }

@@ -36,12 +36,17 @@ void print_skipped_images(const std::vector<BadImage>& bad, const fs::path& out_
 
 void print_teacher_epoch(const EpochRecord& e, bool& header) {
   if (!header) {
-    std::printf("%5s %10s %14s %8s %8s %10s %8s\n", "epoch", "loss", "val recall@1", "tuples",
-                "skipped", "lr", "seconds");
+    // The epoch's seconds, then where they went: the cache refresh, mining,
+    // the network steps (of which waiting for images to decode) and validation.
+    std::printf("%5s %10s %14s %8s %8s %10s %8s %7s %7s %7s %7s %7s\n", "epoch", "loss",
+                "val recall@1", "tuples", "skipped", "lr", "seconds", "cache", "mining", "steps",
+                "(wait)", "val");
     header = true;
   }
-  std::printf("%5d %10.5f %14.3f %8lld %8lld %10.2e %8.1f\n", e.epoch + 1, e.loss, e.val_recall1,
-              (long long)e.tuples, (long long)e.skipped, e.learning_rate, e.seconds);
+  std::printf("%5d %10.5f %14.3f %8lld %8lld %10.2e %8.1f %7.1f %7.1f %7.1f %7.1f %7.1f\n",
+              e.epoch + 1, e.loss, e.val_recall1, (long long)e.tuples, (long long)e.skipped,
+              e.learning_rate, e.seconds, e.seconds_cache, e.seconds_mining, e.seconds_steps,
+              e.seconds_decode_wait, e.seconds_validation);
   std::fflush(stdout);
 }
 

@@ -9,6 +9,14 @@ target_include_directories(bench_inference PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(bench_inference PRIVATE
   STUN_REFERENCE_SCRIPT="${PROJECT_SOURCE_DIR}/tests/python/stun_reference.py")
 
+# One teacher and one student training step, this project against PyTorch
+# eager (python3-torch) on the same nets, weights, inputs and threads.
+add_executable(bench_train train_bench.cpp)
+target_link_libraries(bench_train PRIVATE stun_train)
+target_include_directories(bench_train PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(bench_train PRIVATE
+  STUN_TRAIN_REFERENCE="${PROJECT_SOURCE_DIR}/bench/train_reference.py")
+
 # The desktop application on a Pittsburgh30k-sized random run: open time,
 # re-binning, sorting and filtering response.
 add_executable(bench_gui gui_bench.cpp)

@@ -4,11 +4,17 @@
 // chosen" to the window showing the overview, and how fast re-binning the
 // reliability diagram, sorting the query browser, filtering to a bin and
 // stepping through queries respond (targets: < 3 s and < 100 ms), and how
-// fast the database browser opens and the second method switches (< 100 ms).
+// fast the database browser opens and the second method switches (< 100 ms),
+// and the peak resident memory from "file chosen" on (target < 1.5 GB at
+// Pittsburgh250k size).
 //
-//   bench_gui [RUN.h5]      (default: generates the run into a temporary folder)
+//   bench_gui [RUN.h5] [--db N] [--queries N] [--dim D] [--sigma-dim Ds]
 //
-// Runs under the offscreen platform unless a display is given.
+// Without RUN.h5 the run is generated into a temporary folder; a RUN.h5 that
+// does not exist yet is generated there and kept, for the next bench_gui or
+// `stun report`. The size defaults to Pittsburgh30k's (10,000 x 7,000 x
+// 2,048, Ds = D); Pittsburgh250k's is --db 250000 --queries 8000. Runs under
+// the offscreen platform unless a display is given.
 
 #include <QApplication>
 #include <QDockWidget>
@@ -27,6 +33,7 @@
 #include "core/eval/random_benchmark.h"
 #include "core/io/run_file.h"
 #include "core/jobs/evaluate_run.h"
+#include "core/util/memory.h"
 #include "ui/gui/database_view.h"
 #include "ui/gui/figure_view.h"
 #include "ui/gui/main_window.h"
@@ -42,8 +49,7 @@ using namespace stun;
 namespace {
 
 // The run `stun demo` builds, with one method with a variance and one without.
-void write_random_run(const fs::path& path) {
-  RandomBenchmarkSpec spec;  // 10,000 x 7,000, D = 2048
+void write_random_run(const fs::path& path, const RandomBenchmarkSpec& spec) {
   RandomBenchmark b = make_random_benchmark(spec);
   PlaceDataset d;
   d.name = "random-city";
@@ -53,8 +59,10 @@ void write_random_run(const fs::path& path) {
   d.db_images.assign(size_t(spec.num_db), "");
   d.q_images.assign(size_t(spec.num_queries), "");
   std::vector<MethodDescriptors> methods;
-  methods.push_back({"noisy-views", "external", b.db_mu, b.q_mu, b.db_sigma_sq, b.q_sigma_sq});
   methods.push_back({"deterministic", "external", b.db_mu, b.q_mu, MatrixF(), MatrixF()});
+  methods.insert(methods.begin(),
+                 MethodDescriptors{"noisy-views", "external", std::move(b.db_mu), std::move(b.q_mu),
+                                   std::move(b.db_sigma_sq), std::move(b.q_sigma_sq)});
   write_run_file(path, build_run(d, std::move(methods), 10.0, 10));
 }
 
@@ -73,18 +81,44 @@ int main(int argc, char** argv) {
   });
 
   fs::path run_path;
-  if (argc > 1) {
-    run_path = argv[1];
-  } else {
-    run_path = fs::path(tmp.path().toStdString()) / "random_pitts30k.h5";
+  RandomBenchmarkSpec spec;  // 10,000 x 7,000, D = 2048, Ds = D
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> int64_t {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "bench_gui: %s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return std::stoll(argv[++i]);
+    };
+    if (a == "--db")
+      spec.num_db = value();
+    else if (a == "--queries")
+      spec.num_queries = value();
+    else if (a == "--dim")
+      spec.dim = value();
+    else if (a == "--sigma-dim")
+      spec.sigma_dim = value();
+    else if (!a.empty() && a[0] != '-' && run_path.empty())
+      run_path = a;
+    else {
+      std::fprintf(stderr, "bench_gui: unknown argument %s\n", a.c_str());
+      return 2;
+    }
+  }
+  if (run_path.empty()) run_path = fs::path(tmp.path().toStdString()) / "random_run.h5";
+  if (!fs::exists(run_path)) {
     QElapsedTimer t;
     t.start();
-    std::printf("generating a random 10000 x 7000, D = 2048 run (kNN included)...\n");
+    std::printf("generating a random %lld x %lld, D = %lld run (kNN included)...\n",
+                (long long)spec.num_db, (long long)spec.num_queries, (long long)spec.dim);
     std::fflush(stdout);
-    write_random_run(run_path);
+    write_random_run(run_path, spec);
     std::printf("  written in %.1f s: %s (%.0f MB)\n", ms(t) / 1000.0, run_path.c_str(),
                 double(fs::file_size(run_path)) / 1e6);
   }
+  // From here on the peak is the application's (the generator's is gone).
+  reset_peak_rss();
 
   ui::MainWindow w;
   w.resize(1400, 900);
@@ -115,6 +149,8 @@ int main(int argc, char** argv) {
               (long long)s.run.dataset.num_db(), (long long)s.run.dataset.num_queries(),
               (long long)s.run.methods.front().dim, s.methods.size());
   std::printf("open (file chosen -> overview shown): %8.1f ms   (target < 3000 ms)\n", open_ms);
+  std::printf("resident memory after opening:       %8.0f MB   (peak %.0f MB, target < 1500 MB)\n",
+              double(current_rss_bytes()) / 1e6, double(peak_rss_bytes()) / 1e6);
 
   auto time_ms = [](auto&& f, int reps = 3) {
     double best = 1e300;
@@ -153,7 +189,8 @@ int main(int argc, char** argv) {
       table->sortByColumn(col, desc ? Qt::DescendingOrder : Qt::AscendingOrder);
       (void)table->grab();
     });
-    std::printf("sort 7000 rows by %-16s (+ draw): %8.1f ms   (target < 100 ms)\n", name, t);
+    std::printf("sort %lld rows by %-16s (+ draw): %8.1f ms   (target < 100 ms)\n",
+                (long long)s.run.dataset.num_queries(), name, t);
   }
   const double filter = time_ms([&] {
     rv->select_bin(0, 4);
@@ -226,6 +263,8 @@ int main(int argc, char** argv) {
     std::printf("filter on the two top-1 outcomes:        %8.1f ms   (target < 100 ms)\n", agree);
     w.set_agreement_filter(-1);
   }
+  std::printf("peak resident memory from file chosen: %.0f MB   (target < 1500 MB)\n",
+              double(peak_rss_bytes()) / 1e6);
   (void)shown;
   return 0;
 }

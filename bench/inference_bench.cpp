@@ -17,6 +17,7 @@
 #include <iostream>
 #include <string>
 
+#include "bench/bench_support.h"
 #include "core/train/embed.h"
 #include "core/train/model_file.h"
 #include "core/util/error.h"
@@ -31,21 +32,8 @@ struct Options {
   double seconds = 15;
 };
 
-std::string python() {
-  const char* env = std::getenv("STUN_PYTHON");
-  return env && *env ? env : "/usr/bin/python3";
-}
-
-// Runs a shell command and returns its standard output; throws on failure.
-std::string run(const std::string& cmd) {
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) throw stun::StunError("cannot run: " + cmd);
-  std::string out;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
-  if (pclose(p) != 0) throw stun::StunError("failed (exit status non-zero): " + cmd);
-  return out;
-}
+using stun::bench::python;
+using stun::bench::run;
 
 double pytorch_images_per_second(const fs::path& ckpt, const Options& o, int threads) {
   const std::string out =

@@ -7,6 +7,10 @@
 namespace stun {
 
 torch::Tensor preprocess_image(const cv::Mat& image, int size) {
+  return normalised_tensor(rgb_at_input_size(image, size));
+}
+
+cv::Mat rgb_at_input_size(const cv::Mat& image, int size) {
   STUN_CHECK(size > 0, "preprocess_image: size must be positive");
   if (image.empty()) throw StunError("empty image");
   if (image.depth() != CV_8U)
@@ -37,6 +41,13 @@ torch::Tensor preprocess_image(const cv::Mat& image, int size) {
     cv::resize(rgb, resized, cv::Size(size, size), 0, 0,
                shrinks ? cv::INTER_AREA : cv::INTER_LINEAR);
   }
+  return resized;
+}
+
+torch::Tensor normalised_tensor(const cv::Mat& resized) {
+  STUN_CHECK(resized.type() == CV_8UC3 && resized.rows == resized.cols && resized.rows > 0,
+             "normalised_tensor: expects a square 8-bit RGB image");
+  const int size = resized.rows;
 
   // Convert straight into the tensor's own memory (HWC), then normalise and
   // lay out as CHW; the result owns a fresh contiguous buffer.

@@ -25,6 +25,14 @@ inline constexpr float kImageNetStd[3] = {0.229f, 0.224f, 0.225f};
 // owning its memory. Throws StunError for an empty image or another type.
 torch::Tensor preprocess_image(const cv::Mat& image, int size);
 
+// The two halves of preprocess_image, for callers that keep the first
+// (core/train/image_cache.h): the image as 8-bit RGB at size x size
+// (CV_8UC3; same checks and errors), and that image normalised into the
+// network's float32 [3, S, S]. normalised_tensor(rgb_at_input_size(i, s))
+// equals preprocess_image(i, s) exactly.
+cv::Mat rgb_at_input_size(const cv::Mat& image, int size);
+torch::Tensor normalised_tensor(const cv::Mat& rgb);
+
 // Preprocesses each image and stacks them: [B, 3, size, size].
 torch::Tensor preprocess_batch(const std::vector<cv::Mat>& images, int size);
 

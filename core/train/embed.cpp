@@ -4,6 +4,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <deque>
+#include <limits>
 #include <mutex>
 #include <thread>
 
@@ -25,8 +26,13 @@ namespace {
 class ImagePipeline {
  public:
   ImagePipeline(const fs::path& root, const std::vector<std::string>& names, int size, int threads,
-                size_t ahead)
-      : root_(root), names_(names), size_(size), ahead_(ahead), slots_(names.size()) {
+                size_t ahead, std::shared_ptr<ImageCache> cache)
+      : root_(root),
+        names_(names),
+        size_(size),
+        ahead_(ahead),
+        cache_(std::move(cache)),
+        slots_(names.size()) {
     for (int t = 0; t < std::max(1, threads); ++t) workers_.emplace_back([this] { work(); });
   }
   ~ImagePipeline() {
@@ -70,8 +76,10 @@ class ImagePipeline {
       }
       Slot s;
       try {
-        s.tensor =
-            preprocess_image(read_image(dataset_image_path(root_.string(), names_[i])), size_);
+        const std::string path = dataset_image_path(root_.string(), names_[i]);
+        auto decode = [&] { return rgb_at_input_size(read_image(path), size_); };
+        s.tensor = normalised_tensor(
+            cache_ ? cache_->get(path + "@" + std::to_string(size_), decode) : decode());
       } catch (...) {
         s.error = std::current_exception();
       }
@@ -88,6 +96,7 @@ class ImagePipeline {
   const std::vector<std::string>& names_;
   int size_;
   size_t ahead_;
+  std::shared_ptr<ImageCache> cache_;
   std::vector<Slot> slots_;
   std::vector<std::thread> workers_;
   std::mutex mutex_;
@@ -193,7 +202,7 @@ Embeddings embed_images(Embedder model, const fs::path& root, const std::vector<
   model.set_training(false);
   if (opt.channels_last) model.use_channels_last();
   const int loaders = opt.loader_threads > 0 ? opt.loader_threads : std::max(1, hardware_threads());
-  ImagePipeline pipeline(root, names, opt.input_size, loaders, size_t(opt.batch) * 3);
+  ImagePipeline pipeline(root, names, opt.input_size, loaders, size_t(opt.batch) * 3, opt.images);
   c10::InferenceMode guard;
   for (int64_t b0 = 0; b0 < n; b0 += opt.batch) {
     ctx.check_stop();
@@ -216,7 +225,7 @@ Embeddings embed_images(Embedder model, const fs::path& root, const std::vector<
 torch::Tensor load_image_batch(const fs::path& root, const std::vector<std::string>& names,
                                const EmbedOptions& opt) {
   const int loaders = opt.loader_threads > 0 ? opt.loader_threads : std::max(1, hardware_threads());
-  ImagePipeline pipeline(root, names, opt.input_size, loaders, names.size());
+  ImagePipeline pipeline(root, names, opt.input_size, loaders, names.size(), opt.images);
   std::vector<torch::Tensor> images;
   for (size_t i = 0; i < names.size(); ++i) images.push_back(pipeline.take(i));
   return stack_images(images);
@@ -348,8 +357,12 @@ RunFile embed_run(const PlaceDataset& dataset, const std::vector<ModelSpec>& mod
       for (const auto& [key, values] : curves->items()) {
         if (!values.is_array()) continue;
         std::vector<double> v;
-        for (const auto& x : values)
-          if (x.is_number()) v.push_back(x.get<double>());
+        for (const auto& x : values) {
+          if (x.is_number())
+            v.push_back(x.get<double>());
+          else if (x.is_null())  // an epoch without a value (EpochCurves::from_json)
+            v.push_back(std::numeric_limits<double>::quiet_NaN());
+        }
         if (v.size() == values.size()) tc.series.push_back({key, std::move(v)});
       }
       if (!tc.series.empty()) run.training.push_back(std::move(tc));

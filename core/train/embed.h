@@ -8,11 +8,13 @@
 
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "core/jobs/evaluate_run.h"
 #include "core/model/stun_net.h"
+#include "core/train/image_cache.h"
 #include "core/train/model_file.h"
 #include "core/util/matrix.h"
 #include "core/util/progress.h"
@@ -26,6 +28,8 @@ struct EmbedOptions {
   // Inference in channels-last layout (Embedder::use_channels_last); for
   // models that are not trained further (stun embed, not training's cache).
   bool channels_last = false;
+  // Decoded images kept between calls (the trainers'; null: decode every time).
+  std::shared_ptr<ImageCache> images;
 };
 
 struct Embeddings {

@@ -3,6 +3,7 @@
 #include <chrono>
 
 #include "core/model/device.h"
+#include "core/train/steps.h"
 #include "core/util/error.h"
 
 namespace stun {
@@ -68,24 +69,27 @@ void EpochLoop::run(EpochTrainer& trainer, PlaceNet& net, const ModelInfo& info,
       trainer_partial = std::move(partial);
       partial = nullptr;
     }
+    auto phase = std::chrono::steady_clock::now();
+    double prepare_seconds = 0, steps_seconds = 0, validation_seconds = 0;
     const int64_t n = trainer.begin_epoch(epoch, trainer_partial, ctx);
+    prepare_seconds = seconds_since(phase);
     const int64_t bs = trainer.batch_size();
     const std::string stage =
         "epoch " + std::to_string(epoch + 1) + "/" + std::to_string(config_.epochs);
     try {
+      phase = std::chrono::steady_clock::now();
       if (b0 < n) trainer.start_batches(b0);
       for (; b0 < n; b0 += bs) {
         ctx.check_stop();
         ctx.report(stage, double(b0), double(n),
                    steps > 0 ? "loss " + format_loss(loss_sum / double(steps)) : "");
-        const torch::Tensor loss = trainer.batch_loss(b0);
-        optimizer.zero_grad();
-        loss.backward();
-        optimizer.step();
-        loss_sum += loss.item<double>();
+        loss_sum += optimizer_step(optimizer, trainer.batch_loss(b0));
         ++steps;
       }
+      steps_seconds = seconds_since(phase);
+      phase = std::chrono::steady_clock::now();
       trainer.validate(ctx);
+      validation_seconds = seconds_since(phase);
     } catch (const Cancelled&) {
       // Save where this epoch stands; --resume continues at batch b0
       // (b0 = n: at validation) with the trainer's state as it returns it.
@@ -107,6 +111,9 @@ void EpochLoop::run(EpochTrainer& trainer, PlaceNet& net, const ModelInfo& info,
     totals.items = n;
     totals.learning_rate = lr;
     totals.seconds = seconds_before + seconds_since(t0);
+    totals.prepare_seconds = prepare_seconds;
+    totals.steps_seconds = steps_seconds;
+    totals.validation_seconds = validation_seconds;
     curves.add(trainer.record(totals));
     const EpochVerdict v = trainer.verdict(totals, curves);
     run_.save_epoch(net, info, optimizer, v.sidecar, v.resume, v.improved, curves);

@@ -28,6 +28,9 @@ struct EpochTotals {
   int64_t items = 0;
   double learning_rate = 0;
   double seconds = 0;  // including the time before an interrupt, when resumed
+  // This process's part of the epoch: begin_epoch, the batches (loss,
+  // backward, optimizer step) and validate.
+  double prepare_seconds = 0, steps_seconds = 0, validation_seconds = 0;
 };
 
 // How the trainer wants the epoch kept.

@@ -17,6 +17,7 @@
 #include "core/train/epoch_loop.h"
 #include "core/train/epoch_selection.h"
 #include "core/train/model_file.h"
+#include "core/train/steps.h"
 #include "core/train/training_run.h"
 #include "core/util/error.h"
 
@@ -162,6 +163,7 @@ class StudentEpochs : public EpochTrainer {
     for (const auto& n : train.q_images) images_.push_back({true, n});
     eo_.input_size = info.input_size;
     eo_.batch = 64;
+    eo_.images = std::make_shared<ImageCache>();  // each image decoded once for the run
   }
 
   // What every sidecar records; --resume reads it back from last.pt's.
@@ -210,8 +212,7 @@ class StudentEpochs : public EpochTrainer {
     const auto [x, rows] = next_.get();
     if (b0 + batch_size() < n_) next_ = load(b0 + batch_size());
     const torch::Tensor mu_t = teacher_mu_.index_select(0, to_compute(rows));
-    const PlaceOutput o = net_->forward(to_compute(x));
-    return student_loss(form_, o.mu, mu_t, o.s, teacher_loss_);
+    return student_batch_loss(net_, to_compute(x), mu_t, form_, teacher_loss_);
   }
 
   void validate(const JobContext& ctx) override {

@@ -1,6 +1,7 @@
 #include "core/train/teacher.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <future>
 #include <random>
@@ -16,12 +17,17 @@
 #include "core/train/epoch_loop.h"
 #include "core/train/mining.h"
 #include "core/train/model_file.h"
+#include "core/train/steps.h"
 #include "core/train/training_run.h"
 #include "core/util/error.h"
 
 namespace stun {
 namespace fs = std::filesystem;
 namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
 
 // recall@1 of the current model on a split (database and queries embedded).
 double validation_recall1(PlaceNet& net, const PlaceDataset& val, const EmbedOptions& eo,
@@ -61,7 +67,12 @@ std::vector<std::pair<std::string, double>> curve_row(const EpochRecord& e) {
           {"tuples", double(e.tuples)},
           {"skipped", double(e.skipped)},
           {"learning_rate", e.learning_rate},
-          {"seconds", e.seconds}};
+          {"seconds", e.seconds},
+          {"seconds_cache", e.seconds_cache},
+          {"seconds_mining", e.seconds_mining},
+          {"seconds_steps", e.seconds_steps},
+          {"seconds_decode_wait", e.seconds_decode_wait},
+          {"seconds_validation", e.seconds_validation}};
 }
 
 EpochRecord record_from(const EpochCurves& c, size_t i) {
@@ -73,6 +84,12 @@ EpochRecord record_from(const EpochCurves& c, size_t i) {
   e.skipped = int64_t(c.at("skipped", i));
   e.learning_rate = c.at("learning_rate", i);
   e.seconds = c.at("seconds", i);
+  // Curves written before the epoch's time was broken down have no such series.
+  e.seconds_cache = c.at_or("seconds_cache", i, 0);
+  e.seconds_mining = c.at_or("seconds_mining", i, 0);
+  e.seconds_steps = c.at_or("seconds_steps", i, 0);
+  e.seconds_decode_wait = c.at_or("seconds_decode_wait", i, 0);
+  e.seconds_validation = c.at_or("seconds_validation", i, 0);
   return e;
 }
 
@@ -117,6 +134,13 @@ class TeacherEpochs : public EpochTrainer {
         pretrained_record_(std::move(pretrained_record)) {
     eo_.input_size = opt.preset.input_size;
     eo_.batch = 64;
+    // Each image decoded once for the whole run: the cache refresh, the
+    // batches and validation then read it from memory.
+    eo_.images = std::make_shared<ImageCache>();
+    spec_.loss = loss_kind;
+    spec_.margin = margin;
+    spec_.btl = btl;
+    spec_.negatives_per_tuple = opt.preset.negatives_per_tuple;
   }
 
   // The sidecar's settings and selection state, as every checkpoint records them.
@@ -142,6 +166,7 @@ class TeacherEpochs : public EpochTrainer {
 
   int64_t begin_epoch(int epoch, const nlohmann::json& partial, const JobContext& ctx) override {
     mined_ = {};
+    cache_seconds_ = mining_seconds_ = decode_wait_seconds_ = 0;
     rng_ = std::mt19937_64(opt_.seed * 1000003ULL + uint64_t(epoch));
     if (!partial.is_null()) {
       // An interrupted epoch: its tuples, shuffled order and random state as saved.
@@ -157,11 +182,15 @@ class TeacherEpochs : public EpochTrainer {
       }
     } else {
       // The cache refresh and mining.
+      auto t0 = std::chrono::steady_clock::now();
       const Embeddings db =
           embed_images(net_, train_.db_root, train_.db_images, eo_, "cache database", ctx);
       const Embeddings qe =
           embed_images(net_, train_.q_root, train_.q_images, eo_, "cache queries", ctx);
+      cache_seconds_ = seconds_since(t0);
+      t0 = std::chrono::steady_clock::now();
       mined_ = miner_.mine(db.mu, qe.mu, epoch, ctx);
+      mining_seconds_ = seconds_since(t0);
       std::shuffle(mined_.tuples.begin(), mined_.tuples.end(), rng_);
       if (opt_.preset.tuples_per_epoch > 0 &&
           int64_t(mined_.tuples.size()) > opt_.preset.tuples_per_epoch) {
@@ -181,38 +210,16 @@ class TeacherEpochs : public EpochTrainer {
   void start_batches(int64_t first) override { next_ = load(first); }
 
   torch::Tensor batch_loss(int64_t b0) override {
-    const int64_t bs = batch_size(), nt = int64_t(mined_.tuples.size());
-    const int64_t max_neg = opt_.preset.negatives_per_tuple;
-    const int64_t nb = std::min(nt, b0 + bs) - b0;
+    const int64_t nt = int64_t(mined_.tuples.size());
+    const int64_t nb = std::min(nt, b0 + batch_size()) - b0;
+    const auto t0 = std::chrono::steady_clock::now();
     const auto [qimg, dimg] = next_.get();
-    if (b0 + bs < nt) next_ = load(b0 + bs);
-    const PlaceOutput out_q = net_->forward(to_compute(qimg));
-    const PlaceOutput out_db = net_->forward(to_compute(dimg));
-    const torch::Tensor mu_q = out_q.mu;
-    const int64_t per = 1 + max_neg + (loss_kind_ == TeacherLoss::kQuadruplet ? 1 : 0);
-    const torch::Tensor mu_db = out_db.mu.view({nb, per, -1});
-    const torch::Tensor pos = mu_db.select(1, 0);
-    const torch::Tensor negs = mu_db.narrow(1, 1, max_neg);
-    torch::Tensor mask = torch::zeros({nb, max_neg}, torch::kBool);
-    for (int64_t t = 0; t < nb; ++t) {
-      const int64_t k = int64_t(mined_.tuples[size_t(b0 + t)].negatives.size());
-      mask.select(0, t).narrow(0, 0, std::min(k, max_neg)).fill_(true);
-    }
-    mask = to_compute(mask);  // built on the CPU: one transfer, not one kernel per tuple
-    if (btl_) {
-      const torch::Tensor var_db = out_db.s.view({nb, per, 1});
-      return bayesian_triplet_loss(mu_q, out_q.s, pos, var_db.select(1, 0), negs,
-                                   var_db.narrow(1, 1, max_neg), mask);
-    }
-    switch (loss_kind_) {
-      case TeacherLoss::kContrastive:
-        return contrastive_loss(mu_q, pos, negs, mask, margin_);
-      case TeacherLoss::kTriplet:
-        return triplet_loss(mu_q, pos, negs, mask, margin_);
-      case TeacherLoss::kQuadruplet:
-        return quadruplet_loss(mu_q, pos, negs, mu_db.select(1, per - 1), mask, margin_, margin_);
-    }
-    throw StunError("unknown teacher loss");
+    decode_wait_seconds_ += seconds_since(t0);
+    if (b0 + batch_size() < nt) next_ = load(b0 + batch_size());
+    std::vector<int64_t> negatives(static_cast<size_t>(nb));
+    for (int64_t t = 0; t < nb; ++t)
+      negatives[size_t(t)] = int64_t(mined_.tuples[size_t(b0 + t)].negatives.size());
+    return tuple_batch_loss(net_, to_compute(qimg), to_compute(dimg), negatives, spec_);
   }
 
   void validate(const JobContext& ctx) override {
@@ -238,6 +245,11 @@ class TeacherEpochs : public EpochTrainer {
     rec_.epoch = t.epoch;
     rec_.loss = t.loss;
     rec_.tuples = t.items;
+    rec_.seconds_cache = cache_seconds_;
+    rec_.seconds_mining = mining_seconds_;
+    rec_.seconds_steps = t.steps_seconds;
+    rec_.seconds_decode_wait = decode_wait_seconds_;
+    rec_.seconds_validation = t.validation_seconds;
     rec_.skipped = mined_.skipped;
     rec_.learning_rate = t.learning_rate;
     rec_.val_recall1 = val_recall1_;
@@ -311,6 +323,7 @@ class TeacherEpochs : public EpochTrainer {
   const TeacherLoss loss_kind_;
   const double margin_;
   const bool btl_;
+  TupleBatchSpec spec_;
   const std::string pretrained_record_;
   EmbedOptions eo_;
   int since_best_ = 0;
@@ -318,6 +331,7 @@ class TeacherEpochs : public EpochTrainer {
   std::mt19937_64 rng_, rng_before_batch_;
   std::future<Batch> next_;
   double val_recall1_ = 0;
+  double cache_seconds_ = 0, mining_seconds_ = 0, decode_wait_seconds_ = 0;
   EpochRecord rec_;
 };
 

@@ -27,6 +27,13 @@ struct EpochRecord {
   int64_t tuples = 0, skipped = 0;
   double learning_rate = 0;
   double seconds = 0;
+  // Where the epoch's time went (this process's share of an epoch resumed
+  // mid-way): the cache refresh (embedding the training database and
+  // queries), mining, the network steps (forward, loss, backward, Adam),
+  // the part of those steps spent waiting for the next batch's images to
+  // decode, and validation.
+  double seconds_cache = 0, seconds_mining = 0, seconds_steps = 0, seconds_decode_wait = 0,
+         seconds_validation = 0;
 };
 
 struct TeacherTrainOptions {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
+#include <limits>
 #include <mutex>
 #include <thread>
 
@@ -16,8 +17,12 @@ namespace stun {
 namespace fs = std::filesystem;
 
 void EpochCurves::add(const std::vector<std::pair<std::string, double>>& row) {
-  if (rows_ == 0 && series_.empty()) {
-    for (const auto& [name, v] : row) series_.push_back({name, {}});
+  for (const auto& [name, v] : row) {
+    const bool known = std::any_of(series_.begin(), series_.end(),
+                                   [&, &name = name](const auto& s) { return s.first == name; });
+    if (!known)
+      series_.push_back(
+          {name, std::vector<double>(rows_, std::numeric_limits<double>::quiet_NaN())});
   }
   STUN_CHECK(row.size() == series_.size(), "EpochCurves: a row with other series");
   for (auto& [name, values] : series_) {
@@ -27,6 +32,13 @@ void EpochCurves::add(const std::vector<std::pair<std::string, double>>& row) {
     values.push_back(it->second);
   }
   ++rows_;
+}
+
+double EpochCurves::at_or(const std::string& name, size_t i, double fallback) const {
+  for (const auto& [n, v] : series_) {
+    if (n == name && i < v.size()) return v[i];
+  }
+  return fallback;
 }
 
 double EpochCurves::at(const std::string& name, size_t i) const {
@@ -52,6 +64,12 @@ EpochCurves EpochCurves::from_json(const nlohmann::ordered_json& j, const std::s
       throw StunError(what + ": curve '" + item.key() + "' is not an array");
     std::vector<double> v;
     for (const auto& x : item.value()) {
+      // JSON has no NaN: an epoch without a value (a series that began
+      // later, a metric that could not be computed) is written as null.
+      if (x.is_null()) {
+        v.push_back(std::numeric_limits<double>::quiet_NaN());
+        continue;
+      }
       if (!x.is_number()) throw StunError(what + ": curve '" + item.key() + "' holds a non-number");
       v.push_back(x.get<double>());
     }

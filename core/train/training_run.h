@@ -25,12 +25,16 @@ namespace stun {
 // checkpoint sidecars, curves.json and the run file's /training group.
 class EpochCurves {
  public:
-  // Appends one epoch; the first call fixes the series names and order.
+  // Appends one epoch; the first call fixes the series names and order. A
+  // series new to curves resumed from an earlier version's run gets NaN for
+  // the epochs before it.
   void add(const std::vector<std::pair<std::string, double>>& row);
   size_t size() const { return rows_; }
   const std::vector<std::pair<std::string, std::vector<double>>>& series() const { return series_; }
   // Value of `name` at epoch row `i`; throws StunError when absent.
   double at(const std::string& name, size_t i) const;
+  // The same, or `fallback` when there is no such series (or row).
+  double at_or(const std::string& name, size_t i, double fallback) const;
 
   nlohmann::ordered_json to_json() const;
   // Throws StunError naming `what` when `j` is not an object of equal-length

@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <set>
 
 #include "core/eval/histogram_spread.h"
 #include "core/jobs/figure_data.h"
@@ -260,6 +261,48 @@ class ChartsTest : public QObject {
       auto* db = series_named<QScatterSeries>(fig->chart("map"), "database");
       QCOMPARE(db->count(), int(run_.dataset.num_db()));
     }
+  }
+
+  // A database larger than the map's budget is drawn one position per grid
+  // cell: within budget, every image's cell represented, nothing invented.
+  void mapThinsALargeDatabase() {
+    MatrixD small(10, 2);
+    double cell = -1;
+    QCOMPARE(ui::map_database_points(small, 20000, &cell).size(), size_t(10));
+    QCOMPARE(cell, 0.0);
+
+    const int64_t n = 100000;
+    MatrixD utm(n, 2);
+    uint64_t state = 7;
+    auto uniform = [&] {
+      state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+      return double(state >> 11) / double(1ULL << 53);
+    };
+    for (int64_t i = 0; i < n; ++i) {
+      // Two dense clusters and a sparse scatter, 1 km across, offset like UTM.
+      const bool dense = i % 10 != 0;
+      const double cx = dense ? (i % 2 ? 200.0 : 700.0) : 0.0, spread = dense ? 80.0 : 1000.0;
+      utm(i, 0) = 585000 + cx + spread * uniform();
+      utm(i, 1) = 4477000 + cx + spread * uniform();
+    }
+    const std::vector<int64_t> rows = ui::map_database_points(utm, 20000, &cell);
+    QVERIFY2(rows.size() <= 20000 && rows.size() > 2000, qPrintable(QString::number(rows.size())));
+    QVERIFY(cell > 0);
+    QVERIFY(std::is_sorted(rows.begin(), rows.end()));
+    QVERIFY(std::adjacent_find(rows.begin(), rows.end()) == rows.end());
+    double x0 = 1e300, y0 = 1e300;
+    for (int64_t i = 0; i < n; ++i) x0 = std::min(x0, utm(i, 0)), y0 = std::min(y0, utm(i, 1));
+    auto key = [&](int64_t i) {
+      return std::make_pair(int64_t(std::floor((utm(i, 0) - x0) / cell)),
+                            int64_t(std::floor((utm(i, 1) - y0) / cell)));
+    };
+    std::set<std::pair<int64_t, int64_t>> kept;
+    for (int64_t r : rows) QVERIFY(kept.insert(key(r)).second);   // one per cell
+    for (int64_t i = 0; i < n; ++i) QVERIFY(kept.count(key(i)));  // every cell represented
+    // A coarser budget gives a coarser grid.
+    double coarse = 0;
+    QVERIFY(ui::map_database_points(utm, 500, &coarse).size() <= 500);
+    QVERIFY(coarse > cell);
   }
 
   // Legends give as many significant digits as the values need to differ.

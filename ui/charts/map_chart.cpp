@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <unordered_set>
+#include <vector>
 
 namespace stun::ui {
 namespace {
@@ -25,6 +27,37 @@ QScatterSeries* points(const QString& name, QColor fill, double size,
 }
 
 }  // namespace
+
+std::vector<int64_t> map_database_points(const MatrixD& utm, int64_t budget, double* cell_m) {
+  if (cell_m) *cell_m = 0;
+  std::vector<int64_t> rows;
+  if (utm.rows <= budget) {
+    rows.resize(size_t(utm.rows));
+    for (int64_t i = 0; i < utm.rows; ++i) rows[size_t(i)] = i;
+    return rows;
+  }
+  double x0 = std::numeric_limits<double>::infinity(), y0 = x0, x1 = -x0, y1 = -x0;
+  for (int64_t i = 0; i < utm.rows; ++i) {
+    x0 = std::min(x0, utm(i, 0)), x1 = std::max(x1, utm(i, 0));
+    y0 = std::min(y0, utm(i, 1)), y1 = std::max(y1, utm(i, 1));
+  }
+  const double span = std::max({x1 - x0, y1 - y0, 1e-9});
+  for (double cell = span / 2048;; cell *= 2) {
+    // Cells are keyed by their column and row; at most 2048^2 of them.
+    std::unordered_set<uint64_t> seen;
+    rows.clear();
+    for (int64_t i = 0; i < utm.rows; ++i) {
+      const auto cx = uint64_t(std::floor((utm(i, 0) - x0) / cell));
+      const auto cy = uint64_t(std::floor((utm(i, 1) - y0) / cell));
+      if (seen.insert((cx << 32) | cy).second) rows.push_back(i);
+      if (int64_t(rows.size()) > budget) break;
+    }
+    if (int64_t(rows.size()) <= budget) {
+      if (cell_m) *cell_m = cell;
+      return rows;
+    }
+  }
+}
 
 QChart* make_map_chart(const MethodData& method, const RunFile& run) {
   const PlaceDataset& d = run.dataset;
@@ -52,7 +85,12 @@ QChart* make_map_chart(const MethodData& method, const RunFile& run) {
 
   auto* db = points("database", kDatabaseColour, 3.0);
   db->setBorderColor(Qt::transparent);
-  for (int64_t i = 0; i < d.utm_db.rows; ++i) db->append(d.utm_db(i, 0) - ox, d.utm_db(i, 1) - oy);
+  const std::vector<int64_t> shown = map_database_points(d.utm_db);
+  QList<QPointF> db_points;
+  db_points.reserve(qsizetype(shown.size()));
+  for (int64_t i : shown) db_points.append(QPointF(d.utm_db(i, 0) - ox, d.utm_db(i, 1) - oy));
+  prefer_light_markers(db, qsizetype(db_points.size()));
+  db->replace(db_points);
   attach(chart, db, x, y);
 
   if (e.has_uncertainty) {

@@ -66,14 +66,16 @@ class DatabaseTableModel : public QAbstractTableModel {
         return double(row);
     }
   }
+  // What a column sorts by (the name column: the image's index). NaN sorts
+  // last in descending order, as "no value".
+  double sort_key(int row, int col) const {
+    const double v = value(row, col);
+    return std::isnan(v) ? -std::numeric_limits<double>::infinity() : v;
+  }
   QVariant data(const QModelIndex& index, int role) const override {
     if (!index.isValid() || !session_) return {};
     const int row = index.row(), col = index.column();
-    if (role == Qt::UserRole) {
-      const double v = value(row, col);
-      // NaN sorts last in descending order, as "no value".
-      return std::isnan(v) ? -std::numeric_limits<double>::infinity() : v;
-    }
+    if (role == Qt::UserRole) return sort_key(row, col);
     if (role == Qt::TextAlignmentRole)
       return int((col == Name ? Qt::AlignLeft : Qt::AlignRight) | Qt::AlignVCenter);
     if (role == Qt::ForegroundRole && col == Wrong && stats_->wrong_top1[size_t(row)] > 0)
@@ -103,10 +105,27 @@ class DatabaseTableModel : public QAbstractTableModel {
   const DatabaseStats* stats_ = nullptr;
 };
 
+namespace {
+
+// Sorts on the model's numbers directly: through data() every comparison
+// made two QVariants, and sorting 250,000 images took about 200 ms.
+class DatabaseSortProxy : public QSortFilterProxyModel {
+ public:
+  using QSortFilterProxyModel::QSortFilterProxyModel;
+
+ protected:
+  bool lessThan(const QModelIndex& a, const QModelIndex& b) const override {
+    const auto* m = static_cast<const DatabaseTableModel*>(sourceModel());
+    return m->sort_key(a.row(), a.column()) < m->sort_key(b.row(), b.column());
+  }
+};
+
+}  // namespace
+
 DatabaseView::DatabaseView(QWidget* parent)
     : QWidget(parent),
       model_(new DatabaseTableModel(this)),
-      proxy_(new QSortFilterProxyModel(this)),
+      proxy_(new DatabaseSortProxy(this)),
       table_(new QTableView),
       summary_(new QLabel),
       image_(new QLabel),

@@ -16,6 +16,7 @@
 #include "core/io/structure_file.h"
 #include "core/jobs/pooled_run.h"
 #include "core/model/device.h"
+#include "core/model/preprocess.h"
 #include "core/train/embed.h"
 #include "core/train/model_file.h"
 #include "core/util/atomic_file.h"
@@ -183,6 +184,74 @@ class EmbedTest : public QObject {
     const MethodDescriptors m2 = embed_dataset(net, "stun", "stun", d, eo);
     for (size_t i = 0; i < m.q_mu.data.size(); ++i)
       QVERIFY(std::fabs(m.q_mu.data[i] - m2.q_mu.data[i]) < 1e-5);
+  }
+
+  // The trainers' decoded-image cache: the same embeddings as decoding every
+  // time, each image decoded once, nothing kept beyond the budget, and a
+  // damaged image still an error naming it (and not kept).
+  void imageCacheGivesTheSameEmbeddings() {
+    PlaceNet net = small_net(true);
+    PlaceDataset d = testing::tiny_city_split(root_ / "city", "test");
+    EmbedOptions eo;
+    eo.input_size = 64;
+    eo.batch = 7;
+    const Embeddings plain = embed_images(net, d.db_root, d.db_images, eo, "db");
+    eo.images = std::make_shared<ImageCache>();
+    const Embeddings first = embed_images(net, d.db_root, d.db_images, eo, "db");
+    const Embeddings second = embed_images(net, d.db_root, d.db_images, eo, "db");
+    QVERIFY(first.mu.data == plain.mu.data && second.mu.data == plain.mu.data);
+    QVERIFY(second.sigma_sq.data == plain.sigma_sq.data);
+    QCOMPARE(eo.images->misses(), d.num_db());
+    QCOMPARE(eo.images->hits(), d.num_db());
+    QCOMPARE(eo.images->bytes(), d.num_db() * 64 * 64 * 3);
+    // The training batches read the same cache.
+    const std::vector<std::string> some(d.db_images.begin(), d.db_images.begin() + 3);
+    const torch::Tensor cached = load_image_batch(d.db_root, some, eo);
+    QCOMPARE(eo.images->hits(), d.num_db() + 3);
+    EmbedOptions no_cache = eo;
+    no_cache.images = nullptr;
+    QVERIFY(torch::equal(cached, load_image_batch(d.db_root, some, no_cache)));
+
+    // A budget smaller than one image keeps nothing; every call decodes.
+    ImageCache tiny(100);
+    int decoded = 0;
+    auto decode = [&] {
+      ++decoded;
+      return cv::Mat(8, 8, CV_8UC3, cv::Scalar(1, 2, 3));
+    };
+    tiny.get("a", decode);
+    tiny.get("a", decode);
+    QCOMPARE(decoded, 2);
+    QCOMPARE(tiny.bytes(), int64_t(0));
+    ImageCache roomy(1000);
+    roomy.get("a", decode);
+    roomy.get("a", decode);
+    QCOMPARE(decoded, 3);
+    QCOMPARE(roomy.bytes(), int64_t(8 * 8 * 3));
+    QVERIFY_THROWS_EXCEPTION(StunError, roomy.get("bad", []() -> cv::Mat {
+      throw StunError("bad.jpg: cannot decode");
+    }));
+    QCOMPARE(roomy.bytes(), int64_t(8 * 8 * 3));
+
+    // The preprocessing's two halves are the whole, to the bit.
+    cv::Mat img(96, 128, CV_8UC3);
+    cv::randu(img, 0, 255);
+    QVERIFY(torch::equal(preprocess_image(img, 64), normalised_tensor(rgb_at_input_size(img, 64))));
+    QVERIFY(
+        torch::equal(preprocess_image(img, 160), normalised_tensor(rgb_at_input_size(img, 160))));
+
+    // Damaged images are named with and without a cache, and not kept.
+    const fs::path bad = root_ / "bad_cache";
+    fs::create_directories(bad);
+    { std::ofstream(bad / "x.jpg") << "not a jpeg"; }
+    const int64_t kept = eo.images->bytes();
+    try {
+      embed_images(net, bad, {"x.jpg"}, eo, "db");
+      QFAIL("damaged image accepted");
+    } catch (const StunError& e) {
+      QVERIFY2(QString(e.what()).contains("x.jpg"), e.what());
+    }
+    QCOMPARE(eo.images->bytes(), kept);
   }
 
   void missingImageIsNamed() {

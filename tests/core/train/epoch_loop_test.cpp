@@ -4,15 +4,21 @@
 // verdict's epoch, every epoch writes last.pt and curves.json (best.pt when
 // improved), and an interrupt mid-epoch saves where it stands so that
 // --resume continues at the same batch with the trainer's own state and
-// ends with the result of an uninterrupted run.
+// ends with the result of an uninterrupted run. The epoch's time is broken
+// down into its phases; curves resumed from an earlier version take new
+// series; and the shared step functions (core/train/steps.h) compute the
+// trainers' losses.
 
 #include <QTemporaryDir>
 #include <QtTest>
 
 #include <atomic>
+#include <cmath>
 #include <filesystem>
 
+#include "core/model/losses.h"
 #include "core/train/epoch_loop.h"
+#include "core/train/steps.h"
 #include "core/util/error.h"
 
 using namespace stun;
@@ -29,6 +35,7 @@ class TinyTrainer : public EpochTrainer {
   std::atomic<bool>* stop = nullptr;     // the job's stop flag
   std::vector<double> learning_rates;    // per recorded epoch
   std::vector<double> losses;            // per recorded epoch
+  std::vector<EpochTotals> totals;       // per recorded epoch
   std::vector<int64_t> batches_trained;  // b0 of every batch, in order
   nlohmann::json seen_partial;           // begin_epoch's last non-null partial
   int64_t token = 0;                     // trainer state saved in the partial record
@@ -56,6 +63,7 @@ class TinyTrainer : public EpochTrainer {
   std::vector<std::pair<std::string, double>> record(const EpochTotals& t) override {
     learning_rates.push_back(t.learning_rate);
     losses.push_back(t.loss);
+    totals.push_back(t);
     return {{"epoch", t.epoch}, {"loss", t.loss}, {"learning_rate", t.learning_rate}};
   }
   EpochVerdict verdict(const EpochTotals& t, const EpochCurves&) override {
@@ -120,6 +128,112 @@ class EpochLoopTest : public QObject {
     const LoadedModel best = load_model(run.best());
     QCOMPARE(best.info.sidecar.at("epoch").get<int>(), 0);  // improved only at epoch 0
     QVERIFY(!best.info.sidecar.contains("token_at_end"));
+  }
+
+  void theEpochsTimeIsBrokenDownIntoItsPhases() {
+    const fs::path out = fs::path(dir_.path().toStdString()) / "phases";
+    PlaceNet net = tiny_net();
+    TinyTrainer t(net, 10);
+    const TrainingRun run(out, "test");
+    const EpochLoop loop(run, {2, 0.5, 0.0, "next_item"});
+    EpochCurves curves;
+    loop.run(t, net, tiny_info(net), 0, 0.01, curves, start_sidecar(0.01), nullptr, false, {});
+    QCOMPARE(t.totals.size(), size_t(2));
+    for (const EpochTotals& e : t.totals) {
+      QVERIFY(e.prepare_seconds >= 0 && e.validation_seconds >= 0);
+      QVERIFY(e.steps_seconds > 0);  // three batches of a real net
+      const double phases = e.prepare_seconds + e.steps_seconds + e.validation_seconds;
+      QVERIFY2(phases <= e.seconds + 1e-6,
+               qPrintable(QString("%1 > %2").arg(phases).arg(e.seconds)));
+      QVERIFY(phases > 0.5 * e.seconds);  // the phases are most of the epoch
+    }
+  }
+
+  void curvesResumedFromAnEarlierVersionGainNewSeries() {
+    EpochCurves c;
+    c.add({{"epoch", 0}, {"loss", 1.0}});
+    c.add({{"epoch", 1}, {"loss", 0.5}, {"seconds_steps", 2.0}});
+    QCOMPARE(c.size(), size_t(2));
+    QCOMPARE(c.series().size(), size_t(3));
+    QVERIFY(std::isnan(c.at("seconds_steps", 0)));
+    QCOMPARE(c.at("seconds_steps", 1), 2.0);
+    QCOMPARE(c.at_or("seconds_steps", 1, -1.0), 2.0);
+    QCOMPARE(c.at_or("seconds_cache", 1, -1.0), -1.0);
+    QCOMPARE(c.at_or("loss", 7, -1.0), -1.0);
+    // A row that lacks a series the curves already have is still refused.
+    QVERIFY_THROWS_EXCEPTION(std::logic_error, c.add({{"epoch", 2}, {"loss", 0.1}}));
+    // And the JSON round trip, through text (JSON writes NaN as null), keeps the gap.
+    const auto text = c.to_json().dump();
+    QVERIFY2(text.find("null") != std::string::npos, text.c_str());
+    const EpochCurves back = EpochCurves::from_json(nlohmann::ordered_json::parse(text), "test");
+    QCOMPARE(back.series().size(), size_t(3));
+    QVERIFY(std::isnan(back.at("seconds_steps", 0)));
+    QCOMPARE(back.at("seconds_steps", 1), 2.0);
+    QVERIFY_THROWS_EXCEPTION(
+        StunError,
+        EpochCurves::from_json(nlohmann::ordered_json::parse(R"({"loss": ["x"]})"), "t"));
+  }
+
+  void theTupleLossMasksTheEmptyNegativeSlots() {
+    PlaceNet net = tiny_net();
+    net->eval();  // the same outputs for both forwards
+    torch::manual_seed(5);
+    const torch::Tensor q = torch::rand({2, 3, 32, 32});
+    const torch::Tensor db = torch::rand({2 * 4, 3, 32, 32});  // positive + 3 slots per tuple
+    TupleBatchSpec spec;
+    spec.negatives_per_tuple = 3;
+    spec.margin = 0.3;
+    QCOMPARE(images_per_tuple(spec), int64_t(4));
+    const std::vector<int64_t> negatives{3, 1};
+    const double got = tuple_batch_loss(net, q, db, negatives, spec).item<double>();
+    // By hand: the second tuple's last two slots are padding.
+    const torch::Tensor mu_q = net->forward(q).mu;
+    const torch::Tensor mu_db = net->forward(db).mu.view({2, 4, -1});
+    auto d = [](const torch::Tensor& x, const torch::Tensor& y) {
+      return (x - y + 1e-6).norm(2, -1).item<double>();
+    };
+    double want = 0;
+    for (int64_t t = 0; t < 2; ++t) {
+      double sum = 0;
+      const double dp = d(mu_q[t], mu_db[t][0]);
+      for (int64_t n = 0; n < negatives[size_t(t)]; ++n)
+        sum += std::max(0.0, dp - d(mu_q[t], mu_db[t][1 + n]) + 0.3);
+      want += sum / double(negatives[size_t(t)]) / 2;
+    }
+    QVERIFY2(std::abs(got - want) < 1e-5, qPrintable(QString("%1 vs %2").arg(got).arg(want)));
+    // Wrong shapes are a programming error, refused before anything is read.
+    QVERIFY_THROWS_EXCEPTION(std::logic_error,
+                             tuple_batch_loss(net, q, db.narrow(0, 0, 6), negatives, spec));
+    QVERIFY_THROWS_EXCEPTION(std::logic_error, tuple_batch_loss(net, q, db, {3}, spec));
+  }
+
+  void theOptimizerStepTrainsOnlyWhatIsTrainable() {
+    PlaceNet net = tiny_net();
+    net->train();
+    torch::optim::Adam opt(trainable_parameters(*net), torch::optim::AdamOptions(1e-2));
+    const torch::Tensor bn_weight = net->backbone[1]->named_parameters()["weight"].clone();
+    const torch::Tensor conv = net->backbone[0]->named_parameters()["weight"].clone();
+    torch::manual_seed(6);
+    const torch::Tensor x = torch::rand({4, 3, 32, 32});
+    const torch::Tensor mu_t = torch::nn::functional::normalize(
+        torch::rand({4, net->dim()}), torch::nn::functional::NormalizeFuncOptions().dim(1));
+    // A teacher has no variance head: the student loss needs one.
+    PlaceNetOptions so = net->options();
+    so.has_variance = true;
+    torch::manual_seed(3);
+    PlaceNet student(so);
+    student->train();
+    torch::optim::Adam sopt(trainable_parameters(*student), torch::optim::AdamOptions(1e-2));
+    const torch::Tensor loss =
+        student_batch_loss(student, x, mu_t, StudentLossForm::kReference, TeacherLoss::kTriplet);
+    const double value = loss.item<double>();
+    QCOMPARE(optimizer_step(sopt, loss), value);
+    QVERIFY(std::isfinite(value) && value > 0);
+    // On the teacher: a step moves the convolutions, not the frozen BatchNorm affine.
+    const torch::Tensor l = net->forward(x).mu.sub(mu_t).pow(2).sum();
+    optimizer_step(opt, l);
+    QVERIFY(!torch::equal(net->backbone[0]->named_parameters()["weight"], conv));
+    QVERIFY(torch::equal(net->backbone[1]->named_parameters()["weight"], bn_weight));
   }
 
   void interruptMidEpochResumesAtTheSameBatch() {
