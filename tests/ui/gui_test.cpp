@@ -407,6 +407,21 @@ class GuiTest : public QObject {
       return std::abs(mx / my - 1.0) < 1e-3;
     };
     QVERIFY(metres_per_pixel_agree());
+    // Ticks at round metres, zoomed or not: a step of 1, 2 or 5 x 10^k from 0.
+    auto round_ticks = [&] {
+      for (QValueAxis* a : {x, y}) {
+        if (a->tickType() != QValueAxis::TicksDynamic || a->tickAnchor() != 0.0) return false;
+        const double step = a->tickInterval();
+        const double p = std::pow(10.0, std::floor(std::log10(step)));
+        const double m = step / p;
+        if (!(std::abs(m - 1) < 1e-9 || std::abs(m - 2) < 1e-9 || std::abs(m - 5) < 1e-9))
+          return false;
+        const double n = (a->max() - a->min()) / step;
+        if (n < 2 || n > 11) return false;  // a handful of labels
+      }
+      return true;
+    };
+    QVERIFY(round_ticks());
     const double home = v->half_height();
     const QPointF home_centre = v->centre();
     // Wheel: one notch in, about the plot's centre pixel.
@@ -416,6 +431,7 @@ class GuiTest : public QObject {
                       Qt::NoModifier, Qt::NoScrollPhase, false);
     QCoreApplication::sendEvent(v->viewport(), &wheel);
     QVERIFY(std::abs(v->half_height() - home / 1.25) < 1e-6 * home);
+    QVERIFY(round_ticks());
     const QPointF still = v->map_point(mid);  // the point under the cursor stays
     QVERIFY(std::hypot(still.x() - under.x(), still.y() - under.y()) < 0.02 * home);
     QVERIFY(metres_per_pixel_agree());

@@ -178,6 +178,28 @@ void MapView::reset_view() {
 
 void MapView::laid_out() { apply_window(); }
 
+namespace {
+
+// A round tick step, 1, 2 or 5 times a power of ten, giving at most about
+// `intervals` intervals over `span`.
+double round_tick_step(double span, int intervals) {
+  const double raw = std::max(span, 1e-9) / intervals;
+  const double p = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 5.0})
+    if (m * p >= raw * (1 - 1e-9)) return m * p;
+  return 10 * p;
+}
+
+// Ticks at round metres (..., -1000, 0, 1000, ...) whatever the window: a
+// fixed tick count over a zoomed or panned range labelled -1002, -1, 999.
+void round_ticks(QValueAxis* axis) {
+  axis->setTickType(QValueAxis::TicksDynamic);
+  axis->setTickAnchor(0.0);
+  axis->setTickInterval(round_tick_step(axis->max() - axis->min(), 6));
+}
+
+}  // namespace
+
 void MapView::apply_window() {
   QChart* c = chart();
   if (!c || applying_) return;
@@ -202,6 +224,8 @@ void MapView::apply_window() {
     if (std::abs(y->min() - (centre_.y() - hy)) > eps ||
         std::abs(y->max() - (centre_.y() + hy)) > eps)
       y->setRange(centre_.y() - hy, centre_.y() + hy);
+    round_ticks(x);
+    round_ticks(y);
     if (c->plotArea() == area) break;
   }
   applying_ = false;
