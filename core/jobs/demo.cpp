@@ -14,6 +14,7 @@
 #include "core/synth/synth_job.h"
 #include "core/train/embed.h"
 #include "core/util/atomic_file.h"
+#include "core/util/clock.h"
 #include "core/util/error.h"
 
 namespace stun {
@@ -21,10 +22,6 @@ namespace fs = std::filesystem;
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 // The city in `city` was generated with `preset` and `seed`; another one is
 // an error naming the folder (reusing it would train on other data).

@@ -10,17 +10,12 @@
 #include "core/eval/knn.h"
 #include "core/eval/positives.h"
 #include "core/jobs/derived_methods.h"
+#include "core/util/clock.h"
 #include "core/util/memory.h"
 #include "core/util/threads.h"
 
 namespace stun {
-namespace {
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-}  // namespace
+namespace {}  // namespace
 
 EvalBenchmarkResult run_eval_benchmark(const RandomBenchmarkSpec& spec, int repeats,
                                        const JobContext& ctx) {

@@ -4,16 +4,10 @@
 
 #include "core/model/device.h"
 #include "core/train/steps.h"
+#include "core/util/clock.h"
 #include "core/util/error.h"
 
 namespace stun {
-namespace {
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-}  // namespace
 
 EpochLoop::EpochLoop(const TrainingRun& run, EpochLoopConfig config)
     : run_(run), config_(std::move(config)) {}

@@ -19,15 +19,12 @@
 #include "core/train/model_file.h"
 #include "core/train/steps.h"
 #include "core/train/training_run.h"
+#include "core/util/clock.h"
 #include "core/util/error.h"
 
 namespace stun {
 namespace fs = std::filesystem;
 namespace {
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 // recall@1 of the current model on a split (database and queries embedded).
 double validation_recall1(PlaceNet& net, const PlaceDataset& val, const EmbedOptions& eo,
@@ -129,8 +126,6 @@ class TeacherEpochs : public EpochTrainer {
         miner_(miner),
         result_(result),
         loss_kind_(loss_kind),
-        margin_(margin),
-        btl_(btl),
         pretrained_record_(std::move(pretrained_record)) {
     eo_.input_size = opt.preset.input_size;
     eo_.batch = 64;
@@ -321,8 +316,6 @@ class TeacherEpochs : public EpochTrainer {
   TupleMiner& miner_;
   TeacherTrainResult& result_;
   const TeacherLoss loss_kind_;
-  const double margin_;
-  const bool btl_;
   TupleBatchSpec spec_;
   const std::string pretrained_record_;
   EmbedOptions eo_;
