@@ -94,12 +94,17 @@ int cmd_embed(const Argv& argv) {
               << info.source << "), D = " << info.dim << ", Ds = " << info.sigma_dim << ", input "
               << info.input_size << " px\n";
   };
-  RunFile run = embed_places(places, specs, eo, bar.context());
-  // Evaluated before the file is written: a run whose evaluation fails (no
-  // query with a positive, say) is not left behind as if it were complete.
+  // The database goes to the file block by block as it is embedded. The run
+  // is evaluated before the file is committed: a run whose evaluation fails
+  // (no query with a positive, say) is not left behind as if it were
+  // complete, nor is one stopped by Ctrl-C.
   std::ostringstream table;
-  evaluate_and_print(table, run, {}, bar.context(), [&] { bar.finish(); });
-  write_run_file(*out, run);
+  embed_places_to_file(
+      places, specs, eo, *out,
+      [&](const RunFile& run) {
+        evaluate_and_print(table, run, {}, bar.context(), [&] { bar.finish(); });
+      },
+      bar.context());
   std::cout << table.str() << "run file: " << *out << "\n";
   return 0;
 }

@@ -10,7 +10,7 @@ stun_add_library(stun_eval
   SOURCES eval/positives.cpp eval/knn.cpp eval/recognition.cpp eval/uncertainty.cpp
           eval/binning.cpp eval/calibration.cpp eval/cleaning.cpp eval/histogram_spread.cpp
           eval/evaluation.cpp eval/table.cpp eval/random_benchmark.cpp eval/pixel_baseline.cpp
-          eval/mls.cpp eval/rank_correlation.cpp eval/derived_uncertainty.cpp eval/decision.cpp
+          eval/mls.cpp eval/ranking_stream.cpp eval/rank_correlation.cpp eval/derived_uncertainty.cpp eval/decision.cpp
   PUBLIC_LINKS stun_util opencv_core
   LINKS torch OpenMP::OpenMP_CXX BLAS::BLAS nanoflann::nanoflann opencv_imgproc opencv_imgcodecs)
 # LibTorch headers are slow on two cores: one precompiled header for the
@@ -60,7 +60,7 @@ endif()
 
 # Models in use: loading/saving checkpoints, embedding image sets.
 stun_add_library(stun_train
-  SOURCES train/model_file.cpp train/embed.cpp train/mining.cpp train/training_run.cpp
+  SOURCES train/model_file.cpp train/embed.cpp train/embed_run.cpp train/mining.cpp train/training_run.cpp
           train/epoch_loop.cpp train/image_cache.cpp train/steps.cpp train/teacher.cpp train/student.cpp train/epoch_selection.cpp train/pfe.cpp
   PUBLIC_LINKS stun_model stun_jobs stun_util torch nlohmann_json::nlohmann_json
   LINKS stun_torchio stun_eval)

@@ -20,6 +20,7 @@ add_subdirectory(fuzz)
 # with `ctest -L readers`.
 add_custom_target(readers
   DEPENDS test_io_npy test_io_structure_file test_io_folder_layout test_io_run_file
+          test_io_run_file_stream
           test_io_dataset_folder test_io_msls test_torchio_torch_file test_util_util)
 if(TARGET sanitizer_canary)
   add_dependencies(readers sanitizer_canary)

@@ -89,6 +89,11 @@ void require_finite(const MatrixF& m, const std::string& what) {
 
 Retrieval knn_search(const MatrixF& db, const MatrixF& queries, const KnnOptions& opt,
                      const JobContext& ctx) {
+  return knn_search_exact(db, queries, opt, nullptr, ctx);
+}
+
+Retrieval knn_search_exact(const MatrixF& db, const MatrixF& queries, const KnnOptions& opt,
+                           std::vector<double>* exact_out, const JobContext& ctx) {
   if (db.rows == 0) throw StunError("kNN: the database is empty");
   if (db.cols != queries.cols) {
     throw StunError("kNN: database descriptors have D = " + std::to_string(db.cols) +
@@ -104,6 +109,7 @@ Retrieval knn_search(const MatrixF& db, const MatrixF& queries, const KnnOptions
   Retrieval out;
   out.preds = MatrixI64(nq, k);
   out.dists = MatrixF(nq, k);
+  if (exact_out) exact_out->assign(size_t(nq * k), 0.0);
   if (nq == 0) return out;
 
   // Squared norms of the database rows, accumulated in double.
@@ -157,9 +163,11 @@ Retrieval knn_search(const MatrixF& db, const MatrixF& queries, const KnnOptions
         std::sort(exact.begin(), exact.begin() + list.size);
         int64_t* prow = out.preds.row(q0 + i);
         float* drow = out.dists.row(q0 + i);
+        double* xrow = exact_out ? exact_out->data() + (q0 + i) * k : nullptr;
         for (int64_t c = 0; c < k; ++c) {
           prow[c] = exact[size_t(c)].second;
           drow[c] = float(exact[size_t(c)].first);
+          if (xrow) xrow[c] = exact[size_t(c)].first;
         }
       }
     }

@@ -4,6 +4,7 @@
 // threads set by set_thread_count().
 
 #include <cstdint>
+#include <vector>
 
 #include "core/util/matrix.h"
 #include "core/util/progress.h"
@@ -33,6 +34,12 @@ struct KnnOptions {
 // reported distances and tie order are exact for the float inputs.
 Retrieval knn_search(const MatrixF& db, const MatrixF& queries, const KnnOptions& opt = {},
                      const JobContext& ctx = {});
+
+// knn_search, also filling `exact` (when not null) with the K distances in
+// double precision, Nq x K row-major, as they ranked: what RankingStream
+// merges the rankings of database blocks by.
+Retrieval knn_search_exact(const MatrixF& db, const MatrixF& queries, const KnnOptions& opt,
+                           std::vector<double>* exact, const JobContext& ctx = {});
 
 // Throws StunError (naming `what`) when a matrix holds NaN or infinity.
 void require_finite(const MatrixF& m, const std::string& what);

@@ -55,6 +55,12 @@ struct TopK {
 
 Retrieval mls_search(const MatrixF& db_mu, const MatrixF& db_sigma_sq, const MatrixF& q_mu,
                      const MatrixF& q_sigma_sq, const MlsOptions& opt, const JobContext& ctx) {
+  return mls_search_exact(db_mu, db_sigma_sq, q_mu, q_sigma_sq, opt, nullptr, ctx);
+}
+
+Retrieval mls_search_exact(const MatrixF& db_mu, const MatrixF& db_sigma_sq, const MatrixF& q_mu,
+                           const MatrixF& q_sigma_sq, const MlsOptions& opt,
+                           std::vector<double>* exact, const JobContext& ctx) {
   if (db_mu.cols != q_mu.cols) {
     throw StunError("MLS retrieval: database D = " + std::to_string(db_mu.cols) +
                     " but queries D = " + std::to_string(q_mu.cols));
@@ -70,6 +76,7 @@ Retrieval mls_search(const MatrixF& db_mu, const MatrixF& db_sigma_sq, const Mat
   Retrieval r;
   r.preds = MatrixI64(nq, k);
   r.dists = MatrixF(nq, k);
+  if (exact) exact->assign(size_t(nq * k), 0.0);
   if (nq == 0 || k == 0) return r;
   const int64_t blocks = (nq + qb - 1) / qb;
   std::atomic<int64_t> done{0};
@@ -94,6 +101,7 @@ Retrieval mls_search(const MatrixF& db_mu, const MatrixF& db_sigma_sq, const Mat
       for (int64_t i = 0; i < k; ++i) {
         r.preds(q, i) = items[size_t(i)].second;
         r.dists(q, i) = float(items[size_t(i)].first);
+        if (exact) (*exact)[size_t(q * k + i)] = items[size_t(i)].first;
       }
     }
     done += q1 - q0;

@@ -7,6 +7,7 @@
 // rows and runs on all threads (OpenMP).
 
 #include <cstdint>
+#include <vector>
 
 #include "core/eval/knn.h"
 #include "core/util/matrix.h"
@@ -30,5 +31,11 @@ struct MlsOptions {
 Retrieval mls_search(const MatrixF& db_mu, const MatrixF& db_sigma_sq, const MatrixF& q_mu,
                      const MatrixF& q_sigma_sq, const MlsOptions& opt = {},
                      const JobContext& ctx = {});
+
+// mls_search, also filling `exact` (when not null) with -MLS in double
+// precision, Nq x K row-major (for RankingStream's merge).
+Retrieval mls_search_exact(const MatrixF& db_mu, const MatrixF& db_sigma_sq, const MatrixF& q_mu,
+                           const MatrixF& q_sigma_sq, const MlsOptions& opt,
+                           std::vector<double>* exact, const JobContext& ctx = {});
 
 }  // namespace stun

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "core/io/run_file_internal.h"
+#include "core/io/run_file_stream.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/isolated.h"
@@ -67,10 +68,18 @@ void write_run_file(const fs::path& path, const RunFile& run) {
                       "cannot be written");
     }
   }
-  hdf5::QuietHdf5 quiet;
-  // A killed earlier write of this folder's runs left its temporaries.
-  remove_stale_temporaries(path.has_parent_path() ? path.parent_path() : fs::path("."));
-  write_atomically(path, [&](const fs::path& tmp) { write_run(path, tmp, run); });
+  RunFileStream out(path, run, RunFileStream::Values::kChecked);
+  for (const MethodRecord& m : run.methods) {
+    if (m.is_derived()) continue;  // recomputed on opening, never stored
+    MethodRecord shape = without_arrays(m);
+    shape.dim = m.q_mu.cols;
+    shape.sigma_dim = m.q_sigma_sq.cols;
+    const int i = out.add_method(shape, m.retrieval.k(), m.db_sigma_sq.cols > 0);
+    out.write_database(i, m.db_mu, m.db_sigma_sq);
+    out.write_queries(i, m.q_mu, m.q_sigma_sq);
+    out.write_retrieval(i, m.retrieval);
+  }
+  out.commit(run.training);
 }
 
 RunFile read_run_file(const fs::path& path, const RunReadOptions& opt) {

@@ -1,6 +1,7 @@
 #include <cmath>
 #include <ctime>
 #include <set>
+#include <sstream>
 
 #include "core/io/run_file_internal.h"
 #include "core/util/error.h"
@@ -8,6 +9,23 @@
 namespace stun::run_file {
 
 std::string method_path(const MethodRecord& m) { return "/methods/" + m.name; }
+
+MethodRecord without_arrays(const MethodRecord& m) {
+  MethodRecord r;
+  r.name = m.name;
+  r.kind = m.kind;
+  r.backbone = m.backbone;
+  r.loss = m.loss;
+  r.checkpoint = m.checkpoint;
+  r.notes = m.notes;
+  r.warning = m.warning;
+  r.input_size = m.input_size;
+  r.dim = m.dim;
+  r.sigma_dim = m.sigma_dim;
+  r.base = m.base;
+  r.q_u = m.q_u;
+  return r;
+}
 
 bool valid_link_name(const std::string& s) {
   return !s.empty() && s != "." && s.find('/') == std::string::npos &&
@@ -83,6 +101,21 @@ void check_non_negative(const MatrixF& m, const std::string& what, const std::st
       throw StunError(what + ": " + where + "[" + std::to_string(r) + "][" + std::to_string(c) +
                       "] is " + v.str() + ": a variance cannot be negative");
     }
+  }
+}
+
+void check_rows(const MatrixF& m, int64_t first_row, bool variance, const std::string& what,
+                const std::string& where) {
+  for (size_t i = 0; i < m.data.size(); ++i) {
+    const float v = m.data[i];
+    if (std::isfinite(v) && !(variance && v < 0)) continue;
+    const int64_t r = first_row + (m.cols ? int64_t(i) / m.cols : 0);
+    const int64_t c = m.cols ? int64_t(i) % m.cols : 0;
+    const std::string at = where + "[" + std::to_string(r) + "][" + std::to_string(c) + "]";
+    if (!std::isfinite(v)) throw StunError(what + ": " + at + " is not finite");
+    std::ostringstream text;
+    text << v;
+    throw StunError(what + ": " + at + " is " + text.str() + ": a variance cannot be negative");
   }
 }
 

@@ -31,15 +31,20 @@ void check_dataset(const RunFile& run, const std::string& what);
 void check_positives(const Positives& p, int64_t nq, int64_t ndb, const std::string& what);
 void check_method(const MethodRecord& m, int64_t nq, int64_t ndb, const std::string& what);
 void check_training(const TrainingCurves& t, const std::string& what);
+// Rows first_row.. of a descriptor (or, with `variance`, a variance) array,
+// written block by block: finite, and variances not negative. Messages name
+// where[row][column] with the row in the whole array.
+void check_rows(const MatrixF& m, int64_t first_row, bool variance, const std::string& what,
+                const std::string& where);
+// m's name, kind, attributes, dim and sigma_dim, without descriptors,
+// variances or retrieval (a derived method's base and q_u are kept).
+MethodRecord without_arrays(const MethodRecord& m);
 // Every text the writer stores is UTF-8 without NUL (h5py decodes it as str).
 void check_all_text(const RunFile& run, const std::string& what);
 // Whether a record holds only shapes (read with load_descriptors = false).
 bool descriptors_absent(const MethodRecord& m);
 std::string utc_now_iso8601();
 
-// Writes `run` (already validated) to `tmp`; messages name `target`.
-void write_run(const std::filesystem::path& target, const std::filesystem::path& tmp,
-               const RunFile& run);
 // Reads the run file at `path`.
 RunFile read_run(const std::filesystem::path& path, const RunReadOptions& opt);
 // Throws StunError unless `path` is an HDF5 file whose root says "stun-run".

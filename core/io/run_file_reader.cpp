@@ -40,7 +40,16 @@ class RunReader {
     const hid_t root = id_.get();
     htri_t has = H5Aexists(root, "format");
     if (has < 0) fail(with_detail("cannot read the attributes of /"));
-    if (has == 0) fail("not a STUN run file (attribute 'format' is missing)");
+    if (has == 0) {
+      // RunFileStream writes "format" last: a file with the rest of the
+      // root's attributes is a run whose writer stopped (killed) before it
+      // was finished.
+      if (H5Aexists(root, "version") > 0 && H5Aexists(root, "tool") > 0)
+        fail(
+            "an unfinished run file: its writer stopped before the end (attribute 'format', "
+            "written last, is missing)");
+      fail("not a STUN run file (attribute 'format' is missing)");
+    }
     std::optional<std::string> format;
     try {
       format = text_attr(root, "format", "/");

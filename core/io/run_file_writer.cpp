@@ -1,21 +1,38 @@
+// The run file's writer: RunFileStream, through which write_run_file() also
+// writes. Arrays are contiguous and uncompressed, so h5py and MATLAB read
+// them straight, and are filled by row blocks (hyperslabs).
+
+#include <algorithm>
 #include <cmath>
+#include <set>
 #include <system_error>
 
 #include "core/io/run_file_internal.h"
+#include "core/io/run_file_stream.h"
+#include "core/util/atomic_file.h"
 #include "core/util/error.h"
 
 #ifndef STUN_VERSION
 #define STUN_VERSION "0.1.0"
 #endif
 
-namespace stun::run_file {
+namespace stun {
 namespace fs = std::filesystem;
+using namespace run_file;
 using namespace hdf5;
 namespace {
 
+// One array of the file, created at its full shape and filled by rows.
+struct Array {
+  Hid ds;
+  std::string path;
+  hsize_t rows = 0, cols = 0;  // cols 1 for a vector
+  hsize_t written = 0;         // rows written so far
+};
+
 class RunWriter {
  public:
-  // `target` names the file in messages; the data goes to `tmp`.
+  // `target` names the file in messages; the data go to `tmp`.
   RunWriter(const fs::path& target, const fs::path& tmp) : target_(target.string()) {
     Hid fcpl(H5Pcreate(H5P_FILE_CREATE), H5Pclose);
     Hid fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
@@ -33,25 +50,104 @@ class RunWriter {
     text_ = vlen_string_type(H5T_CSET_UTF8);
   }
 
-  void write(const RunFile& run) {
+  void need(bool ok, const std::string& where) const {
+    if (!ok) throw StunError(with_detail(target_ + ": cannot write " + where));
+  }
+
+  // The root's attributes but "format", /dataset and /methods.
+  void write_header(const RunFile& run) {
     const hid_t root = file_.get();
-    attr_text(root, "format", kFormat, "/");
     attr_int(root, "version", kVersion, "/");
     attr_text(root, "created", run.created.empty() ? utc_now_iso8601() : run.created, "/");
     attr_text(root, "tool",
               run.tool.empty() ? std::string("stun-studio ") + STUN_VERSION : run.tool, "/");
     write_dataset(run);
-    write_methods(run);
-    write_training(run);
+    methods_ = group(file_.get(), "methods", "/methods");
+    // On disk now, so a writer killed later leaves a temporary that reads
+    // as an unfinished run (check_run_format), not as damage.
+    need(H5Fflush(file_.get(), H5F_SCOPE_GLOBAL) >= 0, "file");
+  }
+
+  // /methods/NAME, its attributes, and its arrays created at full size in
+  // the order db_mu, q_mu, db_sigma_sq, q_sigma_sq, preds, dists.
+  std::vector<Array> begin_method(const MethodRecord& m, int64_t order, hsize_t nq, hsize_t ndb,
+                                  hsize_t k, bool db_variances) {
+    const std::string mp = method_path(m);
+    Hid g = group(methods_.get(), m.name, mp);
+    const hid_t gid = g.get();
+    attr_text(gid, "kind", m.kind, mp);
+    attr_text(gid, "backbone", m.backbone, mp);
+    attr_text(gid, "loss", m.loss, mp);
+    attr_text(gid, "checkpoint", m.checkpoint, mp);
+    attr_int(gid, "input_size", m.input_size, mp);
+    attr_text(gid, "notes", m.notes, mp);
+    if (!m.warning.empty()) attr_text(gid, "warning", m.warning, mp);
+    attr_int(gid, "order", order, mp);
+    const hsize_t d = hsize_t(m.dim), ds = hsize_t(m.sigma_dim);
+    std::vector<Array> a;
+    a.push_back(create(gid, "db_mu", mp, H5T_IEEE_F32LE, {ndb, d}));
+    a.push_back(create(gid, "q_mu", mp, H5T_IEEE_F32LE, {nq, d}));
+    // An array the method does not store keeps its name for messages.
+    auto absent = [&](const char* name) {
+      Array none;
+      none.path = mp + "/" + name;
+      return none;
+    };
+    if (ds > 0 && db_variances)
+      a.push_back(create(gid, "db_sigma_sq", mp, H5T_IEEE_F32LE, {ndb, ds}));
+    else
+      a.push_back(absent("db_sigma_sq"));
+    if (ds > 0)
+      a.push_back(create(gid, "q_sigma_sq", mp, H5T_IEEE_F32LE, {nq, ds}));
+    else
+      a.push_back(absent("q_sigma_sq"));
+    a.push_back(create(gid, "preds", mp, H5T_STD_I64LE, {nq, k}));
+    a.push_back(create(gid, "dists", mp, H5T_IEEE_F32LE, {nq, k}));
+    return a;
+  }
+
+  // `rows` rows of `a` from its next unwritten row.
+  void write_rows(Array& a, hid_t mem_type, hsize_t rows, const void* data) {
+    STUN_CHECK(a.written + rows <= a.rows, "RunWriter: rows past the end of " + a.path);
+    if (rows > 0 && a.cols > 0) {
+      Hid file_space(H5Dget_space(a.ds.get()), H5Sclose);
+      need(bool(file_space), a.path);
+      const int rank = H5Sget_simple_extent_ndims(file_space.get());
+      const hsize_t start[2] = {a.written, 0}, count[2] = {rows, a.cols};
+      need(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start, nullptr, count, nullptr) >=
+               0,
+           a.path);
+      Hid mem_space(H5Screate_simple(rank, count, nullptr), H5Sclose);
+      need(bool(mem_space), a.path);
+      need(
+          H5Dwrite(a.ds.get(), mem_type, mem_space.get(), file_space.get(), H5P_DEFAULT, data) >= 0,
+          a.path);
+    }
+    a.written += rows;
+  }
+
+  void write_training(const std::vector<TrainingCurves>& curves) {
+    Hid training = group(file_.get(), "training", "/training");
+    for (size_t i = 0; i < curves.size(); ++i) {
+      const TrainingCurves& t = curves[i];
+      const std::string tp = "/training/" + t.name;
+      Hid g = group(training.get(), t.name, tp);
+      attr_int(g.get(), "order", int64_t(i), tp);
+      for (const auto& [name, values] : t.series) {
+        vector_f64(g.get(), name, tp, values);
+      }
+    }
+  }
+
+  // The "format" attribute last: only a finished file says it is a run.
+  void finish() {
+    methods_.close();
+    attr_text(file_.get(), "format", kFormat, "/");
     need(H5Fflush(file_.get(), H5F_SCOPE_GLOBAL) >= 0, "file");
     need(file_.close(), "file");
   }
 
  private:
-  void need(bool ok, const std::string& where) const {
-    if (!ok) throw StunError(with_detail(target_ + ": cannot write " + where));
-  }
-
   // A group whose members are tracked in creation order, so h5py lists them
   // as written.
   Hid group(hid_t parent, const std::string& name, const std::string& path) {
@@ -83,42 +179,36 @@ class RunWriter {
     attr(obj, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &value, path);
   }
 
-  // One contiguous, uncompressed dataset written with a single H5Dwrite.
-  void array(hid_t parent, const std::string& name, const std::string& path, hid_t file_type,
-             hid_t mem_type, const std::vector<hsize_t>& dims, const void* data) {
+  // A contiguous, uncompressed dataset of the given shape (1 or 2 axes).
+  Array create(hid_t parent, const std::string& name, const std::string& parent_path,
+               hid_t file_type, const std::vector<hsize_t>& dims) {
+    Array a;
+    a.path = parent_path + "/" + name;
+    a.rows = dims[0];
+    a.cols = dims.size() > 1 ? dims[1] : 1;
     Hid space(H5Screate_simple(int(dims.size()), dims.data(), nullptr), H5Sclose);
     Hid dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
-    need(space && dcpl, path);
-    need(H5Pset_layout(dcpl.get(), H5D_CONTIGUOUS) >= 0, path);
-    // Every element is written below, so skip the fill (not allowed for
+    need(space && dcpl, a.path);
+    need(H5Pset_layout(dcpl.get(), H5D_CONTIGUOUS) >= 0, a.path);
+    // Every element is written, so skip the fill (not allowed for
     // variable-length strings).
     if (H5Tget_class(file_type) != H5T_STRING) {
-      need(H5Pset_fill_time(dcpl.get(), H5D_FILL_TIME_NEVER) >= 0, path);
+      need(H5Pset_fill_time(dcpl.get(), H5D_FILL_TIME_NEVER) >= 0, a.path);
     }
-    Hid ds(H5Dcreate2(parent, name.c_str(), file_type, space.get(), lcpl_.get(), dcpl.get(),
-                      H5P_DEFAULT),
-           H5Dclose);
-    need(bool(ds), path);
-    hsize_t n = 1;
-    for (hsize_t d : dims) n *= d;
-    if (n > 0) {
-      need(H5Dwrite(ds.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) >= 0, path);
-    }
-    need(ds.close(), path);
+    a.ds = Hid(H5Dcreate2(parent, name.c_str(), file_type, space.get(), lcpl_.get(), dcpl.get(),
+                          H5P_DEFAULT),
+               H5Dclose);
+    need(bool(a.ds), a.path);
+    return a;
   }
 
-  void matrix(hid_t parent, const std::string& name, const std::string& path, const MatrixF& m) {
-    array(parent, name, path, H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {hsize_t(m.rows), hsize_t(m.cols)},
-          m.data.data());
-  }
-  void matrix(hid_t parent, const std::string& name, const std::string& path, const MatrixD& m,
-              int64_t cols) {
-    array(parent, name, path, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {hsize_t(m.rows), hsize_t(cols)},
-          m.data.data());
-  }
-  void matrix(hid_t parent, const std::string& name, const std::string& path, const MatrixI64& m) {
-    array(parent, name, path, H5T_STD_I64LE, H5T_NATIVE_INT64, {hsize_t(m.rows), hsize_t(m.cols)},
-          m.data.data());
+  // A whole array at once, closed after. `parent_path` names the parent
+  // group in messages, as for the helpers below.
+  void array(hid_t parent, const std::string& name, const std::string& parent_path, hid_t file_type,
+             hid_t mem_type, const std::vector<hsize_t>& dims, const void* data) {
+    Array a = create(parent, name, parent_path, file_type, dims);
+    write_rows(a, mem_type, a.rows, data);
+    need(a.ds.close(), a.path);
   }
   void vector_i64(hid_t parent, const std::string& name, const std::string& path,
                   const std::vector<int64_t>& v) {
@@ -158,13 +248,15 @@ class RunWriter {
     attr_double(gid, "pos_dist_thr", d.pos_dist_thr, "/dataset");
     attr_double(gid, "pos_dist_sq_thr", d.pos_dist_sq_thr, "/dataset");
     attr_double(gid, "non_triv_pos_dist_sq_thr", d.non_triv_pos_dist_sq_thr, "/dataset");
-    strings(gid, "db_image", "/dataset/db_image", d.db_images);
-    matrix(gid, "db_utm", "/dataset/db_utm", d.utm_db, 2);
-    strings(gid, "q_image", "/dataset/q_image", d.q_images);
-    matrix(gid, "q_utm", "/dataset/q_utm", d.utm_q, 2);
+    strings(gid, "db_image", "/dataset", d.db_images);
+    array(gid, "db_utm", "/dataset", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {hsize_t(d.utm_db.rows), 2},
+          d.utm_db.data.data());
+    strings(gid, "q_image", "/dataset", d.q_images);
+    array(gid, "q_utm", "/dataset", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {hsize_t(d.utm_q.rows), 2},
+          d.utm_q.data.data());
     Hid p = group(gid, "positives", "/dataset/positives");
-    vector_i64(p.get(), "offsets", "/dataset/positives/offsets", run.positives.offsets);
-    vector_i64(p.get(), "indices", "/dataset/positives/indices", run.positives.indices);
+    vector_i64(p.get(), "offsets", "/dataset/positives", run.positives.offsets);
+    vector_i64(p.get(), "indices", "/dataset/positives", run.positives.indices);
     attributes(gid, "q_attributes", d.q_attributes);
     attributes(gid, "db_attributes", d.db_attributes);
   }
@@ -177,60 +269,194 @@ class RunWriter {
     Hid g = group(parent, name, path);
     for (const Attribute& a : list) {
       if (a.is_text()) {
-        strings(g.get(), a.name, path + "/" + a.name, a.labels);
+        strings(g.get(), a.name, path, a.labels);
       } else {
-        vector_f64(g.get(), a.name, path + "/" + a.name, a.numbers);
-      }
-    }
-  }
-
-  void write_methods(const RunFile& run) {
-    Hid methods = group(file_.get(), "methods", "/methods");
-    int64_t order = 0;
-    for (const MethodRecord& m : run.methods) {
-      if (m.is_derived()) continue;  // recomputed on opening, never stored
-      const std::string mp = method_path(m);
-      Hid g = group(methods.get(), m.name, mp);
-      const hid_t gid = g.get();
-      attr_text(gid, "kind", m.kind, mp);
-      attr_text(gid, "backbone", m.backbone, mp);
-      attr_text(gid, "loss", m.loss, mp);
-      attr_text(gid, "checkpoint", m.checkpoint, mp);
-      attr_int(gid, "input_size", m.input_size, mp);
-      attr_text(gid, "notes", m.notes, mp);
-      if (!m.warning.empty()) attr_text(gid, "warning", m.warning, mp);
-      attr_int(gid, "order", order++, mp);
-      matrix(gid, "db_mu", mp + "/db_mu", m.db_mu);
-      matrix(gid, "q_mu", mp + "/q_mu", m.q_mu);
-      if (m.db_sigma_sq.cols > 0) matrix(gid, "db_sigma_sq", mp + "/db_sigma_sq", m.db_sigma_sq);
-      if (m.q_sigma_sq.cols > 0) matrix(gid, "q_sigma_sq", mp + "/q_sigma_sq", m.q_sigma_sq);
-      matrix(gid, "preds", mp + "/preds", m.retrieval.preds);
-      matrix(gid, "dists", mp + "/dists", m.retrieval.dists);
-    }
-  }
-
-  void write_training(const RunFile& run) {
-    Hid training = group(file_.get(), "training", "/training");
-    for (size_t i = 0; i < run.training.size(); ++i) {
-      const TrainingCurves& t = run.training[i];
-      const std::string tp = "/training/" + t.name;
-      Hid g = group(training.get(), t.name, tp);
-      attr_int(g.get(), "order", int64_t(i), tp);
-      for (const auto& [name, values] : t.series) {
-        vector_f64(g.get(), name, tp + "/" + name, values);
+        vector_f64(g.get(), a.name, path, a.numbers);
       }
     }
   }
 
   std::string target_;
-  Hid file_, lcpl_, text_;
+  Hid file_, lcpl_, text_, methods_;
+};
+
+// A method being streamed: its record without arrays (for the final
+// check), its arrays, and whether its retrieval was written.
+struct StreamedMethod {
+  MethodRecord shapes;
+  std::vector<Array> arrays;  // db_mu, q_mu, db_sigma_sq, q_sigma_sq, preds, dists
+  bool retrieval = false;
 };
 
 }  // namespace
 
-void write_run(const fs::path& target, const fs::path& tmp, const RunFile& run) {
-  RunWriter writer(target, tmp);
-  writer.write(run);
+struct RunFileStream::Impl {
+  QuietHdf5 quiet;
+  PendingFile file;  // declared before the writer: the file closes before the temporary goes
+  RunWriter writer;
+  Values values;
+  int64_t nq, ndb;
+  std::vector<StreamedMethod> methods;
+  std::set<std::string> names;
+  bool committed = false;
+
+  Impl(const fs::path& path, const RunFile& run, Values v)
+      : file(path),
+        writer(path, file.temporary()),
+        values(v),
+        nq(run.dataset.num_queries()),
+        ndb(run.dataset.num_db()) {}
+
+  std::string what() const { return file.target().string(); }
+
+  StreamedMethod& method(int i) {
+    STUN_CHECK(!committed, "RunFileStream: used after commit()");
+    STUN_CHECK(i >= 0 && size_t(i) < methods.size(), "RunFileStream: no such method");
+    return methods[size_t(i)];
+  }
+
+  // A block for the next rows of `a`: its shape and (unless kChecked) its
+  // values. Every block of a call is checked before any is written.
+  void check(const Array& a, const MatrixF& m, int64_t expect_rows, bool variance) const {
+    if (!a.ds) {
+      if (m.cols != 0)  // Ndb x 0 or Nq x 0 (as read for Ds = 0) is nothing to store
+        throw StunError(what() + ": " + a.path + " gets a block of shape " + m.shape() +
+                        ", but is not stored by this method (Ds = 0, or no database variances)");
+      return;
+    }
+    if (m.cols != int64_t(a.cols) || (expect_rows >= 0 && m.rows != expect_rows) ||
+        a.written + hsize_t(m.rows) > a.rows) {
+      throw StunError(what() + ": " + a.path + " gets a block of shape " + m.shape() + " after " +
+                      std::to_string(a.written) + " of its " + std::to_string(a.rows) +
+                      " rows of " + std::to_string(a.cols) + " columns");
+    }
+    if (values == Values::kCheck) check_rows(m, int64_t(a.written), variance, what(), a.path);
+  }
+  void put(Array& a, const MatrixF& m) {
+    if (a.ds) writer.write_rows(a, H5T_NATIVE_FLOAT, hsize_t(m.rows), m.data.data());
+  }
+};
+
+RunFileStream::RunFileStream(const fs::path& path, const RunFile& run, Values values) {
+  const std::string what = path.string();
+  if (values == Values::kCheck) {
+    check_dataset(run, what);
+    check_positives(run.positives, run.dataset.num_queries(), run.dataset.num_db(), what);
+    check_all_text(run, what);
+  }
+  // A killed earlier write of this folder's runs left its temporaries.
+  remove_stale_temporaries(path.has_parent_path() ? path.parent_path() : fs::path("."));
+  impl_ = std::make_unique<Impl>(path, run, values);
+  impl_->writer.write_header(run);
 }
 
-}  // namespace stun::run_file
+RunFileStream::~RunFileStream() = default;
+
+const fs::path& RunFileStream::path() const { return impl_->file.target(); }
+
+int RunFileStream::add_method(const MethodRecord& m, int64_t k, bool db_variances) {
+  Impl& s = *impl_;
+  STUN_CHECK(!s.committed, "RunFileStream: used after commit()");
+  const std::string what = s.what();
+  if (!valid_link_name(m.name))
+    throw StunError(what + ": method name '" + m.name + "' is empty, '.' or contains '/'");
+  if (s.names.count(m.name)) throw StunError(what + ": method '" + m.name + "' appears twice");
+  if (m.is_derived())
+    throw StunError(what + ": derived method '" + m.name + "' is computed on opening, not stored");
+  if (std::find(std::begin(kKinds), std::end(kKinds), m.kind) == std::end(kKinds))
+    throw StunError(what + ": " + method_path(m) + ": kind '" + m.kind +
+                    "' is not one of stun, teacher, mc_dropout, pfe, pfe_mls, btl, external");
+  if (m.dim < 1) throw StunError(what + ": " + method_path(m) + " has no dimensions (D < 1)");
+  if (m.sigma_dim < 0) throw StunError(what + ": " + method_path(m) + ": sigma_dim is negative");
+  if (k < 1 || k > s.ndb)
+    throw StunError(what + ": " + method_path(m) + ": retrieval depth " + std::to_string(k) +
+                    " is outside 1.." + std::to_string(s.ndb));
+  StreamedMethod sm;
+  sm.shapes = without_arrays(m);
+  RunFile texts;
+  texts.methods.push_back(sm.shapes);
+  check_all_text(texts, what);
+  s.names.insert(m.name);
+  sm.arrays = s.writer.begin_method(m, int64_t(s.methods.size()), hsize_t(s.nq), hsize_t(s.ndb),
+                                    hsize_t(k), db_variances);
+  s.methods.push_back(std::move(sm));
+  return int(s.methods.size()) - 1;
+}
+
+void RunFileStream::write_queries(int method, const MatrixF& mu, const MatrixF& sigma_sq) {
+  StreamedMethod& m = impl_->method(method);
+  impl_->check(m.arrays[1], mu, impl_->nq, false);
+  impl_->check(m.arrays[3], sigma_sq, impl_->nq, true);
+  impl_->put(m.arrays[1], mu);
+  impl_->put(m.arrays[3], sigma_sq);
+}
+
+void RunFileStream::write_database(int method, const MatrixF& mu, const MatrixF& sigma_sq) {
+  StreamedMethod& m = impl_->method(method);
+  if (m.arrays[2].ds && sigma_sq.rows != mu.rows) {
+    throw StunError(impl_->what() + ": " + m.arrays[2].path + " gets " +
+                    std::to_string(sigma_sq.rows) + " rows beside " + std::to_string(mu.rows) +
+                    " rows of descriptors");
+  }
+  impl_->check(m.arrays[0], mu, -1, false);
+  impl_->check(m.arrays[2], sigma_sq, -1, true);
+  impl_->put(m.arrays[0], mu);
+  impl_->put(m.arrays[2], sigma_sq);
+}
+
+int64_t RunFileStream::database_rows_written(int method) const {
+  return int64_t(impl_->method(method).arrays[0].written);
+}
+
+void RunFileStream::write_retrieval(int method, const Retrieval& r) {
+  Impl& s = *impl_;
+  StreamedMethod& m = s.method(method);
+  if (m.retrieval) throw StunError(s.what() + ": " + method_path(m.shapes) + ": retrieval twice");
+  if (r.preds.rows != s.nq || r.preds.cols != int64_t(m.arrays[4].cols)) {
+    throw StunError(s.what() + ": " + m.arrays[4].path + " has shape " + std::to_string(s.nq) +
+                    "x" + std::to_string(m.arrays[4].cols) + " but the retrieval is " +
+                    r.preds.shape());
+  }
+  m.shapes.retrieval = r;
+  // The method's checks as the reader makes them (kind, input size, ranges).
+  check_method(m.shapes, s.nq, s.ndb, s.what());
+  s.writer.write_rows(m.arrays[4], H5T_NATIVE_INT64, hsize_t(s.nq), r.preds.data.data());
+  s.writer.write_rows(m.arrays[5], H5T_NATIVE_FLOAT, hsize_t(s.nq), r.dists.data.data());
+  m.shapes.retrieval = Retrieval();
+  m.retrieval = true;
+}
+
+void RunFileStream::commit(const std::vector<TrainingCurves>& training) {
+  Impl& s = *impl_;
+  STUN_CHECK(!s.committed, "RunFileStream: committed twice");
+  const std::string what = s.what();
+  for (StreamedMethod& m : s.methods) {
+    if (!m.retrieval)
+      throw StunError(what + ": " + method_path(m.shapes) + " has no retrieval written");
+    for (Array& a : m.arrays) {
+      if (a.ds && a.written != a.rows)
+        throw StunError(what + ": " + a.path + " has " + std::to_string(a.written) + " of its " +
+                        std::to_string(a.rows) + " rows written");
+    }
+  }
+  std::set<std::string> names;
+  for (const TrainingCurves& t : training) {
+    if (!valid_link_name(t.name))
+      throw StunError(what + ": training name '" + t.name + "' is empty, '.' or contains '/'");
+    if (!names.insert(t.name).second)
+      throw StunError(what + ": training curves '" + t.name + "' appear twice");
+    check_training(t, what);
+  }
+  RunFile texts;
+  texts.training = training;
+  check_all_text(texts, what);
+  for (StreamedMethod& m : s.methods)
+    for (Array& a : m.arrays)
+      if (a.ds) s.writer.need(a.ds.close(), a.path);
+  s.writer.write_training(training);
+  s.writer.finish();
+  s.file.commit();
+  s.committed = true;
+}
+
+}  // namespace stun

@@ -76,9 +76,7 @@ void embed_to_run_file(const EmbedRequest& request, const JobContext& ctx) {
     models.push_back({m.name, m.checkpoint, m.mls});
   EmbedRunOptions options;
   options.mc_passes = request.mc_passes;
-  RunFile run = embed_places(places, models, options, ctx);
-  ctx.check_stop();
-  write_run_file(request.out, run);
+  embed_places_to_file(places, models, options, request.out, {}, ctx);
 }
 
 std::vector<std::string> add_to_run_file(const fs::path& run_path,

@@ -3,17 +3,13 @@
 #include <algorithm>
 #include <atomic>
 #include <condition_variable>
-#include <deque>
-#include <limits>
+#include <cstring>
 #include <mutex>
 #include <thread>
 
-#include "core/eval/histogram_spread.h"
-#include "core/eval/mls.h"
-#include "core/jobs/pooled_run.h"
+#include "core/eval/histogram_spread.h"  // read_image
 #include "core/model/device.h"
 #include "core/model/preprocess.h"
-#include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/threads.h"
 
@@ -189,21 +185,23 @@ std::pair<torch::Tensor, torch::Tensor> Embedder::run(const torch::Tensor& image
   return {mu, var};
 }
 
-Embeddings embed_images(Embedder model, const fs::path& root, const std::vector<std::string>& names,
-                        const EmbedOptions& opt, const std::string& stage, const JobContext& ctx) {
+void embed_images_in_blocks(Embedder model, const fs::path& root,
+                            const std::vector<std::string>& names, const EmbedOptions& opt,
+                            const std::string& stage, int64_t block_rows,
+                            const EmbeddingBlockFn& on_block, const JobContext& ctx) {
   if (opt.batch < 1) throw StunError("embedding batch size must be at least 1");
   if (opt.input_size < 16) throw StunError("input size must be at least 16 pixels");
+  if (block_rows < 1) throw StunError("embedding block size must be at least 1 row");
   const int64_t n = int64_t(names.size()), dim = model.dim(), sdim = model.sigma_dim();
-  Embeddings out;
-  out.mu = MatrixF(n, dim);
-  if (sdim > 0) out.sigma_sq = MatrixF(n, sdim);
-  if (n == 0) return out;
+  if (n == 0) return;
   const bool was_training = model.is_training();
   model.set_training(false);
   if (opt.channels_last) model.use_channels_last();
   const int loaders = opt.loader_threads > 0 ? opt.loader_threads : std::max(1, hardware_threads());
   ImagePipeline pipeline(root, names, opt.input_size, loaders, size_t(opt.batch) * 3, opt.images);
   c10::InferenceMode guard;
+  Embeddings block;
+  int64_t first = 0;  // the block's first row
   for (int64_t b0 = 0; b0 < n; b0 += opt.batch) {
     ctx.check_stop();
     ctx.report(stage, double(b0), double(n));
@@ -211,14 +209,41 @@ Embeddings embed_images(Embedder model, const fs::path& root, const std::vector<
     std::vector<torch::Tensor> images;
     for (int64_t i = b0; i < b1; ++i) images.push_back(pipeline.take(size_t(i)));
     const auto [mu, var] = model.run(stack_images(images));
-    std::memcpy(out.mu.row(b0), mu.data_ptr<float>(), size_t((b1 - b0) * dim) * sizeof(float));
-    if (sdim > 0) {
-      std::memcpy(out.sigma_sq.row(b0), var.data_ptr<float>(),
-                  size_t((b1 - b0) * sdim) * sizeof(float));
+    // A batch may straddle two blocks.
+    for (int64_t i = b0; i < b1;) {
+      if (block.mu.rows == 0) {
+        const int64_t rows = std::min(block_rows, n - first);
+        block.mu = MatrixF(rows, dim);
+        block.sigma_sq = MatrixF(sdim > 0 ? rows : 0, sdim);
+      }
+      const int64_t r = i - first, take = std::min(b1 - i, block.mu.rows - r);
+      std::memcpy(block.mu.row(r), mu.data_ptr<float>() + (i - b0) * dim,
+                  size_t(take * dim) * sizeof(float));
+      if (sdim > 0) {
+        std::memcpy(block.sigma_sq.row(r), var.data_ptr<float>() + (i - b0) * sdim,
+                    size_t(take * sdim) * sizeof(float));
+      }
+      i += take;
+      if (i - first == block.mu.rows) {
+        const int64_t at = first;
+        first = i;
+        on_block(at, std::move(block));
+        block = Embeddings();
+      }
     }
   }
   ctx.report(stage, double(n), double(n));
   if (was_training) model.set_training(true);
+}
+
+Embeddings embed_images(Embedder model, const fs::path& root, const std::vector<std::string>& names,
+                        const EmbedOptions& opt, const std::string& stage, const JobContext& ctx) {
+  Embeddings out;
+  out.mu = MatrixF(0, model.dim());  // no names: 0 rows, as the callback never comes
+  if (model.sigma_dim() > 0) out.sigma_sq = MatrixF(0, model.sigma_dim());
+  embed_images_in_blocks(
+      model, root, names, opt, stage, std::max<int64_t>(1, int64_t(names.size())),
+      [&](int64_t, Embeddings&& all) { out = std::move(all); }, ctx);
   return out;
 }
 
@@ -246,147 +271,6 @@ MethodDescriptors embed_dataset(Embedder model, const std::string& method_name,
   m.db_sigma_sq = std::move(db.sigma_sq);
   m.q_sigma_sq = std::move(q.sigma_sq);
   return m;
-}
-
-ModelSpec parse_model_spec(const std::string& value) {
-  const auto eq = value.find('=');
-  if (eq == std::string::npos || eq == 0 || eq + 1 == value.size()) {
-    throw StunError("--model '" + value + "': expected NAME=CKPT or NAME=CKPT:mls");
-  }
-  ModelSpec spec;
-  spec.name = value.substr(0, eq);
-  std::string file = value.substr(eq + 1);
-  const std::string suffix = ":mls";
-  if (file.size() > suffix.size() &&
-      file.compare(file.size() - suffix.size(), suffix.size(), suffix) == 0) {
-    spec.mls = true;
-    file.resize(file.size() - suffix.size());
-  }
-  spec.file = file;
-  return spec;
-}
-
-RunFile embed_run(const PlaceDataset& dataset, const std::vector<ModelSpec>& models,
-                  const EmbedRunOptions& opt, const JobContext& ctx) {
-  if (models.empty()) throw StunError("embed: no model given");
-  std::vector<MethodDescriptors> methods;
-  std::vector<ModelInfo> infos;
-  for (const ModelSpec& spec : models) {
-    for (const auto& m : methods) {
-      if (m.name == spec.name) throw StunError("the method name '" + spec.name + "' is used twice");
-    }
-    LoadedModel lm =
-        load_model(spec.file, opt.input_size_override > 0 ? opt.input_size_override : 200);
-    if (opt.input_size_override > 0) lm.info.input_size = opt.input_size_override;
-    if (spec.mls) {
-      if (lm.info.sigma_dim != lm.info.dim) {
-        throw StunError(spec.file.string() +
-                        ": MLS ranking (:mls) needs a variance per dimension (a PFE model); " +
-                        "this model has Ds = " + std::to_string(lm.info.sigma_dim));
-      }
-      lm.info.kind = "pfe_mls";
-    }
-    if (opt.on_model) opt.on_model(spec, lm.info);
-    // The same file embedded before (pfe and pfe_mls): reuse its descriptors.
-    const auto same = std::find_if(models.begin(), models.begin() + long(methods.size()),
-                                   [&](const ModelSpec& s) { return s.file == spec.file; });
-    if (same != models.begin() + long(methods.size())) {
-      MethodDescriptors copy = methods[size_t(same - models.begin())];
-      copy.name = spec.name;
-      copy.kind = lm.info.kind;
-      methods.push_back(std::move(copy));
-      infos.push_back(lm.info);
-      continue;
-    }
-    EmbedOptions eo;
-    eo.batch = opt.batch;
-    eo.input_size = lm.info.input_size;
-    eo.channels_last = true;  // the model is loaded here for inference only
-    Embedder embedder(lm);
-    std::string label = spec.name;
-    if (lm.info.kind == "mc_dropout") {
-      embedder.set_passes(opt.mc_passes);
-      label += " (" + std::to_string(opt.mc_passes) + " passes)";
-      torch::manual_seed(1);  // reproducible passes
-    }
-    MethodDescriptors md = embed_dataset(embedder, label, lm.info.kind, dataset, eo, ctx);
-    md.name = spec.name;
-    try {
-      validate_descriptors(md, dataset);
-    } catch (const StunError& e) {
-      // NaN or infinite output: the weights themselves are damaged.
-      throw StunError(spec.file.string() +
-                      ": the model's output is unusable (damaged weights?): " + e.what());
-    }
-    methods.push_back(std::move(md));
-    infos.push_back(lm.info);
-  }
-  const double radius = opt.radius_m > 0 ? opt.radius_m : dataset.stun_radius();
-  RunFile run = build_run(dataset, std::move(methods), radius, opt.k, ctx);
-  for (size_t i = 0; i < run.methods.size(); ++i) {
-    const ModelInfo& info = infos[i];
-    MethodRecord& m = run.methods[i];
-    if (models[i].mls) {
-      MlsOptions mo;
-      mo.k = opt.k;
-      m.retrieval = mls_search(m.db_mu, m.db_sigma_sq, m.q_mu, m.q_sigma_sq, mo, ctx);
-      m.notes = "ranked by the mutual likelihood score; dists = -MLS";
-    }
-    m.backbone = info.source == "TorchScript" ? "torchscript" : to_string(info.net.arch);
-    m.loss = info.loss;
-    m.checkpoint = fs::absolute(models[i].file).string();
-    m.input_size = info.input_size;
-    const auto warning = info.sidecar.find("warning");
-    if (warning != info.sidecar.end() && warning->is_string())
-      m.warning = warning->get<std::string>();
-    // A best.pt's sidecar holds the curves up to its epoch; the run's whole
-    // history is in last.pt's sidecar beside it.
-    nlohmann::ordered_json side = info.sidecar;
-    const fs::path last_side = sidecar_path(models[i].file.parent_path() / "last.pt");
-    if (models[i].file.filename() == "best.pt" && fs::exists(last_side)) {
-      try {
-        side = nlohmann::ordered_json::parse(read_text_file(last_side));
-      } catch (const std::exception&) {
-        side = info.sidecar;  // unreadable: keep the checkpoint's own
-      }
-    }
-    const auto curves = side.find("curves");
-    if (curves != side.end() && curves->is_object()) {
-      TrainingCurves tc;
-      tc.name = m.name;
-      for (const auto& [key, values] : curves->items()) {
-        if (!values.is_array()) continue;
-        std::vector<double> v;
-        for (const auto& x : values) {
-          if (x.is_number())
-            v.push_back(x.get<double>());
-          else if (x.is_null())  // an epoch without a value (EpochCurves::from_json)
-            v.push_back(std::numeric_limits<double>::quiet_NaN());
-        }
-        if (v.size() == values.size()) tc.series.push_back({key, std::move(v)});
-      }
-      if (!tc.series.empty()) run.training.push_back(std::move(tc));
-    }
-  }
-  return run;
-}
-
-RunFile embed_places(const std::vector<std::pair<std::string, PlaceDataset>>& places,
-                     const std::vector<ModelSpec>& models, const EmbedRunOptions& opt,
-                     const JobContext& ctx) {
-  if (places.empty()) throw StunError("embed: no dataset given");
-  if (places.size() == 1 && places.front().first.empty()) {
-    return embed_run(places.front().second, models, opt, ctx);
-  }
-  std::vector<std::pair<std::string, RunFile>> runs;
-  for (const auto& [name, dataset] : places) {
-    try {
-      runs.emplace_back(name, embed_run(dataset, models, opt, ctx));
-    } catch (const StunError& e) {
-      throw StunError("city '" + name + "': " + e.what());
-    }
-  }
-  return pool_runs(runs);
 }
 
 }  // namespace stun

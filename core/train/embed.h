@@ -78,6 +78,15 @@ Embeddings embed_images(Embedder model, const std::filesystem::path& root,
                         const std::vector<std::string>& names, const EmbedOptions& opt,
                         const std::string& stage, const JobContext& ctx = {});
 
+// embed_images, handing the embeddings over in blocks of `block_rows` rows
+// (the last may be shorter) as they are computed, so that the caller need
+// not hold them all: on_block(first_row, block).
+using EmbeddingBlockFn = std::function<void(int64_t first_row, Embeddings&& block)>;
+void embed_images_in_blocks(Embedder model, const std::filesystem::path& root,
+                            const std::vector<std::string>& names, const EmbedOptions& opt,
+                            const std::string& stage, int64_t block_rows,
+                            const EmbeddingBlockFn& on_block, const JobContext& ctx = {});
+
 // Loads and preprocesses root/name for every name in parallel: [N, 3, S, S].
 torch::Tensor load_image_batch(const std::filesystem::path& root,
                                const std::vector<std::string>& names, const EmbedOptions& opt);
@@ -107,20 +116,40 @@ struct EmbedRunOptions {
   double radius_m = 0;  // 0: the dataset's sqrt(nonTrivPosDistSqThr)
   int mc_passes = 40;   // stochastic passes for an MC Dropout model (kind mc_dropout)
   int64_t k = 10;
+  // Database rows embedded, ranked and stored per block; 0: about 64 MiB of
+  // descriptors and variances (4,096 rows at D = Ds = 2,048).
+  int64_t block_rows = 0;
   // Called once per model after loading, before embedding (for a log line).
   std::function<void(const ModelSpec&, const ModelInfo&)> on_model;
 };
 
 // The embedding job of `stun embed` and `stun demo`: loads each model
-// (architecture recognised from the file), embeds the dataset's database
-// and queries, runs retrieval and positives, and returns the run with each
-// method's backbone, loss, checkpoint and input size, plus the per-epoch
-// training curves recorded in the checkpoints' sidecars. An MC Dropout
-// checkpoint is embedded with opt.mc_passes passes; a file given twice
-// (e.g. as pfe and pfe_mls) is embedded once. Throws StunError for a
-// repeated method name.
+// (architecture recognised from the file), embeds the dataset's queries,
+// then its database in blocks, each block ranked against the queries as it
+// comes (the exact K nearest of the whole database, RankingStream), and
+// returns the run with positives and each method's backbone, loss,
+// checkpoint and input size, plus the per-epoch training curves recorded in
+// the checkpoints' sidecars. An MC Dropout checkpoint is embedded with
+// opt.mc_passes passes (seeded per split); a file given twice (e.g. as pfe
+// and pfe_mls) is embedded once. Throws StunError for a repeated method
+// name, naming the model file when its output is not finite.
 RunFile embed_run(const PlaceDataset& dataset, const std::vector<ModelSpec>& models,
                   const EmbedRunOptions& opt, const JobContext& ctx = {});
+
+// embed_run, streamed into the run file `out` (RunFileStream): each
+// database block goes to the file as it is computed, so memory holds the
+// queries and one block per model, not the database. Before the file is
+// committed, `before_commit` sees the run as the GUI opens it (retrieval,
+// positives, the query variances; no descriptors) and may throw to leave no
+// file: `stun embed` evaluates it first. An error or a stop (Ctrl-C)
+// leaves no file at `out`; a killed process leaves a temporary beside it
+// that no reader takes for a run. Returns that view of the run. A dataset
+// pooled from cities (ranked within each city) is embedded in memory, then
+// written.
+RunFile embed_run_to_file(const PlaceDataset& dataset, const std::vector<ModelSpec>& models,
+                          const EmbedRunOptions& opt, const std::filesystem::path& out,
+                          const std::function<void(const RunFile&)>& before_commit = {},
+                          const JobContext& ctx = {});
 
 // Several places (MSLS cities, read_dataset_source): each embedded and
 // ranked alone with embed_run, then pooled into one run (pool_runs in
@@ -128,5 +157,14 @@ RunFile embed_run(const PlaceDataset& dataset, const std::vector<ModelSpec>& mod
 RunFile embed_places(const std::vector<std::pair<std::string, PlaceDataset>>& places,
                      const std::vector<ModelSpec>& models, const EmbedRunOptions& opt,
                      const JobContext& ctx = {});
+
+// embed_places into the run file `out`: one unnamed place is streamed
+// (embed_run_to_file); several cities are embedded in memory city by city,
+// pooled, shown to `before_commit`, then written.
+RunFile embed_places_to_file(const std::vector<std::pair<std::string, PlaceDataset>>& places,
+                             const std::vector<ModelSpec>& models, const EmbedRunOptions& opt,
+                             const std::filesystem::path& out,
+                             const std::function<void(const RunFile&)>& before_commit = {},
+                             const JobContext& ctx = {});
 
 }  // namespace stun

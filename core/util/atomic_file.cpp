@@ -57,20 +57,26 @@ int remove_stale_temporaries(const fs::path& dir) {
   return removed;
 }
 
-void write_atomically(const fs::path& path, const std::function<void(const fs::path&)>& write) {
-  const fs::path tmp = temporary_for(path);
+PendingFile::PendingFile(const fs::path& path) : target_(path), tmp_(temporary_for(path)) {}
+
+PendingFile::~PendingFile() {
+  if (committed_) return;
   std::error_code ec;
-  try {
-    write(tmp);
-  } catch (...) {
-    fs::remove(tmp, ec);
-    throw;
-  }
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw StunError(path.string() + ": cannot write: " + ec.message());
-  }
+  fs::remove(tmp_, ec);
+}
+
+void PendingFile::commit() {
+  STUN_CHECK(!committed_, "PendingFile: committed twice");
+  std::error_code ec;
+  fs::rename(tmp_, target_, ec);
+  if (ec) throw StunError(target_.string() + ": cannot write: " + ec.message());
+  committed_ = true;
+}
+
+void write_atomically(const fs::path& path, const std::function<void(const fs::path&)>& write) {
+  PendingFile file(path);
+  write(file.temporary());
+  file.commit();
 }
 
 namespace {

@@ -11,6 +11,31 @@
 
 namespace stun {
 
+// A file being written in place of `path`: a temporary beside it
+// (".NAME.tmp-PID-N", which remove_stale_temporaries() recognises) that
+// commit() renames over `path`. Destroyed without commit(), it removes the
+// temporary, so an exception or a cancelled job leaves `path` as it was.
+// For writers that fill a file piece by piece (RunFileStream).
+class PendingFile {
+ public:
+  // Throws StunError when the folder does not exist.
+  explicit PendingFile(const std::filesystem::path& path);
+  ~PendingFile();
+  PendingFile(const PendingFile&) = delete;
+  PendingFile& operator=(const PendingFile&) = delete;
+
+  const std::filesystem::path& target() const { return target_; }
+  const std::filesystem::path& temporary() const { return tmp_; }
+  // Renames the temporary over the target; throws StunError naming the
+  // target when it cannot (the temporary is then removed).
+  void commit();
+  bool committed() const { return committed_; }
+
+ private:
+  std::filesystem::path target_, tmp_;
+  bool committed_ = false;
+};
+
 // Calls write(tmp_path) and renames tmp_path to `path` when it returns. On an
 // exception the temporary is removed and the exception propagates; `path` is
 // untouched. Throws StunError when the folder is not writable.

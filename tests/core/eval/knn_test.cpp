@@ -6,7 +6,9 @@
 #include <random>
 
 #include "core/eval/knn.h"
+#include "core/eval/mls.h"
 #include "core/eval/positives.h"
+#include "core/eval/ranking_stream.h"
 #include "core/util/error.h"
 
 using namespace stun;
@@ -18,6 +20,12 @@ MatrixF rows(const std::vector<std::vector<float>>& v) {
   for (size_t r = 0; r < v.size(); ++r)
     for (size_t c = 0; c < v[r].size(); ++c) m(int64_t(r), int64_t(c)) = v[r][c];
   return m;
+}
+
+MatrixF row_block(const MatrixF& m, int64_t r0, int64_t r1) {
+  MatrixF b(r1 - r0, m.cols);
+  std::copy(m.row(r0), m.row(r0) + (r1 - r0) * m.cols, b.data.begin());
+  return b;
 }
 
 MatrixD utm(const std::vector<std::pair<double, double>>& v) {
@@ -100,6 +108,62 @@ class KnnTest : public QObject {
       std::sort(all.begin(), all.end());
       for (int64_t k = 0; k < 12; ++k) QCOMPARE(a.preds(i, k), all[size_t(k)].second);
     }
+  }
+
+  // A database streamed in blocks of any size ranks exactly as the whole
+  // database does, by L2 and by MLS, ties across blocks included.
+  void streamedDatabaseGivesTheWholeRanking() {
+    std::mt19937 rng(11);
+    std::normal_distribution<float> g;
+    std::uniform_real_distribution<float> pos(0.2f, 2.0f);
+    MatrixF db(300, 17), dbs(300, 17), q(40, 17), qs(40, 17);
+    for (auto& v : db.data) v = g(rng);
+    for (auto& v : q.data) v = g(rng);
+    for (auto& v : dbs.data) v = pos(rng);
+    for (auto& v : qs.data) v = pos(rng);
+    // Equal rows in different blocks, and a query on one of them: ties that
+    // must go to the lower index.
+    for (int64_t r : {120, 299}) {
+      std::copy(db.row(3), db.row(3) + db.cols, db.row(r));
+      std::copy(dbs.row(3), dbs.row(3) + dbs.cols, dbs.row(r));
+    }
+    std::copy(db.row(3), db.row(3) + db.cols, q.row(0));
+    std::copy(dbs.row(3), dbs.row(3) + dbs.cols, qs.row(0));
+    KnnOptions ko;
+    ko.k = 9;
+    MlsOptions mo;
+    mo.k = 9;
+    const Retrieval l2 = knn_search(db, q, ko);
+    const Retrieval mls = mls_search(db, dbs, q, qs, mo);
+    QCOMPARE(l2.preds(0, 0), int64_t(3));
+    QCOMPARE(l2.preds(0, 1), int64_t(120));
+    QCOMPARE(l2.preds(0, 2), int64_t(299));
+    for (const std::vector<int64_t>& cuts :
+         {std::vector<int64_t>{300}, {1, 2, 3, 300}, {5, 121, 122, 298, 300}, {150, 300}}) {
+      RankingStream sl2(q, MatrixF(), RankingScore::kL2, 9), smls(q, qs, RankingScore::kMls, 9);
+      int64_t r0 = 0;
+      for (int64_t r1 : cuts) {
+        sl2.add(row_block(db, r0, r1), MatrixF());
+        smls.add(row_block(db, r0, r1), row_block(dbs, r0, r1));
+        r0 = r1;
+      }
+      QCOMPARE(sl2.rows_seen(), int64_t(300));
+      const Retrieval a = sl2.result(), b = smls.result();
+      QCOMPARE(a.preds.data, l2.preds.data);
+      QCOMPARE(a.dists.data, l2.dists.data);
+      QCOMPARE(b.preds.data, mls.preds.data);
+      QCOMPARE(b.dists.data, mls.dists.data);
+    }
+    // K is clamped to the rows seen; an empty stream and another D are errors.
+    RankingStream few(q, MatrixF(), RankingScore::kL2, 9);
+    few.add(row_block(db, 0, 2), MatrixF());
+    few.add(row_block(db, 2, 5), MatrixF());
+    QCOMPARE(few.result().k(), int64_t(5));
+    QCOMPARE(few.result().preds.row(1)[0], knn_search(row_block(db, 0, 5), q, ko).preds(1, 0));
+    RankingStream empty(q, MatrixF(), RankingScore::kL2, 9);
+    QVERIFY_THROWS_EXCEPTION(StunError, empty.result());
+    QVERIFY_THROWS_EXCEPTION(StunError, empty.add(MatrixF(4, 3), MatrixF()));
+    QVERIFY_THROWS_EXCEPTION(StunError, RankingStream(q, MatrixF(40, 3), RankingScore::kMls, 9));
   }
 
   void cancels() {

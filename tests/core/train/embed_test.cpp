@@ -12,6 +12,7 @@
 #include <fstream>
 
 #include "core/eval/histogram_spread.h"
+#include "core/eval/knn.h"
 #include "core/io/run_file.h"
 #include "core/io/structure_file.h"
 #include "core/jobs/pooled_run.h"
@@ -364,6 +365,74 @@ class EmbedTest : public QObject {
     QVERIFY(p.exitCode() != 0);
     QVERIFY(QString(p.readAllStandardError()).contains("NAME=CKPT"));
     QVERIFY(!QFile::exists(out + ".x"));
+  }
+
+  // `stun embed`'s streaming: the database in blocks (7 rows, batches of 32
+  // straddling them) goes to the file as it is embedded, and the file holds
+  // exactly what the in-memory job gives, ranked exactly as kNN over the
+  // whole database ranks. Nothing is at the target before the commit, and a
+  // stop or a failing evaluation leaves no file. Uses the models of
+  // embedCommandWritesARunFile.
+  void streamedEmbeddingEqualsTheInMemoryOne() {
+    const PlaceDataset d = testing::tiny_city_split(root_ / "city", "test");
+    const std::vector<ModelSpec> models = {{"teacher", root_ / "teacher.pt", false},
+                                           {"stun", root_ / "stun.pt", false}};
+    EmbedRunOptions whole;
+    const RunFile mem = embed_run(d, models, whole);
+    EmbedRunOptions blocks;
+    blocks.block_rows = 7;
+    const fs::path dir = root_ / "streamed";
+    fs::create_directories(dir);
+    const fs::path out = dir / "run.h5";
+    bool seen = false;
+    const RunFile view = embed_run_to_file(d, models, blocks, out, [&](const RunFile& r) {
+      seen = true;
+      QVERIFY(!fs::exists(out));
+      QCOMPARE(r.methods.size(), size_t(2));
+      QVERIFY(r.methods[1].db_mu.empty() && r.methods[1].q_mu.empty());
+      QCOMPARE(r.methods[1].q_sigma_sq.data, mem.methods[1].q_sigma_sq.data);
+    });
+    QVERIFY(seen);
+    const RunFile back = read_run_file(out);
+    QCOMPARE(back.methods.size(), size_t(2));
+    QVERIFY(back.positives.indices == mem.positives.indices);
+    for (size_t i = 0; i < 2; ++i) {
+      const MethodRecord& a = back.methods[i];
+      const MethodRecord& b = mem.methods[i];
+      QCOMPARE(a.name, b.name);
+      QCOMPARE(a.kind, b.kind);
+      QCOMPARE(a.db_mu.data, b.db_mu.data);
+      QCOMPARE(a.q_mu.data, b.q_mu.data);
+      QCOMPARE(a.db_sigma_sq.data, b.db_sigma_sq.data);
+      QCOMPARE(a.q_sigma_sq.data, b.q_sigma_sq.data);
+      QCOMPARE(a.retrieval.preds.data, b.retrieval.preds.data);
+      QCOMPARE(a.retrieval.dists.data, b.retrieval.dists.data);
+      QCOMPARE(view.methods[i].retrieval.preds.data, b.retrieval.preds.data);
+      KnnOptions ko;
+      ko.k = 10;
+      const Retrieval exact = knn_search(b.db_mu, b.q_mu, ko);
+      QCOMPARE(a.retrieval.preds.data, exact.preds.data);
+      QCOMPARE(a.retrieval.dists.data, exact.dists.data);
+    }
+    QCOMPARE(back.training.size(), mem.training.size());
+
+    // Stopped while the database streams: no file, no temporary.
+    const fs::path stopped = dir / "stopped.h5";
+    JobContext ctx;
+    ctx.stop = [&] {
+      return fs::exists(dir) &&
+             std::distance(fs::directory_iterator(dir), fs::directory_iterator{}) > 1;
+    };
+    QVERIFY_THROWS_EXCEPTION(Cancelled, embed_run_to_file(d, models, blocks, stopped, {}, ctx));
+    // A failing evaluation before the commit leaves nothing either.
+    EXPECT_STUN_ERROR(embed_run_to_file(d, models, blocks, stopped,
+                                        [](const RunFile&) { throw StunError("no positives"); }),
+                      "no positives", "no positives");
+    QVERIFY(!fs::exists(stopped));
+    QCOMPARE(std::distance(fs::directory_iterator(dir), fs::directory_iterator{}), 1L);
+    // A missing folder is named before any embedding.
+    EXPECT_STUN_ERROR(embed_run_to_file(d, models, blocks, dir / "nope" / "run.h5"),
+                      (dir / "nope" / "run.h5").string(), "does not exist");
   }
 
   // An MSLS folder laid out by tests/python/msls_writer.py from the tiny

@@ -1,0 +1,384 @@
+// The embedding job of `stun embed`, `stun demo`, `stun experiment` and the
+// GUI: every model over a dataset's queries, then its database block by
+// block, each block ranked as it comes (RankingStream) and kept in memory
+// (embed_run) or written to the run file (embed_run_to_file).
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <memory>
+#include <optional>
+
+#include "core/eval/ranking_stream.h"
+#include "core/io/run_file_stream.h"
+#include "core/jobs/pooled_run.h"
+#include "core/train/embed.h"
+#include "core/util/atomic_file.h"
+#include "core/util/error.h"
+
+namespace stun {
+namespace fs = std::filesystem;
+
+ModelSpec parse_model_spec(const std::string& value) {
+  const auto eq = value.find('=');
+  if (eq == std::string::npos || eq == 0 || eq + 1 == value.size()) {
+    throw StunError("--model '" + value + "': expected NAME=CKPT or NAME=CKPT:mls");
+  }
+  ModelSpec spec;
+  spec.name = value.substr(0, eq);
+  std::string file = value.substr(eq + 1);
+  const std::string suffix = ":mls";
+  if (file.size() > suffix.size() &&
+      file.compare(file.size() - suffix.size(), suffix.size(), suffix) == 0) {
+    spec.mls = true;
+    file.resize(file.size() - suffix.size());
+  }
+  spec.file = file;
+  return spec;
+}
+
+namespace {
+
+// Descriptor bytes per database block when the options leave it open:
+// 64 MiB, about 4,000 rows of a 2,048-dimensional mean and variance.
+constexpr int64_t kBlockBytes = int64_t(64) << 20;
+
+// A model file and the methods it gives: one file is embedded once, and
+// ranked by L2 and (for :mls) by MLS.
+struct ModelGroup {
+  LoadedModel model;
+  std::vector<size_t> methods;  // indices into the model list
+};
+
+// Where the methods go. In memory: whole records. Into a run file: the
+// arrays are written as they come, and the records keep what viewers read
+// (the query variances and the retrieval), as the GUI opens a run.
+class MethodSink {
+ public:
+  MethodSink(RunFileStream* file, int64_t ndb) : file_(file), ndb_(ndb) {}
+
+  void add(MethodRecord m, int64_t k) {
+    if (file_) {
+      file_->add_method(m, k);
+    } else {
+      m.db_mu = MatrixF(ndb_, m.dim);
+      m.db_sigma_sq = MatrixF(m.sigma_dim > 0 ? ndb_ : 0, m.sigma_dim);
+    }
+    methods.push_back(std::move(m));
+  }
+  void queries(size_t i, const Embeddings& q) {
+    MethodRecord& m = methods[i];
+    if (file_)
+      file_->write_queries(int(i), q.mu, q.sigma_sq);
+    else
+      m.q_mu = q.mu;
+    m.q_sigma_sq = q.sigma_sq;
+  }
+  void database(size_t i, int64_t first, const Embeddings& b) {
+    if (file_) {
+      file_->write_database(int(i), b.mu, b.sigma_sq);
+      return;
+    }
+    MethodRecord& m = methods[i];
+    std::memcpy(m.db_mu.row(first), b.mu.data.data(), b.mu.data.size() * sizeof(float));
+    if (m.sigma_dim > 0) {
+      std::memcpy(m.db_sigma_sq.row(first), b.sigma_sq.data.data(),
+                  b.sigma_sq.data.size() * sizeof(float));
+    }
+  }
+  void retrieval(size_t i, Retrieval r) {
+    if (file_) file_->write_retrieval(int(i), r);
+    methods[i].retrieval = std::move(r);
+  }
+
+  std::vector<MethodRecord> methods;
+
+ private:
+  RunFileStream* file_;
+  int64_t ndb_;
+};
+
+// A model's output for rows first.. of `what`: finite, variances not
+// negative; otherwise the weights themselves are damaged.
+void check_output(const Embeddings& e, int64_t first, const fs::path& file,
+                  const std::string& what) {
+  auto fail = [&](const std::string& part, int64_t i, int64_t cols, const std::string& why) {
+    throw StunError(file.string() + ": the model's output is unusable (damaged weights?): " + what +
+                    " " + part + ": value at row " + std::to_string(first + i / cols) +
+                    ", column " + std::to_string(i % cols) + " is " + why);
+  };
+  for (size_t i = 0; i < e.mu.data.size(); ++i) {
+    const float v = e.mu.data[i];
+    if (!std::isfinite(v))
+      fail("descriptors", int64_t(i), e.mu.cols, std::isnan(v) ? "NaN" : "infinite");
+  }
+  for (size_t i = 0; i < e.sigma_sq.data.size(); ++i) {
+    const float v = e.sigma_sq.data[i];
+    if (!std::isfinite(v))
+      fail("variances", int64_t(i), e.sigma_sq.cols, std::isnan(v) ? "NaN" : "infinite");
+    if (v < 0) fail("variances", int64_t(i), e.sigma_sq.cols, "negative");
+  }
+}
+
+// The per-epoch curves a checkpoint's sidecar records. A best.pt's sidecar
+// holds the curves up to its epoch; the run's whole history is in last.pt's
+// sidecar beside it.
+std::optional<TrainingCurves> sidecar_curves(const std::string& name, const fs::path& file,
+                                             const ModelInfo& info) {
+  nlohmann::ordered_json side = info.sidecar;
+  const fs::path last_side = sidecar_path(file.parent_path() / "last.pt");
+  if (file.filename() == "best.pt" && fs::exists(last_side)) {
+    try {
+      side = nlohmann::ordered_json::parse(read_text_file(last_side));
+    } catch (const std::exception&) {
+      side = info.sidecar;  // unreadable: keep the checkpoint's own
+    }
+  }
+  const auto curves = side.find("curves");
+  if (curves == side.end() || !curves->is_object()) return std::nullopt;
+  TrainingCurves tc;
+  tc.name = name;
+  for (const auto& [key, values] : curves->items()) {
+    if (!values.is_array()) continue;
+    std::vector<double> v;
+    for (const auto& x : values) {
+      if (x.is_number())
+        v.push_back(x.get<double>());
+      else if (x.is_null())  // an epoch without a value (EpochCurves::from_json)
+        v.push_back(std::numeric_limits<double>::quiet_NaN());
+    }
+    if (v.size() == values.size()) tc.series.push_back({key, std::move(v)});
+  }
+  if (tc.series.empty()) return std::nullopt;
+  return tc;
+}
+
+// The method record of models[i] before its arrays: kind, backbone, loss,
+// checkpoint, input size, warning and shapes.
+MethodRecord method_meta(const ModelSpec& spec, const ModelInfo& info, const Embedder& embedder) {
+  MethodRecord m;
+  m.name = spec.name;
+  m.kind = info.kind;
+  m.backbone = info.source == "TorchScript" ? "torchscript" : to_string(info.net.arch);
+  m.loss = info.loss;
+  m.checkpoint = fs::absolute(spec.file).string();
+  m.input_size = info.input_size;
+  if (spec.mls) m.notes = "ranked by the mutual likelihood score; dists = -MLS";
+  const auto warning = info.sidecar.find("warning");
+  if (warning != info.sidecar.end() && warning->is_string())
+    m.warning = warning->get<std::string>();
+  m.dim = embedder.dim();
+  m.sigma_dim = embedder.sigma_dim();
+  return m;
+}
+
+// Loads each model file once, checks the :mls requests and tells opt.on_model.
+std::vector<ModelGroup> load_groups(const std::vector<ModelSpec>& models,
+                                    const EmbedRunOptions& opt, std::vector<ModelInfo>& infos) {
+  std::vector<ModelGroup> groups;
+  infos.assign(models.size(), ModelInfo());
+  for (size_t i = 0; i < models.size(); ++i) {
+    const ModelSpec& spec = models[i];
+    for (size_t j = 0; j < i; ++j) {
+      if (models[j].name == spec.name)
+        throw StunError("the method name '" + spec.name + "' is used twice");
+    }
+    auto g = std::find_if(groups.begin(), groups.end(), [&](const ModelGroup& x) {
+      return models[x.methods.front()].file == spec.file;
+    });
+    if (g == groups.end()) {
+      ModelGroup fresh;
+      fresh.model =
+          load_model(spec.file, opt.input_size_override > 0 ? opt.input_size_override : 200);
+      if (opt.input_size_override > 0) fresh.model.info.input_size = opt.input_size_override;
+      groups.push_back(std::move(fresh));
+      g = groups.end() - 1;
+    }
+    ModelInfo info = g->model.info;
+    if (spec.mls) {
+      if (info.sigma_dim != info.dim) {
+        throw StunError(spec.file.string() +
+                        ": MLS ranking (:mls) needs a variance per dimension (a PFE model); " +
+                        "this model has Ds = " + std::to_string(info.sigma_dim));
+      }
+      info.kind = "pfe_mls";
+    }
+    if (opt.on_model) opt.on_model(spec, info);
+    infos[i] = info;
+    g->methods.push_back(i);
+  }
+  return groups;
+}
+
+// embed_run and embed_run_to_file: `file` null keeps everything in memory.
+RunFile embed_into(const PlaceDataset& dataset, const std::vector<ModelSpec>& models,
+                   const EmbedRunOptions& opt, const fs::path* file,
+                   const std::function<void(const RunFile&)>& before_commit,
+                   const JobContext& ctx) {
+  if (models.empty()) throw StunError("embed: no model given");
+  validate_dataset(dataset, dataset.name.empty() ? "dataset" : dataset.name);
+  if (opt.k < 1) throw StunError("embed: the retrieval depth K must be at least 1");
+  const std::optional<Partition> partition = partition_of(dataset);
+  std::vector<ModelInfo> infos;
+  std::vector<ModelGroup> groups = load_groups(models, opt, infos);
+
+  RunFile run;
+  run.dataset = dataset;
+  run.radius_m = opt.radius_m > 0 ? opt.radius_m : dataset.stun_radius();
+  run.positives = partitioned_positives(dataset, partition, run.radius_m, ctx);
+  std::unique_ptr<RunFileStream> stream;
+  if (file) stream = std::make_unique<RunFileStream>(*file, run);
+  const int64_t ndb = dataset.num_db();
+  const int64_t k = std::min(opt.k, ndb);
+  MethodSink sink(stream.get(), ndb);
+
+  // Every method's record first, so the file lists them in the order given.
+  std::vector<Embedder> embedders;
+  std::vector<std::string> labels;
+  for (ModelGroup& g : groups) {
+    const ModelSpec& first = models[g.methods.front()];
+    Embedder embedder(g.model);
+    std::string label = first.name;
+    if (g.model.info.kind == "mc_dropout") {
+      embedder.set_passes(opt.mc_passes);
+      label += " (" + std::to_string(opt.mc_passes) + " passes)";
+    }
+    embedders.push_back(embedder);
+    labels.push_back(label);
+  }
+  std::vector<size_t> slot(models.size());  // models[i] -> its place in the sink
+  for (size_t i = 0; i < models.size(); ++i) {
+    const auto g = std::find_if(groups.begin(), groups.end(), [&](const ModelGroup& x) {
+      return std::find(x.methods.begin(), x.methods.end(), i) != x.methods.end();
+    });
+    slot[i] = sink.methods.size();
+    sink.add(method_meta(models[i], infos[i], embedders[size_t(g - groups.begin())]), k);
+  }
+
+  for (size_t gi = 0; gi < groups.size(); ++gi) {
+    const ModelGroup& g = groups[gi];
+    Embedder& embedder = embedders[gi];
+    const fs::path& model_file = models[g.methods.front()].file;
+    const bool mc = g.model.info.kind == "mc_dropout";
+    EmbedOptions eo;
+    eo.batch = opt.batch;
+    eo.input_size = g.model.info.input_size;
+    eo.channels_last = true;  // the model is loaded here for inference only
+    // The queries whole: every database block is ranked against them. MC
+    // Dropout's passes are seeded per split, so they do not depend on the
+    // order the splits are embedded in.
+    if (mc) torch::manual_seed(2);
+    const Embeddings q =
+        embed_images(embedder, dataset.q_root, dataset.q_images, eo, labels[gi] + " queries", ctx);
+    check_output(q, 0, model_file, labels[gi] + " query");
+    std::vector<RankingStream> rankers;
+    rankers.reserve(g.methods.size());
+    for (size_t i : g.methods) {
+      sink.queries(slot[i], q);
+      rankers.emplace_back(q.mu, q.sigma_sq, models[i].mls ? RankingScore::kMls : RankingScore::kL2,
+                           k);
+    }
+    const int64_t row_bytes = 4 * (embedder.dim() + embedder.sigma_dim());
+    const int64_t block =
+        opt.block_rows > 0 ? opt.block_rows : std::max<int64_t>(1, kBlockBytes / row_bytes);
+    if (mc) torch::manual_seed(1);
+    embed_images_in_blocks(
+        embedder, dataset.db_root, dataset.db_images, eo, labels[gi] + " database", block,
+        [&](int64_t first, Embeddings&& b) {
+          check_output(b, first, model_file, labels[gi] + " database");
+          for (size_t r = 0; r < g.methods.size(); ++r) {
+            sink.database(slot[g.methods[r]], first, b);
+            rankers[r].add(b.mu, b.sigma_sq, ctx);
+          }
+        },
+        ctx);
+    for (size_t r = 0; r < g.methods.size(); ++r) {
+      const size_t i = g.methods[r];
+      Retrieval ranking = rankers[r].result();
+      // A pooled run ranks each query within its own city (MLS rankings
+      // span the run, as they always have).
+      if (partition && !models[i].mls) {
+        KnnOptions ko;
+        ko.k = opt.k;
+        const MethodRecord& m = sink.methods[slot[i]];
+        ranking = partitioned_knn(m.db_mu, m.q_mu, ko, partition, ctx);
+      }
+      sink.retrieval(slot[i], std::move(ranking));
+    }
+  }
+  ctx.check_stop();
+  run.methods = std::move(sink.methods);
+  for (size_t i = 0; i < models.size(); ++i) {
+    if (auto tc = sidecar_curves(models[i].name, models[i].file, infos[i]))
+      run.training.push_back(std::move(*tc));
+  }
+  if (before_commit) before_commit(run);
+  if (stream) {
+    ctx.check_stop();
+    stream->commit(run.training);
+  }
+  return run;
+}
+
+}  // namespace
+
+RunFile embed_run(const PlaceDataset& dataset, const std::vector<ModelSpec>& models,
+                  const EmbedRunOptions& opt, const JobContext& ctx) {
+  return embed_into(dataset, models, opt, nullptr, {}, ctx);
+}
+
+RunFile embed_run_to_file(const PlaceDataset& dataset, const std::vector<ModelSpec>& models,
+                          const EmbedRunOptions& opt, const fs::path& out,
+                          const std::function<void(const RunFile&)>& before_commit,
+                          const JobContext& ctx) {
+  if (partition_of(dataset)) {
+    // Ranked within each city: in memory, then written.
+    RunFile run = embed_into(dataset, models, opt, nullptr, {}, ctx);
+    if (before_commit) before_commit(run);
+    write_run_file(out, run);
+    return run;
+  }
+  return embed_into(dataset, models, opt, &out, before_commit, ctx);
+}
+
+RunFile embed_places(const std::vector<std::pair<std::string, PlaceDataset>>& places,
+                     const std::vector<ModelSpec>& models, const EmbedRunOptions& opt,
+                     const JobContext& ctx) {
+  if (places.empty()) throw StunError("embed: no dataset given");
+  if (places.size() == 1 && places.front().first.empty()) {
+    return embed_run(places.front().second, models, opt, ctx);
+  }
+  std::vector<std::pair<std::string, RunFile>> runs;
+  for (const auto& [name, dataset] : places) {
+    try {
+      runs.emplace_back(name, embed_run(dataset, models, opt, ctx));
+    } catch (const StunError& e) {
+      throw StunError("city '" + name + "': " + e.what());
+    }
+  }
+  return pool_runs(runs);
+}
+
+RunFile embed_places_to_file(const std::vector<std::pair<std::string, PlaceDataset>>& places,
+                             const std::vector<ModelSpec>& models, const EmbedRunOptions& opt,
+                             const fs::path& out,
+                             const std::function<void(const RunFile&)>& before_commit,
+                             const JobContext& ctx) {
+  if (places.size() == 1 && places.front().first.empty()) {
+    return embed_run_to_file(places.front().second, models, opt, out, before_commit, ctx);
+  }
+  // The run is written only at the end: find a missing folder before the
+  // embedding, not after it.
+  const fs::path folder = out.has_parent_path() ? out.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (!fs::is_directory(folder, ec))
+    throw StunError(out.string() + ": folder '" + folder.string() + "' does not exist");
+  RunFile run = embed_places(places, models, opt, ctx);
+  if (before_commit) before_commit(run);
+  ctx.check_stop();
+  write_run_file(out, run);
+  return run;
+}
+
+}  // namespace stun
