@@ -30,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "core/eval/positives.h"
 #include "core/eval/random_benchmark.h"
 #include "core/io/run_file.h"
 #include "core/jobs/evaluate_run.h"
@@ -232,6 +233,17 @@ int main(int argc, char** argv) {
   });
   std::printf("database browser for a method (+ draw):  %8.1f ms   (target < 100 ms)\n",
               db_rebuild);
+  // Of which the sort of every database image by its top-1 count.
+  int db_order = 0;
+  const double db_sort = time_ms([&] {
+    db->table()->sortByColumn(1, db_order++ % 2 == 0 ? Qt::AscendingOrder : Qt::DescendingOrder);
+  });
+  std::printf("  of which sorting its %lld rows by top-1 count: %.1f ms\n",
+              static_cast<long long>(s.run.dataset.num_db()), db_sort);
+  // What the first visit adds, once per run (Session::db_nearest_query_m).
+  const double nearest =
+      time_ms([&] { (void)nearest_metres(s.run.dataset.utm_db, s.run.dataset.utm_q); }, 3);
+  std::printf("  + nearest query of every database image, once per run: %.1f ms\n", nearest);
   q_dock->raise();
 
   // Method against method: switching the second method rebuilds the

@@ -104,6 +104,8 @@ std::vector<double> nearest_metres(const MatrixD& from, const MatrixD& to) {
   if (to.rows >= int64_t(UINT32_MAX)) throw StunError("too many positions for the UTM index");
   UtmCloud cloud{to};
   UtmTree tree(2, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  // The built tree is only read: every thread searches it.
+#pragma omp parallel for schedule(static)
   for (int64_t i = 0; i < from.rows; ++i) {
     const double pt[2] = {from(i, 0), from(i, 1)};
     uint32_t index = 0;

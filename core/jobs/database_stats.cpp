@@ -8,7 +8,8 @@
 
 namespace stun {
 
-DatabaseStats database_stats(const PlaceDataset& d, const Retrieval& r, const MethodEvaluation& e) {
+DatabaseStats database_stats(const PlaceDataset& d, const Retrieval& r, const MethodEvaluation& e,
+                             const std::vector<double>* nearest_query_m) {
   if (r.num_queries() != d.num_queries() || r.k() < 1) {
     throw StunError("the retrieval has " + std::to_string(r.num_queries()) + " x " +
                     std::to_string(r.k()) + " entries for " + std::to_string(d.num_queries()) +
@@ -31,7 +32,11 @@ DatabaseStats database_stats(const PlaceDataset& d, const Retrieval& r, const Me
     for (size_t i = 0; i < n; ++i)
       if (s.top1[i] > 0) s.mean_u[i] = sum_u[i] / double(s.top1[i]);
   }
-  s.nearest_query_m = nearest_metres(d.utm_db, d.utm_q);
+  if (nearest_query_m && nearest_query_m->size() != n) {
+    throw StunError("the nearest-query distances have " + std::to_string(nearest_query_m->size()) +
+                    " entries for " + std::to_string(n) + " database images");
+  }
+  s.nearest_query_m = nearest_query_m ? *nearest_query_m : nearest_metres(d.utm_db, d.utm_q);
   return s;
 }
 

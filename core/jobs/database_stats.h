@@ -21,7 +21,10 @@ struct DatabaseStats {
 };
 
 // Throws StunError when the retrieval and the dataset disagree in size.
-DatabaseStats database_stats(const PlaceDataset& d, const Retrieval& r, const MethodEvaluation& e);
+// `nearest_query_m`, when given, is nearest_metres(d.utm_db, d.utm_q): the
+// same for every method of a run, so a viewer computes it once.
+DatabaseStats database_stats(const PlaceDataset& d, const Retrieval& r, const MethodEvaluation& e,
+                             const std::vector<double>* nearest_query_m = nullptr);
 
 struct Retriever {
   int64_t query = 0;

@@ -808,10 +808,22 @@ class GuiTest : public QObject {
     const int64_t q = v->retrievers()->item(0)->data(Qt::UserRole).toLongLong();
     emit v->retrievers()->itemClicked(v->retrievers()->item(0));
     QCOMPARE(w_->current_query(), q);
-    // Sorting on a column sorts on its numbers.
+    // Sorting on a column sorts the whole column on its numbers.
+    auto sorted = [&](int col, bool ascending) {
+      QAbstractItemModel* pm = v->table()->model();
+      for (int r = 1; r < pm->rowCount(); ++r) {
+        const double a = pm->index(r - 1, col).data(Qt::UserRole).toDouble();
+        const double b = pm->index(r, col).data(Qt::UserRole).toDouble();
+        if (ascending ? a > b : a < b) return false;
+      }
+      return true;
+    };
     v->table()->sortByColumn(3, Qt::AscendingOrder);
-    QVERIFY(v->table()->model()->index(0, 3).data(Qt::UserRole).toDouble() <=
-            v->table()->model()->index(1, 3).data(Qt::UserRole).toDouble());
+    QVERIFY(sorted(3, true));
+    v->table()->sortByColumn(4, Qt::DescendingOrder);
+    QVERIFY(sorted(4, false));
+    v->table()->sortByColumn(1, Qt::DescendingOrder);
+    QVERIFY(sorted(1, false));
     // Hubness: the bars add up to the database; a bar selects an image.
     ui::Figure* f = v->hubness_view()->figure();
     QVERIFY(f && f->chart("hubness"));
@@ -845,6 +857,15 @@ class GuiTest : public QObject {
     const QString svg = dir_.filePath("hubness.svg");
     v->hubness_view()->export_to(svg.toStdString());
     QVERIFY(testing::svg_parses(svg));
+    // Another method: the browser sorts on that method's counts (the sort
+    // keys are gathered anew when the rows change).
+    const int other = (w_->method() + 1) % int(s.methods.size());
+    w_->set_method(other);
+    const DatabaseStats& st2 = v->stats();
+    QVERIFY(sorted(1, false));
+    QAbstractItemModel* pm = v->table()->model();
+    QCOMPARE(int64_t(pm->index(0, 1).data(Qt::UserRole).toDouble()),
+             *std::max_element(st2.top1.begin(), st2.top1.end()));
   }
 
   // Getting around: the search box, the next wrong query by uncertainty,

@@ -20,6 +20,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include "core/jobs/figure_data.h"
 #include "ui/charts/database_charts.h"
@@ -41,8 +42,11 @@ class DatabaseTableModel : public QAbstractTableModel {
     beginResetModel();
     session_ = s;
     stats_ = stats;
+    ++version_;
     endResetModel();
   }
+  // Changes whenever set() changes what the rows hold.
+  uint64_t version() const { return version_; }
   int rowCount(const QModelIndex& parent = {}) const override {
     return parent.isValid() || !session_ ? 0 : int(session_->run.dataset.num_db());
   }
@@ -103,12 +107,17 @@ class DatabaseTableModel : public QAbstractTableModel {
  private:
   const Session* session_ = nullptr;
   const DatabaseStats* stats_ = nullptr;
+  uint64_t version_ = 0;
 };
 
 namespace {
 
 // Sorts on the model's numbers directly: through data() every comparison
-// made two QVariants, and sorting 250,000 images took about 200 ms.
+// made two QVariants, and sorting 250,000 images took about 200 ms. The
+// sort column's keys are gathered once per sort into one array (they are
+// refreshed when the column or the model's rows change), so a comparison
+// reads two doubles: 67 ms for 250,000 images when each comparison asked the
+// model for its two keys.
 class DatabaseSortProxy : public QSortFilterProxyModel {
  public:
   using QSortFilterProxyModel::QSortFilterProxyModel;
@@ -116,8 +125,21 @@ class DatabaseSortProxy : public QSortFilterProxyModel {
  protected:
   bool lessThan(const QModelIndex& a, const QModelIndex& b) const override {
     const auto* m = static_cast<const DatabaseTableModel*>(sourceModel());
-    return m->sort_key(a.row(), a.column()) < m->sort_key(b.row(), b.column());
+    const int col = a.column();
+    if (col != keys_column_ || m->version() != keys_version_ ||
+        keys_.size() != size_t(m->rowCount())) {
+      keys_.resize(size_t(m->rowCount()));
+      for (int r = 0; r < m->rowCount(); ++r) keys_[size_t(r)] = m->sort_key(r, col);
+      keys_column_ = col;
+      keys_version_ = m->version();
+    }
+    return keys_[size_t(a.row())] < keys_[size_t(b.row())];
   }
+
+ private:
+  mutable std::vector<double> keys_;
+  mutable int keys_column_ = -1;
+  mutable uint64_t keys_version_ = 0;
 };
 
 }  // namespace
@@ -194,7 +216,8 @@ void DatabaseView::set_method(const Session* session, int method, int k) {
   summary_->clear();
   if (!session_ || method_ < 0) return;
   const MethodData& m = session_->methods[size_t(method_)];
-  stats_ = database_stats(session_->run.dataset, m.record->retrieval, *m.eval);
+  stats_ = database_stats(session_->run.dataset, m.record->retrieval, *m.eval,
+                          &session_->db_nearest_query_m());
   model_->set(session_, &stats_);
   // Widths from the headers (sizing to contents would read every row).
   for (int c = 0; c < DatabaseTableModel::Name; ++c) {

@@ -5,6 +5,7 @@
 #include <system_error>
 
 #include "core/eval/calibration.h"
+#include "core/eval/positives.h"
 #include "core/jobs/figure_data.h"
 #include "core/jobs/pooled_run.h"
 #include "core/jobs/query_condition.h"
@@ -18,6 +19,14 @@ int Session::method_index(const QString& name) const {
     if (methods[i].name == name) return int(i);
   }
   return -1;
+}
+
+const std::vector<double>& Session::db_nearest_query_m() const {
+  if (!have_db_nearest_) {
+    db_nearest_query_m_ = nearest_metres(run.dataset.utm_db, run.dataset.utm_q);
+    have_db_nearest_ = true;
+  }
+  return db_nearest_query_m_;
 }
 
 std::unique_ptr<Session> load_session(const fs::path& path, const JobContext& ctx,

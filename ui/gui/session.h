@@ -55,6 +55,16 @@ struct Session {
 
   // Index into methods of the method called `name`, or -1.
   int method_index(const QString& name) const;
+
+  // Metres from each database image to its nearest query: the same for
+  // every method, computed on the first call (the database browser's) and
+  // kept, so showing the browser for another method does not search the
+  // positions again (about 2 MB at Pittsburgh250k size).
+  const std::vector<double>& db_nearest_query_m() const;
+
+ private:
+  mutable std::vector<double> db_nearest_query_m_;
+  mutable bool have_db_nearest_ = false;
 };
 
 // Reads `path`, adds the derived methods of `derived` (default: L2, PA and

@@ -83,6 +83,24 @@ class DatabaseStatsTest : public QObject {
     QCOMPARE(nearest_metres(from, origin), (std::vector<double>{0, 5}));
     QVERIFY_THROWS_EXCEPTION(StunError, nearest_metres(MatrixD(2, 3), origin));
     Tiny t;
+    // Distances computed once by the caller are used as given, and must fit.
+    const std::vector<double> given = {7, 8, 9, 10};
+    QCOMPARE(database_stats(t.d, t.r, t.e, &given).nearest_query_m, given);
+    const std::vector<double> short_list = {1, 2};
+    QVERIFY_THROWS_EXCEPTION(StunError, database_stats(t.d, t.r, t.e, &short_list));
+    // Many positions, searched on every thread: the same as one by one.
+    MatrixD many(5000, 2), queries(300, 2);
+    for (int64_t i = 0; i < many.rows; ++i)
+      many(i, 0) = double(i % 97) * 3.5, many(i, 1) = double(i / 97);
+    for (int64_t i = 0; i < queries.rows; ++i)
+      queries(i, 0) = double(i % 17) * 20.0, queries(i, 1) = double(i % 23) * 2.5;
+    const std::vector<double> all = nearest_metres(many, queries);
+    for (int64_t i = 0; i < many.rows; i += 499) {
+      MatrixD one(1, 2);
+      one(0, 0) = many(i, 0);
+      one(0, 1) = many(i, 1);
+      QCOMPARE(nearest_metres(one, queries)[0], all[size_t(i)]);
+    }
     t.r = Retrieval{MatrixI64(2, 2), MatrixF(2, 2)};
     QVERIFY_THROWS_EXCEPTION(StunError, database_stats(t.d, t.r, t.e));
   }
