@@ -6,7 +6,6 @@
 
 #include "core/io/run_file_internal.h"
 #include "core/io/run_file_stream.h"
-#include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/isolated.h"
 

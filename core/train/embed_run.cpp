@@ -247,14 +247,12 @@ RunFile embed_into(const PlaceDataset& dataset, const std::vector<ModelSpec>& mo
     embedders.push_back(embedder);
     labels.push_back(label);
   }
-  std::vector<size_t> slot(models.size());  // models[i] -> its place in the sink
-  for (size_t i = 0; i < models.size(); ++i) {
-    const auto g = std::find_if(groups.begin(), groups.end(), [&](const ModelGroup& x) {
-      return std::find(x.methods.begin(), x.methods.end(), i) != x.methods.end();
-    });
-    slot[i] = sink.methods.size();
-    sink.add(method_meta(models[i], infos[i], embedders[size_t(g - groups.begin())]), k);
-  }
+  // models[i] is method i of the sink, as of the file.
+  std::vector<size_t> group_of(models.size());
+  for (size_t gi = 0; gi < groups.size(); ++gi)
+    for (size_t i : groups[gi].methods) group_of[i] = gi;
+  for (size_t i = 0; i < models.size(); ++i)
+    sink.add(method_meta(models[i], infos[i], embedders[group_of[i]]), k);
 
   for (size_t gi = 0; gi < groups.size(); ++gi) {
     const ModelGroup& g = groups[gi];
@@ -275,7 +273,7 @@ RunFile embed_into(const PlaceDataset& dataset, const std::vector<ModelSpec>& mo
     std::vector<RankingStream> rankers;
     rankers.reserve(g.methods.size());
     for (size_t i : g.methods) {
-      sink.queries(slot[i], q);
+      sink.queries(i, q);
       rankers.emplace_back(q.mu, q.sigma_sq, models[i].mls ? RankingScore::kMls : RankingScore::kL2,
                            k);
     }
@@ -288,23 +286,26 @@ RunFile embed_into(const PlaceDataset& dataset, const std::vector<ModelSpec>& mo
         [&](int64_t first, Embeddings&& b) {
           check_output(b, first, model_file, labels[gi] + " database");
           for (size_t r = 0; r < g.methods.size(); ++r) {
-            sink.database(slot[g.methods[r]], first, b);
-            rankers[r].add(b.mu, b.sigma_sq, ctx);
+            sink.database(g.methods[r], first, b);
+            // A pooled run's L2 ranking is made per city below, not here.
+            if (!partition || models[g.methods[r]].mls) rankers[r].add(b.mu, b.sigma_sq, ctx);
           }
         },
         ctx);
     for (size_t r = 0; r < g.methods.size(); ++r) {
       const size_t i = g.methods[r];
-      Retrieval ranking = rankers[r].result();
       // A pooled run ranks each query within its own city (MLS rankings
       // span the run, as they always have).
+      Retrieval ranking;
       if (partition && !models[i].mls) {
         KnnOptions ko;
         ko.k = opt.k;
-        const MethodRecord& m = sink.methods[slot[i]];
+        const MethodRecord& m = sink.methods[i];
         ranking = partitioned_knn(m.db_mu, m.q_mu, ko, partition, ctx);
+      } else {
+        ranking = rankers[r].result();
       }
-      sink.retrieval(slot[i], std::move(ranking));
+      sink.retrieval(i, std::move(ranking));
     }
   }
   ctx.check_stop();
