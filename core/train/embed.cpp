@@ -256,21 +256,4 @@ torch::Tensor load_image_batch(const fs::path& root, const std::vector<std::stri
   return stack_images(images);
 }
 
-MethodDescriptors embed_dataset(Embedder model, const std::string& method_name,
-                                const std::string& kind, const PlaceDataset& dataset,
-                                const EmbedOptions& opt, const JobContext& ctx) {
-  MethodDescriptors m;
-  m.name = method_name;
-  m.kind = kind;
-  Embeddings db =
-      embed_images(model, dataset.db_root, dataset.db_images, opt, method_name + " database", ctx);
-  Embeddings q =
-      embed_images(model, dataset.q_root, dataset.q_images, opt, method_name + " queries", ctx);
-  m.db_mu = std::move(db.mu);
-  m.q_mu = std::move(q.mu);
-  m.db_sigma_sq = std::move(db.sigma_sq);
-  m.q_sigma_sq = std::move(q.sigma_sq);
-  return m;
-}
-
 }  // namespace stun

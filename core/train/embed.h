@@ -91,12 +91,6 @@ void embed_images_in_blocks(Embedder model, const std::filesystem::path& root,
 torch::Tensor load_image_batch(const std::filesystem::path& root,
                                const std::vector<std::string>& names, const EmbedOptions& opt);
 
-// Database and queries of a dataset split with one model, as the
-// descriptors of a run-file method.
-MethodDescriptors embed_dataset(Embedder model, const std::string& method_name,
-                                const std::string& kind, const PlaceDataset& dataset,
-                                const EmbedOptions& opt, const JobContext& ctx = {});
-
 // A model file to embed with, under a method name. `mls` ranks the
 // database by PFE's mutual likelihood score instead of L2 (method kind
 // pfe_mls; the file must have a variance with Ds = D).

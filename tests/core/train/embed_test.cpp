@@ -169,22 +169,23 @@ class EmbedTest : public QObject {
     EmbedOptions eo;
     eo.input_size = 64;
     eo.batch = 7;  // not a divisor: the last batch is short
-    const MethodDescriptors m = embed_dataset(net, "stun", "stun", d, eo);
-    QCOMPARE(m.db_mu.rows, d.num_db());
-    QCOMPARE(m.q_mu.rows, d.num_queries());
-    QCOMPARE(m.q_mu.cols, net->dim());
-    QCOMPARE(m.q_sigma_sq.cols, net->dim());
-    for (int64_t i = 0; i < m.q_mu.rows; ++i) {
+    const Embeddings db = embed_images(net, d.db_root, d.db_images, eo, "database");
+    const Embeddings q = embed_images(net, d.q_root, d.q_images, eo, "queries");
+    QCOMPARE(db.mu.rows, d.num_db());
+    QCOMPARE(q.mu.rows, d.num_queries());
+    QCOMPARE(q.mu.cols, net->dim());
+    QCOMPARE(q.sigma_sq.cols, net->dim());
+    for (int64_t i = 0; i < q.mu.rows; ++i) {
       double s = 0;
-      for (int64_t j = 0; j < m.q_mu.cols; ++j) s += double(m.q_mu(i, j)) * m.q_mu(i, j);
+      for (int64_t j = 0; j < q.mu.cols; ++j) s += double(q.mu(i, j)) * q.mu(i, j);
       QVERIFY(std::fabs(s - 1.0) < 1e-4);
     }
-    for (float v : m.q_sigma_sq.data) QVERIFY(v > 0.0f && std::isfinite(v));
+    for (float v : q.sigma_sq.data) QVERIFY(v > 0.0f && std::isfinite(v));
     // Batch size does not change the result.
     eo.batch = 32;
-    const MethodDescriptors m2 = embed_dataset(net, "stun", "stun", d, eo);
-    for (size_t i = 0; i < m.q_mu.data.size(); ++i)
-      QVERIFY(std::fabs(m.q_mu.data[i] - m2.q_mu.data[i]) < 1e-5);
+    const Embeddings q2 = embed_images(net, d.q_root, d.q_images, eo, "queries");
+    for (size_t i = 0; i < q.mu.data.size(); ++i)
+      QVERIFY(std::fabs(q.mu.data[i] - q2.mu.data[i]) < 1e-5);
   }
 
   // The trainers' decoded-image cache: the same embeddings as decoding every
