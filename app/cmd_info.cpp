@@ -12,14 +12,13 @@
 
 #include "app/args.h"
 #include "app/commands.h"
-#include "core/eval/histogram_spread.h"
+#include "app/info_full.h"
 #include "core/io/folder_layout.h"
 #include "core/io/msls.h"
 #include "core/io/npy.h"
 #include "core/io/run_file.h"
 #include "core/io/structure_file.h"
 #include "core/torchio/numpy_pickle.h"
-#include "core/train/model_file.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 
@@ -235,46 +234,6 @@ void info_synth(const fs::path& dir) {
             << "\n  per-query nuisances: structure/<name>_<split>_queries.csv\n";
 }
 
-// A model file: this project's checkpoint, a torch.save file or TorchScript.
-void info_model(const fs::path& p) {
-  const LoadedModel m = load_model(p);
-  std::cout << p.string() << ": " << m.info.source << " model\n";
-  std::cout << "  network     "
-            << (m.net ? to_string(m.info.net.arch) +
-                            (m.info.net.has_variance ? " student" : " teacher")
-                      : std::string("TorchScript module"))
-            << "\n  kind        " << m.info.kind << "\n  D / Ds      " << m.info.dim << " / "
-            << m.info.sigma_dim << "\n  input       " << m.info.input_size << " px"
-            << (m.info.source == "stun-checkpoint" ? "" : " (not recorded in the file: default)")
-            << "\n";
-  if (!m.info.loss.empty()) std::cout << "  loss        " << m.info.loss << "\n";
-  // The sidecar's other entries are described, never trusted to have a type.
-  const auto& side = m.info.sidecar;
-  auto integer = [](const nlohmann::ordered_json& o, const char* key) -> std::optional<int64_t> {
-    if (!o.is_object() || !o.contains(key) || !o.at(key).is_number_integer()) return std::nullopt;
-    return o.at(key).get<int64_t>();
-  };
-  if (side.contains("preset")) {
-    const auto& preset = side.at("preset");
-    std::cout << "  preset      "
-              << (preset.is_object() && preset.contains("name") && preset.at("name").is_string()
-                      ? preset.at("name").get<std::string>()
-                      : preset.dump())
-              << "\n";
-  }
-  if (const auto epoch = integer(side, "epoch")) {
-    std::cout << "  epoch       " << *epoch + 1;
-    if (side.contains("partial"))
-      if (const auto partial = integer(side.at("partial"), "epoch"))
-        std::cout << " finished; interrupted in epoch " << *partial + 1 << " (resumable)";
-    std::cout << "\n";
-  }
-  if (side.contains("metrics")) std::cout << "  metrics     " << side.at("metrics").dump() << "\n";
-  if (side.contains("curves") && side.at("curves").is_object() &&
-      side.at("curves").contains("epoch") && side.at("curves").at("epoch").is_array())
-    std::cout << "  curves      " << side.at("curves").at("epoch").size() << " epochs\n";
-}
-
 // A plain pickle of numpy arrays (a STUN result pickle, say): each object.
 void info_pickle(const fs::path& p) {
   const std::vector<PickledObject> objs = read_pickle_stream(p, 64);
@@ -338,10 +297,7 @@ int cmd_info(const Argv& argv) {
     return 0;
   }
   if (starts_with_bytes(p, "\xff\xd8\xff") || starts_with_bytes(p, "\x89PNG\r\n\x1a\n")) {
-    const cv::Mat img = read_image(p);  // decodes it whole: a damaged image says so here
-    std::cout << p.string() << ": " << (starts_with_bytes(p, "\xff\xd8") ? "JPEG" : "PNG")
-              << " image, " << img.cols << " x " << img.rows << " px, " << img.channels()
-              << " channel" << (img.channels() == 1 ? "" : "s") << "\n";
+    info_image(p);
   } else if (starts_with_bytes(p, "\x93NUMPY")) {
     info_npy(p);
   } else if (is_run_file(p)) {

@@ -1,7 +1,6 @@
 #include "app/qt_app.h"
 
 #include <cstdlib>
-#include <cstring>
 
 namespace stun::cli {
 
@@ -16,14 +15,6 @@ std::unique_ptr<QApplication> make_application(const std::string& platform) {
   static char name[] = "stun";
   static char* argv[] = {name, nullptr};
   return std::make_unique<QApplication>(argc, argv);
-}
-
-bool display_available() {
-  const char* platform = std::getenv("QT_QPA_PLATFORM");
-  if (platform &&
-      (std::strcmp(platform, "offscreen") == 0 || std::strcmp(platform, "minimal") == 0))
-    return false;
-  return std::getenv("DISPLAY") || std::getenv("WAYLAND_DISPLAY");
 }
 
 }  // namespace stun::cli

@@ -8,12 +8,10 @@
 #include <memory>
 #include <string>
 
+#include "app/full_binary.h"  // display_available
+
 namespace stun::cli {
 
 std::unique_ptr<QApplication> make_application(const std::string& platform = {});
-
-// Whether a window can be shown: a display (X11 or Wayland) is set and the
-// platform is not offscreen/minimal.
-bool display_available();
 
 }  // namespace stun::cli

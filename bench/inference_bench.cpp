@@ -18,6 +18,7 @@
 #include <string>
 
 #include "bench/bench_support.h"
+#include "core/model/device_choice.h"
 #include "core/train/embed.h"
 #include "core/train/model_file.h"
 #include "core/util/error.h"
@@ -83,6 +84,7 @@ int main(int argc, char** argv) {
     }
   }
   try {
+    stun::use_thread_count_in_torch();
     const int threads = stun::set_thread_count(o.threads);
     const fs::path dir =
         fs::temp_directory_path() / ("stun_bench_inference_" + std::to_string(getpid()));

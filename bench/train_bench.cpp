@@ -36,6 +36,7 @@
 #include <unistd.h>
 
 #include "bench/bench_support.h"
+#include "core/model/device_choice.h"
 #include "core/model/presets.h"
 #include "core/train/model_file.h"
 #include "core/train/steps.h"
@@ -248,6 +249,7 @@ int main(int argc, char** argv) {
   }
   const fs::path dir = fs::temp_directory_path() / ("stun_bench_train_" + std::to_string(getpid()));
   try {
+    stun::use_thread_count_in_torch();
     const int threads = stun::set_thread_count(o.threads);
     stun::keep_freed_memory();  // as stun's main() does
     fs::create_directories(dir);

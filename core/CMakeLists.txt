@@ -2,9 +2,9 @@
 
 stun_add_library(stun_util
   SOURCES util/error.cpp util/progress.cpp util/atomic_file.cpp util/threads.cpp util/isolated.cpp
-          util/device.cpp util/memory.cpp
+          util/memory.cpp util/storage.cpp
   PUBLIC_LINKS Eigen3::Eigen
-  LINKS torch OpenMP::OpenMP_CXX)
+  LINKS OpenMP::OpenMP_CXX)
 
 stun_add_library(stun_eval
   SOURCES eval/positives.cpp eval/knn.cpp eval/recognition.cpp eval/uncertainty.cpp
@@ -12,10 +12,8 @@ stun_add_library(stun_eval
           eval/evaluation.cpp eval/table.cpp eval/random_benchmark.cpp eval/pixel_baseline.cpp
           eval/mls.cpp eval/ranking_stream.cpp eval/rank_correlation.cpp eval/derived_uncertainty.cpp eval/decision.cpp
   PUBLIC_LINKS stun_util opencv_core
-  LINKS torch OpenMP::OpenMP_CXX BLAS::BLAS nanoflann::nanoflann opencv_imgproc opencv_imgcodecs)
-# LibTorch headers are slow on two cores: one precompiled header for the
-# targets that use ATen, reused by the others.
-target_precompile_headers(stun_eval PRIVATE <ATen/ATen.h> <vector> <string> <algorithm>)
+  LINKS OpenMP::OpenMP_CXX BLAS::BLAS nanoflann::nanoflann opencv_imgproc opencv_imgcodecs)
+target_precompile_headers(stun_eval PRIVATE <vector> <string> <algorithm> <map> <memory>)
 
 stun_add_library(stun_io
   SOURCES io/place_dataset.cpp io/npy.cpp io/structure_file.cpp io/folder_layout.cpp
@@ -30,7 +28,7 @@ stun_add_library(stun_jobs
           jobs/pooled_run.cpp jobs/query_condition.cpp jobs/database_stats.cpp
           jobs/method_comparison.cpp
   PUBLIC_LINKS stun_io stun_eval stun_util
-  LINKS stun_torchio torch OpenMP::OpenMP_CXX BLAS::BLAS)
+  LINKS stun_pickle OpenMP::OpenMP_CXX BLAS::BLAS)
 target_precompile_headers(stun_jobs REUSE_FROM stun_eval)
 
 stun_add_library(stun_synth
@@ -41,21 +39,25 @@ stun_add_library(stun_synth
 
 stun_add_library(stun_model
   SOURCES model/backbone.cpp model/stun_net.cpp model/presets.cpp model/losses.cpp model/preprocess.cpp
-          model/baseline_losses.cpp model/device.cpp
+          model/baseline_losses.cpp model/device.cpp model/device_choice.cpp
   PUBLIC_LINKS stun_util torch opencv_core nlohmann_json::nlohmann_json
   LINKS opencv_imgproc)
 target_precompile_headers(stun_model PRIVATE <torch/torch.h>)
 
-# torch.save (zip) reader, core/torchio (zip container, pickle machine,
-# tensors): its own pickle subset, because LibTorch 1.13's pickle_load aborts
-# on OrderedDict. zlib (when present) reads deflated records.
+# core/torchio: its own pickle subset, because LibTorch 1.13's pickle_load
+# aborts on OrderedDict. stun_pickle (the zip container, the pickle machine,
+# numpy pickles) is torch-free, for the light `stun`; stun_torchio builds
+# torch.save files' tensors on it. zlib (when present) reads deflated records.
 find_package(ZLIB QUIET)
-stun_add_library(stun_torchio
-  SOURCES torchio/torch_file.cpp torchio/zip.cpp torchio/pickle.cpp torchio/numpy_pickle.cpp
-  PUBLIC_LINKS stun_util torch
+stun_add_library(stun_pickle
+  SOURCES torchio/zip.cpp torchio/pickle.cpp torchio/numpy_pickle.cpp
+  PUBLIC_LINKS stun_util
   LINKS $<$<BOOL:${ZLIB_FOUND}>:ZLIB::ZLIB>)
+stun_add_library(stun_torchio
+  SOURCES torchio/torch_file.cpp
+  PUBLIC_LINKS stun_pickle stun_util torch)
 if(ZLIB_FOUND)
-  target_compile_definitions(stun_torchio PRIVATE STUN_HAVE_ZLIB)
+  target_compile_definitions(stun_pickle PUBLIC STUN_HAVE_ZLIB)
 endif()
 
 # Models in use: loading/saving checkpoints, embedding image sets.

@@ -349,7 +349,17 @@ Matrix<T> read_float_matrix(const fs::path& path) {
                    std::to_string(available) + " bytes of data follow");
   }
 
-  Matrix<T> m(rows, cols);
+  // The file's own type: map its data copy-on-write (no zero-fill, no copy
+  // from the page cache). Else, or where it cannot be mapped, read it into
+  // storage that only the read writes.
+  Matrix<T> m;
+  if (dtype.size == int(sizeof(T)) && count > 0) {
+    m.rows = rows;
+    m.cols = cols;
+    m.data = Storage<T>::map_file(path, size_t(header.data_offset), size_t(count));
+    if (m.data.size() == size_t(count)) return m;
+  }
+  m = Matrix<T>::uninitialized(rows, cols);
   in.seekg(header.data_offset);
   if (dtype.size == 4) {
     read_values<float>(in, size_t(count), m.data.data());

@@ -26,7 +26,7 @@ void append_rows(Matrix<T>& to, const Matrix<T>& from) {
     to = from;
     return;
   }
-  to.data.insert(to.data.end(), from.data.begin(), from.data.end());
+  to.data.append(from.data.begin(), from.data.end());
   to.rows += from.rows;
 }
 

@@ -1,10 +1,10 @@
 #pragma once
-// The torch side of core/util/device.h: the torch::Device in effect and the
+// The torch side of core/model/device_choice.h: the torch::Device in effect and the
 // transfers to and from it. Includes torch headers: only for torch-heavy code.
 
 #include <torch/types.h>
 
-#include "core/util/device.h"
+#include "core/model/device_choice.h"
 
 namespace stun {
 

@@ -2,12 +2,14 @@
 // The pickle machine of the torch.save reader and of the numpy pickle reader
 // (internal to core/torchio): the subset of pickle that torch.save, and
 // pickle.dump of numpy arrays (protocols 2 to 5), emit; interpreted, never
-// executed, with every count and index bounded.
-
-#include <ATen/ATen.h>
+// executed, with every count and index bounded. Torch-free: the numpy pickle
+// reader uses it in the light `stun`; core/torchio/tensors.h maps storage
+// types to ATen's.
 
 #include <cstdint>
+#include <cstring>
 #include <deque>
+#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -49,10 +51,24 @@ struct Obj {
   std::vector<Obj*> items;  // Tuple, List; Dict: key, value, key, value, ...
 };
 
+// The element types of torch.save storages this reader knows.
+enum class StorageType : uint8_t {
+  Float,
+  Double,
+  Half,
+  BFloat16,
+  Long,
+  Int,
+  Short,
+  Char,
+  Byte,
+  Bool
+};
+
 struct StorageRef {
   std::string key;
-  std::string type_name;  // "torch.FloatStorage"
-  std::optional<at::ScalarType> dtype;
+  std::string type_name;             // "torch.FloatStorage"
+  std::optional<StorageType> dtype;  // unset: a storage type this reader does not know
   int64_t numel = 0;
   const ZipEntry* record = nullptr;
 };
@@ -81,20 +97,42 @@ struct ArrayRef {
 // reconstruction is refused by name.
 enum class Dialect { TorchSave, Numpy };
 
-inline std::optional<at::ScalarType> dtype_of_storage(const std::string& name) {
-  static const std::map<std::string, at::ScalarType> types = {
-      {"torch.FloatStorage", at::kFloat},      {"torch.DoubleStorage", at::kDouble},
-      {"torch.HalfStorage", at::kHalf},        {"torch.BFloat16Storage", at::kBFloat16},
-      {"torch.LongStorage", at::kLong},        {"torch.IntStorage", at::kInt},
-      {"torch.ShortStorage", at::kShort},      {"torch.CharStorage", at::kChar},
-      {"torch.ByteStorage", at::kByte},        {"torch.BoolStorage", at::kBool},
-      {"torch.cuda.FloatStorage", at::kFloat}, {"torch.cuda.DoubleStorage", at::kDouble},
-      {"torch.cuda.HalfStorage", at::kHalf},   {"torch.cuda.LongStorage", at::kLong},
-      {"torch.cuda.IntStorage", at::kInt},     {"torch.cuda.ByteStorage", at::kByte},
-      {"torch.cuda.BoolStorage", at::kBool}};
+inline std::optional<StorageType> dtype_of_storage(const std::string& name) {
+  using T = StorageType;
+  static const std::map<std::string, StorageType> types = {
+      {"torch.FloatStorage", T::Float},      {"torch.DoubleStorage", T::Double},
+      {"torch.HalfStorage", T::Half},        {"torch.BFloat16Storage", T::BFloat16},
+      {"torch.LongStorage", T::Long},        {"torch.IntStorage", T::Int},
+      {"torch.ShortStorage", T::Short},      {"torch.CharStorage", T::Char},
+      {"torch.ByteStorage", T::Byte},        {"torch.BoolStorage", T::Bool},
+      {"torch.cuda.FloatStorage", T::Float}, {"torch.cuda.DoubleStorage", T::Double},
+      {"torch.cuda.HalfStorage", T::Half},   {"torch.cuda.LongStorage", T::Long},
+      {"torch.cuda.IntStorage", T::Int},     {"torch.cuda.ByteStorage", T::Byte},
+      {"torch.cuda.BoolStorage", T::Bool}};
   const auto it = types.find(name);
   if (it == types.end()) return std::nullopt;
   return it->second;
+}
+
+// Bytes per element of a storage type.
+inline uint64_t element_size(StorageType t) {
+  switch (t) {
+    case StorageType::Double:
+    case StorageType::Long:
+      return 8;
+    case StorageType::Float:
+    case StorageType::Int:
+      return 4;
+    case StorageType::Half:
+    case StorageType::BFloat16:
+    case StorageType::Short:
+      return 2;
+    case StorageType::Char:
+    case StorageType::Byte:
+    case StorageType::Bool:
+      return 1;
+  }
+  return 1;
 }
 
 // Names of the pickle opcodes (Python's pickletools), for error messages.
@@ -435,7 +473,7 @@ class PickleMachine {
               "', which is not in the archive");
     if (s.numel < 0) fail_at("storage '" + key + "' has a negative element count");
     if (s.dtype) {
-      const uint64_t elem = at::elementSize(*s.dtype);
+      const uint64_t elem = element_size(*s.dtype);
       if (uint64_t(s.numel) > std::numeric_limits<uint64_t>::max() / elem ||
           uint64_t(s.numel) * elem != s.record->size)
         fail_at("storage '" + key + "' declares " + std::to_string(s.numel) + " elements of " +

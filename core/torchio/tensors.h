@@ -52,6 +52,32 @@ inline int64_t check_view(const TensorRef& t, const StorageRef& s, const std::st
   return numel;
 }
 
+inline at::ScalarType scalar_type(StorageType t) {
+  switch (t) {
+    case StorageType::Float:
+      return at::kFloat;
+    case StorageType::Double:
+      return at::kDouble;
+    case StorageType::Half:
+      return at::kHalf;
+    case StorageType::BFloat16:
+      return at::kBFloat16;
+    case StorageType::Long:
+      return at::kLong;
+    case StorageType::Int:
+      return at::kInt;
+    case StorageType::Short:
+      return at::kShort;
+    case StorageType::Char:
+      return at::kChar;
+    case StorageType::Byte:
+      return at::kByte;
+    case StorageType::Bool:
+      return at::kBool;
+  }
+  return at::kFloat;
+}
+
 class TensorBuilder {
  public:
   TensorBuilder(ZipArchive& zip, const PickleMachine& vm) : zip_(zip), vm_(vm) {}
@@ -68,7 +94,7 @@ class TensorBuilder {
            "); supported: float32, float64, float16, bfloat16, int64, int32, int16, int8, "
            "uint8, bool");
     const int64_t numel = check_view(t, s, what);
-    const auto options = at::TensorOptions().dtype(*s.dtype);
+    const auto options = at::TensorOptions().dtype(scalar_type(*s.dtype));
     if (numel == 0) return at::empty(t.size, options);
     at::Tensor storage = load(t.storage);
     const bool whole = t.offset == 0 && numel == s.numel && is_row_major(t);
@@ -93,10 +119,10 @@ class TensorBuilder {
     if (it != loaded_.end()) return it->second;
     const StorageRef& s = vm_.storages()[size_t(index)];
     zip_.validate(*s.record);
-    at::Tensor buf = at::empty({s.numel}, at::TensorOptions().dtype(*s.dtype));
+    at::Tensor buf = at::empty({s.numel}, at::TensorOptions().dtype(scalar_type(*s.dtype)));
     uint8_t* bytes = static_cast<uint8_t*>(buf.data_ptr());
     zip_.read(*s.record, bytes);
-    if (*s.dtype == at::kBool) {
+    if (*s.dtype == StorageType::Bool) {
       for (int64_t k = 0; k < s.numel; ++k)
         if (bytes[k] > 1) fail("bool storage '" + s.key + "' holds a byte other than 0 or 1");
     }

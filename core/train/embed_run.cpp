@@ -130,7 +130,7 @@ std::optional<TrainingCurves> sidecar_curves(const std::string& name, const fs::
   const fs::path last_side = sidecar_path(file.parent_path() / "last.pt");
   if (file.filename() == "best.pt" && fs::exists(last_side)) {
     try {
-      side = nlohmann::ordered_json::parse(read_text_file(last_side));
+      side = parse_sidecar(read_text_file(last_side));
     } catch (const std::exception&) {
       side = info.sidecar;  // unreadable: keep the checkpoint's own
     }

@@ -73,6 +73,13 @@ fs::path sidecar_path(const fs::path& checkpoint) {
   return fs::path(checkpoint.string() + ".json");
 }
 
+nlohmann::ordered_json parse_sidecar(const std::string& text) {
+  return nlohmann::ordered_json::parse(
+      text, [](int depth, nlohmann::ordered_json::parse_event_t, nlohmann::ordered_json&) {
+        return depth <= kSidecarDepth;
+      });
+}
+
 void assign_state(PlaceNet& net, const std::vector<std::pair<std::string, torch::Tensor>>& state,
                   const std::string& what) {
   std::map<std::string, torch::Tensor> file_state(state.begin(), state.end());
@@ -187,7 +194,7 @@ LoadedModel load_model_on_cpu(const fs::path& path, int default_input_size) {
     // The project's own checkpoint.
     nlohmann::ordered_json j;
     try {
-      j = nlohmann::ordered_json::parse(read_text_file(side));
+      j = parse_sidecar(read_text_file(side));
       // What the sidecar claims is checked before anything is built from it:
       // a damaged or foreign sidecar must not size an allocation.
       if (j.contains("format") && j.at("format") != "stun-checkpoint")
@@ -242,7 +249,7 @@ LoadedModel load_model_on_cpu(const fs::path& path, int default_input_size) {
                         ": the two do not belong together (an interrupted write, or a file "
                         "copied over the other)");
     }
-    out.info.sidecar = j;
+    out.info.sidecar = std::move(j);
     out.info.source = "stun-checkpoint";
     out.net = PlaceNet(out.info.net);
     check_torchscript_file(path);  // LibTorch's archive: its records before LibTorch reads them

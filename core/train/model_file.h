@@ -79,4 +79,11 @@ std::string serialize_to_bytes(const std::filesystem::path& path,
 // Path of the sidecar of a checkpoint.
 std::filesystem::path sidecar_path(const std::filesystem::path& checkpoint);
 
+// A sidecar's text as JSON, with everything nested deeper than
+// kSidecarDepth levels dropped (an empty container stays in its place): no
+// sidecar this project writes is deeper than 4, and a deeper one, crafted or
+// damaged, would make every later copy and dump of it recurse that deep.
+constexpr int kSidecarDepth = 64;
+nlohmann::ordered_json parse_sidecar(const std::string& text);
+
 }  // namespace stun

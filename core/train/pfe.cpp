@@ -220,8 +220,7 @@ PfeTrainResult train_pfe(const PfeTrainOptions& opt, const JobContext& ctx) {
   info.loss = teacher.info.loss.empty() ? "triplet" : teacher.info.loss;
 
   torch::manual_seed(opt.seed);
-  PlaceNet net(info.net);
-  net->to(compute_device());
+  PlaceNet net(info.net);  // EpochLoop::run moves it to the compute device
   const EpochLoop loop(
       run, {opt.preset.student_epochs, opt.preset.lr_decay, opt.preset.weight_decay, "next_pair"});
   EpochCurves curves;

@@ -349,8 +349,7 @@ StudentTrainResult train_student(const StudentTrainOptions& opt, const JobContex
   info.loss = to_string(teacher_loss);
 
   torch::manual_seed(opt.seed);
-  PlaceNet net(info.net);
-  net->to(compute_device());
+  PlaceNet net(info.net);  // EpochLoop::run moves it to the compute device
   StudentEpochs epochs(opt, train, val, net, info, run, selector, result, form, teacher_loss);
   const EpochLoop loop(
       run, {opt.preset.student_epochs, opt.preset.lr_decay, opt.preset.weight_decay, "next_image"});

@@ -1,15 +1,32 @@
 #include "core/util/threads.h"
 
-#include <ATen/Parallel.h>
 #include <omp.h>
 
+#include <atomic>
+#include <mutex>
 #include <thread>
+#include <vector>
 
 #if defined(__GLIBC__)
 #include <malloc.h>
 #endif
 
 namespace stun {
+namespace {
+
+std::atomic<int> g_threads{0};  // 0: not set yet
+
+std::mutex& listener_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+std::vector<void (*)(int)>& listeners() {
+  static std::vector<void (*)(int)> l;
+  return l;
+}
+
+}  // namespace
 
 int hardware_threads() {
   unsigned n = std::thread::hardware_concurrency();
@@ -18,12 +35,31 @@ int hardware_threads() {
 
 int set_thread_count(int n) {
   if (n <= 0) n = hardware_threads();
-  at::set_num_threads(n);
   omp_set_num_threads(n);
-  return at::get_num_threads();
+  g_threads = n;
+  std::vector<void (*)(int)> fns;
+  {
+    std::lock_guard<std::mutex> lock(listener_mutex());
+    fns = listeners();
+  }
+  for (auto* fn : fns) fn(n);
+  return n;
 }
 
-int thread_count() { return at::get_num_threads(); }
+int thread_count() {
+  const int n = g_threads;
+  return n > 0 ? n : omp_get_max_threads();
+}
+
+void add_thread_count_listener(void (*fn)(int)) {
+  {
+    std::lock_guard<std::mutex> lock(listener_mutex());
+    for (auto* f : listeners())
+      if (f == fn) return;
+    listeners().push_back(fn);
+  }
+  if (g_threads > 0) fn(g_threads);
+}
 
 bool keep_freed_memory() {
 #if defined(__GLIBC__)

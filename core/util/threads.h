@@ -1,15 +1,21 @@
 #pragma once
 // One place that sets how many threads the numeric libraries use. LibTorch on
-// this platform starts at one thread, so the CLI always calls this.
+// this platform starts at one thread, so the CLI always calls this. Torch-free:
+// LibTorch's pool follows through a listener (use_thread_count_in_torch() in
+// core/model/device_choice.h), so the light `stun` never loads LibTorch.
 
 namespace stun {
 
-// Sets LibTorch's intra-op and OpenMP thread counts. n <= 0 means all cores.
-// Returns the count in effect.
+// Sets OpenMP's thread count (OpenBLAS's too: it is the OpenMP build) and
+// tells every listener. n <= 0 means all cores. Returns the count in effect.
 int set_thread_count(int n);
 
-// The count in effect (LibTorch's view).
+// The count in effect: the last one set, else OpenMP's default.
 int thread_count();
+
+// Calls `fn` with every later count, and with the current one now if a
+// count was set. Registering the same function twice registers it once.
+void add_thread_count_listener(void (*fn)(int));
 
 // Number of hardware threads.
 int hardware_threads();

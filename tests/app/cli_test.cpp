@@ -3,6 +3,7 @@
 // giving a message that names the file, a non-zero exit and no output file.
 
 #include <QDir>
+#include <QFileInfo>
 #include <QJsonArray>
 #include <QJsonDocument>
 #include <QJsonObject>
@@ -101,6 +102,50 @@ class CliTest : public QObject {
     r = run_stun({"eval", "--no-such-option"});
     QVERIFY(r.code != 0);
     QVERIFY(r.err.contains("--no-such-option"));
+  }
+
+  // `stun` links neither LibTorch, Qt nor OpenCV's codecs; the commands that need them run in
+  // the stun-full beside it, with the same arguments; without stun-full those
+  // commands say what is missing and where it was looked for, and the light
+  // ones still run.
+  void lightBinaryHandsHeavyCommandsToStunFull() {
+    const QString stun = qEnvironmentVariable("STUN_BINARY");
+    QProcess ldd;
+    ldd.start("ldd", {stun});
+    QVERIFY(ldd.waitForFinished(30000));
+    const QString libs = QString::fromUtf8(ldd.readAllStandardOutput());
+    QVERIFY2(libs.contains("libhdf5"), qPrintable(libs));  // ldd did list the libraries
+    for (const char* heavy : {"libtorch", "libc10", "libQt6", "libopencv_imgcodecs", "libgdal"})
+      QVERIFY2(!libs.contains(heavy), qPrintable(heavy + (": " + libs)));
+    const QString full = QFileInfo(stun).dir().filePath("stun-full");
+    QVERIFY2(QFileInfo(full).isExecutable(), qPrintable(full));
+
+    // Options before the command reach stun-full unchanged.
+    Result r = run_stun({"--threads", "1", "train-teacher", "--help"});
+    QCOMPARE(r.code, 0);
+    QVERIFY2(r.out.contains("stun train-teacher") && r.out.contains("--loss"), qPrintable(r.out));
+    r = run_stun({"--threads", "0", "report", "x.h5"});  // stun's own check, before any hand-over
+    QVERIFY(r.code != 0);
+    QVERIFY2(r.err.contains("--threads"), qPrintable(r.err));
+    r = run_stun({"report", path("no-such-run.h5"), "--out", path("no-report")});  // stun-full's
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("no-such-run.h5"), qPrintable(r.err));
+
+    QTemporaryDir alone;
+    const QString copy = alone.filePath("stun");
+    QVERIFY(QFile::copy(stun, copy));
+    QProcess p;
+    p.start(copy, {"train-teacher", "--help"});
+    QVERIFY(p.waitForFinished(30000));
+    QCOMPARE(p.exitCode(), 1);
+    const QString err = QString::fromUtf8(p.readAllStandardError());
+    QVERIFY2(err.contains("stun train-teacher runs in stun-full") &&
+                 err.contains(alone.filePath("stun-full")) && err.contains("libexec/stun"),
+             qPrintable(err));
+    p.start(copy, {"info", path("q.npy")});
+    QVERIFY(p.waitForFinished(30000));
+    QCOMPARE(p.exitCode(), 0);
+    QVERIFY(QString::fromUtf8(p.readAllStandardOutput()).contains("shape (300, 32)"));
   }
 
   // eval from .npy: the printed table, the JSON and the run file agree with

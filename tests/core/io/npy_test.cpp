@@ -153,6 +153,41 @@ class NpyTest : public QObject {
     QCOMPARE(m.data[65536], float(md.data[65536]));
   }
 
+  // A float32 file read as float32 (float64 as float64) is mapped, not
+  // copied: the matrix equals the file, writing to it copies only the page
+  // written and never reaches the file, a copy of it is its own, and it
+  // outlives the file's replacement. Other types are read and converted.
+  void mapsItsOwnTypeCopyOnWrite() {
+    const fs::path p = path("mapped.npy");
+    const MatrixF want = counting_matrix<float>(3000, 7);
+    write_npy(p, want);
+    const std::string before = read_file(p);
+    MatrixF m = read_npy_f32(p);
+    QVERIFY(m.data.mapped());
+    QVERIFY(m.data == want.data);
+    QCOMPARE(reinterpret_cast<uintptr_t>(m.data.data()) % alignof(float), uintptr_t(0));
+    MatrixF copy = m;
+    QVERIFY(!copy.data.mapped());
+    m(0, 0) = -1.0f;
+    m(2999, 6) = 42.0f;
+    QCOMPARE(copy(0, 0), want(0, 0));
+    QCOMPARE(read_file(p), before);  // the file is untouched
+    QCOMPARE(read_npy_f32(p).data[0], want.data[0]);
+    write_npy(p, counting_matrix<float>(2, 2));  // replaced (a new file, renamed)
+    QCOMPARE(m(2999, 6), 42.0f);
+    QCOMPARE(m(1500, 3), want(1500, 3));
+    m.data.resize(5);  // leaves the mapping for the heap, keeping the values
+    QVERIFY(!m.data.mapped());
+    QCOMPARE(m.data[0], -1.0f);
+    QCOMPARE(m.data[4], want.data[4]);
+
+    write_npy(path("mapped64.npy"), counting_matrix<double>(40, 3));
+    QVERIFY(read_npy_f64(path("mapped64.npy")).data.mapped());
+    const MatrixF converted = read_npy_f32(path("mapped64.npy"));
+    QVERIFY(!converted.data.mapped());
+    QCOMPARE(converted(39, 2), float(counting_matrix<double>(40, 3)(39, 2)));
+  }
+
   void overwritesAtomically() {
     QTemporaryDir dir;
     const fs::path p = fs::path(dir.path().toStdString()) / "db.npy";

@@ -629,7 +629,7 @@ class RunFileTest : public QObject {
     {
       H5Edit e(p);
       RunFile run = make_run();
-      std::vector<int64_t> preds = run.methods[1].retrieval.preds.data;
+      std::vector<int64_t> preds = run.methods[1].retrieval.preds.data.to_vector();
       preds[2 * 5 + 3] = 40;
       QVERIFY(e.overwrite_i64("/methods/stun/preds", preds));
     }

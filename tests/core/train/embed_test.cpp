@@ -344,6 +344,14 @@ class EmbedTest : public QObject {
     QVERIFY(find_attribute(run.dataset.q_attributes, "limited_view"));
     QVERIFY(find_attribute(run.dataset.db_attributes, "heading_deg"));
     QVERIFY(printed.contains("Spearman's rho of each uncertainty with the query attributes"));
+    // `stun info` of a model: the light stun hands it to stun-full, which loads it.
+    p.start(qEnvironmentVariable("STUN_BINARY"),
+            {"info", QString::fromStdString((root_ / "stun.pt").string())});
+    QVERIFY(p.waitForFinished(60000));
+    QVERIFY2(p.exitCode() == 0, p.readAllStandardError().constData());
+    const QString described = p.readAllStandardOutput();
+    QVERIFY2(described.contains("stun-checkpoint model") && described.contains("small student"),
+             qPrintable(described));
     // A device this machine lacks is refused before any work, with the reason.
     if (!cuda_available()) {
       p.start(qEnvironmentVariable("STUN_BINARY"),

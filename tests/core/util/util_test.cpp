@@ -1,6 +1,7 @@
 // core/util: atomic writes leave either the old file or the new one and no
 // temporary, whatever the writer does; reading names a missing file; the
-// job context's stop check and progress reports; thread counts.
+// job context's stop check and progress reports; thread counts; the
+// matrices' storage.
 
 #include <QTemporaryDir>
 #include <QtTest>
@@ -14,6 +15,7 @@
 
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/matrix.h"
 #include "core/util/progress.h"
 #include "core/util/threads.h"
 #include "tests/support/expect_error.h"
@@ -116,6 +118,59 @@ class UtilTest : public QObject {
     QCOMPARE(seen[0].detail, std::string("detail"));
     stop = true;
     QVERIFY_THROWS_EXCEPTION(Cancelled, ctx.check_stop());
+  }
+
+  // Matrix storage behaves as the std::vector it replaced wherever the engine
+  // uses it: fills, copies deep, moves, grows keeping its values, compares.
+  void storageBehavesAsAVector() {
+    Storage<float> a(5, 2.5f);
+    QCOMPARE(a.size(), size_t(5));
+    QCOMPARE(a[4], 2.5f);
+    QCOMPARE(reinterpret_cast<uintptr_t>(a.data()) % 64, uintptr_t(0));
+    Storage<float> b = a;
+    b[0] = 1.0f;
+    QCOMPARE(a[0], 2.5f);  // a copy is its own
+    QVERIFY(a != b);
+    b = a;
+    QVERIFY(a == b);
+    Storage<float> moved = std::move(b);
+    QVERIFY(b.empty() && b.data() == nullptr);
+    QVERIFY(moved == a);
+    moved.resize(7);
+    QCOMPARE(moved[4], 2.5f);
+    QCOMPARE(moved[6], 0.0f);  // new values are zero, as a vector's
+    moved.resize(2);
+    QCOMPARE(moved.size(), size_t(2));
+    moved.resize(3);
+    QCOMPARE(moved[2], 0.0f);
+    const float more[] = {7.0f, 8.0f};
+    moved.append(more, more + 2);
+    moved.push_back(9.0f);
+    QVERIFY((moved == std::vector<float>{2.5f, 2.5f, 0.0f, 7.0f, 8.0f, 9.0f}));
+    QCOMPARE(moved.back(), 9.0f);
+    moved.assign(3, -1.0f);
+    QVERIFY((moved.to_vector() == std::vector<float>{-1.0f, -1.0f, -1.0f}));
+    Storage<int64_t> fromvec = std::vector<int64_t>{1, 2, 3};
+    int64_t sum = 0;
+    for (int64_t v : fromvec) sum += v;
+    QCOMPARE(sum, int64_t(6));
+    QCOMPARE(Storage<double>::uninitialized(1000).size(), size_t(1000));
+    MatrixF m = MatrixF::uninitialized(4, 3);
+    QCOMPARE(m.data.size(), size_t(12));
+    QCOMPARE(MatrixF(2, 2).data[3], 0.0f);  // the plain constructor still zero-fills
+    // Mapping: a file that is too short, or missing, maps nothing.
+    const fs::path f = fs::path(dir_.path().toStdString()) / "bytes.bin";
+    {
+      std::ofstream o(f, std::ios::binary);
+      const float vals[] = {1.0f, 2.0f, 3.0f, 4.0f};
+      o.write(reinterpret_cast<const char*>(vals), sizeof vals);
+    }
+    const Storage<float> mapped = Storage<float>::map_file(f, 4, 3);
+    QVERIFY(mapped.mapped());
+    QVERIFY((mapped == std::vector<float>{2.0f, 3.0f, 4.0f}));
+    QVERIFY(Storage<float>::map_file(f, 4, 4).empty());
+    QVERIFY(Storage<float>::map_file(f, 2, 1).empty());  // misaligned for float
+    QVERIFY(Storage<float>::map_file(f.string() + ".missing", 0, 1).empty());
   }
 
   void threadCountsAreSetAndKept() {

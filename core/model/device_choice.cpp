@@ -1,10 +1,12 @@
-#include "core/util/device.h"
+#include "core/model/device_choice.h"
 
+#include <ATen/Parallel.h>
 #include <torch/cuda.h>
 
 #include <atomic>
 
 #include "core/util/error.h"
+#include "core/util/threads.h"
 
 namespace stun {
 namespace {
@@ -39,5 +41,9 @@ DeviceKind set_device(const std::string& choice) {
 DeviceKind device_kind() { return g_device; }
 
 std::string device_name() { return g_device == DeviceKind::kCuda ? "cuda:0" : "cpu"; }
+
+void use_thread_count_in_torch() {
+  add_thread_count_listener([](int n) { at::set_num_threads(n); });
+}
 
 }  // namespace stun

@@ -1,0 +1,73 @@
+#include "app/full_binary.h"
+
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <vector>
+
+#include "core/util/error.h"
+
+namespace stun::cli {
+namespace fs = std::filesystem;
+namespace {
+
+std::vector<std::string>& arguments() {
+  static std::vector<std::string> a;
+  return a;
+}
+
+fs::path own_folder() {
+  std::error_code ec;
+  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) return self.parent_path();
+  return {};
+}
+
+}  // namespace
+
+void remember_arguments(int argc, char** argv) { arguments().assign(argv, argv + argc); }
+
+fs::path full_binary_path() {
+  const fs::path dir = own_folder();
+  if (dir.empty()) return {};
+  std::error_code ec;
+  for (const fs::path& candidate :
+       {dir / "stun-full", dir.parent_path() / "libexec" / "stun" / "stun-full"}) {
+    if (fs::is_regular_file(candidate, ec) && access(candidate.c_str(), X_OK) == 0)
+      return candidate;
+  }
+  return {};
+}
+
+void run_in_full_binary(const std::string& what) {
+  const fs::path full = full_binary_path();
+  const fs::path dir = own_folder();
+  if (full.empty()) {
+    throw StunError(what +
+                    " runs in stun-full (the part of stun with LibTorch and Qt), which is "
+                    "neither beside this stun (" +
+                    (dir / "stun-full").string() + ") nor in " +
+                    (dir.parent_path() / "libexec" / "stun").string() +
+                    "; reinstall, or run stun from its build folder");
+  }
+  std::vector<std::string> args = arguments();
+  if (args.empty()) args.push_back("stun");
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  execv(full.c_str(), argv.data());
+  const int err = errno;
+  throw StunError("cannot start " + full.string() + " for " + what + ": " + std::strerror(err));
+}
+
+bool display_available() {
+  const char* platform = std::getenv("QT_QPA_PLATFORM");
+  if (platform &&
+      (std::strcmp(platform, "offscreen") == 0 || std::strcmp(platform, "minimal") == 0))
+    return false;
+  return std::getenv("DISPLAY") || std::getenv("WAYLAND_DISPLAY");
+}
+
+}  // namespace stun::cli
