@@ -63,7 +63,7 @@ endif()
 # Models in use: loading/saving checkpoints, embedding image sets.
 stun_add_library(stun_train
   SOURCES train/model_file.cpp train/embed.cpp train/embed_run.cpp train/mining.cpp train/training_run.cpp
-          train/epoch_loop.cpp train/image_cache.cpp train/steps.cpp train/teacher.cpp train/student.cpp train/epoch_selection.cpp train/pfe.cpp
+          train/epoch_loop.cpp train/worker_threads.cpp train/image_cache.cpp train/steps.cpp train/teacher.cpp train/student.cpp train/epoch_selection.cpp train/pfe.cpp
   PUBLIC_LINKS stun_model stun_jobs stun_util torch nlohmann_json::nlohmann_json
   LINKS stun_torchio stun_eval)
 target_precompile_headers(stun_train REUSE_FROM stun_model)

@@ -4,12 +4,14 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstring>
+#include <future>
 #include <mutex>
 #include <thread>
 
 #include "core/eval/histogram_spread.h"  // read_image
 #include "core/model/device.h"
 #include "core/model/preprocess.h"
+#include "core/train/worker_threads.h"
 #include "core/util/error.h"
 #include "core/util/threads.h"
 
@@ -29,7 +31,9 @@ class ImagePipeline {
         ahead_(ahead),
         cache_(std::move(cache)),
         slots_(names.size()) {
-    for (int t = 0; t < std::max(1, threads); ++t) workers_.emplace_back([this] { work(); });
+    // On the pool's long-lived threads (core/train/worker_threads.h).
+    for (int t = 0; t < std::max(1, threads); ++t)
+      workers_.push_back(WorkerThreads::shared().run([this] { work(); }));
   }
   ~ImagePipeline() {
     {
@@ -37,7 +41,7 @@ class ImagePipeline {
       stop_ = true;
     }
     cv_.notify_all();
-    for (auto& w : workers_) w.join();
+    for (auto& w : workers_) w.wait();
   }
 
   // The preprocessed image i ([3, S, S]); rethrows its loading error.
@@ -94,7 +98,7 @@ class ImagePipeline {
   size_t ahead_;
   std::shared_ptr<ImageCache> cache_;
   std::vector<Slot> slots_;
-  std::vector<std::thread> workers_;
+  std::vector<std::future<void>> workers_;
   std::mutex mutex_;
   std::condition_variable cv_;
   size_t next_ = 0, consumed_ = 0;

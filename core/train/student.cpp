@@ -19,6 +19,7 @@
 #include "core/train/model_file.h"
 #include "core/train/steps.h"
 #include "core/train/training_run.h"
+#include "core/train/worker_threads.h"
 #include "core/util/error.h"
 
 namespace stun {
@@ -206,7 +207,16 @@ class StudentEpochs : public EpochTrainer {
 
   int64_t batch_size() const override { return opt_.preset.student_batch_size; }
 
-  void start_batches(int64_t first) override { next_ = load(first); }
+  // A prefetch in flight uses this object: it must end first (the pool's
+  // futures, unlike std::async's, do not wait when destroyed).
+  ~StudentEpochs() {
+    if (next_.valid()) next_.wait();
+  }
+
+  void start_batches(int64_t first) override {
+    if (next_.valid()) next_.wait();
+    next_ = load(first);
+  }
 
   torch::Tensor batch_loss(int64_t b0) override {
     const auto [x, rows] = next_.get();
@@ -279,13 +289,13 @@ class StudentEpochs : public EpochTrainer {
       (is_q ? q_rows : db_rows).push_back(int64_t(k));
     }
     db_rows.insert(db_rows.end(), q_rows.begin(), q_rows.end());
-    return std::async(std::launch::async, [this, db = std::move(db_names), q = std::move(q_names),
-                                           rows = std::move(db_rows)] {
-      std::vector<torch::Tensor> parts;
-      if (!db.empty()) parts.push_back(load_image_batch(train_.db_root, db, eo_));
-      if (!q.empty()) parts.push_back(load_image_batch(train_.q_root, q, eo_));
-      return Batch{torch::cat(parts, 0), torch::tensor(rows, torch::kInt64)};
-    });
+    return WorkerThreads::shared().run(
+        [this, db = std::move(db_names), q = std::move(q_names), rows = std::move(db_rows)] {
+          std::vector<torch::Tensor> parts;
+          if (!db.empty()) parts.push_back(load_image_batch(train_.db_root, db, eo_));
+          if (!q.empty()) parts.push_back(load_image_batch(train_.q_root, q, eo_));
+          return Batch{torch::cat(parts, 0), torch::tensor(rows, torch::kInt64)};
+        });
   }
 
   const StudentTrainOptions& opt_;

@@ -19,6 +19,7 @@
 #include "core/train/model_file.h"
 #include "core/train/steps.h"
 #include "core/train/training_run.h"
+#include "core/train/worker_threads.h"
 #include "core/util/clock.h"
 #include "core/util/error.h"
 
@@ -202,7 +203,16 @@ class TeacherEpochs : public EpochTrainer {
 
   int64_t batch_size() const override { return opt_.preset.batch_size; }
 
-  void start_batches(int64_t first) override { next_ = load(first); }
+  // A prefetch in flight uses this object: it must end first (the pool's
+  // futures, unlike std::async's, do not wait when destroyed).
+  ~TeacherEpochs() {
+    if (next_.valid()) next_.wait();
+  }
+
+  void start_batches(int64_t first) override {
+    if (next_.valid()) next_.wait();
+    next_ = load(first);
+  }
 
   torch::Tensor batch_loss(int64_t b0) override {
     const int64_t nt = int64_t(mined_.tuples.size());
@@ -303,7 +313,7 @@ class TeacherEpochs : public EpochTrainer {
   // state before a batch's names were drawn is what an interrupt saves.
   std::future<Batch> load(int64_t t0) {
     rng_before_batch_ = rng_;
-    return std::async(std::launch::async, [this, names = batch_names(t0)] {
+    return WorkerThreads::shared().run([this, names = batch_names(t0)] {
       return Batch{load_image_batch(train_.q_root, names.first, eo_),
                    load_image_batch(train_.db_root, names.second, eo_)};
     });

@@ -20,6 +20,7 @@
 #include "core/model/preprocess.h"
 #include "core/train/embed.h"
 #include "core/train/model_file.h"
+#include "core/train/worker_threads.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "tests/support/expect_error.h"
@@ -254,6 +255,42 @@ class EmbedTest : public QObject {
       QVERIFY2(QString(e.what()).contains("x.jpg"), e.what());
     }
     QCOMPARE(eo.images->bytes(), kept);
+  }
+
+  // The loaders' pool: results and exceptions come back through the
+  // future; a task that waits for other tasks (a batch waiting for its
+  // loaders) does not deadlock, because the pool grows; and sequential
+  // batches reuse its threads instead of starting new ones, each of which
+  // would re-create LibTorch's pthreadpool on its first operation.
+  void workerThreadsAreReused() {
+    WorkerThreads& pool = WorkerThreads::shared();
+    QCOMPARE(pool.run([] { return 41 + 1; }).get(), 42);
+    auto failing = pool.run([]() -> int { throw StunError("from the pool"); });
+    EXPECT_STUN_ERROR(failing.get(), "from", "the pool");
+    auto outer = pool.run([&pool] {
+      auto a = pool.run([] { return 1; });
+      auto b = pool.run([] { return 2; });
+      return a.get() + b.get();
+    });
+    QCOMPARE(outer.get(), 3);
+    const int before = pool.threads_started();
+    for (int i = 0; i < 50; ++i) {
+      auto t = pool.run([] { return torch::ones({64, 64}).sum().item<float>(); });
+      QCOMPARE(t.get(), 4096.0f);
+    }
+    QCOMPARE(pool.threads_started(), before);
+    // An embedding's loaders run there too: it starts no thread of its own
+    // (the pool already has the two its loaders need: the outer task above
+    // and one of its inner ones ran at once).
+    PlaceNet net = small_net(false);
+    const PlaceDataset d = testing::tiny_city_split(root_ / "city", "test");
+    EmbedOptions eo;
+    eo.input_size = 64;
+    eo.loader_threads = 2;
+    QVERIFY(before >= 2);
+    for (int i = 0; i < 3; ++i)
+      QCOMPARE(embed_images(net, d.q_root, d.q_images, eo, "queries").mu.rows, d.num_queries());
+    QCOMPARE(pool.threads_started(), before);
   }
 
   void missingImageIsNamed() {
