@@ -32,7 +32,8 @@ stun_add_library(stun_jobs
 target_precompile_headers(stun_jobs REUSE_FROM stun_eval)
 
 stun_add_library(stun_synth
-  SOURCES synth/city.cpp synth/render.cpp synth/facade.cpp synth/sprites.cpp
+  SOURCES synth/city.cpp synth/render.cpp synth/facade.cpp synth/facade_ground.cpp
+          synth/facade_shade.cpp synth/sprites.cpp
           synth/capture.cpp synth/synth_job.cpp
   PUBLIC_LINKS stun_util opencv_core
   LINKS opencv_imgproc opencv_imgcodecs stun_io stun_eval nlohmann_json::nlohmann_json)
