@@ -10,7 +10,7 @@ namespace stun {
 struct WorkerThreads::State {
   std::mutex mutex;
   std::condition_variable cv;
-  std::deque<std::function<void()>> queue;
+  std::deque<std::function<void(const std::function<void()>&)>> queue;
   int threads = 0;
   int idle = 0;
 };
@@ -25,7 +25,7 @@ WorkerThreads& WorkerThreads::shared() {
   return *pool;
 }
 
-void WorkerThreads::post(std::function<void()> job) {
+void WorkerThreads::post(std::function<void(const std::function<void()>&)> job) {
   std::shared_ptr<State> s = state_;
   bool grow = false;
   {
@@ -40,16 +40,24 @@ void WorkerThreads::post(std::function<void()> job) {
   if (grow) {
     std::thread([s] {
       std::unique_lock<std::mutex> lock(s->mutex);
+      bool counted = false;  // already counted idle by the last job's free_thread
       for (;;) {
-        ++s->idle;
+        if (!counted) ++s->idle;
         s->cv.wait(lock, [&] { return !s->queue.empty(); });
         --s->idle;
-        std::function<void()> next = std::move(s->queue.front());
+        auto next = std::move(s->queue.front());
         s->queue.pop_front();
         lock.unlock();
-        next();  // a packaged_task: exceptions go to its future
+        bool freed = false;
+        next([&] {
+          if (freed) return;
+          std::lock_guard<std::mutex> g(s->mutex);
+          ++s->idle;
+          freed = true;
+        });  // run() catches the job's exceptions for its future
         next = nullptr;
         lock.lock();
+        counted = freed;
       }
     }).detach();
   }

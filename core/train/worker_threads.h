@@ -17,6 +17,7 @@
 #include <functional>
 #include <future>
 #include <memory>
+#include <type_traits>
 #include <utility>
 
 namespace stun {
@@ -28,12 +29,31 @@ class WorkerThreads {
 
   // Runs `fn` on a pool thread; its result or exception arrives through the
   // future.
+  // The thread counts itself free before the result is delivered, so a
+  // caller that submits its next task on the result never makes the pool
+  // grow.
   template <class F>
   auto run(F&& fn) -> std::future<decltype(fn())> {
     using R = decltype(fn());
-    auto task = std::make_shared<std::packaged_task<R()>>(std::forward<F>(fn));
-    std::future<R> result = task->get_future();
-    post([task] { (*task)(); });
+    auto promise = std::make_shared<std::promise<R>>();
+    std::future<R> result = promise->get_future();
+    auto job = std::make_shared<std::decay_t<F>>(std::forward<F>(fn));
+    post([promise, job](const std::function<void()>& free_thread) {
+      try {
+        if constexpr (std::is_void_v<R>) {
+          (*job)();
+          free_thread();
+          promise->set_value();
+        } else {
+          R value = (*job)();
+          free_thread();
+          promise->set_value(std::move(value));
+        }
+      } catch (...) {
+        free_thread();
+        promise->set_exception(std::current_exception());
+      }
+    });
     return result;
   }
 
@@ -42,7 +62,8 @@ class WorkerThreads {
 
  private:
   WorkerThreads() = default;
-  void post(std::function<void()> job);
+  // `job` calls its argument once its work is done, before it delivers.
+  void post(std::function<void(const std::function<void()>&)> job);
   struct State;
   std::shared_ptr<State> state_;
 };
