@@ -5,35 +5,32 @@
 #include <limits>
 #include <nanoflann.hpp>
 
+#include "core/util/eigen.h"
 #include "core/util/error.h"
 
 namespace stun {
 namespace {
 
-// nanoflann's view of an N x 2 UTM matrix.
-struct UtmCloud {
-  const MatrixD& utm;
-  size_t kdtree_get_point_count() const { return size_t(utm.rows); }
-  double kdtree_get_pt(size_t i, size_t dim) const { return utm(int64_t(i), int64_t(dim)); }
-  template <class Box>
-  bool kdtree_get_bbox(Box&) const {
-    return false;
-  }
-};
+// An N x 2 UTM matrix (easting, northing) as Eigen sees it: two columns known
+// at compile time, so the tree's distance loop is unrolled.
+using UtmPoints = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>;
 
-using UtmTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, UtmCloud>,
-                                                    UtmCloud, 2, uint32_t>;
+UtmPoints utm_points(const MatrixD& utm) { return {utm.data.data(), Eigen::Index(utm.rows), 2}; }
+
+// nanoflann's k-d tree over the rows of a UtmPoints, squared Euclidean metric.
+using UtmTree = nanoflann::KDTreeEigenMatrixAdaptor<UtmPoints, 2, nanoflann::metric_L2_Simple>;
+constexpr int kLeafSize = 16;
 
 // Collects candidates within a slightly enlarged squared radius; the exact
 // `<= r` test is applied afterwards on the original coordinates.
 struct CandidateSet {
   double radius_sq;
-  std::vector<uint32_t>& out;
+  std::vector<Eigen::Index>& out;
   void init() { out.clear(); }
   size_t size() const { return out.size(); }
   bool full() const { return true; }
   double worstDist() const { return radius_sq; }
-  bool addPoint(double dist, uint32_t index) {
+  bool addPoint(double dist, Eigen::Index index) {
     if (dist <= radius_sq) out.push_back(index);
     return true;
   }
@@ -55,20 +52,19 @@ Positives positives_within_radius(const MatrixD& utm_db, const MatrixD& utm_q, d
     throw StunError("evaluation radius must be a finite number >= 0, got " +
                     std::to_string(radius_m));
   }
-  if (utm_db.rows >= int64_t(UINT32_MAX)) throw StunError("database too large for the UTM index");
 
   Positives p;
   p.offsets.assign(size_t(utm_q.rows + 1), 0);
   if (utm_db.rows == 0) return p;
 
-  UtmCloud cloud{utm_db};
-  UtmTree tree(2, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  const UtmPoints db = utm_points(utm_db);
+  const UtmTree tree(2, std::cref(db), kLeafSize);
   const double r2 = radius_m * radius_m;
   // Enlarged so floating-point differences in the tree's distance never drop
   // a point that passes the exact test below.
   const double search_r2 = r2 * (1.0 + 1e-9) + 1e-9;
 
-  std::vector<uint32_t> candidates;
+  std::vector<Eigen::Index> candidates;
   std::vector<int64_t> row;
   nanoflann::SearchParams params(32, 0.0f, false);
   for (int64_t q = 0; q < utm_q.rows; ++q) {
@@ -79,11 +75,11 @@ Positives positives_within_radius(const MatrixD& utm_db, const MatrixD& utm_q, d
     const double pt[2] = {utm_q(q, 0), utm_q(q, 1)};
     CandidateSet set{search_r2, candidates};
     set.init();
-    tree.findNeighbors(set, pt, params);
+    tree.index->findNeighbors(set, pt, params);
     row.clear();
-    for (uint32_t i : candidates) {
-      const double dx = utm_db(i, 0) - pt[0];
-      const double dy = utm_db(i, 1) - pt[1];
+    for (Eigen::Index i : candidates) {
+      const double dx = db(i, 0) - pt[0];
+      const double dy = db(i, 1) - pt[1];
       if (dx * dx + dy * dy <= r2) row.push_back(int64_t(i));
     }
     std::sort(row.begin(), row.end());
@@ -101,17 +97,16 @@ std::vector<double> nearest_metres(const MatrixD& from, const MatrixD& to) {
   }
   std::vector<double> out(size_t(from.rows), std::numeric_limits<double>::infinity());
   if (to.rows == 0) return out;
-  if (to.rows >= int64_t(UINT32_MAX)) throw StunError("too many positions for the UTM index");
-  UtmCloud cloud{to};
-  UtmTree tree(2, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  const UtmPoints points = utm_points(to);
+  const UtmTree tree(2, std::cref(points), kLeafSize);
   // The built tree is only read: every thread searches it.
 #pragma omp parallel for schedule(static)
   for (int64_t i = 0; i < from.rows; ++i) {
     const double pt[2] = {from(i, 0), from(i, 1)};
-    uint32_t index = 0;
+    Eigen::Index index = 0;
     double d2 = 0;
-    tree.knnSearch(pt, 1, &index, &d2);
-    const double dx = to(int64_t(index), 0) - pt[0], dy = to(int64_t(index), 1) - pt[1];
+    tree.index->knnSearch(pt, 1, &index, &d2);
+    const double dx = points(index, 0) - pt[0], dy = points(index, 1) - pt[1];
     out[size_t(i)] = std::sqrt(dx * dx + dy * dy);
   }
   return out;
