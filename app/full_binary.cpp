@@ -59,7 +59,7 @@ void run_in_full_binary(const std::string& what) {
   argv.push_back(nullptr);
   execv(full.c_str(), argv.data());
   const int err = errno;
-  throw StunError("cannot start " + full.string() + " for " + what + ": " + std::strerror(err));
+  throw StunError("cannot start " + full.string() + " for " + what + ": " + errno_text(err));
 }
 
 bool display_available() {

@@ -231,7 +231,7 @@ std::ifstream open_or_fail(const fs::path& path) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) fail(path, "cannot open: is a folder");
   std::ifstream in(path, std::ios::binary);
-  if (!in) fail(path, std::string("cannot open: ") + std::strerror(errno));
+  if (!in) fail(path, std::string("cannot open: ") + errno_text(errno));
   return in;
 }
 
@@ -394,12 +394,12 @@ void write_matrix(const fs::path& path, const Matrix<T>& m, const std::string& d
   const std::string header = make_header(descr, m.rows, m.cols);
   write_atomically(path, [&](const fs::path& tmp) {
     std::ofstream out(tmp, std::ios::binary);
-    if (!out) fail(path, std::string("cannot write: ") + std::strerror(errno));
+    if (!out) fail(path, std::string("cannot write: ") + errno_text(errno));
     out.write(header.data(), std::streamsize(header.size()));
     out.write(reinterpret_cast<const char*>(m.data.data()),
               std::streamsize(m.data.size() * sizeof(T)));
     out.close();
-    if (!out) fail(path, std::string("write failed: ") + std::strerror(errno));
+    if (!out) fail(path, std::string("write failed: ") + errno_text(errno));
   });
 }
 

@@ -5,7 +5,6 @@
 
 #include <atomic>
 #include <cerrno>
-#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -85,12 +84,12 @@ namespace {
 // at the write, the flush or the close).
 void write_bytes(const fs::path& target, const fs::path& tmp, const std::string& bytes) {
   std::ofstream out(tmp, std::ios::binary);
-  if (!out) throw StunError(target.string() + ": cannot write: " + std::strerror(errno));
+  if (!out) throw StunError(target.string() + ": cannot write: " + errno_text(errno));
   out.write(bytes.data(), std::streamsize(bytes.size()));
   out.flush();
-  if (!out) throw StunError(target.string() + ": write failed: " + std::strerror(errno));
+  if (!out) throw StunError(target.string() + ": write failed: " + errno_text(errno));
   out.close();
-  if (!out) throw StunError(target.string() + ": write failed: " + std::strerror(errno));
+  if (!out) throw StunError(target.string() + ": write failed: " + errno_text(errno));
 }
 
 }  // namespace
@@ -126,7 +125,7 @@ void write_files_atomically(const std::vector<std::pair<fs::path, std::string>>&
 
 std::string read_text_file(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw StunError(path.string() + ": cannot open: " + std::strerror(errno));
+  if (!in) throw StunError(path.string() + ": cannot open: " + errno_text(errno));
   std::ostringstream ss;
   ss << in.rdbuf();
   return ss.str();

@@ -20,6 +20,10 @@ class Cancelled : public std::runtime_error {
   Cancelled() : std::runtime_error("cancelled") {}
 };
 
+// The system's message for an errno value, e.g. "No such file or directory".
+// Thread-safe, unlike std::strerror.
+std::string errno_text(int err);
+
 [[noreturn]] void fail_check(const char* expr, const char* file, int line, const std::string& msg);
 
 }  // namespace stun

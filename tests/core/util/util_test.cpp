@@ -6,9 +6,11 @@
 #include <QTemporaryDir>
 #include <QtTest>
 
+#include <cerrno>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
+#include <thread>
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -43,6 +45,20 @@ class UtilTest : public QObject {
   fs::path root() const { return dir_.path().toStdString(); }
 
  private slots:
+  // The system's text for errno values, the same from any thread; an unknown
+  // value still gives text, not an empty string.
+  void errnoTextIsTheSystemsMessage() {
+    QCOMPARE(errno_text(ENOENT), std::string("No such file or directory"));
+    QCOMPARE(errno_text(EACCES), std::string("Permission denied"));
+    QVERIFY(!errno_text(987654).empty());
+    std::string from_thread;
+    std::thread([&] { from_thread = errno_text(ENOSPC); }).join();
+    QCOMPARE(from_thread, std::string("No space left on device"));
+    // A missing file's error names the file and the system's reason.
+    EXPECT_STUN_ERROR(read_text_file(root() / "missing.txt"), "missing.txt",
+                      "No such file or directory");
+  }
+
   void atomicWriteReplacesOrLeavesTheOldFile() {
     const fs::path f = root() / "a/out.txt";
     fs::create_directories(f.parent_path());
