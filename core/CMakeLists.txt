@@ -32,7 +32,9 @@ stun_add_library(stun_jobs
 target_precompile_headers(stun_jobs REUSE_FROM stun_eval)
 
 stun_add_library(stun_synth
-  SOURCES synth/city.cpp synth/render.cpp synth/facade.cpp synth/facade_ground.cpp
+  SOURCES synth/city.cpp synth/city_streets.cpp synth/city_buildings.cpp synth/city_objects.cpp
+          synth/city_glyphs.cpp synth/render.cpp synth/render_light.cpp synth/render_ground.cpp
+          synth/render_sprites.cpp synth/facade.cpp synth/facade_ground.cpp
           synth/facade_shade.cpp synth/sprites.cpp
           synth/capture.cpp synth/synth_job.cpp
   PUBLIC_LINKS stun_util opencv_core

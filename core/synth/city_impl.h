@@ -1,6 +1,6 @@
 #pragma once
-// The city's internal representation, shared by the generator (city.cpp) and
-// the renderer (render.cpp). Not part of the public API.
+// The city's internal representation, shared by the generator (city*.cpp) and
+// the renderer (render*.cpp). Not part of the public API.
 //
 // Geometry lives on a uniform 0.5 m grid over [0, width] x [0, height]:
 // every building footprint, street edge and block edge is a multiple of

@@ -12,8 +12,6 @@
 
 namespace stun::synth::procgen::facade_detail {
 
-inline float fracf(float x) { return x - std::floor(x); }
-
 // Fraction of [a, b] covered by the bands [k P, k P + m), k integer: a box
 // filtered periodic line pattern.
 inline float band_cover(float a, float b, float P, float m) {

@@ -58,6 +58,7 @@ inline float unit(uint32_t h) { return float(h >> 8) * (1.0f / 16777216.0f); }
 
 inline float lerpf(float a, float b, float t) { return a + (b - a) * t; }
 inline float clampf(float v, float lo, float hi) { return v < lo ? lo : (v > hi ? hi : v); }
+inline float fracf(float x) { return x - std::floor(x); }
 inline float smoothstepf(float e0, float e1, float x) {
   const float t = clampf((x - e0) / (e1 - e0), 0.f, 1.f);
   return t * t * (3.f - 2.f * t);
