@@ -244,61 +244,70 @@ ReportFigures build_report_figures(const RunFile& run, const ReportOptions& opt,
 
 namespace {
 
-// Every file of the report into opt.out, each listed in summary.files as it
-// is written.
-void write_report_files(const RunFile& run, const ReportOptions& opt, const JobContext& ctx,
-                        ReportFigures& built, ReportSummary& summary) {
-  auto wrote = [&](const fs::path& rel) { summary.files.push_back(rel); };
-
-  // Tables and metrics.
+// What the tables part of a report wrote, for index.html to show.
+struct WrittenTables {
+  // Each city of a pooled run evaluated alone; city_rows point into it.
+  std::vector<std::pair<std::string, EvaluatedRun>> cities;
   std::vector<TableRow> rows;
-  std::vector<NamedEvaluation> named;
-  for (const auto& [name, e] : built.evaluated.methods) rows.push_back({name, &e});
-  write_text_atomically(opt.out / "table1.csv", format_table_csv(rows));
+  std::vector<std::pair<std::string, std::vector<TableRow>>> city_rows;
+  std::vector<std::pair<std::string, const MethodEvaluation*>> pairs;
+};
+
+// Table I (three formats, and per city for a pooled run), metrics.json, the
+// attribute correlations and the method pairs, each listed through `wrote`.
+WrittenTables write_tables(const RunFile& run, const ReportOptions& opt, const JobContext& ctx,
+                           const ReportFigures& built,
+                           const std::function<void(const fs::path&)>& wrote) {
+  WrittenTables t;
+  for (const auto& [name, e] : built.evaluated.methods) t.rows.push_back({name, &e});
+  write_text_atomically(opt.out / "table1.csv", format_table_csv(t.rows));
   wrote("table1.csv");
-  write_text_atomically(opt.out / "table1.md", format_table_markdown(rows));
+  write_text_atomically(opt.out / "table1.md", format_table_markdown(t.rows));
   wrote("table1.md");
-  write_text_atomically(opt.out / "table1.tex", format_table_latex(rows));
+  write_text_atomically(opt.out / "table1.tex", format_table_latex(t.rows));
   wrote("table1.tex");
   // A run pooled from several cities (MSLS): each city alone as well.
-  const auto cities = evaluate_cities(run, opt.eval, ctx);
+  t.cities = evaluate_cities(run, opt.eval, ctx);
   nlohmann::ordered_json metrics = built.evaluated.to_json();
-  std::vector<std::pair<std::string, std::vector<TableRow>>> city_rows;
-  if (!cities.empty()) {
+  if (!t.cities.empty()) {
     nlohmann::ordered_json by_city = nlohmann::ordered_json::object();
-    for (const auto& [city, e] : cities) {
+    for (const auto& [city, e] : t.cities) {
       std::vector<TableRow> r;
       for (const auto& [name, m] : e.methods) r.push_back({name, &m});
       const std::string stem = "table1_" + file_stem(city);
       write_text_atomically(opt.out / (stem + ".csv"), format_table_csv(r));
       wrote(stem + ".csv");
       by_city[city] = e.to_json();
-      city_rows.emplace_back(city, std::move(r));
+      t.city_rows.emplace_back(city, std::move(r));
     }
     metrics["cities"] = std::move(by_city);
   }
   write_metrics_json(opt.out / "metrics.json", metrics);
   wrote("metrics.json");
   // Spearman's rho of each uncertainty with each query attribute.
-  const AttributeCorrelations& corr = built.correlations;
-  if (!corr.empty()) {
-    write_text_atomically(opt.out / "attributes.csv", attribute_correlations_csv(corr));
+  if (!built.correlations.empty()) {
+    write_text_atomically(opt.out / "attributes.csv",
+                          attribute_correlations_csv(built.correlations));
     wrote("attributes.csv");
   }
-
   // Every pair of methods: the four top-1 outcomes and Spearman's rho.
-  std::vector<std::pair<std::string, const MethodEvaluation*>> pairs;
-  for (const auto& [name, e] : built.evaluated.methods) pairs.emplace_back(name, &e);
-  if (pairs.size() >= 2) {
-    write_text_atomically(opt.out / "versus.csv", method_comparisons_csv(pairs));
+  for (const auto& [name, e] : built.evaluated.methods) t.pairs.emplace_back(name, &e);
+  if (t.pairs.size() >= 2) {
+    write_text_atomically(opt.out / "versus.csv", method_comparisons_csv(t.pairs));
     wrote("versus.csv");
   }
+  return t;
+}
 
-  // Figures, three formats each.
+// Every figure as PNG, SVG and PDF under figures/; returns each figure with
+// its path stem.
+std::vector<std::pair<const Figure*, std::string>> write_figure_files(
+    const ReportFigures& built, const ReportOptions& opt, const JobContext& ctx,
+    const std::function<void(const fs::path&)>& wrote) {
   const int total = int(built.figures.size()) * 3;
   int done = 0;
   std::vector<std::pair<const Figure*, std::string>> shown;
-  for (auto& f : built.figures) {
+  for (const auto& f : built.figures) {
     const std::string stem = stem_of(*f);
     const fs::path base = fs::path("figures") / stem;
     ctx.check_stop();
@@ -313,10 +322,13 @@ void write_report_files(const RunFile& run, const ReportOptions& opt, const JobC
     ctx.report("export", ++done, total);
     shown.push_back({f.get(), base.string()});
   }
+  return shown;
+}
 
-  // index.html: header, table, notes, figures, missing images.
+// index.html's head with its style, the title and the run's description.
+void html_head(std::ostringstream& h, const RunFile& run, const ReportOptions& opt,
+               const ReportFigures& built) {
   const MetricsDatasetInfo& info = built.evaluated.info;
-  std::ostringstream h;
   h << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
     << "<title>STUN report: " << html_escape(info.name) << " (" << html_escape(info.split)
     << ")</title>\n<style>\n"
@@ -349,63 +361,76 @@ void write_report_files(const RunFile& run, const ReportOptions& opt, const JobC
   row("report date", utc_now());
   row("tool", std::string("stun-studio ") + STUN_VERSION +
                   (run.tool.empty() ? "" : " (run written by " + run.tool + ")"));
-  h << "</dl>\n<h2>Table I</h2>\n" << format_table_html(rows);
+  h << "</dl>\n";
+}
+
+// Spearman's rho of each method's uncertainty with each query attribute.
+void html_attributes(std::ostringstream& h, const AttributeCorrelations& corr) {
+  h << "<h2>Uncertainty and the query attributes</h2>\n<p>Spearman's rho between each "
+       "method's per-query uncertainty and each attribute (&gt; 0: more uncertain where the "
+       "attribute is larger or the level holds). Also as <a href=\"attributes.csv\">CSV</a>."
+       "</p>\n<table class=\"metrics\">\n<tr><th>attribute</th><th>queries</th>";
+  for (const auto& r : corr.rows) h << "<th>" << html_escape(r.method) << "</th>";
+  h << "</tr>\n";
+  for (size_t i = 0; i < corr.attributes.size(); ++i) {
+    h << "<tr><td>" << html_escape(corr.attributes[i]) << "</td><td>" << corr.counts[i] << "</td>";
+    for (const auto& r : corr.rows) {
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%+.3f", r.rho[i]);
+      h << "<td>" << (std::isfinite(r.rho[i]) ? buf : "-") << "</td>";
+    }
+    h << "</tr>\n";
+  }
+  h << "</table>\n";
+}
+
+// The first method against each other: where one is right and the other not.
+void html_versus(std::ostringstream& h,
+                 const std::vector<std::pair<std::string, const MethodEvaluation*>>& pairs) {
+  const auto& [first, fe] = pairs.front();
+  h << "<h2>Method against method</h2>\n<p>" << html_escape(first)
+    << " against each other method: the evaluated queries by the two top-1 outcomes, and "
+       "Spearman's rho of the two uncertainties. Every pair in <a href=\"versus.csv\">CSV</a>."
+       "</p>\n<table class=\"metrics\">\n<tr><th>against</th><th>both right</th><th>"
+    << html_escape(first) << " only</th><th>other only</th><th>both wrong</th><th>rho</th></tr>\n";
+  for (size_t i = 1; i < pairs.size(); ++i) {
+    MethodComparison c;
+    try {
+      c = compare_methods(*fe, *pairs[i].second);
+    } catch (const StunError&) {
+      continue;
+    }
+    h << "<tr><td>" << html_escape(pairs[i].first) << "</td>";
+    for (int64_t n : c.counts) h << "<td>" << n << "</td>";
+    char buf[32] = "-";
+    if (c.both_uncertain && std::isfinite(c.rho)) std::snprintf(buf, sizeof buf, "%+.3f", c.rho);
+    h << "<td>" << buf << "</td></tr>\n";
+  }
+  h << "</table>\n";
+}
+
+// index.html: header, table, notes, figures, missing images.
+std::string index_html(const RunFile& run, const ReportOptions& opt, const ReportFigures& built,
+                       const ReportSummary& summary, const WrittenTables& t,
+                       const std::vector<std::pair<const Figure*, std::string>>& shown) {
+  std::ostringstream h;
+  html_head(h, run, opt, built);
+  h << "<h2>Table I</h2>\n" << format_table_html(t.rows);
   h << "<p>Also as <a href=\"table1.csv\">CSV</a>, <a href=\"table1.md\">Markdown</a>, "
        "<a href=\"table1.tex\">LaTeX</a> (booktabs); every number in "
        "<a href=\"metrics.json\">metrics.json</a>.</p>\n";
   for (const auto& n : summary.notes) h << "<p class=\"note\">" << html_escape(n) << "</p>\n";
-  if (!city_rows.empty()) {
+  if (!t.city_rows.empty()) {
     h << "<h2>Each city alone</h2>\n<p>Table I above pools the cities; each query is ranked "
          "within its own city.</p>\n";
-    for (const auto& [city, r] : city_rows) {
+    for (const auto& [city, r] : t.city_rows) {
       h << "<h3>" << html_escape(city) << "</h3>\n"
         << format_table_html(r) << "<p>As <a href=\""
         << url_of("table1_" + file_stem(city) + ".csv") << "\">CSV</a>.</p>\n";
     }
   }
-  if (!corr.empty()) {
-    h << "<h2>Uncertainty and the query attributes</h2>\n<p>Spearman's rho between each "
-         "method's per-query uncertainty and each attribute (&gt; 0: more uncertain where the "
-         "attribute is larger or the level holds). Also as <a href=\"attributes.csv\">CSV</a>."
-         "</p>\n<table class=\"metrics\">\n<tr><th>attribute</th><th>queries</th>";
-    for (const auto& r : corr.rows) h << "<th>" << html_escape(r.method) << "</th>";
-    h << "</tr>\n";
-    for (size_t i = 0; i < corr.attributes.size(); ++i) {
-      h << "<tr><td>" << html_escape(corr.attributes[i]) << "</td><td>" << corr.counts[i]
-        << "</td>";
-      for (const auto& r : corr.rows) {
-        char buf[32];
-        std::snprintf(buf, sizeof buf, "%+.3f", r.rho[i]);
-        h << "<td>" << (std::isfinite(r.rho[i]) ? buf : "-") << "</td>";
-      }
-      h << "</tr>\n";
-    }
-    h << "</table>\n";
-  }
-  if (pairs.size() >= 2) {
-    // The first method against each other: where one is right and the other not.
-    const auto& [first, fe] = pairs.front();
-    h << "<h2>Method against method</h2>\n<p>" << html_escape(first)
-      << " against each other method: the evaluated queries by the two top-1 outcomes, and "
-         "Spearman's rho of the two uncertainties. Every pair in <a href=\"versus.csv\">CSV</a>."
-         "</p>\n<table class=\"metrics\">\n<tr><th>against</th><th>both right</th><th>"
-      << html_escape(first)
-      << " only</th><th>other only</th><th>both wrong</th><th>rho</th></tr>\n";
-    for (size_t i = 1; i < pairs.size(); ++i) {
-      MethodComparison c;
-      try {
-        c = compare_methods(*fe, *pairs[i].second);
-      } catch (const StunError&) {
-        continue;
-      }
-      h << "<tr><td>" << html_escape(pairs[i].first) << "</td>";
-      for (int64_t n : c.counts) h << "<td>" << n << "</td>";
-      char buf[32] = "-";
-      if (c.both_uncertain && std::isfinite(c.rho)) std::snprintf(buf, sizeof buf, "%+.3f", c.rho);
-      h << "<td>" << buf << "</td></tr>\n";
-    }
-    h << "</table>\n";
-  }
+  if (!built.correlations.empty()) html_attributes(h, built.correlations);
+  if (t.pairs.size() >= 2) html_versus(h, t.pairs);
   h << "<h2>Figures</h2>\n";
   for (const auto& [f, base] : shown) {
     const std::string title = f->title().isEmpty() ? stem_of(*f) : f->title().toStdString();
@@ -423,7 +448,20 @@ void write_report_files(const RunFile& run, const ReportOptions& opt, const JobC
     h << "</ul>\n";
   }
   h << "</body>\n</html>\n";
-  write_text_atomically(opt.out / "index.html", h.str());
+  return h.str();
+}
+
+// Every file of the report into opt.out, each listed in summary.files as it
+// is written.
+void write_report_files(const RunFile& run, const ReportOptions& opt, const JobContext& ctx,
+                        ReportFigures& built, ReportSummary& summary) {
+  const std::function<void(const fs::path&)> wrote = [&](const fs::path& rel) {
+    summary.files.push_back(rel);
+  };
+  const WrittenTables tables = write_tables(run, opt, ctx, built, wrote);
+  const auto shown = write_figure_files(built, opt, ctx, wrote);
+  write_text_atomically(opt.out / "index.html",
+                        index_html(run, opt, built, summary, tables, shown));
   wrote("index.html");
 }
 
