@@ -76,14 +76,10 @@ static void paint_mural(Rng& r, float bg, Facade& f) {
   }
 }
 
-Facade make_facade(Rng& r, const FacadeRequest& q) {
-  Facade f;
-  f.seed = uint32_t(r.next());
-  f.plain = q.plain;
-  f.tower = q.tower;
-  f.mural = q.mural;
+namespace {
 
-  // Material.
+// Material: which one, and its wall (and mortar) colours.
+void choose_material(Rng& r, const FacadeRequest& q, Facade& f) {
   if (q.tower) {
     f.material =
         r.chance(0.6) ? Material::Glass : (r.chance(0.5) ? Material::Stone : Material::Concrete);
@@ -125,6 +121,10 @@ Facade make_facade(Rng& r, const FacadeRequest& q) {
       break;
   }
   if (f.material != Material::Brick) f.mortar = f.wall * 0.78f;
+}
+
+// Texture scale, trim, frame, glass, shutter and door colours.
+void choose_trim(Rng& r, Facade& f) {
   f.texture_scale = float(r.uniform(0.9, 1.35));
   {
     const double u = r.uniform();
@@ -138,8 +138,11 @@ Facade make_facade(Rng& r, const FacadeRequest& q) {
   f.glass = jitter(r, Rgb{0.16f, 0.20f, 0.25f}, 0.25f);
   f.shutter = pick(r, kShutter);
   f.door = pick(r, kDoor);
+}
 
-  // Storeys.
+// Storeys: ground floor kind and height, storey height and count, cornice,
+// string course; a tower's proportions and crown.
+void choose_storeys(Rng& r, const FacadeRequest& q, Facade& f) {
   f.storey_h = float(r.uniform(3.0, 3.6));
   const double gu = r.uniform();
   const double shops = q.plain ? 0.0 : 0.3 + 0.5 * q.density;
@@ -166,8 +169,11 @@ Facade make_facade(Rng& r, const FacadeRequest& q) {
     f.cornice_h = float(r.uniform(2.0, 3.5));
   }
   f.string_course = !q.plain && r.chance(0.5);
+}
 
-  // Windows.
+// Windows: style, bay and window sizes, sill, frame, balconies, lights;
+// a tower's windows.
+void choose_windows(Rng& r, const FacadeRequest& q, Facade& f) {
   {
     const double u = r.uniform();
     if (f.material == Material::Glass || (f.material == Material::Concrete && u < 0.4)) {
@@ -220,7 +226,21 @@ Facade make_facade(Rng& r, const FacadeRequest& q) {
       f.sill = 0.6f;
     }
   }
+}
 
+}  // namespace
+
+Facade make_facade(Rng& r, const FacadeRequest& q) {
+  Facade f;
+  f.seed = uint32_t(r.next());
+  f.plain = q.plain;
+  f.tower = q.tower;
+  f.mural = q.mural;
+
+  choose_material(r, q, f);
+  choose_trim(r, f);
+  choose_storeys(r, q, f);
+  choose_windows(r, q, f);
   if (q.mural) paint_mural(r, 0.9f, f);
   return f;
 }

@@ -141,6 +141,124 @@ Rgb mural_colour(const Facade& f, float uu, float vv) {
   return c;
 }
 
+// A side wall or a plain front at height z: a mural, or else the wall with
+// (front only) its coping and ground floor.
+inline void plain_face(const City::Impl& city, FacadeColumn& c, float z, const Rgb& wall,
+                       FacadeShade& s) {
+  const Facade& f = *c.f;
+  const float gh = f.ground_h, H = c.H;
+  if (f.mural) {
+    const float vv = z / std::max(H, 1.f);
+    if (vv > 0.06f && vv < 0.96f && c.mural_u > 0.03f && c.mural_u < 0.97f) {
+      s.albedo = mural_colour(f, c.mural_u, vv);
+      s.label = PixelLabel::DistinctiveFacade;
+    }
+    return;
+  }
+  if (c.kind == FaceKind::Front) {
+    if (z >= H - f.cornice_h) s.albedo = f.wall * 0.8f;  // coping
+    if (z < gh) ground_floor(city, c, z, s, wall);
+  }
+}
+
+// Curtain wall, an upper storey of a glass facade (zz metres into storey
+// `storey`): mullions, spandrels, reflective panes.
+inline void curtain_wall(FacadeColumn& c, float z, float zz, int storey, FacadeShade& s) {
+  const Facade& f = *c.f;
+  const float far = c.far;
+  s.label = PixelLabel::DistinctiveFacade;
+  if (c.curtain_mullion || zz < 0.75f) {
+    s.albedo = zz < 0.75f ? f.wall * 0.75f : Rgb{0.62f, 0.64f, 0.66f};
+  } else {
+    const float big = c.streak.at(z);
+    const uint32_t ph = hash2(c.bi, storey, f.seed);
+    s.albedo = f.wall * (0.8f + 0.5f * big + 0.12f * unit(ph));
+    if (unit(ph) < f.lit_share * 0.5f) s.emit = Rgb{0.9f, 0.85f, 0.7f} * 0.3f;
+  }
+  s.albedo = mix(s.albedo, f.wall * 1.1f, far * 0.6f);
+}
+
+// A window of an upper storey at wy (0 at the sill, 1 at the head): frame,
+// mullions, pane, reveal shadow. Returns false, leaving s as it is, when the
+// column's point is not in a window opening.
+inline bool window_opening(const FacadeColumn& c, float wy, int storey, FacadeShade& s) {
+  const Facade& f = *c.f;
+  const float wh = f.win_h;
+  const float far = c.far;
+  bool in_window = c.win_x && wy >= 0.f && wy < 1.f;
+  float arch_y = 1.f;
+  if (in_window && f.win_style == WindowStyle::Arched) {
+    const float a = std::min(0.5f * c.ww / wh, 0.45f);
+    arch_y = 1.f - a;
+    if (wy > arch_y) {
+      const float dx = (c.wx - 0.5f) * 2.f, dy = (wy - arch_y) / a;
+      in_window = dx * dx + dy * dy < 1.f;
+    }
+  }
+  if (in_window) {
+    s.label = PixelLabel::DistinctiveFacade;
+    const float fy = std::min(wy, 1.f - wy) * wh;
+    const float fw = f.frame_w;
+    bool frame = c.frame_x || fy < fw || c.mullion_x;
+    if (f.win_style == WindowStyle::Cross) {
+      frame = frame || std::fabs(wy - 0.62f) * wh < fw * 0.45f;
+    } else if (f.win_style == WindowStyle::Arched) {
+      frame = frame || std::fabs(wy - arch_y) * wh < fw * 0.45f;
+    }
+    if (frame) {
+      s.albedo = f.frame;
+    } else {
+      pane(f, hash2(c.bi, storey, f.seed), c.wx, wy, s);
+      if ((1.f - wy) * wh < 2.5f * fw) s.albedo = s.albedo * 0.55f;  // reveal shadow
+    }
+    s.albedo = mix(s.albedo, c.average, far);
+    return true;
+  }
+  return false;
+}
+
+// Around the windows of an upper storey (zz metres into it, wy as for
+// window_opening): sill and lintel, shutters, balcony, or else the wall; all
+// fade to the column's average with distance.
+inline void window_surround(const FacadeColumn& c, float zz, float wy, int storey, const Rgb& wall,
+                            FacadeShade& s) {
+  const Facade& f = *c.f;
+  const float wh = f.win_h, sill = f.sill;
+  const float far = c.far;
+  if (c.sill_x) {
+    if (zz >= sill - 0.13f && zz < sill) {
+      s.label = PixelLabel::DistinctiveFacade;
+      s.albedo = mix(f.trim * (zz < sill - 0.09f ? 0.6f : 1.0f), c.average, far);
+      return;
+    }
+    if (f.win_style != WindowStyle::Arched && (f.seed & 6) == 6 && zz >= sill + wh &&
+        zz < sill + wh + 0.22f) {
+      s.label = PixelLabel::DistinctiveFacade;
+      s.albedo = mix(f.trim * 0.92f, c.average, far);
+      return;
+    }
+  }
+  if (c.shutter_x && wy >= 0.f && wy < 1.f) {
+    s.label = PixelLabel::DistinctiveFacade;
+    s.albedo = mix(f.shutter * lerpf(0.88f, fracf(zz / 0.09f) < 0.4f ? 0.75f : 1.0f, c.mid),
+                   c.average, far);
+    return;
+  }
+  if (c.balcony_x && zz < 1.05f && (c.bi + storey) % 2 == 0) {
+    s.label = PixelLabel::DistinctiveFacade;
+    if (zz < 0.16f) {
+      s.albedo = f.trim * 0.85f;
+    } else if (zz > 0.95f || c.rail_bar) {
+      s.albedo = {0.12f, 0.12f, 0.13f};
+    } else {
+      s.albedo = wall * 0.8f;  // seen through the railing
+    }
+    s.albedo = mix(s.albedo, c.average, far);
+    return;
+  }
+  s.albedo = mix(s.albedo, c.average, far);
+}
+
 }  // namespace
 }  // namespace facade_detail
 
@@ -242,18 +360,7 @@ FacadeShade shade_facade(const City::Impl& city, FacadeColumn& c, float z) {
   s.albedo = wall;
 
   if (c.kind == FaceKind::Side || f.plain) {
-    if (f.mural) {
-      const float vv = z / std::max(H, 1.f);
-      if (vv > 0.06f && vv < 0.96f && c.mural_u > 0.03f && c.mural_u < 0.97f) {
-        s.albedo = mural_colour(f, c.mural_u, vv);
-        s.label = PixelLabel::DistinctiveFacade;
-      }
-      return s;
-    }
-    if (c.kind == FaceKind::Front) {
-      if (z >= H - f.cornice_h) s.albedo = f.wall * 0.8f;  // coping
-      if (z < gh) ground_floor(city, c, z, s, wall);
-    }
+    plain_face(city, c, z, wall, s);
     return s;
   }
 
@@ -297,84 +404,13 @@ FacadeShade shade_facade(const City::Impl& city, FacadeColumn& c, float z) {
   const float zz = storey_z;
   const float wh = f.win_h, sill = f.sill;
   const float wy = (zz - sill) / wh;
-  const float far = c.far;
 
   if (f.material == Material::Glass) {
-    // Curtain wall: mullions, spandrels, reflective panes.
-    s.label = PixelLabel::DistinctiveFacade;
-    if (c.curtain_mullion || zz < 0.75f) {
-      s.albedo = zz < 0.75f ? f.wall * 0.75f : Rgb{0.62f, 0.64f, 0.66f};
-    } else {
-      const float big = c.streak.at(z);
-      const uint32_t ph = hash2(c.bi, storey, f.seed);
-      s.albedo = f.wall * (0.8f + 0.5f * big + 0.12f * unit(ph));
-      if (unit(ph) < f.lit_share * 0.5f) s.emit = Rgb{0.9f, 0.85f, 0.7f} * 0.3f;
-    }
-    s.albedo = mix(s.albedo, f.wall * 1.1f, far * 0.6f);
+    curtain_wall(c, z, zz, storey, s);
     return s;
   }
-
-  bool in_window = c.win_x && wy >= 0.f && wy < 1.f;
-  float arch_y = 1.f;
-  if (in_window && f.win_style == WindowStyle::Arched) {
-    const float a = std::min(0.5f * c.ww / wh, 0.45f);
-    arch_y = 1.f - a;
-    if (wy > arch_y) {
-      const float dx = (c.wx - 0.5f) * 2.f, dy = (wy - arch_y) / a;
-      in_window = dx * dx + dy * dy < 1.f;
-    }
-  }
-  if (in_window) {
-    s.label = PixelLabel::DistinctiveFacade;
-    const float fy = std::min(wy, 1.f - wy) * wh;
-    const float fw = f.frame_w;
-    bool frame = c.frame_x || fy < fw || c.mullion_x;
-    if (f.win_style == WindowStyle::Cross) {
-      frame = frame || std::fabs(wy - 0.62f) * wh < fw * 0.45f;
-    } else if (f.win_style == WindowStyle::Arched) {
-      frame = frame || std::fabs(wy - arch_y) * wh < fw * 0.45f;
-    }
-    if (frame) {
-      s.albedo = f.frame;
-    } else {
-      pane(f, hash2(c.bi, storey, f.seed), c.wx, wy, s);
-      if ((1.f - wy) * wh < 2.5f * fw) s.albedo = s.albedo * 0.55f;  // reveal shadow
-    }
-    s.albedo = mix(s.albedo, c.average, far);
-    return s;
-  }
-  if (c.sill_x) {
-    if (zz >= sill - 0.13f && zz < sill) {
-      s.label = PixelLabel::DistinctiveFacade;
-      s.albedo = mix(f.trim * (zz < sill - 0.09f ? 0.6f : 1.0f), c.average, far);
-      return s;
-    }
-    if (f.win_style != WindowStyle::Arched && (f.seed & 6) == 6 && zz >= sill + wh &&
-        zz < sill + wh + 0.22f) {
-      s.label = PixelLabel::DistinctiveFacade;
-      s.albedo = mix(f.trim * 0.92f, c.average, far);
-      return s;
-    }
-  }
-  if (c.shutter_x && wy >= 0.f && wy < 1.f) {
-    s.label = PixelLabel::DistinctiveFacade;
-    s.albedo = mix(f.shutter * lerpf(0.88f, fracf(zz / 0.09f) < 0.4f ? 0.75f : 1.0f, c.mid),
-                   c.average, far);
-    return s;
-  }
-  if (c.balcony_x && zz < 1.05f && (c.bi + storey) % 2 == 0) {
-    s.label = PixelLabel::DistinctiveFacade;
-    if (zz < 0.16f) {
-      s.albedo = f.trim * 0.85f;
-    } else if (zz > 0.95f || c.rail_bar) {
-      s.albedo = {0.12f, 0.12f, 0.13f};
-    } else {
-      s.albedo = wall * 0.8f;  // seen through the railing
-    }
-    s.albedo = mix(s.albedo, c.average, far);
-    return s;
-  }
-  s.albedo = mix(s.albedo, c.average, far);
+  if (window_opening(c, wy, storey, s)) return s;
+  window_surround(c, zz, wy, storey, wall, s);
   return s;
 }
 

@@ -151,10 +151,10 @@ WallFace face_of(const View& v, const Hit& h) {
   return w;
 }
 
-}  // namespace
+// ---------------------------------------------------------------- render_view's phases
 
-RenderOutput render_view(const City& city, const Camera& cam, const Conditions& cond,
-                         const std::vector<Transient>& transients) {
+// Throws StunError unless the camera's image size, pose and field of view are usable.
+void check_camera(const Camera& cam) {
   if (cam.width <= 0 || cam.height <= 0 || cam.width > 16384 || cam.height > 16384) {
     throw StunError("render: image size " + std::to_string(cam.width) + " x " +
                     std::to_string(cam.height) + " is not valid");
@@ -167,6 +167,115 @@ RenderOutput render_view(const City& city, const Camera& cam, const Conditions& 
     throw StunError("render: horizontal field of view " + std::to_string(cam.hfov) +
                     " rad is outside 0.05 .. 3");
   }
+}
+
+// Fills the per-row tables (each sized H): slope of the ray (tan of elevation
+// at unit forward depth), ground depth, ground fog.
+void row_tables(const View& v, std::vector<float>& slope, std::vector<float>& gdepth,
+                std::vector<float>& gfog) {
+  const int H = v.H;
+  for (int r = 0; r < H; ++r) {
+    slope[size_t(r)] = (v.horizon - (float(r) + 0.5f)) / v.f;
+    const float s = slope[size_t(r)];
+    const float D = s < -1e-6f ? std::min(v.camz / -s, 5000.f) : 5000.f;
+    gdepth[size_t(r)] = D;
+    gfog[size_t(r)] = 1.f - std::exp(-v.fog_k * D);
+  }
+}
+
+// The first image row whose centre is at or below image row y, clamped to [0, H].
+inline int row_of(float y, int H) { return std::clamp(int(std::ceil(y - 0.5f)), 0, H); }
+
+// Cast of one column's ray (dx, dy): the walls entered along it, nearest
+// first, each visible above the ones in front of it; returns their number.
+int cast_column(const City::Impl& c, const View& v, const Camera& cam, double dx, double dy,
+                uint32_t cam_cell, Hit (&hits)[kMaxHits]) {
+  const int H = v.H;
+  int nh = 0;
+  float cover = float(H) + 1e6f;
+  uint32_t cur = cam_cell;
+  walk_grid(c, cam.x, cam.y, dx, dy, kMaxDepth, [&](int ix, int iy, double t, int axis, int step) {
+    const uint32_t o = c.occ[size_t(iy) * c.nx + ix];
+    if (o == cur) return true;
+    cur = o;
+    if (!o) return true;
+    const float tf = std::max(float(t), 0.05f);
+    const Building& b = c.buildings[o - 1];
+    const int nx = axis == 0 ? -step : 0, ny = axis == 1 ? -step : 0;
+    const float hx = float(cam.x + t * dx), hy = float(cam.y + t * dy);
+    float L;
+    const float u = face_u(b, nx, ny, hx, hy, L);
+    const float top_z = face_top(b, nx == b.fnx && ny == b.fny, u, L);
+    const float top = v.horizon - v.f * (top_z - v.camz) / tf;
+    if (top >= cover) return true;
+    Hit& h = hits[nh++];
+    h.t = tf;
+    h.top = top;
+    h.hx = hx;
+    h.hy = hy;
+    h.u = u;
+    h.L = L;
+    h.top_z = top_z;
+    h.b = o - 1;
+    h.nx = int8_t(nx);
+    h.ny = int8_t(ny);
+    cover = top;
+    return top > 0.f && nh < kMaxHits;
+  });
+  return nh;
+}
+
+// One image column: its index and its ray at unit forward depth.
+struct ColumnRay {
+  int col;
+  double dx, dy;
+  float dlen;  // length of (dx, dy)
+};
+
+// Walls of one column: shades, nearest first, the rows each hit shows above
+// the ones in front of it, below row `limit`; returns the top row reached.
+int shade_walls(const City::Impl& c, const View& v, const ColumnRay& ray, const Hit* hits, int nh,
+                int limit, const std::vector<float>& slope, FacadeColumn& fcol, RenderOutput& out,
+                std::vector<float>& depth) {
+  const int W = v.W, H = v.H;
+  const int col = ray.col;
+  const double dx = ray.dx, dy = ray.dy;
+  const float dlen = ray.dlen;
+  for (int i = 0; i < nh; ++i) {
+    const Hit& h = hits[i];
+    const int r0 = row_of(h.top, H);
+    if (r0 >= limit) continue;
+    const WallFace w = face_of(v, h);
+    const float px = h.t * dlen / v.f;
+    const float height = w.b->height, top_z = h.top_z;
+    const float cosn = std::fabs(float(dx) * h.nx + float(dy) * h.ny) / dlen;
+    facade_column(c, *w.facade, w.kind, height, w.u, w.L, px, px / std::max(cosn, 0.08f), fcol);
+    for (int r = r0; r < limit; ++r) {
+      const float z = clampf(v.camz + slope[size_t(r)] * h.t, 0.f, top_z);
+      FacadeShade s;
+      if (z > height) {  // gable or rooftop structure above the facade
+        s.albedo = w.b->roof_colour * (w.b->roof == 1 && top_z - z < 0.25f ? 0.7f : 1.f);
+        s.emit = {0, 0, 0};
+        s.label = PixelLabel::PlainWall;
+      } else {
+        s = shade_facade(c, fcol, z);
+      }
+      Rgb colr = s.albedo * (z >= w.shadow_z ? w.lit : w.shade) + s.emit * v.night;
+      colr = mix(colr, v.fog, w.fog);
+      put(out.image.ptr<uint8_t>(r) + 3 * col, colr);
+      out.labels.ptr<uint8_t>(r)[col] = uint8_t(s.label);
+      depth[size_t(r) * W + col] = h.t;
+    }
+    limit = r0;
+  }
+  return limit;
+}
+
+}  // namespace
+
+RenderOutput render_view(const City& city, const Camera& cam, const Conditions& cond,
+                         const std::vector<Transient>& transients) {
+  check_camera(cam);
   const City::Impl& c = city.impl();
   const View v = make_view(c, cam, cond);
   const int W = v.W, H = v.H;
@@ -181,19 +290,12 @@ RenderOutput render_view(const City& city, const Camera& cam, const Conditions& 
   // ground depth, ground fog, ground pixel footprints.
   std::vector<float> slope(static_cast<size_t>(H)), gdepth(static_cast<size_t>(H)),
       gfog(static_cast<size_t>(H));
-  for (int r = 0; r < H; ++r) {
-    slope[size_t(r)] = (v.horizon - (float(r) + 0.5f)) / v.f;
-    const float s = slope[size_t(r)];
-    const float D = s < -1e-6f ? std::min(v.camz / -s, 5000.f) : 5000.f;
-    gdepth[size_t(r)] = D;
-    gfog[size_t(r)] = 1.f - std::exp(-v.fog_k * D);
-  }
+  row_tables(v, slope, gdepth, gfog);
   const uint32_t cam_cell = c.occ_at_m(float(cam.x), float(cam.y));
   Sky sky;
   sky.init(v, slope);
 
   FacadeColumn fcol;
-  auto row_of = [&](float y) { return std::clamp(int(std::ceil(y - 0.5f)), 0, H); };
 
   for (int col = 0; col < W; ++col) {
     const double k = (double(col) + 0.5 - 0.5 * W) / v.f;
@@ -202,43 +304,12 @@ RenderOutput render_view(const City& city, const Camera& cam, const Conditions& 
     // Cast: walls entered along the ray, nearest first, each visible above
     // the ones in front of it.
     Hit hits[kMaxHits];
-    int nh = 0;
-    float cover = float(H) + 1e6f;
-    uint32_t cur = cam_cell;
-    walk_grid(c, cam.x, cam.y, dx, dy, kMaxDepth,
-              [&](int ix, int iy, double t, int axis, int step) {
-                const uint32_t o = c.occ[size_t(iy) * c.nx + ix];
-                if (o == cur) return true;
-                cur = o;
-                if (!o) return true;
-                const float tf = std::max(float(t), 0.05f);
-                const Building& b = c.buildings[o - 1];
-                const int nx = axis == 0 ? -step : 0, ny = axis == 1 ? -step : 0;
-                const float hx = float(cam.x + t * dx), hy = float(cam.y + t * dy);
-                float L;
-                const float u = face_u(b, nx, ny, hx, hy, L);
-                const float top_z = face_top(b, nx == b.fnx && ny == b.fny, u, L);
-                const float top = v.horizon - v.f * (top_z - v.camz) / tf;
-                if (top >= cover) return true;
-                Hit& h = hits[nh++];
-                h.t = tf;
-                h.top = top;
-                h.hx = hx;
-                h.hy = hy;
-                h.u = u;
-                h.L = L;
-                h.top_z = top_z;
-                h.b = o - 1;
-                h.nx = int8_t(nx);
-                h.ny = int8_t(ny);
-                cover = top;
-                return top > 0.f && nh < kMaxHits;
-              });
+    const int nh = cast_column(c, v, cam, dx, dy, cam_cell, hits);
 
     // Ground below the first wall (or the horizon).
     const float ground_line =
         nh > 0 ? std::max(v.horizon + v.f * v.camz / hits[0].t, v.horizon) : v.horizon;
-    const int g0 = row_of(ground_line);
+    const int g0 = row_of(ground_line, H);
     auto ground_pixel = [&](int r) {
       const float D = gdepth[size_t(r)];
       const float gx = float(cam.x + D * dx), gy = float(cam.y + D * dy);
@@ -256,34 +327,8 @@ RenderOutput render_view(const City& city, const Camera& cam, const Conditions& 
     for (int r = g0; r < H; ++r) ground_pixel(r);
 
     // Walls.
-    int limit = g0;
-    for (int i = 0; i < nh; ++i) {
-      const Hit& h = hits[i];
-      const int r0 = row_of(h.top);
-      if (r0 >= limit) continue;
-      const WallFace w = face_of(v, h);
-      const float px = h.t * dlen / v.f;
-      const float height = w.b->height, top_z = h.top_z;
-      const float cosn = std::fabs(float(dx) * h.nx + float(dy) * h.ny) / dlen;
-      facade_column(c, *w.facade, w.kind, height, w.u, w.L, px, px / std::max(cosn, 0.08f), fcol);
-      for (int r = r0; r < limit; ++r) {
-        const float z = clampf(v.camz + slope[size_t(r)] * h.t, 0.f, top_z);
-        FacadeShade s;
-        if (z > height) {  // gable or rooftop structure above the facade
-          s.albedo = w.b->roof_colour * (w.b->roof == 1 && top_z - z < 0.25f ? 0.7f : 1.f);
-          s.emit = {0, 0, 0};
-          s.label = PixelLabel::PlainWall;
-        } else {
-          s = shade_facade(c, fcol, z);
-        }
-        Rgb colr = s.albedo * (z >= w.shadow_z ? w.lit : w.shade) + s.emit * v.night;
-        colr = mix(colr, v.fog, w.fog);
-        put(out.image.ptr<uint8_t>(r) + 3 * col, colr);
-        out.labels.ptr<uint8_t>(r)[col] = uint8_t(s.label);
-        depth[size_t(r) * W + col] = h.t;
-      }
-      limit = r0;
-    }
+    const int limit =
+        shade_walls(c, v, ColumnRay{col, dx, dy, dlen}, hits, nh, g0, slope, fcol, out, depth);
 
     // Sky above everything (far ground if the camera looks over low walls).
     for (int r = 0; r < limit; ++r) {

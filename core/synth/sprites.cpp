@@ -102,6 +102,120 @@ bool street_light(const SpriteView& s, float xm, float zm, SpriteShade& o) {
   return false;
 }
 
+// A vehicle's pixel above the underbody: where it is (xn = xm / hw in
+// -1 .. 1, ax = |xn|) and what its parts share.
+struct VehiclePoint {
+  float xm, zm;
+  float hw, xn, ax;
+  float side, h, wheel_r;
+  float body_top, body_bottom;
+  bool bus, van;
+  Rgb body, glass;
+};
+
+// A vehicle's body (below body_top): rounded corners, bumper, lights and
+// plate (front or back) or doors, crease and wheel arches (side), a bus's
+// window band. False where a rounded corner cuts it away.
+inline bool vehicle_body(const SpriteView& s, const VehiclePoint& p, SpriteShade& o) {
+  const float xm = p.xm, zm = p.zm, hw = p.hw, xn = p.xn, ax = p.ax;
+  const float side = p.side, h = p.h, wheel_r = p.wheel_r;
+  const float body_top = p.body_top, body_bottom = p.body_bottom;
+  const bool bus = p.bus, van = p.van;
+  const Rgb body = p.body, glass = p.glass;
+  // Rounded corners.
+  const float corner = bus ? 0.12f : 0.18f;
+  if (ax * hw > hw - corner && (zm > body_top - corner || zm < body_bottom + 0.05f)) {
+    const float cx = hw - corner,
+                cz = zm > body_top - corner ? body_top - corner : body_bottom + corner;
+    const float dx = ax * hw - cx, dz = zm - cz;
+    if (dx * dx + dz * dz > corner * corner) return false;
+  }
+  const float t = (zm - body_bottom) / (body_top - body_bottom);
+  Rgb c = body * (0.82f + 0.25f * t);
+  if (std::fabs(t - 0.72f) < 0.05f) c = body * 1.15f;  // shoulder highlight
+  if (zm < body_bottom + 0.12f) c = bus ? body * 0.6f : Rgb{0.12f, 0.12f, 0.13f};  // bumper / skirt
+  if (side < 0.5f) {
+    // Front or back: lights and plate.
+    if (ax > 0.62f && ax < 0.9f && t > 0.45f && t < 0.7f) {
+      if (s.away) {
+        c = {0.70f, 0.06f, 0.05f};
+        o.emit = Rgb{0.9f, 0.1f, 0.05f} * 0.4f;
+      } else {
+        c = {0.88f, 0.88f, 0.82f};
+        o.emit = Rgb{1.0f, 0.95f, 0.8f} * 0.5f;
+      }
+    }
+    if (ax < 0.22f && t > 0.12f && t < 0.32f) c = {0.9f, 0.9f, 0.86f};
+  } else {
+    const float fx = xn * s.front_sign;  // +1 at the front
+    const float seam = 0.012f + 0.02f / std::max(hw, 0.5f);
+    if (!bus && !van && (std::fabs(fx - 0.12f) < seam || std::fabs(fx + 0.38f) < seam) && t > 0.15f)
+      c = body * 0.6f;                                                     // door gaps
+    if (van && std::fabs(fx + 0.05f) < seam && t > 0.1f) c = body * 0.6f;  // sliding door
+    if (std::fabs(t - 0.5f) < 0.025f) c = c * 0.85f;                       // crease
+    // Wheel arches: a dark rim around each wheel.
+    const float wc = bus ? 0.68f : 0.64f;
+    for (float sgn : {-1.f, 1.f}) {
+      const float wx = (xn - sgn * wc) * hw, wz = zm - wheel_r;
+      const float d = std::sqrt(wx * wx + wz * wz);
+      if (d < wheel_r * 1.22f) c = Rgb{0.06f, 0.06f, 0.065f};
+    }
+  }
+  if (bus && zm > h * 0.38f && zm < h * 0.85f) {
+    // Window band with pillars.
+    if (side > 0.5f) {
+      if (std::fabs(std::fmod(xm + 30.f, 1.3f) - 0.65f) > 0.07f && ax < 0.95f) c = glass;
+    } else if (ax < 0.88f) {
+      c = mix(glass, Rgb{0.45f, 0.5f, 0.56f}, 0.3f * (zm - h * 0.38f) / (h * 0.47f));
+    }
+  }
+  if (van && zm > h * 0.5f * 0.9f) c = body;  // the box continues above
+  o.albedo = c;
+  return true;
+}
+
+// Above a car's or van's body: the cabin with its windows (car) or the box
+// (van). False above the roof or beside the cabin.
+inline bool vehicle_top(const SpriteView& s, const VehiclePoint& p, SpriteShade& o) {
+  const float zm = p.zm, hw = p.hw, xn = p.xn, ax = p.ax;
+  const float side = p.side, h = p.h;
+  const float body_top = p.body_top;
+  const bool van = p.van;
+  const Rgb body = p.body, glass = p.glass;
+  const float t = (zm - body_top) / (h - body_top);
+  if (t > 1.f) return false;
+  if (van) {
+    const float half = lerpf(0.9f, 0.97f, side) - 0.05f * t;
+    if (ax > half) return false;
+    Rgb c = body * (0.95f + 0.1f * t);
+    if (side > 0.5f) {
+      const float front = xn * s.front_sign;  // +1 at the front
+      if (front > 0.55f && front < half - 0.04f && t < 0.85f) c = glass;
+    } else if (t > 0.1f && t < 0.8f && ax < half - 0.1f && !s.away) {
+      c = glass;
+    } else if (s.away && std::fabs(xn) < 0.02f) {
+      c = body * 0.6f;  // rear door split
+    }
+    o.albedo = c;
+    return true;
+  }
+  const float bottom_half = lerpf(0.88f, 0.6f, side), top_half = lerpf(0.72f, 0.36f, side);
+  const float half = lerpf(bottom_half, top_half, t);
+  const float shift = side * 0.08f * -s.front_sign;  // cabin sits slightly back
+  const float xc = xn - shift;
+  if (std::fabs(xc) > half) return false;
+  const float inset = 0.06f / hw;
+  Rgb c = body;
+  if (t > 0.12f && t < 0.86f && std::fabs(xc) < half - inset) {
+    c = mix(glass, Rgb{0.50f, 0.56f, 0.62f}, 0.35f * t);
+    if (side > 0.5f && std::fabs(xc) < 0.03f) c = body * 0.7f;  // pillar
+  } else if (t >= 0.86f) {
+    c = body * 1.08f;
+  }
+  o.albedo = c;
+  return true;
+}
+
 // Cars, vans and buses, shaded in coordinates normalised to the half width.
 bool vehicle(const SpriteView& s, float xm, float zm, SpriteShade& o) {
   const float hw = 0.5f * s.w;
@@ -140,94 +254,12 @@ bool vehicle(const SpriteView& s, float xm, float zm, SpriteShade& o) {
     }
     return false;
   }
-  if (zm < body_top) {
-    // Rounded corners.
-    const float corner = bus ? 0.12f : 0.18f;
-    if (ax * hw > hw - corner && (zm > body_top - corner || zm < body_bottom + 0.05f)) {
-      const float cx = hw - corner,
-                  cz = zm > body_top - corner ? body_top - corner : body_bottom + corner;
-      const float dx = ax * hw - cx, dz = zm - cz;
-      if (dx * dx + dz * dz > corner * corner) return false;
-    }
-    const float t = (zm - body_bottom) / (body_top - body_bottom);
-    Rgb c = body * (0.82f + 0.25f * t);
-    if (std::fabs(t - 0.72f) < 0.05f) c = body * 1.15f;  // shoulder highlight
-    if (zm < body_bottom + 0.12f)
-      c = bus ? body * 0.6f : Rgb{0.12f, 0.12f, 0.13f};  // bumper / skirt
-    if (side < 0.5f) {
-      // Front or back: lights and plate.
-      if (ax > 0.62f && ax < 0.9f && t > 0.45f && t < 0.7f) {
-        if (s.away) {
-          c = {0.70f, 0.06f, 0.05f};
-          o.emit = Rgb{0.9f, 0.1f, 0.05f} * 0.4f;
-        } else {
-          c = {0.88f, 0.88f, 0.82f};
-          o.emit = Rgb{1.0f, 0.95f, 0.8f} * 0.5f;
-        }
-      }
-      if (ax < 0.22f && t > 0.12f && t < 0.32f) c = {0.9f, 0.9f, 0.86f};
-    } else {
-      const float fx = xn * s.front_sign;  // +1 at the front
-      const float seam = 0.012f + 0.02f / std::max(hw, 0.5f);
-      if (!bus && !van && (std::fabs(fx - 0.12f) < seam || std::fabs(fx + 0.38f) < seam) &&
-          t > 0.15f)
-        c = body * 0.6f;                                                     // door gaps
-      if (van && std::fabs(fx + 0.05f) < seam && t > 0.1f) c = body * 0.6f;  // sliding door
-      if (std::fabs(t - 0.5f) < 0.025f) c = c * 0.85f;                       // crease
-      // Wheel arches: a dark rim around each wheel.
-      const float wc = bus ? 0.68f : 0.64f;
-      for (float sgn : {-1.f, 1.f}) {
-        const float wx = (xn - sgn * wc) * hw, wz = zm - wheel_r;
-        const float d = std::sqrt(wx * wx + wz * wz);
-        if (d < wheel_r * 1.22f) c = Rgb{0.06f, 0.06f, 0.065f};
-      }
-    }
-    if (bus && zm > h * 0.38f && zm < h * 0.85f) {
-      // Window band with pillars.
-      if (side > 0.5f) {
-        if (std::fabs(std::fmod(xm + 30.f, 1.3f) - 0.65f) > 0.07f && ax < 0.95f) c = glass;
-      } else if (ax < 0.88f) {
-        c = mix(glass, Rgb{0.45f, 0.5f, 0.56f}, 0.3f * (zm - h * 0.38f) / (h * 0.47f));
-      }
-    }
-    if (van && zm > h * 0.5f * 0.9f) c = body;  // the box continues above
-    o.albedo = c;
-    return true;
-  }
+  const VehiclePoint p{xm,      zm,       hw,          xn,  ax,  side, h,
+                       wheel_r, body_top, body_bottom, bus, van, body, glass};
+  if (zm < body_top) return vehicle_body(s, p, o);
   if (bus) return false;
   // Cabin (car) or box (van).
-  const float t = (zm - body_top) / (h - body_top);
-  if (t > 1.f) return false;
-  if (van) {
-    const float half = lerpf(0.9f, 0.97f, side) - 0.05f * t;
-    if (ax > half) return false;
-    Rgb c = body * (0.95f + 0.1f * t);
-    if (side > 0.5f) {
-      const float front = xn * s.front_sign;  // +1 at the front
-      if (front > 0.55f && front < half - 0.04f && t < 0.85f) c = glass;
-    } else if (t > 0.1f && t < 0.8f && ax < half - 0.1f && !s.away) {
-      c = glass;
-    } else if (s.away && std::fabs(xn) < 0.02f) {
-      c = body * 0.6f;  // rear door split
-    }
-    o.albedo = c;
-    return true;
-  }
-  const float bottom_half = lerpf(0.88f, 0.6f, side), top_half = lerpf(0.72f, 0.36f, side);
-  const float half = lerpf(bottom_half, top_half, t);
-  const float shift = side * 0.08f * -s.front_sign;  // cabin sits slightly back
-  const float xc = xn - shift;
-  if (std::fabs(xc) > half) return false;
-  const float inset = 0.06f / hw;
-  Rgb c = body;
-  if (t > 0.12f && t < 0.86f && std::fabs(xc) < half - inset) {
-    c = mix(glass, Rgb{0.50f, 0.56f, 0.62f}, 0.35f * t);
-    if (side > 0.5f && std::fabs(xc) < 0.03f) c = body * 0.7f;  // pillar
-  } else if (t >= 0.86f) {
-    c = body * 1.08f;
-  }
-  o.albedo = c;
-  return true;
+  return vehicle_top(s, p, o);
 }
 
 bool pedestrian(const SpriteView& s, float xm, float zm, SpriteShade& o) {

@@ -222,15 +222,9 @@ void write_sample_sheet(const SplitPlan& plan, const fs::path& out, const fs::pa
   write_bytes(file, jpeg);
 }
 
-}  // namespace
-
-bool synth_dataset_complete(const fs::path& dir) {
-  std::error_code ec;
-  return fs::is_regular_file(dir / "manifest.json", ec);
-}
-
-SynthSummary run_synth(const SynthOptions& opt, const JobContext& ctx) {
-  const auto t0 = std::chrono::steady_clock::now();
+// The preset named in the options, with the options' image size and counts
+// applied; throws StunError on invalid ones.
+SynthPreset preset_for(const SynthOptions& opt) {
   SynthPreset preset = preset_by_name(opt.preset);
   if (opt.width < 0) throw StunError("--size must be a positive number of pixels");
   if (opt.width > 0) {
@@ -243,6 +237,106 @@ SynthSummary run_synth(const SynthOptions& opt, const JobContext& ctx) {
   if (opt.db_per_split < 0 || opt.queries_per_split < 0) throw StunError("counts must be positive");
   if (opt.db_per_split > 0) preset.db_per_split = opt.db_per_split;
   if (opt.queries_per_split > 0) preset.queries_per_split = opt.queries_per_split;
+  return preset;
+}
+
+// Registers a structure file to be written under a pending name (and put in
+// place at the end); returns the pending name.
+fs::path pending_name(std::vector<std::pair<fs::path, fs::path>>& pending,
+                      const fs::path& structure_dir, const std::string& file) {
+  const fs::path final_path = structure_dir / file;
+  pending.emplace_back(structure_dir / ("." + file + ".pending"), final_path);
+  return pending.back().first;
+}
+
+// One split: renders its database and query images in parallel (keeping a
+// grey thumbnail of each), scores the raw-pixel baseline, and writes its
+// structure files under pending names; returns its summary.
+SplitSummary render_split(const City& city, SplitPlan& plan, const SynthOptions& opt, int threads,
+                          const JobContext& ctx, const fs::path& structure_dir,
+                          std::vector<std::pair<fs::path, fs::path>>& pending) {
+  const std::string& split = plan.region.name;
+  fs::create_directories(opt.out / "database" / split);
+  fs::create_directories(opt.out / "queries" / split);
+  MatrixF db_thumbs(int64_t(plan.db.size()), 256), q_thumbs(int64_t(plan.queries.size()), 256);
+  parallel_for_each(int64_t(plan.db.size()), threads, "database " + split, ctx, [&](int64_t i) {
+    const DbCapture& c = plan.db[size_t(i)];
+    const std::vector<uint8_t> jpeg = capture_database_image(city, c);
+    const auto t = grey_thumbnail(cv::imdecode(jpeg, cv::IMREAD_COLOR), 16);
+    std::copy(t.begin(), t.end(), db_thumbs.row(i));
+    write_bytes(opt.out / "database" / c.image, jpeg);
+  });
+  parallel_for_each(int64_t(plan.queries.size()), threads, "queries " + split, ctx, [&](int64_t i) {
+    QueryCapture& q = plan.queries[size_t(i)];
+    const std::vector<uint8_t> jpeg = capture_query_image(city, q);
+    const auto t = grey_thumbnail(cv::imdecode(jpeg, cv::IMREAD_COLOR), 16);
+    std::copy(t.begin(), t.end(), q_thumbs.row(i));
+    write_bytes(opt.out / "queries" / q.image, jpeg);
+  });
+
+  SplitSummary s;
+  s.name = split;
+  s.num_db = int64_t(plan.db.size());
+  s.num_queries = int64_t(plan.queries.size());
+  for (const auto& q : plan.queries) s.limited_view += q.limited != LimitedView::None;
+  const PlaceDataset d = split_dataset(plan, opt.out);
+  const Positives pos = positives_within_radius(d.utm_db, d.utm_q, 10.0);
+  const std::vector<int64_t> evaluated = evaluated_queries(pos);
+  s.with_positive_10m = double(evaluated.size()) / double(std::max<int64_t>(1, s.num_queries));
+  KnnOptions ko;
+  ko.k = 1;
+  const Retrieval r = knn_search(db_thumbs, q_thumbs, ko);
+  s.pixel_recall1 = evaluated.empty() ? 0.0 : recall_at(r, pos, evaluated, 1);
+
+  const std::string stem = std::string(kDatasetName) + "_" + split;
+  write_text_atomically(pending_name(pending, structure_dir, stem + "_queries.csv"),
+                        query_csv(plan));
+  write_text_atomically(pending_name(pending, structure_dir, stem + "_database.csv"),
+                        database_csv(plan));
+  s.structure_file = structure_dir / (stem + ".mat");
+  write_structure_file(pending_name(pending, structure_dir, stem + ".mat"), d);
+  if (split == "test") write_sample_sheet(plan, opt.out, opt.out / "samples_test.png");
+  return s;
+}
+
+// The dataset's manifest: generator, preset and seed, image and city size,
+// UTM offset, view angles, folders, and each split's summary.
+nlohmann::ordered_json manifest(const SynthOptions& opt, const SynthPreset& preset,
+                                const SynthSummary& summary) {
+  nlohmann::ordered_json m;
+  m["generator"] = kGeneratorVersion;
+  m["dataset"] = kDatasetName;
+  m["preset"] = preset.name;
+  m["seed"] = opt.seed;
+  m["image_size"] = {preset.width, preset.height};
+  m["hfov_deg"] = preset.hfov * 180.0 / kPi;
+  m["city_m"] = {preset.city_width_m, preset.city_height_m};
+  m["utm_offset"] = {kUtmEast, kUtmNorth};
+  m["yaws"] = preset.yaws;
+  m["pitches"] = preset.pitches;
+  m["database_root"] = "database";
+  m["query_root"] = "queries";
+  for (const auto& s : summary.splits) {
+    m["splits"][s.name] = {{"structure", "structure/" + s.structure_file.filename().string()},
+                           {"database_images", s.num_db},
+                           {"queries", s.num_queries},
+                           {"limited_view_queries", s.limited_view},
+                           {"queries_with_positive_10m", s.with_positive_10m},
+                           {"pixel_baseline_recall@1", s.pixel_recall1}};
+  }
+  return m;
+}
+
+}  // namespace
+
+bool synth_dataset_complete(const fs::path& dir) {
+  std::error_code ec;
+  return fs::is_regular_file(dir / "manifest.json", ec);
+}
+
+SynthSummary run_synth(const SynthOptions& opt, const JobContext& ctx) {
+  const auto t0 = std::chrono::steady_clock::now();
+  SynthPreset preset = preset_for(opt);
   if (opt.out.empty()) throw StunError("synth: an output folder is needed (--out DIR)");
   check_writable(opt.out);
   const int threads = opt.threads > 0 ? opt.threads : thread_count();
@@ -286,76 +380,10 @@ SynthSummary run_synth(const SynthOptions& opt, const JobContext& ctx) {
         for (const auto& f : files) fs::remove(f.first, e);
     }
   } guard{pending};
-  auto pending_name = [&](const std::string& file) {
-    const fs::path final_path = structure_dir / file;
-    pending.emplace_back(structure_dir / ("." + file + ".pending"), final_path);
-    return pending.back().first;
-  };
-  for (SplitPlan& plan : plans) {
-    const std::string& split = plan.region.name;
-    fs::create_directories(opt.out / "database" / split);
-    fs::create_directories(opt.out / "queries" / split);
-    MatrixF db_thumbs(int64_t(plan.db.size()), 256), q_thumbs(int64_t(plan.queries.size()), 256);
-    parallel_for_each(int64_t(plan.db.size()), threads, "database " + split, ctx, [&](int64_t i) {
-      const DbCapture& c = plan.db[size_t(i)];
-      const std::vector<uint8_t> jpeg = capture_database_image(*city, c);
-      const auto t = grey_thumbnail(cv::imdecode(jpeg, cv::IMREAD_COLOR), 16);
-      std::copy(t.begin(), t.end(), db_thumbs.row(i));
-      write_bytes(opt.out / "database" / c.image, jpeg);
-    });
-    parallel_for_each(int64_t(plan.queries.size()), threads, "queries " + split, ctx,
-                      [&](int64_t i) {
-                        QueryCapture& q = plan.queries[size_t(i)];
-                        const std::vector<uint8_t> jpeg = capture_query_image(*city, q);
-                        const auto t = grey_thumbnail(cv::imdecode(jpeg, cv::IMREAD_COLOR), 16);
-                        std::copy(t.begin(), t.end(), q_thumbs.row(i));
-                        write_bytes(opt.out / "queries" / q.image, jpeg);
-                      });
+  for (SplitPlan& plan : plans)
+    summary.splits.push_back(render_split(*city, plan, opt, threads, ctx, structure_dir, pending));
 
-    SplitSummary s;
-    s.name = split;
-    s.num_db = int64_t(plan.db.size());
-    s.num_queries = int64_t(plan.queries.size());
-    for (const auto& q : plan.queries) s.limited_view += q.limited != LimitedView::None;
-    const PlaceDataset d = split_dataset(plan, opt.out);
-    const Positives pos = positives_within_radius(d.utm_db, d.utm_q, 10.0);
-    const std::vector<int64_t> evaluated = evaluated_queries(pos);
-    s.with_positive_10m = double(evaluated.size()) / double(std::max<int64_t>(1, s.num_queries));
-    KnnOptions ko;
-    ko.k = 1;
-    const Retrieval r = knn_search(db_thumbs, q_thumbs, ko);
-    s.pixel_recall1 = evaluated.empty() ? 0.0 : recall_at(r, pos, evaluated, 1);
-
-    const std::string stem = std::string(kDatasetName) + "_" + split;
-    write_text_atomically(pending_name(stem + "_queries.csv"), query_csv(plan));
-    write_text_atomically(pending_name(stem + "_database.csv"), database_csv(plan));
-    s.structure_file = structure_dir / (stem + ".mat");
-    write_structure_file(pending_name(stem + ".mat"), d);
-    if (split == "test") write_sample_sheet(plan, opt.out, opt.out / "samples_test.png");
-    summary.splits.push_back(s);
-  }
-
-  nlohmann::ordered_json m;
-  m["generator"] = kGeneratorVersion;
-  m["dataset"] = kDatasetName;
-  m["preset"] = preset.name;
-  m["seed"] = opt.seed;
-  m["image_size"] = {preset.width, preset.height};
-  m["hfov_deg"] = preset.hfov * 180.0 / kPi;
-  m["city_m"] = {preset.city_width_m, preset.city_height_m};
-  m["utm_offset"] = {kUtmEast, kUtmNorth};
-  m["yaws"] = preset.yaws;
-  m["pitches"] = preset.pitches;
-  m["database_root"] = "database";
-  m["query_root"] = "queries";
-  for (const auto& s : summary.splits) {
-    m["splits"][s.name] = {{"structure", "structure/" + s.structure_file.filename().string()},
-                           {"database_images", s.num_db},
-                           {"queries", s.num_queries},
-                           {"limited_view_queries", s.limited_view},
-                           {"queries_with_positive_10m", s.with_positive_10m},
-                           {"pixel_baseline_recall@1", s.pixel_recall1}};
-  }
+  const nlohmann::ordered_json m = manifest(opt, preset, summary);
   ctx.check_stop();
   for (const auto& [written, final_path] : pending) {
     fs::rename(written, final_path, ec);
