@@ -31,7 +31,7 @@ qt_add_resources(STUN_QRC_SOURCES ${PROJECT_SOURCE_DIR}/resources/stun.qrc)
 add_library(stun_gui STATIC ${STUN_QRC_SOURCES} gui/resources.cpp
   gui/message.cpp gui/session.cpp gui/image_cache.cpp gui/query_model.cpp gui/figure_view.cpp
   gui/pair_view.cpp gui/overview_view.cpp gui/reliability_view.cpp gui/job_status_bar.cpp
-  gui/start_page.cpp gui/recent_files.cpp gui/job_dialogs.cpp gui/map_view.cpp
+  gui/start_page.cpp gui/recent_files.cpp gui/job_dialogs.cpp gui/map_view.cpp gui/query_selection.cpp
   gui/demo_dialog.cpp gui/main_window.cpp gui/main_window_jobs.cpp gui/main_window_methods.cpp
   gui/main_window_browser.cpp gui/main_window_compare.cpp gui/main_window_slice.cpp
   gui/main_window_parts.cpp

@@ -64,6 +64,7 @@
 #include "ui/gui/overview_view.h"
 #include "ui/gui/pair_view.h"
 #include "ui/gui/query_model.h"
+#include "ui/gui/query_selection.h"
 #include "ui/gui/reliability_view.h"
 #include "ui/gui/resources.h"
 #include "ui/gui/session.h"
@@ -379,6 +380,73 @@ class GuiTest : public QObject {
       if (s->name() == "current query to top-1") line = s;
     QVERIFY(line);
     QCOMPARE(line->count(), 2);
+  }
+
+  // The views observe the one selection: a change made on the browser's
+  // selection model alone (no MainWindow call) reaches the pair view and the
+  // map, and any other view observing it follows too.
+  void viewsObserveTheOneSelection() {
+    const ui::Session& s = *w_->session();
+    const PlaceDataset& d = s.run.dataset;
+    const std::vector<int64_t>& evaluated = s.methods.front().eval->queries;
+    QVERIFY(evaluated.size() >= 6);
+    ui::PairView extra(w_->image_cache());
+    extra.set_session(w_->session(), w_->method());
+    extra.observe(w_->selection());
+    QItemSelectionModel* rows = w_->browser()->selectionModel();
+    auto row_of = [&](int64_t q) {
+      return w_->proxy()->mapFromSource(w_->query_model()->index(int(q), 0));
+    };
+    const int64_t q = evaluated[4];
+    rows->setCurrentIndex(row_of(q),
+                          QItemSelectionModel::ClearAndSelect | QItemSelectionModel::Rows);
+    QCOMPARE(w_->selection()->current(), q);
+    QCOMPARE(w_->pair_view()->query(), q);
+    QCOMPARE(extra.query(), q);
+    QChart* map = w_->map_view()->figure()->chart("map");
+    QScatterSeries* ringed = nullptr;
+    QLineSeries* line = nullptr;
+    for (QScatterSeries* sc : series_of<QScatterSeries>(map))
+      if (sc->name() == "selected") ringed = sc;
+    for (QLineSeries* l : series_of<QLineSeries>(map))
+      if (l->name() == "current query to top-1") line = l;
+    QVERIFY(ringed && line);
+    const QPointF at = map_point(d, d.utm_q(q, 0), d.utm_q(q, 1));
+    QCOMPARE(ringed->count(), 1);
+    QVERIFY(std::hypot(ringed->at(0).x() - at.x(), ringed->at(0).y() - at.y()) < 1e-6);
+    QCOMPARE(line->count(), 2);
+    QVERIFY(std::hypot(line->at(0).x() - at.x(), line->at(0).y() - at.y()) < 1e-6);
+    // Three more rows selected: four rings, the current query's line stays.
+    for (size_t i = 0; i < 3; ++i) {
+      rows->select(row_of(evaluated[i]), QItemSelectionModel::Select | QItemSelectionModel::Rows);
+    }
+    QCOMPARE(w_->selected_queries().size(), size_t(4));
+    QCOMPARE(ringed->count(), 4);
+    QCOMPARE(line->count(), 2);
+    // What a view selects comes back to every observer.
+    w_->set_current_query(evaluated[5]);
+    QCOMPARE(extra.query(), evaluated[5]);
+    QCOMPARE(w_->pair_view()->query(), evaluated[5]);
+    extra.observe(nullptr);
+    w_->set_current_query(q);
+    QCOMPARE(extra.query(), evaluated[5]);
+  }
+
+  // The selection's slice: chart queries are the slice's, mapped both ways;
+  // a query outside the slice has no chart query.
+  void theSelectionMapsTheSliceBothWays() {
+    ui::QuerySelection& sel = *w_->selection();
+    QCOMPARE(sel.to_whole(3), int64_t(3));
+    QCOMPARE(sel.to_charts({-1, 2, 7}), (std::vector<int64_t>{2, 7}));
+    sel.set_slice({1, 4, 9}, 12);
+    QCOMPARE(sel.to_whole(0), int64_t(1));
+    QCOMPARE(sel.to_whole(2), int64_t(9));
+    QCOMPARE(sel.to_whole(3), int64_t(-1));
+    QCOMPARE(sel.to_whole(-1), int64_t(-1));
+    QCOMPARE(sel.to_charts({9, 2, 4, 1, 11, 40}), (std::vector<int64_t>{2, 1, 0}));
+    sel.set_slice({}, 12);
+    QCOMPARE(sel.to_whole(5), int64_t(5));
+    QCOMPARE(sel.to_charts({5}), (std::vector<int64_t>{5}));
   }
 
   // The map fills its tab with equal metres per pixel on both axes; the

@@ -38,6 +38,7 @@
 #include "ui/gui/overview_view.h"
 #include "ui/gui/pair_view.h"
 #include "ui/gui/query_model.h"
+#include "ui/gui/query_selection.h"
 #include "ui/gui/recent_files.h"
 #include "ui/gui/reliability_view.h"
 #include "ui/gui/resources.h"
@@ -104,6 +105,8 @@ MainWindow::MainWindow(QWidget* parent)
   setCentralWidget(stack_);
   QDockWidget* browser_dock = make_browser_dock();
   QDockWidget* pair_dock = make_pair_dock();
+  pair_->observe(selection_);
+  map_->observe(selection_);
   // The database browser shares the query browser's place, one tab each.
   auto* database_dock = new QDockWidget(tr("Database browser"));
   database_dock->setObjectName("database_dock");
@@ -151,7 +154,7 @@ void MainWindow::show_session(std::unique_ptr<Session> session) {
   setWindowTitle(tr("%1 - STUN Studio").arg(QString::fromStdString(session_->path.string())));
   second_name_.clear();
   agreement_ = -1;
-  chart_index_.clear();
+  selection_->set_slice({}, 0);
   {
     const QSignalBlocker block(slice_edit_);
     slice_edit_->clear();
@@ -245,7 +248,7 @@ void MainWindow::close_file() {
   }
   session_.reset();
   method_ = -1;
-  chart_index_.clear();
+  selection_->set_slice({}, 0);
   {
     const QSignalBlocker block(slice_edit_);
     slice_edit_->clear();
@@ -317,7 +320,6 @@ void MainWindow::rebuild_method_views() {
     training_->set_message(
         tr("This run file has no training curves (/training): they are stored by the "
            "training commands and shown here."));
-  update_map_selection();
 }
 
 void MainWindow::step_query(int delta) {
@@ -331,26 +333,9 @@ void MainWindow::step_query(int delta) {
   browser_->scrollTo(next);
 }
 
-void MainWindow::update_map_selection() {
-  if (!session_) return;
-  const int64_t current = method_ >= 0 ? current_query() : -1;
-  const std::vector<int64_t> at = to_charts({current});
-  map_->set_selection(to_charts(selected_queries()), at.empty() ? -1 : at.front());
-}
+int64_t MainWindow::current_query() const { return selection_->current(); }
 
-int64_t MainWindow::current_query() const {
-  const QModelIndex i = browser_->currentIndex();
-  if (!i.isValid()) return -1;
-  return proxy_->mapToSource(i).row();
-}
-
-std::vector<int64_t> MainWindow::selected_queries() const {
-  std::vector<int64_t> out;
-  for (const QModelIndex& i : browser_->selectionModel()->selectedRows())
-    out.push_back(proxy_->mapToSource(i).row());
-  std::sort(out.begin(), out.end());
-  return out;
-}
+std::vector<int64_t> MainWindow::selected_queries() const { return selection_->selected(); }
 
 void MainWindow::set_current_query(int64_t query) {
   if (!session_ || query < 0 || query >= session_->run.dataset.num_queries()) return;
@@ -383,7 +368,6 @@ void MainWindow::select_queries(const std::vector<int64_t>& queries) {
   browser_->selectionModel()->setCurrentIndex(proxy_->index(0, 0), QItemSelectionModel::NoUpdate);
   browser_->selectionModel()->select(all, QItemSelectionModel::ClearAndSelect);
   browser_->scrollToTop();
-  current_row_changed();
 }
 
 void MainWindow::show_only_selected() {
@@ -399,11 +383,6 @@ void MainWindow::show_only_selected() {
 void MainWindow::clear_filter() {
   proxy_->clear_query_filter();
   update_browser_status();
-}
-
-void MainWindow::current_row_changed() {
-  pair_->set_query(current_query());
-  update_map_selection();
 }
 
 void MainWindow::hs_clicked(const QPointF& p) {

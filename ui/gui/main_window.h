@@ -52,6 +52,7 @@ class MapView;
 class OverviewView;
 class PairView;
 class QueryFilterProxy;
+class QuerySelection;
 class DatabaseView;
 class QueryTableModel;
 class RecentFiles;
@@ -203,6 +204,8 @@ class MainWindow : public QMainWindow {
   QTableView* browser() const { return browser_; }
   QueryFilterProxy* proxy() const { return proxy_; }
   QueryTableModel* query_model() const { return model_; }
+  // The one selection the views observe (the browser's rows as queries).
+  QuerySelection* selection() const { return selection_; }
   ReliabilityView* reliability_view() const { return reliability_; }
   OverviewView* overview() const { return overview_; }
   MapView* map_view() const { return map_; }
@@ -260,8 +263,6 @@ class MainWindow : public QMainWindow {
   void detach_views();
   void attach_views(int method);
   void rebuild_methods_menu();
-  void update_map_selection();
-  void current_row_changed();
   void hs_clicked(const QPointF& p);
 
   std::unique_ptr<Session> session_;
@@ -284,6 +285,7 @@ class MainWindow : public QMainWindow {
   QTableView* browser_;
   QueryTableModel* model_;
   QueryFilterProxy* proxy_;
+  QuerySelection* selection_ = nullptr;
   QLabel* browser_status_;
   QLineEdit* condition_;
   QString condition_text_;  // the condition in force (canonical), empty for none
@@ -324,7 +326,6 @@ class MainWindow : public QMainWindow {
   MethodComparison comparison_;
   QLineEdit* slice_edit_ = nullptr;
   QString slice_error_;
-  std::vector<int64_t> chart_index_;  // per query of the run: its index in the slice, or -1
   QComboBox* second_box_;
   QComboBox* agreement_box_;
   FigureView* versus_view_;

@@ -31,6 +31,7 @@
 #include "ui/gui/overview_view.h"
 #include "ui/gui/pair_view.h"
 #include "ui/gui/query_model.h"
+#include "ui/gui/query_selection.h"
 #include "ui/gui/recent_files.h"
 #include "ui/gui/reliability_view.h"
 #include "ui/gui/resources.h"
@@ -64,6 +65,7 @@ void MainWindow::make_tabs() {
 QDockWidget* MainWindow::make_browser_dock() {
   proxy_->setSourceModel(model_);
   browser_->setModel(proxy_);
+  selection_ = new QuerySelection(browser_->selectionModel(), proxy_, this);
   browser_->setSortingEnabled(true);
   browser_->sortByColumn(QueryTableModel::Query, Qt::AscendingOrder);
   browser_->setSelectionBehavior(QAbstractItemView::SelectRows);
@@ -122,10 +124,6 @@ QDockWidget* MainWindow::make_browser_dock() {
   dock->setObjectName("browser_dock");
   dock->setWidget(box);
   addDockWidget(Qt::RightDockWidgetArea, dock);
-  connect(browser_->selectionModel(), &QItemSelectionModel::currentRowChanged, this,
-          &MainWindow::current_row_changed);
-  connect(browser_->selectionModel(), &QItemSelectionModel::selectionChanged, this,
-          &MainWindow::update_map_selection);
   connect(proxy_, &QAbstractItemModel::layoutChanged, this, [this] {
     if (browser_->currentIndex().isValid()) browser_->scrollTo(browser_->currentIndex());
   });

@@ -11,6 +11,7 @@
 #include "ui/charts/figure.h"
 #include "ui/gui/figure_view.h"
 #include "ui/gui/main_window.h"
+#include "ui/gui/query_selection.h"
 #include "ui/gui/session.h"
 
 namespace stun::ui {
@@ -18,24 +19,11 @@ namespace stun::ui {
 const Session& MainWindow::charts() const { return session_->slice ? *session_->slice : *session_; }
 
 int64_t MainWindow::to_whole(int64_t chart_query) const {
-  if (!session_ || !session_->slice) return chart_query;
-  const auto& q = session_->slice_queries;
-  return chart_query >= 0 && chart_query < int64_t(q.size()) ? q[size_t(chart_query)] : -1;
+  return selection_->to_whole(chart_query);
 }
 
 std::vector<int64_t> MainWindow::to_charts(const std::vector<int64_t>& queries) const {
-  if (!session_ || !session_->slice) {
-    std::vector<int64_t> out;
-    for (int64_t q : queries)
-      if (q >= 0) out.push_back(q);
-    return out;
-  }
-  std::vector<int64_t> out;
-  for (int64_t q : queries) {
-    if (q >= 0 && q < int64_t(chart_index_.size()) && chart_index_[size_t(q)] >= 0)
-      out.push_back(chart_index_[size_t(q)]);
-  }
-  return out;
+  return selection_->to_charts(queries);
 }
 
 QString MainWindow::slice_label() const {
@@ -69,9 +57,7 @@ bool MainWindow::set_slice(const QString& text) {
     slice_error_ = QString::fromUtf8(e.what());
     statusBar()->showMessage(tr("slice: %1").arg(slice_error_), 10000);
   }
-  chart_index_.assign(size_t(session_->run.dataset.num_queries()), -1);
-  for (size_t i = 0; i < session_->slice_queries.size(); ++i)
-    chart_index_[size_t(session_->slice_queries[i])] = int64_t(i);
+  selection_->set_slice(session_->slice_queries, session_->run.dataset.num_queries());
   {
     const QSignalBlocker block(slice_edit_);
     slice_edit_->setText(QString::fromStdString(session_->slice_condition));

@@ -14,6 +14,7 @@
 
 #include "ui/charts/map_chart.h"
 #include "ui/charts/style.h"
+#include "ui/gui/query_selection.h"
 #include "ui/gui/session.h"
 
 namespace stun::ui {
@@ -95,6 +96,22 @@ void MapView::set_method(const Session* session, int method) {
   connect(c, &QChart::plotAreaChanged, this, &MapView::apply_window);
   set_figure(std::move(fig));
   set_database_mark(mark_);
+  show_selection();
+}
+
+void MapView::observe(const QuerySelection* selection) {
+  if (selection_) disconnect(selection_, nullptr, this, nullptr);
+  selection_ = selection;
+  if (!selection_) return;
+  connect(selection_, &QuerySelection::selection_changed, this, &MapView::show_selection);
+  connect(selection_, &QuerySelection::current_changed, this, &MapView::show_selection);
+  show_selection();
+}
+
+void MapView::show_selection() {
+  if (!selection_ || !session_ || method_ < 0) return;
+  const std::vector<int64_t> at = selection_->to_charts({selection_->current()});
+  set_selection(selection_->to_charts(selection_->selected()), at.empty() ? -1 : at.front());
 }
 
 void MapView::set_database_mark(int64_t db) {

@@ -4,7 +4,8 @@
 // current query's line to its top-1 drawn on top. It fills its tab with
 // equal metres on both axes; the wheel zooms about the cursor, dragging
 // pans, a double click or the context menu's "Reset view" shows the whole
-// map again. A click on a query selects it (query_clicked). The database
+// map again. A click on a query selects it (query_clicked); the selection
+// it shows is the window's, observed (QuerySelection). The database
 // browser's image is marked with a diamond.
 
 #include <QPointF>
@@ -20,6 +21,7 @@ QT_END_NAMESPACE
 
 namespace stun::ui {
 
+class QuerySelection;
 struct Session;
 
 class MapView : public FigureView {
@@ -29,8 +31,12 @@ class MapView : public FigureView {
 
   // Shows method `method` of `session` (nullptr: nothing), at the whole map.
   void set_method(const Session* session, int method);
+  // Follows `selection` (the window's one selection; null: none): rings
+  // its selected queries and draws the current one's line whenever it
+  // changes, and when a method is shown.
+  void observe(const QuerySelection* selection);
   // Rings the selected queries (at most kMaxSelected) and draws the line
-  // from `current` (-1: none) to its top-1.
+  // from `current` (-1: none) to its top-1; chart queries of the session shown.
   void set_selection(const std::vector<int64_t>& selected, int64_t current);
   static constexpr int kMaxSelected = 2000;
   // Marks database image `db` (-1: none), the database browser's selection.
@@ -66,8 +72,11 @@ class MapView : public FigureView {
  private:
   QChart* chart() const;
   void apply_window();
+  // set_selection() from the observed selection, in the shown session's queries.
+  void show_selection();
 
   const Session* session_ = nullptr;
+  const QuerySelection* selection_ = nullptr;
   int method_ = -1;
   int64_t mark_ = -1;
   QPointF origin_;          // UTM of the map's south-west corner

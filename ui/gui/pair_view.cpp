@@ -16,6 +16,7 @@
 #include "ui/charts/style.h"
 #include "ui/gui/image_cache.h"
 #include "ui/gui/message.h"
+#include "ui/gui/query_selection.h"
 #include "ui/gui/session.h"
 
 namespace stun::ui {
@@ -155,6 +156,12 @@ int PairView::preferred_height() const {
 void PairView::set_second(int method) {
   second_ = method;
   rebuild();
+}
+
+void PairView::observe(const QuerySelection* selection) {
+  if (selection_) disconnect(selection_, nullptr, this, nullptr);
+  selection_ = selection;
+  if (selection_) connect(selection_, &QuerySelection::current_changed, this, &PairView::set_query);
 }
 
 void PairView::set_query(int64_t query) {

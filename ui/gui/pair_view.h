@@ -22,6 +22,7 @@ QT_END_NAMESPACE
 namespace stun::ui {
 
 class ImageCache;
+class QuerySelection;
 struct Session;
 
 // Opens `path` at full resolution in a non-modal window (scrolling when it
@@ -77,6 +78,9 @@ class PairView : public QWidget {
   // The height that shows every row without scrolling (the dock is resized
   // to it when the second row appears; the minimum stays one row).
   int preferred_height() const;
+  // Shows the current query of `selection` (the window's one selection;
+  // null: none) whenever it changes.
+  void observe(const QuerySelection* selection);
   // The query shown (-1: none).
   void set_query(int64_t query);
   int64_t query() const { return query_; }
@@ -107,6 +111,7 @@ class PairView : public QWidget {
   void show_full(const QString& path);
 
   ImageCache* cache_;
+  const QuerySelection* selection_ = nullptr;
   const Session* session_ = nullptr;
   int method_ = -1;
   int second_ = -1;
