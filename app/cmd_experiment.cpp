@@ -55,6 +55,82 @@ fs::path nuisance_file(const fs::path& data) {
   return {};
 }
 
+// The experiment named by the one positional: table1 or ablation.
+std::string experiment_name(const Args& a) {
+  if (a.positionals().size() != 1 ||
+      (a.positionals()[0] != "table1" && a.positionals()[0] != "ablation")) {
+    throw StunError(
+        "stun experiment: give the experiment to run: 'stun experiment table1 ...' or 'stun "
+        "experiment ablation ...'");
+  }
+  return a.positionals()[0];
+}
+
+// The options of run_table1 from the command line (all but the log).
+Table1Options table1_options(const Args& a, const std::string& experiment, const std::string& data,
+                             const std::string& out) {
+  Table1Options o;
+  o.experiment = experiment;
+  o.train = split_from(data, "train", a);
+  o.val = split_from(data, "val", a);
+  o.test = split_from(data, "test", a);
+  o.preset = preset_from_args(a);
+  o.seeds = parse_seeds(a.get_or("seeds", "1"));
+  o.out_dir = out;
+  o.reuse_teacher = a.get_or("reuse-teacher", "");
+  o.reuse_student = a.get_or("reuse-student", "");
+  o.nuisance_csv = nuisance_file(data);
+  if (auto m = a.get("methods")) o.methods = split_list(*m);
+  o.baselines_from_teacher = !a.has("baselines-from-scratch");
+  o.mc_passes = int(a.get_int("mc-passes", 40));
+  o.dropout_p = a.get_double("dropout", 0.2);
+  o.max_steps_per_epoch = a.get_int("max-steps", 0);
+  o.skip_bad_images = a.has("skip-bad-images");
+  o.derived = derived_options(a, default_table1_derived().bases);
+  if (!a.has("derived-from")) o.derived.explicit_bases = true;
+  return o;
+}
+
+// Prints each seed's evaluation, the table and (table1) the nuisance analysis.
+void print_results(const Table1Result& r, const std::string& experiment, const std::string& out) {
+  for (const auto& s : r.seeds) {
+    std::cout << "\nseed " << s.seed << " (" << s.run_file.string() << "):\n";
+    print_evaluation(std::cout, s.evaluated);
+  }
+  std::cout << "\n"
+            << (experiment == "table1" ? "Table I" : "The student ablation") << " ("
+            << (fs::path(out) / (experiment + ".md")).string() << "):\n\n"
+            << r.table_markdown;
+  if (experiment == "table1" && !r.nuisance_markdown.empty()) {
+    std::cout << "\nSpearman rank correlation of uncertainty with the query nuisances ("
+              << (fs::path(out) / "nuisance.md").string() << "):\n\n"
+              << r.nuisance_markdown;
+  } else if (experiment == "table1") {
+    std::cout << "\n(no *_test_queries.csv beside the structure files: no nuisance analysis)\n";
+  }
+}
+
+// Writes the report of the first seed's run (with table1's derived rows) to OUT/report.
+void write_experiment_report(const std::string& platform, const Table1Options& o,
+                             const Table1Result& r, const std::string& out, TerminalProgress& bar) {
+  std::unique_ptr<QApplication> app = make_application(platform);
+  RunFile run = read_run_file(r.seeds.front().run_file);
+  if (o.experiment == "table1") {
+    DerivedOptions d = o.derived;
+    d.bases.erase(std::remove_if(d.bases.begin(), d.bases.end(),
+                                 [&](const std::string& b) { return !run.find_method(b); }),
+                  d.bases.end());
+    add_derived(run, d, std::cout);
+  }
+  ui::ReportOptions ro;
+  ro.out = fs::path(out) / "report";
+  ro.source = r.seeds.front().run_file.string();
+  const ui::ReportSummary s = ui::write_report(run, ro, bar.context());
+  bar.finish();
+  std::cout << "\nreport: " << s.num_figures << " figures -> " << (ro.out / "index.html").string()
+            << "\n";
+}
+
 }  // namespace
 
 int cmd_experiment(const Argv& argv) {
@@ -101,36 +177,12 @@ int cmd_experiment(const Argv& argv) {
   for (OptionSpec& o : derived_option_specs("triplet, the triplet teacher; table1 only"))
     a.add_option(std::move(o));
   if (!a.parse(argv)) return 0;
-  if (a.positionals().size() != 1 ||
-      (a.positionals()[0] != "table1" && a.positionals()[0] != "ablation")) {
-    throw StunError(
-        "stun experiment: give the experiment to run: 'stun experiment table1 ...' or 'stun "
-        "experiment ablation ...'");
-  }
-  const std::string experiment = a.positionals()[0];
+  const std::string experiment = experiment_name(a);
   auto data = a.get("data"), out = a.get("out");
   if (!data) throw StunError("stun experiment " + experiment + ": --data STRUCT_DIR is required");
   if (!out) throw StunError("stun experiment " + experiment + ": --out DIR is required");
   const auto t_start = std::chrono::steady_clock::now();
-  Table1Options o;
-  o.experiment = experiment;
-  o.train = split_from(*data, "train", a);
-  o.val = split_from(*data, "val", a);
-  o.test = split_from(*data, "test", a);
-  o.preset = preset_from_args(a);
-  o.seeds = parse_seeds(a.get_or("seeds", "1"));
-  o.out_dir = *out;
-  o.reuse_teacher = a.get_or("reuse-teacher", "");
-  o.reuse_student = a.get_or("reuse-student", "");
-  o.nuisance_csv = nuisance_file(*data);
-  if (auto m = a.get("methods")) o.methods = split_list(*m);
-  o.baselines_from_teacher = !a.has("baselines-from-scratch");
-  o.mc_passes = int(a.get_int("mc-passes", 40));
-  o.dropout_p = a.get_double("dropout", 0.2);
-  o.max_steps_per_epoch = a.get_int("max-steps", 0);
-  o.skip_bad_images = a.has("skip-bad-images");
-  o.derived = derived_options(a, default_table1_derived().bases);
-  if (!a.has("derived-from")) o.derived.explicit_bases = true;
+  Table1Options o = table1_options(a, experiment, *data, *out);
   TerminalProgress bar;
   o.log = [&](const std::string& line) {
     bar.finish();
@@ -145,39 +197,8 @@ int cmd_experiment(const Argv& argv) {
     throw;
   }
   bar.finish();
-  for (const auto& s : r.seeds) {
-    std::cout << "\nseed " << s.seed << " (" << s.run_file.string() << "):\n";
-    print_evaluation(std::cout, s.evaluated);
-  }
-  std::cout << "\n"
-            << (experiment == "table1" ? "Table I" : "The student ablation") << " ("
-            << (fs::path(*out) / (experiment + ".md")).string() << "):\n\n"
-            << r.table_markdown;
-  if (experiment == "table1" && !r.nuisance_markdown.empty()) {
-    std::cout << "\nSpearman rank correlation of uncertainty with the query nuisances ("
-              << (fs::path(*out) / "nuisance.md").string() << "):\n\n"
-              << r.nuisance_markdown;
-  } else if (experiment == "table1") {
-    std::cout << "\n(no *_test_queries.csv beside the structure files: no nuisance analysis)\n";
-  }
-  if (!a.has("no-report")) {
-    std::unique_ptr<QApplication> app = make_application(a.get_or("platform", ""));
-    RunFile run = read_run_file(r.seeds.front().run_file);
-    if (experiment == "table1") {
-      DerivedOptions d = o.derived;
-      d.bases.erase(std::remove_if(d.bases.begin(), d.bases.end(),
-                                   [&](const std::string& b) { return !run.find_method(b); }),
-                    d.bases.end());
-      add_derived(run, d, std::cout);
-    }
-    ui::ReportOptions ro;
-    ro.out = fs::path(*out) / "report";
-    ro.source = r.seeds.front().run_file.string();
-    const ui::ReportSummary s = ui::write_report(run, ro, bar.context());
-    bar.finish();
-    std::cout << "\nreport: " << s.num_figures << " figures -> " << (ro.out / "index.html").string()
-              << "\n";
-  }
+  print_results(r, experiment, *out);
+  if (!a.has("no-report")) write_experiment_report(a.get_or("platform", ""), o, r, *out, bar);
   const double secs =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   std::printf("total time %d:%02d\n", int(secs) / 60, int(secs) % 60);

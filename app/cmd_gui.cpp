@@ -9,6 +9,7 @@
 
 #include <cstdlib>
 #include <iostream>
+#include <optional>
 #include <string>
 
 #include "app/args.h"
@@ -24,6 +25,144 @@
 #include "ui/gui/session.h"
 
 namespace stun::cli {
+
+namespace {
+
+// Refuses what a scripted run (--screenshot) cannot open without a dialog.
+void check_screenshot_input(const Args& a, bool pickle) {
+  // A STUN result pickle needs its structure file; a scripted run cannot
+  // answer the dialog that asks for it.
+  if (pickle && a.get("screenshot") && !a.has("data"))
+    throw StunError("stun gui: " + a.positionals().front() +
+                    " is a STUN result pickle; give its structure file with --data STRUCT.mat");
+  // An MSLS folder is a dataset: the GUI embeds it after asking for the
+  // checkpoints, which a scripted run cannot answer either.
+  if (!a.positionals().empty() && a.get("screenshot") && is_msls_folder(a.positionals().front()))
+    throw StunError("stun gui: " + a.positionals().front() +
+                    " is an MSLS folder, a dataset: embed it first (stun embed --data " +
+                    a.positionals().front() + " --model NAME=CKPT --out run.h5)");
+}
+
+// Applies --method and --against to the open run; returns the error for an unknown name.
+std::string pick_methods(const Args& a, ui::MainWindow& w) {
+  const ui::Session* s = w.session();
+  for (const char* option : {"method", "against"}) {
+    const auto name = a.get(option);
+    if (!name || !s) continue;
+    const int i = s->method_index(QString::fromStdString(*name));
+    if (i < 0) {
+      std::string list;
+      for (const ui::MethodData& m : s->methods)
+        list += (list.empty() ? "" : ", ") + m.name.toStdString();
+      return "stun gui: --" + std::string(option) + " " + *name + ": " + a.positionals().front() +
+             " has no method of that name (it has " + list + ")";
+    }
+    if (std::string(option) == "method")
+      w.set_method(i);
+    else
+      w.set_second_method(i);
+  }
+  return {};
+}
+
+// Opens the run file given on the command line (a STUN pickle with its --data).
+bool open_run(const Args& a, bool pickle, ui::MainWindow& w) {
+  const QString f = QString::fromStdString(a.positionals().front());
+  if (pickle && a.has("data")) return w.open_stun_pickle(f, QString::fromStdString(*a.get("data")));
+  return w.open_file(f);
+}
+
+// Sets the Qt platform (--platform, offscreen for headless screenshots) or refuses to start.
+void choose_platform(const Args& a, const std::optional<std::string>& shots) {
+  if (auto p = a.get("platform")) {
+    setenv("QT_QPA_PLATFORM", p->c_str(), 1);
+  } else if (shots && !display_available()) {
+    setenv("QT_QPA_PLATFORM", "offscreen", 1);
+  } else if (!display_available() && !std::getenv("QT_QPA_PLATFORM")) {
+    throw StunError(
+        "stun gui: no display (DISPLAY / WAYLAND_DISPLAY unset); use '--platform offscreen' "
+        "with --screenshot, or 'stun report' for headless figures");
+  }
+}
+
+// Renders every view to DIR and prints the files; exit code 1 when none was written.
+int save_screenshots(ui::MainWindow& w, const std::string& dir) {
+  const QStringList files = w.screenshot(QString::fromStdString(dir));
+  for (const QString& f : files) std::cout << f.toStdString() << "\n";
+  return files.isEmpty() ? 1 : 0;
+}
+
+// Applies --method/--against, --slice, --overlay and --query to the loaded run.
+void apply_view_options(const Args& a, ui::MainWindow& w) {
+  if (const std::string why = pick_methods(a, w); !why.empty()) throw StunError(why);
+  if (const auto c = a.get("slice"); c && !w.set_slice(QString::fromStdString(*c)))
+    throw StunError("stun gui: --slice " + *c + ": " + w.slice_error().toStdString());
+  if (a.has("overlay")) {
+    if (!a.has("slice")) throw StunError("stun gui: --overlay needs --slice CONDITION");
+    w.reliability_view()->set_overlay(true);
+  }
+  if (a.has("query")) w.set_current_query(a.get_int("query", 0));
+}
+
+// --screenshot: opens the run (or only the start page), renders every view to DIR, exits.
+int run_screenshots(const Args& a, bool pickle, const DerivedOptions& derived,
+                    const std::string& dir) {
+  // Scripted: messages go to stderr, not to a modal box nobody can see.
+  int warnings = 0;
+  ui::set_message_hook([&](ui::MessageKind kind, const QString& title, const QString& text) {
+    if (kind != ui::MessageKind::Information) ++warnings;
+    std::cerr << "stun gui: " << title.toStdString() << ": " << text.toStdString() << "\n";
+  });
+  ui::MainWindow w;
+  w.set_derived_options(derived);
+  w.resize(int(a.get_int("width", 1400)), int(a.get_int("height", 900)));
+  w.show();
+  if (a.positionals().empty()) {
+    // No run file: the start page alone (DIR/start.png).
+    ui::set_message_hook({});
+    return save_screenshots(w, dir);
+  }
+  QEventLoop loop;
+  bool ok = false;
+  QString why;
+  QObject::connect(&w, &ui::MainWindow::session_loaded, &loop, [&] {
+    ok = true;
+    loop.quit();
+  });
+  QObject::connect(&w, &ui::MainWindow::load_failed, &loop, [&](const QString& message) {
+    why = message;
+    loop.quit();
+  });
+  open_run(a, pickle, w);
+  loop.exec();
+  ui::set_message_hook({});
+  if (!ok)
+    throw StunError("stun gui: cannot open " + a.positionals().front() +
+                    (why.isEmpty() ? std::string() : ": " + why.toStdString()));
+  apply_view_options(a, w);
+  return save_screenshots(w, dir);
+}
+
+// The interactive application: the window, the run if one is given, Qt's event loop.
+int run_interactive(const Args& a, bool pickle, const DerivedOptions& derived) {
+  ui::MainWindow w;
+  w.set_derived_options(derived);
+  w.show();
+  if (a.has("method") || a.has("against")) {
+    QObject::connect(
+        &w, &ui::MainWindow::session_loaded, &w,
+        [&] {
+          if (const std::string why = pick_methods(a, w); !why.empty())
+            ui::show_message(&w, ui::MessageKind::Warning, QObject::tr("Unknown method"),
+                             QString::fromStdString(why));
+        },
+        Qt::SingleShotConnection);
+  }
+  if (!a.positionals().empty()) open_run(a, pickle, w);
+  return QApplication::exec();
+}
+
+}  // namespace
 
 int cmd_gui(const Argv& argv) {
   Args a(
@@ -57,57 +196,11 @@ int cmd_gui(const Argv& argv) {
     a.add_option(std::move(o));
   if (!a.parse(argv)) return 0;
   const DerivedOptions derived = derived_options(a);
-  // A STUN result pickle needs its structure file; a scripted run cannot
-  // answer the dialog that asks for it.
   const bool pickle = !a.positionals().empty() && looks_like_pickle(a.positionals().front());
-  if (pickle && a.get("screenshot") && !a.has("data"))
-    throw StunError("stun gui: " + a.positionals().front() +
-                    " is a STUN result pickle; give its structure file with --data STRUCT.mat");
-  // An MSLS folder is a dataset: the GUI embeds it after asking for the
-  // checkpoints, which a scripted run cannot answer either.
-  if (!a.positionals().empty() && a.get("screenshot") && is_msls_folder(a.positionals().front()))
-    throw StunError("stun gui: " + a.positionals().front() +
-                    " is an MSLS folder, a dataset: embed it first (stun embed --data " +
-                    a.positionals().front() + " --model NAME=CKPT --out run.h5)");
-  // --method and --against, once the run is open; an unknown name is an
-  // error that lists the run's methods.
-  auto pick_methods = [&](ui::MainWindow& w) -> std::string {
-    const ui::Session* s = w.session();
-    for (const char* option : {"method", "against"}) {
-      const auto name = a.get(option);
-      if (!name || !s) continue;
-      const int i = s->method_index(QString::fromStdString(*name));
-      if (i < 0) {
-        std::string list;
-        for (const ui::MethodData& m : s->methods)
-          list += (list.empty() ? "" : ", ") + m.name.toStdString();
-        return "stun gui: --" + std::string(option) + " " + *name + ": " + a.positionals().front() +
-               " has no method of that name (it has " + list + ")";
-      }
-      if (std::string(option) == "method")
-        w.set_method(i);
-      else
-        w.set_second_method(i);
-    }
-    return {};
-  };
-  auto open = [&](ui::MainWindow& w) {
-    const QString f = QString::fromStdString(a.positionals().front());
-    if (pickle && a.has("data"))
-      return w.open_stun_pickle(f, QString::fromStdString(*a.get("data")));
-    return w.open_file(f);
-  };
+  check_screenshot_input(a, pickle);
   if (a.positionals().size() > 1) throw StunError("stun gui: give at most one run file");
   const auto shots = a.get("screenshot");
-  if (auto p = a.get("platform")) {
-    setenv("QT_QPA_PLATFORM", p->c_str(), 1);
-  } else if (shots && !display_available()) {
-    setenv("QT_QPA_PLATFORM", "offscreen", 1);
-  } else if (!display_available() && !std::getenv("QT_QPA_PLATFORM")) {
-    throw StunError(
-        "stun gui: no display (DISPLAY / WAYLAND_DISPLAY unset); use '--platform offscreen' "
-        "with --screenshot, or 'stun report' for headless figures");
-  }
+  choose_platform(a, shots);
   static int qt_argc = 1;
   static char name[] = "stun";
   static char* qt_argv[] = {name, nullptr};
@@ -123,69 +216,8 @@ int cmd_gui(const Argv& argv) {
     QSettings::setPath(QSettings::IniFormat, QSettings::UserScope, scratch_settings.path());
   }
 
-  if (shots) {
-    // Scripted: messages go to stderr, not to a modal box nobody can see.
-    int warnings = 0;
-    ui::set_message_hook([&](ui::MessageKind kind, const QString& title, const QString& text) {
-      if (kind != ui::MessageKind::Information) ++warnings;
-      std::cerr << "stun gui: " << title.toStdString() << ": " << text.toStdString() << "\n";
-    });
-    ui::MainWindow w;
-    w.set_derived_options(derived);
-    w.resize(int(a.get_int("width", 1400)), int(a.get_int("height", 900)));
-    w.show();
-    if (a.positionals().empty()) {
-      // No run file: the start page alone (DIR/start.png).
-      ui::set_message_hook({});
-      const QStringList files = w.screenshot(QString::fromStdString(*shots));
-      for (const QString& f : files) std::cout << f.toStdString() << "\n";
-      return files.isEmpty() ? 1 : 0;
-    }
-    QEventLoop loop;
-    bool ok = false;
-    QString why;
-    QObject::connect(&w, &ui::MainWindow::session_loaded, &loop, [&] {
-      ok = true;
-      loop.quit();
-    });
-    QObject::connect(&w, &ui::MainWindow::load_failed, &loop, [&](const QString& message) {
-      why = message;
-      loop.quit();
-    });
-    open(w);
-    loop.exec();
-    ui::set_message_hook({});
-    if (!ok)
-      throw StunError("stun gui: cannot open " + a.positionals().front() +
-                      (why.isEmpty() ? std::string() : ": " + why.toStdString()));
-    if (const std::string why = pick_methods(w); !why.empty()) throw StunError(why);
-    if (const auto c = a.get("slice"); c && !w.set_slice(QString::fromStdString(*c)))
-      throw StunError("stun gui: --slice " + *c + ": " + w.slice_error().toStdString());
-    if (a.has("overlay")) {
-      if (!a.has("slice")) throw StunError("stun gui: --overlay needs --slice CONDITION");
-      w.reliability_view()->set_overlay(true);
-    }
-    if (a.has("query")) w.set_current_query(a.get_int("query", 0));
-    const QStringList files = w.screenshot(QString::fromStdString(*shots));
-    for (const QString& f : files) std::cout << f.toStdString() << "\n";
-    return files.isEmpty() ? 1 : 0;
-  }
-
-  ui::MainWindow w;
-  w.set_derived_options(derived);
-  w.show();
-  if (a.has("method") || a.has("against")) {
-    QObject::connect(
-        &w, &ui::MainWindow::session_loaded, &w,
-        [&] {
-          if (const std::string why = pick_methods(w); !why.empty())
-            ui::show_message(&w, ui::MessageKind::Warning, QObject::tr("Unknown method"),
-                             QString::fromStdString(why));
-        },
-        Qt::SingleShotConnection);
-  }
-  if (!a.positionals().empty()) open(w);
-  return QApplication::exec();
+  if (shots) return run_screenshots(a, pickle, derived, *shots);
+  return run_interactive(a, pickle, derived);
 }
 
 }  // namespace stun::cli

@@ -200,128 +200,169 @@ bool descriptors_absent(const MethodRecord& m) {
          m.db_sigma_sq.rows == 0 && m.db_sigma_sq.cols == 0 && m.dim > 0;
 }
 
-void check_method(const MethodRecord& m, int64_t nq, int64_t ndb, const std::string& what) {
-  const std::string mp = method_path(m);
-  auto fail = [&](const std::string& msg) { throw StunError(what + ": " + msg); };
+namespace {
+
+// Throws the StunError of a failed method check, "what: msg".
+[[noreturn]] void fail(const std::string& what, const std::string& msg) {
+  throw StunError(what + ": " + msg);
+}
+
+// A derived method's uncertainties and base, or a stored method's kind.
+void check_method_kind(const MethodRecord& m, int64_t nq, const std::string& mp,
+                       const std::string& what) {
   if (m.is_derived()) {
     if (int64_t(m.q_u.size()) != nq) {
-      fail(mp + ": a derived method holds " + std::to_string(m.q_u.size()) +
-           " uncertainties, expected one per query (" + std::to_string(nq) +
-           "); derived methods are computed when a run is opened and never stored in a file");
+      fail(what, mp + ": a derived method holds " + std::to_string(m.q_u.size()) +
+                     " uncertainties, expected one per query (" + std::to_string(nq) +
+                     "); derived methods are computed when a run is opened and never stored in a "
+                     "file");
     }
     for (size_t q = 0; q < m.q_u.size(); ++q) {
       if (!std::isfinite(m.q_u[q]))
-        fail(mp + ": the derived uncertainty of query " + std::to_string(q) + " is not finite");
+        fail(what,
+             mp + ": the derived uncertainty of query " + std::to_string(q) + " is not finite");
     }
-    if (m.base.empty()) fail(mp + ": a derived method names no base method");
+    if (m.base.empty()) fail(what, mp + ": a derived method names no base method");
   } else if (std::find(std::begin(kKinds), std::end(kKinds), m.kind) == std::end(kKinds)) {
-    fail(mp + ": kind '" + m.kind +
-         "' is not one of stun, teacher, mc_dropout, pfe, pfe_mls, btl, external");
+    fail(what, mp + ": kind '" + m.kind +
+                   "' is not one of stun, teacher, mc_dropout, pfe, pfe_mls, btl, external");
   }
-  if (m.input_size < 0) fail(mp + ": input_size is negative");
-  check_storage(m.db_mu, what, mp + "/db_mu");
-  check_storage(m.q_mu, what, mp + "/q_mu");
-  check_storage(m.db_sigma_sq, what, mp + "/db_sigma_sq");
-  check_storage(m.q_sigma_sq, what, mp + "/q_sigma_sq");
-  check_storage(m.retrieval.preds, what, mp + "/preds");
-  check_storage(m.retrieval.dists, what, mp + "/dists");
+}
 
-  if (descriptors_absent(m)) {
-    if (m.sigma_dim < 0) fail(mp + ": sigma_dim is negative");
-    if (!m.q_sigma_sq.empty()) {
-      if (m.q_sigma_sq.rows != nq || m.q_sigma_sq.cols != m.sigma_dim) {
-        fail(mp + "/q_sigma_sq has shape " + m.q_sigma_sq.shape() + ", expected " +
-             std::to_string(nq) + "x" + std::to_string(m.sigma_dim) + " (sigma_dim)");
-      }
-      check_finite(m.q_sigma_sq, what, mp + "/q_sigma_sq");
-      check_non_negative(m.q_sigma_sq, what, mp + "/q_sigma_sq");
-    } else if (m.q_sigma_sq.rows != 0 || m.q_sigma_sq.cols != 0) {
-      fail(mp + "/q_sigma_sq has shape " + m.q_sigma_sq.shape() +
-           " in a record read without descriptors");
+// A record read without descriptors: sigma_dim, and the query variances if it kept them.
+void check_shapes_only(const MethodRecord& m, int64_t nq, const std::string& mp,
+                       const std::string& what) {
+  if (m.sigma_dim < 0) fail(what, mp + ": sigma_dim is negative");
+  if (!m.q_sigma_sq.empty()) {
+    if (m.q_sigma_sq.rows != nq || m.q_sigma_sq.cols != m.sigma_dim) {
+      fail(what, mp + "/q_sigma_sq has shape " + m.q_sigma_sq.shape() + ", expected " +
+                     std::to_string(nq) + "x" + std::to_string(m.sigma_dim) + " (sigma_dim)");
     }
-  } else {
-    const int64_t d = m.db_mu.cols;
-    if (m.db_mu.rows != ndb || d < 1) {
-      fail(mp + "/db_mu has shape " + m.db_mu.shape() + ", expected " + std::to_string(ndb) +
-           "xD (D >= 1)");
-    }
-    if (m.q_mu.rows != nq || m.q_mu.cols != d) {
-      fail(mp + "/q_mu has shape " + m.q_mu.shape() + ", expected " + std::to_string(nq) + "x" +
-           std::to_string(d) + " (D of db_mu)");
-    }
-    if (m.dim != 0 && m.dim != d) {
-      fail(mp + ": dim is " + std::to_string(m.dim) +
-           " but the descriptors have D = " + std::to_string(d));
-    }
-    // The query variances carry the per-query uncertainty; the database's are
-    // optional (only MLS re-ranking needs them) but must match when present.
-    const int64_t ds = m.q_sigma_sq.cols;
-    if (ds > 0) {
-      if (m.db_sigma_sq.cols != 0 && m.db_sigma_sq.rows != ndb) {
-        fail(mp + "/db_sigma_sq has shape " + m.db_sigma_sq.shape() + ", expected " +
-             std::to_string(ndb) + "xDs");
-      }
-      if (m.q_sigma_sq.rows != nq ||
-          (m.db_sigma_sq.cols != 0 && m.db_sigma_sq.cols != m.q_sigma_sq.cols)) {
-        fail(mp + "/q_sigma_sq has shape " + m.q_sigma_sq.shape() + ", expected " +
-             std::to_string(nq) + "x" +
-             (m.db_sigma_sq.cols != 0 ? std::to_string(m.db_sigma_sq.cols) + " (Ds of db_sigma_sq)"
-                                      : std::string("Ds")));
-      }
-      if (m.db_sigma_sq.cols == 0 && m.db_sigma_sq.rows != 0 && m.db_sigma_sq.rows != ndb) {
-        fail(mp + "/db_sigma_sq has shape " + m.db_sigma_sq.shape() + ", expected " +
-             std::to_string(ndb) + "x0 for query-only variances");
-      }
-    } else if (m.db_sigma_sq.cols != 0) {
-      fail(mp + "/db_sigma_sq has shape " + m.db_sigma_sq.shape() +
-           " but q_sigma_sq has no columns: database variances need query variances "
-           "(the per-query uncertainty comes from them)");
-    } else if ((m.db_sigma_sq.rows != 0 && m.db_sigma_sq.rows != ndb) ||
-               (m.q_sigma_sq.rows != 0 && m.q_sigma_sq.rows != nq)) {
-      fail(mp + ": sigma_sq has shapes " + m.db_sigma_sq.shape() + " and " + m.q_sigma_sq.shape() +
-           ", expected " + std::to_string(ndb) + "x0 and " + std::to_string(nq) + "x0 for Ds = 0");
-    }
-    if (m.sigma_dim != 0 && m.sigma_dim != ds) {
-      fail(mp + ": sigma_dim is " + std::to_string(m.sigma_dim) +
-           " but the variances have Ds = " + std::to_string(ds));
-    }
-    check_finite(m.db_mu, what, mp + "/db_mu");
-    check_finite(m.q_mu, what, mp + "/q_mu");
-    check_finite(m.db_sigma_sq, what, mp + "/db_sigma_sq");
     check_finite(m.q_sigma_sq, what, mp + "/q_sigma_sq");
-    check_non_negative(m.db_sigma_sq, what, mp + "/db_sigma_sq");
     check_non_negative(m.q_sigma_sq, what, mp + "/q_sigma_sq");
+  } else if (m.q_sigma_sq.rows != 0 || m.q_sigma_sq.cols != 0) {
+    fail(what, mp + "/q_sigma_sq has shape " + m.q_sigma_sq.shape() +
+                   " in a record read without descriptors");
   }
+}
 
+// The shapes of the database and query variances, and sigma_dim against them.
+void check_variance_shapes(const MethodRecord& m, int64_t nq, int64_t ndb, const std::string& mp,
+                           const std::string& what) {
+  // The query variances carry the per-query uncertainty; the database's are
+  // optional (only MLS re-ranking needs them) but must match when present.
+  const int64_t ds = m.q_sigma_sq.cols;
+  if (ds > 0) {
+    if (m.db_sigma_sq.cols != 0 && m.db_sigma_sq.rows != ndb) {
+      fail(what, mp + "/db_sigma_sq has shape " + m.db_sigma_sq.shape() + ", expected " +
+                     std::to_string(ndb) + "xDs");
+    }
+    if (m.q_sigma_sq.rows != nq ||
+        (m.db_sigma_sq.cols != 0 && m.db_sigma_sq.cols != m.q_sigma_sq.cols)) {
+      fail(what, mp + "/q_sigma_sq has shape " + m.q_sigma_sq.shape() + ", expected " +
+                     std::to_string(nq) + "x" +
+                     (m.db_sigma_sq.cols != 0
+                          ? std::to_string(m.db_sigma_sq.cols) + " (Ds of db_sigma_sq)"
+                          : std::string("Ds")));
+    }
+    if (m.db_sigma_sq.cols == 0 && m.db_sigma_sq.rows != 0 && m.db_sigma_sq.rows != ndb) {
+      fail(what, mp + "/db_sigma_sq has shape " + m.db_sigma_sq.shape() + ", expected " +
+                     std::to_string(ndb) + "x0 for query-only variances");
+    }
+  } else if (m.db_sigma_sq.cols != 0) {
+    fail(what, mp + "/db_sigma_sq has shape " + m.db_sigma_sq.shape() +
+                   " but q_sigma_sq has no columns: database variances need query variances "
+                   "(the per-query uncertainty comes from them)");
+  } else if ((m.db_sigma_sq.rows != 0 && m.db_sigma_sq.rows != ndb) ||
+             (m.q_sigma_sq.rows != 0 && m.q_sigma_sq.rows != nq)) {
+    fail(what, mp + ": sigma_sq has shapes " + m.db_sigma_sq.shape() + " and " +
+                   m.q_sigma_sq.shape() + ", expected " + std::to_string(ndb) + "x0 and " +
+                   std::to_string(nq) + "x0 for Ds = 0");
+  }
+  if (m.sigma_dim != 0 && m.sigma_dim != ds) {
+    fail(what, mp + ": sigma_dim is " + std::to_string(m.sigma_dim) +
+                   " but the variances have Ds = " + std::to_string(ds));
+  }
+}
+
+// A record with descriptors: shapes, dim, variance shapes, then finite and non-negative values.
+void check_descriptors(const MethodRecord& m, int64_t nq, int64_t ndb, const std::string& mp,
+                       const std::string& what) {
+  const int64_t d = m.db_mu.cols;
+  if (m.db_mu.rows != ndb || d < 1) {
+    fail(what, mp + "/db_mu has shape " + m.db_mu.shape() + ", expected " + std::to_string(ndb) +
+                   "xD (D >= 1)");
+  }
+  if (m.q_mu.rows != nq || m.q_mu.cols != d) {
+    fail(what, mp + "/q_mu has shape " + m.q_mu.shape() + ", expected " + std::to_string(nq) + "x" +
+                   std::to_string(d) + " (D of db_mu)");
+  }
+  if (m.dim != 0 && m.dim != d) {
+    fail(what, mp + ": dim is " + std::to_string(m.dim) +
+                   " but the descriptors have D = " + std::to_string(d));
+  }
+  check_variance_shapes(m, nq, ndb, mp, what);
+  check_finite(m.db_mu, what, mp + "/db_mu");
+  check_finite(m.q_mu, what, mp + "/q_mu");
+  check_finite(m.db_sigma_sq, what, mp + "/db_sigma_sq");
+  check_finite(m.q_sigma_sq, what, mp + "/q_sigma_sq");
+  check_non_negative(m.db_sigma_sq, what, mp + "/db_sigma_sq");
+  check_non_negative(m.q_sigma_sq, what, mp + "/q_sigma_sq");
+}
+
+// The retrieval: preds' shape and range, dists' shape, and no NaN distance.
+void check_retrieval(const MethodRecord& m, int64_t nq, int64_t ndb, const std::string& mp,
+                     const std::string& what) {
   const MatrixI64& preds = m.retrieval.preds;
   const MatrixF& dists = m.retrieval.dists;
   if (preds.rows != nq) {
-    fail(mp + "/preds has shape " + preds.shape() + ", expected " + std::to_string(nq) + "xK");
+    fail(what,
+         mp + "/preds has shape " + preds.shape() + ", expected " + std::to_string(nq) + "xK");
   }
   if (preds.cols > ndb) {
-    fail(mp + "/preds has K = " + std::to_string(preds.cols) + " columns but the database has " +
-         std::to_string(ndb) + " images");
+    fail(what, mp + "/preds has K = " + std::to_string(preds.cols) +
+                   " columns but the database has " + std::to_string(ndb) + " images");
   }
   if (dists.rows != preds.rows || dists.cols != preds.cols) {
-    fail(mp + "/dists has shape " + dists.shape() + ", expected " + preds.shape() +
-         " (the shape of preds)");
+    fail(what, mp + "/dists has shape " + dists.shape() + ", expected " + preds.shape() +
+                   " (the shape of preds)");
   }
   for (int64_t q = 0; q < preds.rows; ++q) {
     const int64_t* row = preds.row(q);
     for (int64_t k = 0; k < preds.cols; ++k) {
       if (row[k] < 0 || row[k] >= ndb) {
-        fail(mp + "/preds[" + std::to_string(q) + "][" + std::to_string(k) +
-             "] = " + std::to_string(row[k]) + " is out of range [0, " + std::to_string(ndb) + ")");
+        fail(what, mp + "/preds[" + std::to_string(q) + "][" + std::to_string(k) +
+                       "] = " + std::to_string(row[k]) + " is out of range [0, " +
+                       std::to_string(ndb) + ")");
       }
     }
   }
   // Distances may be infinite (an -MLS score can overflow), never NaN.
   for (size_t i = 0; i < dists.data.size(); ++i) {
     if (std::isnan(dists.data[i])) {
-      fail(mp + "/dists[" + std::to_string(int64_t(i) / dists.cols) + "][" +
-           std::to_string(int64_t(i) % dists.cols) + "] is NaN");
+      fail(what, mp + "/dists[" + std::to_string(int64_t(i) / dists.cols) + "][" +
+                     std::to_string(int64_t(i) % dists.cols) + "] is NaN");
     }
   }
+}
+
+}  // namespace
+
+void check_method(const MethodRecord& m, int64_t nq, int64_t ndb, const std::string& what) {
+  const std::string mp = method_path(m);
+  check_method_kind(m, nq, mp, what);
+  if (m.input_size < 0) fail(what, mp + ": input_size is negative");
+  check_storage(m.db_mu, what, mp + "/db_mu");
+  check_storage(m.q_mu, what, mp + "/q_mu");
+  check_storage(m.db_sigma_sq, what, mp + "/db_sigma_sq");
+  check_storage(m.q_sigma_sq, what, mp + "/q_sigma_sq");
+  check_storage(m.retrieval.preds, what, mp + "/preds");
+  check_storage(m.retrieval.dists, what, mp + "/dists");
+  if (descriptors_absent(m))
+    check_shapes_only(m, nq, mp, what);
+  else
+    check_descriptors(m, nq, ndb, mp, what);
+  check_retrieval(m, nq, ndb, mp, what);
 }
 
 void check_training(const TrainingCurves& t, const std::string& what) {

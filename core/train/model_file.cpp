@@ -185,95 +185,119 @@ LoadedModel load_model(const fs::path& path, int default_input_size) {
 
 namespace {
 
-LoadedModel load_model_on_cpu(const fs::path& path, int default_input_size) {
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) throw StunError(path.string() + ": model file not found");
-  LoadedModel out;
-  const fs::path side = sidecar_path(path);
-  if (fs::is_regular_file(side, ec)) {
-    // The project's own checkpoint.
-    nlohmann::ordered_json j;
-    try {
-      j = parse_sidecar(read_text_file(side));
-      // What the sidecar claims is checked before anything is built from it:
-      // a damaged or foreign sidecar must not size an allocation.
-      if (j.contains("format") && j.at("format") != "stun-checkpoint")
-        throw StunError(side.string() + ": format is " + j.at("format").dump() +
-                        ", expected \"stun-checkpoint\"");
-      if (j.contains("version") &&
-          !(j.at("version").is_number_integer() && j.at("version").get<int64_t>() == 1))
-        throw StunError(side.string() + ": version " + j.at("version").dump() +
-                        " is not one this tool reads (1)");
-      out.info.net.arch = backbone_arch_from_string(j.at("arch").get<std::string>());
-      out.info.net.has_variance = j.at("has_variance").get<bool>();
-      const nlohmann::ordered_json& size = j.at("input_size");
-      if (!size.is_number_integer() || size.get<int64_t>() < kMinInputSize ||
-          size.get<int64_t>() > kMaxInputSize)
-        throw StunError(side.string() + ": input_size is " + size.dump() +
-                        ", expected an integer " + std::to_string(kMinInputSize) + ".." +
-                        std::to_string(kMaxInputSize));
-      out.info.input_size = size.get<int>();
-      const int64_t d = embedding_dim(out.info.net.arch);
-      if (j.contains("embedding_dim") &&
-          !(j.at("embedding_dim").is_number_integer() && j.at("embedding_dim").get<int64_t>() == d))
-        throw StunError(side.string() + ": embedding_dim is " + j.at("embedding_dim").dump() +
-                        ", but the " + j.at("arch").get<std::string>() +
-                        " network has D = " + std::to_string(d));
-      out.info.kind = j.value("kind", out.info.net.has_variance ? "stun" : "teacher");
-      static const std::set<std::string> kinds = {"stun", "teacher", "mc_dropout", "pfe", "btl"};
-      if (!kinds.count(out.info.kind))
-        throw StunError(side.string() + ": kind '" + out.info.kind +
-                        "' is not one of stun, teacher, mc_dropout, pfe, btl");
-      out.info.loss = j.value("loss", "");
-      const std::string act = j.value("variance_activation", "sigmoid");
-      if (act == "identity") out.info.net.variance_activation = VarianceActivation::kIdentity;
-      if (act == "softplus") out.info.net.variance_activation = VarianceActivation::kSoftplus;
-      out.info.net.variance_dim = j.value("variance_dim", int64_t(0));
-      if (out.info.net.variance_dim < 0 || out.info.net.variance_dim > d)
-        throw StunError(side.string() + ": variance_dim is " +
-                        std::to_string(out.info.net.variance_dim) + ", expected 0.." +
-                        std::to_string(d));
-      out.info.net.dropout_p = j.value("dropout_p", 0.0);
-      if (out.info.net.dropout_p < 0 || out.info.net.dropout_p >= 1)
-        throw StunError(side.string() + ": dropout_p must be in [0, 1)");
-    } catch (const nlohmann::json::exception& e) {
-      throw StunError(side.string() + ": not a valid checkpoint sidecar: " + e.what());
-    }
-    if (j.contains("checkpoint_bytes")) {
-      const auto size = fs::file_size(path, ec);
-      if (!j.at("checkpoint_bytes").is_number_unsigned() ||
-          j.at("checkpoint_bytes").get<uint64_t>() != uint64_t(size))
-        throw StunError(side.string() + ": records a checkpoint of " +
-                        j.at("checkpoint_bytes").dump() + " bytes, but " + path.string() + " has " +
-                        std::to_string(size) +
-                        ": the two do not belong together (an interrupted write, or a file "
-                        "copied over the other)");
-    }
-    out.info.sidecar = std::move(j);
-    out.info.source = "stun-checkpoint";
-    out.net = PlaceNet(out.info.net);
-    check_torchscript_file(path);  // LibTorch's archive: its records before LibTorch reads them
-    try {
-      torch::load(out.net, path.string(), torch::Device(torch::kCPU));
-    } catch (const c10::Error& e) {
-      throw StunError(path.string() +
-                      ": cannot read the checkpoint (damaged, or written for another "
-                      "architecture than its sidecar says): " +
-                      std::string(e.what_without_backtrace()).substr(0, 300));
-    } catch (const std::exception& e) {  // the TorchScript compiler's ErrorReport
-      throw StunError(path.string() + ": cannot read the checkpoint (damaged code?): " +
-                      std::string(e.what()).substr(0, 300));
-    }
-    if (out.info.net.freeze_bn_affine) freeze_batchnorm_affine(*out.net);
-    fill_dims(out);
-    return out;
+// Parses and checks an own checkpoint's sidecar, filling `info` from it; returns the sidecar.
+nlohmann::ordered_json read_checkpoint_sidecar(const fs::path& side, ModelInfo& info) {
+  nlohmann::ordered_json j;
+  try {
+    j = parse_sidecar(read_text_file(side));
+    // What the sidecar claims is checked before anything is built from it:
+    // a damaged or foreign sidecar must not size an allocation.
+    if (j.contains("format") && j.at("format") != "stun-checkpoint")
+      throw StunError(side.string() + ": format is " + j.at("format").dump() +
+                      ", expected \"stun-checkpoint\"");
+    if (j.contains("version") &&
+        !(j.at("version").is_number_integer() && j.at("version").get<int64_t>() == 1))
+      throw StunError(side.string() + ": version " + j.at("version").dump() +
+                      " is not one this tool reads (1)");
+    info.net.arch = backbone_arch_from_string(j.at("arch").get<std::string>());
+    info.net.has_variance = j.at("has_variance").get<bool>();
+    const nlohmann::ordered_json& size = j.at("input_size");
+    if (!size.is_number_integer() || size.get<int64_t>() < kMinInputSize ||
+        size.get<int64_t>() > kMaxInputSize)
+      throw StunError(side.string() + ": input_size is " + size.dump() + ", expected an integer " +
+                      std::to_string(kMinInputSize) + ".." + std::to_string(kMaxInputSize));
+    info.input_size = size.get<int>();
+    const int64_t d = embedding_dim(info.net.arch);
+    if (j.contains("embedding_dim") &&
+        !(j.at("embedding_dim").is_number_integer() && j.at("embedding_dim").get<int64_t>() == d))
+      throw StunError(side.string() + ": embedding_dim is " + j.at("embedding_dim").dump() +
+                      ", but the " + j.at("arch").get<std::string>() +
+                      " network has D = " + std::to_string(d));
+    info.kind = j.value("kind", info.net.has_variance ? "stun" : "teacher");
+    static const std::set<std::string> kinds = {"stun", "teacher", "mc_dropout", "pfe", "btl"};
+    if (!kinds.count(info.kind))
+      throw StunError(side.string() + ": kind '" + info.kind +
+                      "' is not one of stun, teacher, mc_dropout, pfe, btl");
+    info.loss = j.value("loss", "");
+    const std::string act = j.value("variance_activation", "sigmoid");
+    if (act == "identity") info.net.variance_activation = VarianceActivation::kIdentity;
+    if (act == "softplus") info.net.variance_activation = VarianceActivation::kSoftplus;
+    info.net.variance_dim = j.value("variance_dim", int64_t(0));
+    if (info.net.variance_dim < 0 || info.net.variance_dim > d)
+      throw StunError(side.string() + ": variance_dim is " + std::to_string(info.net.variance_dim) +
+                      ", expected 0.." + std::to_string(d));
+    info.net.dropout_p = j.value("dropout_p", 0.0);
+    if (info.net.dropout_p < 0 || info.net.dropout_p >= 1)
+      throw StunError(side.string() + ": dropout_p must be in [0, 1)");
+  } catch (const nlohmann::json::exception& e) {
+    throw StunError(side.string() + ": not a valid checkpoint sidecar: " + e.what());
   }
+  return j;
+}
 
-  // LibTorch's own torch::save archives are TorchScript archives too: the
-  // sidecar (above) tells this project's checkpoints apart.
-  if (is_torchscript_file(path)) return load_torchscript(path, default_input_size);
+// Refuses a sidecar that records another checkpoint size than the file's.
+void check_checkpoint_bytes(const fs::path& path, const fs::path& side,
+                            const nlohmann::ordered_json& j) {
+  if (!j.contains("checkpoint_bytes")) return;
+  std::error_code ec;
+  const auto size = fs::file_size(path, ec);
+  if (!j.at("checkpoint_bytes").is_number_unsigned() ||
+      j.at("checkpoint_bytes").get<uint64_t>() != uint64_t(size))
+    throw StunError(side.string() + ": records a checkpoint of " + j.at("checkpoint_bytes").dump() +
+                    " bytes, but " + path.string() + " has " + std::to_string(size) +
+                    ": the two do not belong together (an interrupted write, or a file "
+                    "copied over the other)");
+}
 
-  // A PyTorch torch.save file: recognise the network from its state.
+// Reads an own checkpoint's weights into `net`, built as its sidecar says.
+void read_checkpoint_weights(PlaceNet& net, const fs::path& path) {
+  check_torchscript_file(path);  // LibTorch's archive: its records before LibTorch reads them
+  try {
+    torch::load(net, path.string(), torch::Device(torch::kCPU));
+  } catch (const c10::Error& e) {
+    throw StunError(path.string() +
+                    ": cannot read the checkpoint (damaged, or written for another "
+                    "architecture than its sidecar says): " +
+                    std::string(e.what_without_backtrace()).substr(0, 300));
+  } catch (const std::exception& e) {  // the TorchScript compiler's ErrorReport
+    throw StunError(path.string() + ": cannot read the checkpoint (damaged code?): " +
+                    std::string(e.what()).substr(0, 300));
+  }
+}
+
+// Loads the project's own checkpoint: its sidecar, the network it describes, the weights.
+LoadedModel load_own_checkpoint(const fs::path& path, const fs::path& side) {
+  LoadedModel out;
+  nlohmann::ordered_json j = read_checkpoint_sidecar(side, out.info);
+  check_checkpoint_bytes(path, side, j);
+  out.info.sidecar = std::move(j);
+  out.info.source = "stun-checkpoint";
+  out.net = PlaceNet(out.info.net);
+  read_checkpoint_weights(out.net, path);
+  if (out.info.net.freeze_bn_affine) freeze_batchnorm_affine(*out.net);
+  fill_dims(out);
+  return out;
+}
+
+// The file's state completed for one candidate net (GeM exponent, BatchNorm counters).
+std::map<std::string, torch::Tensor> candidate_state(
+    const std::map<std::string, torch::Tensor>& state, PlaceNet& net, const PlaceNetOptions& o,
+    bool stun_layout) {
+  std::map<std::string, torch::Tensor> candidate = state;
+  // A torchvision file has no GeM exponent: start it at 3 as the method says.
+  if (!stun_layout && !candidate.count("backbone.8.p")) {
+    candidate["backbone.8.p"] = torch::full({1}, o.gem_p);
+  }
+  for (const auto& [name, t] : net_state(net)) {
+    if (name.find("num_batches_tracked") != std::string::npos && !candidate.count(name)) {
+      candidate[name] = t.clone();
+    }
+  }
+  return candidate;
+}
+
+// Loads a torch.save file into the first candidate net it matches, else names the closest.
+LoadedModel load_torch_save(const fs::path& path, int default_input_size) {
   const TorchFile f = read_torch_file(path);
   const auto state = to_stun_names(f);
   if (state.empty()) throw StunError(path.string() + ": holds no tensors of a known network");
@@ -289,18 +313,11 @@ LoadedModel load_model_on_cpu(const fs::path& path, int default_input_size) {
       o.arch = arch;
       o.has_variance = var;
       PlaceNet net(o);
-      std::map<std::string, torch::Tensor> candidate = state;
-      // A torchvision file has no GeM exponent: start it at 3 as the method says.
-      if (!stun_layout && !candidate.count("backbone.8.p")) {
-        candidate["backbone.8.p"] = torch::full({1}, o.gem_p);
-      }
-      for (const auto& [name, t] : net_state(net)) {
-        if (name.find("num_batches_tracked") != std::string::npos && !candidate.count(name)) {
-          candidate[name] = t.clone();
-        }
-      }
+      const std::map<std::string, torch::Tensor> candidate =
+          candidate_state(state, net, o, stun_layout);
       const std::string mismatch = first_mismatch(net, candidate);
       if (mismatch.empty()) {
+        LoadedModel out;
         assign_state(net, {candidate.begin(), candidate.end()}, path.string());
         out.net = net;
         out.info.net = o;
@@ -321,6 +338,21 @@ LoadedModel load_model_on_cpu(const fs::path& path, int default_input_size) {
     }
   }
   throw StunError(path.string() + ": not a network this tool knows (closest, " + closest + ")");
+}
+
+LoadedModel load_model_on_cpu(const fs::path& path, int default_input_size) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) throw StunError(path.string() + ": model file not found");
+  const fs::path side = sidecar_path(path);
+  // The project's own checkpoint.
+  if (fs::is_regular_file(side, ec)) return load_own_checkpoint(path, side);
+
+  // LibTorch's own torch::save archives are TorchScript archives too: the
+  // sidecar (above) tells this project's checkpoints apart.
+  if (is_torchscript_file(path)) return load_torchscript(path, default_input_size);
+
+  // A PyTorch torch.save file: recognise the network from its state.
+  return load_torch_save(path, default_input_size);
 }
 
 }  // namespace
