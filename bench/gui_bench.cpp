@@ -69,20 +69,27 @@ void write_random_run(const fs::path& path, const RandomBenchmarkSpec& spec) {
 
 double ms(const QElapsedTimer& t) { return double(t.nsecsElapsed()) / 1e6; }
 
-}  // namespace
+// The best of `reps` timings of f(), in milliseconds.
+template <class F>
+double time_ms(F&& f, int reps = 3) {
+  double best = 1e300;
+  for (int i = 0; i < reps; ++i) {
+    QElapsedTimer t;
+    t.start();
+    f();
+    best = std::min(best, ms(t));
+  }
+  return best;
+}
 
-int main(int argc, char** argv) {
-  if (!std::getenv("QT_QPA_PLATFORM") && !std::getenv("DISPLAY"))
-    setenv("QT_QPA_PLATFORM", "offscreen", 1);
-  QTemporaryDir tmp;
-  qputenv("XDG_CONFIG_HOME", tmp.path().toUtf8());  // leave the user's settings alone
-  QApplication app(argc, argv);
-  ui::set_message_hook([](ui::MessageKind, const QString& title, const QString& text) {
-    std::fprintf(stderr, "message: %s: %s\n", qPrintable(title), qPrintable(text));
-  });
-
+// The command line: the run file (empty: one in the temporary folder) and a generated run's size.
+struct Options {
   fs::path run_path;
   RandomBenchmarkSpec spec;  // 10,000 x 7,000, D = 2048, Ds = D
+};
+
+// Reads RUN.h5 and the size options into `opt`; false (reported) on an unknown argument.
+bool parse_options(int argc, char** argv, Options& opt) {
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> int64_t {
@@ -93,21 +100,25 @@ int main(int argc, char** argv) {
       return std::stoll(argv[++i]);
     };
     if (a == "--db")
-      spec.num_db = value();
+      opt.spec.num_db = value();
     else if (a == "--queries")
-      spec.num_queries = value();
+      opt.spec.num_queries = value();
     else if (a == "--dim")
-      spec.dim = value();
+      opt.spec.dim = value();
     else if (a == "--sigma-dim")
-      spec.sigma_dim = value();
-    else if (!a.empty() && a[0] != '-' && run_path.empty())
-      run_path = a;
+      opt.spec.sigma_dim = value();
+    else if (!a.empty() && a[0] != '-' && opt.run_path.empty())
+      opt.run_path = a;
     else {
       std::fprintf(stderr, "bench_gui: unknown argument %s\n", a.c_str());
-      return 2;
+      return false;
     }
   }
-  if (run_path.empty()) run_path = fs::path(tmp.path().toStdString()) / "random_run.h5";
+  return true;
+}
+
+// Generates the random run into `run_path` unless that file exists, reporting time and size.
+void generate_run_if_missing(const fs::path& run_path, const RandomBenchmarkSpec& spec) {
   if (!fs::exists(run_path)) {
     QElapsedTimer t;
     t.start();
@@ -118,14 +129,10 @@ int main(int argc, char** argv) {
     std::printf("  written in %.1f s: %s (%.0f MB)\n", ms(t) / 1000.0, run_path.c_str(),
                 double(fs::file_size(run_path)) / 1e6);
   }
-  // From here on the peak is the application's (the generator's is gone).
-  reset_peak_rss();
+}
 
-  ui::MainWindow w;
-  w.resize(1400, 900);
-  w.show();
-  QCoreApplication::sendPostedEvents();
-
+// Opens the run in `w`, timing it until the overview is drawn (into `shown`); false if it fails.
+bool time_open(ui::MainWindow& w, const fs::path& run_path, QPixmap& shown, double& open_ms) {
   // File chosen -> overview on screen (loading + evaluation on the worker).
   QElapsedTimer open;
   open.start();
@@ -140,31 +147,26 @@ int main(int argc, char** argv) {
   loop.exec();
   if (!ok) {
     std::fprintf(stderr, "bench_gui: could not open %s\n", run_path.c_str());
-    return 1;
+    return false;
   }
   w.tabs()->setCurrentIndex(0);
-  const QPixmap shown = w.grab();  // the overview, rendered
-  const double open_ms = ms(open);
-  const ui::Session& s = *w.session();
+  shown = w.grab();  // the overview, rendered
+  open_ms = ms(open);
+  return true;
+}
+
+// Prints the run's size, the opening time and the resident memory after opening.
+void print_opening(const ui::Session& s, double open_ms) {
   std::printf("\nrun: %lld database images, %lld queries, D = %lld, %zu methods\n",
               (long long)s.run.dataset.num_db(), (long long)s.run.dataset.num_queries(),
               (long long)s.run.methods.front().dim, s.methods.size());
   std::printf("open (file chosen -> overview shown): %8.1f ms   (target < 3000 ms)\n", open_ms);
   std::printf("resident memory after opening:       %8.0f MB   (peak %.0f MB, target < 1500 MB)\n",
               double(current_rss_bytes()) / 1e6, double(peak_rss_bytes()) / 1e6);
+}
 
-  auto time_ms = [](auto&& f, int reps = 3) {
-    double best = 1e300;
-    for (int i = 0; i < reps; ++i) {
-      QElapsedTimer t;
-      t.start();
-      f();
-      best = std::min(best, ms(t));
-    }
-    return best;
-  };
-  ui::ReliabilityView* rv = w.reliability_view();
-  w.tabs()->setCurrentIndex(1);
+// Times re-binning the reliability diagram and switching its binning, and prints both.
+void time_rebinning(ui::ReliabilityView* rv) {
   int bins = 10;
   const double rebin = time_ms([&] {
     bins = bins == 20 ? 10 : 20;
@@ -178,8 +180,11 @@ int main(int argc, char** argv) {
   });
   std::printf("re-bin 10 <-> 20 bins (rebuild + draw):  %8.1f ms   (target < 100 ms)\n", rebin);
   std::printf("zoomed <-> equal-mass (rebuild + draw):  %8.1f ms   (target < 100 ms)\n", variant);
+}
 
-  QTableView* table = w.browser();
+// Times sorting the query browser, filtering it to a bin and stepping through queries.
+void time_query_browser(ui::MainWindow& w, ui::ReliabilityView* rv, QTableView* table,
+                        const ui::Session& s) {
   for (const auto& [name, col] : {std::pair<const char*, int>{"uncertainty", 2},
                                   {"distance", 3},
                                   {"metres to top-1", 4},
@@ -209,7 +214,10 @@ int main(int argc, char** argv) {
       1);
   std::printf("select 100 consecutive queries:          %8.1f ms   (%.2f ms per query)\n", step,
               step / 100.0);
+}
 
+// Times raising and rebuilding the database browser and its parts, then raises the query browser.
+void time_database_browser(ui::MainWindow& w, const ui::Session& s) {
   // The database browser: raising its dock (it shares the query browser's
   // place) and drawing it; rebuilding it for a method (the per-image counts
   // over 10,000 images, the table and the hubness chart).
@@ -245,7 +253,10 @@ int main(int argc, char** argv) {
       time_ms([&] { (void)nearest_metres(s.run.dataset.utm_db, s.run.dataset.utm_q); }, 3);
   std::printf("  + nearest query of every database image, once per run: %.1f ms\n", nearest);
   q_dock->raise();
+}
 
+// Times switching the second method (on the Versus tab) and filtering on the two outcomes.
+void time_second_method(ui::MainWindow& w, QTableView* table, const ui::Session& s) {
   // Method against method: switching the second method rebuilds the
   // comparison, the browser's columns, the pair view's row and the Versus
   // scatter (drawn, on its tab).
@@ -275,6 +286,45 @@ int main(int argc, char** argv) {
     std::printf("filter on the two top-1 outcomes:        %8.1f ms   (target < 100 ms)\n", agree);
     w.set_agreement_filter(-1);
   }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (!std::getenv("QT_QPA_PLATFORM") && !std::getenv("DISPLAY"))
+    setenv("QT_QPA_PLATFORM", "offscreen", 1);
+  QTemporaryDir tmp;
+  qputenv("XDG_CONFIG_HOME", tmp.path().toUtf8());  // leave the user's settings alone
+  QApplication app(argc, argv);
+  ui::set_message_hook([](ui::MessageKind, const QString& title, const QString& text) {
+    std::fprintf(stderr, "message: %s: %s\n", qPrintable(title), qPrintable(text));
+  });
+
+  Options opt;
+  if (!parse_options(argc, argv, opt)) return 2;
+  if (opt.run_path.empty()) opt.run_path = fs::path(tmp.path().toStdString()) / "random_run.h5";
+  generate_run_if_missing(opt.run_path, opt.spec);
+  // From here on the peak is the application's (the generator's is gone).
+  reset_peak_rss();
+
+  ui::MainWindow w;
+  w.resize(1400, 900);
+  w.show();
+  QCoreApplication::sendPostedEvents();
+
+  QPixmap shown;  // the overview as first drawn, kept to the end
+  double open_ms = 0;
+  if (!time_open(w, opt.run_path, shown, open_ms)) return 1;
+  const ui::Session& s = *w.session();
+  print_opening(s, open_ms);
+
+  ui::ReliabilityView* rv = w.reliability_view();
+  w.tabs()->setCurrentIndex(1);
+  time_rebinning(rv);
+  QTableView* table = w.browser();
+  time_query_browser(w, rv, table, s);
+  time_database_browser(w, s);
+  time_second_method(w, table, s);
   std::printf("peak resident memory from file chosen: %.0f MB   (target < 1500 MB)\n",
               double(peak_rss_bytes()) / 1e6);
   (void)shown;

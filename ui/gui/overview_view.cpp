@@ -152,6 +152,17 @@ void OverviewView::set_session(const Session* session) {
     notes_->clear();
     return;
   }
+  fill_header();
+  QStringList notes;
+  fill_table(notes);
+  append_run_notes(notes);
+  notes_->setText(notes.join("<br>"));
+  // The table as tall as its rows (Table I has one row per method), with
+  // room for the horizontal scroll bar a narrow window needs.
+  fit_height(table_, 420);
+}
+
+void OverviewView::fill_header() {
   const RunFile& run = session_->run;
   const PlaceDataset& d = run.dataset;
   const auto& info = session_->evaluated.info;
@@ -173,7 +184,9 @@ void OverviewView::set_session(const Session* session) {
           .arg(session_->methods.size())
           .arg(QString::fromStdString(run.tool).toHtmlEscaped())
           .arg(QString::fromStdString(run.created).toHtmlEscaped()));
+}
 
+void OverviewView::fill_table(QStringList& notes) {
   // Columns: method, the seven metrics, then ECE of each.
   std::vector<MetricSpec> metrics;
   if (!session_->methods.empty())
@@ -185,63 +198,69 @@ void OverviewView::set_session(const Session* session) {
   table_->setColumnCount(int(headers.size()));
   table_->setHorizontalHeaderLabels(headers);
   table_->setRowCount(int(session_->methods.size()));
-  QStringList notes;
   bool any_by_distance = false;
-  for (size_t r = 0; r < session_->methods.size(); ++r) {
-    const MethodData& m = session_->methods[r];
-    const MethodEvaluation& e = *m.eval;
-    auto* name = new QTableWidgetItem(m.name);
-    name->setForeground(m.colour);
-    QFont bold = name->font();
-    bold.setBold(true);
-    name->setFont(bold);
-    if (m.record && m.record->is_derived())
-      name->setToolTip(tr("derived from %1: %2")
-                           .arg(QString::fromStdString(m.record->base),
-                                QString::fromStdString(m.record->notes)));
-    else if (m.record)
-      name->setToolTip(tr("kind %1, D = %2, Ds = %3")
-                           .arg(QString::fromStdString(m.record->kind))
-                           .arg(m.record->dim)
-                           .arg(m.record->sigma_dim));
-    table_->setItem(int(r), 0, name);
-    int col = 1;
-    for (const auto& spec : metrics) {
-      double v = spec.kind == MetricSpec::Kind::Recall ? e.recall.at(spec.n)
-                 : spec.kind == MetricSpec::Kind::Map  ? e.map.at(spec.n)
-                                                       : e.pr.ap;
-      auto* item = new QTableWidgetItem(QString::number(v, 'f', 3));
-      item->setTextAlignment(Qt::AlignRight | Qt::AlignVCenter);
-      table_->setItem(int(r), col++, item);
-    }
-    for (const auto& spec : metrics) {
-      const Calibration* c = e.has_uncertainty ? e.calibration.find(spec) : nullptr;
-      auto* item = new QTableWidgetItem(c ? QString::number(c->ece, 'f', 3) : QString("-"));
-      item->setTextAlignment(Qt::AlignRight | Qt::AlignVCenter);
-      table_->setItem(int(r), col++, item);
-    }
-    for (double v : {e.decision.auc_pr, e.decision.recall_at_100p, e.decision.ep}) {
-      auto* item =
-          new QTableWidgetItem(QString::number(v, 'f', 3) + (e.decision_by_distance ? "*" : ""));
-      if (e.decision_by_distance)
-        item->setToolTip(tr("%1 has no uncertainty: ranked by its top-1 distance").arg(m.name));
-      item->setTextAlignment(Qt::AlignRight | Qt::AlignVCenter);
-      table_->setItem(int(r), col++, item);
-      any_by_distance = any_by_distance || e.decision_by_distance;
-    }
-    if (m.record && !m.record->notes.empty() && !m.record->is_derived())
-      notes << "<b>" + m.name.toHtmlEscaped() +
-                   "</b>: " + QString::fromStdString(m.record->notes).toHtmlEscaped();
-    if (m.record && !m.record->warning.empty()) {
-      // The method's name cell says so too, for a reader of the table alone.
-      name->setText(m.name + QString::fromUtf8(" \u26a0"));
-      name->setToolTip(name->toolTip() + "\n" + QString::fromStdString(m.record->warning));
-      notes << tr("<span style='color:#ca3e47'><b>%1</b>: warning: %2</span>")
-                   .arg(m.name.toHtmlEscaped(),
-                        QString::fromStdString(m.record->warning).toHtmlEscaped());
-    }
-  }
+  for (size_t r = 0; r < session_->methods.size(); ++r)
+    fill_method_row(r, metrics, notes, any_by_distance);
   if (any_by_distance) notes << QString::fromUtf8(kDecisionByDistanceNote).toHtmlEscaped();
+}
+
+void OverviewView::fill_method_row(size_t r, const std::vector<MetricSpec>& metrics,
+                                   QStringList& notes, bool& any_by_distance) {
+  const MethodData& m = session_->methods[r];
+  const MethodEvaluation& e = *m.eval;
+  auto* name = new QTableWidgetItem(m.name);
+  name->setForeground(m.colour);
+  QFont bold = name->font();
+  bold.setBold(true);
+  name->setFont(bold);
+  if (m.record && m.record->is_derived())
+    name->setToolTip(
+        tr("derived from %1: %2")
+            .arg(QString::fromStdString(m.record->base), QString::fromStdString(m.record->notes)));
+  else if (m.record)
+    name->setToolTip(tr("kind %1, D = %2, Ds = %3")
+                         .arg(QString::fromStdString(m.record->kind))
+                         .arg(m.record->dim)
+                         .arg(m.record->sigma_dim));
+  table_->setItem(int(r), 0, name);
+  int col = 1;
+  for (const auto& spec : metrics) {
+    double v = spec.kind == MetricSpec::Kind::Recall ? e.recall.at(spec.n)
+               : spec.kind == MetricSpec::Kind::Map  ? e.map.at(spec.n)
+                                                     : e.pr.ap;
+    auto* item = new QTableWidgetItem(QString::number(v, 'f', 3));
+    item->setTextAlignment(Qt::AlignRight | Qt::AlignVCenter);
+    table_->setItem(int(r), col++, item);
+  }
+  for (const auto& spec : metrics) {
+    const Calibration* c = e.has_uncertainty ? e.calibration.find(spec) : nullptr;
+    auto* item = new QTableWidgetItem(c ? QString::number(c->ece, 'f', 3) : QString("-"));
+    item->setTextAlignment(Qt::AlignRight | Qt::AlignVCenter);
+    table_->setItem(int(r), col++, item);
+  }
+  for (double v : {e.decision.auc_pr, e.decision.recall_at_100p, e.decision.ep}) {
+    auto* item =
+        new QTableWidgetItem(QString::number(v, 'f', 3) + (e.decision_by_distance ? "*" : ""));
+    if (e.decision_by_distance)
+      item->setToolTip(tr("%1 has no uncertainty: ranked by its top-1 distance").arg(m.name));
+    item->setTextAlignment(Qt::AlignRight | Qt::AlignVCenter);
+    table_->setItem(int(r), col++, item);
+    any_by_distance = any_by_distance || e.decision_by_distance;
+  }
+  if (m.record && !m.record->notes.empty() && !m.record->is_derived())
+    notes << "<b>" + m.name.toHtmlEscaped() +
+                 "</b>: " + QString::fromStdString(m.record->notes).toHtmlEscaped();
+  if (m.record && !m.record->warning.empty()) {
+    // The method's name cell says so too, for a reader of the table alone.
+    name->setText(m.name + QString::fromUtf8(" \u26a0"));
+    name->setToolTip(name->toolTip() + "\n" + QString::fromStdString(m.record->warning));
+    notes << tr("<span style='color:#ca3e47'><b>%1</b>: warning: %2</span>")
+                 .arg(m.name.toHtmlEscaped(),
+                      QString::fromStdString(m.record->warning).toHtmlEscaped());
+  }
+}
+
+void OverviewView::append_run_notes(QStringList& notes) {
   QStringList derived;
   for (const MethodData& m : session_->methods)
     if (m.record && m.record->is_derived()) derived << m.name.toHtmlEscaped();
@@ -261,10 +280,6 @@ void OverviewView::set_session(const Session* session) {
                  .arg(session_->num_missing_images)
                  .arg(QString::fromStdString(session_->missing_images.front()).toHtmlEscaped());
   }
-  notes_->setText(notes.join("<br>"));
-  // The table as tall as its rows (Table I has one row per method), with
-  // room for the horizontal scroll bar a narrow window needs.
-  fit_height(table_, 420);
 }
 
 QString OverviewView::notes_text() const { return notes_->text(); }

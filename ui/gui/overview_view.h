@@ -3,9 +3,14 @@
 // methods) and Table I for every method, copyable as CSV, Markdown or LaTeX.
 
 #include <QString>
+#include <QStringList>
 #include <QWidget>
 
+#include <cstddef>
 #include <filesystem>
+#include <vector>
+
+#include "core/eval/recognition.h"
 
 QT_BEGIN_NAMESPACE
 class QLabel;
@@ -38,6 +43,15 @@ class OverviewView : public QWidget {
 
  private:
   void fill_breakdowns();
+  // Fills the header above Table I: file, dataset, counts, radius, methods, writer.
+  void fill_header();
+  // Sets Table I's columns and one row per method, adding the rows' notes to `notes`.
+  void fill_table(QStringList& notes);
+  // Fills Table I's row of method `r` and adds its notes (and whether it ranks by distance).
+  void fill_method_row(size_t r, const std::vector<MetricSpec>& metrics, QStringList& notes,
+                       bool& any_by_distance);
+  // Adds the run's notes under the table: derived methods, derivation notes, missing images.
+  void append_run_notes(QStringList& notes);
 
   const Session* session_ = nullptr;
   QLabel* header_;
