@@ -1211,15 +1211,20 @@ class GuiTest : public QObject {
     w_->reliability_view()->set_overlay(false);
     // A bad condition keeps the slice and says why; the derived methods'
     // toggle keeps it; empty lifts it.
+    const QColor refused("#ca3e47");  // resources/style/stun.qss
+    QVERIFY(w_->slice_edit()->palette().color(QPalette::Text) != refused);
     QVERIFY(!w_->set_slice("haze > 1000"));
     QVERIFY(w_->slice_error().contains("no query matches"));
     QCOMPARE(s.slice_queries, expected);
+    QCOMPARE(w_->slice_edit()->text(), QString("haze > 1000"));
+    QCOMPARE(w_->slice_edit()->palette().color(QPalette::Text), refused);
     QVERIFY(w_->set_derived_enabled("pixel16-hs", true));
     QVERIFY(w_->session()->slice);
     QCOMPARE(w_->session()->slice->methods.size(), w_->session()->methods.size());
     QVERIFY(w_->set_derived_enabled("pixel16-hs", false));
     QVERIFY(w_->set_slice(""));
     QVERIFY(!w_->session()->slice);
+    QVERIFY(w_->slice_edit()->palette().color(QPalette::Text) != refused);
     QVERIFY(!w_->pr_view()->figure()->title().contains("slice"));
     QCOMPARE(w_->reliability_view()->binned(a)->num_queries, s.run.dataset.num_queries());
   }

@@ -6,6 +6,7 @@
 
 #include <QLineEdit>
 #include <QStatusBar>
+#include <QStyle>
 
 #include "core/util/error.h"
 #include "ui/charts/figure.h"
@@ -63,7 +64,10 @@ bool MainWindow::set_slice(const QString& text) {
     slice_edit_->setText(QString::fromStdString(session_->slice_condition));
     if (!ok) slice_edit_->setText(text);
   }
-  slice_edit_->setStyleSheet(ok ? QString() : QString("color: #ca3e47"));
+  // The style sheet (resources/style/stun.qss) colours a refused condition.
+  slice_edit_->setProperty("invalid", !ok);
+  slice_edit_->style()->unpolish(slice_edit_);
+  slice_edit_->style()->polish(slice_edit_);
   attach_views(session_->method_index(method_name));
   if (query >= 0) set_current_query(query);
   if (ok && session_->slice)
