@@ -26,3 +26,9 @@ target_link_libraries(bench_gui PRIVATE stun_gui stun_jobs stun_eval stun_io)
 add_executable(bench_render render_bench.cpp)
 target_link_libraries(bench_render PRIVATE stun_synth opencv_imgcodecs)
 target_include_directories(bench_render PRIVATE ${PROJECT_SOURCE_DIR})
+
+# Adding a method to a run file: time and peak memory against the size of
+# the run's stored descriptors (copied block by block).
+add_executable(bench_add_run add_run_bench.cpp)
+target_link_libraries(bench_add_run PRIVATE stun_train_jobs)
+target_include_directories(bench_add_run PRIVATE ${PROJECT_SOURCE_DIR})

@@ -38,7 +38,8 @@ class RunFileStream {
   // database's size); `db_variances` stores db_sigma_sq (Ds > 0 only).
   // Returns the method's number for the calls below.
   int add_method(const MethodRecord& m, int64_t k, bool db_variances = true);
-  // The method's query descriptors (Nq x D) and variances (Nq x Ds).
+  // The method's next query rows, in order (all Nq at once, or in blocks):
+  // rows x D, and rows x Ds when Ds > 0 (otherwise empty).
   void write_queries(int method, const MatrixF& mu, const MatrixF& sigma_sq);
   // The method's next database rows, in order: rows x D, and rows x Ds
   // when it stores database variances (otherwise empty).

@@ -335,6 +335,18 @@ struct RunFileStream::Impl {
   void put(Array& a, const MatrixF& m) {
     if (a.ds) writer.write_rows(a, H5T_NATIVE_FLOAT, hsize_t(m.rows), m.data.data());
   }
+  // The next rows of descriptors `mu` and their variances (when `var` is
+  // stored), both checked before either is written.
+  void write_block(Array& mu_array, Array& var, const MatrixF& mu, const MatrixF& sigma_sq) {
+    if (var.ds && sigma_sq.rows != mu.rows) {
+      throw StunError(what() + ": " + var.path + " gets " + std::to_string(sigma_sq.rows) +
+                      " rows beside " + std::to_string(mu.rows) + " rows of descriptors");
+    }
+    check(mu_array, mu, -1, false);
+    check(var, sigma_sq, -1, true);
+    put(mu_array, mu);
+    put(var, sigma_sq);
+  }
 };
 
 RunFileStream::RunFileStream(const fs::path& path, const RunFile& run, Values values) {
@@ -385,23 +397,12 @@ int RunFileStream::add_method(const MethodRecord& m, int64_t k, bool db_variance
 
 void RunFileStream::write_queries(int method, const MatrixF& mu, const MatrixF& sigma_sq) {
   StreamedMethod& m = impl_->method(method);
-  impl_->check(m.arrays[1], mu, impl_->nq, false);
-  impl_->check(m.arrays[3], sigma_sq, impl_->nq, true);
-  impl_->put(m.arrays[1], mu);
-  impl_->put(m.arrays[3], sigma_sq);
+  impl_->write_block(m.arrays[1], m.arrays[3], mu, sigma_sq);
 }
 
 void RunFileStream::write_database(int method, const MatrixF& mu, const MatrixF& sigma_sq) {
   StreamedMethod& m = impl_->method(method);
-  if (m.arrays[2].ds && sigma_sq.rows != mu.rows) {
-    throw StunError(impl_->what() + ": " + m.arrays[2].path + " gets " +
-                    std::to_string(sigma_sq.rows) + " rows beside " + std::to_string(mu.rows) +
-                    " rows of descriptors");
-  }
-  impl_->check(m.arrays[0], mu, -1, false);
-  impl_->check(m.arrays[2], sigma_sq, -1, true);
-  impl_->put(m.arrays[0], mu);
-  impl_->put(m.arrays[2], sigma_sq);
+  impl_->write_block(m.arrays[0], m.arrays[2], mu, sigma_sq);
 }
 
 int64_t RunFileStream::database_rows_written(int method) const {

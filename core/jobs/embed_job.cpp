@@ -6,7 +6,6 @@
 
 #include "core/io/dataset_folder.h"
 #include "core/io/run_file.h"
-#include "core/jobs/pooled_run.h"
 #include "core/train/embed.h"
 #include "core/train/model_file.h"
 #include "core/util/error.h"
@@ -83,11 +82,8 @@ std::vector<std::string> add_to_run_file(const fs::path& run_path,
                                          const std::vector<fs::path>& checkpoints, int mc_passes,
                                          const JobContext& ctx) {
   if (checkpoints.empty()) throw StunError("adding to a run needs at least one checkpoint");
-  RunFile run = read_run_file(run_path);
-  if (partition_of(run.dataset))
-    throw StunError(run_path.string() +
-                    ": a run pooled from several cities; embed its MSLS folder with every "
-                    "checkpoint instead (stun embed --data DIR --model NAME=CKPT ...)");
+  // Without descriptors: the file's methods are copied block by block.
+  const RunFile run = read_run_file(run_path, RunReadOptions(false));
   if (run.methods.empty()) throw StunError(run_path.string() + ": the run has no method");
   EmbedRequest request;
   request.checkpoints = checkpoints;
@@ -106,15 +102,7 @@ std::vector<std::string> add_to_run_file(const fs::path& run_path,
   options.mc_passes = mc_passes;
   options.radius_m = run.radius_m;
   options.k = run.methods.front().retrieval.k();
-  RunFile extra = embed_run(run.dataset, models, options, ctx);
-  ctx.check_stop();
-  for (MethodRecord& m : extra.methods) run.methods.push_back(std::move(m));
-  for (TrainingCurves& t : extra.training) {
-    const bool known = std::any_of(run.training.begin(), run.training.end(),
-                                   [&](const TrainingCurves& c) { return c.name == t.name; });
-    if (!known) run.training.push_back(std::move(t));
-  }
-  write_run_file(run_path, run);
+  add_methods_to_run_file(run_path, run, models, options, ctx);
   return names;
 }
 

@@ -48,9 +48,12 @@ void embed_to_run_file(const EmbedRequest& request, const JobContext& ctx = {});
 // positions, image roots) embedded with each, ranked to the run's depth K,
 // named as plan_embedding() names them and made unique against the run's
 // methods, appended with their training curves; the run's positives and
-// radius are kept and the file is rewritten atomically. Returns the names
-// added. Throws StunError naming the file at fault, and for a run pooled
-// from several cities (embed its MSLS folder with every checkpoint instead).
+// radius are kept. Streamed (core/train's add_methods_to_run_file): the
+// run's methods are copied block by block into a new file that replaces the
+// old one only when complete, so memory does not grow with the run and a
+// failure or a stop leaves the file as it was. Returns the names added.
+// Throws StunError naming the file at fault, and for a run pooled from
+// several cities (embed its MSLS folder with every checkpoint instead).
 std::vector<std::string> add_to_run_file(const std::filesystem::path& run_path,
                                          const std::vector<std::filesystem::path>& checkpoints,
                                          int mc_passes = 40, const JobContext& ctx = {});

@@ -145,6 +145,20 @@ RunFile embed_run_to_file(const PlaceDataset& dataset, const std::vector<ModelSp
                           const std::function<void(const RunFile&)>& before_commit = {},
                           const JobContext& ctx = {});
 
+// Adds `models` to the run file `path` as new methods, streamed: `existing`
+// is that file read without descriptors (read_run_file(path, {false})). Its
+// methods are copied into a new file beside it a block of rows at a time,
+// the new ones are embedded into it as embed_run_to_file does (same
+// positives, radius, dates; opt.k should be the run's depth), and the new
+// file replaces `path` only when complete: an error or a stop leaves `path`
+// as it was. Memory holds a block and the queries, not the run. New names
+// must not be the run's (StunError); a model's training curves are added
+// unless the run has curves of that name. Returns the run as viewers read
+// it (no descriptors). A run pooled from cities is refused.
+RunFile add_methods_to_run_file(const std::filesystem::path& path, const RunFile& existing,
+                                const std::vector<ModelSpec>& models, const EmbedRunOptions& opt,
+                                const JobContext& ctx = {});
+
 // Several places (MSLS cities, read_dataset_source): each embedded and
 // ranked alone with embed_run, then pooled into one run (pool_runs in
 // core/jobs/pooled_run.h). One unnamed place is embed_run itself.

@@ -11,6 +11,7 @@
 #include <optional>
 
 #include "core/eval/ranking_stream.h"
+#include "core/io/run_file_rows.h"
 #include "core/io/run_file_stream.h"
 #include "core/jobs/pooled_run.h"
 #include "core/train/embed.h"
@@ -60,7 +61,7 @@ class MethodSink {
 
   void add(MethodRecord m, int64_t k) {
     if (file_) {
-      file_->add_method(m, k);
+      ids_.push_back(file_->add_method(m, k));
     } else {
       m.db_mu = MatrixF(ndb_, m.dim);
       m.db_sigma_sq = MatrixF(m.sigma_dim > 0 ? ndb_ : 0, m.sigma_dim);
@@ -70,14 +71,14 @@ class MethodSink {
   void queries(size_t i, const Embeddings& q) {
     MethodRecord& m = methods[i];
     if (file_)
-      file_->write_queries(int(i), q.mu, q.sigma_sq);
+      file_->write_queries(ids_[i], q.mu, q.sigma_sq);
     else
       m.q_mu = q.mu;
     m.q_sigma_sq = q.sigma_sq;
   }
   void database(size_t i, int64_t first, const Embeddings& b) {
     if (file_) {
-      file_->write_database(int(i), b.mu, b.sigma_sq);
+      file_->write_database(ids_[i], b.mu, b.sigma_sq);
       return;
     }
     MethodRecord& m = methods[i];
@@ -88,7 +89,7 @@ class MethodSink {
     }
   }
   void retrieval(size_t i, Retrieval r) {
-    if (file_) file_->write_retrieval(int(i), r);
+    if (file_) file_->write_retrieval(ids_[i], r);
     methods[i].retrieval = std::move(r);
   }
 
@@ -96,8 +97,44 @@ class MethodSink {
 
  private:
   RunFileStream* file_;
+  std::vector<int> ids_;  // the stream's number of each method
   int64_t ndb_;
 };
+
+// Rows of a database block of a method with D + Ds values per row.
+int64_t block_rows_for(int64_t values_per_row, const EmbedRunOptions& opt) {
+  return opt.block_rows > 0 ? opt.block_rows
+                            : std::max<int64_t>(1, kBlockBytes / (4 * values_per_row));
+}
+
+// The stored methods of `base`, the run file `from` read without its
+// descriptors, into `stream`: the queries, then the database, a block of
+// rows at a time, then the retrieval.
+void copy_methods(RunFileStream& stream, const RunFile& base, const fs::path& from,
+                  const EmbedRunOptions& opt, const JobContext& ctx) {
+  const RunFileRows rows(from);
+  const int64_t nq = base.dataset.num_queries(), ndb = base.dataset.num_db();
+  const MatrixF none;
+  for (const MethodRecord& m : base.methods) {
+    const bool db_variances = m.sigma_dim > 0 && rows.has(m.name, "db_sigma_sq");
+    const int id = stream.add_method(m, m.retrieval.k(), db_variances);
+    const int64_t block = block_rows_for(m.dim + m.sigma_dim, opt);
+    for (int64_t first = 0; first < nq; first += block) {
+      ctx.check_stop();
+      const int64_t n = std::min(block, nq - first);
+      stream.write_queries(id, rows.read(m.name, "q_mu", first, n),
+                           m.sigma_dim > 0 ? rows.read(m.name, "q_sigma_sq", first, n) : none);
+    }
+    for (int64_t first = 0; first < ndb; first += block) {
+      ctx.check_stop();
+      ctx.report(m.name + " copied", double(first), double(ndb));
+      const int64_t n = std::min(block, ndb - first);
+      stream.write_database(id, rows.read(m.name, "db_mu", first, n),
+                            db_variances ? rows.read(m.name, "db_sigma_sq", first, n) : none);
+    }
+    stream.write_retrieval(id, m.retrieval);
+  }
+}
 
 // A model's output for rows first.. of `what`: finite, variances not
 // negative; otherwise the weights themselves are damaged.
@@ -212,10 +249,12 @@ std::vector<ModelGroup> load_groups(const std::vector<ModelSpec>& models,
 }
 
 // embed_run and embed_run_to_file: `file` null keeps everything in memory.
+// With `base` (the run file `file` read without descriptors), its methods
+// are copied into the new file first and the new ones added after them.
 RunFile embed_into(const PlaceDataset& dataset, const std::vector<ModelSpec>& models,
                    const EmbedRunOptions& opt, const fs::path* file,
-                   const std::function<void(const RunFile&)>& before_commit,
-                   const JobContext& ctx) {
+                   const std::function<void(const RunFile&)>& before_commit, const JobContext& ctx,
+                   const RunFile* base = nullptr) {
   if (models.empty()) throw StunError("embed: no model given");
   validate_dataset(dataset, dataset.name.empty() ? "dataset" : dataset.name);
   if (opt.k < 1) throw StunError("embed: the retrieval depth K must be at least 1");
@@ -225,10 +264,18 @@ RunFile embed_into(const PlaceDataset& dataset, const std::vector<ModelSpec>& mo
 
   RunFile run;
   run.dataset = dataset;
-  run.radius_m = opt.radius_m > 0 ? opt.radius_m : dataset.stun_radius();
-  run.positives = partitioned_positives(dataset, partition, run.radius_m, ctx);
+  if (base) {
+    run.radius_m = base->radius_m;
+    run.positives = base->positives;
+    run.created = base->created;
+    run.tool = base->tool;
+  } else {
+    run.radius_m = opt.radius_m > 0 ? opt.radius_m : dataset.stun_radius();
+    run.positives = partitioned_positives(dataset, partition, run.radius_m, ctx);
+  }
   std::unique_ptr<RunFileStream> stream;
   if (file) stream = std::make_unique<RunFileStream>(*file, run);
+  if (base) copy_methods(*stream, *base, *file, opt, ctx);
   const int64_t ndb = dataset.num_db();
   const int64_t k = std::min(opt.k, ndb);
   MethodSink sink(stream.get(), ndb);
@@ -277,9 +324,7 @@ RunFile embed_into(const PlaceDataset& dataset, const std::vector<ModelSpec>& mo
       rankers.emplace_back(q.mu, q.sigma_sq, models[i].mls ? RankingScore::kMls : RankingScore::kL2,
                            k);
     }
-    const int64_t row_bytes = 4 * (embedder.dim() + embedder.sigma_dim());
-    const int64_t block =
-        opt.block_rows > 0 ? opt.block_rows : std::max<int64_t>(1, kBlockBytes / row_bytes);
+    const int64_t block = block_rows_for(embedder.dim() + embedder.sigma_dim(), opt);
     if (mc) torch::manual_seed(1);
     embed_images_in_blocks(
         embedder, dataset.db_root, dataset.db_images, eo, labels[gi] + " database", block,
@@ -309,9 +354,16 @@ RunFile embed_into(const PlaceDataset& dataset, const std::vector<ModelSpec>& mo
     }
   }
   ctx.check_stop();
-  run.methods = std::move(sink.methods);
+  if (base) {
+    run.methods = base->methods;
+    run.training = base->training;
+  }
+  for (MethodRecord& m : sink.methods) run.methods.push_back(std::move(m));
   for (size_t i = 0; i < models.size(); ++i) {
-    if (auto tc = sidecar_curves(models[i].name, models[i].file, infos[i]))
+    auto tc = sidecar_curves(models[i].name, models[i].file, infos[i]);
+    // Curves of a name the run has already are the run's.
+    if (tc && std::none_of(run.training.begin(), run.training.end(),
+                           [&](const TrainingCurves& t) { return t.name == tc->name; }))
       run.training.push_back(std::move(*tc));
   }
   if (before_commit) before_commit(run);
@@ -341,6 +393,20 @@ RunFile embed_run_to_file(const PlaceDataset& dataset, const std::vector<ModelSp
     return run;
   }
   return embed_into(dataset, models, opt, &out, before_commit, ctx);
+}
+
+RunFile add_methods_to_run_file(const fs::path& path, const RunFile& existing,
+                                const std::vector<ModelSpec>& models, const EmbedRunOptions& opt,
+                                const JobContext& ctx) {
+  if (partition_of(existing.dataset))
+    throw StunError(path.string() +
+                    ": a run pooled from several cities; embed its MSLS folder with every "
+                    "checkpoint instead (stun embed --data DIR --model NAME=CKPT ...)");
+  for (const MethodRecord& m : existing.methods) {
+    STUN_CHECK(!m.is_derived() && m.db_mu.empty() && m.q_mu.empty(),
+               "add_methods_to_run_file: the run must be its file read without descriptors");
+  }
+  return embed_into(existing.dataset, models, opt, &path, {}, ctx, &existing);
 }
 
 RunFile embed_places(const std::vector<std::pair<std::string, PlaceDataset>>& places,

@@ -190,8 +190,12 @@ class RunFileStreamTest : public QObject {
     RunFileStream out(p, run);
     const int i = out.add_method(shapes_of(m), 5);
     EXPECT_STUN_ERROR_AT(out.write_queries(i, rows_of(m.q_mu, 0, 11), m.q_sigma_sq), p.string(),
-                         "/methods/stun/q_mu gets a block of shape 11x16");
-    out.write_queries(i, m.q_mu, m.q_sigma_sq);
+                         "/methods/stun/q_sigma_sq gets 12 rows beside 11 rows of descriptors");
+    // The queries in two blocks; a third that overruns them is refused.
+    out.write_queries(i, rows_of(m.q_mu, 0, 5), rows_of(m.q_sigma_sq, 0, 5));
+    EXPECT_STUN_ERROR_AT(out.write_queries(i, m.q_mu, m.q_sigma_sq), p.string(),
+                         "/methods/stun/q_mu gets a block of shape 12x16 after 5 of its 12 rows");
+    out.write_queries(i, rows_of(m.q_mu, 5, 12), rows_of(m.q_sigma_sq, 5, 12));
     out.write_database(i, rows_of(m.db_mu, 0, 30), rows_of(m.db_sigma_sq, 0, 30));
     EXPECT_STUN_ERROR_AT(
         out.write_database(i, rows_of(m.db_mu, 0, 11), rows_of(m.db_sigma_sq, 0, 11)), p.string(),

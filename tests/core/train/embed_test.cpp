@@ -481,6 +481,72 @@ class EmbedTest : public QObject {
                       (dir / "nope" / "run.h5").string(), "does not exist");
   }
 
+  // Adding methods to a run streams: the run's own methods are copied a
+  // block of rows at a time into a new file, the new ones embedded after
+  // them; the run's arrays, positives, dates and curves are kept, and a
+  // stop part-way leaves the file as it was, with no temporary.
+  void addingToARunCopiesItsMethodsByBlocks() {
+    const PlaceDataset d = testing::tiny_city_split(root_ / "city", "test");
+    const fs::path dir = root_ / "added";
+    fs::create_directories(dir);
+    const fs::path path = dir / "run.h5";
+    EmbedRunOptions blocks;
+    blocks.block_rows = 7;  // 40 database images: five full blocks and a part
+    embed_run_to_file(d, {{"teacher", root_ / "teacher.pt", false}}, blocks, path);
+    const RunFile before = read_run_file(path);
+    const RunFile existing = read_run_file(path, RunReadOptions(false));
+    QVERIFY(existing.methods.front().db_mu.empty());
+    const RunFile both = embed_run(
+        d, {{"teacher", root_ / "teacher.pt", false}, {"stun", root_ / "stun.pt", false}}, {});
+    const std::string bytes_before = read_text_file(path);
+
+    // Stopped while the copy streams (the temporary exists): nothing changes.
+    JobContext ctx;
+    ctx.stop = [&] {
+      return std::distance(fs::directory_iterator(dir), fs::directory_iterator{}) > 1;
+    };
+    const std::vector<ModelSpec> added = {{"stun", root_ / "stun.pt", false}};
+    QVERIFY_THROWS_EXCEPTION(Cancelled,
+                             add_methods_to_run_file(path, existing, added, blocks, ctx));
+    QCOMPARE(read_text_file(path), bytes_before);
+    QCOMPARE(std::distance(fs::directory_iterator(dir), fs::directory_iterator{}), 1L);
+    // A name the run has already is refused, the file untouched.
+    EXPECT_STUN_ERROR(
+        add_methods_to_run_file(path, existing, {{"teacher", root_ / "stun.pt", false}}, blocks),
+        path.string(), "appears twice");
+    QCOMPARE(read_text_file(path), bytes_before);
+
+    const RunFile view = add_methods_to_run_file(path, existing, added, blocks);
+    QCOMPARE(view.methods.size(), size_t(2));
+    const RunFile after = read_run_file(path);
+    QCOMPARE(after.created, before.created);
+    QCOMPARE(after.tool, before.tool);
+    QCOMPARE(after.radius_m, before.radius_m);
+    QVERIFY(after.positives.offsets == before.positives.offsets);
+    QVERIFY(after.positives.indices == before.positives.indices);
+    QCOMPARE(after.methods.size(), size_t(2));
+    QCOMPARE(after.methods[0].name, std::string("teacher"));
+    QCOMPARE(after.methods[1].name, std::string("stun"));
+    // The copied method is its old self, array for array.
+    const MethodRecord& was = before.methods[0];
+    const MethodRecord& now = after.methods[0];
+    QCOMPARE(now.kind, was.kind);
+    QCOMPARE(now.db_mu.data, was.db_mu.data);
+    QCOMPARE(now.q_mu.data, was.q_mu.data);
+    QCOMPARE(now.db_sigma_sq.data, was.db_sigma_sq.data);
+    QCOMPARE(now.q_sigma_sq.data, was.q_sigma_sq.data);
+    QCOMPARE(now.retrieval.preds.data, was.retrieval.preds.data);
+    QCOMPARE(now.retrieval.dists.data, was.retrieval.dists.data);
+    // The added one is what embedding the two together gives.
+    const MethodRecord& stun = after.methods[1];
+    QCOMPARE(stun.db_mu.data, both.methods[1].db_mu.data);
+    QCOMPARE(stun.db_sigma_sq.data, both.methods[1].db_sigma_sq.data);
+    QCOMPARE(stun.q_sigma_sq.data, both.methods[1].q_sigma_sq.data);
+    QCOMPARE(stun.retrieval.preds.data, both.methods[1].retrieval.preds.data);
+    QCOMPARE(after.training.size(), both.training.size());
+    QCOMPARE(std::distance(fs::directory_iterator(dir), fs::directory_iterator{}), 1L);
+  }
+
   // An MSLS folder laid out by tests/python/msls_writer.py from the tiny
   // city (two cities with the same images and UTM positions): embedded city
   // by city, evaluated alone and pooled, described by stun info, exported as
