@@ -406,6 +406,12 @@ RunFile add_methods_to_run_file(const fs::path& path, const RunFile& existing,
     STUN_CHECK(!m.is_derived() && m.db_mu.empty() && m.q_mu.empty(),
                "add_methods_to_run_file: the run must be its file read without descriptors");
   }
+  // Before any copying: a clash would only show once the run is copied.
+  for (const ModelSpec& spec : models) {
+    if (existing.find_method(spec.name))
+      throw StunError(path.string() + ": method '" + spec.name +
+                      "' appears twice (the run has a method of that name)");
+  }
   return embed_into(existing.dataset, models, opt, &path, {}, ctx, &existing);
 }
 
