@@ -84,6 +84,16 @@ elseif(STUN_BUILD_TESTS)
   message(WARNING "clang-format not found: no style/format test (scripts/setup.sh --test installs it)")
 endif()
 
+# Layers only point down: scripts/check_layers.py (which holds the layer
+# order) fails on an include or a CMake link that reaches up; its self-test
+# shows it catches both on a small tree.
+if(STUN_BUILD_TESTS)
+  add_test(NAME style/layers COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/check_layers.py
+                                     --root ${PROJECT_SOURCE_DIR})
+  add_test(NAME style/layers_self_test
+           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/check_layers.py --self-test)
+endif()
+
 # `cmake --build build --target tidy` runs clang-tidy (.clang-tidy) over the
 # core and ui sources with the build's compile commands: the pre-merge check,
 # not part of the suite (LibTorch's headers make it slow on two cores).

@@ -4,7 +4,7 @@
 
 #include "core/eval/table.h"
 #include "core/jobs/nuisance_analysis.h"
-#include "core/jobs/pooled_run.h"
+#include "core/retrieval/pooled_run.h"
 
 namespace stun::cli {
 

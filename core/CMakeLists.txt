@@ -24,12 +24,19 @@ stun_add_library(stun_io
   PUBLIC_LINKS stun_eval stun_util nlohmann_json::nlohmann_json
   LINKS PkgConfig::MATIO HDF5::HDF5)
 
+# Retrieval over a dataset partitioned into cities (MSLS): positives and kNN
+# within each query's city, pooling cities' runs, a run's slice of queries.
+stun_add_library(stun_retrieval
+  SOURCES retrieval/pooled_run.cpp
+  PUBLIC_LINKS stun_io stun_eval stun_util)
+target_precompile_headers(stun_retrieval REUSE_FROM stun_eval)
+
 stun_add_library(stun_jobs
   SOURCES jobs/evaluate_run.cpp jobs/eval_benchmark.cpp jobs/figure_data.cpp
           jobs/nuisance_analysis.cpp jobs/stage_dir.cpp jobs/derived_methods.cpp jobs/stun_pickle.cpp jobs/export.cpp
-          jobs/pooled_run.cpp jobs/query_condition.cpp jobs/database_stats.cpp
+          jobs/query_condition.cpp jobs/database_stats.cpp
           jobs/method_comparison.cpp
-  PUBLIC_LINKS stun_io stun_eval stun_util
+  PUBLIC_LINKS stun_retrieval stun_io stun_eval stun_util
   LINKS stun_pickle OpenMP::OpenMP_CXX BLAS::BLAS)
 target_precompile_headers(stun_jobs REUSE_FROM stun_eval)
 
@@ -69,8 +76,8 @@ endif()
 stun_add_library(stun_train
   SOURCES train/model_file.cpp train/embed.cpp train/embed_run.cpp train/mining.cpp train/training_run.cpp
           train/epoch_loop.cpp train/worker_threads.cpp train/image_cache.cpp train/steps.cpp train/teacher.cpp train/student.cpp train/epoch_selection.cpp train/pfe.cpp
-  PUBLIC_LINKS stun_model stun_jobs stun_util torch nlohmann_json::nlohmann_json
-  LINKS stun_torchio stun_eval)
+  PUBLIC_LINKS stun_model stun_io stun_util torch nlohmann_json::nlohmann_json
+  LINKS stun_retrieval stun_torchio stun_eval)
 target_precompile_headers(stun_train REUSE_FROM stun_model)
 
 # The jobs that train or embed, shared by the CLI and the GUI (architecture.md:

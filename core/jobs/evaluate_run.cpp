@@ -5,7 +5,7 @@
 
 #include "core/eval/knn.h"
 #include "core/eval/positives.h"
-#include "core/jobs/pooled_run.h"
+#include "core/retrieval/pooled_run.h"
 #include "core/util/error.h"
 
 namespace stun {
@@ -152,6 +152,24 @@ EvaluatedRun evaluate_run(const RunFile& run, const EvaluateRunOptions& opt,
   out.info.num_evaluated = first.num_evaluated;
   out.info.num_culled = first.num_culled;
   ctx.report("metrics", double(chosen.size()), double(chosen.size()));
+  return out;
+}
+
+std::vector<std::pair<std::string, EvaluatedRun>> evaluate_cities(const RunFile& run,
+                                                                  const EvaluateRunOptions& opt,
+                                                                  const JobContext& ctx) {
+  std::vector<std::pair<std::string, EvaluatedRun>> out;
+  const std::optional<Partition> p = partition_of(run.dataset);
+  if (!p) return out;
+  for (size_t g = 0; g < p->names.size(); ++g) {
+    if (p->q[g].empty()) continue;
+    const RunFile city = city_run(run, *p, g);
+    try {
+      out.emplace_back(p->names[g], evaluate_run(city, opt, ctx));
+    } catch (const StunError& e) {
+      throw StunError("city '" + p->names[g] + "': " + e.what());
+    }
+  }
   return out;
 }
 

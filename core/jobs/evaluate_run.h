@@ -51,4 +51,10 @@ struct EvaluatedRun {
 EvaluatedRun evaluate_run(const RunFile& run, const EvaluateRunOptions& opt = {},
                           const JobContext& ctx = {});
 
+// Each city of a run pooled from several (core/retrieval/pooled_run.h)
+// evaluated alone, in partition order; empty for a run that is not pooled.
+std::vector<std::pair<std::string, EvaluatedRun>> evaluate_cities(const RunFile& run,
+                                                                  const EvaluateRunOptions& opt,
+                                                                  const JobContext& ctx = {});
+
 }  // namespace stun

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "core/jobs/evaluate_run.h"
+#include "core/io/run_file.h"
 #include "core/model/stun_net.h"
 #include "core/train/image_cache.h"
 #include "core/train/model_file.h"
@@ -161,7 +161,7 @@ RunFile add_methods_to_run_file(const std::filesystem::path& path, const RunFile
 
 // Several places (MSLS cities, read_dataset_source): each embedded and
 // ranked alone with embed_run, then pooled into one run (pool_runs in
-// core/jobs/pooled_run.h). One unnamed place is embed_run itself.
+// core/retrieval/pooled_run.h). One unnamed place is embed_run itself.
 RunFile embed_places(const std::vector<std::pair<std::string, PlaceDataset>>& places,
                      const std::vector<ModelSpec>& models, const EmbedRunOptions& opt,
                      const JobContext& ctx = {});

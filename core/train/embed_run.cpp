@@ -13,7 +13,7 @@
 #include "core/eval/ranking_stream.h"
 #include "core/io/run_file_rows.h"
 #include "core/io/run_file_stream.h"
-#include "core/jobs/pooled_run.h"
+#include "core/retrieval/pooled_run.h"
 #include "core/train/embed.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"

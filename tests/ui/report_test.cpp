@@ -19,7 +19,7 @@
 #include "core/io/run_file.h"
 #include "core/jobs/derived_methods.h"
 #include "core/jobs/evaluate_run.h"
-#include "core/jobs/pooled_run.h"
+#include "core/retrieval/pooled_run.h"
 #include "core/util/error.h"
 #include "tests/ui/city_run.h"
 #include "tests/ui/figure_checks.h"

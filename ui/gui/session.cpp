@@ -7,8 +7,8 @@
 #include "core/eval/calibration.h"
 #include "core/eval/positives.h"
 #include "core/jobs/figure_data.h"
-#include "core/jobs/pooled_run.h"
 #include "core/jobs/query_condition.h"
+#include "core/retrieval/pooled_run.h"
 #include "core/util/error.h"
 
 namespace stun::ui {

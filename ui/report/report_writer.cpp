@@ -15,7 +15,7 @@
 #include "core/io/metrics_json.h"
 #include "core/jobs/figure_data.h"
 #include "core/jobs/nuisance_analysis.h"
-#include "core/jobs/pooled_run.h"
+#include "core/retrieval/pooled_run.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "ui/charts/attribute_charts.h"

@@ -1,4 +1,4 @@
-// Runs pooled from several cities (core/jobs/pooled_run.h), the query
+// Runs pooled from several cities (core/retrieval/pooled_run.h), the query
 // attributes they carry, the correlations of uncertainty with them
 // (core/jobs/nuisance_analysis.h) and conditions on them
 // (core/jobs/query_condition.h).
@@ -17,8 +17,8 @@
 #include "core/io/run_file.h"
 #include "core/jobs/evaluate_run.h"
 #include "core/jobs/nuisance_analysis.h"
-#include "core/jobs/pooled_run.h"
 #include "core/jobs/query_condition.h"
+#include "core/retrieval/pooled_run.h"
 #include "tests/support/expect_error.h"
 
 using namespace stun;

@@ -1,4 +1,4 @@
-stun_add_test(train embed SOURCES embed_test.cpp LINKS stun_train stun_synth stun_io stun_test_support opencv_imgcodecs)
+stun_add_test(train embed SOURCES embed_test.cpp LINKS stun_train stun_jobs stun_synth stun_io stun_test_support opencv_imgcodecs)
 # Qt's `slots` keyword macro collides with LibTorch's IValue::slots().
 target_compile_definitions(test_train_embed PRIVATE QT_NO_KEYWORDS)
 add_dependencies(test_train_embed stun)

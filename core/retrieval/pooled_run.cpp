@@ -1,4 +1,4 @@
-#include "core/jobs/pooled_run.h"
+#include "core/retrieval/pooled_run.h"
 
 #include <algorithm>
 #include <map>
@@ -337,24 +337,6 @@ Retrieval partitioned_knn(const MatrixF& db, const MatrixF& q, const KnnOptions&
         out.preds(row, k) = p->db[g][size_t(local.preds(int64_t(i), k))];
         out.dists(row, k) = local.dists(int64_t(i), k);
       }
-    }
-  }
-  return out;
-}
-
-std::vector<std::pair<std::string, EvaluatedRun>> evaluate_cities(const RunFile& run,
-                                                                  const EvaluateRunOptions& opt,
-                                                                  const JobContext& ctx) {
-  std::vector<std::pair<std::string, EvaluatedRun>> out;
-  const std::optional<Partition> p = partition_of(run.dataset);
-  if (!p) return out;
-  for (size_t g = 0; g < p->names.size(); ++g) {
-    if (p->q[g].empty()) continue;
-    const RunFile city = city_run(run, *p, g);
-    try {
-      out.emplace_back(p->names[g], evaluate_run(city, opt, ctx));
-    } catch (const StunError& e) {
-      throw StunError("city '" + p->names[g] + "': " + e.what());
     }
   }
   return out;

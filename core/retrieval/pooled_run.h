@@ -14,7 +14,6 @@
 #include "core/eval/knn.h"
 #include "core/eval/positives.h"
 #include "core/io/run_file.h"
-#include "core/jobs/evaluate_run.h"
 #include "core/util/progress.h"
 
 namespace stun {
@@ -57,11 +56,5 @@ Positives partitioned_positives(const PlaceDataset& d, const std::optional<Parti
 // opt.k and every group's database size).
 Retrieval partitioned_knn(const MatrixF& db, const MatrixF& q, const KnnOptions& opt,
                           const std::optional<Partition>& p, const JobContext& ctx = {});
-
-// Each city of a pooled run evaluated alone, in partition order; empty for
-// a run that is not pooled.
-std::vector<std::pair<std::string, EvaluatedRun>> evaluate_cities(const RunFile& run,
-                                                                  const EvaluateRunOptions& opt,
-                                                                  const JobContext& ctx = {});
 
 }  // namespace stun
