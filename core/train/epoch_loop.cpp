@@ -18,32 +18,37 @@ ResumePoint EpochLoop::resume(
   r.last = run_.load_last();
   try {
     const auto& s = r.last.info.sidecar;
-    r.start_epoch = s.at("epoch").get<int>() + 1;
-    r.learning_rate = s.at("learning_rate").get<double>() * config_.lr_decay;
-    r.curves = EpochCurves::from_json(s.at("curves"), run_.last().string());
+    EpochStart& start = r.start;
+    start.epoch = s.at("epoch").get<int>() + 1;
+    start.learning_rate = s.at("learning_rate").get<double>() * config_.lr_decay;
+    start.curves = EpochCurves::from_json(s.at("curves"), run_.last().string());
     if (read_state) read_state(s);
     if (s.contains("partial")) {
-      r.partial = s.at("partial");
-      r.start_epoch = r.partial.at("epoch").get<int>();
-      r.learning_rate = r.partial.at("learning_rate").get<double>();
+      start.partial = s.at("partial");
+      start.epoch = start.partial.at("epoch").get<int>();
+      start.learning_rate = start.partial.at("learning_rate").get<double>();
     }
-    r.sidecar = s;
-    r.sidecar.erase("partial");
+    start.last_sidecar = s;
+    start.last_sidecar.erase("partial");
+    start.resuming = true;
   } catch (const nlohmann::json::exception& e) {
     throw StunError(sidecar_path(run_.last()).string() + ": cannot resume: " + e.what());
   }
   return r;
 }
 
-void EpochLoop::run(EpochTrainer& trainer, PlaceNet& net, const ModelInfo& info, int start_epoch,
-                    double lr, EpochCurves& curves, nlohmann::ordered_json last_sidecar,
-                    nlohmann::json partial, bool resuming, const JobContext& ctx) const {
+EpochCurves EpochLoop::run(EpochTrainer& trainer, PlaceNet& net, const ModelInfo& info,
+                           EpochStart start, const JobContext& ctx) const {
+  double lr = start.learning_rate;
+  EpochCurves& curves = start.curves;
+  nlohmann::ordered_json& last_sidecar = start.last_sidecar;
+  nlohmann::json& partial = start.partial;
   net->to(compute_device());  // before the optimizer takes its parameters
   torch::optim::Adam optimizer(trainable_parameters(*net),
                                torch::optim::AdamOptions(lr).weight_decay(config_.weight_decay));
-  if (resuming) run_.load_optimizer(optimizer);
+  if (start.resuming) run_.load_optimizer(optimizer);
   set_learning_rate(optimizer, lr);
-  for (int epoch = start_epoch; epoch < config_.epochs; ++epoch) {
+  for (int epoch = start.epoch; epoch < config_.epochs; ++epoch) {
     const auto t0 = std::chrono::steady_clock::now();
     ctx.check_stop();
     int64_t b0 = 0, steps = 0;
@@ -119,6 +124,7 @@ void EpochLoop::run(EpochTrainer& trainer, PlaceNet& net, const ModelInfo& info,
     lr *= config_.lr_decay;
     set_learning_rate(optimizer, lr);
   }
+  return std::move(start.curves);
 }
 
 }  // namespace stun

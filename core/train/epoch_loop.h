@@ -68,16 +68,25 @@ class EpochTrainer {
   virtual void epoch_saved() {}
 };
 
-// Where --resume continues: last.pt's net and sidecar, the next epoch, its
-// learning rate and the curves so far; `partial` when an epoch was
-// interrupted (that epoch is the next, at its saved learning rate).
+// Where EpochLoop::run starts: epoch 0 of a fresh run, or where --resume
+// continues.
+struct EpochStart {
+  int epoch = 0;             // the first epoch to train
+  double learning_rate = 0;  // its learning rate
+  EpochCurves curves;        // the epochs before it
+  // What last.pt records now: what an interrupt before the first saved
+  // epoch writes (when resuming, last.pt's sidecar without "partial").
+  nlohmann::ordered_json last_sidecar;
+  // The interrupted epoch's record when resuming one (that epoch is then
+  // the first, at its saved learning rate); null otherwise.
+  nlohmann::json partial;
+  bool resuming = false;  // Adam's state is read from beside last.pt
+};
+
+// Where --resume continues: last.pt's net, and the start it gives.
 struct ResumePoint {
   LoadedModel last;
-  nlohmann::ordered_json sidecar;  // last.pt's sidecar without "partial"
-  int start_epoch = 0;
-  double learning_rate = 0;
-  EpochCurves curves;
-  nlohmann::json partial;
+  EpochStart start;
 };
 
 struct EpochLoopConfig {
@@ -98,14 +107,10 @@ class EpochLoop {
   // sidecar.
   ResumePoint resume(const std::function<void(const nlohmann::json& sidecar)>& read_state) const;
 
-  // Runs epochs [start_epoch, epochs) of `trainer` on `net` from learning
-  // rate `lr`. `curves` are the epochs so far; `last_sidecar` what last.pt
-  // records now (what an interrupt before the first saved epoch writes);
-  // `partial` the interrupted epoch's record when resuming one. With
-  // `resuming`, Adam's state is read from beside last.pt.
-  void run(EpochTrainer& trainer, PlaceNet& net, const ModelInfo& info, int start_epoch, double lr,
-           EpochCurves& curves, nlohmann::ordered_json last_sidecar, nlohmann::json partial,
-           bool resuming, const JobContext& ctx) const;
+  // Runs epochs [start.epoch, epochs) of `trainer` on `net`; returns the
+  // curves of every epoch, those before `start` included.
+  EpochCurves run(EpochTrainer& trainer, PlaceNet& net, const ModelInfo& info, EpochStart start,
+                  const JobContext& ctx) const;
 
  private:
   const TrainingRun& run_;

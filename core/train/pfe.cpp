@@ -223,19 +223,16 @@ PfeTrainResult train_pfe(const PfeTrainOptions& opt, const JobContext& ctx) {
   PlaceNet net(info.net);  // EpochLoop::run moves it to the compute device
   const EpochLoop loop(
       run, {opt.preset.student_epochs, opt.preset.lr_decay, opt.preset.weight_decay, "next_pair"});
-  EpochCurves curves;
-  int start_epoch = 0;
-  double lr = opt.preset.student_learning_rate;
-  nlohmann::json resume_state, partial;
-  nlohmann::ordered_json last_side;
+  EpochStart start;
+  start.learning_rate = opt.preset.student_learning_rate;
+  nlohmann::json resume_state;
   if (opt.resume) {
     ResumePoint r = loop.resume([&](const nlohmann::json& s) {
       resume_state = {{"best_epoch", s.at("best_epoch")}, {"best_val_loss", s.at("best_val_loss")}};
     });
     net = r.last.net;
-    start_epoch = r.start_epoch;
-    lr = r.learning_rate;
-    curves = r.curves;
+    start = std::move(r.start);
+    const EpochCurves& curves = start.curves;
     for (size_t i = 0; i < curves.size(); ++i) {
       PfeEpoch e;
       e.epoch = int(curves.at("epoch", i));
@@ -246,8 +243,6 @@ PfeTrainResult train_pfe(const PfeTrainOptions& opt, const JobContext& ctx) {
       e.seconds = curves.at("seconds", i);
       result.epochs.push_back(e);
     }
-    partial = r.partial;
-    last_side = r.sidecar;
   } else {
     std::vector<std::pair<std::string, torch::Tensor>> state;
     for (const auto& p : teacher.net->named_parameters()) state.emplace_back(p.key(), p.value());
@@ -278,10 +273,10 @@ PfeTrainResult train_pfe(const PfeTrainOptions& opt, const JobContext& ctx) {
   if (opt.resume) {
     epochs.restore(resume_state);
   } else {
-    last_side = epochs.initial_sidecar(lr);
-    last_side["curves"] = curves.to_json();
+    start.last_sidecar = epochs.initial_sidecar(start.learning_rate);
+    start.last_sidecar["curves"] = start.curves.to_json();
   }
-  loop.run(epochs, net, info, start_epoch, lr, curves, last_side, partial, opt.resume, ctx);
+  loop.run(epochs, net, info, std::move(start), ctx);
   result.best_checkpoint = run.best();
   result.last_checkpoint = run.last();
   return result;

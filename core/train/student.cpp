@@ -363,11 +363,8 @@ StudentTrainResult train_student(const StudentTrainOptions& opt, const JobContex
   StudentEpochs epochs(opt, train, val, net, info, run, selector, result, form, teacher_loss);
   const EpochLoop loop(
       run, {opt.preset.student_epochs, opt.preset.lr_decay, opt.preset.weight_decay, "next_image"});
-  EpochCurves curves;
-  int start_epoch = 0;
-  double lr = opt.preset.student_learning_rate;
-  nlohmann::ordered_json last_side;
-  nlohmann::json partial;
+  EpochStart start;
+  start.learning_rate = opt.preset.student_learning_rate;
   if (opt.resume) {
     ResumePoint r = loop.resume([&](const nlohmann::json& s) {
       result.init = s.at("init").get<std::string>();
@@ -375,23 +372,20 @@ StudentTrainResult train_student(const StudentTrainOptions& opt, const JobContex
       result.best_epoch = selector.best();
     });
     net = r.last.net;
-    start_epoch = r.start_epoch;
-    lr = r.learning_rate;
-    curves = r.curves;
-    for (size_t i = 0; i < curves.size(); ++i) result.epochs.push_back(record_from(curves, i));
-    partial = r.partial;
-    last_side = r.sidecar;
+    start = std::move(r.start);
+    for (size_t i = 0; i < start.curves.size(); ++i)
+      result.epochs.push_back(record_from(start.curves, i));
   } else {
     result.init = start_student(net, teacher, opt);
     init_variance_head(net, opt.variance_init);
-    last_side = epochs.settings();
-    last_side["epoch"] = -1;
-    last_side["learning_rate"] = lr / opt.preset.lr_decay;
-    last_side["selection"] = selector.to_json();
-    last_side["curves"] = curves.to_json();
+    start.last_sidecar = epochs.settings();
+    start.last_sidecar["epoch"] = -1;
+    start.last_sidecar["learning_rate"] = start.learning_rate / opt.preset.lr_decay;
+    start.last_sidecar["selection"] = selector.to_json();
+    start.last_sidecar["curves"] = start.curves.to_json();
   }
   epochs.embed_teacher(teacher.net, ctx);
-  loop.run(epochs, net, info, start_epoch, lr, curves, last_side, partial, opt.resume, ctx);
+  loop.run(epochs, net, info, std::move(start), ctx);
   for (const StudentEpoch& e : result.epochs) {
     if (e.epoch == result.best_epoch)
       result.warning = collapse_warning(e.spread, opt.collapse_spread);

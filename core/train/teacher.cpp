@@ -390,25 +390,20 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
 
   const EpochLoop loop(
       run, {opt.preset.epochs, opt.preset.lr_decay, opt.preset.weight_decay, "next_tuple"});
-  EpochCurves curves;
-  int start_epoch = 0;
-  double lr = opt.preset.learning_rate;
+  EpochStart start;
+  start.learning_rate = opt.preset.learning_rate;
   // What last.pt's sidecar records before the first epoch ends.
-  nlohmann::ordered_json last_side = epochs.sidecar(-1, lr / opt.preset.lr_decay);
-  last_side["curves"] = curves.to_json();
-  last_side["remembered_negatives"] = miner.remembered();
-  nlohmann::json partial;
+  start.last_sidecar = epochs.sidecar(-1, start.learning_rate / opt.preset.lr_decay);
+  start.last_sidecar["curves"] = start.curves.to_json();
+  start.last_sidecar["remembered_negatives"] = miner.remembered();
   if (opt.resume) {
     ResumePoint r = loop.resume([&](const nlohmann::json& s) { epochs.restore(s); });
     net = r.last.net;
-    start_epoch = r.start_epoch;
-    lr = r.learning_rate;
-    curves = r.curves;
-    for (size_t i = 0; i < curves.size(); ++i) result.epochs.push_back(record_from(curves, i));
-    partial = r.partial;
-    last_side = r.sidecar;
+    start = std::move(r.start);
+    for (size_t i = 0; i < start.curves.size(); ++i)
+      result.epochs.push_back(record_from(start.curves, i));
   }
-  loop.run(epochs, net, info, start_epoch, lr, curves, last_side, partial, opt.resume, ctx);
+  loop.run(epochs, net, info, std::move(start), ctx);
   result.best_checkpoint = run.best();
   result.last_checkpoint = run.last();
   return result;

@@ -97,8 +97,13 @@ ModelInfo tiny_info(const PlaceNet& net) {
   return info;
 }
 
-nlohmann::ordered_json start_sidecar(double lr) {
-  return {{"epoch", -1}, {"learning_rate", lr}, {"curves", nlohmann::ordered_json::object()}};
+// Epoch 0 of a fresh run at learning rate `lr`.
+EpochStart fresh_start(double lr) {
+  EpochStart s;
+  s.learning_rate = lr;
+  s.last_sidecar = {
+      {"epoch", -1}, {"learning_rate", 2 * lr}, {"curves", nlohmann::ordered_json::object()}};
+  return s;
 }
 
 }  // namespace
@@ -115,8 +120,7 @@ class EpochLoopTest : public QObject {
     TinyTrainer t(net, 10);
     t.stop_at_epoch = 2;
     const EpochLoop loop(run, {6, 0.5, 0.0, "next_item"});
-    EpochCurves curves;
-    loop.run(t, net, tiny_info(net), 0, 0.01, curves, start_sidecar(0.02), nullptr, false, {});
+    const EpochCurves curves = loop.run(t, net, tiny_info(net), fresh_start(0.01), {});
     QCOMPARE(t.learning_rates, std::vector<double>({0.01, 0.005, 0.0025}));  // stopped after 3
     QCOMPARE(curves.size(), size_t(3));
     QCOMPARE(t.batches_trained.size(), size_t(3 * 3));  // 10 items in batches of 4
@@ -136,8 +140,7 @@ class EpochLoopTest : public QObject {
     TinyTrainer t(net, 10);
     const TrainingRun run(out, "test");
     const EpochLoop loop(run, {2, 0.5, 0.0, "next_item"});
-    EpochCurves curves;
-    loop.run(t, net, tiny_info(net), 0, 0.01, curves, start_sidecar(0.01), nullptr, false, {});
+    loop.run(t, net, tiny_info(net), fresh_start(0.01), {});
     QCOMPARE(t.totals.size(), size_t(2));
     for (const EpochTotals& e : t.totals) {
       QVERIFY(e.prepare_seconds >= 0 && e.validation_seconds >= 0);
@@ -246,9 +249,7 @@ class EpochLoopTest : public QObject {
       const TrainingRun run(root / "whole", "test");
       PlaceNet net = tiny_net();
       TinyTrainer t(net, 12);
-      EpochCurves curves;
-      EpochLoop(run, {3, 0.5, 0.0, "next_item"})
-          .run(t, net, tiny_info(net), 0, 0.01, curves, start_sidecar(0.02), nullptr, false, {});
+      EpochLoop(run, {3, 0.5, 0.0, "next_item"}).run(t, net, tiny_info(net), fresh_start(0.01), {});
       whole_losses = t.losses;
       whole_token = t.token;
       const torch::Tensor w = trainable_parameters(*net).front().contiguous();
@@ -266,9 +267,7 @@ class EpochLoopTest : public QObject {
       TinyTrainer t(net, 12);
       t.interrupt_before = 4;
       t.stop = &stop;
-      EpochCurves curves;
-      QVERIFY_THROWS_EXCEPTION(Cancelled, loop.run(t, net, tiny_info(net), 0, 0.01, curves,
-                                                   start_sidecar(0.02), nullptr, false, ctx));
+      QVERIFY_THROWS_EXCEPTION(Cancelled, loop.run(t, net, tiny_info(net), fresh_start(0.01), ctx));
     }
     const LoadedModel saved = run.load_last();
     const auto& p = saved.info.sidecar.at("partial");
@@ -281,15 +280,16 @@ class EpochLoopTest : public QObject {
     stop = false;
     PlaceNet net = tiny_net();
     TinyTrainer t(net, 12);
-    const ResumePoint r = loop.resume({});
-    QCOMPARE(r.start_epoch, 1);
-    QCOMPARE(r.learning_rate, 0.005);
-    QCOMPARE(r.curves.size(), size_t(1));
+    ResumePoint r = loop.resume({});
+    QCOMPARE(r.start.epoch, 1);
+    QCOMPARE(r.start.learning_rate, 0.005);
+    QCOMPARE(r.start.curves.size(), size_t(1));
+    QVERIFY(r.start.resuming && !r.start.partial.is_null());
+    QVERIFY(!r.start.last_sidecar.contains("partial"));
     net = r.last.net;
-    EpochCurves curves = r.curves;
-    t.losses = {r.curves.at("loss", 0)};
-    loop.run(t, net, tiny_info(net), r.start_epoch, r.learning_rate, curves, r.sidecar, r.partial,
-             true, ctx);
+    t.losses = {r.start.curves.at("loss", 0)};
+    const EpochCurves curves = loop.run(t, net, tiny_info(net), std::move(r.start), ctx);
+    QCOMPARE(curves.size(), size_t(3));  // the resumed epochs and the one before
     QCOMPARE(t.seen_partial.at("token").get<int64_t>(), p.at("token").get<int64_t>());
     QCOMPARE(t.batches_trained.front(), int64_t(8));  // no batch of epoch 1 twice
     QCOMPARE(t.token, whole_token);
