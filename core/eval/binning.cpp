@@ -47,7 +47,8 @@ void check_args(const std::vector<double>& u, const std::vector<int64_t>& querie
   }
   if (queries.empty()) throw StunError("binning: no queries to bin");
   for (int64_t q : queries) {
-    STUN_CHECK(q >= 0 && size_t(q) < u.size(), "query index outside the uncertainty vector");
+    STUN_CHECK_GE(q, 0, "query index outside the uncertainty vector");
+    STUN_CHECK_LT(size_t(q), u.size(), "query index outside the uncertainty vector");
     if (!std::isfinite(u[size_t(q)])) {
       throw StunError("uncertainty of query " + std::to_string(q) + " is not finite");
     }

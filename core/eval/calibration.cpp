@@ -32,7 +32,7 @@ std::vector<double> value_confidence(const Bins& bins, const std::vector<double>
 Calibration calibrate(const MetricSpec& m, const Bins& bins, const Retrieval& r, const Positives& p,
                       int64_t num_evaluated, ConfidenceKind conf, const std::vector<double>* u,
                       const std::vector<int64_t>* queries) {
-  STUN_CHECK(num_evaluated > 0, "calibration over no queries");
+  STUN_CHECK_GT(num_evaluated, 0, "calibration over no queries");
   Calibration c;
   c.metric = m;
   if (conf == ConfidenceKind::Value) {

@@ -8,7 +8,7 @@
 namespace stun {
 
 std::vector<float> grey_thumbnail(const cv::Mat& image, int size) {
-  STUN_CHECK(size > 0, "thumbnail size must be positive");
+  STUN_CHECK_GT(size, 0, "thumbnail size must be positive");
   cv::Mat grey;
   if (image.channels() == 3)
     cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);

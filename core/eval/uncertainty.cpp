@@ -56,7 +56,8 @@ std::vector<double> scalar_uncertainty(const MatrixF& sigma_sq, Reduction red) {
 
 double pair_uncertainty(const MatrixF& q_sigma_sq, const MatrixF& db_sigma_sq, const Retrieval& r,
                         int64_t q, int64_t rank) {
-  STUN_CHECK(q_sigma_sq.cols == db_sigma_sq.cols && q_sigma_sq.cols > 0, "variance widths differ");
+  STUN_CHECK_EQ(q_sigma_sq.cols, db_sigma_sq.cols, "variance widths differ");
+  STUN_CHECK_GT(q_sigma_sq.cols, 0, "no variance");
   return (eigen_row(q_sigma_sq, q).cast<double>() +
           eigen_row(db_sigma_sq, r.preds(q, rank)).cast<double>())
       .mean();

@@ -118,8 +118,8 @@ std::string class_text(H5T_class_t c) {
 Hid vlen_string_type(H5T_cset_t cset) {
   Hid t(H5Tcopy(H5T_C_S1), H5Tclose);
   STUN_CHECK(bool(t), "H5Tcopy failed");
-  STUN_CHECK(H5Tset_size(t.get(), H5T_VARIABLE) >= 0, "H5Tset_size failed");
-  STUN_CHECK(H5Tset_cset(t.get(), cset) >= 0, "H5Tset_cset failed");
+  STUN_CHECK_GE(H5Tset_size(t.get(), H5T_VARIABLE), 0, "H5Tset_size failed");
+  STUN_CHECK_GE(H5Tset_cset(t.get(), cset), 0, "H5Tset_cset failed");
   return t;
 }
 

@@ -378,7 +378,7 @@ std::string make_header(const std::string& descr, int64_t rows, int64_t cols) {
   const size_t unpadded = 10 + dict.size() + 1;
   dict.append((64 - unpadded % 64) % 64, ' ');
   dict += '\n';
-  STUN_CHECK(dict.size() <= 0xFFFF, "npy 1.0 header too long");
+  STUN_CHECK_LE(dict.size(), size_t(0xFFFF), "npy 1.0 header too long");
 
   std::string out(kMagic, kMagicSize);
   out += '\x01';
@@ -390,7 +390,7 @@ std::string make_header(const std::string& descr, int64_t rows, int64_t cols) {
 
 template <class T>
 void write_matrix(const fs::path& path, const Matrix<T>& m, const std::string& descr) {
-  STUN_CHECK(m.data.size() == size_t(m.rows * m.cols), "matrix data does not match its shape");
+  STUN_CHECK_EQ(m.data.size(), size_t(m.rows * m.cols), "matrix data does not match its shape");
   const std::string header = make_header(descr, m.rows, m.cols);
   write_atomically(path, [&](const fs::path& tmp) {
     std::ofstream out(tmp, std::ios::binary);

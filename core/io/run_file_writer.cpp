@@ -108,7 +108,7 @@ class RunWriter {
 
   // `rows` rows of `a` from its next unwritten row.
   void write_rows(Array& a, hid_t mem_type, hsize_t rows, const void* data) {
-    STUN_CHECK(a.written + rows <= a.rows, "RunWriter: rows past the end of " + a.path);
+    STUN_CHECK_LE(a.written + rows, a.rows, "RunWriter: rows past the end of " + a.path);
     if (rows > 0 && a.cols > 0) {
       Hid file_space(H5Dget_space(a.ds.get()), H5Sclose);
       need(bool(file_space), a.path);
@@ -311,7 +311,8 @@ struct RunFileStream::Impl {
 
   StreamedMethod& method(int i) {
     STUN_CHECK(!committed, "RunFileStream: used after commit()");
-    STUN_CHECK(i >= 0 && size_t(i) < methods.size(), "RunFileStream: no such method");
+    STUN_CHECK_GE(i, 0, "RunFileStream: no such method");
+    STUN_CHECK_LT(size_t(i), methods.size(), "RunFileStream: no such method");
     return methods[size_t(i)];
   }
 

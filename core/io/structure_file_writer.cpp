@@ -56,7 +56,7 @@ MatVar make_text(const std::string& text, MatVersion version) {
 
 MatVar make_names(const std::vector<std::string>& names, MatVersion version, NameStorage storage) {
   if (storage == NameStorage::CharMatrix) return make_char_matrix(names, version);
-  STUN_CHECK(names.size() <= size_t(INT32_MAX), "too many names for a MATLAB cell");
+  STUN_CHECK_LE(names.size(), size_t(INT32_MAX), "too many names for a MATLAB cell");
   size_t dims[2] = {names.size(), 1};
   MatVar cell(Mat_VarCreate(nullptr, MAT_C_CELL, MAT_T_CELL, 2, dims, nullptr, 0));
   if (!cell) return cell;

@@ -69,7 +69,8 @@ std::vector<double> mean_per_bin(const Bins& b, const std::vector<double>& value
 
 LinearTrend weighted_trend(const std::vector<double>& x, const std::vector<double>& y,
                            const std::vector<double>& w) {
-  STUN_CHECK(x.size() == y.size() && x.size() == w.size(), "trend inputs differ in length");
+  STUN_CHECK_EQ(y.size(), x.size(), "trend inputs differ in length");
+  STUN_CHECK_EQ(w.size(), x.size(), "trend inputs differ in length");
   double sw = 0, sx = 0, sy = 0;
   for (size_t i = 0; i < x.size(); ++i) {
     if (std::isnan(y[i]) || !(w[i] > 0)) continue;

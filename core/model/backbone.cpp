@@ -100,7 +100,7 @@ GeMImpl::GeMImpl(double p_init, double eps_) : eps(eps_) {
 }
 
 torch::Tensor GeMImpl::forward(const torch::Tensor& x) {
-  STUN_CHECK(x.dim() == 4, "GeM expects [B, C, H, W]");
+  STUN_CHECK_EQ(x.dim(), 4, "GeM expects [B, C, H, W]");
   return x.clamp_min(eps).pow(p).mean({2, 3}).pow(p.reciprocal());
 }
 

@@ -9,8 +9,9 @@ namespace stun {
 std::pair<torch::Tensor, torch::Tensor> btl_tau_moments(
     const torch::Tensor& mu_a, const torch::Tensor& v_a, const torch::Tensor& mu_p,
     const torch::Tensor& v_p, const torch::Tensor& mu_n, const torch::Tensor& v_n) {
-  STUN_CHECK(mu_a.dim() == 2 && mu_a.sizes() == mu_p.sizes() && mu_a.sizes() == mu_n.sizes(),
-             "btl_tau_moments: means must be [T, D] of one shape");
+  STUN_CHECK_EQ(mu_a.dim(), 2, "btl_tau_moments: means must be [T, D]");
+  STUN_CHECK_EQ(mu_p.sizes(), mu_a.sizes(), "btl_tau_moments: means must be of one shape");
+  STUN_CHECK_EQ(mu_n.sizes(), mu_a.sizes(), "btl_tau_moments: means must be of one shape");
   const auto mu_a2 = mu_a.square(), mu_p2 = mu_p.square(), mu_n2 = mu_n.square();
   const auto mean = (mu_p2 + v_p - mu_n2 - v_n - 2 * mu_a * (mu_p - mu_n)).sum(1);
   const auto t1 = v_p.square() + 2 * mu_p2 * v_p + 2 * (v_a + mu_a2) * (v_p + mu_p2) -
@@ -23,8 +24,9 @@ std::pair<torch::Tensor, torch::Tensor> btl_tau_moments(
 }
 
 torch::Tensor kl_to_isotropic_prior(const torch::Tensor& mu, const torch::Tensor& v, double v0) {
-  STUN_CHECK(mu.dim() == 2 && v.dim() == 2 && v.size(1) == 1 && v.size(0) == mu.size(0),
-             "kl_to_isotropic_prior: mu [T, D], v [T, 1]");
+  STUN_CHECK_EQ(mu.dim(), 2, "kl_to_isotropic_prior: mu [T, D]");
+  STUN_CHECK_EQ(v.sizes().vec(), (std::vector<int64_t>{mu.size(0), 1}),
+                "kl_to_isotropic_prior: v [T, 1]");
   const double d = double(mu.size(1));
   const auto vv = v.squeeze(1);
   return 0.5 * (d * vv / v0 + mu.square().sum(1) / v0 - d + d * (std::log(v0) - vv.log()));
@@ -36,7 +38,8 @@ torch::Tensor bayesian_triplet_loss(const torch::Tensor& anchor, const torch::Te
                                     const torch::Tensor& negatives,
                                     const torch::Tensor& var_negatives,
                                     const torch::Tensor& neg_mask, const BtlOptions& o) {
-  STUN_CHECK(negatives.dim() == 3 && anchor.dim() == 2, "bayesian_triplet_loss: shapes");
+  STUN_CHECK_EQ(negatives.dim(), 3, "bayesian_triplet_loss: negatives [B, N, D]");
+  STUN_CHECK_EQ(anchor.dim(), 2, "bayesian_triplet_loss: anchor [B, D]");
   const int64_t b = negatives.size(0), n = negatives.size(1), d = negatives.size(2);
   const double v0 = o.prior_variance > 0 ? o.prior_variance : 1.0 / double(d);
   // Every (a, p, n_j) as one row.
@@ -66,8 +69,9 @@ torch::Tensor bayesian_triplet_loss(const torch::Tensor& anchor, const torch::Te
 
 torch::Tensor mls_score(const torch::Tensor& mu1, const torch::Tensor& s1, const torch::Tensor& mu2,
                         const torch::Tensor& s2) {
-  STUN_CHECK(mu1.sizes() == mu2.sizes() && s1.sizes() == mu1.sizes() && s2.sizes() == mu1.sizes(),
-             "mls_score: all inputs must be [B, D] of one shape");
+  STUN_CHECK_EQ(mu2.sizes(), mu1.sizes(), "mls_score: all inputs must be of one shape");
+  STUN_CHECK_EQ(s1.sizes(), mu1.sizes(), "mls_score: all inputs must be of one shape");
+  STUN_CHECK_EQ(s2.sizes(), mu1.sizes(), "mls_score: all inputs must be of one shape");
   const auto v = s1 + s2;
   return -((mu1 - mu2).square() / v + v.log()).sum(1);
 }

@@ -45,12 +45,12 @@ torch::Tensor distance(const torch::Tensor& x, const torch::Tensor& y) {
 
 void check_tuple_shapes(const torch::Tensor& a, const torch::Tensor& p, const torch::Tensor& n,
                         const torch::Tensor& mask) {
-  STUN_CHECK(a.dim() == 2 && p.sizes() == a.sizes(), "anchor and positive must both be [B, D]");
-  STUN_CHECK(n.dim() == 3 && n.size(0) == a.size(0) && n.size(2) == a.size(1),
-             "negatives must be [B, N, D]");
-  STUN_CHECK(!mask.defined() ||
-                 (mask.dim() == 2 && mask.size(0) == n.size(0) && mask.size(1) == n.size(1)),
-             "neg_mask must be [B, N]");
+  STUN_CHECK_EQ(a.dim(), 2, "the anchor must be [B, D]");
+  STUN_CHECK_EQ(p.sizes(), a.sizes(), "anchor and positive must both be [B, D]");
+  STUN_CHECK_EQ(n.dim(), 3, "negatives must be [B, N, D]");
+  STUN_CHECK_EQ(n.size(0), a.size(0), "negatives must be [B, N, D]");
+  STUN_CHECK_EQ(n.size(2), a.size(1), "negatives must be [B, N, D]");
+  if (mask.defined()) STUN_CHECK_EQ(mask.sizes(), n.sizes().slice(0, 2), "neg_mask must be [B, N]");
 }
 
 // The mask as 0/1 in the embeddings' dtype, [B, N].
@@ -103,7 +103,7 @@ torch::Tensor quadruplet_loss(const torch::Tensor& anchor, const torch::Tensor& 
                               const torch::Tensor& neg_mask, double margin1, double margin2,
                               TupleReduction reduction) {
   check_tuple_shapes(anchor, positive, negatives, neg_mask);
-  STUN_CHECK(negative2.sizes() == anchor.sizes(), "negative2 must be [B, D]");
+  STUN_CHECK_EQ(negative2.sizes(), anchor.sizes(), "negative2 must be [B, D]");
   const torch::Tensor w = mask_weights(negatives, neg_mask);
   const torch::Tensor counts = w.sum(1);
   check_every_tuple_has_a_negative(counts);
@@ -118,8 +118,9 @@ torch::Tensor quadruplet_loss(const torch::Tensor& anchor, const torch::Tensor& 
 namespace {
 void check_student_shapes(const torch::Tensor& mu_s, const torch::Tensor& mu_t,
                           const torch::Tensor& s) {
-  STUN_CHECK(mu_s.dim() == 2 && mu_t.sizes() == mu_s.sizes() && s.sizes() == mu_s.sizes(),
-             "student loss expects mu_student, mu_teacher and s all [B, D]");
+  STUN_CHECK_EQ(mu_s.dim(), 2, "student loss expects mu_student [B, D]");
+  STUN_CHECK_EQ(mu_t.sizes(), mu_s.sizes(), "student loss expects mu_teacher as mu_student");
+  STUN_CHECK_EQ(s.sizes(), mu_s.sizes(), "student loss expects s as mu_student");
 }
 }  // namespace
 

@@ -11,7 +11,7 @@ torch::Tensor preprocess_image(const cv::Mat& image, int size) {
 }
 
 cv::Mat rgb_at_input_size(const cv::Mat& image, int size) {
-  STUN_CHECK(size > 0, "preprocess_image: size must be positive");
+  STUN_CHECK_GT(size, 0, "preprocess_image: size must be positive");
   if (image.empty()) throw StunError("empty image");
   if (image.depth() != CV_8U)
     throw StunError("image is not 8-bit unsigned (OpenCV depth " + std::to_string(image.depth()) +
@@ -45,8 +45,9 @@ cv::Mat rgb_at_input_size(const cv::Mat& image, int size) {
 }
 
 torch::Tensor normalised_tensor(const cv::Mat& resized) {
-  STUN_CHECK(resized.type() == CV_8UC3 && resized.rows == resized.cols && resized.rows > 0,
-             "normalised_tensor: expects a square 8-bit RGB image");
+  STUN_CHECK_EQ(resized.type(), CV_8UC3, "normalised_tensor: expects an 8-bit RGB image");
+  STUN_CHECK_EQ(resized.rows, resized.cols, "normalised_tensor: expects a square image");
+  STUN_CHECK_GT(resized.rows, 0, "normalised_tensor: expects a non-empty image");
   const int size = resized.rows;
 
   // Convert straight into the tensor's own memory (HWC), then normalise and
@@ -71,8 +72,9 @@ torch::Tensor preprocess_batch(const std::vector<cv::Mat>& images, int size) {
 torch::Tensor stack_images(const std::vector<torch::Tensor>& images) {
   STUN_CHECK(!images.empty(), "stack_images: no images");
   for (const torch::Tensor& t : images)
-    STUN_CHECK(t.dim() == 3 && t.size(0) == 3 && t.sizes() == images.front().sizes(),
-               "stack_images: every image must be [3, S, S] of the same size");
+    STUN_CHECK_EQ(t.sizes(), images.front().sizes(), "stack_images: images of different sizes");
+  STUN_CHECK_EQ(images.front().dim(), 3, "stack_images: every image must be [3, S, S]");
+  STUN_CHECK_EQ(images.front().size(0), 3, "stack_images: every image must be [3, S, S]");
   return torch::stack(images).contiguous();
 }
 

@@ -15,8 +15,8 @@ PlaceNetImpl::PlaceNetImpl(const PlaceNetOptions& options) : options_(options) {
   b.dropout_p = options.dropout_p;
   backbone = register_module("backbone", make_backbone(b));
   if (options.has_variance) {
-    STUN_CHECK(options.variance_dim >= 0 && options.variance_dim <= dim(),
-               "PlaceNet: variance_dim out of range");
+    STUN_CHECK_GE(options.variance_dim, 0, "PlaceNet: variance_dim out of range");
+    STUN_CHECK_LE(options.variance_dim, dim(), "PlaceNet: variance_dim out of range");
     var_head = nn::Sequential(nn::Linear(dim(), sigma_dim()));
     switch (options.variance_activation) {
       case VarianceActivation::kSigmoid:
@@ -39,7 +39,8 @@ int64_t PlaceNetImpl::sigma_dim() const {
 }
 
 torch::Tensor PlaceNetImpl::features(const torch::Tensor& images) {
-  STUN_CHECK(images.dim() == 4 && images.size(1) == 3, "PlaceNet expects images [B, 3, H, W]");
+  STUN_CHECK_EQ(images.dim(), 4, "PlaceNet expects images [B, 3, H, W]");
+  STUN_CHECK_EQ(images.size(1), 3, "PlaceNet expects images [B, 3, H, W]");
   if (options_.dropout_p <= 0) return backbone->forward(images);
   // MC Dropout: the stem convolution (child 0) is followed by dropout too;
   // the blocks apply their own after each of their convolutions.

@@ -178,12 +178,13 @@ std::pair<torch::Tensor, torch::Tensor> Embedder::run(const torch::Tensor& image
     }
   }
   const int64_t b = images.size(0);
-  STUN_CHECK(mu.dim() == 2 && mu.size(0) == b && mu.size(1) == dim_,
-             "model returned mu of another shape");
+  STUN_CHECK_EQ(mu.sizes().vec(), (std::vector<int64_t>{b, dim_}),
+                "model returned mu of another shape");
   mu = to_host(mu).to(torch::kFloat32);
   if (sigma_dim_ > 0) {
-    STUN_CHECK(var.defined() && var.dim() == 2 && var.size(0) == b && var.size(1) == sigma_dim_,
-               "model returned sigma_sq of another shape");
+    STUN_CHECK(var.defined(), "model returned no sigma_sq");
+    STUN_CHECK_EQ(var.sizes().vec(), (std::vector<int64_t>{b, sigma_dim_}),
+                  "model returned sigma_sq of another shape");
     var = to_host(var).to(torch::kFloat32);
   }
   return {mu, var};

@@ -17,8 +17,9 @@ torch::Tensor tuple_batch_loss(PlaceNet& net, const torch::Tensor& q_images,
                                const std::vector<int64_t>& negatives, const TupleBatchSpec& spec) {
   const int64_t nb = q_images.size(0), max_neg = spec.negatives_per_tuple;
   const int64_t per = images_per_tuple(spec);
-  STUN_CHECK(int64_t(negatives.size()) == nb && db_images.size(0) == nb * per,
-             "tuple_batch_loss: batch shapes do not match the tuples");
+  STUN_CHECK_EQ(int64_t(negatives.size()), nb, "tuple_batch_loss: negatives for every tuple");
+  STUN_CHECK_EQ(db_images.size(0), nb * per,
+                "tuple_batch_loss: batch shapes do not match the tuples");
   const PlaceOutput out_q = net->forward(q_images);
   const PlaceOutput out_db = net->forward(db_images);
   const torch::Tensor mu_db = out_db.mu.view({nb, per, -1});

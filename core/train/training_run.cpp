@@ -24,7 +24,7 @@ void EpochCurves::add(const std::vector<std::pair<std::string, double>>& row) {
       series_.push_back(
           {name, std::vector<double>(rows_, std::numeric_limits<double>::quiet_NaN())});
   }
-  STUN_CHECK(row.size() == series_.size(), "EpochCurves: a row with other series");
+  STUN_CHECK_EQ(row.size(), series_.size(), "EpochCurves: a row with other series");
   for (auto& [name, values] : series_) {
     const auto it =
         std::find_if(row.begin(), row.end(), [&](const auto& c) { return c.first == name; });

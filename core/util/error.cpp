@@ -24,4 +24,11 @@ void fail_check(const char* expr, const char* file, int line, const std::string&
                          ": check '" + expr + "' failed" + (msg.empty() ? "" : ": " + msg));
 }
 
+void fail_check_op(const char* expr, const std::string& lhs, const std::string& rhs,
+                   const char* file, int line, const std::string& msg) {
+  throw std::logic_error(std::string("internal error at ") + file + ":" + std::to_string(line) +
+                         ": check '" + expr + "' failed (" + lhs + " vs " + rhs + ")" +
+                         (msg.empty() ? "" : ": " + msg));
+}
+
 }  // namespace stun

@@ -160,7 +160,7 @@ QChart* make_reliability_chart(const std::vector<MethodData>& methods, const Met
   attach(chart, ideal, x, y);
   for (const auto& m : methods) {
     const Calibration& c = calibration_of(m, metric);
-    STUN_CHECK(int(c.per_bin.size()) == bins, "methods differ in bin count");
+    STUN_CHECK_EQ(int(c.per_bin.size()), bins, "methods differ in bin count");
     const QString name =
         m.name + " (ECE " + QString::fromStdString(metric.short_name()) + " " + fmt3(c.ece) + ")";
     attach(chart, per_bin_line(name, c.per_bin, m.colour), x, y);

@@ -177,7 +177,8 @@ std::unique_ptr<Figure> make_matches_figure(const MethodData& method, const RunF
   STUN_CHECK(method.record, "matches figure needs a record");
   const PlaceDataset& d = run.dataset;
   const Retrieval& r = method.record->retrieval;
-  STUN_CHECK(q >= 0 && q < r.num_queries(), "query out of range");
+  STUN_CHECK_GE(q, 0, "query out of range");
+  STUN_CHECK_LT(q, r.num_queries(), "query out of range");
   k = int(std::min<int64_t>(std::max(1, k), r.k()));
   const std::string& qn = d.q_images[size_t(q)];
   auto fig =

@@ -9,6 +9,7 @@
 #include <cerrno>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <stdexcept>
 #include <thread>
 
@@ -114,6 +115,40 @@ class UtilTest : public QObject {
                          (root() / "missing.json").string(), "cannot open");
     EXPECT_STUN_ERROR_AT(write_text_atomically(root() / "no/such/folder/x.txt", "x"),
                          (root() / "no/such/folder/x.txt").string(), "does not exist");
+  }
+
+  // A failed comparison check names the expression, the file and line and
+  // both values; each operand is evaluated once; a passing check is silent.
+  void comparisonChecksPrintTheirOperands() {
+    auto failure = [](const std::function<void()>& f) -> std::string {
+      try {
+        f();
+      } catch (const std::logic_error& e) {
+        return e.what();
+      }
+      return "(no failure)";
+    };
+    const int64_t rows = 3, cols = 4;
+    const std::string eq = failure([&] { STUN_CHECK_EQ(rows, cols, "widths differ"); });
+    QVERIFY2(eq.find("check 'rows == cols' failed (3 vs 4): widths differ") != std::string::npos,
+             eq.c_str());
+    QVERIFY2(eq.find("util_test.cpp:") != std::string::npos, eq.c_str());
+    const std::string lt = failure([&] { STUN_CHECK_LT(cols, rows, ""); });
+    QVERIFY2(lt.size() > 0 && lt.substr(lt.size() - 29) == "'cols < rows' failed (4 vs 3)",
+             lt.c_str());
+    const std::string name = "db.mat";
+    const std::string text = failure([&] { STUN_CHECK_NE(name, std::string("db.mat"), "x"); });
+    QVERIFY2(text.find("(db.mat vs db.mat): x") != std::string::npos, text.c_str());
+    const std::string flag = failure([&] { STUN_CHECK_EQ(rows > 2, false, "y"); });
+    QVERIFY2(flag.find("(true vs false)") != std::string::npos, flag.c_str());
+    const std::string byte = failure([&] { STUN_CHECK_GE(uint8_t(7), uint8_t(9), "z"); });
+    QVERIFY2(byte.find("(7 vs 9)") != std::string::npos, byte.c_str());
+    int calls = 0;
+    auto next = [&calls] { return ++calls; };
+    STUN_CHECK_LE(next(), 1, "evaluated once");
+    STUN_CHECK_GT(next(), 1, "evaluated once");
+    QCOMPARE(calls, 2);
+    QCOMPARE(failure([&] { STUN_CHECK_EQ(rows, 3, "no"); }), std::string("(no failure)"));
   }
 
   void jobContextStopsAndReports() {
