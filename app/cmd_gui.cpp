@@ -99,7 +99,9 @@ void apply_view_options(const Args& a, ui::MainWindow& w) {
     throw StunError("stun gui: --slice " + *c + ": " + w.slice_error().toStdString());
   if (a.has("overlay")) {
     if (!a.has("slice")) throw StunError("stun gui: --overlay needs --slice CONDITION");
-    w.reliability_view()->set_overlay(true);
+    auto* reliability = w.view_as<ui::ReliabilityView>("reliability");
+    STUN_CHECK(reliability, "the window has no reliability diagram");
+    reliability->set_overlay(true);
   }
   if (a.has("query")) w.set_current_query(a.get_int("query", 0));
 }

@@ -209,7 +209,7 @@ void time_query_browser(ui::MainWindow& w, ui::ReliabilityView* rv, QTableView* 
   const double step = time_ms(
       [&] {
         for (int i = 0; i < 100; ++i) w.set_current_query(i);
-        (void)w.pair_view()->grab();
+        (void)w.view_as<ui::PairView>("pair_view")->grab();
       },
       1);
   std::printf("select 100 consecutive queries:          %8.1f ms   (%.2f ms per query)\n", step,
@@ -221,7 +221,7 @@ void time_database_browser(ui::MainWindow& w, const ui::Session& s) {
   // The database browser: raising its dock (it shares the query browser's
   // place) and drawing it; rebuilding it for a method (the per-image counts
   // over 10,000 images, the table and the hubness chart).
-  ui::DatabaseView* db = w.database_view();
+  ui::DatabaseView* db = w.view_as<ui::DatabaseView>("database_browser");
   auto* db_dock = qobject_cast<QDockWidget*>(db->parentWidget());
   auto* q_dock = qobject_cast<QDockWidget*>(w.browser()->parentWidget()->parentWidget());
   double db_open = 1e300;
@@ -236,7 +236,7 @@ void time_database_browser(ui::MainWindow& w, const ui::Session& s) {
   }
   std::printf("open the database browser (+ draw):      %8.1f ms   (target < 100 ms)\n", db_open);
   const double db_rebuild = time_ms([&] {
-    db->set_method(&s, w.method(), w.pair_view()->k());
+    db->set_method(&s, w.method(), w.view_as<ui::PairView>("pair_view")->k());
     (void)db->grab();
   });
   std::printf("database browser for a method (+ draw):  %8.1f ms   (target < 100 ms)\n",
@@ -318,7 +318,7 @@ int main(int argc, char** argv) {
   const ui::Session& s = *w.session();
   print_opening(s, open_ms);
 
-  ui::ReliabilityView* rv = w.reliability_view();
+  ui::ReliabilityView* rv = w.view_as<ui::ReliabilityView>("reliability");
   w.tabs()->setCurrentIndex(1);
   time_rebinning(rv);
   QTableView* table = w.browser();

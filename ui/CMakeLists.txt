@@ -28,14 +28,17 @@ target_link_libraries(stun_report PUBLIC stun_charts stun_jobs)
 # The icon, style sheet and About text (resources/stun.qrc), initialised by
 # gui/resources.cpp.
 qt_add_resources(STUN_QRC_SOURCES ${PROJECT_SOURCE_DIR}/resources/stun.qrc)
-add_library(stun_gui STATIC ${STUN_QRC_SOURCES} gui/resources.cpp
-  gui/message.cpp gui/session.cpp gui/image_cache.cpp gui/query_model.cpp gui/figure_view.cpp
-  gui/pair_view.cpp gui/overview_view.cpp gui/reliability_view.cpp gui/job_status_bar.cpp
-  gui/start_page.cpp gui/recent_files.cpp gui/job_dialogs.cpp gui/map_view.cpp gui/query_selection.cpp
+# The views (gui/*_view.cpp, gui/*_views.cpp; gui/view.h) are found here, so
+# a new view is its file and its line in gui/views.def.
+file(GLOB STUN_GUI_VIEW_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/gui/*_view.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/gui/*_views.cpp)
+add_library(stun_gui STATIC ${STUN_QRC_SOURCES} ${STUN_GUI_VIEW_SOURCES} gui/resources.cpp
+  gui/message.cpp gui/session.cpp gui/image_cache.cpp gui/query_model.cpp gui/job_status_bar.cpp
+  gui/start_page.cpp gui/recent_files.cpp gui/job_dialogs.cpp gui/query_selection.cpp
+  gui/view.cpp gui/view_state.cpp gui/views.cpp
   gui/demo_dialog.cpp gui/main_window.cpp gui/main_window_jobs.cpp gui/main_window_methods.cpp
   gui/main_window_browser.cpp gui/main_window_compare.cpp gui/main_window_slice.cpp
-  gui/main_window_parts.cpp
-  gui/database_view.cpp)
+  gui/main_window_parts.cpp)
 target_include_directories(stun_gui PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stun_gui PUBLIC stun_report stun_charts stun_ui Qt6::Widgets
                       PRIVATE stun_train_jobs stun_eval stun_io)

@@ -257,7 +257,7 @@ class GuiEmbedTest : public QObject {
     request.epochs = 2;
     request.max_steps_per_epoch = 2;
     QVERIFY(w.train(request));
-    QCOMPARE(w.tabs()->currentWidget(), static_cast<QWidget*>(w.training_view()));
+    QCOMPARE(w.tabs()->currentWidget(), static_cast<QWidget*>(w.figure_view("training")));
     for (int i = 0; i < 1200 && done.isEmpty() && messages.isEmpty(); ++i) done.wait(100);
     QVERIFY2(messages.isEmpty(), qPrintable(messages.join("\n")));
     QCOMPARE(done.count(), 1);
@@ -268,7 +268,7 @@ class GuiEmbedTest : public QObject {
     QCOMPARE(epochs.count(), 2);
     QCOMPARE(epochs.back().front().toInt(), 2);
     // The Training view draws the two epochs' loss.
-    ui::Figure* f = w.training_view()->figure();
+    ui::Figure* f = w.figure_view("training")->figure();
     QVERIFY(f);
     QChart* loss = f->chart("loss");
     QVERIFY(loss);
@@ -317,7 +317,7 @@ class GuiEmbedTest : public QObject {
     // The live curves carry the student's validation ECE.
     bool saw_ece = false;
     connect(&w, &ui::MainWindow::training_epoch, this, [&] {
-      ui::Figure* f = w.training_view()->figure();
+      ui::Figure* f = w.figure_view("training")->figure();
       QChart* c = f ? f->chart("metrics") : nullptr;
       if (!c) return;
       for (QAbstractSeries* s : c->series()) saw_ece |= s->name() == "validation ECE r@1";

@@ -53,6 +53,7 @@
 #include "tests/ui/city_run.h"
 #include "tests/ui/figure_checks.h"
 #include "ui/charts/attribute_charts.h"
+#include "ui/gui/attributes_view.h"
 #include "ui/gui/database_view.h"
 #include "ui/gui/demo_dialog.h"
 #include "ui/gui/figure_view.h"
@@ -68,6 +69,8 @@
 #include "ui/gui/reliability_view.h"
 #include "ui/gui/resources.h"
 #include "ui/gui/session.h"
+#include "ui/gui/versus_view.h"
+#include "ui/gui/view_state.h"
 
 using namespace stun;
 namespace fs = std::filesystem;
@@ -96,7 +99,7 @@ QList<T*> series_of(QChart* chart) {
 }
 
 QChart* reliability_chart(ui::MainWindow& w) {
-  ui::Figure* f = w.reliability_view()->view()->figure();
+  ui::Figure* f = w.view_as<ui::ReliabilityView>("reliability")->view()->figure();
   return f ? f->chart("reliability") : nullptr;
 }
 
@@ -205,24 +208,27 @@ class GuiTest : public QObject {
     QVERIFY(w_->tabs()->isVisible());
     // The three stored methods and pixel16's derived L2, PA and SUE (the
     // default: every method without a variance).
-    QCOMPARE(w_->overview()->table()->rowCount(), 6);
+    QCOMPARE(w_->view_as<ui::OverviewView>("overview")->table()->rowCount(), 6);
     QCOMPARE(w_->query_model()->rowCount(), int(w_->session()->run.dataset.num_queries()));
     QCOMPARE(w_->tabs()->count(), 10);
     QVERIFY(w_->recent_files().contains(QFileInfo(run_path_).absoluteFilePath()));
     QVERIFY(messages_.empty());
     // Every chart view has its figure (the training curves are in the file).
     for (ui::FigureView* v : std::initializer_list<ui::FigureView*>{
-             w_->hs_view(), w_->pr_view(), w_->cleaning_view(), w_->decision_view(), w_->map_view(),
-             w_->training_view()})
+             w_->figure_view("histogram_spread"), w_->figure_view("precision_recall"),
+             w_->figure_view("cleaning"), w_->figure_view("decision"),
+             w_->view_as<ui::MapView>("map"), w_->figure_view("training")})
       QVERIFY(v->figure());
-    QVERIFY(w_->overview()->table_as("markdown").contains("pixel16-hs"));
+    QVERIFY(w_->view_as<ui::OverviewView>("overview")->table_as("markdown").contains("pixel16-hs"));
     const QString csv = dir_.filePath("table1.csv");
-    w_->overview()->save_table(csv.toStdString());
+    w_->view_as<ui::OverviewView>("overview")->save_table(csv.toStdString());
     QFile f(csv);
     QVERIFY(f.open(QIODevice::ReadOnly));
-    QCOMPARE(QString::fromUtf8(f.readAll()), w_->overview()->table_as("csv"));
+    QCOMPARE(QString::fromUtf8(f.readAll()),
+             w_->view_as<ui::OverviewView>("overview")->table_as("csv"));
     QVERIFY_THROWS_EXCEPTION(std::exception,
-                             w_->overview()->save_table(dir_.filePath("t.doc").toStdString()));
+                             w_->view_as<ui::OverviewView>("overview")
+                                 ->save_table(dir_.filePath("t.doc").toStdString()));
   }
 
   void pairViewShowsKMatchesWithThePapersBorders() {
@@ -230,10 +236,10 @@ class GuiTest : public QObject {
     const ui::Session& s = *w_->session();
     const int64_t q = s.methods.front().eval->queries.at(3);
     w_->set_current_query(q);
-    w_->pair_view()->set_k(4);
+    w_->view_as<ui::PairView>("pair_view")->set_k(4);
     QCOMPARE(w_->current_query(), q);
-    QCOMPARE(w_->pair_view()->query(), q);
-    const auto& tiles = w_->pair_view()->tiles();
+    QCOMPARE(w_->view_as<ui::PairView>("pair_view")->query(), q);
+    const auto& tiles = w_->view_as<ui::PairView>("pair_view")->tiles();
     QCOMPARE(tiles.size(), 5);
     settle_images(*w_);
     const Retrieval& r = s.run.find_method("pixel16-hs")->retrieval;
@@ -255,15 +261,15 @@ class GuiTest : public QObject {
     }
     QCOMPARE(correct + wrong, 4);
     // The arrow keys step through the browser's list.
-    QTest::keyClick(w_->pair_view(), Qt::Key_Down);
+    QTest::keyClick(w_->view_as<ui::PairView>("pair_view"), Qt::Key_Down);
     QVERIFY(w_->current_query() != q);
-    QCOMPARE(w_->pair_view()->query(), w_->current_query());
-    QTest::keyClick(w_->pair_view(), Qt::Key_Up);
+    QCOMPARE(w_->view_as<ui::PairView>("pair_view")->query(), w_->current_query());
+    QTest::keyClick(w_->view_as<ui::PairView>("pair_view"), Qt::Key_Up);
     QCOMPARE(w_->current_query(), q);
   }
 
   void reBinningChangesTheDiagram() {
-    ui::ReliabilityView* rv = w_->reliability_view();
+    ui::ReliabilityView* rv = w_->view_as<ui::ReliabilityView>("reliability");
     const int method = method_index("pixel16-hs");
     for (int bins : {5, 20, 10}) {
       rv->set_num_bins(bins);
@@ -305,9 +311,10 @@ class GuiTest : public QObject {
     QVERIFY(set);
     // What the mouse entering bar 2 emits.
     QVERIFY(QMetaObject::invokeMethod(set, "hovered", Q_ARG(bool, true), Q_ARG(int, 2)));
-    const QString text = w_->reliability_view()->bin_text(method, 2);
+    const QString text = w_->view_as<ui::ReliabilityView>("reliability")->bin_text(method, 2);
     QCOMPARE(QToolTip::text(), text);
-    const auto& bins = w_->reliability_view()->binned(method)->calibration.bins;
+    const auto& bins =
+        w_->view_as<ui::ReliabilityView>("reliability")->binned(method)->calibration.bins;
     QVERIFY(text.contains(QString("%1 queries").arg(bins.members[2].size())));
     QVERIFY(text.contains("bin 3 of 10"));
     QVERIFY(text.contains("target"));
@@ -321,7 +328,8 @@ class GuiTest : public QObject {
     for (QBarSet* s : series_of<QBarSeries>(chart).front()->barSets())
       if (s->label() == "pixel16-hs") set = s;
     QVERIFY(set);
-    const auto& bins = w_->reliability_view()->binned(method)->calibration.bins;
+    const auto& bins =
+        w_->view_as<ui::ReliabilityView>("reliability")->binned(method)->calibration.bins;
     int bin = 0;
     for (int b = 0; b < bins.num_bins(); ++b)
       if (bins.members[size_t(b)].size() > bins.members[size_t(bin)].size()) bin = b;
@@ -332,7 +340,7 @@ class GuiTest : public QObject {
     QCOMPARE(w_->proxy()->rowCount(), int(members.size()));
     QCOMPARE(w_->selected_queries(), members);
     QVERIFY(std::binary_search(members.begin(), members.end(), w_->current_query()));
-    QCOMPARE(w_->pair_view()->query(), w_->current_query());
+    QCOMPARE(w_->view_as<ui::PairView>("pair_view")->query(), w_->current_query());
     // The bin column of every shown row names that bin.
     for (int row = 0; row < w_->proxy()->rowCount(); ++row)
       QCOMPARE(w_->proxy()->index(row, ui::QueryTableModel::Bin).data().toInt(), bin + 1);
@@ -359,7 +367,7 @@ class GuiTest : public QObject {
   }
 
   void clickingTheMapSelectsAQuery() {
-    QChart* map = w_->map_view()->figure()->chart("map");
+    QChart* map = w_->view_as<ui::MapView>("map")->figure()->chart("map");
     QVERIFY(map);
     const PlaceDataset& d = w_->session()->run.dataset;
     const int64_t q = w_->session()->methods.front().eval->queries.at(7);
@@ -373,7 +381,7 @@ class GuiTest : public QObject {
     const int64_t got = w_->current_query();
     QVERIFY(got >= 0);
     QVERIFY(std::hypot(d.utm_q(got, 0) - d.utm_q(q, 0), d.utm_q(got, 1) - d.utm_q(q, 1)) < 1e-6);
-    QCOMPARE(w_->pair_view()->query(), got);
+    QCOMPARE(w_->view_as<ui::PairView>("pair_view")->query(), got);
     // The map draws the line from the current query to its top-1.
     QLineSeries* line = nullptr;
     for (QLineSeries* s : series_of<QLineSeries>(map))
@@ -401,9 +409,9 @@ class GuiTest : public QObject {
     rows->setCurrentIndex(row_of(q),
                           QItemSelectionModel::ClearAndSelect | QItemSelectionModel::Rows);
     QCOMPARE(w_->selection()->current(), q);
-    QCOMPARE(w_->pair_view()->query(), q);
+    QCOMPARE(w_->view_as<ui::PairView>("pair_view")->query(), q);
     QCOMPARE(extra.query(), q);
-    QChart* map = w_->map_view()->figure()->chart("map");
+    QChart* map = w_->view_as<ui::MapView>("map")->figure()->chart("map");
     QScatterSeries* ringed = nullptr;
     QLineSeries* line = nullptr;
     for (QScatterSeries* sc : series_of<QScatterSeries>(map))
@@ -426,7 +434,7 @@ class GuiTest : public QObject {
     // What a view selects comes back to every observer.
     w_->set_current_query(evaluated[5]);
     QCOMPARE(extra.query(), evaluated[5]);
-    QCOMPARE(w_->pair_view()->query(), evaluated[5]);
+    QCOMPARE(w_->view_as<ui::PairView>("pair_view")->query(), evaluated[5]);
     extra.observe(nullptr);
     w_->set_current_query(q);
     QCOMPARE(extra.query(), evaluated[5]);
@@ -453,9 +461,9 @@ class GuiTest : public QObject {
   // wheel zooms about the cursor, a drag pans without selecting, a double
   // click shows the whole map again.
   void theMapZoomsPansAndFillsItsTab() {
-    w_->tabs()->setCurrentWidget(w_->map_view());
+    w_->tabs()->setCurrentWidget(w_->view_as<ui::MapView>("map"));
     QCoreApplication::processEvents();
-    ui::MapView* v = w_->map_view();
+    ui::MapView* v = w_->view_as<ui::MapView>("map");
     QChart* c = v->figure()->chart("map");
     auto* x = qobject_cast<QValueAxis*>(c->axes(Qt::Horizontal).value(0));
     auto* y = qobject_cast<QValueAxis*>(c->axes(Qt::Vertical).value(0));
@@ -532,12 +540,12 @@ class GuiTest : public QObject {
   void steppingAnEmptyFilterDoesNothing() {
     w_->select_queries({});
     QCOMPARE(w_->proxy()->rowCount(), 0);
-    Q_EMIT w_->pair_view()->step(1);
-    Q_EMIT w_->pair_view()->step(-1);
+    Q_EMIT w_->view_as<ui::PairView>("pair_view")->step(1);
+    Q_EMIT w_->view_as<ui::PairView>("pair_view")->step(-1);
     QCOMPARE(w_->current_query(), int64_t(-1));
     w_->clear_filter();
     w_->set_current_query(0);
-    Q_EMIT w_->pair_view()->step(1);
+    Q_EMIT w_->view_as<ui::PairView>("pair_view")->step(1);
     QCOMPARE(w_->current_query(), int64_t(1));
   }
 
@@ -549,7 +557,7 @@ class GuiTest : public QObject {
     QVERIFY(found);
     QCOMPARE(QSettings().value("metric").toString(), QString("mAP@5"));
     const int method = method_index("pixel16-hs");
-    QVERIFY(w_->reliability_view()->bin_text(method, 0).contains("mAP@5"));
+    QVERIFY(w_->view_as<ui::ReliabilityView>("reliability")->bin_text(method, 0).contains("mAP@5"));
     w_->set_metric(MetricSpec::parse("r@1"));
   }
 
@@ -566,7 +574,7 @@ class GuiTest : public QObject {
 
   void clickingTheHsPlotSelectsAQuery() {
     w_->set_method(method_index("pixel16-hs"));
-    QChart* c = w_->hs_view()->figure()->chart("hs_per_bin");
+    QChart* c = w_->figure_view("histogram_spread")->figure()->chart("hs_per_bin");
     QVERIFY(c);
     QScatterSeries* s = nullptr;
     for (QScatterSeries* x : series_of<QScatterSeries>(c))
@@ -582,10 +590,10 @@ class GuiTest : public QObject {
   void doubleClickOpensTheFullImage() {
     w_->set_current_query(5);
     settle_images(*w_);
-    ui::PairTile* tile = w_->pair_view()->tiles().at(1);
+    ui::PairTile* tile = w_->view_as<ui::PairView>("pair_view")->tiles().at(1);
     QTest::mouseDClick(tile, Qt::LeftButton, {}, QPoint(40, 40));
     QDialog* dialog = nullptr;
-    for (QDialog* d : w_->pair_view()->findChildren<QDialog*>())
+    for (QDialog* d : w_->view_as<ui::PairView>("pair_view")->findChildren<QDialog*>())
       if (d->isVisible()) dialog = d;
     QVERIFY(dialog);
     QCOMPARE(dialog->windowTitle(), tile->path());
@@ -619,16 +627,17 @@ class GuiTest : public QObject {
   void exportsAChart() {
     const QString base = dir_.filePath("export/pr");
     QDir().mkpath(dir_.filePath("export"));
-    w_->pr_view()->export_to((base + ".png").toStdString());
-    w_->pr_view()->export_to((base + ".svg").toStdString());
-    w_->pr_view()->export_to((base + ".pdf").toStdString());
+    w_->figure_view("precision_recall")->export_to((base + ".png").toStdString());
+    w_->figure_view("precision_recall")->export_to((base + ".svg").toStdString());
+    w_->figure_view("precision_recall")->export_to((base + ".pdf").toStdString());
     QVERIFY(testing::png_grey_stddev(base + ".png") > 1.0);
     QStringList texts;
     QVERIFY(testing::svg_parses(base + ".svg", &texts));
     QVERIFY(texts.join(" ").contains("pixel16-hs"));
     if (testing::have_program("pdfinfo")) QCOMPARE(testing::pdfinfo(base + ".pdf"), 0);
-    QVERIFY_THROWS_EXCEPTION(std::exception,
-                             w_->pr_view()->export_to((base + ".bmp").toStdString()));
+    QVERIFY_THROWS_EXCEPTION(
+        std::exception,
+        w_->figure_view("precision_recall")->export_to((base + ".bmp").toStdString()));
   }
 
   // A method whose checkpoint carried the student's collapse warning shows
@@ -640,16 +649,24 @@ class GuiTest : public QObject {
     const QString path = dir_.filePath("warned.h5");
     write_run_file(path.toStdString(), run);
     QVERIFY(open(path));
-    const QString notes = w_->overview()->notes_text();
+    const QString notes = w_->view_as<ui::OverviewView>("overview")->notes_text();
     QVERIFY2(notes.contains(QString::fromStdString(warned)) &&
                  notes.contains("warning: the uncertainty collapsed: test"),
              qPrintable(notes));
     const int row = method_index(QString::fromStdString(warned));
     QVERIFY(row > 0);
-    QVERIFY(w_->overview()->table()->item(row, 0)->toolTip().contains("collapsed"));
-    QVERIFY(!w_->overview()->table()->item(0, 0)->toolTip().contains("collapsed"));
+    QVERIFY(w_->view_as<ui::OverviewView>("overview")
+                ->table()
+                ->item(row, 0)
+                ->toolTip()
+                .contains("collapsed"));
+    QVERIFY(!w_->view_as<ui::OverviewView>("overview")
+                 ->table()
+                 ->item(0, 0)
+                 ->toolTip()
+                 .contains("collapsed"));
     QVERIFY(open(run_path_));
-    QVERIFY(!w_->overview()->notes_text().contains("collapsed"));
+    QVERIFY(!w_->view_as<ui::OverviewView>("overview")->notes_text().contains("collapsed"));
   }
 
   void damagedFileGivesAMessage() {
@@ -662,7 +679,7 @@ class GuiTest : public QObject {
     QVERIFY(w_->session());
     QVERIFY(w_->session()->path.filename() == "city_run.h5");
     w_->set_current_query(2);
-    QCOMPARE(w_->pair_view()->query(), 2);
+    QCOMPARE(w_->view_as<ui::PairView>("pair_view")->query(), 2);
   }
 
   void foreignFileGivesAMessage() {
@@ -683,9 +700,9 @@ class GuiTest : public QObject {
     QVERIFY(messages_.front().text.contains("missing"));
     w_->set_current_query(1);
     settle_images(*w_);
-    QVERIFY(!w_->pair_view()->tiles().isEmpty());
-    for (ui::PairTile* t : w_->pair_view()->tiles()) QVERIFY(t->missing());
-    QVERIFY(w_->hs_view()->figure());  // drawn with placeholders
+    QVERIFY(!w_->view_as<ui::PairView>("pair_view")->tiles().isEmpty());
+    for (ui::PairTile* t : w_->view_as<ui::PairView>("pair_view")->tiles()) QVERIFY(t->missing());
+    QVERIFY(w_->figure_view("histogram_spread")->figure());  // drawn with placeholders
     // And a good file opens afterwards.
     messages_.clear();
     QVERIFY(open(run_path_));
@@ -705,15 +722,15 @@ class GuiTest : public QObject {
     };
     QVERIFY(action("pixel16") && action("pixel16")->isChecked());
     QVERIFY(action("pixel16-hs") && !action("pixel16-hs")->isChecked());
-    QVERIFY(w_->decision_view()->figure());
-    QVERIFY(w_->decision_view()->figure()->chart("decision"));
+    QVERIFY(w_->figure_view("decision")->figure());
+    QVERIFY(w_->figure_view("decision")->figure()->chart("decision"));
 
     w_->set_method(method_index("pixel8-tex"));
     const int64_t q = w_->session()->methods.front().eval->queries.at(5);
     w_->set_current_query(q);
     QVERIFY(w_->set_derived_enabled("pixel16-hs", true));
     QCOMPARE(w_->derived_bases(), (QStringList{"pixel16-hs", "pixel16"}));
-    QCOMPARE(w_->overview()->table()->rowCount(), 9);
+    QCOMPARE(w_->view_as<ui::OverviewView>("overview")->table()->rowCount(), 9);
     QCOMPARE(w_->session()->methods[size_t(w_->method())].name, QString("pixel8-tex"));
     QCOMPARE(w_->current_query(), q);
     // The derived method is evaluated exactly as the evaluation job does it.
@@ -723,7 +740,8 @@ class GuiTest : public QObject {
     QCOMPARE(sue.eval->u, sue.record->q_u);
     QCOMPARE(sue.eval->recall.at(1),
              s.methods[size_t(method_index("pixel16-hs"))].eval->recall.at(1));
-    QVERIFY(w_->overview()->table_as("markdown").contains("pixel16-hs:pa"));
+    QVERIFY(
+        w_->view_as<ui::OverviewView>("overview")->table_as("markdown").contains("pixel16-hs:pa"));
 
     // Through the menu (the toggle is queued: it rebuilds the menu).
     action("pixel16")->trigger();
@@ -734,11 +752,11 @@ class GuiTest : public QObject {
 
     // Every view takes a derived method like a learned variance.
     w_->set_method(method_index("pixel16-hs:sue"));
-    QVERIFY(w_->hs_view()->figure());
+    QVERIFY(w_->figure_view("histogram_spread")->figure());
     QVERIFY(!w_->set_derived_enabled("nobody", true));
     QVERIFY(w_->set_derived_enabled("pixel16-hs", false));
     QVERIFY(w_->derived_bases().isEmpty());
-    QCOMPARE(w_->overview()->table()->rowCount(), 3);
+    QCOMPARE(w_->view_as<ui::OverviewView>("overview")->table()->rowCount(), 3);
     QVERIFY(messages_.empty());
   }
 
@@ -755,7 +773,7 @@ class GuiTest : public QObject {
     const ui::Session& s = *w_->session();
     const int64_t nq = s.run.dataset.num_queries();
     QCOMPARE(s.cities.size(), size_t(2));
-    QTableWidget* cities = w_->overview()->cities_table();
+    QTableWidget* cities = w_->view_as<ui::OverviewView>("overview")->cities_table();
     QVERIFY(cities->isVisibleTo(w_.get()));
     QCOMPARE(cities->rowCount(), 2 * int(s.methods.size()));
     QCOMPARE(cities->item(0, 0)->text(), QString("cph"));
@@ -763,7 +781,7 @@ class GuiTest : public QObject {
     // The same images in both cities: each city alone has the pool's recall.
     QCOMPARE(cities->item(0, 3)->text(),
              QString::number(s.methods.front().eval->recall.at(1), 'f', 3));
-    QTableWidget* attrs = w_->overview()->attributes_table();
+    QTableWidget* attrs = w_->view_as<ui::OverviewView>("overview")->attributes_table();
     QVERIFY(attrs->isVisibleTo(w_.get()));
     QVERIFY(!attrs->findItems("city=sf", Qt::MatchExactly).isEmpty());
     QVERIFY(!attrs->findItems("haze", Qt::MatchExactly).isEmpty());
@@ -805,7 +823,7 @@ class GuiTest : public QObject {
   void attributesTabScattersUncertaintyAgainstAnAttribute() {
     QVERIFY(open(run_path_));
     w_->set_method(method_index("pixel16-hs"));
-    QComboBox* box = w_->attribute_box();
+    QComboBox* box = w_->view_as<ui::AttributesView>("attributes")->attribute_box();
     QVERIFY(box->count() > 5);
     QCOMPARE(box->findText("limited_view"), -1);  // text: not a scatter
     const ui::Session& s = *w_->session();
@@ -818,7 +836,7 @@ class GuiTest : public QObject {
     }
     QCOMPARE(box->currentText(), strongest);
     box->setCurrentText("haze");
-    ui::Figure* f = w_->attribute_view()->figure();
+    ui::Figure* f = w_->figure_view("attributes")->figure();
     QVERIFY(f && f->chart("attribute_scatter"));
     QVERIFY(f->title().contains("against haze"));
     QVERIFY(f->title().contains("Spearman's rho"));
@@ -836,11 +854,11 @@ class GuiTest : public QObject {
     QCOMPARE(m.eval->u[size_t(q)], p.y());
     // A method without uncertainty says so.
     w_->set_method(method_index("pixel16"));
-    QVERIFY(!w_->attribute_view()->figure());
+    QVERIFY(!w_->figure_view("attributes")->figure());
     // The report's export path draws it too.
     w_->set_method(method_index("pixel16-hs"));
     const QString svg = dir_.filePath("attribute.svg");
-    w_->attribute_view()->export_to(svg.toStdString());
+    w_->figure_view("attributes")->export_to(svg.toStdString());
     QVERIFY(testing::svg_parses(svg));
   }
 
@@ -851,7 +869,7 @@ class GuiTest : public QObject {
   void databaseBrowserShowsHubsAndTheirQueries() {
     QVERIFY(open(run_path_));
     w_->set_method(method_index("pixel16-hs"));
-    ui::DatabaseView* v = w_->database_view();
+    ui::DatabaseView* v = w_->view_as<ui::DatabaseView>("database_browser");
     const ui::Session& s = *w_->session();
     const ui::MethodData& m = s.methods[size_t(w_->method())];
     const DatabaseStats& st = v->stats();
@@ -868,10 +886,10 @@ class GuiTest : public QObject {
     QCOMPARE(st.top1[size_t(db)], *std::max_element(st.top1.begin(), st.top1.end()));
     QVERIFY(v->retrievers()->count() >= st.top1[size_t(db)]);
     // The pair view's k is the depth searched.
-    const int shown = v->retrievers()->count(), k0 = w_->pair_view()->k();
-    w_->pair_view()->set_k(k0 == 1 ? 2 : 1);
+    const int shown = v->retrievers()->count(), k0 = w_->view_as<ui::PairView>("pair_view")->k();
+    w_->view_as<ui::PairView>("pair_view")->set_k(k0 == 1 ? 2 : 1);
     if (k0 != 1) QCOMPARE(int64_t(v->retrievers()->count()), st.top1[size_t(db)]);
-    w_->pair_view()->set_k(k0);
+    w_->view_as<ui::PairView>("pair_view")->set_k(k0);
     QCOMPARE(v->retrievers()->count(), shown);
     const int64_t q = v->retrievers()->item(0)->data(Qt::UserRole).toLongLong();
     emit v->retrievers()->itemClicked(v->retrievers()->item(0));
@@ -996,9 +1014,10 @@ class GuiTest : public QObject {
     w_->set_method(method_index("pixel16-hs"));
     const PlaceDataset& d = w_->session()->run.dataset;
     QVERIFY(w_->search("db 3"));
-    QCOMPARE(w_->database_view()->current_database_image(), int64_t(3));
-    QCOMPARE(w_->map_view()->database_mark(), int64_t(3));
-    QChart* map = w_->map_view()->figure()->chart("map");
+    QCOMPARE(w_->view_as<ui::DatabaseView>("database_browser")->current_database_image(),
+             int64_t(3));
+    QCOMPARE(w_->view_as<ui::MapView>("map")->database_mark(), int64_t(3));
+    QChart* map = w_->view_as<ui::MapView>("map")->figure()->chart("map");
     QScatterSeries* mark = nullptr;
     for (QScatterSeries* sc : series_of<QScatterSeries>(map))
       if (sc->name() == "database image") mark = sc;
@@ -1007,7 +1026,8 @@ class GuiTest : public QObject {
     const QPointF at = mark->at(0);
     const std::string name = d.db_images[8];
     QVERIFY(w_->search(QString::fromStdString("db:" + name)));
-    QCOMPARE(w_->database_view()->current_database_image(), int64_t(8));
+    QCOMPARE(w_->view_as<ui::DatabaseView>("database_browser")->current_database_image(),
+             int64_t(8));
     QCOMPARE(mark->count(), 1);
     // The mark moved by database image 8's offset from image 3, in metres.
     QCOMPARE(mark->at(0) - at,
@@ -1018,12 +1038,13 @@ class GuiTest : public QObject {
     for (const auto& q : d.q_images) in_queries |= q.find(only_db) != std::string::npos;
     if (!in_queries) {
       QVERIFY(w_->search(QString::fromStdString(only_db)));
-      QCOMPARE(w_->database_view()->current_database_image(), int64_t(5));
+      QCOMPARE(w_->view_as<ui::DatabaseView>("database_browser")->current_database_image(),
+               int64_t(5));
     }
     QVERIFY(!w_->search("db 100000"));
     QVERIFY(!w_->search("db:no such image"));
     const int64_t last = in_queries ? 8 : 5;
-    QCOMPARE(w_->database_view()->current_database_image(), last);
+    QCOMPARE(w_->view_as<ui::DatabaseView>("database_browser")->current_database_image(), last);
     // A query index is still a query.
     QVERIFY(w_->search("4"));
     QCOMPARE(w_->current_query(), int64_t(4));
@@ -1041,7 +1062,7 @@ class GuiTest : public QObject {
     const int base_columns = w_->query_model()->columnCount();
     QCOMPARE(w_->second_method(), -1);
     QVERIFY(!w_->set_agreement_filter(int(Agreement::BothWrong)));
-    QVERIFY(w_->versus_view()->figure() == nullptr);  // a message: choose a second method
+    QVERIFY(w_->figure_view("versus")->figure() == nullptr);  // a message: choose a second method
     // The toolbar's box: entry 0 is "none", then the methods.
     QCOMPARE(w_->second_box()->count(), int(s.methods.size()) + 1);
     w_->second_box()->setCurrentIndex(b + 1);
@@ -1086,7 +1107,7 @@ class GuiTest : public QObject {
     QCOMPARE(int64_t(w_->proxy()->rowCount()), s.run.dataset.num_queries());
     // The scatter: four series, rho in the title, a click picks the query
     // whose point is nearest.
-    ui::Figure* f = w_->versus_view()->figure();
+    ui::Figure* f = w_->figure_view("versus")->figure();
     QVERIFY(f && f->chart("versus_scatter"));
     QVERIFY(f->title().contains("Spearman's rho"));
     const auto pts = series_of<QScatterSeries>(f->chart("versus_scatter"));
@@ -1103,8 +1124,8 @@ class GuiTest : public QObject {
     }
     QCOMPARE(w_->current_query(), cmp.queries[i]);
     // On rank axes the points are the ranks over N, and a click still picks.
-    w_->set_versus_ranks(true);
-    QVERIFY(w_->versus_view()->figure()->name().endsWith("_ranks"));
+    w_->view_as<ui::VersusView>("versus")->set_ranks(true);
+    QVERIFY(w_->figure_view("versus")->figure()->name().endsWith("_ranks"));
     const auto [rx, ry] = ui::versus_points(cmp, true);
     QCOMPARE(rx, [&] {
       std::vector<double> r = average_ranks(cmp.u_a);
@@ -1112,21 +1133,21 @@ class GuiTest : public QObject {
       return r;
     }());
     const size_t j = cmp.queries.size() / 3;
-    emit series_of<QScatterSeries>(w_->versus_view()->figure()->chart("versus_scatter"))[0]
+    emit series_of<QScatterSeries>(w_->figure_view("versus")->figure()->chart("versus_scatter"))[0]
         ->clicked(QPointF(rx[j], ry[j]));
     QCOMPARE(w_->current_query(), cmp.queries[j]);
-    w_->set_versus_ranks(false);
+    w_->view_as<ui::VersusView>("versus")->set_ranks(false);
     const QString svg = dir_.filePath("versus.svg");
-    w_->versus_view()->export_to(svg.toStdString());
+    w_->figure_view("versus")->export_to(svg.toStdString());
     QVERIFY(testing::svg_parses(svg));
     // The pair view: the second method's k matches under the first's.
-    const int k = w_->pair_view()->k();
-    QCOMPARE(w_->pair_view()->second_tiles().size(), k);
+    const int k = w_->view_as<ui::PairView>("pair_view")->k();
+    QCOMPARE(w_->view_as<ui::PairView>("pair_view")->second_tiles().size(), k);
     const int64_t q = w_->current_query();
     const QString first = QString::fromStdString(
         dataset_image_path(s.run.dataset.db_root, s.run.dataset.db_images[size_t(rb.preds(q, 0))])
             .string());
-    QCOMPARE(w_->pair_view()->second_tiles().front()->path(), first);
+    QCOMPARE(w_->view_as<ui::PairView>("pair_view")->second_tiles().front()->path(), first);
     // Changing the derived methods keeps the second method by name.
     QVERIFY(w_->set_derived_enabled("pixel16-hs", true));
     QCOMPARE(w_->second_method(), method_index("pixel16:l2"));
@@ -1134,7 +1155,7 @@ class GuiTest : public QObject {
     // Back to none: the columns and the row go.
     w_->set_second_method(-1);
     QCOMPARE(w_->query_model()->columnCount(), base_columns);
-    QVERIFY(w_->pair_view()->second_tiles().isEmpty());
+    QVERIFY(w_->view_as<ui::PairView>("pair_view")->second_tiles().isEmpty());
     QVERIFY(!w_->agreement_box()->isEnabled());
   }
 
@@ -1160,29 +1181,31 @@ class GuiTest : public QObject {
         QString("%1 of %2 queries").arg(expected.size()).arg(s.run.dataset.num_queries())));
     // Every chart's title states the slice.
     for (ui::FigureView* v : std::initializer_list<ui::FigureView*>{
-             w_->reliability_view()->view(), w_->hs_view(), w_->pr_view(), w_->cleaning_view(),
-             w_->decision_view(), w_->map_view(), w_->attribute_view()}) {
+             w_->view_as<ui::ReliabilityView>("reliability")->view(),
+             w_->figure_view("histogram_spread"), w_->figure_view("precision_recall"),
+             w_->figure_view("cleaning"), w_->figure_view("decision"),
+             w_->view_as<ui::MapView>("map"), w_->figure_view("attributes")}) {
       QVERIFY(v->figure());
       QVERIFY2(v->figure()->title().contains("slice haze > 0"), qPrintable(v->figure()->title()));
     }
     // The diagram is the slice's own evaluation: its bins hold only slice queries.
-    const MethodEvaluation& e = *w_->reliability_view()->binned(a);
+    const MethodEvaluation& e = *w_->view_as<ui::ReliabilityView>("reliability")->binned(a);
     QCOMPARE(e.num_queries, int64_t(expected.size()));
     QCOMPARE(e.num_evaluated, s.slice->methods[size_t(a)].eval->num_evaluated);
     // A bin click selects the run's queries, each one in the slice.
     int bin = 0;
     while (e.calibration.bins.members[size_t(bin)].empty()) ++bin;
-    w_->reliability_view()->select_bin(a, bin);
+    w_->view_as<ui::ReliabilityView>("reliability")->select_bin(a, bin);
     const std::vector<int64_t> picked = w_->selected_queries();
     QCOMPARE(picked.size(), e.calibration.bins.members[size_t(bin)].size());
     for (int64_t q : picked) QVERIFY(haze->numbers[size_t(q)] > 0);
     // The browser's bin column: only slice queries have a bin.
-    const auto bins = w_->reliability_view()->bin_of_query(a);
+    const auto bins = w_->view_as<ui::ReliabilityView>("reliability")->bin_of_query(a);
     QCOMPARE(int64_t(bins.size()), s.run.dataset.num_queries());
     for (int64_t q = 0; q < s.run.dataset.num_queries(); ++q)
       if (haze->numbers[size_t(q)] <= 0) QCOMPARE(bins[size_t(q)], int64_t(-1));
     // A map click on a slice query selects that query of the run.
-    QChart* map = w_->map_view()->figure()->chart("map");
+    QChart* map = w_->view_as<ui::MapView>("map")->figure()->chart("map");
     const int64_t target = expected.back();
     const PlaceDataset& d = s.run.dataset;
     QScatterSeries* level = nullptr;
@@ -1196,8 +1219,9 @@ class GuiTest : public QObject {
     QVERIFY(std::hypot(d.utm_q(got, 0) - d.utm_q(target, 0), d.utm_q(got, 1) - d.utm_q(target, 1)) <
             1e-6);
     // Overlay: the whole set's lines and the slice's.
-    w_->reliability_view()->set_overlay(true);
-    QChart* rel = w_->reliability_view()->view()->figure()->chart("reliability");
+    w_->view_as<ui::ReliabilityView>("reliability")->set_overlay(true);
+    QChart* rel =
+        w_->view_as<ui::ReliabilityView>("reliability")->view()->figure()->chart("reliability");
     int whole = 0, sliced = 0;
     for (QLineSeries* l : series_of<QLineSeries>(rel)) {
       if (l->name().startsWith("pixel16-hs | slice (ECE"))
@@ -1207,8 +1231,9 @@ class GuiTest : public QObject {
     }
     QCOMPARE(whole, 1);
     QCOMPARE(sliced, 1);
-    QCOMPARE(w_->reliability_view()->binned(a)->num_queries, s.run.dataset.num_queries());
-    w_->reliability_view()->set_overlay(false);
+    QCOMPARE(w_->view_as<ui::ReliabilityView>("reliability")->binned(a)->num_queries,
+             s.run.dataset.num_queries());
+    w_->view_as<ui::ReliabilityView>("reliability")->set_overlay(false);
     // A bad condition keeps the slice and says why; the derived methods'
     // toggle keeps it; empty lifts it.
     const QColor refused("#ca3e47");  // resources/style/stun.qss
@@ -1225,8 +1250,9 @@ class GuiTest : public QObject {
     QVERIFY(w_->set_slice(""));
     QVERIFY(!w_->session()->slice);
     QVERIFY(w_->slice_edit()->palette().color(QPalette::Text) != refused);
-    QVERIFY(!w_->pr_view()->figure()->title().contains("slice"));
-    QCOMPARE(w_->reliability_view()->binned(a)->num_queries, s.run.dataset.num_queries());
+    QVERIFY(!w_->figure_view("precision_recall")->figure()->title().contains("slice"));
+    QCOMPARE(w_->view_as<ui::ReliabilityView>("reliability")->binned(a)->num_queries,
+             s.run.dataset.num_queries());
   }
 
   // File > Train a model: every trainer, the teacher a student or PFE
@@ -1360,18 +1386,18 @@ class GuiTest : public QObject {
     w_->set_method(method_index("pixel16-hs"));
     const auto& qs = w_->session()->methods.front().eval->queries;
     w_->select_queries({qs.at(0), qs.at(2)});
-    w_->pair_view()->set_k(3);
+    w_->view_as<ui::PairView>("pair_view")->set_k(3);
     const QStringList files = w_->export_selected_matches(dir_.filePath("matches"));
     QCOMPARE(files.size(), 2);
     for (const QString& f : files) QVERIFY2(testing::png_grey_stddev(f) > 1.0, qPrintable(f));
     // The pair view offers the same: its button asks the window, which
     // opens a folder dialog (a modal dialog a test cannot answer, so the
     // window's connection is cut here and the request counted instead).
-    auto* button = w_->pair_view()->findChild<QPushButton*>("pair_export");
-    QVERIFY(button && button->isVisibleTo(w_->pair_view()));
-    QVERIFY(
-        QObject::disconnect(w_->pair_view(), &ui::PairView::export_requested, w_.get(), nullptr));
-    QSignalSpy asked(w_->pair_view(), &ui::PairView::export_requested);
+    auto* button = w_->view_as<ui::PairView>("pair_view")->findChild<QPushButton*>("pair_export");
+    QVERIFY(button && button->isVisibleTo(w_->view_as<ui::PairView>("pair_view")));
+    QVERIFY(QObject::disconnect(w_->view_state(), &ui::ViewState::export_matches_requested,
+                                w_.get(), nullptr));
+    QSignalSpy asked(w_->view_state(), &ui::ViewState::export_matches_requested);
     button->click();
     QCOMPARE(asked.count(), 1);
     w_->clear_filter();
@@ -1419,7 +1445,7 @@ class GuiTest : public QObject {
     QCOMPARE(loaded.count(), 1);
     QCOMPARE(w_->session()->path, o.out / "run.h5");
     // teacher and stun, and the teacher's derived L2, PA and SUE
-    QCOMPARE(w_->overview()->table()->rowCount(), 5);
+    QCOMPARE(w_->view_as<ui::OverviewView>("overview")->table()->rowCount(), 5);
     QVERIFY(fs::exists(o.out / "metrics.json"));
     QVERIFY(!dialog || !dialog->isVisible());  // closed when the run opened
     QCOMPARE(ended.count(), 2);                // the pipeline, then opening its run
@@ -1427,13 +1453,13 @@ class GuiTest : public QObject {
   }
 
   void settingsPersistAcrossWindows() {
-    w_->reliability_view()->set_num_bins(12);
+    w_->view_as<ui::ReliabilityView>("reliability")->set_num_bins(12);
     w_->set_metric(MetricSpec::parse("mAP@1"));
-    w_->pair_view()->set_k(3);
+    w_->view_as<ui::PairView>("pair_view")->set_k(3);
     w_->close();
     ui::MainWindow again;
-    QCOMPARE(again.reliability_view()->num_bins(), 12);
-    QCOMPARE(again.pair_view()->k(), 3);
+    QCOMPARE(again.view_as<ui::ReliabilityView>("reliability")->num_bins(), 12);
+    QCOMPARE(again.view_as<ui::PairView>("pair_view")->k(), 3);
     QCOMPARE(QSettings().value("metric").toString(), QString("mAP@1"));
     QCOMPARE(again.recent_files().front(), QString::fromStdString(w_->session()->path.string()));
     QVERIFY(again.recent_files().contains(QFileInfo(run_path_).absoluteFilePath()));

@@ -4,13 +4,16 @@
 #include <QBarSeries>
 #include <QBarSet>
 #include <QChart>
+#include <QCoreApplication>
 #include <QDialog>
+#include <QDockWidget>
 #include <QEvent>
 #include <QHBoxLayout>
 #include <QHeaderView>
 #include <QImage>
 #include <QLabel>
 #include <QListWidget>
+#include <QMainWindow>
 #include <QPixmap>
 #include <QSortFilterProxyModel>
 #include <QSplitter>
@@ -27,7 +30,9 @@
 #include "ui/charts/style.h"
 #include "ui/gui/figure_view.h"
 #include "ui/gui/pair_view.h"
+#include "ui/gui/query_selection.h"
 #include "ui/gui/session.h"
+#include "ui/gui/view_state.h"
 
 namespace stun::ui {
 
@@ -143,6 +148,44 @@ class DatabaseSortProxy : public QSortFilterProxyModel {
 };
 
 }  // namespace
+
+namespace {
+
+QDockWidget* dock_of(QWidget* w) { return qobject_cast<QDockWidget*>(w->parentWidget()); }
+
+}  // namespace
+
+void DatabaseView::attach(const ViewContext& c) {
+  ViewState* state = c.state;
+  QuerySelection* selection = c.selection;
+  connect(state, &ViewState::detaching, this, [this] { set_method(nullptr, -1, k_); });
+  connect(state, &ViewState::method_changed, this,
+          [this, state](int method) { set_method(state->session(), method, state->k()); });
+  connect(state, &ViewState::k_changed, this, &DatabaseView::set_k);
+  connect(this, &DatabaseView::query_activated, selection, &QuerySelection::request_current);
+  connect(this, &DatabaseView::database_image_changed, state, &ViewState::set_database_image);
+  connect(state, &ViewState::database_image_requested, this, [this](int64_t db) {
+    if (QDockWidget* dock = dock_of(this)) {
+      dock->show();
+      dock->raise();
+    }
+    select_database_image(db);
+  });
+}
+
+QImage DatabaseView::screenshot() {
+  QDockWidget* dock = dock_of(this);
+  auto* window = dock ? qobject_cast<QMainWindow*>(dock->parentWidget()) : nullptr;
+  if (!window) return grab().toImage();
+  const QList<QDockWidget*> others = window->tabifiedDockWidgets(dock);
+  dock->raise();
+  QCoreApplication::processEvents();
+  const QImage shot = grab().toImage();
+  if (!others.isEmpty()) others.front()->raise();
+  return shot;
+}
+
+View* make_database_view() { return new DatabaseView; }
 
 DatabaseView::DatabaseView(QWidget* parent)
     : QWidget(parent),

@@ -14,6 +14,7 @@
 #include <memory>
 
 #include "core/jobs/database_stats.h"
+#include "ui/gui/view.h"
 
 QT_BEGIN_NAMESPACE
 class QDialog;
@@ -29,11 +30,23 @@ struct Session;
 class FigureView;
 class DatabaseTableModel;
 
-class DatabaseView : public QWidget {
+class DatabaseView : public QWidget, public View {
   Q_OBJECT
  public:
   explicit DatabaseView(QWidget* parent = nullptr);
   ~DatabaseView() override;
+
+  // View: a dock tabified with the query browser, over the current method
+  // at the pair view's k (ViewState::k); its image is the window's
+  // database_image(), a query activated is asked for, and the window's
+  // request for an image (the search box) raises the dock and shows it.
+  QString name() const override { return "database_browser"; }
+  QString title() const override { return tr("Database browser"); }
+  Place place() const override { return Place::RightDock; }
+  QWidget* widget() override { return this; }
+  void attach(const ViewContext& context) override;
+  // Raised in its dock area for the shot, then the dock before it again.
+  QImage screenshot() override;
 
   // Shows `method` of `session` (null clears); `k` is the depth searched for
   // the queries that retrieved an image (the pair view's k).

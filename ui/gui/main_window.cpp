@@ -24,40 +24,24 @@
 #include <limits>
 
 #include "core/util/error.h"
-#include "ui/charts/curve_charts.h"
-#include "ui/charts/gallery.h"
 #include "ui/charts/style.h"
-#include "ui/gui/database_view.h"
 #include "ui/gui/demo_dialog.h"
 #include "ui/gui/figure_view.h"
 #include "ui/gui/image_cache.h"
 #include "ui/gui/job_dialogs.h"
 #include "ui/gui/job_status_bar.h"
-#include "ui/gui/map_view.h"
 #include "ui/gui/message.h"
-#include "ui/gui/overview_view.h"
-#include "ui/gui/pair_view.h"
 #include "ui/gui/query_model.h"
 #include "ui/gui/query_selection.h"
 #include "ui/gui/recent_files.h"
-#include "ui/gui/reliability_view.h"
 #include "ui/gui/resources.h"
 #include "ui/gui/session.h"
 #include "ui/gui/start_page.h"
+#include "ui/gui/view.h"
+#include "ui/gui/view_state.h"
 #include "ui/report/report_writer.h"
 
 namespace stun::ui {
-namespace {
-
-template <class T>
-T* series_named(QChart* chart, const QString& name) {
-  for (QAbstractSeries* s : chart->series()) {
-    if (s->name() == name) return qobject_cast<T*>(s);
-  }
-  return nullptr;
-}
-
-}  // namespace
 
 MainWindow::MainWindow(QWidget* parent)
     : QMainWindow(parent),
@@ -67,27 +51,15 @@ MainWindow::MainWindow(QWidget* parent)
       stack_(new QStackedWidget),
       start_(new StartPage),
       tabs_(new QTabWidget),
-      overview_(new OverviewView),
-      reliability_(new ReliabilityView),
-      hs_(new FigureView),
-      pr_(new FigureView),
-      cleaning_(new FigureView),
-      decision_(new FigureView),
-      training_(new FigureView),
-      map_(new MapView),
+      state_(new ViewState(this)),
       browser_(new QTableView),
       model_(new QueryTableModel(this)),
       proxy_(new QueryFilterProxy(this)),
       browser_status_(new QLabel),
       condition_(new QLineEdit),
-      attribute_view_(new FigureView),
-      attribute_box_(new QComboBox),
       search_(new QLineEdit),
-      database_(new DatabaseView),
       second_box_(new QComboBox),
       agreement_box_(new QComboBox),
-      versus_view_(new FigureView),
-      pair_(new PairView(cache_)),
       method_box_(new QComboBox),
       metric_box_(new QComboBox) {
   setWindowTitle(tr("STUN Studio"));
@@ -99,24 +71,11 @@ MainWindow::MainWindow(QWidget* parent)
   demo_options_.out =
       (QStandardPaths::writableLocation(QStandardPaths::AppLocalDataLocation) + "/stun-demo")
           .toStdString();
-  make_tabs();
   stack_->addWidget(start_);
   stack_->addWidget(tabs_);
   setCentralWidget(stack_);
   QDockWidget* browser_dock = make_browser_dock();
-  QDockWidget* pair_dock = make_pair_dock();
-  pair_->observe(selection_);
-  map_->observe(selection_);
-  // The database browser shares the query browser's place, one tab each.
-  auto* database_dock = new QDockWidget(tr("Database browser"));
-  database_dock->setObjectName("database_dock");
-  database_dock->setWidget(database_);
-  addDockWidget(Qt::RightDockWidgetArea, database_dock);
-  tabifyDockWidget(browser_dock, database_dock);
-  browser_dock->raise();
-  connect(database_, &DatabaseView::query_activated, this, &MainWindow::set_current_query);
-  connect(database_, &DatabaseView::database_image_changed, map_, &MapView::set_database_mark);
-  connect(pair_, &PairView::k_changed, database_, &DatabaseView::set_k);
+  make_views(browser_dock);
   make_toolbar();
   statusBar()->addPermanentWidget(status_);
 
@@ -125,18 +84,17 @@ MainWindow::MainWindow(QWidget* parent)
   connect(start_, &StartPage::train_requested, this, &MainWindow::choose_training);
   connect(start_, &StartPage::demo_requested, this, &MainWindow::run_demo);
   connect(start_, &StartPage::recent_activated, this, &MainWindow::open_file);
-  connect(map_, &MapView::query_clicked, this,
-          [this](int64_t q) { set_current_query(to_whole(q)); });
-  connect(reliability_, &ReliabilityView::bin_selected, this,
-          [this](int method, int, const std::vector<int64_t>& queries) {
-            if (method != method_) method_box_->setCurrentIndex(method);
-            select_queries(queries);
-          });
-  connect(reliability_, &ReliabilityView::bins_changed, this,
-          [this] { model_->set_bins(reliability_->bin_of_query(method_)); });
+  // The views' requests.
+  connect(selection_, &QuerySelection::current_requested, this, &MainWindow::set_current_query);
+  connect(selection_, &QuerySelection::queries_requested, this, &MainWindow::select_queries);
+  connect(selection_, &QuerySelection::step_requested, this, &MainWindow::step_query);
+  connect(state_, &ViewState::method_requested, this, &MainWindow::set_method);
+  connect(state_, &ViewState::export_matches_requested, this, &MainWindow::choose_export_matches);
+  connect(state_, &ViewState::query_bins_changed, this,
+          [this] { model_->set_bins(state_->query_bins()); });
 
   make_menus();
-  restore_settings(browser_dock, pair_dock);
+  restore_settings(browser_dock);
   close_file();
 }
 
@@ -160,7 +118,6 @@ void MainWindow::show_session(std::unique_ptr<Session> session) {
     slice_edit_->clear();
   }
   set_query_condition({});
-  fill_attribute_box();
   attach_views(-1);
   size_attribute_columns();
   rebuild_methods_menu();
@@ -181,16 +138,10 @@ void MainWindow::show_session(std::unique_ptr<Session> session) {
 void MainWindow::detach_views() {
   // Views drop their pointers into the session before it changes or goes.
   model_->set_method(nullptr, -1);
-  database_->set_method(nullptr, -1, 5);
-  map_->set_method(nullptr, -1);
-  pair_->set_second(-1);
-  pair_->set_session(nullptr, -1);
-  reliability_->set_slice(nullptr, nullptr, {});
   second_ = -1;
   comparison_ = {};
   proxy_->set_agreement({});
-  reliability_->set_session(nullptr);
-  overview_->set_session(nullptr);
+  state_->detach();
 }
 
 void MainWindow::attach_views(int method) {
@@ -199,23 +150,8 @@ void MainWindow::attach_views(int method) {
     method_box_->clear();
     for (const MethodData& m : session_->methods) method_box_->addItem(m.name);
   }
-  overview_->set_session(session_.get());
+  state_->attach(session_.get());
   const auto& methods = session_->methods;
-  pr_->set_figure(make_pr_figure(charts().methods));
-  mark_slice(pr_);
-  const auto uncertain = with_uncertainty(charts().methods);
-  if (uncertain.empty()) {
-    cleaning_->set_message(
-        tr("No method in this run has an uncertainty: no query cleaning curve."));
-    decision_->set_message(
-        tr("No method in this run has an uncertainty: no top-1 decision curve. Turn on a "
-           "method's derived uncertainties in the Methods menu."));
-  } else {
-    cleaning_->set_figure(make_cleaning_figure(uncertain));
-    decision_->set_figure(make_decision_figure(uncertain));
-    mark_slice(cleaning_);
-    mark_slice(decision_);
-  }
   // The first method with an uncertainty is the most interesting one.
   int first = 0;
   for (size_t i = 0; i < methods.size(); ++i) {
@@ -225,9 +161,6 @@ void MainWindow::attach_views(int method) {
     }
   }
   if (method >= 0 && method < int(methods.size())) first = method;
-  reliability_->set_session(session_.get());
-  reliability_->set_slice(session_->slice.get(), &session_->slice_queries, slice_label());
-  pair_->set_session(session_.get(), first);
   fill_second_box();
   method_ = -1;
   method_box_->setCurrentIndex(first);
@@ -236,10 +169,7 @@ void MainWindow::attach_views(int method) {
 
 void MainWindow::close_file() {
   detach_views();
-  for (FigureView* v : {hs_, pr_, cleaning_, decision_, training_, attribute_view_, versus_view_})
-    v->set_figure(nullptr);
-  attribute_points_.clear();
-  versus_points_.clear();
+  state_->attach(nullptr);
   second_name_.clear();
   agreement_ = -1;
   {
@@ -270,11 +200,8 @@ void MainWindow::set_method(int method) {
   const int64_t current = current_query();
   method_ = method;
   model_->set_method(session_.get(), method_);
-  model_->set_bins(reliability_->bin_of_query(method_));
-  database_->set_method(session_.get(), method_, pair_->k());
-  pair_->set_method(method_);
-  apply_second();
-  rebuild_method_views();
+  // The views follow: the reliability diagram's bins reach the browser.
+  state_->set_method(method_, apply_second());
   clear_filter();
   set_current_query(current >= 0 ? current : 0);
 }
@@ -287,39 +214,7 @@ void MainWindow::set_metric(const MetricSpec& metric) {
     return;
   }
   QSettings().setValue("metric", name);
-  reliability_->set_metric(metric_);
-}
-
-void MainWindow::rebuild_method_views() {
-  const Session& shown = charts();
-  const MethodData& m = shown.methods[size_t(method_)];
-  const RunFile& run = session_->run;
-  if (m.eval->has_uncertainty) {
-    auto fig = make_query_figure(m, shown.run, shown.hs, 4);
-    if (QChart* c = fig->chart("hs_per_bin")) {
-      if (auto* s = series_named<QScatterSeries>(c, "HS per query"))
-        connect(s, &QScatterSeries::clicked, this, &MainWindow::hs_clicked);
-    }
-    hs_->set_figure(std::move(fig));
-    mark_slice(hs_);
-  } else {
-    hs_->set_message(tr("%1 has no variance (Ds = 0): pick a method with an uncertainty to see "
-                        "histogram spread against it.")
-                         .arg(m.name));
-  }
-  map_->set_method(&shown, method_);
-  mark_slice(map_);
-  rebuild_attribute_view();
-  const TrainingCurves* curves = nullptr;
-  for (const auto& t : run.training) {
-    if (!curves || t.name == m.name.toStdString()) curves = &t;
-  }
-  if (curves)
-    training_->set_figure(make_training_figure(*curves));
-  else
-    training_->set_message(
-        tr("This run file has no training curves (/training): they are stored by the "
-           "training commands and shown here."));
+  state_->set_metric(metric_);
 }
 
 void MainWindow::step_query(int delta) {
@@ -385,22 +280,6 @@ void MainWindow::clear_filter() {
   update_browser_status();
 }
 
-void MainWindow::hs_clicked(const QPointF& p) {
-  if (!session_ || method_ < 0) return;
-  const Session& shown = charts();
-  const MethodEvaluation& e = *shown.methods[size_t(method_)].eval;
-  const Bins& b = e.calibration.bins;
-  const int64_t bin = std::lround(p.x()) - 1;
-  if (bin < 0 || bin >= b.num_bins()) return;
-  int64_t best = -1;
-  double best_d = std::numeric_limits<double>::infinity();
-  for (int64_t q : b.members[size_t(bin)]) {
-    const double h = shown.hs[size_t(q)];
-    if (!std::isnan(h) && std::abs(h - p.y()) < best_d) best_d = std::abs(h - p.y()), best = q;
-  }
-  if (best >= 0) set_current_query(to_whole(best));
-}
-
 QStringList MainWindow::screenshot(const QString& dir) {
   QDir().mkpath(dir);
   QStringList files;
@@ -416,37 +295,62 @@ QStringList MainWindow::screenshot(const QString& dir) {
     save(this, "start");
     return files;
   }
+  // The whole window with each tab in front, then each dock's view alone.
   const int shown = tabs_->currentIndex();
-  const QStringList names{
-      "overview", "reliability", "histogram_spread", "precision_recall", "cleaning",
-      "decision", "map",         "training",         "attributes",       "versus"};
-  for (int i = 0; i < tabs_->count(); ++i) {
-    tabs_->setCurrentIndex(i);
-    save(this, names.value(i, QString("view%1").arg(i)));
+  for (View* v : views_) {
+    const int index = tab_of(v);
+    if (index < 0) continue;
+    tabs_->setCurrentIndex(index);
+    save(this, v->name());
   }
   tabs_->setCurrentIndex(shown);
-  save(pair_, "pair_view");
-  save(browser_->parentWidget(), "query_browser");
-  // The database browser shares its dock area: show it for its shot.
-  if (auto* dock = qobject_cast<QDockWidget*>(database_->parentWidget())) {
-    dock->raise();
-    QCoreApplication::processEvents();
-    save(database_, "database_browser");
-    if (auto* browser_dock = qobject_cast<QDockWidget*>(browser_->parentWidget()->parentWidget()))
-      browser_dock->raise();
-  } else {
-    save(database_, "database_browser");
+  for (View* v : views_) {
+    if (tab_of(v) >= 0) continue;
+    cache_->wait_for_loads();
+    QCoreApplication::sendPostedEvents(cache_);
+    const QString f = dir + "/" + v->name() + ".png";
+    if (v->screenshot().save(f)) files << f;
   }
+  save(browser_->parentWidget(), "query_browser");
   return files;
+}
+
+int MainWindow::tab_of(View* v) const {
+  for (int i = 0; i < tabs_->count(); ++i) {
+    QWidget* page = tabs_->widget(i);
+    if (page == v->widget() || page->isAncestorOf(v->widget())) return i;
+  }
+  return -1;
+}
+
+View* MainWindow::view(const QString& name) const {
+  for (View* v : views_)
+    if (v->name() == name) return v;
+  return nullptr;
+}
+
+FigureView* MainWindow::figure_view(const QString& name) const {
+  View* v = view(name);
+  return v ? v->figure_view() : nullptr;
+}
+
+void MainWindow::show_view(const QString& name) {
+  View* v = view(name);
+  if (!v) return;
+  const int tab = tab_of(v);
+  if (tab >= 0) {
+    tabs_->setCurrentIndex(tab);
+  } else if (auto* dock = qobject_cast<QDockWidget*>(v->widget()->parentWidget())) {
+    dock->show();
+    dock->raise();
+  }
 }
 
 void MainWindow::closeEvent(QCloseEvent* event) {
   QSettings settings;
   settings.setValue("window/geometry", saveGeometry());
   settings.setValue("window/state", saveState());
-  settings.setValue("bins", reliability_->num_bins());
-  settings.setValue("binning", int(reliability_->binning()));
-  settings.setValue("k", pair_->k());
+  for (const View* v : views_) v->save_settings(settings);
   jobs_->cancel();
   jobs_->wait();
   event->accept();

@@ -1,11 +1,16 @@
 #pragma once
 // The desktop application's window: a start page until a run file is open,
-// then the views over it (overview, reliability diagram, histogram spread,
-// precision-recall, query cleaning, top-1 decision, map, training) in tabs, the query
-// browser and the pair view in docks, one method picker and one metric
-// picker for all of them, and one shared selection: a browser row, a map
-// point, an HS point or a reliability bin selects the same queries
+// then the views over it (ui/gui/views.def: overview, reliability diagram,
+// histogram spread, precision-recall, query cleaning, top-1 decision, map,
+// training, attributes, versus in tabs; the pair view and the database
+// browser in docks) beside the query browser, one method picker and one
+// metric picker for all of them, and one shared selection: a browser row,
+// a map point, an HS point or a reliability bin selects the same queries
 // everywhere and the pair view follows the current query.
+//
+// The views observe one ViewState (the session, its slice, the current and
+// the compared method, the metric) and the QuerySelection; the window writes
+// them and answers the views' requests. It knows no view by its type.
 //
 // The window is composed of named parts: StartPage, RecentFiles, the job
 // dialogs (EmbedOptionsDialog, TrainDialog, DemoDialog), MapView and one
@@ -28,7 +33,6 @@
 #include "core/jobs/embed_job.h"
 #include "core/jobs/method_comparison.h"
 #include "core/jobs/train_job.h"
-#include "ui/gui/scatter_picker.h"
 #include "ui/job_runner.h"
 
 QT_BEGIN_NAMESPACE
@@ -48,16 +52,13 @@ class DemoDialog;
 class FigureView;
 class ImageCache;
 class JobStatusBar;
-class MapView;
-class OverviewView;
-class PairView;
 class QueryFilterProxy;
 class QuerySelection;
-class DatabaseView;
 class QueryTableModel;
 class RecentFiles;
-class ReliabilityView;
 class StartPage;
+class View;
+class ViewState;
 struct JobHandlers;
 struct Session;
 
@@ -157,12 +158,7 @@ class MainWindow : public QMainWindow {
   // The browser's rows as CSV (atomically), in their current order and
   // filter, every column as shown. Throws StunError on a failed write.
   void export_browser_rows(const std::filesystem::path& path) const;
-  // The Attributes tab: the nuisance scatter of the current method against
-  // the attribute chosen in its box (number attributes of the queries).
-  FigureView* attribute_view() const { return attribute_view_; }
-  QComboBox* attribute_box() const { return attribute_box_; }
   QLineEdit* search_edit() const { return search_; }
-  DatabaseView* database_view() const { return database_; }
   // Moves the current query `delta` rows in the browser's order (the pair
   // view's arrows); nothing when the browser shows no rows.
   void step_query(int delta);
@@ -171,8 +167,8 @@ class MainWindow : public QMainWindow {
   int method() const { return method_; }
   // Method against method: the method compared with the current one (index
   // into the session's methods, -1 none; the toolbar's "against" box). The
-  // browser gains its correctness, uncertainty and top-1 columns, the pair
-  // view its top-k row, the Versus tab the scatter of the two uncertainties.
+  // browser gains its correctness, uncertainty and top-1 columns, the views
+  // follow ViewState::second (the pair view's top-k row, the Versus tab).
   // It is kept by name across a change of the derived methods.
   void set_second_method(int method);
   int second_method() const { return second_; }
@@ -182,10 +178,6 @@ class MainWindow : public QMainWindow {
   const MethodComparison& comparison() const { return comparison_; }
   QComboBox* second_box() const { return second_box_; }
   QComboBox* agreement_box() const { return agreement_box_; }
-  FigureView* versus_view() const { return versus_view_; }
-  // The Versus tab's axes: the uncertainties themselves or their ranks.
-  void set_versus_ranks(bool ranks);
-  bool versus_ranks() const { return versus_ranks_; }
   void set_metric(const MetricSpec& metric);
 
   // Writes every figure, Table I and the metrics into `dir` (as stun report).
@@ -195,26 +187,32 @@ class MainWindow : public QMainWindow {
   // the pair view's k, as `stun export pairs` writes them. Returns the files.
   QStringList export_selected_matches(const QString& dir);
   // Renders every view to DIR/<view>.png (whole window, one per tab, plus
-  // the pair view and browser on their own). Returns the files written.
+  // the docks' views and the query browser on their own). Returns the files
+  // written.
   QStringList screenshot(const QString& dir);
 
-  // The views, for tests and the screenshot mode.
+  // The registered views (ui/gui/views.def), in their order; the view
+  // called `name` (View::name(), e.g. "histogram_spread"), null for none;
+  // as its own type (null when it is another); its figure's view.
+  const std::vector<View*>& views() const { return views_; }
+  View* view(const QString& name) const;
+  template <class T>
+  T* view_as(const QString& name) const {
+    return dynamic_cast<T*>(view(name));
+  }
+  FigureView* figure_view(const QString& name) const;
+  // Shows view `name`: its tab, or its dock raised.
+  void show_view(const QString& name);
+  // What the views observe.
+  ViewState* view_state() const { return state_; }
+
   QTabWidget* tabs() const { return tabs_; }
-  PairView* pair_view() const { return pair_; }
   QTableView* browser() const { return browser_; }
   QueryFilterProxy* proxy() const { return proxy_; }
   QueryTableModel* query_model() const { return model_; }
   // The one selection the views observe (the browser's rows as queries).
   QuerySelection* selection() const { return selection_; }
-  ReliabilityView* reliability_view() const { return reliability_; }
-  OverviewView* overview() const { return overview_; }
-  MapView* map_view() const { return map_; }
-  FigureView* hs_view() const { return hs_; }
-  FigureView* pr_view() const { return pr_; }
-  FigureView* cleaning_view() const { return cleaning_; }
-  FigureView* decision_view() const { return decision_; }
   QMenu* methods_menu() const { return methods_menu_; }
-  FigureView* training_view() const { return training_; }
   ImageCache* image_cache() const { return cache_; }
   JobRunner* jobs() const { return jobs_; }
   JobStatusBar* job_status() const { return status_; }
@@ -236,12 +234,14 @@ class MainWindow : public QMainWindow {
   void dropEvent(QDropEvent* event) override;
 
  private:
-  void make_tabs();
+  // The registered views in their tabs and docks, attached to the state.
+  void make_views(QDockWidget* browser_dock);
+  // The tab holding view `v`, -1 for a docked view.
+  int tab_of(View* v) const;
   QDockWidget* make_browser_dock();
-  QDockWidget* make_pair_dock();
   void make_toolbar();
   void make_menus();
-  void restore_settings(QDockWidget* browser_dock, QDockWidget* pair_dock);
+  void restore_settings(QDockWidget* browser_dock);
   // The one way the window starts a job: a "Busy" message and false when
   // one is running, else the job in the status bar with `handlers`.
   bool start_job(const QString& name, const QString& label, JobRunner::Job job,
@@ -257,13 +257,11 @@ class MainWindow : public QMainWindow {
   void show_live_curves(const TrainingCurves& curves);
   void choose_export_all();
   void choose_export_matches();
-  void rebuild_method_views();
   // Views drop (detach) and take up (attach) the session's methods; attach
   // selects `method` (or the first with an uncertainty when it is -1).
   void detach_views();
   void attach_views(int method);
   void rebuild_methods_menu();
-  void hs_clicked(const QPointF& p);
 
   std::unique_ptr<Session> session_;
   int method_ = -1;
@@ -278,10 +276,8 @@ class MainWindow : public QMainWindow {
   QStackedWidget* stack_;
   StartPage* start_;
   QTabWidget* tabs_;
-  OverviewView* overview_;
-  ReliabilityView* reliability_;
-  FigureView *hs_, *pr_, *cleaning_, *decision_, *training_;
-  MapView* map_;
+  ViewState* state_;
+  std::vector<View*> views_;  // owned by their widgets, children of the window
   QTableView* browser_;
   QueryTableModel* model_;
   QueryFilterProxy* proxy_;
@@ -293,43 +289,21 @@ class MainWindow : public QMainWindow {
   void update_browser_status(const QString& filter = {});
   // Widths of the attribute columns, from their headers.
   void size_attribute_columns();
-  QWidget* make_attribute_tab();
-  void fill_attribute_box();
-  void rebuild_attribute_view();
-  void attribute_clicked(const QPointF& p);
-  // The session the charts draw: the slice when there is one, else the run.
-  const Session& charts() const;
-  // A chart's query (an index into charts()) as an index into the run, and
-  // the run's queries that are in the slice as chart indices.
-  int64_t to_whole(int64_t chart_query) const;
-  std::vector<int64_t> to_charts(const std::vector<int64_t>& queries) const;
-  // Adds the slice and its count to the title of the figure in `view`.
-  void mark_slice(FigureView* view) const;
-  // The second method: its box's entries, the comparison, the columns, the
-  // pair view's row, the agreement filter and the Versus tab follow it.
-  QWidget* make_versus_tab();
+  // The second method: its box's entries, the comparison, the columns and
+  // the agreement filter follow it; the views follow ViewState::second.
   void fill_second_box();
-  void apply_second();
-  void rebuild_versus_view();
-  FigureView* attribute_view_;
-  QComboBox* attribute_box_;
+  // The compared method for the current one (second_name_), the browser's
+  // columns and filter; returns it (-1 none).
+  int apply_second();
   QLineEdit* search_;
-  DatabaseView* database_;
-  // The points of the nuisance scatter (attribute, uncertainty) and of the
-  // Versus tab (A's uncertainty, B's).
-  ScatterPicker attribute_points_, versus_points_;
   int second_ = -1;
   QString second_name_;  // kept across a rebuild of the methods
   int agreement_ = -1;   // the agreement filter in force (-1 none)
-  bool versus_ranks_ = false;
-  QComboBox* versus_scale_ = nullptr;
   MethodComparison comparison_;
   QLineEdit* slice_edit_ = nullptr;
   QString slice_error_;
   QComboBox* second_box_;
   QComboBox* agreement_box_;
-  FigureView* versus_view_;
-  PairView* pair_;
   QComboBox* method_box_;
   QComboBox* metric_box_;
   RecentFiles* recent_ = nullptr;

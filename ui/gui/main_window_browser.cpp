@@ -1,21 +1,15 @@
 // Getting around the queries: the browser's condition on the query
 // attributes and its status line, the search box (queries and database
-// images), the next wrong query by
-// uncertainty, the browser's rows as CSV, and the Attributes tab (the
-// nuisance scatter). MainWindow's members for them; the docks and tabs are
-// built in main_window.cpp.
+// images), the next wrong query by uncertainty and the browser's rows as
+// CSV. MainWindow's members for them; the docks and tabs are built in
+// main_window_parts.cpp.
 
-#include <QChart>
 #include <QComboBox>
-#include <QDockWidget>
-#include <QHBoxLayout>
 #include <QHeaderView>
 #include <QLabel>
 #include <QLineEdit>
-#include <QScatterSeries>
 #include <QStatusBar>
 #include <QTableView>
-#include <QVBoxLayout>
 
 #include <algorithm>
 #include <cmath>
@@ -24,13 +18,10 @@
 #include "core/jobs/query_condition.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
-#include "ui/charts/attribute_charts.h"
-#include "ui/gui/database_view.h"
-#include "ui/gui/figure_view.h"
 #include "ui/gui/main_window.h"
 #include "ui/gui/query_model.h"
-#include "ui/gui/scatter_picker.h"
 #include "ui/gui/session.h"
+#include "ui/gui/view_state.h"
 
 namespace stun::ui {
 
@@ -146,7 +137,7 @@ bool MainWindow::search(const QString& text) {
     if (is_index)
       db = index >= 0 && index < d.num_db() ? index : -1;
     else
-      db = find_name(d.db_images, needle, database_->current_database_image());
+      db = find_name(d.db_images, needle, state_->database_image());
   }
   if (query >= 0) {
     set_current_query(query);
@@ -155,12 +146,8 @@ bool MainWindow::search(const QString& text) {
     return true;
   }
   if (db >= 0) {
-    // Show the database browser (it shares the query browser's dock area).
-    if (auto* dock = qobject_cast<QDockWidget*>(database_->parentWidget())) {
-      dock->show();
-      dock->raise();
-    }
-    database_->select_database_image(db);
+    // The database browser shows it, raised in the query browser's dock area.
+    emit state_->database_image_requested(db);
     statusBar()->showMessage(
         tr("database image %1: %2").arg(db).arg(QString::fromStdString(d.db_images[size_t(db)])),
         5000);
@@ -235,90 +222,6 @@ void MainWindow::export_browser_rows(const std::filesystem::path& path) const {
     out << "," << cell(QString::fromStdString(session_->run.dataset.q_images[size_t(q)])) << "\n";
   }
   write_text_atomically(path, out.str());
-}
-
-QWidget* MainWindow::make_attribute_tab() {
-  auto* box = new QWidget;
-  box->setObjectName("attribute_tab");
-  attribute_box_->setObjectName("attribute_box");
-  attribute_box_->setSizeAdjustPolicy(QComboBox::AdjustToContents);
-  auto* top = new QHBoxLayout;
-  top->addWidget(new QLabel(tr("uncertainty of the current method against the query attribute")));
-  top->addWidget(attribute_box_);
-  top->addStretch(1);
-  auto* layout = new QVBoxLayout(box);
-  layout->setContentsMargins(4, 4, 4, 4);
-  layout->addLayout(top);
-  layout->addWidget(attribute_view_, 1);
-  connect(attribute_box_, &QComboBox::currentTextChanged, this,
-          [this] { rebuild_attribute_view(); });
-  return box;
-}
-
-void MainWindow::fill_attribute_box() {
-  const QSignalBlocker block(attribute_box_);
-  const QString keep = attribute_box_->currentText();
-  attribute_box_->clear();
-  if (!session_) return;
-  for (const Attribute& a : session_->run.dataset.q_attributes)
-    if (!a.is_text()) attribute_box_->addItem(QString::fromStdString(a.name));
-  if (attribute_box_->findText(keep) >= 0) {
-    attribute_box_->setCurrentText(keep);
-    return;
-  }
-  // Else the attribute the first uncertainty follows most closely.
-  const AttributeCorrelations& c = session_->correlations;
-  double best = -1;
-  for (size_t i = 0; !c.rows.empty() && i < c.attributes.size(); ++i) {
-    const double r = std::fabs(c.rows.front().rho[i]);
-    if (std::isfinite(r) && r > best &&
-        attribute_box_->findText(QString::fromStdString(c.attributes[i])) >= 0) {
-      best = r;
-      attribute_box_->setCurrentText(QString::fromStdString(c.attributes[i]));
-    }
-  }
-}
-
-void MainWindow::rebuild_attribute_view() {
-  attribute_points_.clear();
-  if (!session_ || method_ < 0) {
-    attribute_view_->set_figure(nullptr);
-    return;
-  }
-  const Session& shown = charts();
-  const MethodData& m = shown.methods[size_t(method_)];
-  const Attribute* a =
-      find_attribute(shown.run.dataset.q_attributes, attribute_box_->currentText().toStdString());
-  if (!a) {
-    attribute_view_->set_message(
-        tr("This run has no number attributes of its queries. MSLS runs have night and "
-           "control_panel, the synthetic city's its nuisance ground truth."));
-    return;
-  }
-  if (!m.eval->has_uncertainty) {
-    attribute_view_->set_message(tr("%1 has no uncertainty: pick a method with one to see it "
-                                    "against %2.")
-                                     .arg(m.name, attribute_box_->currentText()));
-    return;
-  }
-  const AttributeScatter s = attribute_scatter(*m.eval, *a);
-  for (int64_t q : s.queries) attribute_points_.queries.push_back(to_whole(q));
-  attribute_points_.x = s.x;
-  attribute_points_.y = s.u;
-  auto fig = make_attribute_figure(m, *a);
-  if (QChart* c = fig->chart("attribute_scatter")) {
-    for (QAbstractSeries* series : c->series()) {
-      if (auto* sc = qobject_cast<QScatterSeries*>(series))
-        connect(sc, &QScatterSeries::clicked, this, &MainWindow::attribute_clicked);
-    }
-  }
-  attribute_view_->set_figure(std::move(fig));
-  mark_slice(attribute_view_);
-}
-
-void MainWindow::attribute_clicked(const QPointF& p) {
-  const int64_t q = attribute_points_.pick(p);
-  if (q >= 0) set_current_query(q);
 }
 
 }  // namespace stun::ui

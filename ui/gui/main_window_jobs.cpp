@@ -18,19 +18,16 @@
 #include "core/jobs/stun_pickle.h"
 #include "core/torchio/numpy_pickle.h"
 #include "core/util/error.h"
-#include "ui/charts/curve_charts.h"
 #include "ui/charts/export.h"
 #include "ui/charts/gallery.h"
 #include "ui/gui/demo_dialog.h"
-#include "ui/gui/figure_view.h"
 #include "ui/gui/job_dialogs.h"
 #include "ui/gui/job_status_bar.h"
 #include "ui/gui/main_window.h"
 #include "ui/gui/message.h"
-#include "ui/gui/pair_view.h"
 #include "ui/gui/recent_files.h"
-#include "ui/gui/reliability_view.h"
 #include "ui/gui/session.h"
+#include "ui/gui/view_state.h"
 #include "ui/report/report_writer.h"
 
 namespace stun::ui {
@@ -169,7 +166,7 @@ QStringList MainWindow::export_selected_matches(const QString& dir) {
   const MethodData& m = session_->methods[size_t(method_)];
   try {
     for (int64_t q : queries) {
-      auto fig = make_matches_figure(m, session_->run, q, pair_->k());
+      auto fig = make_matches_figure(m, session_->run, q, state_->k());
       const QString f = dir + QString::asprintf("/q%06lld.png", (long long)q);
       export_png(*fig, f.toStdString(), 150.0);
       files << f;
@@ -195,8 +192,8 @@ void MainWindow::export_all(const QString& dir) {
   ReportOptions opt;
   opt.out = dir.toStdString();
   opt.metric = metric_;
-  opt.eval.eval.num_edges = reliability_->num_bins() + 1;
-  opt.eval.eval.binning = reliability_->binning();
+  opt.eval.eval.num_edges = state_->num_bins() + 1;
+  opt.eval.eval.binning = state_->binning();
   opt.source = session_->path.string();
   QApplication::setOverrideCursor(Qt::WaitCursor);
   try {
@@ -307,9 +304,9 @@ bool MainWindow::train(const TrainRequest& request, bool add_to_run) {
         ctx);
   };
   if (!start_job(kTrainJob, tr("training"), std::move(job), std::move(h))) return false;
-  training_->set_message(tr("Training: the curves appear after the first epoch."));
+  emit state_->training_curves(TrainingCurves{});  // none yet
   stack_->setCurrentIndex(1);
-  tabs_->setCurrentWidget(training_);
+  show_view("training");
   return true;
 }
 
@@ -337,7 +334,7 @@ bool MainWindow::add_to_open_run(const std::vector<std::filesystem::path>& check
 }
 
 void MainWindow::show_live_curves(const TrainingCurves& curves) {
-  training_->set_figure(make_training_figure(curves));
+  emit state_->training_curves(curves);
   emit training_epoch(int(curves.series.front().second.size()));
 }
 

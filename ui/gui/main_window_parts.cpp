@@ -1,5 +1,5 @@
-// MainWindow's parts built once, in the constructor: the tabs, the query
-// browser and pair view docks, the toolbar (method, second method, metric,
+// MainWindow's parts built once, in the constructor: the registered views
+// in their tabs and docks, the query browser's dock, the toolbar (method, second method, metric,
 // slice, search), the menus, and the settings restored. The behaviour
 // behind them lives in main_window.cpp and its siblings.
 
@@ -24,42 +24,56 @@
 
 #include <algorithm>
 
-#include "ui/gui/figure_view.h"
 #include "ui/gui/main_window.h"
-#include "ui/gui/map_view.h"
 #include "ui/gui/message.h"
-#include "ui/gui/overview_view.h"
-#include "ui/gui/pair_view.h"
 #include "ui/gui/query_model.h"
 #include "ui/gui/query_selection.h"
 #include "ui/gui/recent_files.h"
-#include "ui/gui/reliability_view.h"
 #include "ui/gui/resources.h"
 #include "ui/gui/session.h"
 #include "ui/gui/start_page.h"
+#include "ui/gui/view.h"
+#include "ui/gui/view_state.h"
+#include "ui/gui/views.h"
 
 namespace stun::ui {
 
-void MainWindow::make_tabs() {
+void MainWindow::make_views(QDockWidget* browser_dock) {
   tabs_->setDocumentMode(true);
-  // A pooled MSLS run's per-city table and the attribute correlations can
-  // make the overview taller than the window.
-  auto* overview_scroll = new QScrollArea;
-  overview_scroll->setObjectName("overview_scroll");
-  overview_scroll->setWidget(overview_);
-  overview_scroll->setWidgetResizable(true);
-  overview_scroll->setFrameShape(QFrame::NoFrame);
-  tabs_->addTab(overview_scroll, tr("Overview"));
-  tabs_->addTab(reliability_, tr("Reliability diagram"));
-  tabs_->addTab(hs_, tr("Histogram spread"));
-  tabs_->addTab(pr_, tr("Precision-recall"));
-  tabs_->addTab(cleaning_, tr("Query cleaning"));
-  tabs_->addTab(decision_, tr("Top-1 decision"));
-  tabs_->addTab(map_, tr("Map"));
-  tabs_->addTab(training_, tr("Training"));
-  tabs_->addTab(make_attribute_tab(), tr("Attributes"));
-  tabs_->addTab(make_versus_tab(), tr("Versus"));
-  hs_->set_keep_aspect(true);
+  const ViewContext context{state_, selection_, cache_};
+  QDockWidget* right = browser_dock;
+  for (View* v : make_registered_views()) {
+    views_.push_back(v);
+    QWidget* w = v->widget();
+    if (w->objectName().isEmpty()) w->setObjectName(v->name() + "_view");
+    switch (v->place()) {
+      case View::Place::Tab:
+        tabs_->addTab(w, v->title());
+        break;
+      case View::Place::ScrollTab: {
+        auto* scroll = new QScrollArea;
+        scroll->setObjectName(v->name() + "_scroll");
+        scroll->setWidget(w);
+        scroll->setWidgetResizable(true);
+        scroll->setFrameShape(QFrame::NoFrame);
+        tabs_->addTab(scroll, v->title());
+        break;
+      }
+      case View::Place::BottomDock:
+      case View::Place::RightDock: {
+        auto* dock = new QDockWidget(v->title());
+        dock->setObjectName(v->name() + "_dock");
+        dock->setWidget(w);
+        const bool bottom = v->place() == View::Place::BottomDock;
+        addDockWidget(bottom ? Qt::BottomDockWidgetArea : Qt::RightDockWidgetArea, dock);
+        // Beside the query browser, one tab each.
+        if (!bottom) tabifyDockWidget(right, dock);
+        break;
+      }
+    }
+    v->attach(context);
+  }
+  browser_dock->raise();
 }
 
 QDockWidget* MainWindow::make_browser_dock() {
@@ -130,16 +144,6 @@ QDockWidget* MainWindow::make_browser_dock() {
   return dock;
 }
 
-QDockWidget* MainWindow::make_pair_dock() {
-  auto* dock = new QDockWidget(tr("Query and top-k matches"));
-  dock->setObjectName("pair_dock");
-  dock->setWidget(pair_);
-  addDockWidget(Qt::BottomDockWidgetArea, dock);
-  connect(pair_, &PairView::step, this, &MainWindow::step_query);
-  connect(pair_, &PairView::export_requested, this, &MainWindow::choose_export_matches);
-  return dock;
-}
-
 void MainWindow::make_toolbar() {
   auto* bar = addToolBar(tr("Method and metric"));
   bar->setObjectName("picker_bar");
@@ -190,22 +194,24 @@ void MainWindow::make_toolbar() {
           [this](const QString& t) { set_metric(MetricSpec::parse(t.toStdString())); });
 }
 
-void MainWindow::restore_settings(QDockWidget* browser_dock, QDockWidget* pair_dock) {
+void MainWindow::restore_settings(QDockWidget* browser_dock) {
   QSettings settings;
   restoreGeometry(settings.value("window/geometry").toByteArray());
   restoreState(settings.value("window/state").toByteArray());
   if (!settings.contains("window/state")) {
     resize(1400, 900);
     resizeDocks({browser_dock}, {560}, Qt::Horizontal);
-    resizeDocks({pair_dock}, {270}, Qt::Vertical);
+    QList<QDockWidget*> bottom;
+    for (View* v : views_)
+      if (v->place() == View::Place::BottomDock)
+        if (auto* dock = qobject_cast<QDockWidget*>(v->widget()->parentWidget())) bottom << dock;
+    if (!bottom.isEmpty()) resizeDocks(bottom, QList<int>(bottom.size(), 270), Qt::Vertical);
   }
   const QString metric = settings.value("metric", "r@1").toString();
   if (metric_box_->findText(metric) >= 0) metric_box_->setCurrentText(metric);
   metric_ = MetricSpec::parse(metric_box_->currentText().toStdString());
-  reliability_->set_metric(metric_);
-  reliability_->set_num_bins(settings.value("bins", 10).toInt());
-  reliability_->set_binning(BinningKind(settings.value("binning", 0).toInt()));
-  pair_->set_k(settings.value("k", 5).toInt());
+  state_->set_metric(metric_);
+  for (View* v : views_) v->restore_settings(settings);
 }
 
 void MainWindow::make_menus() {
@@ -245,7 +251,7 @@ void MainWindow::make_menus() {
   QMenu* view = menuBar()->addMenu(tr("&View"));
   for (QDockWidget* d : findChildren<QDockWidget*>()) view->addAction(d->toggleViewAction());
   view->addAction(tr("Show &all queries"), this, &MainWindow::clear_filter);
-  view->addAction(tr("Reset the &map view"), map_, &MapView::reset_view);
+  for (View* v : views_) v->add_menu_actions(*view);
   QMenu* go = menuBar()->addMenu(tr("&Go"));
   go->addAction(tr("Next wrong, most &uncertain query"), QKeySequence(tr("Ctrl+U")), this,
                 [this] { next_wrong(true); });

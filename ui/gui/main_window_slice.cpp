@@ -1,47 +1,22 @@
 // The slice control: every chart restricted to the queries satisfying a
-// condition on their attributes (Session's slice, evaluated alone), with
-// the slice in each chart's title, and the chart indices of its queries
-// mapped to the run's for the one selection. MainWindow's members for it;
-// the toolbar is built in main_window.cpp.
+// condition on their attributes (Session's slice, evaluated alone; the views
+// draw ViewState::charts() and put the slice in their titles), and the chart
+// indices of its queries mapped to the run's for the one selection.
+// MainWindow's members for it; the toolbar is built in main_window_parts.cpp.
 
 #include <QLineEdit>
 #include <QStatusBar>
 #include <QStyle>
 
 #include "core/util/error.h"
-#include "ui/charts/figure.h"
-#include "ui/gui/figure_view.h"
 #include "ui/gui/main_window.h"
 #include "ui/gui/query_selection.h"
 #include "ui/gui/session.h"
+#include "ui/gui/view_state.h"
 
 namespace stun::ui {
 
-const Session& MainWindow::charts() const { return session_->slice ? *session_->slice : *session_; }
-
-int64_t MainWindow::to_whole(int64_t chart_query) const {
-  return selection_->to_whole(chart_query);
-}
-
-std::vector<int64_t> MainWindow::to_charts(const std::vector<int64_t>& queries) const {
-  return selection_->to_charts(queries);
-}
-
-QString MainWindow::slice_label() const {
-  if (!session_ || !session_->slice) return {};
-  return tr("%1: %2 of %3 queries")
-      .arg(QString::fromStdString(session_->slice_condition))
-      .arg(session_->slice_queries.size())
-      .arg(session_->run.dataset.num_queries());
-}
-
-void MainWindow::mark_slice(FigureView* view) const {
-  if (!session_ || !session_->slice || !view->figure()) return;
-  Figure* f = view->figure();
-  f->set_title((f->title().isEmpty() ? f->name() : f->title()) +
-               tr(" - slice %1").arg(slice_label()));
-  view->refit();
-}
+QString MainWindow::slice_label() const { return state_->slice_label(); }
 
 bool MainWindow::set_slice(const QString& text) {
   if (!session_) return text.trimmed().isEmpty();

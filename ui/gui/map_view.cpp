@@ -16,6 +16,7 @@
 #include "ui/charts/style.h"
 #include "ui/gui/query_selection.h"
 #include "ui/gui/session.h"
+#include "ui/gui/view_state.h"
 
 namespace stun::ui {
 namespace {
@@ -83,9 +84,9 @@ void MapView::set_method(const Session* session, int method) {
   mark->setMarkerSize(13.0);
   mark->setColor(QColor(243, 156, 18));
   mark->setBorderColor(QColor(20, 20, 20));
-  attach(c, selected, x, y);
-  attach(c, line, x, y);
-  attach(c, mark, x, y);
+  ::stun::ui::attach(c, selected, x, y);
+  ::stun::ui::attach(c, line, x, y);
+  ::stun::ui::attach(c, mark, x, y);
   hide_from_legend(c, selected);
   hide_from_legend(c, mark);
   // The whole map: the square window the chart was made with.
@@ -98,6 +99,26 @@ void MapView::set_method(const Session* session, int method) {
   set_database_mark(mark_);
   show_selection();
 }
+
+void MapView::attach(const ViewContext& c) {
+  ViewState* state = c.state;
+  QuerySelection* selection = c.selection;
+  observe(selection);
+  connect(state, &ViewState::detaching, this, [this] { set_method(nullptr, -1); });
+  connect(state, &ViewState::method_changed, this, [this, state](int method) {
+    set_method(state->charts(), method);
+    mark_slice(this, *state);
+  });
+  connect(state, &ViewState::database_image_changed, this, &MapView::set_database_mark);
+  connect(this, &MapView::query_clicked, selection,
+          [selection](int64_t q) { selection->request_current(selection->to_whole(q)); });
+}
+
+void MapView::add_menu_actions(QMenu& menu) {
+  menu.addAction(tr("Reset the &map view"), this, &MapView::reset_view);
+}
+
+View* make_map_view() { return new MapView; }
 
 void MapView::observe(const QuerySelection* selection) {
   if (selection_) disconnect(selection_, nullptr, this, nullptr);

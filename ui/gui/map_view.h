@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "ui/gui/figure_view.h"
+#include "ui/gui/view.h"
 
 QT_BEGIN_NAMESPACE
 class QChart;
@@ -24,10 +25,19 @@ namespace stun::ui {
 class QuerySelection;
 struct Session;
 
-class MapView : public FigureView {
+class MapView : public FigureView, public View {
   Q_OBJECT
  public:
   explicit MapView(QWidget* parent = nullptr);
+
+  // View: the current method of the charts' session, the window's selection
+  // and the database browser's image; a click asks for its query.
+  QString name() const override { return "map"; }
+  QString title() const override { return tr("Map"); }
+  QWidget* widget() override { return this; }
+  FigureView* figure_view() override { return this; }
+  void attach(const ViewContext& context) override;
+  void add_menu_actions(QMenu& menu) override;
 
   // Shows method `method` of `session` (nullptr: nothing), at the whole map.
   void set_method(const Session* session, int method);

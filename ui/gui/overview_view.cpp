@@ -19,6 +19,7 @@
 #include "core/util/error.h"
 #include "ui/gui/message.h"
 #include "ui/gui/session.h"
+#include "ui/gui/view_state.h"
 
 namespace stun::ui {
 namespace {
@@ -141,6 +142,15 @@ void OverviewView::save_table(const std::filesystem::path& path) const {
     throw StunError(path.string() + ": unknown table format '" + ext + "' (use .csv, .md or .tex)");
   write_text_atomically(path, table_as(format).toStdString());
 }
+
+void OverviewView::attach(const ViewContext& c) {
+  ViewState* state = c.state;
+  connect(state, &ViewState::detaching, this, [this] { set_session(nullptr); });
+  connect(state, &ViewState::session_changed, this,
+          [this, state] { set_session(state->session()); });
+}
+
+View* make_overview_view() { return new OverviewView; }
 
 void OverviewView::set_session(const Session* session) {
   session_ = session;

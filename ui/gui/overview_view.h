@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/eval/recognition.h"
+#include "ui/gui/view.h"
 
 QT_BEGIN_NAMESPACE
 class QLabel;
@@ -21,10 +22,18 @@ namespace stun::ui {
 
 struct Session;
 
-class OverviewView : public QWidget {
+class OverviewView : public QWidget, public View {
   Q_OBJECT
  public:
   explicit OverviewView(QWidget* parent = nullptr);
+  // View: the open session, in a scrolling tab (a pooled run's cities and
+  // the attribute correlations can make it taller than the window).
+  QString name() const override { return "overview"; }
+  QString title() const override { return tr("Overview"); }
+  Place place() const override { return Place::ScrollTab; }
+  QWidget* widget() override { return this; }
+  void attach(const ViewContext& context) override;
+
   void set_session(const Session* session);
   // Table I in one of "csv", "markdown", "latex" (also put on the clipboard
   // by the buttons).

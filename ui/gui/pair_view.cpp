@@ -1,12 +1,15 @@
 #include "ui/gui/pair_view.h"
 
 #include <QDialog>
+#include <QDockWidget>
 #include <QHBoxLayout>
 #include <QKeyEvent>
 #include <QLabel>
+#include <QMainWindow>
 #include <QPainter>
 #include <QPushButton>
 #include <QScrollArea>
+#include <QSettings>
 #include <QSpinBox>
 #include <QVBoxLayout>
 
@@ -18,6 +21,7 @@
 #include "ui/gui/message.h"
 #include "ui/gui/query_selection.h"
 #include "ui/gui/session.h"
+#include "ui/gui/view_state.h"
 
 namespace stun::ui {
 namespace {
@@ -126,10 +130,55 @@ PairView::PairView(ImageCache* cache, QWidget* parent)
     rebuild();
     emit k_changed(k);
   });
-  connect(cache_, &ImageCache::loaded, this, &PairView::image_arrived);
-  connect(cache_, &ImageCache::failed, this, &PairView::image_failed);
+  if (cache_) {
+    connect(cache_, &ImageCache::loaded, this, &PairView::image_arrived);
+    connect(cache_, &ImageCache::failed, this, &PairView::image_failed);
+  }
   rebuild();
 }
+
+void PairView::attach(const ViewContext& c) {
+  if (!cache_) {
+    cache_ = c.images;
+    connect(cache_, &ImageCache::loaded, this, &PairView::image_arrived);
+    connect(cache_, &ImageCache::failed, this, &PairView::image_failed);
+  }
+  ViewState* state = c.state;
+  QuerySelection* selection = c.selection;
+  observe(selection);
+  connect(state, &ViewState::detaching, this, [this] { set_session(nullptr, -1); });
+  connect(state, &ViewState::session_changed, this,
+          [this, state] { set_session(state->session(), -1); });
+  connect(state, &ViewState::method_changed, this, [this](int method) {
+    if (session_ && method >= 0) {
+      const int kmax = int(session_->methods[size_t(method)].record->retrieval.k());
+      k_->setMaximum(std::max(1, kmax));
+    }
+    set_method(method);
+  });
+  connect(state, &ViewState::second_changed, this, [this](int second) {
+    const bool had_row = second_ >= 0 && second_ != method_;
+    set_second(second);
+    // Room for the second row when it appears.
+    auto* dock = qobject_cast<QDockWidget*>(parentWidget());
+    auto* window = dock ? qobject_cast<QMainWindow*>(dock->parentWidget()) : nullptr;
+    if (window && second_ >= 0 && second_ != method_ && !had_row)
+      window->resizeDocks({dock}, {std::max(dock->height(), preferred_height())}, Qt::Vertical);
+  });
+  connect(this, &PairView::k_changed, state, &ViewState::set_k);
+  connect(state, &ViewState::k_changed, this, &PairView::set_k);
+  state->set_k(k());
+  connect(this, &PairView::step, selection, &QuerySelection::request_step);
+  connect(this, &PairView::export_requested, state, &ViewState::export_matches_requested);
+}
+
+void PairView::save_settings(QSettings& settings) const { settings.setValue("k", k()); }
+
+void PairView::restore_settings(const QSettings& settings) {
+  set_k(settings.value("k", 5).toInt());
+}
+
+View* make_pair_view() { return new PairView; }
 
 void PairView::set_session(const Session* session, int method) {
   session_ = session;

@@ -12,6 +12,8 @@
 #include <QString>
 #include <QWidget>
 
+#include "ui/gui/view.h"
+
 QT_BEGIN_NAMESPACE
 class QDialog;
 class QHBoxLayout;
@@ -64,10 +66,23 @@ class PairTile : public QWidget {
   bool missing_ = false;
 };
 
-class PairView : public QWidget {
+class PairView : public QWidget, public View {
   Q_OBJECT
  public:
-  PairView(ImageCache* cache, QWidget* parent = nullptr);
+  // Images come from `cache` (null: the window's, given at attach()).
+  explicit PairView(ImageCache* cache = nullptr, QWidget* parent = nullptr);
+
+  // View: a dock under the tabs showing the window's current query with
+  // the current (and the compared) method's matches; its k is the window's
+  // (ViewState::k), its arrows step through the browser, its Export button
+  // asks the window to export the selected queries' matches.
+  QString name() const override { return "pair_view"; }
+  QString title() const override { return tr("Query and top-k matches"); }
+  Place place() const override { return Place::BottomDock; }
+  QWidget* widget() override { return this; }
+  void attach(const ViewContext& context) override;
+  void save_settings(QSettings& settings) const override;
+  void restore_settings(const QSettings& settings) override;
 
   // Shows queries of `method` (index into session->methods); null clears.
   void set_session(const Session* session, int method);

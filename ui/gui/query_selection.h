@@ -6,6 +6,10 @@
 // the HS chart, a search) writes through the browser's selection model, so
 // there is nothing to push into the views and they cannot disagree.
 //
+// A view that wants other queries shown (a click on a chart point, a bin)
+// asks through request_current() and request_queries(); the window, which
+// owns the browser, answers by selecting them there.
+//
 // It also knows the charts' queries: with a slice in force (MainWindow's
 // set_slice) the charts show the slice, whose query i is the run's
 // slice[i]; to_charts() and to_whole() translate.
@@ -41,11 +45,21 @@ class QuerySelection : public QObject {
   int64_t to_whole(int64_t chart_query) const;
   std::vector<int64_t> to_charts(const std::vector<int64_t>& queries) const;
 
+  // Requests to the window: make the run's query `query` current; filter
+  // the browser to `queries` and select them; move `delta` rows in the
+  // browser's order.
+  void request_current(int64_t query) { emit current_requested(query); }
+  void request_queries(const std::vector<int64_t>& queries) { emit queries_requested(queries); }
+  void request_step(int delta) { emit step_requested(delta); }
+
  Q_SIGNALS:
   // The current query changed; `query` is current(). (A filter or a sort
   // moves rows, not which query a row is: the current query stays.)
   void current_changed(int64_t query);
   void selection_changed();
+  void current_requested(int64_t query);
+  void queries_requested(const std::vector<int64_t>& queries);
+  void step_requested(int delta);
 
  private:
   QItemSelectionModel* rows_;

@@ -9,6 +9,7 @@
 #include <QHBoxLayout>
 #include <QLabel>
 #include <QLineSeries>
+#include <QSettings>
 #include <QSpinBox>
 #include <QToolTip>
 #include <QVBoxLayout>
@@ -17,7 +18,9 @@
 
 #include "ui/charts/calibration_charts.h"
 #include "ui/gui/figure_view.h"
+#include "ui/gui/query_selection.h"
 #include "ui/gui/session.h"
+#include "ui/gui/view_state.h"
 
 namespace stun::ui {
 
@@ -63,6 +66,43 @@ ReliabilityView::ReliabilityView(QWidget* parent)
 }
 
 const Session* ReliabilityView::primary() const { return slice_alone() ? slice_ : session_; }
+
+void ReliabilityView::attach(const ViewContext& c) {
+  ViewState* state = c.state;
+  QuerySelection* selection = c.selection;
+  connect(state, &ViewState::detaching, this, [this] {
+    set_slice(nullptr, nullptr, {});
+    set_session(nullptr);
+  });
+  connect(state, &ViewState::session_changed, this, [this, state] {
+    const Session* s = state->session();
+    set_session(s);
+    if (s) set_slice(s->slice.get(), &s->slice_queries, state->slice_label());
+  });
+  auto publish = [this, state] {
+    state->set_query_bins(bin_of_query(state->method()), num_bins(), binning());
+  };
+  connect(state, &ViewState::method_changed, this, publish);
+  connect(this, &ReliabilityView::bins_changed, state, publish);
+  connect(state, &ViewState::metric_changed, this, [this, state] { set_metric(state->metric()); });
+  connect(this, &ReliabilityView::bin_selected, state,
+          [state, selection](int method, int, const std::vector<int64_t>& queries) {
+            if (method != state->method()) emit state->method_requested(method);
+            selection->request_queries(queries);
+          });
+}
+
+void ReliabilityView::save_settings(QSettings& settings) const {
+  settings.setValue("bins", num_bins());
+  settings.setValue("binning", int(binning()));
+}
+
+void ReliabilityView::restore_settings(const QSettings& settings) {
+  set_num_bins(settings.value("bins", 10).toInt());
+  set_binning(BinningKind(settings.value("binning", 0).toInt()));
+}
+
+View* make_reliability_view() { return new ReliabilityView; }
 
 void ReliabilityView::set_slice(const Session* slice, const std::vector<int64_t>* slice_queries,
                                 const QString& label) {

@@ -15,6 +15,7 @@
 #include "core/eval/evaluation.h"
 #include "core/eval/recognition.h"
 #include "ui/charts/method_data.h"
+#include "ui/gui/view.h"
 
 QT_BEGIN_NAMESPACE
 class QCheckBox;
@@ -28,10 +29,21 @@ namespace stun::ui {
 class FigureView;
 struct Session;
 
-class ReliabilityView : public QWidget {
+class ReliabilityView : public QWidget, public View {
   Q_OBJECT
  public:
   explicit ReliabilityView(QWidget* parent = nullptr);
+
+  // View: the session and its slice, the window's metric; it publishes the
+  // current method's bins (ViewState::query_bins) and asks for a clicked
+  // bin's queries (and its method). Keeps the bin count and variant.
+  QString name() const override { return "reliability"; }
+  QString title() const override { return tr("Reliability diagram"); }
+  QWidget* widget() override { return this; }
+  FigureView* figure_view() override { return view_; }
+  void attach(const ViewContext& context) override;
+  void save_settings(QSettings& settings) const override;
+  void restore_settings(const QSettings& settings) override;
 
   void set_session(const Session* session);
   // The slice drawn instead of (or over) the whole set: its session, the
