@@ -248,20 +248,19 @@ std::vector<ModelGroup> load_groups(const std::vector<ModelSpec>& models,
   return groups;
 }
 
-// embed_run and embed_run_to_file: `file` null keeps everything in memory.
-// With `base` (the run file `file` read without descriptors), its methods
-// are copied into the new file first and the new ones added after them.
-RunFile embed_into(const PlaceDataset& dataset, const std::vector<ModelSpec>& models,
-                   const EmbedRunOptions& opt, const fs::path* file,
-                   const std::function<void(const RunFile&)>& before_commit, const JobContext& ctx,
-                   const RunFile* base = nullptr) {
+// The checks of an embedding request before any model is loaded.
+void check_embed_request(const PlaceDataset& dataset, const std::vector<ModelSpec>& models,
+                         const EmbedRunOptions& opt) {
   if (models.empty()) throw StunError("embed: no model given");
   validate_dataset(dataset, dataset.name.empty() ? "dataset" : dataset.name);
   if (opt.k < 1) throw StunError("embed: the retrieval depth K must be at least 1");
-  const std::optional<Partition> partition = partition_of(dataset);
-  std::vector<ModelInfo> infos;
-  std::vector<ModelGroup> groups = load_groups(models, opt, infos);
+}
 
+// The run before its methods: the dataset, and the radius and positives
+// (computed, or those of `base`, with its dates and tool).
+RunFile run_without_methods(const PlaceDataset& dataset, const EmbedRunOptions& opt,
+                            const std::optional<Partition>& partition, const RunFile* base,
+                            const JobContext& ctx) {
   RunFile run;
   run.dataset = dataset;
   if (base) {
@@ -273,17 +272,17 @@ RunFile embed_into(const PlaceDataset& dataset, const std::vector<ModelSpec>& mo
     run.radius_m = opt.radius_m > 0 ? opt.radius_m : dataset.stun_radius();
     run.positives = partitioned_positives(dataset, partition, run.radius_m, ctx);
   }
-  std::unique_ptr<RunFileStream> stream;
-  if (file) stream = std::make_unique<RunFileStream>(*file, run);
-  if (base) copy_methods(*stream, *base, *file, opt, ctx);
-  const int64_t ndb = dataset.num_db();
-  const int64_t k = std::min(opt.k, ndb);
-  MethodSink sink(stream.get(), ndb);
+  return run;
+}
 
-  // Every method's record first, so the file lists them in the order given.
+// Each group's embedder (MC Dropout: with opt.mc_passes passes) and its
+// progress label, in the groups' order.
+std::vector<Embedder> group_embedders(const std::vector<ModelGroup>& groups,
+                                      const std::vector<ModelSpec>& models,
+                                      const EmbedRunOptions& opt,
+                                      std::vector<std::string>& labels) {
   std::vector<Embedder> embedders;
-  std::vector<std::string> labels;
-  for (ModelGroup& g : groups) {
+  for (const ModelGroup& g : groups) {
     const ModelSpec& first = models[g.methods.front()];
     Embedder embedder(g.model);
     std::string label = first.name;
@@ -294,66 +293,137 @@ RunFile embed_into(const PlaceDataset& dataset, const std::vector<ModelSpec>& mo
     embedders.push_back(embedder);
     labels.push_back(label);
   }
-  // models[i] is method i of the sink, as of the file.
+  return embedders;
+}
+
+// Every method's record, before any array, so the file lists them in the
+// order given: models[i] is method i of the sink, as of the file.
+void add_method_records(MethodSink& sink, const std::vector<ModelGroup>& groups,
+                        const std::vector<ModelSpec>& models, const std::vector<ModelInfo>& infos,
+                        const std::vector<Embedder>& embedders, int64_t k) {
   std::vector<size_t> group_of(models.size());
   for (size_t gi = 0; gi < groups.size(); ++gi)
     for (size_t i : groups[gi].methods) group_of[i] = gi;
   for (size_t i = 0; i < models.size(); ++i)
     sink.add(method_meta(models[i], infos[i], embedders[group_of[i]]), k);
+}
 
-  for (size_t gi = 0; gi < groups.size(); ++gi) {
-    const ModelGroup& g = groups[gi];
-    Embedder& embedder = embedders[gi];
-    const fs::path& model_file = models[g.methods.front()].file;
-    const bool mc = g.model.info.kind == "mc_dropout";
-    EmbedOptions eo;
-    eo.batch = opt.batch;
-    eo.input_size = g.model.info.input_size;
-    eo.channels_last = true;  // the model is loaded here for inference only
-    // The queries whole: every database block is ranked against them. MC
-    // Dropout's passes are seeded per split, so they do not depend on the
-    // order the splits are embedded in.
-    if (mc) torch::manual_seed(2);
-    const Embeddings q =
-        embed_images(embedder, dataset.q_root, dataset.q_images, eo, labels[gi] + " queries", ctx);
-    check_output(q, 0, model_file, labels[gi] + " query");
-    std::vector<RankingStream> rankers;
-    rankers.reserve(g.methods.size());
-    for (size_t i : g.methods) {
-      sink.queries(i, q);
-      rankers.emplace_back(q.mu, q.sigma_sq, models[i].mls ? RankingScore::kMls : RankingScore::kL2,
-                           k);
-    }
-    const int64_t block = block_rows_for(embedder.dim() + embedder.sigma_dim(), opt);
-    if (mc) torch::manual_seed(1);
-    embed_images_in_blocks(
-        embedder, dataset.db_root, dataset.db_images, eo, labels[gi] + " database", block,
-        [&](int64_t first, Embeddings&& b) {
-          check_output(b, first, model_file, labels[gi] + " database");
-          for (size_t r = 0; r < g.methods.size(); ++r) {
-            sink.database(g.methods[r], first, b);
-            // A pooled run's L2 ranking is made per city below, not here.
-            if (!partition || models[g.methods[r]].mls) rankers[r].add(b.mu, b.sigma_sq, ctx);
-          }
-        },
-        ctx);
-    for (size_t r = 0; r < g.methods.size(); ++r) {
-      const size_t i = g.methods[r];
-      // A pooled run ranks each query within its own city (MLS rankings
-      // span the run, as they always have).
-      Retrieval ranking;
-      if (partition && !models[i].mls) {
-        KnnOptions ko;
-        ko.k = opt.k;
-        const MethodRecord& m = sink.methods[i];
-        ranking = partitioned_knn(m.db_mu, m.q_mu, ko, partition, ctx);
-      } else {
-        ranking = rankers[r].result();
-      }
-      sink.retrieval(i, std::move(ranking));
-    }
+// What every model group's embedding shares.
+struct EmbedJob {
+  const PlaceDataset& dataset;
+  const std::vector<ModelSpec>& models;
+  const EmbedRunOptions& opt;
+  const std::optional<Partition>& partition;  // set for a run pooled from cities
+  int64_t k;                                  // opt.k, at most the database's size
+  MethodSink& sink;
+  const JobContext& ctx;
+};
+
+// One model group (a model file and its methods) being embedded: its
+// queries, then its database block by block, then each method's ranking.
+struct GroupEmbedding {
+  const EmbedJob& job;
+  const ModelGroup& g;
+  Embedder& embedder;
+  const std::string& label;
+  const fs::path& model_file;
+  bool mc;  // MC Dropout: its passes are seeded per split
+  EmbedOptions eo;
+};
+
+// The group's queries, whole, checked: every database block is ranked
+// against them. MC Dropout's passes are seeded per split, so they do not
+// depend on the order the splits are embedded in.
+Embeddings embed_queries(const GroupEmbedding& e) {
+  if (e.mc) torch::manual_seed(2);
+  Embeddings q = embed_images(e.embedder, e.job.dataset.q_root, e.job.dataset.q_images, e.eo,
+                              e.label + " queries", e.job.ctx);
+  check_output(q, 0, e.model_file, e.label + " query");
+  return q;
+}
+
+// The queries stored for each method of the group, and each method's
+// ranking of the database blocks to come (L2, or MLS for :mls).
+std::vector<RankingStream> query_rankers(const GroupEmbedding& e, const Embeddings& q) {
+  std::vector<RankingStream> rankers;
+  rankers.reserve(e.g.methods.size());
+  for (size_t i : e.g.methods) {
+    e.job.sink.queries(i, q);
+    rankers.emplace_back(q.mu, q.sigma_sq,
+                         e.job.models[i].mls ? RankingScore::kMls : RankingScore::kL2, e.job.k);
   }
-  ctx.check_stop();
+  return rankers;
+}
+
+// The database a block at a time: each block checked, stored for every
+// method of the group and added to its ranking.
+void embed_database(const GroupEmbedding& e, std::vector<RankingStream>& rankers) {
+  const EmbedJob& job = e.job;
+  const int64_t block = block_rows_for(e.embedder.dim() + e.embedder.sigma_dim(), job.opt);
+  if (e.mc) torch::manual_seed(1);
+  embed_images_in_blocks(
+      e.embedder, job.dataset.db_root, job.dataset.db_images, e.eo, e.label + " database", block,
+      [&](int64_t first, Embeddings&& b) {
+        check_output(b, first, e.model_file, e.label + " database");
+        for (size_t r = 0; r < e.g.methods.size(); ++r) {
+          job.sink.database(e.g.methods[r], first, b);
+          // A pooled run's L2 ranking is made per city (store_retrievals), not here.
+          if (!job.partition || job.models[e.g.methods[r]].mls)
+            rankers[r].add(b.mu, b.sigma_sq, job.ctx);
+        }
+      },
+      job.ctx);
+}
+
+// Each method's retrieval into the sink. A pooled run ranks each query
+// within its own city (MLS rankings span the run, as they always have).
+void store_retrievals(const GroupEmbedding& e, std::vector<RankingStream>& rankers) {
+  const EmbedJob& job = e.job;
+  for (size_t r = 0; r < e.g.methods.size(); ++r) {
+    const size_t i = e.g.methods[r];
+    Retrieval ranking;
+    if (job.partition && !job.models[i].mls) {
+      KnnOptions ko;
+      ko.k = job.opt.k;
+      const MethodRecord& m = job.sink.methods[i];
+      ranking = partitioned_knn(m.db_mu, m.q_mu, ko, job.partition, job.ctx);
+    } else {
+      ranking = rankers[r].result();
+    }
+    job.sink.retrieval(i, std::move(ranking));
+  }
+}
+
+// The embedding options of a model group's model.
+EmbedOptions inference_options(const EmbedRunOptions& opt, const ModelInfo& info) {
+  EmbedOptions eo;
+  eo.batch = opt.batch;
+  eo.input_size = info.input_size;
+  eo.channels_last = true;  // the model is loaded here for inference only
+  return eo;
+}
+
+// Embeds and ranks model group `g` into the job's sink.
+void embed_group(const EmbedJob& job, const ModelGroup& g, Embedder& embedder,
+                 const std::string& label) {
+  const GroupEmbedding e{job,
+                         g,
+                         embedder,
+                         label,
+                         job.models[g.methods.front()].file,
+                         g.model.info.kind == "mc_dropout",
+                         inference_options(job.opt, g.model.info)};
+  const Embeddings q = embed_queries(e);
+  std::vector<RankingStream> rankers = query_rankers(e, q);
+  embed_database(e, rankers);
+  store_retrievals(e, rankers);
+}
+
+// The run's methods (those of `base` first) and training curves (those of
+// `base`, then each model's sidecar curves).
+void collect_methods_and_curves(RunFile& run, MethodSink& sink,
+                                const std::vector<ModelSpec>& models,
+                                const std::vector<ModelInfo>& infos, const RunFile* base) {
   if (base) {
     run.methods = base->methods;
     run.training = base->training;
@@ -366,6 +436,36 @@ RunFile embed_into(const PlaceDataset& dataset, const std::vector<ModelSpec>& mo
                            [&](const TrainingCurves& t) { return t.name == tc->name; }))
       run.training.push_back(std::move(*tc));
   }
+}
+
+// embed_run and embed_run_to_file: `file` null keeps everything in memory.
+// With `base` (the run file `file` read without descriptors), its methods
+// are copied into the new file first and the new ones added after them.
+RunFile embed_into(const PlaceDataset& dataset, const std::vector<ModelSpec>& models,
+                   const EmbedRunOptions& opt, const fs::path* file,
+                   const std::function<void(const RunFile&)>& before_commit, const JobContext& ctx,
+                   const RunFile* base = nullptr) {
+  check_embed_request(dataset, models, opt);
+  const std::optional<Partition> partition = partition_of(dataset);
+  std::vector<ModelInfo> infos;
+  std::vector<ModelGroup> groups = load_groups(models, opt, infos);
+
+  RunFile run = run_without_methods(dataset, opt, partition, base, ctx);
+  std::unique_ptr<RunFileStream> stream;
+  if (file) stream = std::make_unique<RunFileStream>(*file, run);
+  if (base) copy_methods(*stream, *base, *file, opt, ctx);
+  const int64_t ndb = dataset.num_db();
+  const int64_t k = std::min(opt.k, ndb);
+  MethodSink sink(stream.get(), ndb);
+
+  std::vector<std::string> labels;
+  std::vector<Embedder> embedders = group_embedders(groups, models, opt, labels);
+  add_method_records(sink, groups, models, infos, embedders, k);
+  const EmbedJob job{dataset, models, opt, partition, k, sink, ctx};
+  for (size_t gi = 0; gi < groups.size(); ++gi)
+    embed_group(job, groups[gi], embedders[gi], labels[gi]);
+  ctx.check_stop();
+  collect_methods_and_curves(run, sink, models, infos, base);
   if (before_commit) before_commit(run);
   if (stream) {
     ctx.check_stop();
