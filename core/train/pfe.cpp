@@ -193,6 +193,87 @@ class PfeEpochs : public EpochTrainer {
   PfeEpoch rec_;
 };
 
+// The teacher PFE starts from: a PlaceNet without a variance head.
+LoadedModel load_teacher(const PfeTrainOptions& opt) {
+  LoadedModel teacher = load_model(opt.teacher, opt.preset.input_size);
+  trainable_net(teacher, opt.teacher.string());
+  if (teacher.net->has_variance()) {
+    throw StunError(opt.teacher.string() + ": has a variance head; PFE starts from a teacher");
+  }
+  return teacher;
+}
+
+// The PFE model: the teacher's network and input size with a softplus
+// variance head of D values (sigma^2 itself).
+ModelInfo pfe_model_info(const ModelInfo& teacher) {
+  ModelInfo info;
+  info.net = teacher.net;
+  info.net.has_variance = true;
+  info.net.variance_dim = 0;
+  info.net.variance_activation = VarianceActivation::kSoftplus;
+  info.input_size = teacher.input_size;
+  info.kind = "pfe";
+  info.loss = teacher.loss.empty() ? "triplet" : teacher.loss;
+  return info;
+}
+
+// The records of the epochs before where --resume continues, from last.pt's curves.
+void append_resumed_epochs(const EpochCurves& curves, std::vector<PfeEpoch>& epochs) {
+  for (size_t i = 0; i < curves.size(); ++i) {
+    PfeEpoch e;
+    e.epoch = int(curves.at("epoch", i));
+    e.loss = curves.at("loss", i);
+    e.val_loss = curves.at("val_loss", i);
+    e.sigma_sq_mean = curves.at("sigma_sq_mean", i);
+    e.learning_rate = curves.at("learning_rate", i);
+    e.seconds = curves.at("seconds", i);
+    epochs.push_back(e);
+  }
+}
+
+// --resume: `net` and `start` become last.pt's, the epochs before it go to
+// `epochs`. Returns the trainer's state from last.pt's sidecar (for
+// PfeEpochs::restore).
+nlohmann::json resume_from_last(const EpochLoop& loop, PlaceNet& net, EpochStart& start,
+                                std::vector<PfeEpoch>& epochs) {
+  nlohmann::json state;
+  ResumePoint r = loop.resume([&](const nlohmann::json& s) {
+    state = {{"best_epoch", s.at("best_epoch")}, {"best_val_loss", s.at("best_val_loss")}};
+  });
+  net = r.last.net;
+  start = std::move(r.start);
+  append_resumed_epochs(start.curves, epochs);
+  return state;
+}
+
+// A fresh run: `net` takes the teacher's weights and keeps its own freshly
+// initialised variance head.
+void copy_teacher_weights(const LoadedModel& teacher, PlaceNet& net, const fs::path& file) {
+  std::vector<std::pair<std::string, torch::Tensor>> state;
+  for (const auto& p : teacher.net->named_parameters()) state.emplace_back(p.key(), p.value());
+  for (const auto& b : teacher.net->named_buffers()) state.emplace_back(b.key(), b.value());
+  for (const auto& p : net->named_parameters()) {
+    if (p.key().rfind("var_head", 0) == 0) state.emplace_back(p.key(), p.value().detach().clone());
+  }
+  assign_state(net, state, file.string());
+}
+
+// Only the variance head trains.
+void freeze_backbone(PlaceNet& net) {
+  for (auto& p : net->backbone->parameters()) p.set_requires_grad(false);
+  net->eval();
+}
+
+// The frozen backbone's features of a split's queries and database, with
+// progress as "features SPLIT queries" and "features SPLIT database".
+PairFeatures split_features(PlaceNet& net, const PlaceDataset& d, const EmbedOptions& eo,
+                            const std::string& split, const JobContext& ctx) {
+  // Which of the two runs first is the compiler's choice: both are arguments of one call.
+  return pair_features(
+      features_of(net, d.q_root, d.q_images, eo, "features " + split + " queries", ctx),
+      features_of(net, d.db_root, d.db_images, eo, "features " + split + " database", ctx));
+}
+
 }  // namespace
 
 PfeTrainResult train_pfe(const PfeTrainOptions& opt, const JobContext& ctx) {
@@ -203,21 +284,9 @@ PfeTrainResult train_pfe(const PfeTrainOptions& opt, const JobContext& ctx) {
   const TrainingRun run(opt.out_dir, "train-baseline");
   PfeTrainResult result;
 
-  LoadedModel teacher = load_model(opt.teacher, opt.preset.input_size);
-  trainable_net(teacher, opt.teacher.string());
-  if (teacher.net->has_variance()) {
-    throw StunError(opt.teacher.string() + ": has a variance head; PFE starts from a teacher");
-  }
+  const LoadedModel teacher = load_teacher(opt);
   result.bad_images = handle_bad_images(train, val, opt.skip_bad_images, opt.out_dir, ctx);
-
-  ModelInfo info;
-  info.net = teacher.info.net;
-  info.net.has_variance = true;
-  info.net.variance_dim = 0;
-  info.net.variance_activation = VarianceActivation::kSoftplus;
-  info.input_size = teacher.info.input_size;
-  info.kind = "pfe";
-  info.loss = teacher.info.loss.empty() ? "triplet" : teacher.info.loss;
+  const ModelInfo info = pfe_model_info(teacher.info);
 
   torch::manual_seed(opt.seed);
   PlaceNet net(info.net);  // EpochLoop::run moves it to the compute device
@@ -227,45 +296,17 @@ PfeTrainResult train_pfe(const PfeTrainOptions& opt, const JobContext& ctx) {
   start.learning_rate = opt.preset.student_learning_rate;
   nlohmann::json resume_state;
   if (opt.resume) {
-    ResumePoint r = loop.resume([&](const nlohmann::json& s) {
-      resume_state = {{"best_epoch", s.at("best_epoch")}, {"best_val_loss", s.at("best_val_loss")}};
-    });
-    net = r.last.net;
-    start = std::move(r.start);
-    const EpochCurves& curves = start.curves;
-    for (size_t i = 0; i < curves.size(); ++i) {
-      PfeEpoch e;
-      e.epoch = int(curves.at("epoch", i));
-      e.loss = curves.at("loss", i);
-      e.val_loss = curves.at("val_loss", i);
-      e.sigma_sq_mean = curves.at("sigma_sq_mean", i);
-      e.learning_rate = curves.at("learning_rate", i);
-      e.seconds = curves.at("seconds", i);
-      result.epochs.push_back(e);
-    }
+    resume_state = resume_from_last(loop, net, start, result.epochs);
   } else {
-    std::vector<std::pair<std::string, torch::Tensor>> state;
-    for (const auto& p : teacher.net->named_parameters()) state.emplace_back(p.key(), p.value());
-    for (const auto& b : teacher.net->named_buffers()) state.emplace_back(b.key(), b.value());
-    for (const auto& p : net->named_parameters()) {
-      if (p.key().rfind("var_head", 0) == 0)
-        state.emplace_back(p.key(), p.value().detach().clone());
-    }
-    assign_state(net, state, opt.teacher.string());
+    copy_teacher_weights(teacher, net, opt.teacher);
   }
-  // Only the variance head trains.
-  for (auto& p : net->backbone->parameters()) p.set_requires_grad(false);
-  net->eval();
+  freeze_backbone(net);
 
   EmbedOptions eo;
   eo.input_size = info.input_size;
   eo.batch = 64;
-  const PairFeatures tr = pair_features(
-      features_of(net, train.q_root, train.q_images, eo, "features train queries", ctx),
-      features_of(net, train.db_root, train.db_images, eo, "features train database", ctx));
-  const PairFeatures va =
-      pair_features(features_of(net, val.q_root, val.q_images, eo, "features val queries", ctx),
-                    features_of(net, val.db_root, val.db_images, eo, "features val database", ctx));
+  const PairFeatures tr = split_features(net, train, eo, "train", ctx);
+  const PairFeatures va = split_features(net, val, eo, "val", ctx);
   auto train_pairs = positive_pairs(train), val_pairs = positive_pairs(val);
   if (train_pairs.empty()) throw StunError("PFE: no training query has a positive");
   if (val_pairs.empty()) throw StunError("PFE: no validation query has a positive");
