@@ -124,12 +124,10 @@ StunPickle read_stun_pickle(const std::filesystem::path& path) {
   return p;
 }
 
-RunFile run_from_stun_pickle(const StunPickle& p, const PlaceDataset& dataset,
-                             const std::string& pickle_name, const std::string& structure_name,
-                             StunPickleImport& import, const JobContext& ctx) {
-  validate_dataset(dataset, structure_name);
-  const int64_t ndb = dataset.num_db(), nq = dataset.num_queries();
-  const std::string both = pickle_name + " with " + structure_name;
+namespace {
+
+// The pickle's database and whole_* rows against the structure file's image counts.
+void check_image_counts(const StunPickle& p, int64_t ndb, int64_t nq, const std::string& both) {
   if (p.mu_db.rows != ndb)
     throw StunError(both + ": the pickle's mu_db has " + std::to_string(p.mu_db.rows) +
                     " rows but the structure file has " + std::to_string(ndb) +
@@ -138,14 +136,23 @@ RunFile run_from_stun_pickle(const StunPickle& p, const PlaceDataset& dataset,
     throw StunError(both + ": the pickle's whole_mu has " + std::to_string(p.whole_mu.rows) +
                     " rows but the structure file has " + std::to_string(ndb) + " + " +
                     std::to_string(nq) + " images: a different split or structure file");
-  const double radius = dataset.stun_radius();
-  const Positives pos = positives_within_radius(dataset.utm_db, dataset.utm_q, radius, ctx);
-  const std::vector<int64_t> evaluated = evaluated_queries(pos);
+}
+
+// The pickle's queries (those with a positive) against the structure file's
+// within the radius.
+void check_query_count(const StunPickle& p, const std::vector<int64_t>& evaluated, double radius,
+                       const std::string& both) {
   if (int64_t(evaluated.size()) != p.mu_q.rows)
     throw StunError(both + ": the pickle holds " + std::to_string(p.mu_q.rows) +
                     " queries with a positive but the structure file has " +
                     std::to_string(evaluated.size()) + " within " + std::to_string(int(radius)) +
                     " m (sqrt(nonTrivPosDistSqThr)): a different split or structure file");
+}
+
+// mu_db and mu_q are whole_mu's rows of the database and of the evaluated
+// queries, in order.
+void check_descriptor_rows(const StunPickle& p, const std::vector<int64_t>& evaluated, int64_t ndb,
+                           const std::string& both) {
   for (int64_t i = 0; i < ndb; ++i) {
     if (!rows_equal(p.mu_db, i, p.whole_mu, i))
       throw StunError(
@@ -161,11 +168,21 @@ RunFile run_from_stun_pickle(const StunPickle& p, const PlaceDataset& dataset,
           "'s descriptor in whole_mu: the culled queries do not map back in order (a different "
           "split or structure file?)");
   }
+}
+
+void check_preds_in_range(const StunPickle& p, int64_t ndb, const std::string& both) {
   for (int64_t v : p.preds.data) {
     if (v < 0 || v >= ndb)
       throw StunError(both + ": preds holds database index " + std::to_string(v) +
                       ", outside [0, " + std::to_string(ndb) + ")");
   }
+}
+
+// The pickle's positives (gt) against the structure file's: most differing
+// is an error, a few a note in `import`.
+void compare_positives(const StunPickle& p, const Positives& pos,
+                       const std::vector<int64_t>& evaluated, double radius,
+                       const std::string& both, StunPickleImport& import) {
   size_t differ = 0;
   for (size_t i = 0; i < evaluated.size(); ++i) {
     std::vector<int64_t> g = p.gt[i];
@@ -186,18 +203,10 @@ RunFile run_from_stun_pickle(const StunPickle& p, const PlaceDataset& dataset,
                            " queries have other positives in the pickle's gt than within " +
                            std::to_string(int(radius)) +
                            " m in the structure file; the run uses the structure file's");
+}
 
-  RunFile run;
-  run.tool = "the released STUN evaluation (result pickle " + pickle_name + ")";
-  run.dataset = dataset;
-  run.radius_m = radius;
-  run.positives = pos;
-  MethodRecord m;
-  m.name = import.name;
-  m.kind = import.kind;
-  m.notes = "imported from " + pickle_name + " (the released STUN evaluation's result pickle)";
-  m.db_mu = p.mu_db;
-  m.db_sigma_sq = p.sigma_db;
+// Every query's descriptor and variance: whole_*'s rows after the database.
+void copy_query_rows(const StunPickle& p, int64_t nq, int64_t ndb, MethodRecord& m) {
   m.q_mu = MatrixF(nq, p.whole_mu.cols);
   m.q_sigma_sq = MatrixF(nq, p.whole_var.cols);
   for (int64_t q = 0; q < nq; ++q) {
@@ -205,37 +214,89 @@ RunFile run_from_stun_pickle(const StunPickle& p, const PlaceDataset& dataset,
     std::memcpy(m.q_sigma_sq.row(q), p.whole_var.row(ndb + q),
                 size_t(m.q_sigma_sq.cols) * sizeof(float));
   }
-  // The pickle's own top-K for its queries; an exact kNN for the culled ones.
+}
+
+// The pickle's own top-K into the rows of its (evaluated) queries; returns
+// the other queries, the culled ones, ascending.
+std::vector<int64_t> copy_pickle_retrieval(const StunPickle& p,
+                                           const std::vector<int64_t>& evaluated, int64_t nq,
+                                           Retrieval& retrieval) {
   const int64_t k = p.preds.cols;
-  m.retrieval.preds = MatrixI64(nq, k);
-  m.retrieval.dists = MatrixF(nq, k);
+  retrieval.preds = MatrixI64(nq, k);
+  retrieval.dists = MatrixF(nq, k);
   std::vector<char> have(size_t(nq), 0);
   for (size_t i = 0; i < evaluated.size(); ++i) {
     const int64_t q = evaluated[i];
-    std::memcpy(m.retrieval.preds.row(q), p.preds.row(int64_t(i)), size_t(k) * sizeof(int64_t));
-    std::memcpy(m.retrieval.dists.row(q), p.dists.row(int64_t(i)), size_t(k) * sizeof(float));
+    std::memcpy(retrieval.preds.row(q), p.preds.row(int64_t(i)), size_t(k) * sizeof(int64_t));
+    std::memcpy(retrieval.dists.row(q), p.dists.row(int64_t(i)), size_t(k) * sizeof(float));
     have[size_t(q)] = 1;
   }
   std::vector<int64_t> culled;
   for (int64_t q = 0; q < nq; ++q)
     if (!have[size_t(q)]) culled.push_back(q);
-  if (!culled.empty()) {
-    MatrixF cq(int64_t(culled.size()), m.q_mu.cols);
-    for (size_t i = 0; i < culled.size(); ++i)
-      std::memcpy(cq.row(int64_t(i)), m.q_mu.row(culled[i]), size_t(cq.cols) * sizeof(float));
-    KnnOptions ko;
-    ko.k = k;
-    const Retrieval r = knn_search(m.db_mu, cq, ko, ctx);
-    for (size_t i = 0; i < culled.size(); ++i) {
-      std::memcpy(m.retrieval.preds.row(culled[i]), r.preds.row(int64_t(i)),
-                  size_t(k) * sizeof(int64_t));
-      std::memcpy(m.retrieval.dists.row(culled[i]), r.dists.row(int64_t(i)),
-                  size_t(k) * sizeof(float));
-    }
+  return culled;
+}
+
+// An exact kNN of depth k for the culled queries, into their rows of m's retrieval.
+void rank_culled_queries(const std::vector<int64_t>& culled, int64_t k, MethodRecord& m,
+                         const JobContext& ctx) {
+  if (culled.empty()) return;
+  MatrixF cq(int64_t(culled.size()), m.q_mu.cols);
+  for (size_t i = 0; i < culled.size(); ++i)
+    std::memcpy(cq.row(int64_t(i)), m.q_mu.row(culled[i]), size_t(cq.cols) * sizeof(float));
+  KnnOptions ko;
+  ko.k = k;
+  const Retrieval r = knn_search(m.db_mu, cq, ko, ctx);
+  for (size_t i = 0; i < culled.size(); ++i) {
+    std::memcpy(m.retrieval.preds.row(culled[i]), r.preds.row(int64_t(i)),
+                size_t(k) * sizeof(int64_t));
+    std::memcpy(m.retrieval.dists.row(culled[i]), r.dists.row(int64_t(i)),
+                size_t(k) * sizeof(float));
   }
+}
+
+// The run's one method: the pickle's descriptors and variances, its own
+// top-K for its queries and an exact kNN for the culled ones.
+MethodRecord imported_method(const StunPickle& p, const std::vector<int64_t>& evaluated, int64_t nq,
+                             int64_t ndb, const std::string& pickle_name,
+                             const StunPickleImport& import, const JobContext& ctx) {
+  MethodRecord m;
+  m.name = import.name;
+  m.kind = import.kind;
+  m.notes = "imported from " + pickle_name + " (the released STUN evaluation's result pickle)";
+  m.db_mu = p.mu_db;
+  m.db_sigma_sq = p.sigma_db;
+  copy_query_rows(p, nq, ndb, m);
+  const std::vector<int64_t> culled = copy_pickle_retrieval(p, evaluated, nq, m.retrieval);
+  rank_culled_queries(culled, p.preds.cols, m, ctx);
   m.dim = m.q_mu.cols;
   m.sigma_dim = m.q_sigma_sq.cols;
-  run.methods.push_back(std::move(m));
+  return m;
+}
+
+}  // namespace
+
+RunFile run_from_stun_pickle(const StunPickle& p, const PlaceDataset& dataset,
+                             const std::string& pickle_name, const std::string& structure_name,
+                             StunPickleImport& import, const JobContext& ctx) {
+  validate_dataset(dataset, structure_name);
+  const int64_t ndb = dataset.num_db(), nq = dataset.num_queries();
+  const std::string both = pickle_name + " with " + structure_name;
+  check_image_counts(p, ndb, nq, both);
+  const double radius = dataset.stun_radius();
+  const Positives pos = positives_within_radius(dataset.utm_db, dataset.utm_q, radius, ctx);
+  const std::vector<int64_t> evaluated = evaluated_queries(pos);
+  check_query_count(p, evaluated, radius, both);
+  check_descriptor_rows(p, evaluated, ndb, both);
+  check_preds_in_range(p, ndb, both);
+  compare_positives(p, pos, evaluated, radius, both, import);
+
+  RunFile run;
+  run.tool = "the released STUN evaluation (result pickle " + pickle_name + ")";
+  run.dataset = dataset;
+  run.radius_m = radius;
+  run.positives = pos;
+  run.methods.push_back(imported_method(p, evaluated, nq, ndb, pickle_name, import, ctx));
   validate_run(run, both);
   return run;
 }
