@@ -19,7 +19,8 @@ stun_add_library(stun_io
   SOURCES io/place_dataset.cpp io/npy.cpp io/structure_file.cpp io/structure_file_matio.cpp
           io/structure_file_text.cpp io/structure_file_reader.cpp io/structure_file_writer.cpp
           io/folder_layout.cpp io/run_file.cpp io/run_file_checks.cpp io/run_file_writer.cpp
-          io/run_file_reader.cpp io/run_file_rows.cpp io/hdf5_util.cpp io/metrics_json.cpp io/dataset_folder.cpp
+          io/run_file_reader.cpp io/run_file_reader_hdf5.cpp
+          io/run_file_reader_groups.cpp io/run_file_rows.cpp io/hdf5_util.cpp io/metrics_json.cpp io/dataset_folder.cpp
           io/csv.cpp io/msls.cpp
   PUBLIC_LINKS stun_eval stun_util nlohmann_json::nlohmann_json
   LINKS PkgConfig::MATIO HDF5::HDF5)

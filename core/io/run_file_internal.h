@@ -2,7 +2,7 @@
 // The run file's parts (internal to core/io; formats.md "Run files"): its
 // constants, the in-memory checks the writer and the reader share
 // (run_file_checks.cpp), the writer (run_file_writer.cpp) and the reader
-// (run_file_reader.cpp). run_file.cpp holds the public functions.
+// (run_file_reader_internal.h). run_file.cpp holds the public functions.
 
 #include <hdf5.h>
 
