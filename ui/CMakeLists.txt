@@ -18,7 +18,7 @@ target_link_libraries(stun_charts PUBLIC stun_jobs stun_eval Qt6::Charts Qt6::Wi
                       PRIVATE Qt6::Svg opencv_imgproc)
 
 # The report writer (`stun report`, and the GUI's "export all figures").
-add_library(stun_report STATIC report/report_writer.cpp)
+add_library(stun_report STATIC report/report_writer.cpp report/report_figures.cpp)
 target_include_directories(stun_report PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stun_report PUBLIC stun_charts stun_jobs)
 
