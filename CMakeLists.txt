@@ -94,13 +94,23 @@ if(STUN_BUILD_TESTS)
            COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/check_layers.py --self-test)
 endif()
 
-# `cmake --build build --target tidy` runs clang-tidy (.clang-tidy) over the
-# core and ui sources with the build's compile commands: the pre-merge check,
-# not part of the suite (LibTorch's headers make it slow on two cores).
+# clang-tidy (.clang-tidy, every warning an error) through scripts/tidy.py,
+# which reads a compile database configured without GCC's precompiled
+# headers: the test style/tidy checks every source that does not include
+# LibTorch (minutes); `cmake --build build --target tidy` checks them all
+# (LibTorch's headers make that over half an hour on two cores), the
+# pre-merge check for a change to a LibTorch-including file.
 find_program(CLANG_TIDY clang-tidy)
 if(CLANG_TIDY)
-  file(GLOB_RECURSE STUN_TIDY_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/core/*.cpp
-       ${PROJECT_SOURCE_DIR}/ui/*.cpp ${PROJECT_SOURCE_DIR}/app/*.cpp)
-  add_custom_target(tidy COMMAND ${CLANG_TIDY} -p ${PROJECT_BINARY_DIR} --quiet ${STUN_TIDY_SOURCES}
-                    COMMENT "clang-tidy over core, ui and app" VERBATIM)
+  add_custom_target(tidy COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/tidy.py
+                                 --build-dir ${PROJECT_BINARY_DIR} --all
+                    COMMENT "clang-tidy over core, ui and app" VERBATIM USES_TERMINAL)
+  if(STUN_BUILD_TESTS)
+    add_test(NAME style/tidy COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/tidy.py
+                                     --build-dir ${PROJECT_BINARY_DIR})
+    # Both cores, alone: it runs clang-tidy two files at a time.
+    set_tests_properties(style/tidy PROPERTIES RUN_SERIAL TRUE PROCESSORS 2 TIMEOUT 1200)
+  endif()
+elseif(STUN_BUILD_TESTS)
+  message(WARNING "clang-tidy not found: no style/tidy test (scripts/setup.sh --test installs it)")
 endif()

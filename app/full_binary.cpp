@@ -53,8 +53,9 @@ void run_in_full_binary(const std::string& what) {
                     "; reinstall, or run stun from its build folder");
   }
   std::vector<std::string> args = arguments();
-  if (args.empty()) args.push_back("stun");
+  if (args.empty()) args.emplace_back("stun");
   std::vector<char*> argv;
+  argv.reserve(args.size() + 1);
   for (std::string& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
   execv(full.c_str(), argv.data());

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 
@@ -18,7 +19,7 @@ extern "C" void on_sigint(int) {
 std::string format_duration(double s) {
   char buf[32];
   if (s < 0 || s > 1e7) return "--:--";
-  const int t = int(s + 0.5);
+  const int t = int(std::lround(s));
   if (t >= 3600) {
     std::snprintf(buf, sizeof buf, "%d:%02d:%02d", t / 3600, (t / 60) % 60, t % 60);
   } else {

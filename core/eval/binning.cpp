@@ -36,6 +36,7 @@ std::vector<double> linspace(double lo, double hi, int n) {
 
 std::vector<double> rank_confidence(int num_edges) {
   std::vector<double> c;
+  c.reserve(size_t(std::max(0, num_edges - 1)));
   for (int i = 0; i < num_edges - 1; ++i)
     c.push_back(double(num_edges - 1 - i) / double(num_edges - 1));
   return c;

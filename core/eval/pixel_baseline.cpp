@@ -21,7 +21,7 @@ std::vector<float> grey_thumbnail(const cv::Mat& image, int size) {
   std::vector<float> out(size_t(size) * size_t(size));
   for (int y = 0; y < size; ++y) {
     for (int x = 0; x < size; ++x)
-      out[size_t(y * size + x)] = float(small.at<uint8_t>(y, x)) / 255.0f;
+      out[size_t(y) * size_t(size) + size_t(x)] = float(small.at<uint8_t>(y, x)) / 255.0f;
   }
   return out;
 }

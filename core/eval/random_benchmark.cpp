@@ -34,7 +34,8 @@ RandomBenchmark make_random_benchmark(const RandomBenchmarkSpec& spec) {
   RandomBenchmark b;
   std::vector<std::pair<double, double>> centres;
   for (int64_t c = 0; c < spec.num_clusters; ++c) {
-    centres.push_back({east0 + 4000.0 * uni(rng), north0 + 4000.0 * uni(rng)});
+    const double east = east0 + 4000.0 * uni(rng);  // east first: the order draws happen in
+    centres.emplace_back(east, north0 + 4000.0 * uni(rng));
   }
   b.utm_db = MatrixD(spec.num_db, 2);
   b.db_mu = MatrixF(spec.num_db, spec.dim);

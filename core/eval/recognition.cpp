@@ -54,6 +54,7 @@ MetricSpec MetricSpec::parse(const std::string& text) {
 
 std::vector<MetricSpec> standard_metrics(const std::vector<int>& n_values) {
   std::vector<MetricSpec> out;
+  out.reserve(2 * n_values.size() + 1);
   for (int n : n_values) out.push_back({MetricSpec::Kind::Recall, n});
   for (int n : n_values) out.push_back({MetricSpec::Kind::Map, n});
   out.push_back({MetricSpec::Kind::Ap, 0});
@@ -128,7 +129,7 @@ PrCurve threshold_pr(const Retrieval& r, const Positives& p, const std::vector<i
   for (int64_t q : queries) {
     const char c = top1_correct(r, p, q) ? 1 : 0;
     correct_total += c;
-    d1.push_back({r.dists(q, 0), c});
+    d1.emplace_back(r.dists(q, 0), c);
   }
   std::sort(d1.begin(), d1.end(), [](auto& a, auto& b) { return a.first < b.first; });
   const double lo = d1.front().first, hi = d1.back().first;

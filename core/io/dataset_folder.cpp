@@ -38,8 +38,8 @@ fs::path find_structure_file(const fs::path& data, const std::string& split) {
 
 fs::path image_root_of(const fs::path& structure, const std::string& folder) {
   std::error_code ec;
-  const fs::path beside_structure_dir = structure.parent_path().parent_path() / folder;
-  const fs::path beside_file = structure.parent_path() / folder;
+  fs::path beside_structure_dir = structure.parent_path().parent_path() / folder;
+  fs::path beside_file = structure.parent_path() / folder;
   // A file in structure/ takes that folder's siblings; any other file the
   // folders beside it first.
   if (structure.parent_path().filename() == "structure" &&

@@ -227,6 +227,7 @@ std::vector<MslsCity> read_msls(const fs::path& path, const MslsOptions& opt) {
                     std::to_string(layout.test.size()) + " test cities ship without positions)");
   }
   std::vector<MslsCity> out;
+  out.reserve(cities.size());
   for (const auto& c : cities) out.push_back(read_msls_city(layout, c, opt));
   return out;
 }

@@ -16,7 +16,7 @@ namespace fs = std::filesystem;
 using namespace hdf5;
 
 std::string RunReader::image_root(hid_t gid, const char* name, const std::string& gp) const {
-  const std::string stored = text_attr(gid, name, gp).value_or("");
+  std::string stored = text_attr(gid, name, gp).value_or("");
   std::error_code ec;
   if (stored.empty() || fs::is_directory(stored, ec)) return stored;
   const fs::path here = fs::absolute(fs::path(file_)).parent_path();

@@ -271,6 +271,7 @@ std::vector<std::pair<std::string, Hid>> RunReader::ordered_groups(hid_t group,
   std::stable_sort(entries.begin(), entries.end(),
                    [](const Entry& a, const Entry& b) { return a.order < b.order; });
   std::vector<std::pair<std::string, Hid>> out;
+  out.reserve(entries.size());
   for (Entry& e : entries) out.emplace_back(std::move(e.name), std::move(e.id));
   return out;
 }

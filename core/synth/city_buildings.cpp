@@ -87,7 +87,7 @@ std::vector<std::pair<float, float>> Generator::frontages(float a0, float a1) {
     const float rem = a1 - a;
     float w = snap(6.0 + 19.0 * std::pow(rng_.uniform(), 1.6));
     if (rem - w < 6.f) w = rem <= 26.f ? rem : snap(0.5 * rem);
-    out.push_back({a, a + w});
+    out.emplace_back(a, a + w);
     a += w;
     if (a1 - a > 14.f && rng_.chance(0.06)) a += snap(rng_.uniform(2.0, 4.5));
   }
@@ -153,8 +153,8 @@ void Generator::line_block(const Block& b) {
       add_building(x0, f.first, x1, f.second, side == 2 ? -1 : 1, 0, f.second - f.first);
     }
     // Corner buildings of the south and north sides front this street too.
-    for (int sn = 0; sn < 2; ++sn) {
-      const int id = cid[sn][end];
+    for (const auto& corners : cid) {
+      const int id = corners[end];
       if (id < 0) continue;
       Building& cb = c_->buildings[size_t(id)];
       cb.f2nx = int8_t(side == 2 ? -1 : 1);

@@ -30,6 +30,7 @@ uint32_t Generator::car_colour() {
   return palette[rng_.next() % (sizeof(palette) / sizeof(palette[0]))];
 }
 
+// NOLINTNEXTLINE(bugprone-easily-swappable-parameters): a position and a size
 void Generator::add_tree(float x, float y, float scale) {  // scale: park trees grow larger
   Sprite s{};
   s.x = x;
@@ -45,6 +46,7 @@ void Generator::add_tree(float x, float y, float scale) {  // scale: park trees 
 
 // Along one side of a street run: trees, street lights, parked vehicles.
 // `centre` is the street's centre line, `side` the kerb (-1, +1), [a0, a1] the run along it.
+// NOLINTNEXTLINE(bugprone-easily-swappable-parameters): a street and its extent
 void Generator::street_side(bool vertical, float centre, float rhw, float a0, float a1, int side) {
   auto put = [&](float along, float off) {
     return vertical ? std::pair<float, float>{centre + side * off, along}

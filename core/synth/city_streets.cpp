@@ -108,12 +108,12 @@ void Generator::make_blocks() {
   // The outer band, cut into cells at the street lines.
   auto intervals = [](const std::vector<float>& pos, const std::vector<float>& hw, double extent) {
     std::vector<std::pair<float, float>> out;
-    out.push_back({0.f, pos[0] - hw[0]});
+    out.emplace_back(0.f, pos[0] - hw[0]);
     for (size_t i = 0; i < pos.size(); ++i) {
-      out.push_back({pos[i] - hw[i], pos[i] + hw[i]});
-      if (i + 1 < pos.size()) out.push_back({pos[i] + hw[i], pos[i + 1] - hw[i + 1]});
+      out.emplace_back(pos[i] - hw[i], pos[i] + hw[i]);
+      if (i + 1 < pos.size()) out.emplace_back(pos[i] + hw[i], pos[i + 1] - hw[i + 1]);
     }
-    out.push_back({pos.back() + hw.back(), float(extent)});
+    out.emplace_back(pos.back() + hw.back(), float(extent));
     return out;
   };
   const auto xi = intervals(c_->vx, c_->vhw, p_.width_m);

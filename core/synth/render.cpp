@@ -171,6 +171,7 @@ void check_camera(const Camera& cam) {
 
 // Fills the per-row tables (each sized H): slope of the ray (tan of elevation
 // at unit forward depth), ground depth, ground fog.
+// NOLINTNEXTLINE(bugprone-easily-swappable-parameters): three outputs, one call
 void row_tables(const View& v, std::vector<float>& slope, std::vector<float>& gdepth,
                 std::vector<float>& gfog) {
   const int H = v.H;

@@ -42,7 +42,12 @@ struct View {
   uint32_t sky_seed;
 };
 
-inline uint8_t to_u8(float v) { return v <= 0.f ? 0 : v >= 1.f ? 255 : uint8_t(v * 255.f + 0.5f); }
+// v in (0, 1) here, so adding 0.5 rounds to nearest as lround would, without
+// its call per channel (and the synthetic city's bytes stay as they are).
+inline uint8_t to_u8(float v) {
+  // NOLINTNEXTLINE(bugprone-incorrect-roundings)
+  return v <= 0.f ? 0 : v >= 1.f ? 255 : uint8_t(v * 255.f + 0.5f);
+}
 
 inline void put(uint8_t* px, Rgb c) {
   px[0] = to_u8(c.b);

@@ -36,6 +36,7 @@ void add_draw(const View& v, std::vector<Draw>& out, float x, float y, float app
 }
 
 // Orientation of a vehicle relative to the view: side factor, back or front.
+// NOLINTNEXTLINE(bugprone-easily-swappable-parameters): a pose and a size
 void vehicle_view(const View& v, float x, float y, float heading, float length, float width,
                   SpriteView& sv, float& app_w) {
   double vx = x - v.cx, vy = y - v.cy;

@@ -16,6 +16,13 @@
 namespace stun {
 namespace {
 
+// A signal's description ("Segmentation fault"): strsignal's text without
+// its shared buffer, so safe from any thread.
+std::string signal_text(int sig) {
+  const char* d = sigdescr_np(sig);
+  return d ? d : "unknown signal";
+}
+
 bool g_in_child = false;
 
 // The process's current address-space size, from /proc/self/statm.
@@ -115,7 +122,7 @@ void run_isolated(const std::string& file, const std::string& library,
       throw StunError(file + ": damaged: reading it with " + library + " took longer than " +
                       std::to_string(limits.seconds) + " s");
     throw StunError(file + ": damaged: reading it crashed " + library + " (signal " +
-                    std::to_string(sig) + ", " + strsignal(sig) +
+                    std::to_string(sig) + ", " + signal_text(sig) +
                     "); stun read it in a separate process and is unharmed");
   }
   if (!message.empty() && message[0] == 'E') throw StunError(message.substr(1));

@@ -65,8 +65,10 @@ bool keep_freed_memory() {
 #if defined(__GLIBC__)
   // The largest mmap threshold glibc accepts on 64-bit (its
   // DEFAULT_MMAP_THRESHOLD_MAX); blocks below it come from the heap, which is
-  // then never trimmed.
+  // then never trimmed. Called once, at start-up, before any thread.
+  // NOLINTNEXTLINE(concurrency-mt-unsafe)
   const bool mmap_ok = mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024) == 1;
+  // NOLINTNEXTLINE(concurrency-mt-unsafe)
   const bool trim_ok = mallopt(M_TRIM_THRESHOLD, -1) == 1;
   return mmap_ok && trim_ok;
 #else

@@ -63,6 +63,7 @@ std::vector<double> as_double(const std::vector<int64_t>& v) {
 }
 
 // One small per-bin chart of the panel: a line and its trend per series.
+// NOLINTNEXTLINE(bugprone-easily-swappable-parameters): literals at each call
 QChart* per_bin_chart(const QString& object_name, const QString& title, const QString& y_title,
                       const std::vector<std::pair<QString, std::vector<double>>>& series,
                       const std::vector<double>& weights) {
@@ -214,9 +215,9 @@ std::unique_ptr<Figure> make_bin_panel_figure(const MethodData& method) {
   std::vector<std::pair<QString, std::vector<double>>> recall, map, ap;
   for (const Calibration& c : e.calibration.metrics) {
     const QString n = QString::fromStdString(c.metric.short_name());
-    if (c.metric.kind == MetricSpec::Kind::Recall) recall.push_back({n, c.per_bin});
-    if (c.metric.kind == MetricSpec::Kind::Map) map.push_back({n, c.per_bin});
-    if (c.metric.kind == MetricSpec::Kind::Ap) ap.push_back({n, c.per_bin});
+    if (c.metric.kind == MetricSpec::Kind::Recall) recall.emplace_back(n, c.per_bin);
+    if (c.metric.kind == MetricSpec::Kind::Map) map.emplace_back(n, c.per_bin);
+    if (c.metric.kind == MetricSpec::Kind::Ap) ap.emplace_back(n, c.per_bin);
   }
   fig->add_chart(per_bin_chart("recall", "recall@N per bin", "recall@N", recall, weights), 0, 1);
   fig->add_chart(per_bin_chart("map", "mAP@N per bin", "mAP@N", map, weights), 1, 0);

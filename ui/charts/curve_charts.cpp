@@ -137,7 +137,7 @@ QChart* make_cleaning_chart(const std::vector<MethodData>& methods) {
   std::vector<std::pair<double, size_t>> ends;
   for (size_t i = 0; i < methods.size(); ++i) {
     const CleaningCurve& c = methods[i].eval->cleaning;
-    if (!c.fractions.empty()) ends.push_back({c.recall1.back(), i});
+    if (!c.fractions.empty()) ends.emplace_back(c.recall1.back(), i);
   }
   std::sort(ends.begin(), ends.end());
   const double gap = (y->max() - y->min()) * 0.055;

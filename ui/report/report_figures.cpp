@@ -60,7 +60,7 @@ void check_methods(const std::vector<MethodData>& methods, const std::vector<Met
     }
   }
   if (uncertain.empty()) {
-    notes.push_back(
+    notes.emplace_back(
         "No method in this run has a variance (Ds = 0), so there are no calibration figures "
         "(reliability diagram, per-bin panels), no query cleaning curve and no galleries.");
   }

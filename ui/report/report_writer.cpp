@@ -183,7 +183,7 @@ std::vector<std::pair<const Figure*, std::string>> write_figure_files(
     export_pdf(*f, opt.out / (base.string() + ".pdf"));
     wrote(base.string() + ".pdf");
     ctx.report("export", ++done, total);
-    shown.push_back({f.get(), base.string()});
+    shown.emplace_back(f.get(), base.string());
   }
   return shown;
 }
