@@ -1,7 +1,6 @@
 #include "ui/gui/main_window.h"
 
 #include <QApplication>
-#include <QChart>
 #include <QCloseEvent>
 #include <QComboBox>
 #include <QDir>
@@ -11,7 +10,6 @@
 #include <QLabel>
 #include <QLineEdit>
 #include <QMimeData>
-#include <QScatterSeries>
 #include <QSettings>
 #include <QStackedWidget>
 #include <QStandardPaths>
@@ -20,8 +18,6 @@
 #include <QTableView>
 
 #include <algorithm>
-#include <cmath>
-#include <limits>
 
 #include "core/util/error.h"
 #include "ui/charts/style.h"

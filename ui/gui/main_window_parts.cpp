@@ -45,7 +45,7 @@ void MainWindow::make_views(QDockWidget* browser_dock) {
   for (View* v : make_registered_views()) {
     views_.push_back(v);
     QWidget* w = v->widget();
-    if (w->objectName().isEmpty()) w->setObjectName(v->name() + "_view");
+    if (w->objectName().isEmpty()) w->setObjectName(v->name());
     switch (v->place()) {
       case View::Place::Tab:
         tabs_->addTab(w, v->title());
