@@ -9,16 +9,15 @@
 # So `stun eval` starts in milliseconds instead of LibTorch's 0.7 s.
 
 # The commands without LibTorch or Qt.
-add_library(stun_cli_light STATIC args.cpp terminal.cpp print_metrics.cpp cmd_eval.cpp cmd_info.cpp
+add_library(stun_cli_light STATIC cli.cpp terminal.cpp print_metrics.cpp cmd_eval.cpp cmd_info.cpp
             cmd_bench.cpp cmd_import.cpp dataset_args.cpp derived_args.cpp full_binary.cpp)
 target_include_directories(stun_cli_light PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stun_cli_light PUBLIC stun_jobs stun_synth stun_io stun_eval stun_pickle
-                      stun_util)
+                      stun_util CLI11::CLI11)
 
 # The commands that train, embed or draw.
-add_library(stun_cli STATIC cmd_demo.cpp cmd_synth.cpp cmd_embed.cpp cmd_train_teacher.cpp
-            cmd_train_student.cpp cmd_report.cpp cmd_gui.cpp qt_app.cpp
-            cmd_train_baseline.cpp cmd_experiment.cpp cmd_export.cpp)
+add_library(stun_cli STATIC cmd_demo.cpp cmd_synth.cpp cmd_embed.cpp cmd_train.cpp cmd_report.cpp
+            cmd_gui.cpp qt_app.cpp cmd_experiment.cpp cmd_export.cpp)
 target_link_libraries(stun_cli PUBLIC stun_cli_light stun_train_jobs stun_train stun_model
                       stun_synth stun_report stun_gui)
 # Qt's `slots` keyword macro collides with LibTorch's IValue::slots() where a

@@ -2,40 +2,29 @@
 // the same shape, in the same process.
 
 #include <cstdio>
+#include <memory>
 
-#include "app/args.h"
 #include "app/commands.h"
 #include "app/terminal.h"
 #include "core/jobs/eval_benchmark.h"
 #include "core/util/error.h"
 
 namespace stun::cli {
+namespace {
 
-int cmd_bench(const Argv& argv) {
-  Args a("bench", "stun bench [--db N] [--queries N] [--dim D] [--sigma-dim Ds] [--repeats R]",
-         "Evaluation engine benchmark on random unit vectors with clustered UTM positions\n"
-         "(defaults: Pittsburgh30k test size, 10,000 database x 7,000 queries x 2048 dims).\n"
-         "Prints the kNN time next to one plain matrix product of the same shape, the time of\n"
-         "every metric, the ratios, and peak memory.",
-         {{"db", "N", "database size (default 10000)"},
-          {"queries", "N", "query count (default 7000)"},
-          {"dim", "D", "descriptor dimension (default 2048)"},
-          {"sigma-dim", "Ds", "variance width (default 1, one value per image; D for D-wide)"},
-          {"repeats", "R", "timed repetitions, best taken (default 3)"},
-          {"seed", "S", "random seed (default 1)"}});
-  if (!a.parse(argv)) return 0;
-  RandomBenchmarkSpec spec;
-  spec.num_db = a.get_int("db", spec.num_db);
-  spec.num_queries = a.get_int("queries", spec.num_queries);
-  spec.dim = a.get_int("dim", spec.dim);
-  spec.seed = uint64_t(a.get_int("seed", 1));
-  spec.sigma_dim = a.get_int("sigma-dim", 1);
-  if (spec.sigma_dim < 1 || spec.sigma_dim > spec.dim)
-    throw StunError("--sigma-dim must be between 1 and --dim");
-  const int repeats = int(a.get_int("repeats", 3));
-  if (repeats < 1) throw StunError("--repeats must be at least 1");
+// stun bench's options, each field its default.
+struct BenchArgs {
+  RandomBenchmarkSpec spec;  // --db, --queries, --dim, --sigma-dim
+  int64_t seed = 1;
+  int repeats = 3;
+};
+
+int run_bench(const BenchArgs& a) {
+  RandomBenchmarkSpec spec = a.spec;
+  spec.seed = uint64_t(a.seed);
+  if (spec.sigma_dim > spec.dim) throw StunError("--sigma-dim must be between 1 and --dim");
   TerminalProgress bar;
-  EvalBenchmarkResult r = run_eval_benchmark(spec, repeats, bar.context());
+  EvalBenchmarkResult r = run_eval_benchmark(spec, a.repeats, bar.context());
   bar.finish();
   std::printf(
       "evaluation benchmark: %lld database x %lld queries x %lld dims, %d threads, best of %d\n",
@@ -61,6 +50,29 @@ int cmd_bench(const Argv& argv) {
   std::printf("  (data: recall@1 %.3f, ECE_r@1 %.3f; generation %.1f s, not timed above)\n",
               r.recall1, r.ece_r1, r.generate_s);
   return 0;
+}
+
+}  // namespace
+
+Run define_bench(CLI::App& cmd) {
+  describe(cmd,
+           "Evaluation engine benchmark on random unit vectors with clustered UTM positions\n"
+           "(defaults: Pittsburgh30k test size, 10,000 database x 7,000 queries x 2048 dims).\n"
+           "Prints the kNN time next to one plain matrix product of the same shape, the time of\n"
+           "every metric, the ratios, and peak memory.");
+  auto a = std::make_shared<BenchArgs>();
+  a->spec.sigma_dim = 1;  // one value per image
+  using Doc = OptionDoc;
+  CliOptions o(cmd);
+  o.integer(Doc("db", "N", "database size"), a->spec.num_db);
+  o.integer(Doc("queries", "N", "query count"), a->spec.num_queries);
+  o.integer(Doc("dim", "D", "descriptor dimension"), a->spec.dim);
+  o.integer(
+      Doc("sigma-dim", "Ds", "variance width: 1 for one value per image, D for D-wide").at_least(1),
+      a->spec.sigma_dim);
+  o.integer(Doc("repeats", "R", "timed repetitions, best taken").at_least(1), a->repeats);
+  o.integer(Doc("seed", "S", "random seed"), a->seed);
+  return [a] { return run_bench(*a); };
 }
 
 }  // namespace stun::cli

@@ -7,14 +7,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 
-#include "app/args.h"
 #include "app/commands.h"
-#include "app/dataset_args.h"
 #include "app/print_metrics.h"
 #include "app/qt_app.h"
 #include "app/terminal.h"
 #include "core/jobs/demo.h"
+#include "core/synth/capture.h"
 #include "ui/gui/main_window.h"
 #include "ui/report/report_writer.h"
 
@@ -23,6 +23,7 @@ namespace fs = std::filesystem;
 namespace {
 
 using Clock = std::chrono::steady_clock;
+using StageTimes = std::vector<std::pair<std::string, double>>;
 
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -34,60 +35,57 @@ std::string minutes(double s) {
   return buf;
 }
 
-}  // namespace
+// The command line of `stun demo`: DemoOptions (its defaults are the
+// options'), the preset by name with its overrides, and what follows the
+// pipeline.
+struct DemoArgs {
+  DemoOptions options;
+  std::string preset = options.preset.name;
+  std::vector<std::string> overrides;  // --set FIELD=VALUE
+  int64_t seed = int64_t(options.seed);
+  bool no_report = false;
+  bool no_gui = false;
+};
 
-int cmd_demo(const Argv& argv) {
-  Args a("demo", "stun demo [--out DIR] [--no-gui] [--preset cpu] [--set FIELD=VALUE]",
-         "The embedded default job: the synthetic city (demo preset: 3,000 database images and\n"
-         "1,500 queries per split) -> a teacher trained with the triplet loss -> the STUN student\n"
-         "-> the test split embedded with both into DIR/run.h5 (methods 'teacher' and 'stun')\n"
-         "-> the metrics table and DIR/metrics.json -> the report in DIR/report -> the GUI.\n"
-         "Re-running reuses what is in DIR: finished stages are skipped, an interrupted\n"
-         "training (Ctrl-C) resumes where it stopped.",
-         {{"out", "DIR", "output folder (default: stun-demo)"},
-          {"preset", "NAME", "training preset: cpu (default), tiny or paper"},
-          {"set", "FIELD=VALUE", "override a preset field (repeatable)", true},
-          {"seed", "S", "seed of the city and of training (default 1)"},
-          {"city-preset", "NAME", "synthetic city preset: demo (default), tiny or pitts30k"},
-          {"no-report", "", "skip the report"},
-          {"no-gui", "", "do not open the GUI at the end (it opens only when a display exists)"}});
-  if (!a.parse(argv)) return 0;
-  const auto t_start = Clock::now();
-  DemoOptions o;
-  o.out = a.get_or("out", "stun-demo");
-  o.seed = uint64_t(a.get_int("seed", 1));
-  o.preset = preset_from_args(a, "cpu");
-  o.city_preset = a.get_or("city-preset", "demo");
-  const fs::path out = o.out;
-  TerminalProgress bar;
+// The pipeline's options from the command line.
+DemoOptions demo_options(const DemoArgs& a) {
+  DemoOptions o = a.options;
+  o.seed = uint64_t(a.seed);
+  o.preset = preset_with(a.preset, a.overrides);
+  return o;
+}
+
+// Prints every stage, note and epoch of the pipeline, closing the progress bar first.
+DemoEvents print_events(TerminalProgress& bar) {
   DemoEvents events;
-  events.stage = [&](int n, int total, const std::string& what) {
+  events.stage = [&bar](int n, int total, const std::string& what) {
     bar.finish();
     std::cout << "\n[" << n << "/" << total << "] " << what << "\n" << std::flush;
   };
-  events.note = [&](const std::string& line) {
+  events.note = [&bar](const std::string& line) {
     bar.finish();
     std::cout << line << "\n" << std::flush;
   };
-  events.teacher_epoch = [&](const EpochRecord& e) {
+  events.teacher_epoch = [&bar](const EpochRecord& e) {
     bar.finish();
     std::printf("  epoch %2d: loss %.4f, validation recall@1 %.3f, %lld tuples, %.0f s\n",
                 e.epoch + 1, e.loss, e.val_recall1, (long long)e.tuples, e.seconds);
     std::fflush(stdout);
   };
-  events.student_epoch = [&](const StudentEpoch& e) {
+  events.student_epoch = [&bar](const StudentEpoch& e) {
     bar.finish();
     std::printf(
         "  epoch %2d: loss %.4f, validation recall@1 %.3f, ECE_r@1 %.3f, spread %.2g, %.0f s\n",
         e.epoch + 1, e.loss, e.val_recall1, e.val_ece_r1, e.spread, e.seconds);
     std::fflush(stdout);
   };
-  const DemoResult demo = run_demo(o, events, bar.context());
-  bar.finish();
-  const RunFile& run = demo.run;
+  return events;
+}
+
+// The metrics table, then teacher against student: recall@1 over raw
+// pixels, STUN's calibration and top-1 AUC-PR, and every method's warning.
+void print_demo_result(const DemoResult& demo) {
   const EvaluatedRun& result = demo.evaluated;
-  const fs::path& run_path = demo.run_path;
-  std::vector<std::pair<std::string, double>> times = demo.times;
   std::cout << "\n";
   print_evaluation(std::cout, result);
   const MethodEvaluation* teacher = nullptr;
@@ -113,30 +111,39 @@ int cmd_demo(const Argv& argv) {
     }
     std::printf("\n");
   }
-  for (const MethodRecord& m : run.methods) {
+  for (const MethodRecord& m : demo.run.methods) {
     if (!m.warning.empty()) std::printf("warning: %s: %s\n", m.name.c_str(), m.warning.c_str());
   }
+}
 
-  // 5. Report and GUI.
-  std::unique_ptr<QApplication> app;
-  if (!a.has("no-report")) {
-    std::cout << "\n[" << kDemoStages + 1 << "/" << kDemoStages + 1 << "] report -> "
-              << (out / "report/index.html").string() << "\n"
-              << std::flush;
-    const auto t0 = Clock::now();
-    app = make_application();
-    ui::ReportOptions ro;
-    ro.out = out / "report";
-    ro.source = run_path.string();
-    const ui::ReportSummary s = ui::write_report(run, ro, bar.context());
-    bar.finish();
-    std::cout << s.num_figures << " figures (PNG, SVG, PDF), Table I, metrics.json\n";
-    times.push_back({"report", seconds_since(t0)});
-  }
+// Stage 5: the report in OUT/report; adds its time to `times`. Returns the
+// Qt application it drew with, for the GUI to reuse.
+std::unique_ptr<QApplication> write_demo_report(const DemoResult& demo, const fs::path& out,
+                                                TerminalProgress& bar, StageTimes& times) {
+  std::cout << "\n[" << kDemoStages + 1 << "/" << kDemoStages + 1 << "] report -> "
+            << (out / "report/index.html").string() << "\n"
+            << std::flush;
+  const auto t0 = Clock::now();
+  std::unique_ptr<QApplication> app = make_application();
+  ui::ReportOptions ro;
+  ro.out = out / "report";
+  ro.source = demo.run_path.string();
+  const ui::ReportSummary s = ui::write_report(demo.run, ro, bar.context());
+  bar.finish();
+  std::cout << s.num_figures << " figures (PNG, SVG, PDF), Table I, metrics.json\n";
+  times.push_back({"report", seconds_since(t0)});
+  return app;
+}
+
+void print_times(const StageTimes& times, Clock::time_point t_start) {
   std::cout << "\ntimes:";
   for (const auto& [what, s] : times) std::cout << " " << what << " " << minutes(s) << ";";
   std::cout << " total " << minutes(seconds_since(t_start)) << "\n";
-  if (a.has("no-gui")) return 0;
+}
+
+// Opens the run file in the GUI when there is a display (reusing `app`, the
+// report's, when there is one); else says how to open it later.
+int open_in_gui(const fs::path& run_path, const fs::path& out, std::unique_ptr<QApplication> app) {
   if (!display_available()) {
     std::cout << "no display: open the results later with 'stun gui " << run_path.string()
               << "' or read " << (out / "report/index.html").string() << "\n";
@@ -150,6 +157,48 @@ int cmd_demo(const Argv& argv) {
   window.show();
   window.open_file(QString::fromStdString(run_path.string()));
   return QApplication::exec();
+}
+
+int run_demo_command(const DemoArgs& a) {
+  const auto t_start = Clock::now();
+  const DemoOptions o = demo_options(a);
+  TerminalProgress bar;
+  const DemoResult demo = run_demo(o, print_events(bar), bar.context());
+  bar.finish();
+  print_demo_result(demo);
+  StageTimes times = demo.times;
+  std::unique_ptr<QApplication> app;
+  if (!a.no_report) app = write_demo_report(demo, o.out, bar, times);
+  print_times(times, t_start);
+  if (a.no_gui) return 0;
+  return open_in_gui(demo.run_path, o.out, std::move(app));
+}
+
+}  // namespace
+
+Run define_demo(CLI::App& cmd) {
+  describe(
+      cmd,
+      "The embedded default job: the synthetic city (demo preset: 3,000 database images and\n"
+      "1,500 queries per split) -> a teacher trained with the triplet loss -> the STUN student\n"
+      "-> the test split embedded with both into DIR/run.h5 (methods 'teacher' and 'stun')\n"
+      "-> the metrics table and DIR/metrics.json -> the report in DIR/report -> the GUI.\n"
+      "Re-running reuses what is in DIR: finished stages are skipped, an interrupted\n"
+      "training (Ctrl-C) resumes where it stopped.");
+  auto a = std::make_shared<DemoArgs>();
+  CliOptions options(cmd);
+  options.path(OptionDoc("out", "DIR", "output folder"), a->options.out);
+  options.text(OptionDoc("preset", "NAME", "training preset", preset_names()), a->preset);
+  options.texts(OptionDoc("set", "FIELD=VALUE", "override a preset field (repeatable)"),
+                a->overrides);
+  options.integer(OptionDoc("seed", "S", "seed of the city and of training"), a->seed);
+  options.text(OptionDoc("city-preset", "NAME", "synthetic city preset", synth::preset_names()),
+               a->options.city_preset);
+  options.flag(OptionDoc("no-report", "", "skip the report"), a->no_report);
+  options.flag(OptionDoc("no-gui", "",
+                         "do not open the GUI at the end (it opens only when a display exists)"),
+               a->no_gui);
+  return [a] { return run_demo_command(*a); };
 }
 
 }  // namespace stun::cli

@@ -1,73 +1,53 @@
 // stun embed: embed a dataset split with one or more models into a run file.
+// The options it shares with the GUI's embedding dialog are EmbedRequest's
+// (describe_embed_request, core/jobs/embed_job.h); the models and the
+// embedding's own settings are declared here.
 
 #include <filesystem>
 #include <iostream>
+#include <memory>
 #include <set>
 #include <sstream>
 
-#include "app/args.h"
 #include "app/commands.h"
 #include "app/print_metrics.h"
 #include "app/terminal.h"
 #include "core/io/dataset_folder.h"
 #include "core/io/msls.h"
+#include "core/jobs/embed_job.h"
 #include "core/jobs/evaluate_run.h"
 #include "core/train/embed.h"
 #include "core/train/model_file.h"
 #include "core/util/error.h"
 
 namespace stun::cli {
-namespace fs = std::filesystem;
-int cmd_embed(const Argv& argv) {
-  Args a(
-      "embed",
-      "stun embed --data STRUCT_FILE [--db-root DIR] [--q-root DIR] --model NAME=CKPT [--model "
-      "...] "
-      "--out run.h5\n"
-      "       stun embed --data MSLS_DIR [--cities cph,sf] [--keep-panoramas] --model NAME=CKPT "
-      "--out run.h5",
-      "Embeds the database and queries of a dataset split with each model and writes the run file\n"
-      "(descriptors, variances, retrieval, positives) that eval, report and the GUI read. A\n"
-      "model's architecture is recognised from its file: this project's checkpoints (with their\n"
-      "JSON sidecar), PyTorch torch.save files in the released STUN layout (ckpt.pth.tar, teacher\n"
-      "or student), torchvision resnet18/resnet50 state_dicts, and TorchScript models "
-      "(torch.jit.save)\n"
-      "whose forward returns mu or (mu, sigma_sq). The baselines are recognised from their\n"
-      "sidecar: MC Dropout (N stochastic passes, mu = their mean, sigma^2 = their variance), BTL\n"
-      "(Ds = 1), PFE (sigma^2 from its head; NAME=CKPT:mls gives the 'PFE w/ MLS' ranking).\n"
-      "An MSLS folder (the root holding train_val/, or one city's folder) is embedded city by\n"
-      "city: each city's queries are ranked against its own database, positives lie within\n"
-      "25 m, panoramas are left out, and night / view_direction / control_panel / sequence\n"
-      "become query attributes. The run pools the cities; eval shows each city and the pool.",
-      {{"data", "STRUCT_FILE|MSLS_DIR", "NetVLAD structure .mat of the split, or an MSLS folder"},
-       {"cities", "LIST", "MSLS cities to embed, comma separated (default: every train_val city)"},
-       {"keep-panoramas", "", "MSLS: keep the panoramas raw.csv marks (left out by default)"},
-       {"db-root", "DIR", "database image root (default: the dataset's database/ folder)"},
-       {"q-root", "DIR", "query image root (default: the dataset's queries/ folder)"},
-       {"model", "NAME=CKPT[:mls]",
-        "a method name and its model file; ':mls' ranks by PFE's mutual likelihood score", true},
-       {"mc-passes", "N", "stochastic passes for an MC Dropout model (default 40)"},
-       {"input-size", "PX", "input side for PyTorch files, which do not record it (default 200)"},
-       {"batch", "N", "images per forward pass (default 32)"},
-       {"radius", "M", "positive radius (default sqrt(nonTrivPosDistSqThr))"},
-       {"k", "K", "retrieval depth stored per query (default 10)"},
-       {"out", "FILE", "run file to write"}});
-  if (!a.parse(argv)) return 0;
-  auto data = a.get("data");
-  auto out = a.get("out");
-  if (!data) throw StunError("stun embed: --data STRUCT_FILE is required");
-  if (!out) throw StunError("stun embed: --out FILE is required");
-  const auto models = a.get_all("model");
-  if (models.empty()) throw StunError("stun embed: give at least one --model NAME=CKPT");
+
+namespace {
+
+// The command line of `stun embed`: the shared options, then its own.
+struct EmbedArgs {
+  EmbedRequest request;             // --data, --cities, ..., --mc-passes, --out
+  std::vector<std::string> models;  // NAME=CKPT[:mls]
+  int input_size = 0;               // 0: the model file's own (PyTorch files: 200)
+  int64_t batch = 32;
+  double radius = 0;  // when --radius is given; else the dataset's
+  int64_t k = 10;
+  const CLI::App* cmd = nullptr;  // where they were parsed
+
+  // Whether option `option` (without dashes) was given.
+  bool has(const std::string& option) const { return given(*cmd, option); }
+};
+
+int run_embed(const EmbedArgs& a) {
   DatasetSource source;
-  source.path = *data;
-  source.db_root = a.get_or("db-root", "");
-  source.q_root = a.get_or("q-root", "");
-  if (auto c = a.get("cities")) {
-    source.cities = split_city_list(*c);
-    if (source.cities.empty()) throw StunError("stun embed: --cities names no city");
-  }
-  source.keep_panoramas = a.has("keep-panoramas");
+  source.path = a.request.structure;
+  source.db_root = a.request.db_root;
+  source.q_root = a.request.q_root;
+  for (const std::string& list : a.request.cities)
+    for (std::string& c : split_city_list(list)) source.cities.push_back(std::move(c));
+  if (a.has("cities") && source.cities.empty())
+    throw StunError("stun embed: --cities names no city");
+  source.keep_panoramas = a.request.keep_panoramas;
   const auto places = read_dataset_source(source);
   for (const auto& [city, d] : places) {
     if (city.empty()) continue;
@@ -76,13 +56,13 @@ int cmd_embed(const Argv& argv) {
   }
   const PlaceDataset& d = places.front().second;
   EmbedRunOptions eo;
-  eo.input_size_override = int(a.get_int("input-size", 0));
-  eo.batch = a.get_int("batch", 32);
-  eo.radius_m = a.get_double("radius", d.stun_radius());
-  eo.k = a.get_int("k", 10);
-  eo.mc_passes = int(a.get_int("mc-passes", 40));
+  eo.input_size_override = a.input_size;
+  eo.batch = a.batch;
+  eo.radius_m = a.has("radius") ? a.radius : d.stun_radius();
+  eo.k = a.k;
+  eo.mc_passes = a.request.mc_passes;
   std::vector<ModelSpec> specs;
-  for (const auto& spec : models) specs.push_back(parse_model_spec(spec));
+  for (const auto& spec : a.models) specs.push_back(parse_model_spec(spec));
   TerminalProgress bar;
   std::set<std::string> described;  // an MSLS run loads each model once per city
   eo.on_model = [&](const ModelSpec& m, const ModelInfo& info) {
@@ -100,13 +80,52 @@ int cmd_embed(const Argv& argv) {
   // complete, nor is one stopped by Ctrl-C.
   std::ostringstream table;
   embed_places_to_file(
-      places, specs, eo, *out,
+      places, specs, eo, a.request.out,
       [&](const RunFile& run) {
         evaluate_and_print(table, run, {}, bar.context(), [&] { bar.finish(); });
       },
       bar.context());
-  std::cout << table.str() << "run file: " << *out << "\n";
+  std::cout << table.str() << "run file: " << a.request.out.string() << "\n";
   return 0;
+}
+
+}  // namespace
+
+Run define_embed(CLI::App& cmd) {
+  describe(
+      cmd,
+      "Embeds the database and queries of a dataset split with each model and writes the run file\n"
+      "(descriptors, variances, retrieval, positives) that eval, report and the GUI read. A\n"
+      "model's architecture is recognised from its file: this project's checkpoints (with their\n"
+      "JSON sidecar), PyTorch torch.save files in the released STUN layout (ckpt.pth.tar, teacher\n"
+      "or student), torchvision resnet18/resnet50 state_dicts, and TorchScript models\n"
+      "(torch.jit.save) whose forward returns mu or (mu, sigma_sq). The baselines are recognised\n"
+      "from their sidecar: MC Dropout (N stochastic passes, mu = their mean, sigma^2 = their\n"
+      "variance), BTL (Ds = 1), PFE (sigma^2 from its head; NAME=CKPT:mls gives the 'PFE w/ MLS'\n"
+      "ranking).\n"
+      "An MSLS folder (the root holding train_val/, or one city's folder) is embedded city by\n"
+      "city: each city's queries are ranked against its own database, positives lie within\n"
+      "25 m, panoramas are left out, and night / view_direction / control_panel / sequence\n"
+      "become query attributes. The run pools the cities; eval shows each city and the pool.");
+  auto a = std::make_shared<EmbedArgs>();
+  a->cmd = &cmd;
+  CliOptions o(cmd);
+  describe_embed_request(a->request, o);
+  // One comma-separated list, as before (not repeatable).
+  cmd.get_option("--cities")->expected(1);
+  o.texts(OptionDoc("model", "NAME=CKPT[:mls]",
+                    "a method name and its model file; ':mls' ranks by PFE's mutual likelihood "
+                    "score (repeatable)")
+              .must_be_given(),
+          a->models);
+  o.integer(OptionDoc("input-size", "PX", "input side for PyTorch files, which do not record it"),
+            a->input_size);
+  cmd.get_option("--input-size")->default_str("200");
+  o.integer(OptionDoc("batch", "N", "images per forward pass"), a->batch);
+  o.real(OptionDoc("radius", "M", "positive radius in metres"), a->radius);
+  cmd.get_option("--radius")->default_str("sqrt(nonTrivPosDistSqThr)");
+  o.integer(OptionDoc("k", "K", "retrieval depth stored per query"), a->k);
+  return [a] { return run_embed(*a); };
 }
 
 }  // namespace stun::cli

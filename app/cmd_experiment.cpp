@@ -9,11 +9,9 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
-#include <sstream>
 
 #include <QApplication>
 
-#include "app/args.h"
 #include "app/commands.h"
 #include "app/dataset_args.h"
 #include "app/derived_args.h"
@@ -31,7 +29,7 @@ namespace {
 
 std::vector<uint64_t> parse_seeds(const std::string& text) {
   std::vector<uint64_t> out;
-  for (int v : parse_int_list(text, "--seeds")) {
+  for (int v : parse_int_list(text, "seeds")) {
     if (v < 0) throw StunError("--seeds: a seed must not be negative, got " + std::to_string(v));
     out.push_back(uint64_t(v));
   }
@@ -55,55 +53,75 @@ fs::path nuisance_file(const fs::path& data) {
   return {};
 }
 
-// The experiment named by the one positional: table1 or ablation.
-std::string experiment_name(const Args& a) {
-  if (a.positionals().size() != 1 ||
-      (a.positionals()[0] != "table1" && a.positionals()[0] != "ablation")) {
-    throw StunError(
-        "stun experiment: give the experiment to run: 'stun experiment table1 ...' or 'stun "
-        "experiment ablation ...'");
+std::string join(const std::vector<std::string>& items) {
+  std::string out;
+  for (const auto& s : items) out += (out.empty() ? "" : ",") + s;
+  return out;
+}
+
+// The command line of `stun experiment`: Table1Options (its defaults are
+// the options'), the dataset, the preset by name with its overrides, and
+// the lists that become its fields, as text initialised from them.
+struct ExperimentArgs {
+  Table1Options options;
+  fs::path data, db_root, q_root;
+  std::string preset = "cpu";
+  std::vector<std::string> overrides;  // --set FIELD=VALUE
+  std::string seeds, methods;
+  DerivedArgs derived;            // --derived, --derived-from, --sue-*
+  const CLI::App* cmd = nullptr;  // where they were given
+  bool baselines_from_scratch = false;
+  bool no_report = false;
+  std::string platform;  // empty: make_application's choice
+
+  ExperimentArgs() {
+    for (uint64_t s : options.seeds) seeds += (seeds.empty() ? "" : ",") + std::to_string(s);
+    methods = join(options.methods);
+    derived.kinds.clear();
+    for (DerivedKind k : options.derived.kinds)
+      derived.kinds += (derived.kinds.empty() ? "" : ",") + to_string(k);
+    derived.sue = options.derived.sue;
   }
-  return a.positionals()[0];
+};
+
+// The experiment the positional names: table1 or ablation.
+CLI::Validator experiment_check() {
+  return CLI::Validator(
+      [](std::string& value) -> std::string {
+        if (value == "table1" || value == "ablation") return std::string();
+        return "expects one of table1, ablation, got '" + value + "'";
+      },
+      "", "experiment");
 }
 
 // The options of run_table1 from the command line (all but the log).
-Table1Options table1_options(const Args& a, const std::string& experiment, const std::string& data,
-                             const std::string& out) {
-  Table1Options o;
-  o.experiment = experiment;
-  o.train = split_from(data, "train", a);
-  o.val = split_from(data, "val", a);
-  o.test = split_from(data, "test", a);
-  o.preset = preset_from_args(a);
-  o.seeds = parse_seeds(a.get_or("seeds", "1"));
-  o.out_dir = out;
-  o.reuse_teacher = a.get_or("reuse-teacher", "");
-  o.reuse_student = a.get_or("reuse-student", "");
-  o.nuisance_csv = nuisance_file(data);
-  if (auto m = a.get("methods")) o.methods = split_list(*m);
-  o.baselines_from_teacher = !a.has("baselines-from-scratch");
-  o.mc_passes = int(a.get_int("mc-passes", 40));
-  o.dropout_p = a.get_double("dropout", 0.2);
-  o.max_steps_per_epoch = a.get_int("max-steps", 0);
-  o.skip_bad_images = a.has("skip-bad-images");
-  o.derived = derived_options(a, default_table1_derived().bases);
-  if (!a.has("derived-from")) o.derived.explicit_bases = true;
+Table1Options table1_options(const ExperimentArgs& a) {
+  Table1Options o = a.options;
+  o.train = split_from(a.data, "train", a.db_root, a.q_root);
+  o.val = split_from(a.data, "val", a.db_root, a.q_root);
+  o.test = split_from(a.data, "test", a.db_root, a.q_root);
+  o.preset = preset_with(a.preset, a.overrides);
+  o.seeds = parse_seeds(a.seeds);
+  o.nuisance_csv = nuisance_file(a.data);
+  o.methods = split_list(a.methods);
+  if (a.baselines_from_scratch) o.baselines_from_teacher = false;
+  o.derived = derived_options(*a.cmd, a.derived, a.options.derived.bases);
   return o;
 }
 
 // Prints each seed's evaluation, the table and (table1) the nuisance analysis.
-void print_results(const Table1Result& r, const std::string& experiment, const std::string& out) {
+void print_results(const Table1Result& r, const std::string& experiment, const fs::path& out) {
   for (const auto& s : r.seeds) {
     std::cout << "\nseed " << s.seed << " (" << s.run_file.string() << "):\n";
     print_evaluation(std::cout, s.evaluated);
   }
   std::cout << "\n"
             << (experiment == "table1" ? "Table I" : "The student ablation") << " ("
-            << (fs::path(out) / (experiment + ".md")).string() << "):\n\n"
+            << (out / (experiment + ".md")).string() << "):\n\n"
             << r.table_markdown;
   if (experiment == "table1" && !r.nuisance_markdown.empty()) {
     std::cout << "\nSpearman rank correlation of uncertainty with the query nuisances ("
-              << (fs::path(out) / "nuisance.md").string() << "):\n\n"
+              << (out / "nuisance.md").string() << "):\n\n"
               << r.nuisance_markdown;
   } else if (experiment == "table1") {
     std::cout << "\n(no *_test_queries.csv beside the structure files: no nuisance analysis)\n";
@@ -112,7 +130,7 @@ void print_results(const Table1Result& r, const std::string& experiment, const s
 
 // Writes the report of the first seed's run (with table1's derived rows) to OUT/report.
 void write_experiment_report(const std::string& platform, const Table1Options& o,
-                             const Table1Result& r, const std::string& out, TerminalProgress& bar) {
+                             const Table1Result& r, const fs::path& out, TerminalProgress& bar) {
   std::unique_ptr<QApplication> app = make_application(platform);
   RunFile run = read_run_file(r.seeds.front().run_file);
   if (o.experiment == "table1") {
@@ -120,10 +138,10 @@ void write_experiment_report(const std::string& platform, const Table1Options& o
     d.bases.erase(std::remove_if(d.bases.begin(), d.bases.end(),
                                  [&](const std::string& b) { return !run.find_method(b); }),
                   d.bases.end());
-    add_derived(run, d, std::cout);
+    for (const std::string& n : add_derived_methods(run, d)) std::cout << "note: " << n << "\n";
   }
   ui::ReportOptions ro;
-  ro.out = fs::path(out) / "report";
+  ro.out = out / "report";
   ro.source = r.seeds.front().run_file.string();
   const ui::ReportSummary s = ui::write_report(run, ro, bar.context());
   bar.finish();
@@ -131,58 +149,9 @@ void write_experiment_report(const std::string& platform, const Table1Options& o
             << "\n";
 }
 
-}  // namespace
-
-int cmd_experiment(const Argv& argv) {
-  Args a(
-      "experiment",
-      "stun experiment table1|ablation --data STRUCT_DIR --out DIR [--preset cpu] "
-      "[--seeds 1,2,3] [--reuse-teacher CKPT] [--reuse-student CKPT]",
-      "table1: trains every method of the paper's Table I on the dataset (triplet teacher,\n"
-      "MC Dropout, PFE, BTL, STUN with triplet, contrastive and quadruplet teachers), embeds\n"
-      "the test split with all of them into one run file per seed (DIR/seed<S>/run.h5, PFE\n"
-      "twice: by L2 and ranked by MLS), and writes Table I as DIR/table1.{csv,md,tex} (mean\n"
-      "and standard deviation over seeds), per seed DIR/seed<S>/table1.*, the Spearman rank\n"
-      "correlation of each method's uncertainty with the synthetic city's query nuisances\n"
-      "(DIR/nuisance.{csv,md}), and the report of the first seed's run (DIR/report).\n"
-      "ablation: the triplet teacher and the STUN student from its initial weights (the\n"
-      "default) or from the trained teacher, with the reference or the gaussian-nll loss, each\n"
-      "at the epoch chosen by validation ECE and at its last epoch, into DIR/seed<S>/ablation.h5\n"
-      "and DIR/ablation.{csv,md,tex}: r@1, ECE r@1 (zoomed and equal-mass bins), cleaning +,\n"
-      "AUSE and the spread and range of the uncertainty. Both share DIR's trained stages.\n"
-      "Re-running reuses every finished stage (done.json) and resumes an interrupted one.",
-      {{"data", "STRUCT_DIR", "folder with <name>_{train,val,test}.mat (or a dataset folder)"},
-       {"db-root", "DIR", "database image root (default: the dataset's database/ folder)"},
-       {"q-root", "DIR", "query image root (default: the dataset's queries/ folder)"},
-       {"out", "DIR", "output folder"},
-       {"preset", "NAME", "paper, cpu (default) or tiny"},
-       {"set", "FIELD=VALUE", "override a preset field, e.g. epochs=3", true},
-       {"seeds", "LIST", "comma-separated seeds (default 1)"},
-       {"reuse-teacher", "CKPT", "the first seed's triplet teacher instead of training one"},
-       {"reuse-student", "CKPT", "the first seed's STUN student instead of training one"},
-       {"methods", "LIST",
-        "comma-separated subset: triplet, mc_dropout, pfe, pfe_mls, btl, stun, "
-        "stun_contrastive, stun_quadruplet, teacher_contrastive, teacher_quadruplet, and the "
-        "ablation's stun_last, stun_trained_init(_last), stun_nll(_last) (default: the "
-        "experiment's rows)"},
-       {"mc-passes", "N", "MC Dropout passes at test time (default 40)"},
-       {"dropout", "P", "MC Dropout probability (default 0.2)"},
-       {"baselines-from-scratch", "",
-        "train MC Dropout and BTL from random weights (default: from the triplet teacher's, "
-        "as STUN and PFE start)"},
-       {"max-steps", "N", "at most N batches per training epoch (smoke runs; default: all)"},
-       {"skip-bad-images", "", "train without missing or undecodable images"},
-       {"no-report", "", "skip the figures and HTML report"},
-       {"platform", "NAME", "Qt platform for the report (default: offscreen without display)"}});
-  for (OptionSpec& o : derived_option_specs("triplet, the triplet teacher; table1 only"))
-    a.add_option(std::move(o));
-  if (!a.parse(argv)) return 0;
-  const std::string experiment = experiment_name(a);
-  auto data = a.get("data"), out = a.get("out");
-  if (!data) throw StunError("stun experiment " + experiment + ": --data STRUCT_DIR is required");
-  if (!out) throw StunError("stun experiment " + experiment + ": --out DIR is required");
+int run_experiment(const ExperimentArgs& a) {
   const auto t_start = std::chrono::steady_clock::now();
-  Table1Options o = table1_options(a, experiment, *data, *out);
+  Table1Options o = table1_options(a);
   TerminalProgress bar;
   o.log = [&](const std::string& line) {
     bar.finish();
@@ -197,12 +166,85 @@ int cmd_experiment(const Argv& argv) {
     throw;
   }
   bar.finish();
-  print_results(r, experiment, *out);
-  if (!a.has("no-report")) write_experiment_report(a.get_or("platform", ""), o, r, *out, bar);
+  print_results(r, o.experiment, o.out_dir);
+  if (!a.no_report) write_experiment_report(a.platform, o, r, o.out_dir, bar);
   const double secs =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   std::printf("total time %d:%02d\n", int(secs) / 60, int(secs) % 60);
   return 0;
+}
+
+}  // namespace
+
+Run define_experiment(CLI::App& cmd) {
+  describe(
+      cmd,
+      "table1: trains every method of the paper's Table I on the dataset (triplet teacher,\n"
+      "MC Dropout, PFE, BTL, STUN with triplet, contrastive and quadruplet teachers), embeds\n"
+      "the test split with all of them into one run file per seed (DIR/seed<S>/run.h5, PFE\n"
+      "twice: by L2 and ranked by MLS), and writes Table I as DIR/table1.{csv,md,tex} (mean\n"
+      "and standard deviation over seeds), per seed DIR/seed<S>/table1.*, the Spearman rank\n"
+      "correlation of each method's uncertainty with the synthetic city's query nuisances\n"
+      "(DIR/nuisance.{csv,md}), and the report of the first seed's run (DIR/report).\n"
+      "ablation: the triplet teacher and the STUN student from its initial weights (the\n"
+      "default) or from the trained teacher, with the reference or the gaussian-nll loss, each\n"
+      "at the epoch chosen by validation ECE and at its last epoch, into DIR/seed<S>/ablation.h5\n"
+      "and DIR/ablation.{csv,md,tex}: r@1, ECE r@1 (zoomed and equal-mass bins), cleaning +,\n"
+      "AUSE and the spread and range of the uncertainty. Both share DIR's trained stages.\n"
+      "Re-running reuses every finished stage (done.json) and resumes an interrupted one.");
+  auto a = std::make_shared<ExperimentArgs>();
+  Table1Options& t = a->options;
+  CliOptions options(cmd);
+  options.positional("EXPERIMENT", t.experiment,
+                     "table1 (the paper's Table I) or ablation (the student ablation)");
+  cmd.get_option("EXPERIMENT")->check(experiment_check());
+  options.path(OptionDoc("data", "STRUCT_DIR",
+                         "folder with <name>_{train,val,test}.mat (or a dataset folder)")
+                   .must_be_given(),
+               a->data);
+  options.path(
+      OptionDoc("db-root", "DIR", "database image root (empty: the dataset's database/ folder)"),
+      a->db_root);
+  options.path(
+      OptionDoc("q-root", "DIR", "query image root (empty: the dataset's queries/ folder)"),
+      a->q_root);
+  options.path(OptionDoc("out", "DIR", "output folder").must_be_given(), t.out_dir);
+  options.text(OptionDoc("preset", "NAME", "training preset", preset_names()), a->preset);
+  options.texts(
+      OptionDoc("set", "FIELD=VALUE", "override a preset field, e.g. epochs=3 (repeatable)"),
+      a->overrides);
+  options.text(OptionDoc("seeds", "LIST", "comma-separated seeds"), a->seeds);
+  options.path(OptionDoc("reuse-teacher", "CKPT",
+                         "the first seed's triplet teacher instead of training one"),
+               t.reuse_teacher);
+  options.path(
+      OptionDoc("reuse-student", "CKPT", "the first seed's STUN student instead of training one"),
+      t.reuse_student);
+  options.text(OptionDoc("methods", "LIST",
+                         "comma-separated subset: triplet, mc_dropout, pfe, pfe_mls, btl, stun, "
+                         "stun_contrastive, stun_quadruplet, teacher_contrastive, "
+                         "teacher_quadruplet, and the ablation's stun_last, "
+                         "stun_trained_init(_last), stun_nll(_last)"),
+               a->methods);
+  cmd.get_option("--methods")->default_str("the experiment's rows");
+  options.integer(OptionDoc("mc-passes", "N", "MC Dropout passes at test time"), t.mc_passes);
+  options.real(OptionDoc("dropout", "P", "MC Dropout probability"), t.dropout_p);
+  options.flag(OptionDoc("baselines-from-scratch", "",
+                         "train MC Dropout and BTL from random weights (default: from the triplet "
+                         "teacher's, as STUN and PFE start)"),
+               a->baselines_from_scratch);
+  options.integer(
+      OptionDoc("max-steps", "N", "at most N batches per training epoch (0: all; for smoke runs)"),
+      t.max_steps_per_epoch);
+  options.flag(OptionDoc("skip-bad-images", "", "train without missing or undecodable images"),
+               t.skip_bad_images);
+  options.flag(OptionDoc("no-report", "", "skip the figures and HTML report"), a->no_report);
+  options.text(OptionDoc("platform", "NAME", "Qt platform for the report"), a->platform);
+  cmd.get_option("--platform")->default_str("offscreen without display");
+  describe_derived_args(a->derived, options,
+                        join(a->options.derived.bases) + ", the triplet teacher; table1 only");
+  a->cmd = &cmd;
+  return [a] { return run_experiment(*a); };
 }
 
 }  // namespace stun::cli

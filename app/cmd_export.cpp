@@ -5,8 +5,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 
-#include "app/args.h"
 #include "app/commands.h"
 #include "app/derived_args.h"
 #include "app/qt_app.h"
@@ -23,29 +23,43 @@
 namespace stun::cli {
 namespace {
 
-int export_pairs(const RunFile& run, const std::string& method, const Args& a,
-                 const std::string& out) {
+struct ExportArgs {
+  std::string what;    // descriptors | predictions | pairs
+  std::string run;     // RUN
+  std::string method;  // empty: the run's first
+  std::string out;
+  std::string format = "csv";
+  int64_t k = 0;  // when --k is given; else predictions: all stored, pairs: 5
+  bool only_wrong = false;
+  int64_t most_uncertain = 0;
+  double dpi = 150.0;
+  std::string platform;
+  DerivedArgs derived;
+  const CLI::App* cmd = nullptr;  // where they were parsed
+
+  // Whether option `option` (without dashes) was given.
+  bool has(const std::string& option) const { return given(*cmd, option); }
+};
+
+int export_pairs(const RunFile& run, const std::string& method, const ExportArgs& a) {
   if (!run.find_method(method)) {
     std::string known;
     for (const auto& k : run.methods) known += (known.empty() ? "" : ", ") + k.name;
     throw StunError("no method '" + method + "' in the run (it has: " + known + ")");
   }
-  const int64_t k = a.get_int("k", 5), most = a.get_int("most-uncertain", 0);
+  const int64_t k = a.has("k") ? a.k : 5, most = a.most_uncertain;
   if (k < 1 || k > 50) throw StunError("--k must be between 1 and 50, got " + std::to_string(k));
-  if (most < 0) throw StunError("--most-uncertain must be >= 0");
-  const double dpi = a.get_double("dpi", 150.0);
-  if (!(dpi >= 10 && dpi <= 1200)) throw StunError("--dpi must be between 10 and 1200");
   EvaluateRunOptions eo;
   eo.methods = {method};
   const EvaluatedRun ev = evaluate_run(run, eo);
   const std::vector<ui::MethodData> md = ui::method_data(run, ev);
   if (most > 0 && !md.front().eval->has_uncertainty)
     throw StunError("--most-uncertain: method '" + method + "' has no uncertainty");
-  const std::vector<int64_t> queries = ui::queries_to_export(md.front(), a.has("only-wrong"), most);
-  auto app = make_application(a.get_or("platform", ""));
+  const std::vector<int64_t> queries = ui::queries_to_export(md.front(), a.only_wrong, most);
+  auto app = make_application(a.platform);
   std::error_code ec;
-  std::filesystem::create_directories(out, ec);
-  if (ec) throw StunError(out + ": cannot create folder: " + ec.message());
+  std::filesystem::create_directories(a.out, ec);
+  if (ec) throw StunError(a.out + ": cannot create folder: " + ec.message());
   TerminalProgress bar;
   ui::MissingImages missing;
   for (size_t i = 0; i < queries.size(); ++i) {
@@ -53,68 +67,80 @@ int export_pairs(const RunFile& run, const std::string& method, const Args& a,
     auto fig = ui::make_matches_figure(md.front(), run, queries[i], int(k), &missing);
     char name[32];
     std::snprintf(name, sizeof name, "q%06lld.png", (long long)queries[i]);
-    ui::export_png(*fig, std::filesystem::path(out) / name, dpi);
+    ui::export_png(*fig, std::filesystem::path(a.out) / name, a.dpi);
   }
   bar.finish();
-  std::cout << queries.size() << " images of " << method << "'s top-" << k << " -> " << out << "\n";
+  std::cout << queries.size() << " images of " << method << "'s top-" << k << " -> " << a.out
+            << "\n";
   if (!missing.empty())
     std::cout << "missing images: " << missing.size() << " (placeholders drawn), e.g. "
               << missing.front() << "\n";
   return 0;
 }
 
-}  // namespace
-
-int cmd_export(const Argv& argv) {
-  Args a("export",
-         "stun export descriptors RUN.h5 --method M --out DIR\n"
-         "       stun export predictions RUN.h5 --method M --format csv|txt|msls --out FILE "
-         "[--k K]\n"
-         "       stun export pairs RUN.h5 --method M --out DIR [--k 5] [--only-wrong] "
-         "[--most-uncertain N]",
-         "descriptors: DIR/database_descriptors.npy and queries_descriptors.npy (the names of\n"
-         "VPR-methods-evaluation), the variances (database_variances.npy, queries_variances.npy)\n"
-         "when the method has them, and database_utm.npy / queries_utm.npy.\n"
-         "predictions: per query its top-k matches: csv (query, uncertainty, then per rank the\n"
-         "database image, distance, metres and correct flag), txt (the query's image path and\n"
-         "the predicted paths on one line) or msls (the MSLS submission file: the query key and\n"
-         "the predicted keys). pairs: one PNG per query (DIR/q<index>.png), the query beside\n"
-         "its top-k matches with the paper's borders (purple query, green correct, red wrong);\n"
-         "the evaluated queries, only the wrong ones, or the N most uncertain. A derived method\n"
-         "(teacher:sue) exports its base's ranking with its own uncertainty.",
-         {{"method", "M", "the method (default: the run's first)"},
-          {"out", "PATH", "output folder (descriptors) or file (predictions)"},
-          {"format", "F", "predictions: csv (default), txt or msls"},
-          {"k", "K", "matches per query (predictions default: all stored; pairs: 5)"},
-          {"only-wrong", "", "pairs: only queries whose top-1 is wrong"},
-          {"most-uncertain", "N", "pairs: the N most uncertain queries (needs an uncertainty)"},
-          {"dpi", "D", "pairs: PNG resolution (default 150)"},
-          {"platform", "NAME", "pairs: Qt platform (default: offscreen without a display)"}});
-  for (OptionSpec& o : derived_option_specs("every method without a variance of its own"))
-    a.add_option(std::move(o));
-  if (!a.parse(argv)) return 0;
-  const auto& pos = a.positionals();
-  if (pos.size() != 2 || (pos[0] != "descriptors" && pos[0] != "predictions" && pos[0] != "pairs"))
-    throw StunError(
-        "stun export: give what to export and the run file: 'stun export "
-        "descriptors|predictions|pairs RUN.h5 ...'");
-  const auto out = a.get("out");
-  if (!out) throw StunError("stun export " + pos[0] + ": --out is required");
-  RunFile run = read_run_file(pos[1]);
-  if (run.methods.empty()) throw StunError(pos[1] + ": the run holds no methods");
-  const std::string method = a.get_or("method", run.methods.front().name);
-  if (pos[0] == "descriptors") {
-    for (const auto& f : export_descriptors(run, method, *out)) std::cout << f.string() << "\n";
+int run_export(const ExportArgs& a) {
+  RunFile run = read_run_file(a.run);
+  if (run.methods.empty()) throw StunError(a.run + ": the run holds no methods");
+  const std::string method = a.has("method") ? a.method : run.methods.front().name;
+  if (a.what == "descriptors") {
+    for (const auto& f : export_descriptors(run, method, a.out)) std::cout << f.string() << "\n";
     return 0;
   }
-  add_derived(run, derived_options(a), std::cerr);
-  if (pos[0] == "pairs") return export_pairs(run, method, a, *out);
-  const PredictionFormat format = parse_prediction_format(a.get_or("format", "csv"));
+  add_derived(run, derived_options(*a.cmd, a.derived), std::cerr);
+  if (a.what == "pairs") return export_pairs(run, method, a);
+  const PredictionFormat format = parse_prediction_format(a.format);
   const MethodRecord* m = run.find_method(method);
   const std::vector<double> u = m ? query_uncertainty(*m) : std::vector<double>();
-  export_predictions(run, method, u, format, a.get_int("k", 0), *out);
-  std::cout << *out << "\n";
+  export_predictions(run, method, u, format, a.k, a.out);
+  std::cout << a.out << "\n";
   return 0;
+}
+
+}  // namespace
+
+Run define_export(CLI::App& cmd) {
+  describe(
+      cmd,
+      "descriptors: DIR/database_descriptors.npy and queries_descriptors.npy (the names of\n"
+      "VPR-methods-evaluation), the variances (database_variances.npy, queries_variances.npy)\n"
+      "when the method has them, and database_utm.npy / queries_utm.npy.\n"
+      "predictions: per query its top-k matches: csv (query, uncertainty, then per rank the\n"
+      "database image, distance, metres and correct flag), txt (the query's image path and\n"
+      "the predicted paths on one line) or msls (the MSLS submission file: the query key and\n"
+      "the predicted keys). pairs: one PNG per query (DIR/q<index>.png), the query beside\n"
+      "its top-k matches with the paper's borders (purple query, green correct, red wrong);\n"
+      "the evaluated queries, only the wrong ones, or the N most uncertain. A derived method\n"
+      "(teacher:sue) exports its base's ranking with its own uncertainty.");
+  auto a = std::make_shared<ExportArgs>();
+  a->cmd = &cmd;
+  CliOptions o(cmd);
+  o.positional("WHAT", a->what, "what to export: descriptors, predictions or pairs");
+  cmd.get_option("WHAT")->check(CLI::Validator(
+      [](std::string& value) -> std::string {
+        if (value == "descriptors" || value == "predictions" || value == "pairs") return {};
+        return "expects one of descriptors, predictions, pairs, got '" + value + "'";
+      },
+      "", "what"));
+  o.positional("RUN", a->run, "the run file (.h5)");
+  o.text(OptionDoc("method", "M", "the method"), a->method);
+  cmd.get_option("--method")->default_str("the run's first");
+  o.text(OptionDoc("out", "PATH", "output folder (descriptors, pairs) or file (predictions)")
+             .must_be_given(),
+         a->out);
+  o.text(OptionDoc("format", "F", "predictions: csv, txt or msls", {"csv", "txt", "msls"}),
+         a->format);
+  o.integer(OptionDoc("k", "K", "matches per query"), a->k);
+  cmd.get_option("--k")->default_str("predictions: all stored; pairs: 5");
+  o.flag(OptionDoc("only-wrong", "", "pairs: only queries whose top-1 is wrong"), a->only_wrong);
+  o.integer(
+      OptionDoc("most-uncertain", "N", "pairs: the N most uncertain queries (needs an uncertainty)")
+          .at_least(0),
+      a->most_uncertain);
+  o.real(OptionDoc("dpi", "D", "pairs: PNG resolution").in_range(10, 1200), a->dpi);
+  o.text(OptionDoc("platform", "NAME", "pairs: Qt platform"), a->platform);
+  cmd.get_option("--platform")->default_str("offscreen without a display");
+  describe_derived_args(a->derived, o, "every method without a variance of its own");
+  return [a] { return run_export(*a); };
 }
 
 }  // namespace stun::cli

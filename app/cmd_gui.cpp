@@ -9,10 +9,9 @@
 
 #include <cstdlib>
 #include <iostream>
-#include <optional>
+#include <memory>
 #include <string>
 
-#include "app/args.h"
 #include "app/commands.h"
 #include "app/derived_args.h"
 #include "app/qt_app.h"
@@ -28,33 +27,53 @@ namespace stun::cli {
 
 namespace {
 
+// The command line of `stun gui`, each option bound to its field (the
+// default); `has` tells whether an option was given.
+struct GuiArgs {
+  std::string run;  // RUN: a run file, a STUN result pickle or an MSLS folder
+  std::string screenshot;
+  int64_t query = 0;
+  std::string method, slice;
+  bool overlay = false;
+  std::string against;
+  int width = 1400, height = 900;
+  std::string data, platform;
+  DerivedArgs derived;
+  const CLI::App* cmd = nullptr;  // where they were parsed
+
+  // Whether option `option` (without dashes) was given.
+  bool has(const std::string& option) const { return given(*cmd, option); }
+  // Whether RUN was given.
+  bool has_run() const { return cmd->get_option("RUN")->count() > 0; }
+};
+
 // Refuses what a scripted run (--screenshot) cannot open without a dialog.
-void check_screenshot_input(const Args& a, bool pickle) {
+void check_screenshot_input(const GuiArgs& a, bool pickle) {
   // A STUN result pickle needs its structure file; a scripted run cannot
   // answer the dialog that asks for it.
-  if (pickle && a.get("screenshot") && !a.has("data"))
-    throw StunError("stun gui: " + a.positionals().front() +
+  if (pickle && a.has("screenshot") && !a.has("data"))
+    throw StunError("stun gui: " + a.run +
                     " is a STUN result pickle; give its structure file with --data STRUCT.mat");
   // An MSLS folder is a dataset: the GUI embeds it after asking for the
   // checkpoints, which a scripted run cannot answer either.
-  if (!a.positionals().empty() && a.get("screenshot") && is_msls_folder(a.positionals().front()))
-    throw StunError("stun gui: " + a.positionals().front() +
-                    " is an MSLS folder, a dataset: embed it first (stun embed --data " +
-                    a.positionals().front() + " --model NAME=CKPT --out run.h5)");
+  if (a.has_run() && a.has("screenshot") && is_msls_folder(a.run))
+    throw StunError("stun gui: " + a.run +
+                    " is an MSLS folder, a dataset: embed it first (stun embed --data " + a.run +
+                    " --model NAME=CKPT --out run.h5)");
 }
 
 // Applies --method and --against to the open run; returns the error for an unknown name.
-std::string pick_methods(const Args& a, ui::MainWindow& w) {
+std::string pick_methods(const GuiArgs& a, ui::MainWindow& w) {
   const ui::Session* s = w.session();
   for (const char* option : {"method", "against"}) {
-    const auto name = a.get(option);
-    if (!name || !s) continue;
-    const int i = s->method_index(QString::fromStdString(*name));
+    if (!a.has(option) || !s) continue;
+    const std::string& name = std::string(option) == "method" ? a.method : a.against;
+    const int i = s->method_index(QString::fromStdString(name));
     if (i < 0) {
       std::string list;
       for (const ui::MethodData& m : s->methods)
         list += (list.empty() ? "" : ", ") + m.name.toStdString();
-      return "stun gui: --" + std::string(option) + " " + *name + ": " + a.positionals().front() +
+      return "stun gui: --" + std::string(option) + " " + name + ": " + a.run +
              " has no method of that name (it has " + list + ")";
     }
     if (std::string(option) == "method")
@@ -66,17 +85,17 @@ std::string pick_methods(const Args& a, ui::MainWindow& w) {
 }
 
 // Opens the run file given on the command line (a STUN pickle with its --data).
-bool open_run(const Args& a, bool pickle, ui::MainWindow& w) {
-  const QString f = QString::fromStdString(a.positionals().front());
-  if (pickle && a.has("data")) return w.open_stun_pickle(f, QString::fromStdString(*a.get("data")));
+bool open_run(const GuiArgs& a, bool pickle, ui::MainWindow& w) {
+  const QString f = QString::fromStdString(a.run);
+  if (pickle && a.has("data")) return w.open_stun_pickle(f, QString::fromStdString(a.data));
   return w.open_file(f);
 }
 
 // Sets the Qt platform (--platform, offscreen for headless screenshots) or refuses to start.
-void choose_platform(const Args& a, const std::optional<std::string>& shots) {
-  if (auto p = a.get("platform")) {
-    setenv("QT_QPA_PLATFORM", p->c_str(), 1);
-  } else if (shots && !display_available()) {
+void choose_platform(const GuiArgs& a) {
+  if (a.has("platform")) {
+    setenv("QT_QPA_PLATFORM", a.platform.c_str(), 1);
+  } else if (a.has("screenshot") && !display_available()) {
     setenv("QT_QPA_PLATFORM", "offscreen", 1);
   } else if (!display_available() && !std::getenv("QT_QPA_PLATFORM")) {
     throw StunError(
@@ -93,22 +112,21 @@ int save_screenshots(ui::MainWindow& w, const std::string& dir) {
 }
 
 // Applies --method/--against, --slice, --overlay and --query to the loaded run.
-void apply_view_options(const Args& a, ui::MainWindow& w) {
+void apply_view_options(const GuiArgs& a, ui::MainWindow& w) {
   if (const std::string why = pick_methods(a, w); !why.empty()) throw StunError(why);
-  if (const auto c = a.get("slice"); c && !w.set_slice(QString::fromStdString(*c)))
-    throw StunError("stun gui: --slice " + *c + ": " + w.slice_error().toStdString());
-  if (a.has("overlay")) {
+  if (a.has("slice") && !w.set_slice(QString::fromStdString(a.slice)))
+    throw StunError("stun gui: --slice " + a.slice + ": " + w.slice_error().toStdString());
+  if (a.overlay) {
     if (!a.has("slice")) throw StunError("stun gui: --overlay needs --slice CONDITION");
     auto* reliability = w.view_as<ui::ReliabilityView>("reliability");
     STUN_CHECK(reliability, "the window has no reliability diagram");
     reliability->set_overlay(true);
   }
-  if (a.has("query")) w.set_current_query(a.get_int("query", 0));
+  if (a.has("query")) w.set_current_query(a.query);
 }
 
 // --screenshot: opens the run (or only the start page), renders every view to DIR, exits.
-int run_screenshots(const Args& a, bool pickle, const DerivedOptions& derived,
-                    const std::string& dir) {
+int run_screenshots(const GuiArgs& a, bool pickle, const DerivedOptions& derived) {
   // Scripted: messages go to stderr, not to a modal box nobody can see.
   int warnings = 0;
   ui::set_message_hook([&](ui::MessageKind kind, const QString& title, const QString& text) {
@@ -117,12 +135,12 @@ int run_screenshots(const Args& a, bool pickle, const DerivedOptions& derived,
   });
   ui::MainWindow w;
   w.set_derived_options(derived);
-  w.resize(int(a.get_int("width", 1400)), int(a.get_int("height", 900)));
+  w.resize(a.width, a.height);
   w.show();
-  if (a.positionals().empty()) {
+  if (!a.has_run()) {
     // No run file: the start page alone (DIR/start.png).
     ui::set_message_hook({});
-    return save_screenshots(w, dir);
+    return save_screenshots(w, a.screenshot);
   }
   QEventLoop loop;
   bool ok = false;
@@ -139,14 +157,14 @@ int run_screenshots(const Args& a, bool pickle, const DerivedOptions& derived,
   loop.exec();
   ui::set_message_hook({});
   if (!ok)
-    throw StunError("stun gui: cannot open " + a.positionals().front() +
+    throw StunError("stun gui: cannot open " + a.run +
                     (why.isEmpty() ? std::string() : ": " + why.toStdString()));
   apply_view_options(a, w);
-  return save_screenshots(w, dir);
+  return save_screenshots(w, a.screenshot);
 }
 
 // The interactive application: the window, the run if one is given, Qt's event loop.
-int run_interactive(const Args& a, bool pickle, const DerivedOptions& derived) {
+int run_interactive(const GuiArgs& a, bool pickle, const DerivedOptions& derived) {
   ui::MainWindow w;
   w.set_derived_options(derived);
   w.show();
@@ -160,49 +178,15 @@ int run_interactive(const Args& a, bool pickle, const DerivedOptions& derived) {
         },
         Qt::SingleShotConnection);
   }
-  if (!a.positionals().empty()) open_run(a, pickle, w);
+  if (a.has_run()) open_run(a, pickle, w);
   return QApplication::exec();
 }
 
-}  // namespace
-
-int cmd_gui(const Argv& argv) {
-  Args a(
-      "gui", "stun gui [RUN.h5] [--screenshot DIR] [--platform NAME]",
-      "The desktop application: overview (Table I), query browser and pair view, interactive\n"
-      "reliability diagram, histogram spread, precision-recall, query cleaning, map and\n"
-      "training curves over one run file. Also what 'stun' with no command opens.\n"
-      "With --screenshot DIR every view is rendered to DIR/<view>.png (without RUN.h5: the\n"
-      "start page to DIR/start.png) and the program exits; works under '--platform\n"
-      "offscreen'.",
-      {{"screenshot", "DIR",
-        "render every view of RUN.h5 (without one: the start page) to PNG files in DIR and "
-        "exit"},
-       {"query", "Q", "for --screenshot: the query shown in the pair view (default: 0)"},
-       {"method", "NAME", "the method shown first (default: the first with an uncertainty)"},
-       {"slice", "CONDITION",
-        "restrict every chart to the queries satisfying CONDITION on their attributes "
-        "(e.g. 'haze > 0.3'), as the toolbar's slice box"},
-       {"overlay", "", "with --slice: the reliability diagram draws the slice over the whole set"},
-       {"against", "NAME",
-        "a second method to compare with: its browser columns, its row in the pair view, "
-        "the Versus tab"},
-       {"width", "W", "window width for --screenshot (default: 1400)"},
-       {"height", "H", "window height for --screenshot (default: 900)"},
-       {"data", "STRUCT_FILE",
-        "the structure file of a STUN result pickle given as RUN (else the GUI asks for it)"},
-       {"platform", "NAME", "Qt platform plugin (e.g. offscreen, xcb, wayland)"}});
-  for (OptionSpec& o :
-       derived_option_specs("every method without a variance of its own; the Methods menu "
-                            "toggles them per method"))
-    a.add_option(std::move(o));
-  if (!a.parse(argv)) return 0;
-  const DerivedOptions derived = derived_options(a);
-  const bool pickle = !a.positionals().empty() && looks_like_pickle(a.positionals().front());
+int run_gui(const GuiArgs& a) {
+  const DerivedOptions derived = derived_options(*a.cmd, a.derived);
+  const bool pickle = a.has_run() && looks_like_pickle(a.run);
   check_screenshot_input(a, pickle);
-  if (a.positionals().size() > 1) throw StunError("stun gui: give at most one run file");
-  const auto shots = a.get("screenshot");
-  choose_platform(a, shots);
+  choose_platform(a);
   static int qt_argc = 1;
   static char name[] = "stun";
   static char* qt_argv[] = {name, nullptr};
@@ -213,13 +197,64 @@ int cmd_gui(const Argv& argv) {
   // A headless screenshot must not change the user's settings (recent
   // files, the chosen metric): they go to a folder that is removed after.
   QTemporaryDir scratch_settings;
+  const bool shots = a.has("screenshot");
   if (shots) {
     QSettings::setPath(QSettings::NativeFormat, QSettings::UserScope, scratch_settings.path());
     QSettings::setPath(QSettings::IniFormat, QSettings::UserScope, scratch_settings.path());
   }
 
-  if (shots) return run_screenshots(a, pickle, derived, *shots);
+  if (shots) return run_screenshots(a, pickle, derived);
   return run_interactive(a, pickle, derived);
+}
+
+}  // namespace
+
+Run define_gui(CLI::App& cmd) {
+  describe(cmd,
+           "The desktop application: overview (Table I), query browser and pair view, interactive\n"
+           "reliability diagram, histogram spread, precision-recall, query cleaning, map and\n"
+           "training curves over one run file. Also what 'stun' with no command opens.\n"
+           "With --screenshot DIR every view is rendered to DIR/<view>.png (without RUN: the\n"
+           "start page to DIR/start.png) and the program exits; works under '--platform\n"
+           "offscreen'.");
+  auto a = std::make_shared<GuiArgs>();
+  a->cmd = &cmd;
+  CliOptions o(cmd);
+  o.positional("RUN", a->run,
+               "a run file (.h5), a STUN result pickle (with --data) or an MSLS folder (embedded "
+               "after asking for the checkpoints)",
+               false);
+  o.text(OptionDoc("screenshot", "DIR",
+                   "render every view of RUN (without one: the start page) to PNG files in DIR "
+                   "and exit"),
+         a->screenshot);
+  o.integer(OptionDoc("query", "Q", "for --screenshot: the query shown in the pair view"),
+            a->query);
+  o.text(OptionDoc("method", "NAME", "the method shown first"), a->method);
+  cmd.get_option("--method")->default_str("the first with an uncertainty");
+  o.text(OptionDoc("slice", "CONDITION",
+                   "restrict every chart to the queries satisfying CONDITION on their attributes "
+                   "(e.g. 'haze > 0.3'), as the toolbar's slice box"),
+         a->slice);
+  o.flag(OptionDoc("overlay", "",
+                   "with --slice: the reliability diagram draws the slice over the whole set"),
+         a->overlay);
+  o.text(OptionDoc("against", "NAME",
+                   "a second method to compare with: its browser columns, its row in the pair "
+                   "view, the Versus tab"),
+         a->against);
+  o.integer(OptionDoc("width", "W", "window width for --screenshot"), a->width);
+  o.integer(OptionDoc("height", "H", "window height for --screenshot"), a->height);
+  o.text(OptionDoc("data", "STRUCT_FILE",
+                   "the structure file of a STUN result pickle given as RUN (else the GUI asks "
+                   "for it)"),
+         a->data);
+  o.text(OptionDoc("platform", "NAME", "Qt platform plugin (e.g. offscreen, xcb, wayland)"),
+         a->platform);
+  describe_derived_args(
+      a->derived, o,
+      "every method without a variance of its own; the Methods menu toggles them per method");
+  return [a] { return run_gui(*a); };
 }
 
 }  // namespace stun::cli

@@ -2,9 +2,10 @@
 // STUN evaluation's result pickle (formats.md, "Released STUN result
 // pickle"), with the split's structure file.
 
+#include <filesystem>
 #include <iostream>
+#include <memory>
 
-#include "app/args.h"
 #include "app/commands.h"
 #include "app/terminal.h"
 #include "core/io/run_file.h"
@@ -12,47 +13,68 @@
 #include "core/util/error.h"
 
 namespace stun::cli {
+namespace {
 
-int cmd_import(const Argv& argv) {
-  Args a("import",
-         "stun import stun-pickle FILE.pickle --data STRUCT.mat --out RUN.h5 [--name NAME] "
-         "[--db-root DIR] [--q-root DIR]",
-         "stun-pickle: the released STUN evaluation's result pickle (nine objects: mu_q, mu_db,\n"
-         "sigma_q, sigma_db, preds, dists, gt, whole_mu, whole_var; SUE reads and writes the\n"
-         "same) with its split's NetVLAD structure file, into a run file: every query's\n"
-         "descriptors and variances, the pickle's own top-K for the queries with a positive\n"
-         "(so its numbers are reproduced), an exact kNN for the culled ones. Checks that the\n"
-         "counts, dimensions and the culled queries' order match the structure file. The\n"
-         "pickle is read by the project's bounded unpickler: only numpy arrays, nothing is\n"
-         "imported or executed.",
-         {{"data", "STRUCT_FILE", "the split's structure file (e.g. pitts30k_test.mat)"},
-          {"out", "FILE", "the run file to write"},
-          {"name", "NAME", "the method's name in the run file (default: stun)"},
-          {"kind", "KIND", "its kind: stun (default), btl, pfe, mc_dropout, external"},
-          {"db-root", "DIR", "database image folder (default: beside the structure file)"},
-          {"q-root", "DIR", "query image folder (default: beside the structure file)"}});
-  if (!a.parse(argv)) return 0;
-  const auto& pos = a.positionals();
-  if (pos.empty() || pos.front() != "stun-pickle")
-    throw StunError("stun import: give the kind of file: 'stun import stun-pickle FILE ...'");
-  if (pos.size() != 2) throw StunError("stun import stun-pickle: give exactly one pickle file");
-  const auto data = a.get("data"), out = a.get("out");
-  if (!data) throw StunError("stun import stun-pickle: --data STRUCT_FILE is required");
-  if (!out) throw StunError("stun import stun-pickle: --out RUN.h5 is required");
-  StunPickleImport im;
-  im.name = a.get_or("name", "stun");
-  im.kind = a.get_or("kind", "stun");
+// stun import's options, each field its default.
+struct ImportArgs {
+  std::string kind;  // KIND: stun-pickle
+  std::string file;  // PICKLE
+  std::filesystem::path data, out;
+  std::filesystem::path db_root, q_root;  // empty: beside the structure file
+  StunPickleImport im;                    // --name, --kind
+};
+
+int run_import(ImportArgs& a) {
   TerminalProgress bar;
-  const RunFile run = import_stun_pickle(pos[1], *data, a.get_or("db-root", ""),
-                                         a.get_or("q-root", ""), im, bar.context());
+  const RunFile run = import_stun_pickle(a.file, a.data, a.db_root, a.q_root, a.im, bar.context());
   bar.finish();
-  write_run_file(*out, run);
+  write_run_file(a.out, run);
   const MethodRecord& m = run.methods.front();
-  std::cout << "run file: " << *out << " (" << run.dataset.num_db() << " database images, "
-            << run.dataset.num_queries() << " queries; method " << m.name << ", D = " << m.dim
-            << ", Ds = " << m.sigma_dim << ", K = " << m.retrieval.k() << ")\n";
-  for (const auto& n : im.notes) std::cout << "note: " << n << "\n";
+  std::cout << "run file: " << a.out.string() << " (" << run.dataset.num_db()
+            << " database images, " << run.dataset.num_queries() << " queries; method " << m.name
+            << ", D = " << m.dim << ", Ds = " << m.sigma_dim << ", K = " << m.retrieval.k()
+            << ")\n";
+  for (const auto& n : a.im.notes) std::cout << "note: " << n << "\n";
   return 0;
+}
+
+}  // namespace
+
+Run define_import(CLI::App& cmd) {
+  describe(cmd,
+           "KIND is the kind of file (today stun-pickle only), PICKLE the file.\n"
+           "stun-pickle: the released STUN evaluation's result pickle (nine objects: mu_q, mu_db,\n"
+           "sigma_q, sigma_db, preds, dists, gt, whole_mu, whole_var; SUE reads and writes the\n"
+           "same) with its split's NetVLAD structure file, into a run file: every query's\n"
+           "descriptors and variances, the pickle's own top-K for the queries with a positive\n"
+           "(so its numbers are reproduced), an exact kNN for the culled ones. Checks that the\n"
+           "counts, dimensions and the culled queries' order match the structure file. The\n"
+           "pickle is read by the project's bounded unpickler: only numpy arrays, nothing is\n"
+           "imported or executed.");
+  auto a = std::make_shared<ImportArgs>();
+  using Doc = OptionDoc;
+  CliOptions o(cmd);
+  o.positional("KIND", a->kind, "the kind of file: stun-pickle");
+  // A fixed set, checked before the required options: 'stun import msls F'
+  // is told which kind there is.
+  cmd.get_option("KIND")->check(
+      [](const std::string& v) {
+        return v == "stun-pickle" ? std::string()
+                                  : "expects stun-pickle (the only kind today), got '" + v + "'";
+      },
+      "", "kind");
+  o.positional("PICKLE", a->file, "the file to import");
+  o.path(Doc("data", "STRUCT_FILE", "the split's structure file (e.g. pitts30k_test.mat)")
+             .must_be_given(),
+         a->data);
+  o.path(Doc("out", "FILE", "the run file to write").must_be_given(), a->out);
+  o.text(Doc("name", "NAME", "the method's name in the run file"), a->im.name);
+  o.text(Doc("kind", "KIND", "its kind: stun, btl, pfe, mc_dropout, external"), a->im.kind);
+  o.path(Doc("db-root", "DIR", "database image folder (default: beside the structure file)"),
+         a->db_root);
+  o.path(Doc("q-root", "DIR", "query image folder (default: beside the structure file)"),
+         a->q_root);
+  return [a] { return run_import(*a); };
 }
 
 }  // namespace stun::cli

@@ -8,9 +8,8 @@
 #include <fstream>
 #include <iostream>
 #include <map>
-#include <optional>
+#include <memory>
 
-#include "app/args.h"
 #include "app/commands.h"
 #include "app/info_full.h"
 #include "core/io/folder_layout.h"
@@ -261,23 +260,16 @@ void info_pickle(const fs::path& p) {
   }
 }
 
-}  // namespace
+// stun info's options, each field its default.
+struct InfoArgs {
+  std::string target;  // FILE_OR_FOLDER
+  std::string split;   // empty: the folder is one split
+  std::string cities;  // empty: every train_val city
+  bool keep_panoramas = false;
+};
 
-int cmd_info(const Argv& argv) {
-  Args a("info", "stun info FILE_OR_FOLDER",
-         "Describes a NetVLAD structure file (.mat, v5 or v7.3), a STUN run file (.h5), a NumPy\n"
-         ".npy array, a model (this project's checkpoint, a torch.save file, TorchScript), a\n"
-         "pickle of numpy arrays (the released STUN evaluation's results), a JPEG or PNG image\n"
-         "(decoded whole), an MSLS folder (the\n"
-         "root holding train_val/, or one city), or a dataset folder in the @utm_east@utm_north@\n"
-         "layout.",
-         {{"split", "NAME", "split to read from a folder-layout dataset (train, val, test)"},
-          {"cities", "LIST", "MSLS: the cities to read (default: every train_val city)"},
-          {"keep-panoramas", "", "MSLS: count the panoramas in, as stun embed --keep-panoramas"}});
-  if (!a.parse(argv)) return 0;
-  if (a.positionals().size() != 1)
-    throw StunError("stun info: give one file or folder (see --help)");
-  const fs::path p = a.positionals().front();
+int run_info(const InfoArgs& a) {
+  const fs::path p = a.target;
   std::error_code ec;
   if (!fs::exists(p, ec)) throw StunError(p.string() + ": no such file or folder");
   if (fs::is_directory(p, ec) && fs::is_regular_file(p / "manifest.json", ec)) {
@@ -286,12 +278,12 @@ int cmd_info(const Argv& argv) {
   }
   if (is_msls_folder(p)) {
     MslsOptions mo;
-    if (auto c = a.get("cities")) mo.cities = split_city_list(*c);
-    mo.keep_panoramas = a.has("keep-panoramas");
+    mo.cities = split_city_list(a.cities);
+    mo.keep_panoramas = a.keep_panoramas;
     return info_msls(p, mo) ? 0 : 1;
   }
   if (fs::is_directory(p, ec)) {
-    PlaceDataset d = read_folder_layout(p, a.get_or("split", ""));
+    PlaceDataset d = read_folder_layout(p, a.split);
     std::cout << p.string() << ": dataset folder (@utm_east@utm_north@ file names)\n";
     print_dataset(d);
     return 0;
@@ -319,6 +311,29 @@ int cmd_info(const Argv& argv) {
         ": not a file stun knows (expected a .mat structure file, a run file, a .npy or a model)");
   }
   return 0;
+}
+
+}  // namespace
+
+Run define_info(CLI::App& cmd) {
+  describe(cmd,
+           "Describes a NetVLAD structure file (.mat, v5 or v7.3), a STUN run file (.h5), a NumPy\n"
+           ".npy array, a model (this project's checkpoint, a torch.save file, TorchScript), a\n"
+           "pickle of numpy arrays (the released STUN evaluation's results), a JPEG or PNG image\n"
+           "(decoded whole), a synthetic city folder (its manifest and splits), an MSLS folder\n"
+           "(the root holding train_val/, or one city), or a dataset folder in the\n"
+           "@utm_east@utm_north@ layout.");
+  auto a = std::make_shared<InfoArgs>();
+  using Doc = OptionDoc;
+  CliOptions o(cmd);
+  o.positional("FILE_OR_FOLDER", a->target, "the file or folder to describe");
+  o.text(Doc("split", "NAME", "split to read from a folder-layout dataset (train, val, test)"),
+         a->split);
+  o.text(Doc("cities", "LIST", "MSLS: the cities to read (default: every train_val city)"),
+         a->cities);
+  o.flag(Doc("keep-panoramas", "", "MSLS: count the panoramas in, as stun embed --keep-panoramas"),
+         a->keep_panoramas);
+  return [a] { return run_info(*a); };
 }
 
 }  // namespace stun::cli

@@ -1,57 +1,26 @@
 // stun synth: generate the synthetic city benchmark in the NetVLAD layout.
 
+#include <algorithm>
 #include <cstdio>
-#include <iostream>
+#include <memory>
 
-#include "app/args.h"
 #include "app/commands.h"
 #include "app/terminal.h"
 #include "core/synth/synth_job.h"
-#include "core/util/error.h"
 
 namespace stun::cli {
 
-int cmd_synth(const Argv& argv) {
-  Args a(
-      "synth", "stun synth --out DIR [--preset tiny|demo|pitts30k] [--seed S] [--size PX]",
-      "Generates the synthetic city: a procedural city of streets and buildings with their own\n"
-      "facades, photographed along its streets (database: clear conditions, several headings per\n"
-      "place) and at other positions under other conditions (queries: time of day, haze,\n"
-      "season, occluding vehicles and pedestrians, blur, noise, exposure, JPEG; a share facing a\n"
-      "close wall or a vehicle). Train, val and test cover disjoint parts of the city. Writes\n"
-      "DIR/database/, DIR/queries/, DIR/structure/synthcity_{train,val,test}.mat (NetVLAD\n"
-      "dbStruct), per-query nuisance CSVs and DIR/manifest.json. Same seed and preset give\n"
-      "byte-identical output.",
-      {{"out", "DIR", "output folder (created)"},
-       {"preset", "NAME",
-        "tiny (tests, seconds), demo (default, a few thousand images per split), "
-        "pitts30k (10,000 database + 7,000 queries per split, 640x480)"},
-       {"seed", "S", "random seed of the city and the captures (default 1)"},
-       {"size", "PX", "image width in pixels (height = 3/4 width); default: the preset's"},
-       {"db", "N", "database images per split (default: the preset's)"},
-       {"queries", "N", "queries per split (default: the preset's)"}});
-  if (!a.parse(argv)) return 0;
-  synth::SynthOptions o;
-  auto out = a.get("out");
-  if (!out) throw StunError("stun synth: --out DIR is required");
-  o.out = *out;
-  o.preset = a.get_or("preset", "demo");
-  const int64_t seed = a.get_int("seed", 1);
-  if (seed < 0) throw StunError("--seed must be a non-negative integer");
-  o.seed = uint64_t(seed);
-  if (a.has("size")) {
-    const int64_t size = a.get_int("size", 0);
-    if (size <= 0)
-      throw StunError("--size must be a positive number of pixels, got " + std::to_string(size));
-    o.width = int(std::min<int64_t>(size, 1 << 20));
-  }
-  for (const char* opt : {"db", "queries"}) {
-    if (a.has(opt) && a.get_int(opt, 0) <= 0) {
-      throw StunError(std::string("--") + opt + " must be a positive count");
-    }
-  }
-  o.db_per_split = a.get_int("db", 0);
-  o.queries_per_split = a.get_int("queries", 0);
+namespace {
+
+// The command line of `stun synth`: SynthOptions, and its seed as the
+// signed integer an option binds to.
+struct SynthArgs {
+  synth::SynthOptions options;
+  int64_t seed = int64_t(options.seed);
+};
+
+// Generates the city and prints its splits, warning about a sparse database.
+int run_synth_command(const synth::SynthOptions& o) {
   TerminalProgress bar;
   const synth::SynthSummary s = synth::run_synth(o, bar.context());
   bar.finish();
@@ -78,6 +47,45 @@ int cmd_synth(const Argv& argv) {
     }
   }
   return 0;
+}
+
+}  // namespace
+
+Run define_synth(CLI::App& cmd) {
+  describe(
+      cmd,
+      "Generates the synthetic city: a procedural city of streets and buildings with their own\n"
+      "facades, photographed along its streets (database: clear conditions, several headings per\n"
+      "place) and at other positions under other conditions (queries: time of day, haze,\n"
+      "season, occluding vehicles and pedestrians, blur, noise, exposure, JPEG; a share facing a\n"
+      "close wall or a vehicle). Train, val and test cover disjoint parts of the city. Writes\n"
+      "DIR/database/, DIR/queries/, DIR/structure/synthcity_{train,val,test}.mat (NetVLAD\n"
+      "dbStruct), per-query nuisance CSVs and DIR/manifest.json. Same seed and preset give\n"
+      "byte-identical output.");
+  auto a = std::make_shared<SynthArgs>();
+  synth::SynthOptions& o = a->options;
+  CliOptions options(cmd);
+  options.path(OptionDoc("out", "DIR", "output folder (created)").must_be_given(), o.out);
+  options.text(OptionDoc("preset", "NAME",
+                         "tiny (tests, seconds), demo (a few thousand images per split), "
+                         "pitts30k (10,000 database + 7,000 queries per split, 640x480)",
+                         synth::preset_names()),
+               o.preset);
+  options.integer(OptionDoc("seed", "S", "random seed of the city and the captures").at_least(0),
+                  a->seed);
+  // 0 in the fields: the preset's.
+  options.integer(OptionDoc("size", "PX", "image width in pixels (height = 3/4 width)").at_least(1),
+                  o.width);
+  options.integer(OptionDoc("db", "N", "database images per split").at_least(1), o.db_per_split);
+  options.integer(OptionDoc("queries", "N", "queries per split").at_least(1), o.queries_per_split);
+  for (const char* name : {"--size", "--db", "--queries"})
+    cmd.get_option(name)->default_str("the preset's");
+  return [a] {
+    synth::SynthOptions o = a->options;
+    o.seed = uint64_t(a->seed);
+    o.width = std::min(o.width, 1 << 20);
+    return run_synth_command(o);
+  };
 }
 
 }  // namespace stun::cli

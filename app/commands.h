@@ -1,27 +1,26 @@
 #pragma once
-// One function per subcommand; each returns the process exit code and lets
-// StunError propagate to main(), which prints it and exits non-zero.
+// One definition per subcommand (app/cli.h): it declares the command's
+// options on its CLI11 command and returns what runs it. The run returns the
+// process exit code and lets StunError propagate to main(), which prints it
+// and exits non-zero.
 
-#include <string>
-#include <vector>
+#include "app/cli.h"
 
 namespace stun::cli {
 
-using Argv = std::vector<std::string>;
-
-int cmd_eval(const Argv& args);
-int cmd_info(const Argv& args);
-int cmd_bench(const Argv& args);
-int cmd_demo(const Argv& args);
-int cmd_synth(const Argv& args);
-int cmd_embed(const Argv& args);
-int cmd_train_teacher(const Argv& args);
-int cmd_train_student(const Argv& args);
-int cmd_report(const Argv& args);
-int cmd_gui(const Argv& args);
-int cmd_train_baseline(const Argv& args);
-int cmd_experiment(const Argv& args);
-int cmd_import(const Argv& args);
-int cmd_export(const Argv& args);
+Run define_eval(CLI::App& cmd);
+Run define_info(CLI::App& cmd);
+Run define_bench(CLI::App& cmd);
+Run define_import(CLI::App& cmd);
+Run define_demo(CLI::App& cmd);
+Run define_synth(CLI::App& cmd);
+Run define_embed(CLI::App& cmd);
+Run define_train_teacher(CLI::App& cmd);
+Run define_train_student(CLI::App& cmd);
+Run define_train_baseline(CLI::App& cmd);
+Run define_report(CLI::App& cmd);
+Run define_gui(CLI::App& cmd);
+Run define_experiment(CLI::App& cmd);
+Run define_export(CLI::App& cmd);
 
 }  // namespace stun::cli

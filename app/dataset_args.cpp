@@ -9,19 +9,9 @@
 namespace stun::cli {
 namespace fs = std::filesystem;
 
-PlaceDataset split_from(const fs::path& data, const std::string& split, const Args& a) {
-  return read_dataset_split(find_structure_file(data, split), a.get_or("db-root", ""),
-                            a.get_or("q-root", ""));
-}
-
-Preset preset_from_args(const Args& a, const std::string& fallback) {
-  Preset p = preset_by_name(a.get_or("preset", fallback));
-  for (const auto& s : a.get_all("set")) {
-    const auto eq = s.find('=');
-    if (eq == std::string::npos) throw StunError("--set expects FIELD=VALUE, got '" + s + "'");
-    apply_override(p, s.substr(0, eq), s.substr(eq + 1));
-  }
-  return p;
+PlaceDataset split_from(const fs::path& data, const std::string& split, const fs::path& db_root,
+                        const fs::path& q_root) {
+  return read_dataset_split(find_structure_file(data, split), db_root, q_root);
 }
 
 void print_skipped_images(const std::vector<BadImage>& bad, const fs::path& out_dir) {

@@ -1,14 +1,14 @@
-// stun: subcommands. Thin: parsing and dispatch only. Built twice
+// stun: subcommands. Thin: parsing (app/cli.h, CLI11) and dispatch only. Built twice
 // (app/full_binary.h): as `stun`, without LibTorch and Qt, which runs the
 // light commands itself and hands the others to `stun-full`; and, with
 // STUN_FULL_BINARY defined, as `stun-full`, which runs every command.
 
-#include <cstring>
+#include <cstdlib>
 #include <iostream>
-#include <optional>
 #include <string>
 #include <vector>
 
+#include "app/cli.h"
 #include "app/commands.h"
 #include "app/full_binary.h"
 #include "app/terminal.h"
@@ -27,7 +27,7 @@ namespace {
 
 struct Command {
   const char* name;
-  int (*run)(const stun::cli::Argv&);  // null: the command runs in stun-full
+  stun::cli::Define define;  // null: the command runs in stun-full
   const char* summary;
 };
 
@@ -39,88 +39,107 @@ struct Command {
 #endif
 
 const Command kCommands[] = {
-    {"synth", STUN_FULL_COMMAND(cmd_synth),
+    {"synth", STUN_FULL_COMMAND(define_synth),
      "generate the synthetic city benchmark (NetVLAD layout)"},
-    {"train-teacher", STUN_FULL_COMMAND(cmd_train_teacher),
+    {"train-teacher", STUN_FULL_COMMAND(define_train_teacher),
      "train a teacher (contrastive / triplet / quadruplet)"},
-    {"train-student", STUN_FULL_COMMAND(cmd_train_student),
+    {"train-student", STUN_FULL_COMMAND(define_train_student),
      "train the STUN student from a teacher"},
-    {"train-baseline", STUN_FULL_COMMAND(cmd_train_baseline),
+    {"train-baseline", STUN_FULL_COMMAND(define_train_baseline),
      "train a Table I baseline: mc-dropout, pfe or btl"},
-    {"embed", STUN_FULL_COMMAND(cmd_embed),
+    {"embed", STUN_FULL_COMMAND(define_embed),
      "embed a dataset split with one or more models into a run file"},
-    {"eval", stun::cli::cmd_eval,
+    {"eval", stun::cli::define_eval,
      "metrics from a run file, .npy descriptors or a STUN result pickle; --json"},
-    {"import", stun::cli::cmd_import, "a peer's result file (stun-pickle) into a run file"},
-    {"export", STUN_FULL_COMMAND(cmd_export),
+    {"import", stun::cli::define_import, "a peer's result file (stun-pickle) into a run file"},
+    {"export", STUN_FULL_COMMAND(define_export),
      "a run's descriptors (.npy) or predictions (csv, txt, msls) for other VPR tools"},
-    {"report", STUN_FULL_COMMAND(cmd_report), "all figures and tables for a run file, headless"},
-    {"gui", STUN_FULL_COMMAND(cmd_gui), "the desktop application (the default with no command)"},
-    {"info", stun::cli::cmd_info, "describe a structure .mat, run file, .npy or dataset folder"},
-    {"bench", stun::cli::cmd_bench, "time kNN + every metric against a plain matrix product"},
-    {"experiment", STUN_FULL_COMMAND(cmd_experiment),
+    {"report", STUN_FULL_COMMAND(define_report), "all figures and tables for a run file, headless"},
+    {"gui", STUN_FULL_COMMAND(define_gui), "the desktop application (the default with no command)"},
+    {"info", stun::cli::define_info, "describe a structure .mat, run file, .npy or dataset folder"},
+    {"bench", stun::cli::define_bench, "time kNN + every metric against a plain matrix product"},
+    {"experiment", STUN_FULL_COMMAND(define_experiment),
      "table1: train every method, one run file, Table I + nuisance analysis"},
-    {"demo", STUN_FULL_COMMAND(cmd_demo),
+    {"demo", STUN_FULL_COMMAND(define_demo),
      "synthetic city -> teacher -> STUN student -> run file -> report"},
 };
 
-// Runs a command here, or hands the process to stun-full.
-int run_command(const Command& c, const stun::cli::Argv& rest) {
-  if (!c.run) stun::cli::run_in_full_binary(std::string("stun ") + c.name);
-  stun::cli::install_interrupt_handler();
-  return c.run(rest);
+// The parsed command's name for messages ("stun eval"), or "stun".
+std::string command_of(const CLI::App& root) {
+  for (const CLI::App* c : root.get_subcommands()) return "stun " + c->get_name();
+  return "stun";
 }
 
-void print_help() {
-  std::cout
-      << "STUN Studio " STUN_VERSION
-         " - uncertainty-aware visual place recognition (STUN, self-teaching uncertainty)\n\n"
-         "usage: stun [--threads N] [--device D] [--allow-outside-root] <command> [options]\n\n"
-         "commands:\n";
+// Applies the global options; `stun` checks --device's spelling only (the
+// light commands run no model; stun-full checks "cuda" against its LibTorch).
+void apply_globals(const stun::cli::GlobalOptions& g) {
+#ifdef STUN_FULL_BINARY
+  stun::use_thread_count_in_torch();
+  stun::set_thread_count(g.threads);
+  stun::set_device(g.device);
+#else
+  stun::set_thread_count(g.threads);
+#endif
+  stun::set_allow_outside_root(g.allow_outside_root);
+}
+
+int run(int argc, char** argv) {
+  stun::cli::GlobalOptions globals;
+  auto root = stun::cli::make_root(globals, STUN_VERSION);
+  std::vector<std::pair<CLI::App*, stun::cli::Run>> runs;
   for (const auto& c : kCommands) {
-    std::cout << "  " << c.name << std::string(15 - std::strlen(c.name), ' ') << c.summary << "\n";
-  }
-  std::cout << "\nglobal options:\n"
-               "  --threads N   threads for BLAS/LibTorch/OpenMP (default: all cores)\n"
-               "  --device D    auto, cpu or cuda: where models train and embed (default\n"
-               "                auto: CUDA when this LibTorch sees a GPU, else the CPU)\n"
-               "  --allow-outside-root\n"
-               "                read images whose names are absolute or leave their root\n"
-               "                folder with '..' (refused by default)\n"
-               "  --help        this help; 'stun <command> --help' for a command's options\n"
-               "  --version     print the version\n";
-}
-
-// The value of a global option given as `NAME V` or `NAME=V` anywhere.
-// `missing` says what the option expects when NAME is last.
-std::optional<std::string> global_value(const std::vector<std::string>& args,
-                                        const std::string& name, const char* missing) {
-  for (size_t i = 0; i < args.size(); ++i) {
-    if (args[i] == name) {
-      if (i + 1 >= args.size()) throw stun::StunError(name + " expects " + missing);
-      return args[i + 1];
+    CLI::App* cmd = root->add_subcommand(c.name, c.summary);
+    if (c.define) {
+      runs.emplace_back(cmd, c.define(*cmd));
+    } else {
+      // stun-full parses it: take everything as it is, --help included.
+      cmd->prefix_command();
+      cmd->allow_extras();
+      cmd->set_help_flag();
+      cmd->fallthrough(false);  // --help and the global options after it are stun-full's too
+      const std::string what = std::string("stun ") + c.name;
+      runs.emplace_back(cmd, [what]() -> int { stun::cli::run_in_full_binary(what); });
     }
-    if (args[i].rfind(name + "=", 0) == 0) return args[i].substr(name.size() + 1);
   }
-  return std::nullopt;
-}
-
-// --threads N; 0 (all cores) when absent.
-int thread_option(const std::vector<std::string>& args) {
-  const auto v = global_value(args, "--threads", "a positive integer");
-  if (!v) return 0;
   try {
-    size_t used = 0;
-    const int n = std::stoi(*v, &used);
-    if (used == v->size() && n >= 1) return n;
-  } catch (const std::exception&) {
+    root->parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    std::cout << root->help();
+    return 0;
+  } catch (const CLI::CallForVersion& e) {
+    std::cout << e.what() << "\n";
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    const std::string cmd = command_of(*root);
+    const auto rest = root->remaining();
+    if (cmd == "stun" && !rest.empty() && rest.front().rfind('-', 0) != 0)
+      throw stun::StunError("unknown command '" + rest.front() + "' (see 'stun --help')");
+    throw stun::StunError(cmd + ": " + e.what() + " (see '" + cmd + " --help')");
   }
-  throw stun::StunError("--threads expects a positive integer, got '" + *v + "'");
-}
-
-// --device D; "auto" when absent.
-std::string device_option(const std::vector<std::string>& args) {
-  return global_value(args, "--device", "auto, cpu or cuda").value_or("auto");
+  // STUN_CHECK_COMMAND_LINE=1: parse and check the command line, run
+  // nothing (tests/app/readme_commands.py runs the documented commands so).
+  if (const char* check = std::getenv("STUN_CHECK_COMMAND_LINE"); check && *check == '1') {
+    std::cout << command_of(*root) << ": the command line is valid\n";
+    return 0;
+  }
+  apply_globals(globals);
+  for (auto& [cmd, go] : runs) {
+    if (cmd->parsed()) {
+      stun::cli::install_interrupt_handler();
+      return go();
+    }
+  }
+  // No command: the GUI when there is a display to show it on.
+  if (stun::cli::display_available()) {
+#ifdef STUN_FULL_BINARY
+    for (auto& [cmd, go] : runs)
+      if (cmd->get_name() == "gui") return go();
+#else
+    stun::cli::run_in_full_binary("the desktop application");
+#endif
+  }
+  std::cout << root->help();
+  return 0;
 }
 
 }  // namespace
@@ -128,68 +147,8 @@ std::string device_option(const std::vector<std::string>& args) {
 int main(int argc, char** argv) {
   stun::keep_freed_memory();
   stun::cli::remember_arguments(argc, argv);
-  std::vector<std::string> args(argv + 1, argv + argc);
   try {
-    // Global options before the command.
-    size_t pos = 0;
-    while (pos < args.size() && args[pos].rfind("--", 0) == 0) {
-      if (args[pos] == "--help" || args[pos] == "-h") {
-        print_help();
-        return 0;
-      }
-      if (args[pos] == "--version") {
-        std::cout << "stun " STUN_VERSION "\n";
-        return 0;
-      }
-      if (args[pos] == "--allow-outside-root")
-        pos += 1;
-      else if (args[pos] == "--threads" || args[pos] == "--device")
-        pos += 2;
-      else if (args[pos].rfind("--threads=", 0) == 0 || args[pos].rfind("--device=", 0) == 0)
-        pos += 1;
-      else
-        throw stun::StunError("unknown option '" + args[pos] + "' (see 'stun --help')");
-    }
-    const std::string device = device_option(args);
-#ifdef STUN_FULL_BINARY
-    stun::use_thread_count_in_torch();
-    stun::set_thread_count(thread_option(args));
-    stun::set_device(device);
-#else
-    // The light commands run no model; stun-full checks "cuda" against its
-    // LibTorch.
-    if (device != "auto" && device != "cpu" && device != "cuda")
-      throw stun::StunError("--device expects auto, cpu or cuda, got '" + device + "'");
-    stun::set_thread_count(thread_option(args));
-#endif
-    if (pos >= args.size()) {
-      // No command: the GUI when there is a display to show it on.
-      if (stun::cli::display_available()) {
-#ifdef STUN_FULL_BINARY
-        return stun::cli::cmd_gui({});
-#else
-        stun::cli::run_in_full_binary("the desktop application");
-#endif
-      }
-      print_help();
-      return 0;
-    }
-    // --allow-outside-root anywhere: image names may leave their roots.
-    for (const std::string& a : args)
-      if (a == "--allow-outside-root") stun::set_allow_outside_root(true);
-    const std::string name = args[pos];
-    std::vector<std::string> rest;
-    for (size_t i = 0; i < args.size(); ++i) {
-      if (i == pos) continue;
-      // Global --threads before the command is already applied; pass the
-      // rest, where the command's own parser also accepts --threads.
-      if (i < pos || args[i] == "--allow-outside-root") continue;
-      rest.push_back(args[i]);
-    }
-    for (const auto& c : kCommands) {
-      if (name == c.name) return run_command(c, rest);
-    }
-    throw stun::StunError("unknown command '" + name + "' (see 'stun --help')");
+    return run(argc, argv);
   } catch (const stun::Cancelled&) {
     std::cerr << "stun: interrupted; nothing half-written was left behind\n";
     return 130;

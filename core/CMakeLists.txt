@@ -2,7 +2,7 @@
 
 stun_add_library(stun_util
   SOURCES util/error.cpp util/progress.cpp util/atomic_file.cpp util/threads.cpp util/isolated.cpp
-          util/memory.cpp util/storage.cpp
+          util/memory.cpp util/storage.cpp util/options.cpp
   PUBLIC_LINKS Eigen3::Eigen
   LINKS OpenMP::OpenMP_CXX)
 
@@ -87,7 +87,7 @@ target_precompile_headers(stun_train REUSE_FROM stun_model)
 # live curves. Torch-free headers; the GUI calls them through JobRunner.
 stun_add_library(stun_train_jobs
   SOURCES jobs/demo.cpp jobs/experiment.cpp jobs/experiment_table.cpp jobs/embed_job.cpp
-          jobs/train_job.cpp
+          jobs/train_job.cpp jobs/train_request.cpp jobs/embed_request.cpp
   PUBLIC_LINKS stun_jobs stun_io stun_model stun_util nlohmann_json::nlohmann_json
   LINKS stun_train stun_synth stun_eval torch)
 target_precompile_headers(stun_train_jobs REUSE_FROM stun_model)

@@ -25,6 +25,8 @@ packages=(
   # images, data files
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
   libhdf5-dev libmatio-dev libnanoflann-dev nlohmann-json3-dev
+  # the command line: typed options defined once (CLI11, header-only)
+  libcli11-dev
   # Qt 6: widgets, charts, SVG, test
   qt6-base-dev qt6-charts-dev qt6-svg-dev libgl-dev fonts-dejavu-core zlib1g-dev
   # Qt6Charts's CMake package needs Qt6OpenGL's, which Debian ships separately

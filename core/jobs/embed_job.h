@@ -1,12 +1,17 @@
 #pragma once
 // Embedding a dataset split with one or more checkpoints into a run file,
-// for the GUI's "Embed dataset..." (the same core job as `stun embed`).
-// Torch-free header: the LibTorch code stays in embed_job.cpp.
+// for the GUI's "Embed dataset..." (the same core job as `stun embed`). The
+// settings both share are EmbedRequest fields whose options (name, help,
+// default, range) describe_embed_request() describes once: `stun embed`
+// parses into them, the GUI's embedding dialog takes its defaults, ranges
+// and tooltips from them. Torch-free header: the LibTorch code stays in
+// embed_job.cpp.
 
 #include <filesystem>
 #include <string>
 #include <vector>
 
+#include "core/util/options.h"
 #include "core/util/progress.h"
 
 namespace stun {
@@ -23,6 +28,13 @@ struct EmbedRequest {
   int mc_passes = 40;         // stochastic passes of an MC Dropout checkpoint
   bool pfe_by_mls = true;     // a PFE checkpoint also gives NAME_mls, ranked by MLS
 };
+
+// The options `stun embed` and the GUI's embedding dialog share, each bound
+// to its field of `request` (whose values are the defaults): --data
+// (structure), --cities, --keep-panoramas, --db-root, --q-root, --mc-passes
+// and --out. --cities is one comma-separated list per value
+// (split_city_list, core/io/msls.h).
+void describe_embed_request(EmbedRequest& request, OptionSink& sink);
 
 // One method of the run file to be written.
 struct PlannedMethod {

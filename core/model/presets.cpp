@@ -205,4 +205,20 @@ void validate(const Preset& p) {
        "need mining_random_negatives >= 1 and mining_nearest >= negatives_per_tuple >= 1");
 }
 
+Preset preset_with(const std::string& name, const std::vector<std::string>& overrides) {
+  Preset p = preset_by_name(name);
+  for (const auto& s : overrides) {
+    const auto eq = s.find('=');
+    if (eq == std::string::npos) throw StunError("--set expects FIELD=VALUE, got '" + s + "'");
+    apply_override(p, s.substr(0, eq), s.substr(eq + 1));
+  }
+  return p;
+}
+
+std::vector<std::string> preset_names() {
+  std::vector<std::string> names;
+  for (const Preset& p : presets()) names.push_back(p.name);
+  return names;
+}
+
 }  // namespace stun

@@ -48,6 +48,8 @@ struct Preset {
 
 // The presets, in the order a user sees them: paper, cpu, tiny.
 const std::vector<Preset>& presets();
+// The presets' names, in presets() order.
+std::vector<std::string> preset_names();
 // The preset called `name`; throws StunError naming the known presets.
 Preset preset_by_name(const std::string& name);
 
@@ -61,6 +63,10 @@ Preset preset_from_json(const nlohmann::json& j, const Preset& base = {});
 // ("learning_rate", "3e-4"). Throws StunError for an unknown field or a value
 // that does not parse as the field's type, or a value out of range.
 void apply_override(Preset& preset, const std::string& field, const std::string& value);
+
+// The preset called `name` with every "FIELD=VALUE" of `overrides` applied
+// in order (--set); throws StunError naming a malformed one.
+Preset preset_with(const std::string& name, const std::vector<std::string>& overrides);
 
 // Throws StunError if a value is out of range (non-positive size, rate, ...).
 void validate(const Preset& preset);

@@ -8,3 +8,13 @@ add_test(NAME app/derived_reference
          COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/python/derived_reference.py
                  $<TARGET_FILE:stun>)
 set_tests_properties(app/derived_reference PROPERTIES TIMEOUT 300)
+# Every command line README.md and docs/ show parses (required options,
+# choices, ranges, no unknown option), checked by the program itself with
+# STUN_CHECK_COMMAND_LINE=1; and the extraction's own self-test.
+file(GLOB STUN_DOCS_MD ${PROJECT_SOURCE_DIR}/docs/*.md)
+add_test(NAME app/readme_commands
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/app/readme_commands.py
+                 $<TARGET_FILE:stun-full> ${PROJECT_SOURCE_DIR}/README.md ${STUN_DOCS_MD})
+add_test(NAME app/readme_commands_self_test
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/app/readme_commands.py --self-test)
+set_tests_properties(app/readme_commands PROPERTIES TIMEOUT 300)

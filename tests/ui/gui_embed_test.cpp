@@ -24,6 +24,7 @@
 #include <fstream>
 
 #include "core/io/run_file.h"
+#include "core/jobs/train_job.h"
 #include "core/model/stun_net.h"
 #include "core/train/model_file.h"
 #include "tests/ui/city_run.h"

@@ -14,9 +14,10 @@
 #include <QVBoxLayout>
 
 #include <exception>
+#include <map>
 
 #include "core/io/msls.h"
-#include "core/model/presets.h"
+#include "core/util/options.h"
 
 namespace stun::ui {
 namespace {
@@ -41,12 +42,16 @@ EmbedOptionsDialog::EmbedOptionsDialog(const EmbedRequest& request, QWidget* par
   setWindowTitle(tr("Embedding"));
   methods_->setObjectName("embed_methods");
   methods_->setTextFormat(Qt::RichText);
+  // The range and the tooltips from the one description of the embedding
+  // options (core/jobs/embed_job.h), which `stun embed` parses into.
+  EmbedRequest defaults;
+  OptionDocs docs;
+  describe_embed_request(defaults, docs);
+  const OptionDoc& passes = docs.at("mc-passes").doc;
   passes_->setObjectName("embed_mc_passes");
-  passes_->setRange(1, 1000);
+  passes_->setRange(int(passes.min.value_or(1)), int(passes.max.value_or(1000)));
   passes_->setValue(request.mc_passes);
-  passes_->setToolTip(
-      tr("Stochastic forward passes of an MC Dropout model: mu is their mean, sigma^2 their "
-         "per-dimension variance. The paper uses 40; the time grows linearly."));
+  passes_->setToolTip(QString::fromStdString(passes.help));
   mls_->setObjectName("embed_pfe_mls");
   mls_->setChecked(request.pfe_by_mls);
   connect(mls_, &QCheckBox::toggled, this, &EmbedOptionsDialog::refresh);
@@ -57,6 +62,7 @@ EmbedOptionsDialog::EmbedOptionsDialog(const EmbedRequest& request, QWidget* par
   // for a structure file).
   cities_->setObjectName("embed_cities");
   panoramas_->setObjectName("embed_keep_panoramas");
+  panoramas_->setToolTip(QString::fromStdString(docs.at("keep-panoramas").doc.help));
   form->addRow(tr("MSLS cities"), cities_);
   form->addRow(QString(), panoramas_);
   const bool msls = is_msls_folder(request.structure);
@@ -128,16 +134,35 @@ TrainDialog::TrainDialog(QWidget* parent, bool run_open)
       resume_(new QCheckBox(tr("resume from the output folder's last.pt"))),
       add_(new QCheckBox(tr("add the result to the open run when training ends"))) {
   setWindowTitle(tr("Train a model"));
+  // Defaults, choices, ranges and tooltips from the one description of the
+  // training options (core/jobs/train_job.h), which the CLI parses into.
+  TrainRequest defaults;
+  OptionDocs docs;
+  describe_train_request("gui", defaults, docs);
+  auto tip = [&docs](QWidget* w, const char* option) {
+    w->setToolTip(QString::fromStdString(docs.at(option).doc.help));
+  };
+  auto choices = [&docs](QComboBox* box, const char* option, const std::string& current) {
+    for (const std::string& c : docs.at(option).doc.choices)
+      box->addItem(QString::fromStdString(c));
+    box->setCurrentText(QString::fromStdString(current));
+  };
   method_->setObjectName("train_method");
-  const QStringList labels{tr("teacher (metric learning)"), tr("STUN student (from a teacher)"),
-                           tr("MC Dropout baseline"), tr("BTL baseline (Bayesian triplet loss)"),
-                           tr("PFE baseline (from a teacher)")};
-  const auto& methods = trainable_methods();
-  for (size_t i = 0; i < methods.size(); ++i)
-    method_->addItem(labels.value(int(i), QString::fromStdString(methods[i])),
-                     QString::fromStdString(methods[i]));
+  const std::map<std::string, QString> labels{{"teacher", tr("teacher (metric learning)")},
+                                              {"student", tr("STUN student (from a teacher)")},
+                                              {"mc_dropout", tr("MC Dropout baseline")},
+                                              {"btl", tr("BTL baseline (Bayesian triplet loss)")},
+                                              {"pfe", tr("PFE baseline (from a teacher)")}};
+  for (const std::string& m : docs.at("method").doc.choices) {
+    const auto label = labels.find(m);
+    method_->addItem(label == labels.end() ? QString::fromStdString(m) : label->second,
+                     QString::fromStdString(m));
+  }
+  method_->setCurrentIndex(method_->findData(QString::fromStdString(defaults.method)));
+  tip(method_, "method");
   data_->setObjectName("train_data");
   data_->setPlaceholderText(tr("dataset folder (structure/, database/, queries/)"));
+  tip(data_, "data");
   auto* browse = new QPushButton(tr("Browse..."));
   connect(browse, &QPushButton::clicked, this, [this] {
     const QString d = QFileDialog::getExistingDirectory(this, tr("Dataset folder"));
@@ -148,6 +173,7 @@ TrainDialog::TrainDialog(QWidget* parent, bool run_open)
   data_row->addWidget(browse);
   teacher_->setObjectName("train_teacher");
   teacher_->setPlaceholderText(tr("the trained teacher's best.pt"));
+  tip(teacher_, "teacher");
   auto* browse_teacher = new QPushButton(tr("Browse..."));
   connect(browse_teacher, &QPushButton::clicked, this, [this] {
     const QString f = QFileDialog::getOpenFileName(this, tr("Teacher checkpoint"), {},
@@ -158,12 +184,21 @@ TrainDialog::TrainDialog(QWidget* parent, bool run_open)
   teacher_row->addWidget(teacher_, 1);
   teacher_row->addWidget(browse_teacher);
   out_->setObjectName("train_out");
-  for (const Preset& p : presets()) preset_->addItem(QString::fromStdString(p.name));
-  preset_->setCurrentText("tiny");
-  loss_->addItems({"triplet", "contrastive", "quadruplet"});
-  epochs_->setRange(0, 1000);
+  tip(out_, "out");
+  preset_->setObjectName("train_preset");
+  choices(preset_, "preset", defaults.preset);
+  tip(preset_, "preset");
+  loss_->setObjectName("train_loss");
+  choices(loss_, "loss", defaults.loss);
+  tip(loss_, "loss");
+  epochs_->setObjectName("train_epochs");
+  epochs_->setRange(int(docs.at("epochs").doc.min.value_or(0)), 1000);
+  epochs_->setValue(int(defaults.epochs));
   epochs_->setSpecialValueText(tr("the preset's"));
+  tip(epochs_, "epochs");
   resume_->setObjectName("train_resume");
+  resume_->setChecked(defaults.resume);
+  tip(resume_, "resume");
   add_->setObjectName("train_add_to_run");
   add_->setEnabled(run_open);
   add_->setToolTip(run_open ? tr("Embed the open run's images with the best checkpoint and add "

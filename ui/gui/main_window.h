@@ -32,8 +32,11 @@
 #include "core/jobs/derived_methods.h"
 #include "core/jobs/embed_job.h"
 #include "core/jobs/method_comparison.h"
-#include "core/jobs/train_job.h"
 #include "ui/job_runner.h"
+
+namespace stun {
+struct TrainRequest;
+}
 
 QT_BEGIN_NAMESPACE
 class QComboBox;

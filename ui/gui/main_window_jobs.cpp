@@ -24,6 +24,8 @@
 #include "ui/gui/job_dialogs.h"
 #include "ui/gui/job_status_bar.h"
 #include "ui/gui/main_window.h"
+
+#include "core/jobs/train_job.h"
 #include "ui/gui/message.h"
 #include "ui/gui/recent_files.h"
 #include "ui/gui/session.h"
@@ -294,14 +296,13 @@ bool MainWindow::train(const TrainRequest& request, bool add_to_run) {
     show_message(this, MessageKind::Error, tr("Training failed"), message);
   };
   auto job = [this, request, best](const JobContext& ctx) {
-    *best = train_job(
-        request,
-        [this](const TrainingCurves& curves) {
-          // Worker thread: hand a copy of the curves to the window.
-          QMetaObject::invokeMethod(
-              this, [this, curves] { show_live_curves(curves); }, Qt::QueuedConnection);
-        },
-        ctx);
+    TrainEvents events;
+    events.curves = [this](const TrainingCurves& curves) {
+      // Worker thread: hand a copy of the curves to the window.
+      QMetaObject::invokeMethod(
+          this, [this, curves] { show_live_curves(curves); }, Qt::QueuedConnection);
+    };
+    *best = train_job(request, events, ctx).best_checkpoint;
   };
   if (!start_job(kTrainJob, tr("training"), std::move(job), std::move(h))) return false;
   emit state_->training_curves(TrainingCurves{});  // none yet

@@ -1,0 +1,76 @@
+#pragma once
+// The command line on CLI11: one root `stun` with the global options, one
+// subcommand per command. A command declares its options once, each bound
+// to a typed field (its default), through CliOptions (an OptionSink, so the
+// options the request structs describe, core/util/options.h, bind the same
+// way); the help, the required checks, the choices and the ranges all come
+// from that declaration.
+
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/util/options.h"
+
+namespace stun::cli {
+
+// What a command does once its options are parsed: the exit code.
+using Run = std::function<int()>;
+
+// Declares a command's options on `cmd` (bound to state the returned Run
+// owns) and returns what runs it.
+using Define = Run (*)(CLI::App& cmd);
+
+// Binds described options to a CLI11 command. A number's range and a
+// text's choices become checks that name the option; a required option is
+// required; the field's value is the default shown in the help.
+class CliOptions : public OptionSink {
+ public:
+  explicit CliOptions(CLI::App& cmd) : cmd_(&cmd) {}
+  void text(const OptionDoc& doc, std::string& field) override;
+  void path(const OptionDoc& doc, std::filesystem::path& field) override;
+  void integer(const OptionDoc& doc, int64_t& field) override;
+  void integer(const OptionDoc& doc, int& field) override;
+  void real(const OptionDoc& doc, double& field) override;
+  void flag(const OptionDoc& doc, bool& field) override;
+  void texts(const OptionDoc& doc, std::vector<std::string>& field) override;
+  // A positional argument (NAME in the usage line).
+  void positional(const std::string& name, std::string& field, const std::string& help,
+                  bool required = true);
+  void positionals(const std::string& name, std::vector<std::string>& field,
+                   const std::string& help);
+
+ private:
+  CLI::Option* finish(CLI::Option* o, const OptionDoc& doc, const std::string& default_text,
+                      bool integral = false);
+  CLI::App* cmd_;
+};
+
+// Whether option `name` (without dashes) was given on `cmd`'s command line.
+bool given(const CLI::App& cmd, const std::string& name);
+
+// The global options, parsed once by the root before or after the command.
+struct GlobalOptions {
+  int threads = 0;              // 0: all cores
+  std::string device = "auto";  // auto | cpu | cuda
+  bool allow_outside_root = false;
+};
+
+// The root command: STUN Studio's description, --version, the global
+// options (which every command also accepts after its name) and the help
+// format every command shares.
+std::unique_ptr<CLI::App> make_root(GlobalOptions& globals, const std::string& version);
+
+// A command's long description (shown by `stun CMD --help` under its usage
+// line; the one-line summary is the root's list).
+void describe(CLI::App& cmd, const std::string& text);
+
+// Parses "1,5,10" into positive integers; throws StunError naming the option.
+std::vector<int> parse_int_list(const std::string& text, const std::string& option);
+
+// "a,b,,c" -> {"a", "b", "c"}: a comma-separated list option (--methods).
+std::vector<std::string> split_list(const std::string& s);
+
+}  // namespace stun::cli
