@@ -102,6 +102,24 @@ class CliTest : public QObject {
     r = run_stun({"eval", "--no-such-option"});
     QVERIFY(r.code != 0);
     QVERIFY(r.err.contains("--no-such-option"));
+    // Options are typed, with their defaults in the help and their ranges and
+    // choices checked while parsing, naming the option; globals go anywhere.
+    r = run_stun({"train-teacher", "--help"});
+    QCOMPARE(r.code, 0);
+    QVERIFY2(r.out.contains("(default: cpu)") && r.out.contains("(required)"), qPrintable(r.out));
+    r = run_stun(
+        {"train-baseline", "--method", "btl", "--data", "d", "--out", "o", "--dropout", "1.5"});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("--dropout") && r.err.contains("1.5"), qPrintable(r.err));
+    r = run_stun({"train-teacher", "--data", "d", "--out", "o", "--loss", "hinge"});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("--loss") && r.err.contains("quadruplet"), qPrintable(r.err));
+    r = run_stun({"train-teacher", "--out", "o"});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("--data"), qPrintable(r.err));
+    r = run_stun({"eval", "--bins", "010", "--threads", "0"});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("--threads"), qPrintable(r.err));
   }
 
   // `stun` links neither LibTorch, Qt nor OpenCV's codecs; the commands that need them run in

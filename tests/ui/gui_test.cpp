@@ -1266,6 +1266,14 @@ class GuiTest : public QObject {
     auto* add = d.findChild<QCheckBox*>("train_add_to_run");
     QVERIFY(method && teacher && out && resume && add);
     QCOMPARE(method->count(), int(trainable_methods().size()));
+    // The dialog's defaults and tooltips are the described options' (the CLI's).
+    auto* preset = d.findChild<QComboBox*>("train_preset");
+    auto* loss = d.findChild<QComboBox*>("train_loss");
+    QVERIFY(preset && loss);
+    QCOMPARE(preset->currentText().toStdString(), TrainRequest{}.preset);
+    QCOMPARE(loss->currentText().toStdString(), TrainRequest{}.loss);
+    QCOMPARE(loss->count(), 3);
+    QVERIFY(preset->toolTip().contains("preset"));
     QVERIFY(!teacher->isEnabled());  // a teacher learns from none
     method->setCurrentIndex(method->findData("student"));
     QVERIFY(teacher->isEnabled());
