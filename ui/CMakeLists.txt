@@ -37,7 +37,7 @@ add_library(stun_gui STATIC ${STUN_QRC_SOURCES} ${STUN_GUI_VIEW_SOURCES} gui/res
   gui/start_page.cpp gui/recent_files.cpp gui/job_dialogs.cpp gui/query_selection.cpp
   gui/view.cpp gui/view_state.cpp gui/views.cpp
   gui/demo_dialog.cpp gui/main_window.cpp gui/main_window_jobs.cpp gui/main_window_methods.cpp
-  gui/main_window_browser.cpp gui/main_window_compare.cpp gui/main_window_slice.cpp
+  gui/main_window_search.cpp gui/main_window_compare.cpp gui/main_window_slice.cpp
   gui/main_window_parts.cpp)
 target_include_directories(stun_gui PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stun_gui PUBLIC stun_report stun_charts stun_ui Qt6::Widgets

@@ -27,6 +27,7 @@
 #include "ui/gui/job_dialogs.h"
 #include "ui/gui/job_status_bar.h"
 #include "ui/gui/message.h"
+#include "ui/gui/query_browser_view.h"
 #include "ui/gui/query_model.h"
 #include "ui/gui/query_selection.h"
 #include "ui/gui/recent_files.h"
@@ -48,14 +49,10 @@ MainWindow::MainWindow(QWidget* parent)
       start_(new StartPage),
       tabs_(new QTabWidget),
       state_(new ViewState(this)),
-      browser_(new QTableView),
-      model_(new QueryTableModel(this)),
-      proxy_(new QueryFilterProxy(this)),
-      browser_status_(new QLabel),
-      condition_(new QLineEdit),
+      browser_(new QueryBrowserView),
+      selection_(browser_->selection()),
       search_(new QLineEdit),
       second_box_(new QComboBox),
-      agreement_box_(new QComboBox),
       method_box_(new QComboBox),
       metric_box_(new QComboBox) {
   setWindowTitle(tr("STUN Studio"));
@@ -70,8 +67,7 @@ MainWindow::MainWindow(QWidget* parent)
   stack_->addWidget(start_);
   stack_->addWidget(tabs_);
   setCentralWidget(stack_);
-  QDockWidget* browser_dock = make_browser_dock();
-  make_views(browser_dock);
+  QDockWidget* browser_dock = make_views();
   make_toolbar();
   statusBar()->addPermanentWidget(status_);
 
@@ -80,14 +76,9 @@ MainWindow::MainWindow(QWidget* parent)
   connect(start_, &StartPage::train_requested, this, &MainWindow::choose_training);
   connect(start_, &StartPage::demo_requested, this, &MainWindow::run_demo);
   connect(start_, &StartPage::recent_activated, this, &MainWindow::open_file);
-  // The views' requests.
-  connect(selection_, &QuerySelection::current_requested, this, &MainWindow::set_current_query);
-  connect(selection_, &QuerySelection::queries_requested, this, &MainWindow::select_queries);
-  connect(selection_, &QuerySelection::step_requested, this, &MainWindow::step_query);
+  // The views' requests (the browser answers the selection's).
   connect(state_, &ViewState::method_requested, this, &MainWindow::set_method);
   connect(state_, &ViewState::export_matches_requested, this, &MainWindow::choose_export_matches);
-  connect(state_, &ViewState::query_bins_changed, this,
-          [this] { model_->set_bins(state_->query_bins()); });
 
   make_menus();
   restore_settings(browser_dock);
@@ -107,15 +98,12 @@ void MainWindow::show_session(std::unique_ptr<Session> session) {
   method_ = -1;
   setWindowTitle(tr("%1 - STUN Studio").arg(QString::fromStdString(session_->path.string())));
   second_name_.clear();
-  agreement_ = -1;
   selection_->set_slice({}, 0);
   {
     const QSignalBlocker block(slice_edit_);
     slice_edit_->clear();
   }
-  set_query_condition({});
   attach_views(-1);
-  size_attribute_columns();
   rebuild_methods_menu();
   stack_->setCurrentIndex(1);
   if (session_->num_missing_images > 0) {
@@ -133,10 +121,7 @@ void MainWindow::show_session(std::unique_ptr<Session> session) {
 
 void MainWindow::detach_views() {
   // Views drop their pointers into the session before it changes or goes.
-  model_->set_method(nullptr, -1);
   second_ = -1;
-  comparison_ = {};
-  proxy_->set_agreement({});
   state_->detach();
 }
 
@@ -167,7 +152,6 @@ void MainWindow::close_file() {
   detach_views();
   state_->attach(nullptr);
   second_name_.clear();
-  agreement_ = -1;
   {
     const QSignalBlocker block(method_box_);
     method_box_->clear();
@@ -180,9 +164,7 @@ void MainWindow::close_file() {
     slice_edit_->clear();
   }
   fill_second_box();
-  set_query_condition({});
   stack_->setCurrentIndex(0);
-  browser_status_->clear();
   setWindowTitle(tr("STUN Studio"));
   rebuild_methods_menu();
 }
@@ -195,9 +177,9 @@ void MainWindow::set_method(int method) {
   }
   const int64_t current = current_query();
   method_ = method;
-  model_->set_method(session_.get(), method_);
   // The views follow: the reliability diagram's bins reach the browser.
-  state_->set_method(method_, apply_second());
+  state_->set_method(method_, wanted_second());
+  second_ = state_->second();
   clear_filter();
   set_current_query(current >= 0 ? current : 0);
 }
@@ -213,68 +195,38 @@ void MainWindow::set_metric(const MetricSpec& metric) {
   state_->set_metric(metric_);
 }
 
-void MainWindow::step_query(int delta) {
-  const int rows = proxy_->rowCount();
-  if (rows == 0) return;  // an empty filter: no row to move to
-  const QModelIndex i = browser_->currentIndex();
-  const int row = std::clamp((i.isValid() ? i.row() : -1) + delta, 0, rows - 1);
-  const QModelIndex next = proxy_->index(row, 0);
-  browser_->selectionModel()->setCurrentIndex(
-      next, QItemSelectionModel::ClearAndSelect | QItemSelectionModel::Rows);
-  browser_->scrollTo(next);
-}
+void MainWindow::step_query(int delta) { browser_->step(delta); }
 
 int64_t MainWindow::current_query() const { return selection_->current(); }
 
 std::vector<int64_t> MainWindow::selected_queries() const { return selection_->selected(); }
 
-void MainWindow::set_current_query(int64_t query) {
-  if (!session_ || query < 0 || query >= session_->run.dataset.num_queries()) return;
-  QModelIndex i = proxy_->mapFromSource(model_->index(int(query), 0));
-  if (!i.isValid()) {
-    clear_filter();
-    i = proxy_->mapFromSource(model_->index(int(query), 0));
-  }
-  if (!i.isValid() && proxy_->agreement_active()) {
-    // Hidden by the method-against-method filter: lift it to show the query.
-    agreement_ = -1;
-    proxy_->set_agreement({});
-    const QSignalBlocker block(agreement_box_);
-    agreement_box_->setCurrentIndex(0);
-    update_browser_status();
-    i = proxy_->mapFromSource(model_->index(int(query), 0));
-  }
-  browser_->selectionModel()->setCurrentIndex(
-      i, QItemSelectionModel::ClearAndSelect | QItemSelectionModel::Rows);
-  browser_->scrollTo(i);
-}
+void MainWindow::set_current_query(int64_t query) { browser_->show_query(query); }
 
 void MainWindow::select_queries(const std::vector<int64_t>& queries) {
-  if (!session_) return;
-  proxy_->set_query_filter(queries, session_->run.dataset.num_queries());
-  const int rows = proxy_->rowCount();
-  update_browser_status(tr("filtered"));
-  if (rows == 0) return;
-  const QItemSelection all(proxy_->index(0, 0), proxy_->index(rows - 1, proxy_->columnCount() - 1));
-  browser_->selectionModel()->setCurrentIndex(proxy_->index(0, 0), QItemSelectionModel::NoUpdate);
-  browser_->selectionModel()->select(all, QItemSelectionModel::ClearAndSelect);
-  browser_->scrollToTop();
+  browser_->select_queries(queries);
 }
 
-void MainWindow::show_only_selected() {
-  const std::vector<int64_t> selected = selected_queries();
-  const int64_t current = current_query();
-  if (selected.empty()) return;
-  proxy_->set_query_filter(selected, session_->run.dataset.num_queries());
-  update_browser_status(tr("selected"));
-  const QModelIndex i = proxy_->mapFromSource(model_->index(int(current), 0));
-  if (i.isValid()) browser_->scrollTo(i);
+void MainWindow::show_only_selected() { browser_->show_only_selected(); }
+
+void MainWindow::clear_filter() { browser_->clear_filter(); }
+
+bool MainWindow::set_query_condition(const QString& text) { return browser_->set_condition(text); }
+
+bool MainWindow::set_agreement_filter(int agreement) {
+  return browser_->set_agreement_filter(agreement);
 }
 
-void MainWindow::clear_filter() {
-  proxy_->clear_query_filter();
-  update_browser_status();
+void MainWindow::export_browser_rows(const std::filesystem::path& path) const {
+  browser_->export_rows(path);
 }
+
+const MethodComparison& MainWindow::comparison() const { return state_->comparison(); }
+QLineEdit* MainWindow::condition_edit() const { return browser_->condition_edit(); }
+QComboBox* MainWindow::agreement_box() const { return browser_->agreement_box(); }
+QTableView* MainWindow::browser() const { return browser_->table(); }
+QueryFilterProxy* MainWindow::proxy() const { return browser_->proxy(); }
+QueryTableModel* MainWindow::query_model() const { return browser_->model(); }
 
 QStringList MainWindow::screenshot(const QString& dir) {
   QDir().mkpath(dir);
@@ -307,7 +259,6 @@ QStringList MainWindow::screenshot(const QString& dir) {
     const QString f = dir + "/" + v->name() + ".png";
     if (v->screenshot().save(f)) files << f;
   }
-  save(browser_->parentWidget(), "query_browser");
   return files;
 }
 

@@ -55,6 +55,7 @@ class DemoDialog;
 class FigureView;
 class ImageCache;
 class JobStatusBar;
+class QueryBrowserView;
 class QueryFilterProxy;
 class QuerySelection;
 class QueryTableModel;
@@ -133,7 +134,7 @@ class MainWindow : public QMainWindow {
   // Sideways"); empty lifts it. On a parse error the condition is left as it
   // was, the error is shown under the browser and false returned.
   bool set_query_condition(const QString& text);
-  QLineEdit* condition_edit() const { return condition_; }
+  QLineEdit* condition_edit() const;
   // The slice control (the toolbar's slice box): restricts every chart
   // (reliability, histogram spread, precision-recall, cleaning, decision,
   // map, attributes, versus) to the queries satisfying `text`, a condition
@@ -178,9 +179,9 @@ class MainWindow : public QMainWindow {
   // The browser's filter on the two methods' top-1 outcomes: -1 all queries,
   // else an Agreement (A right and B wrong, ...). False without a second method.
   bool set_agreement_filter(int agreement);
-  const MethodComparison& comparison() const { return comparison_; }
+  const MethodComparison& comparison() const;
   QComboBox* second_box() const { return second_box_; }
-  QComboBox* agreement_box() const { return agreement_box_; }
+  QComboBox* agreement_box() const;
   void set_metric(const MetricSpec& metric);
 
   // Writes every figure, Table I and the metrics into `dir` (as stun report).
@@ -210,9 +211,12 @@ class MainWindow : public QMainWindow {
   ViewState* view_state() const { return state_; }
 
   QTabWidget* tabs() const { return tabs_; }
-  QTableView* browser() const { return browser_; }
-  QueryFilterProxy* proxy() const { return proxy_; }
-  QueryTableModel* query_model() const { return model_; }
+  // The query browser (the window's own view, ui/gui/query_browser_view.h)
+  // and its table, filter and model.
+  QueryBrowserView* query_browser() const { return browser_; }
+  QTableView* browser() const;
+  QueryFilterProxy* proxy() const;
+  QueryTableModel* query_model() const;
   // The one selection the views observe (the browser's rows as queries).
   QuerySelection* selection() const { return selection_; }
   QMenu* methods_menu() const { return methods_menu_; }
@@ -237,11 +241,11 @@ class MainWindow : public QMainWindow {
   void dropEvent(QDropEvent* event) override;
 
  private:
-  // The registered views in their tabs and docks, attached to the state.
-  void make_views(QDockWidget* browser_dock);
+  // The query browser's dock, then the registered views in their tabs and
+  // docks, all attached to the state.
+  QDockWidget* make_views();
   // The tab holding view `v`, -1 for a docked view.
   int tab_of(View* v) const;
-  QDockWidget* make_browser_dock();
   void make_toolbar();
   void make_menus();
   void restore_settings(QDockWidget* browser_dock);
@@ -281,32 +285,19 @@ class MainWindow : public QMainWindow {
   QTabWidget* tabs_;
   ViewState* state_;
   std::vector<View*> views_;  // owned by their widgets, children of the window
-  QTableView* browser_;
-  QueryTableModel* model_;
-  QueryFilterProxy* proxy_;
-  QuerySelection* selection_ = nullptr;
-  QLabel* browser_status_;
-  QLineEdit* condition_;
-  QString condition_text_;  // the condition in force (canonical), empty for none
-  // "N of M queries" with the condition and the filter in force.
-  void update_browser_status(const QString& filter = {});
-  // Widths of the attribute columns, from their headers.
-  void size_attribute_columns();
-  // The second method: its box's entries, the comparison, the columns and
-  // the agreement filter follow it; the views follow ViewState::second.
+  QueryBrowserView* browser_;
+  QuerySelection* selection_;
+  // The second method's box entries; the views (the browser's columns and
+  // agreement filter among them) follow ViewState::second.
   void fill_second_box();
-  // The compared method for the current one (second_name_), the browser's
-  // columns and filter; returns it (-1 none).
-  int apply_second();
+  // The method asked for as second (second_name_) in the session, -1 none.
+  int wanted_second() const;
   QLineEdit* search_;
   int second_ = -1;
   QString second_name_;  // kept across a rebuild of the methods
-  int agreement_ = -1;   // the agreement filter in force (-1 none)
-  MethodComparison comparison_;
   QLineEdit* slice_edit_ = nullptr;
   QString slice_error_;
   QComboBox* second_box_;
-  QComboBox* agreement_box_;
   QComboBox* method_box_;
   QComboBox* metric_box_;
   RecentFiles* recent_ = nullptr;

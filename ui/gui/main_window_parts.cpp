@@ -1,7 +1,7 @@
 // MainWindow's parts built once, in the constructor: the registered views
-// in their tabs and docks, the query browser's dock, the toolbar (method, second method, metric,
-// slice, search), the menus, and the settings restored. The behaviour
-// behind them lives in main_window.cpp and its siblings.
+// in their tabs and docks beside the query browser's dock, the toolbar (method, second method,
+// metric, slice, search), the menus, and the settings restored. The behaviour behind them lives in
+// main_window.cpp and its siblings.
 
 #include <QAction>
 #include <QComboBox>
@@ -26,6 +26,7 @@
 
 #include "ui/gui/main_window.h"
 #include "ui/gui/message.h"
+#include "ui/gui/query_browser_view.h"
 #include "ui/gui/query_model.h"
 #include "ui/gui/query_selection.h"
 #include "ui/gui/recent_files.h"
@@ -38,10 +39,18 @@
 
 namespace stun::ui {
 
-void MainWindow::make_views(QDockWidget* browser_dock) {
+QDockWidget* MainWindow::make_views() {
   tabs_->setDocumentMode(true);
   const ViewContext context{state_, selection_, cache_};
-  QDockWidget* right = browser_dock;
+  // The query browser first: its rows are the selection the others observe,
+  // and the other right-hand docks tabify with its dock.
+  auto* browser_dock = new QDockWidget(browser_->title());
+  browser_dock->setObjectName("browser_dock");
+  browser_->setObjectName(browser_->name());
+  browser_dock->setWidget(browser_);
+  addDockWidget(Qt::RightDockWidgetArea, browser_dock);
+  views_.push_back(browser_);
+  browser_->attach(context);
   for (View* v : make_registered_views()) {
     views_.push_back(v);
     QWidget* w = v->widget();
@@ -67,81 +76,14 @@ void MainWindow::make_views(QDockWidget* browser_dock) {
         const bool bottom = v->place() == View::Place::BottomDock;
         addDockWidget(bottom ? Qt::BottomDockWidgetArea : Qt::RightDockWidgetArea, dock);
         // Beside the query browser, one tab each.
-        if (!bottom) tabifyDockWidget(right, dock);
+        if (!bottom) tabifyDockWidget(browser_dock, dock);
         break;
       }
     }
     v->attach(context);
   }
   browser_dock->raise();
-}
-
-QDockWidget* MainWindow::make_browser_dock() {
-  proxy_->setSourceModel(model_);
-  browser_->setModel(proxy_);
-  selection_ = new QuerySelection(browser_->selectionModel(), proxy_, this);
-  browser_->setSortingEnabled(true);
-  browser_->sortByColumn(QueryTableModel::Query, Qt::AscendingOrder);
-  browser_->setSelectionBehavior(QAbstractItemView::SelectRows);
-  browser_->setSelectionMode(QAbstractItemView::ExtendedSelection);
-  browser_->verticalHeader()->setVisible(false);
-  browser_->verticalHeader()->setDefaultSectionSize(22);
-  browser_->horizontalHeader()->setStretchLastSection(true);
-  browser_->setAlternatingRowColors(true);
-  browser_->setWordWrap(false);
-  browser_->setHorizontalScrollBarPolicy(Qt::ScrollBarAsNeeded);
-  // Fixed widths from the header texts (sizing to contents would read all
-  // rows); the uncertainty's six significant digits can be 11 characters.
-  for (int c = 0; c < QueryTableModel::NumColumns; ++c) {
-    const QString h = model_->headerData(c, Qt::Horizontal).toString();
-    int w = std::max(c == 0 ? 52 : 68, browser_->fontMetrics().horizontalAdvance(h) + 18);
-    if (c == QueryTableModel::Uncertainty)
-      w = std::max(w, browser_->fontMetrics().horizontalAdvance("0.000161557") + 14);
-    browser_->setColumnWidth(c, w);
-  }
-  auto* box = new QWidget;
-  auto* clear = new QPushButton(tr("Show all"));
-  clear->setToolTip(tr("Clear the filter (a reliability bin or a selection)"));
-  connect(clear, &QPushButton::clicked, this, &MainWindow::clear_filter);
-  auto* only = new QPushButton(tr("Only selected"));
-  only->setToolTip(tr("Filter the browser to the selected queries"));
-  connect(only, &QPushButton::clicked, this, &MainWindow::show_only_selected);
-  auto* top = new QHBoxLayout;
-  top->addWidget(browser_status_, 1);
-  top->addWidget(only);
-  top->addWidget(clear);
-  browser_status_->setObjectName("browser_status");
-  condition_->setObjectName("browser_condition");
-  condition_->setClearButtonEnabled(true);
-  connect(condition_, &QLineEdit::returnPressed, this,
-          [this] { set_query_condition(condition_->text()); });
-  connect(condition_, &QLineEdit::textChanged, this, [this](const QString& t) {
-    if (t.isEmpty() && !condition_text_.isEmpty()) set_query_condition({});
-  });
-  agreement_box_->setObjectName("agreement_box");
-  agreement_box_->setSizeAdjustPolicy(QComboBox::AdjustToMinimumContentsLengthWithIcon);
-  agreement_box_->setMinimumContentsLength(16);
-  agreement_box_->setToolTip(
-      tr("With a second method (the toolbar's 'against' box): only the queries where the two "
-         "methods' top-1 outcomes are as chosen"));
-  connect(agreement_box_, &QComboBox::activated, this,
-          [this](int index) { set_agreement_filter(agreement_box_->itemData(index).toInt()); });
-  auto* filters = new QHBoxLayout;
-  filters->addWidget(condition_, 1);
-  filters->addWidget(agreement_box_);
-  auto* layout = new QVBoxLayout(box);
-  layout->setContentsMargins(4, 4, 4, 4);
-  layout->addLayout(top);
-  layout->addLayout(filters);
-  layout->addWidget(browser_);
-  auto* dock = new QDockWidget(tr("Query browser"));
-  dock->setObjectName("browser_dock");
-  dock->setWidget(box);
-  addDockWidget(Qt::RightDockWidgetArea, dock);
-  connect(proxy_, &QAbstractItemModel::layoutChanged, this, [this] {
-    if (browser_->currentIndex().isValid()) browser_->scrollTo(browser_->currentIndex());
-  });
-  return dock;
+  return browser_dock;
 }
 
 void MainWindow::make_toolbar() {
@@ -238,7 +180,7 @@ void MainWindow::make_menus() {
     if (f.isEmpty()) return;
     try {
       export_browser_rows(f.toStdString());
-      statusBar()->showMessage(tr("wrote %1 rows to %2").arg(proxy_->rowCount()).arg(f), 8000);
+      statusBar()->showMessage(tr("wrote %1 rows to %2").arg(proxy()->rowCount()).arg(f), 8000);
     } catch (const std::exception& e) {
       show_message(this, MessageKind::Error, tr("Export failed"), QString::fromUtf8(e.what()));
     }

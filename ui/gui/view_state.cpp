@@ -2,6 +2,7 @@
 
 #include <utility>
 
+#include "core/util/error.h"
 #include "ui/gui/session.h"
 
 namespace stun::ui {
@@ -26,6 +27,7 @@ void ViewState::detach() {
   session_ = nullptr;
   method_ = -1;
   second_ = -1;
+  comparison_ = {};
   query_bins_.clear();
 }
 
@@ -33,6 +35,7 @@ void ViewState::attach(const Session* session) {
   session_ = session;
   method_ = -1;
   second_ = -1;
+  comparison_ = {};
   emit session_changed();
 }
 
@@ -44,15 +47,27 @@ int method_of(const Session* s, int method) {
 
 }  // namespace
 
+void ViewState::compare_with(int second) {
+  second_ = method_ >= 0 ? method_of(session_, second) : -1;
+  comparison_ = {};
+  if (second_ < 0) return;
+  try {
+    comparison_ = compare_methods(*session_->methods[size_t(method_)].eval,
+                                  *session_->methods[size_t(second_)].eval);
+  } catch (const StunError&) {
+    second_ = -1;  // not evaluated on the same queries: nothing to compare
+  }
+}
+
 void ViewState::set_method(int method, int second) {
   method_ = method_of(session_, method);
-  second_ = method_of(session_, second);
+  compare_with(second);
   emit method_changed(method_);
   emit second_changed(second_);
 }
 
 void ViewState::set_second(int second) {
-  second_ = method_of(session_, second);
+  compare_with(second);
   emit second_changed(second_);
 }
 

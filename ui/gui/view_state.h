@@ -25,6 +25,7 @@
 #include "core/eval/binning.h"
 #include "core/eval/recognition.h"
 #include "core/io/run_file.h"
+#include "core/jobs/method_comparison.h"
 
 namespace stun::ui {
 
@@ -46,6 +47,10 @@ class ViewState : public QObject {
   // method compared with it (-1 none).
   int method() const { return method_; }
   int second() const { return second_; }
+  // The two methods' top-1 outcomes query by query over the whole session
+  // (empty without a second method). A second method not evaluated on the
+  // same queries as the current one is refused: second() is then -1.
+  const MethodComparison& comparison() const { return comparison_; }
   const MetricSpec& metric() const { return metric_; }
   // The reliability diagram's bin of each of the run's queries for the
   // current method (-1: none), as the diagram draws them, and its bins'
@@ -96,7 +101,10 @@ class ViewState : public QObject {
   const Session* session_ = nullptr;
   int method_ = -1;
   int second_ = -1;
+  MethodComparison comparison_;
   MetricSpec metric_;
+  // Sets second_ and comparison_ for the current method.
+  void compare_with(int second);
   std::vector<int64_t> query_bins_;
   int num_bins_ = 10;
   BinningKind binning_ = BinningKind::Zoomed;
