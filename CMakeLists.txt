@@ -39,6 +39,13 @@ find_package(OpenMP REQUIRED)
 # The evaluation engine's products go straight to BLAS (cblas_sgemm); on
 # Debian libblas.so.3 is OpenBLAS once setup.sh has made it the alternative.
 find_package(BLAS REQUIRED)
+# The BLAS as the libraries link it: as usual, except into a target whose
+# STUN_LAZY_BLAS property is on (the light `stun`), which loads it on first
+# use after fitting its threads to an address-space limit (app/lazy_blas.cpp,
+# app/address_limit.h).
+add_library(stun_blas INTERFACE)
+target_link_libraries(stun_blas
+                      INTERFACE "$<$<NOT:$<BOOL:$<TARGET_PROPERTY:STUN_LAZY_BLAS>>>:BLAS::BLAS>")
 include(StunOpenCV)
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(nanoflann REQUIRED)

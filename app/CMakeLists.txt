@@ -9,7 +9,7 @@
 # So `stun eval` starts in milliseconds instead of LibTorch's 0.7 s.
 
 # The commands without LibTorch or Qt.
-add_library(stun_cli_light STATIC cli.cpp terminal.cpp print_metrics.cpp cmd_eval.cpp cmd_info.cpp
+add_library(stun_cli_light STATIC cli.cpp terminal.cpp address_limit.cpp print_metrics.cpp cmd_eval.cpp cmd_info.cpp
             cmd_bench.cpp cmd_import.cpp dataset_args.cpp derived_args.cpp full_binary.cpp)
 target_include_directories(stun_cli_light PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stun_cli_light PUBLIC stun_jobs stun_synth stun_io stun_eval stun_pickle
@@ -24,8 +24,12 @@ target_link_libraries(stun_cli PUBLIC stun_cli_light stun_train_jobs stun_train 
 # command includes both (demo: training + report).
 target_compile_definitions(stun_cli PRIVATE QT_NO_KEYWORDS)
 
-add_executable(stun main.cpp info_light.cpp)
-target_link_libraries(stun PRIVATE stun_cli_light)
+add_executable(stun main.cpp info_light.cpp lazy_blas.cpp)
+target_link_libraries(stun PRIVATE stun_cli_light ${CMAKE_DL_LIBS})
+# The BLAS is loaded on first use, after the address-space limit is checked
+# (address_limit.h): OpenBLAS's load-time constructor hangs under too small
+# a limit.
+set_target_properties(stun PROPERTIES STUN_LAZY_BLAS ON)
 # Only the shared libraries `stun` calls: OpenCV's codecs (and GDAL behind
 # them) are linked by stun_eval for code the light commands never reach.
 target_link_options(stun PRIVATE "LINKER:--as-needed")

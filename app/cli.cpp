@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <regex>
 #include <sstream>
 
 #include "core/util/error.h"
@@ -17,8 +18,17 @@ std::string join(const std::vector<std::string>& items, const std::string& sep) 
   return out;
 }
 
-// A number's check: the whole value is a number (an integer in base 10 for
-// an integer field) within the option's range, if it has one.
+// Whether `v` is written as a plain decimal number: an optional sign, digits
+// with at most one point and an exponent (none of those for an integer).
+// Refuses what strtod would also read: hex (0x10), nan, inf, spaces.
+bool plain_number(const std::string& v, bool integral) {
+  static const std::regex integer("[+-]?[0-9]+");
+  static const std::regex real("[+-]?([0-9]+\\.?[0-9]*|\\.[0-9]+)([eE][+-]?[0-9]+)?");
+  return std::regex_match(v, integral ? integer : real);
+}
+
+// A number's check: the whole value is a plain decimal number (an integer
+// for an integer field), finite, within the option's range if it has one.
 CLI::Validator range_check(const OptionDoc& doc, bool integral) {
   const std::optional<double> lo = doc.min, hi = doc.max;
   auto bound = [](double v) {
@@ -37,6 +47,7 @@ CLI::Validator range_check(const OptionDoc& doc, bool integral) {
   return CLI::Validator(
       [lo, hi, what, integral](std::string& value) -> std::string {
         std::string refused = "expects " + what + ", got '" + value + "'";
+        if (!plain_number(value, integral)) return refused;
         double v = 0;
         try {
           size_t used = 0;
@@ -183,14 +194,14 @@ class Help : public CLI::Formatter {
 }  // namespace
 
 CLI::Option* CliOptions::finish(CLI::Option* o, const OptionDoc& doc,
-                                const std::string& default_text, bool integral) {
+                                const std::string& default_text, bool integral, bool numeric) {
   std::string help = doc.help;
   if (!doc.choices.empty() && help.find(doc.choices.front()) == std::string::npos)
     help += "; one of " + join(doc.choices, ", ");
   o->description(help);
   if (!doc.placeholder.empty()) o->type_name(doc.placeholder);
   if (!doc.choices.empty()) o->check(choice_check(doc.choices));
-  if (doc.min || doc.max || integral) o->check(range_check(doc, integral));
+  if (doc.min || doc.max || numeric) o->check(range_check(doc, integral));
   if (doc.required) o->required();
   if (!doc.required && !default_text.empty()) o->default_str(default_text);
   return o;
@@ -211,7 +222,7 @@ void CliOptions::path(const OptionDoc& doc, std::filesystem::path& field) {
 void CliOptions::integer(const OptionDoc& doc, int64_t& field) {
   auto* o = cmd_->add_option_function<std::string>(
       "--" + doc.name, [&field](const std::string& v) { field = std::stoll(v); });
-  finish(o, doc, std::to_string(field), true);
+  finish(o, doc, std::to_string(field), true, true);
 }
 
 void CliOptions::integer(const OptionDoc& doc, int& field) {
@@ -221,13 +232,13 @@ void CliOptions::integer(const OptionDoc& doc, int& field) {
   d.max = std::min(d.max.value_or(hi), hi);
   auto* o = cmd_->add_option_function<std::string>(
       "--" + doc.name, [&field](const std::string& v) { field = int(std::stoll(v)); });
-  finish(o, d, std::to_string(field), true);
+  finish(o, d, std::to_string(field), true, true);
 }
 
 void CliOptions::real(const OptionDoc& doc, double& field) {
   std::ostringstream text;
   text << field;
-  finish(cmd_->add_option("--" + doc.name, field), doc, text.str());
+  finish(cmd_->add_option("--" + doc.name, field), doc, text.str(), false, true);
 }
 
 void CliOptions::flag(const OptionDoc& doc, bool& field) {

@@ -43,8 +43,10 @@ class CliOptions : public OptionSink {
                    const std::string& help);
 
  private:
+  // `numeric`: the value must be a plain decimal number (`integral`: an
+  // integer), finite and within the doc's range.
   CLI::Option* finish(CLI::Option* o, const OptionDoc& doc, const std::string& default_text,
-                      bool integral = false);
+                      bool integral = false, bool numeric = false);
   CLI::App* cmd_;
 };
 

@@ -153,7 +153,7 @@ int run_eval(const EvalArgs& a) {
     for (const auto& n : im.notes) std::cout << "note: " << n << "\n";
   } else if (from_run) {
     for (const char* opt :
-         {"db-mu", "q-mu", "db-sigma-sq", "q-sigma-sq", "db-utm", "q-utm", "data", "name"}) {
+         {"db-mu", "q-mu", "db-sigma-sq", "q-sigma-sq", "db-utm", "q-utm", "data", "name", "k"}) {
       if (a.has(opt))
         throw StunError(std::string("stun eval: --") + opt +
                         " is for descriptor input, not with a run file");
@@ -220,10 +220,10 @@ Run define_eval(CLI::App& cmd) {
   o.text(Doc("name", "NAME",
              "method name for descriptor input (default: external) or a pickle (default: stun)"),
          a->name);
-  o.real(Doc("radius", "M", "positive radius in metres"), a->radius);
+  o.real(Doc("radius", "M", "positive radius in metres").at_least(0), a->radius);
   cmd.get_option("--radius")
       ->default_str("the run's; sqrt(nonTrivPosDistSqThr) with --data; else 10");
-  o.integer(Doc("k", "K", "retrieval depth to store"), a->k);
+  o.integer(Doc("k", "K", "descriptor input: the retrieval depth to store").at_least(1), a->k);
   cmd.get_option("--k")->default_str("max N value");
   o.text(Doc("n-values", "LIST", "N values for recall@N and mAP@N"), a->n_values);
   o.integer(Doc("bins", "B", "number of uncertainty bins, one fewer than the paper's M edges")

@@ -2,6 +2,7 @@
 
 #include <QApplication>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -78,7 +79,31 @@ int export_pairs(const RunFile& run, const std::string& method, const ExportArgs
   return 0;
 }
 
+// Refuses an option the mode does not use: an option given in vain is an
+// error, not silence.
+void check_options_apply(const ExportArgs& a) {
+  const std::vector<std::string> derived = {"derived",   "derived-from", "sue-k",
+                                            "sue-slope", "sue-cap",      "sue-squared"};
+  struct Use {
+    const char* option;
+    std::vector<std::string> modes;
+  };
+  std::vector<Use> uses = {{"format", {"predictions"}}, {"k", {"predictions", "pairs"}},
+                           {"only-wrong", {"pairs"}},   {"most-uncertain", {"pairs"}},
+                           {"dpi", {"pairs"}},          {"platform", {"pairs"}}};
+  for (const auto& d : derived) uses.push_back({d.c_str(), {"predictions", "pairs"}});
+  for (const Use& u : uses) {
+    if (!a.has(u.option)) continue;
+    if (std::find(u.modes.begin(), u.modes.end(), a.what) != u.modes.end()) continue;
+    std::string modes;
+    for (const auto& m : u.modes) modes += (modes.empty() ? "" : " and ") + m;
+    throw StunError("stun export " + a.what + ": --" + u.option + " does not apply (it is for " +
+                    modes + ")");
+  }
+}
+
 int run_export(const ExportArgs& a) {
+  check_options_apply(a);
   RunFile run = read_run_file(a.run);
   if (run.methods.empty()) throw StunError(a.run + ": the run holds no methods");
   const std::string method = a.has("method") ? a.method : run.methods.front().name;
@@ -129,7 +154,7 @@ Run define_export(CLI::App& cmd) {
          a->out);
   o.text(OptionDoc("format", "F", "predictions: csv, txt or msls", {"csv", "txt", "msls"}),
          a->format);
-  o.integer(OptionDoc("k", "K", "matches per query"), a->k);
+  o.integer(OptionDoc("k", "K", "matches per query").at_least(1), a->k);
   cmd.get_option("--k")->default_str("predictions: all stored; pairs: 5");
   o.flag(OptionDoc("only-wrong", "", "pairs: only queries whose top-1 is wrong"), a->only_wrong);
   o.integer(

@@ -7,14 +7,20 @@
 #include <QTemporaryDir>
 #include <QTimer>
 
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstdlib>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <string>
+#include <system_error>
 
 #include "app/commands.h"
 #include "app/derived_args.h"
 #include "app/qt_app.h"
+#include "app/terminal.h"
 #include "core/io/msls.h"
 #include "core/torchio/numpy_pickle.h"
 #include "core/util/error.h"
@@ -91,24 +97,53 @@ bool open_run(const GuiArgs& a, bool pickle, ui::MainWindow& w) {
   return w.open_file(f);
 }
 
-// Sets the Qt platform (--platform, offscreen for headless screenshots) or refuses to start.
-void choose_platform(const GuiArgs& a) {
-  if (a.has("platform")) {
-    setenv("QT_QPA_PLATFORM", a.platform.c_str(), 1);
-  } else if (a.has("screenshot") && !display_available()) {
-    setenv("QT_QPA_PLATFORM", "offscreen", 1);
-  } else if (!display_available() && !std::getenv("QT_QPA_PLATFORM")) {
+// The Qt platform (--platform, offscreen for headless screenshots; empty:
+// the environment's), or refuses to start without a display.
+std::string choose_platform(const GuiArgs& a) {
+  if (a.has("platform")) return a.platform;
+  if (a.has("screenshot") && !display_available()) return "offscreen";
+  if (!display_available() && !std::getenv("QT_QPA_PLATFORM")) {
     throw StunError(
         "stun gui: no display (DISPLAY / WAYLAND_DISPLAY unset); use '--platform offscreen' "
         "with --screenshot, or 'stun report' for headless figures");
   }
+  return {};
 }
 
-// Renders every view to DIR and prints the files; exit code 1 when none was written.
+// The --screenshot folder, made when missing; refuses a file or a folder
+// that cannot be made or written, naming it and why.
+void prepare_screenshot_folder(const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+    throw StunError("stun gui: --screenshot " + dir + ": is a file, not a folder");
+  fs::create_directories(dir, ec);
+  if (ec)
+    throw StunError("stun gui: --screenshot " + dir + ": cannot make the folder: " + ec.message());
+  if (::access(dir.c_str(), W_OK) != 0)
+    throw StunError("stun gui: --screenshot " + dir + ": " +
+                    std::generic_category().message(errno));
+}
+
+// Renders every view to DIR and prints the files; an error naming the
+// folder when a file could not be written.
 int save_screenshots(ui::MainWindow& w, const std::string& dir) {
   const QStringList files = w.screenshot(QString::fromStdString(dir));
   for (const QString& f : files) std::cout << f.toStdString() << "\n";
-  return files.isEmpty() ? 1 : 0;
+  if (files.isEmpty()) throw StunError("stun gui: could not write the screenshots into " + dir);
+  return 0;
+}
+
+// SIGINT, SIGTERM or SIGHUP closes the window as a quit would: its jobs
+// stopped (MainWindow::closeEvent), nothing half-written.
+void close_on_stop_signal(ui::MainWindow& w) {
+  auto* poll = new QTimer(&w);
+  QObject::connect(poll, &QTimer::timeout, &w, [&w] {
+    if (!stop_requested()) return;
+    w.close();
+    QCoreApplication::quit();
+  });
+  poll->start(100);
 }
 
 // Applies --method/--against, --slice, --overlay and --query to the loaded run.
@@ -127,6 +162,7 @@ void apply_view_options(const GuiArgs& a, ui::MainWindow& w) {
 
 // --screenshot: opens the run (or only the start page), renders every view to DIR, exits.
 int run_screenshots(const GuiArgs& a, bool pickle, const DerivedOptions& derived) {
+  prepare_screenshot_folder(a.screenshot);
   // Scripted: messages go to stderr, not to a modal box nobody can see.
   int warnings = 0;
   ui::set_message_hook([&](ui::MessageKind kind, const QString& title, const QString& text) {
@@ -154,8 +190,14 @@ int run_screenshots(const GuiArgs& a, bool pickle, const DerivedOptions& derived
     loop.quit();
   });
   open_run(a, pickle, w);
+  QTimer poll;
+  QObject::connect(&poll, &QTimer::timeout, &loop, [&loop] {
+    if (stop_requested()) loop.quit();
+  });
+  poll.start(100);
   loop.exec();
   ui::set_message_hook({});
+  if (stop_requested()) throw Cancelled();
   if (!ok)
     throw StunError("stun gui: cannot open " + a.run +
                     (why.isEmpty() ? std::string() : ": " + why.toStdString()));
@@ -168,6 +210,7 @@ int run_interactive(const GuiArgs& a, bool pickle, const DerivedOptions& derived
   ui::MainWindow w;
   w.set_derived_options(derived);
   w.show();
+  close_on_stop_signal(w);
   if (a.has("method") || a.has("against")) {
     QObject::connect(
         &w, &ui::MainWindow::session_loaded, &w,
@@ -179,18 +222,16 @@ int run_interactive(const GuiArgs& a, bool pickle, const DerivedOptions& derived
         Qt::SingleShotConnection);
   }
   if (a.has_run()) open_run(a, pickle, w);
-  return QApplication::exec();
+  const int code = QApplication::exec();
+  if (stop_requested()) throw Cancelled();
+  return code;
 }
 
 int run_gui(const GuiArgs& a) {
   const DerivedOptions derived = derived_options(*a.cmd, a.derived);
   const bool pickle = a.has_run() && looks_like_pickle(a.run);
   check_screenshot_input(a, pickle);
-  choose_platform(a);
-  static int qt_argc = 1;
-  static char name[] = "stun";
-  static char* qt_argv[] = {name, nullptr};
-  QApplication app(qt_argc, qt_argv);
+  const std::unique_ptr<QApplication> app = make_application(choose_platform(a));
   QApplication::setOrganizationName("STUN Studio");
   QApplication::setApplicationName("stun");
 

@@ -3,11 +3,15 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <csignal>
 #include <cstdlib>
 #include <cstring>
 #include <vector>
 
+#include "app/address_limit.h"
+#include "app/terminal.h"
 #include "core/util/error.h"
+#include "core/util/threads.h"
 
 namespace stun::cli {
 namespace fs = std::filesystem;
@@ -58,8 +62,24 @@ void run_in_full_binary(const std::string& what) {
   argv.reserve(args.size() + 1);
   for (std::string& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
+  // stun-full loads LibTorch and OpenBLAS at start: fit its threads to an
+  // address-space limit now, or say what it needs (app/address_limit.h).
+  fit_threads_to_address_limit(true, thread_count());
+  // A stop signal (SIGINT, SIGTERM, SIGHUP) that arrives while stun-full
+  // starts (LibTorch's initialisers take most of a second) stays pending
+  // until stun-full has installed its handler, which unblocks them: it then
+  // stops at its first check instead of dying mid-start.
+  sigset_t stops, before;
+  sigemptyset(&stops);
+  for (const int sig : {SIGINT, SIGTERM, SIGHUP}) sigaddset(&stops, sig);
+  sigprocmask(SIG_BLOCK, &stops, &before);
+  if (stop_requested()) {  // asked to stop before the hand-over: nothing started
+    sigprocmask(SIG_SETMASK, &before, nullptr);
+    throw Cancelled();
+  }
   execv(full.c_str(), argv.data());
   const int err = errno;
+  sigprocmask(SIG_SETMASK, &before, nullptr);
   throw StunError("cannot start " + full.string() + " for " + what + ": " + errno_text(err));
 }
 

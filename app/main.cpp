@@ -3,11 +3,14 @@
 // light commands itself and hands the others to `stun-full`; and, with
 // STUN_FULL_BINARY defined, as `stun-full`, which runs every command.
 
+#include <algorithm>
 #include <cstdlib>
 #include <iostream>
+#include <new>
 #include <string>
 #include <vector>
 
+#include "app/address_limit.h"
 #include "app/cli.h"
 #include "app/commands.h"
 #include "app/full_binary.h"
@@ -72,13 +75,16 @@ std::string command_of(const CLI::App& root) {
 
 // Applies the global options; `stun` checks --device's spelling only (the
 // light commands run no model; stun-full checks "cuda" against its LibTorch).
-void apply_globals(const stun::cli::GlobalOptions& g) {
+// `full`: the command runs in stun-full. Under an address-space limit,
+// `stun` fits the threads to it before the BLAS is loaded (app/address_limit.h).
+void apply_globals(const stun::cli::GlobalOptions& g, bool full) {
 #ifdef STUN_FULL_BINARY
+  (void)full;
   stun::use_thread_count_in_torch();
-  stun::set_thread_count(g.threads);
+  stun::set_thread_count(stun::cli::max_threads(g.threads));
   stun::set_device(g.device);
 #else
-  stun::set_thread_count(g.threads);
+  stun::set_thread_count(stun::cli::fit_threads_to_address_limit(full, g.threads));
 #endif
   stun::set_allow_outside_root(g.allow_outside_root);
 }
@@ -87,6 +93,7 @@ int run(int argc, char** argv) {
   stun::cli::GlobalOptions globals;
   auto root = stun::cli::make_root(globals, STUN_VERSION);
   std::vector<std::pair<CLI::App*, stun::cli::Run>> runs;
+  std::vector<CLI::App*> full_commands;  // run in stun-full
   for (const auto& c : kCommands) {
     CLI::App* cmd = root->add_subcommand(c.name, c.summary);
     if (c.define) {
@@ -97,6 +104,7 @@ int run(int argc, char** argv) {
       cmd->allow_extras();
       cmd->set_help_flag();
       cmd->fallthrough(false);  // --help and the global options after it are stun-full's too
+      full_commands.push_back(cmd);
       const std::string what = std::string("stun ") + c.name;
       runs.emplace_back(cmd, [what]() -> int { stun::cli::run_in_full_binary(what); });
     }
@@ -122,13 +130,13 @@ int run(int argc, char** argv) {
     std::cout << command_of(*root) << ": the command line is valid\n";
     return 0;
   }
-  apply_globals(globals);
-  for (auto& [cmd, go] : runs) {
-    if (cmd->parsed()) {
-      stun::cli::install_interrupt_handler();
-      return go();
-    }
-  }
+  bool full = true;  // no command: the GUI
+  for (auto& [cmd, go] : runs)
+    if (cmd->parsed())
+      full = std::find(full_commands.begin(), full_commands.end(), cmd) != full_commands.end();
+  apply_globals(globals, full);
+  for (auto& [cmd, go] : runs)
+    if (cmd->parsed()) return go();
   // No command: the GUI when there is a display to show it on.
   if (stun::cli::display_available()) {
 #ifdef STUN_FULL_BINARY
@@ -145,18 +153,34 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // First: a stop signal from here on ends the job cleanly (app/terminal.h).
+  stun::cli::install_interrupt_handler();
   stun::keep_freed_memory();
   stun::cli::remember_arguments(argc, argv);
   try {
     return run(argc, argv);
   } catch (const stun::Cancelled&) {
-    std::cerr << "stun: interrupted; nothing half-written was left behind\n";
-    return 130;
+    const int sig = stun::cli::stop_signal();
+    std::cerr << "stun: interrupted"
+              << (sig ? std::string(" by ") + stun::cli::signal_name(sig) : "")
+              << "; nothing half-written was left behind\n";
+    return 128 + (sig ? sig : 2);
   } catch (const stun::StunError& e) {
     std::cerr << "stun: error: " << e.what() << "\n";
     return 1;
+  } catch (const std::bad_alloc&) {
+    std::cerr << "stun: error: out of memory" << stun::cli::address_limit_note() << "\n";
+    return 1;
   } catch (const std::exception& e) {
-    std::cerr << "stun: unexpected error: " << e.what() << "\n";
+    // LibTorch's errors carry a backtrace after their first line.
+    std::string what = e.what();
+    what = what.substr(0, what.find('\n'));
+    if (what.find("allocate memory") != std::string::npos) {
+      std::cerr << "stun: error: out of memory (" << what << ")" << stun::cli::address_limit_note()
+                << "\n";
+      return 1;
+    }
+    std::cerr << "stun: unexpected error: " << what << "\n";
     return 2;
   }
 }

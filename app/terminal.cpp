@@ -11,9 +11,14 @@ namespace stun::cli {
 namespace {
 
 std::atomic<bool> g_stop{false};
+std::atomic<int> g_signal{0};
 
-extern "C" void on_sigint(int) {
-  if (g_stop.exchange(true)) std::_Exit(130);  // second Ctrl-C: leave now
+// SIGINT (Ctrl-C), SIGTERM (kill, timeout, systemd, a batch scheduler's
+// first notice) and SIGHUP (the terminal closed) all ask the job to stop at
+// its next check; a second one leaves at once.
+extern "C" void on_stop_signal(int sig) {
+  if (g_stop.exchange(true)) std::_Exit(128 + sig);
+  g_signal.store(sig);
 }
 
 std::string format_duration(double s) {
@@ -30,8 +35,38 @@ std::string format_duration(double s) {
 
 }  // namespace
 
-void install_interrupt_handler() { std::signal(SIGINT, on_sigint); }
+void install_interrupt_handler() {
+  for (const int sig : {SIGINT, SIGTERM, SIGHUP}) {
+    struct sigaction action = {};
+    action.sa_handler = on_stop_signal;
+    sigemptyset(&action.sa_mask);
+    action.sa_flags = SA_RESTART;
+    sigaction(sig, &action, nullptr);
+  }
+  // `stun` blocks them while it hands a command to stun-full: one that
+  // arrived meanwhile is delivered now.
+  sigset_t stops;
+  sigemptyset(&stops);
+  for (const int sig : {SIGINT, SIGTERM, SIGHUP}) sigaddset(&stops, sig);
+  sigprocmask(SIG_UNBLOCK, &stops, nullptr);
+}
+
 bool stop_requested() { return g_stop.load(); }
+
+int stop_signal() { return g_signal.load(); }
+
+const char* signal_name(int sig) {
+  switch (sig) {
+    case SIGINT:
+      return "SIGINT";
+    case SIGTERM:
+      return "SIGTERM";
+    case SIGHUP:
+      return "SIGHUP";
+    default:
+      return "a signal";
+  }
+}
 
 TerminalProgress::TerminalProgress() : tty_(::isatty(STDERR_FILENO) == 1) {}
 TerminalProgress::~TerminalProgress() { finish(); }

@@ -1,6 +1,7 @@
 #pragma once
 // The terminal side of a job: a progress bar with rate and ETA on a terminal
-// (plain lines otherwise), and Ctrl-C turned into a stop request.
+// (plain lines otherwise), and Ctrl-C, SIGTERM and SIGHUP turned into a stop
+// request.
 
 #include <chrono>
 #include <string>
@@ -9,9 +10,14 @@
 
 namespace stun::cli {
 
-// Installs a SIGINT handler once; stop_requested() turns true on Ctrl-C.
+// Installs the handler of SIGINT, SIGTERM and SIGHUP: stop_requested()
+// turns true on the first (the job stops at its next check, saving what
+// --resume needs and removing its temporaries); a second one exits at once.
 void install_interrupt_handler();
 bool stop_requested();
+// The signal that asked to stop (0: none), and its name ("SIGTERM").
+int stop_signal();
+const char* signal_name(int sig);
 
 class TerminalProgress {
  public:

@@ -12,7 +12,7 @@ stun_add_library(stun_eval
           eval/evaluation.cpp eval/table.cpp eval/random_benchmark.cpp eval/pixel_baseline.cpp
           eval/mls.cpp eval/ranking_stream.cpp eval/rank_correlation.cpp eval/derived_uncertainty.cpp eval/decision.cpp
   PUBLIC_LINKS stun_util opencv_core
-  LINKS OpenMP::OpenMP_CXX BLAS::BLAS nanoflann::nanoflann opencv_imgproc opencv_imgcodecs)
+  LINKS OpenMP::OpenMP_CXX stun_blas nanoflann::nanoflann opencv_imgproc opencv_imgcodecs)
 target_precompile_headers(stun_eval PRIVATE <vector> <string> <algorithm> <map> <memory>)
 
 stun_add_library(stun_io
@@ -38,7 +38,7 @@ stun_add_library(stun_jobs
           jobs/query_condition.cpp jobs/database_stats.cpp
           jobs/method_comparison.cpp
   PUBLIC_LINKS stun_retrieval stun_io stun_eval stun_util
-  LINKS stun_pickle OpenMP::OpenMP_CXX BLAS::BLAS)
+  LINKS stun_pickle OpenMP::OpenMP_CXX stun_blas)
 target_precompile_headers(stun_jobs REUSE_FROM stun_eval)
 
 stun_add_library(stun_synth

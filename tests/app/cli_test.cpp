@@ -508,6 +508,84 @@ class CliTest : public QObject {
     QCOMPARE(r.code, 1);  // made from positions alone: no image names
     QVERIFY2(r.err.contains("no image names"), qPrintable(r.err));
     QVERIFY(!QFile::exists(path("none.csv")));
+    // A k below 1 is refused, and so is an option the mode does not use.
+    for (const char* k : {"0", "-3"}) {
+      r = run_stun({"export", "predictions", path("pk.h5"), "--k", k, "--out", path("none.csv")});
+      QCOMPARE(r.code, 1);
+      QVERIFY2(r.err.contains("--k"), qPrintable(r.err));
+    }
+    r = run_stun({"export", "descriptors", path("pk.h5"), "--method", "released", "--k", "3",
+                  "--out", path("none")});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("--k does not apply"), qPrintable(r.err));
+    QVERIFY(!QFile::exists(path("none.csv")) && !QFile::exists(path("none")));
+  }
+
+  // Every numeric option takes a plain decimal number, finite and in its
+  // range, naming the option otherwise: no NaN, no hex, no trailing junk.
+  void numericOptionsAreStrict() {
+    const QString run = path("run.h5");
+    for (const char* radius : {"nan", "inf", "0x10", "10m", "-1", ""}) {
+      Result r = run_stun({"eval", run, "--radius", radius, "--json", path("strict.json")});
+      QCOMPARE(r.code, 1);
+      QVERIFY2(r.err.contains("--radius"), qPrintable(radius + (": " + r.err)));
+      QVERIFY(!QFile::exists(path("strict.json")));
+    }
+    for (const char* bins : {"0x10", "1e1", "3.5", "0", "12abc"}) {
+      Result r = run_stun({"eval", run, "--bins", bins});
+      QCOMPARE(r.code, 1);
+      QVERIFY2(r.err.contains("--bins"), qPrintable(bins + (": " + r.err)));
+    }
+    Result r = run_stun({"eval", run, "--k", "5"});  // --k builds a run from descriptors only
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("--k"), qPrintable(r.err));
+    r = run_stun({"eval", run, "--radius", "25.5e0", "--bins", "+7"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+  }
+
+  // Under an address-space limit (ulimit -v, as shared clusters set) the
+  // program starts or says what it needs within seconds; OpenBLAS's
+  // load-time constructor used to retry a failed mmap forever.
+  void addressSpaceLimit() {
+    auto limited = [&](int kib, const QStringList& args) {
+      QProcess p;
+      QStringList quoted;
+      for (const QString& a : args) quoted << "'" + a + "'";
+      p.start("/bin/sh", {"-c", QString("ulimit -v %1 && exec '%2' %3")
+                                    .arg(kib)
+                                    .arg(qEnvironmentVariable("STUN_BINARY"), quoted.join(' '))});
+      if (!p.waitForFinished(30000)) {
+        p.kill();
+        p.waitForFinished();
+        return Result{-2, {}, "hung under ulimit -v " + QString::number(kib)};
+      }
+      return Result{p.exitStatus() == QProcess::NormalExit ? p.exitCode() : -1,
+                    QString::fromUtf8(p.readAllStandardOutput()),
+                    QString::fromUtf8(p.readAllStandardError())};
+    };
+    Result r = limited(100000, {"--help"});  // no BLAS needed: it starts
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    r = limited(150000, {"eval", path("run.h5")});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("address-space limit") && r.err.contains("ulimit -v"),
+             qPrintable(r.err));
+    r = limited(300000, {"eval", path("run.h5")});  // one BLAS thread fits
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    r = limited(300000, {"train-teacher", "--data", path("nowhere"), "--out", path("nowhere")});
+    QCOMPARE(r.code, 1);  // stun-full (LibTorch) needs more: said before it starts
+    QVERIFY2(r.err.contains("address-space limit") && r.err.contains("LibTorch"),
+             qPrintable(r.err));
+  }
+
+  // A --screenshot that cannot be written says why, naming it.
+  void guiScreenshotFolderRefused() {
+    QFile file(path("a-file"));
+    QVERIFY(file.open(QIODevice::WriteOnly));
+    file.close();
+    Result r = run_stun(
+        {"gui", path("run.h5"), "--screenshot", path("a-file"), "--platform", "offscreen"});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("a-file") && r.err.contains("not a folder"), qPrintable(r.err));
   }
 
   void evalWithStructureFile() {

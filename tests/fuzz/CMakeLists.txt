@@ -10,7 +10,7 @@ add_test(NAME fuzz/readers
                  --iterations 8 --seed 1 --jobs 2)
 set_tests_properties(fuzz/readers PROPERTIES TIMEOUT 1200)
 
-# kill -9 at seeded moments and a full disk (RLIMIT_FSIZE) for every long
+# kill -9, SIGTERM and SIGHUP at seeded moments and a full disk (RLIMIT_FSIZE) for every long
 # command, on the seeds fuzz/readers makes.
 add_test(NAME fuzz/faults
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/faults.py --stun $<TARGET_FILE:stun>

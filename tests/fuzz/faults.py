@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Fault tests: kill -9 at seeded moments and a full disk, for every long command.
+"""Fault tests: kill -9, SIGTERM and SIGHUP at seeded moments and a full disk, for every long command.
 
 Not part of the product: ctest's fuzz/faults runs it with a fixed seed; a
 person runs more rounds with --kills N. It needs the seeds fuzz.py makes
@@ -16,6 +16,11 @@ SIGKILL at a seeded moment within that time. After each kill every output
 the command has left must be whole (stun info accepts it; a PDF ends with
 %%EOF, an SVG with </svg>), and the rerun (with --resume for training) must
 finish and leave no temporary file.
+
+SIGTERM and SIGHUP: each command once with each, at a seeded moment. It
+must exit 0 (it had finished) or 128 + the signal, leave no temporary and
+no torn output (a report nothing at all), and the rerun (--resume for
+training, from the last.pt the signal saved) must finish.
 
 Full disk: each command runs with its files capped at a seeded size below
 what it writes, by RLIMIT_FSIZE (portable: a write past the cap fails with
@@ -146,13 +151,14 @@ def check_outputs(stun, folder, allow_temporaries=False):
     return problems
 
 
-def kill_tests(stun, seeds, work, rng, kills):
+def kill_tests(stun, seeds, work, rng, kills, durations):
     failures = []
     counts = {}
     for name, argv, folder, resume in commands(seeds, os.path.join(work, "kill_ref")):
         t0 = time.time()
         ref = run(stun, argv)
         duration = time.time() - t0
+        durations[name] = duration
         log("kill -9: %s takes %.1f s uninterrupted" % (name, duration))
         if ref.returncode != 0:
             failures.append("%s: the uninterrupted run failed: %s" % (
@@ -185,6 +191,54 @@ def kill_tests(stun, seeds, work, rng, kills):
                 continue
             for problem in check_outputs(stun, folder_i):
                 failures.append("%s killed at %.2f s, then rerun: %s" % (name, at, problem))
+            shutil.rmtree(base, ignore_errors=True)
+    return counts, failures
+
+
+def signal_tests(stun, seeds, work, rng, durations):
+    """SIGTERM and SIGHUP (what kill, timeout, batch schedulers and a closed
+    terminal send) must do what Ctrl-C does: stop at the next check, remove
+    every temporary, save what --resume needs, exit 128 + the signal."""
+    failures = []
+    counts = {}
+    for name, duration in durations.items():
+        for i, sig in enumerate((signal.SIGTERM, signal.SIGHUP)):
+            base = os.path.join(work, "signal", "%s_%d" % (name, i))
+            shutil.rmtree(base, ignore_errors=True)
+            os.makedirs(base)
+            _, argv, folder, resume = [c for c in commands(seeds, base) if c[0] == name][0]
+            # Not in the first 0.15 s: before main() installs its handler a
+            # signal ends the process the default way, having written nothing.
+            at = max(0.15, rng.uniform(0.1, 0.8) * duration)
+            prepare_folders(argv)
+            p = subprocess.Popen([stun] + argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                 env=dict(os.environ, QT_QPA_PLATFORM="offscreen"))
+            time.sleep(at)
+            p.send_signal(sig)
+            try:
+                _, err = p.communicate(timeout=60)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                failures.append("%s: did not stop within 60 s of %s" % (name, sig.name))
+                continue
+            counts[name] = counts.get(name, 0) + 1
+            label = "%s, %s at %.2f s" % (name, sig.name, at)
+            if p.returncode not in (0, 128 + sig):
+                failures.append("%s: exit %d: %s" % (label, p.returncode,
+                                                     err.decode(errors="replace")[-300:]))
+            for problem in check_outputs(stun, folder):
+                failures.append("%s: %s" % (label, problem))
+            if p.returncode != 0 and name == "report" and files_below(folder):
+                failures.append("%s: an interrupted report left files (it is all or nothing)"
+                                % label)
+            again = run(stun, argv + (resume or [])
+                        if resume and os.path.exists(os.path.join(folder, "last.pt")) else argv)
+            if again.returncode != 0:
+                failures.append("%s: the rerun failed: %s" % (
+                    label, again.stderr.decode(errors="replace").strip()[-300:]))
+                continue
+            for problem in check_outputs(stun, folder):
+                failures.append("%s, then rerun: %s" % (label, problem))
             shutil.rmtree(base, ignore_errors=True)
     return counts, failures
 
@@ -276,12 +330,16 @@ def main():
     os.makedirs(faults)
     rng = random.Random(args.seed)
     t0 = time.time()
-    kill_counts, failures = kill_tests(stun, seeds, faults, rng, args.kills)
+    durations = {}
+    kill_counts, failures = kill_tests(stun, seeds, faults, rng, args.kills, durations)
+    signal_counts, signal_failures = signal_tests(stun, seeds, faults, rng, durations)
+    failures += signal_failures
     disk_counts, disk_failures = disk_tests(stun, seeds, faults, rng, args.disk_rounds, args.disk)
     failures += disk_failures
-    log("%-14s %6s %10s" % ("command", "kills", "full disk"))
+    log("%-14s %6s %8s %10s" % ("command", "kills", "signals", "full disk"))
     for name in [c[0] for c in commands(seeds, faults)]:
-        log("%-14s %6d %10d" % (name, kill_counts.get(name, 0), disk_counts.get(name, 0)))
+        log("%-14s %6d %8d %10d" % (name, kill_counts.get(name, 0), signal_counts.get(name, 0),
+                                    disk_counts.get(name, 0)))
     log("seed %d, %s, %.0f s; %d problems" % (args.seed, args.disk, time.time() - t0,
                                               len(failures)))
     for f in failures:

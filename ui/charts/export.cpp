@@ -1,5 +1,6 @@
 #include "ui/charts/export.h"
 
+#include <QBuffer>
 #include <QCoreApplication>
 #include <QGraphicsLayout>
 #include <QGraphicsScene>
@@ -87,17 +88,22 @@ QImage render_image(Figure& figure, double dpi, QSizeF paper_size) {
 void export_png(Figure& figure, const std::filesystem::path& path, double dpi, QSizeF paper_size) {
   if (!(dpi >= 10 && dpi <= 2400)) throw StunError("PNG resolution must be 10..2400 dpi");
   const QImage image = render_image(figure, dpi, paper_size);
-  write_atomically(path, [&](const std::filesystem::path& tmp) {
-    if (!image.save(QString::fromStdString(tmp.string()), "PNG"))
-      throw StunError(path.string() + ": cannot write the PNG file");
-  });
+  // Encoded in memory, written by the checked atomic writer: Qt's image,
+  // SVG and PDF writers do not all report a failed write (a full disk), so
+  // a torn file could otherwise replace a whole one.
+  QBuffer bytes;
+  bytes.open(QIODevice::WriteOnly);
+  if (!image.save(&bytes, "PNG")) throw StunError(path.string() + ": cannot encode the PNG");
+  write_text_atomically(path, bytes.data().toStdString());
 }
 
 void export_svg(Figure& figure, const std::filesystem::path& path, QSizeF paper_size) {
-  write_atomically(path, [&](const std::filesystem::path& tmp) {
+  QBuffer bytes;
+  bytes.open(QIODevice::WriteOnly);
+  {
     with_scene(figure, paper_size, [&](QGraphicsScene& scene, const QRectF& source) {
       QSvgGenerator svg;
-      svg.setFileName(QString::fromStdString(tmp.string()));
+      svg.setOutputDevice(&bytes);
       svg.setSize(source.size().toSize());
       svg.setViewBox(QRectF(QPointF(0, 0), source.size()));
       svg.setResolution(72);
@@ -109,14 +115,17 @@ void export_svg(Figure& figure, const std::filesystem::path& path, QSizeF paper_
       scene.render(&p, QRectF(QPointF(0, 0), source.size()), source, Qt::IgnoreAspectRatio);
       p.end();
     });
-  });
+  }
+  write_text_atomically(path, bytes.data().toStdString());
 }
 
 void export_pdf(Figure& figure, const std::filesystem::path& path, QSizeF paper_size) {
-  write_atomically(path, [&](const std::filesystem::path& tmp) {
+  QBuffer bytes;
+  bytes.open(QIODevice::WriteOnly);
+  {
     with_scene(figure, paper_size, [&](QGraphicsScene& scene, const QRectF& source) {
       constexpr int kResolution = 1200;
-      QPdfWriter pdf(QString::fromStdString(tmp.string()));
+      QPdfWriter pdf(&bytes);
       pdf.setResolution(kResolution);
       pdf.setPageSize(QPageSize(source.size(), QPageSize::Point));
       pdf.setPageMargins(QMarginsF(0, 0, 0, 0));
@@ -130,7 +139,8 @@ void export_pdf(Figure& figure, const std::filesystem::path& path, QSizeF paper_
                    Qt::IgnoreAspectRatio);
       p.end();
     });
-  });
+  }
+  write_text_atomically(path, bytes.data().toStdString());
 }
 
 }  // namespace stun::ui
