@@ -1,5 +1,6 @@
 #include "app/full_binary.h"
 
+#include <pthread.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -72,14 +73,14 @@ void run_in_full_binary(const std::string& what) {
   sigset_t stops, before;
   sigemptyset(&stops);
   for (const int sig : {SIGINT, SIGTERM, SIGHUP}) sigaddset(&stops, sig);
-  sigprocmask(SIG_BLOCK, &stops, &before);
+  pthread_sigmask(SIG_BLOCK, &stops, &before);
   if (stop_requested()) {  // asked to stop before the hand-over: nothing started
-    sigprocmask(SIG_SETMASK, &before, nullptr);
+    pthread_sigmask(SIG_SETMASK, &before, nullptr);
     throw Cancelled();
   }
   execv(full.c_str(), argv.data());
   const int err = errno;
-  sigprocmask(SIG_SETMASK, &before, nullptr);
+  pthread_sigmask(SIG_SETMASK, &before, nullptr);
   throw StunError("cannot start " + full.string() + " for " + what + ": " + errno_text(err));
 }
 

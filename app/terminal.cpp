@@ -1,5 +1,6 @@
 #include "app/terminal.h"
 
+#include <pthread.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -48,7 +49,7 @@ void install_interrupt_handler() {
   sigset_t stops;
   sigemptyset(&stops);
   for (const int sig : {SIGINT, SIGTERM, SIGHUP}) sigaddset(&stops, sig);
-  sigprocmask(SIG_UNBLOCK, &stops, nullptr);
+  pthread_sigmask(SIG_UNBLOCK, &stops, nullptr);
 }
 
 bool stop_requested() { return g_stop.load(); }

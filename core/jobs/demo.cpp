@@ -90,7 +90,7 @@ struct Pipeline {
         note(line);
       }
     }
-    result.times.push_back({"synthetic city", seconds_since(t0)});
+    result.times.emplace_back("synthetic city", seconds_since(t0));
   }
 
   void train_teacher_stage(const PlaceDataset& train, const PlaceDataset& val) {
@@ -120,7 +120,7 @@ struct Pipeline {
           {{"best_epoch", r.best_epoch}, {"best_val_recall@1", r.best_recall1}});
       trained = true;
     }
-    result.times.push_back({"teacher", seconds_since(t0)});
+    result.times.emplace_back("teacher", seconds_since(t0));
   }
 
   void train_student_stage(const PlaceDataset& train, const PlaceDataset& val) {
@@ -156,7 +156,7 @@ struct Pipeline {
                                   {{"best_epoch", r.best_epoch}});
       trained = true;
     }
-    result.times.push_back({"student", seconds_since(t0)});
+    result.times.emplace_back("student", seconds_since(t0));
   }
 
   void embed_and_evaluate(const PlaceDataset& test) {
@@ -175,7 +175,7 @@ struct Pipeline {
     add_derived_methods(result.run, {});
     result.evaluated = evaluate_run(result.run, {}, ctx);
     write_metrics_json(o.out / "metrics.json", result.evaluated.to_json());
-    result.times.push_back({"embedding + metrics", seconds_since(t0)});
+    result.times.emplace_back("embedding + metrics", seconds_since(t0));
     result.pixel_recall1 = pixel_recall1(city);
   }
 };

@@ -28,7 +28,7 @@ std::string sidecar_kind(const fs::path& checkpoint) {
 }
 
 std::string base_name(const fs::path& checkpoint) {
-  const std::string stem = checkpoint.stem().string();
+  std::string stem = checkpoint.stem().string();
   const fs::path folder = checkpoint.parent_path().filename();
   if ((stem == "best" || stem == "last") && !folder.empty() && folder != "." && folder != "..")
     return folder.string();

@@ -142,7 +142,7 @@ class SeedRun {
     }
     const bool resume = stage_dir.resumable();
     const auto t0 = Clock::now();
-    const fs::path best = train(resume);
+    fs::path best = train(resume);
     const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
     stage_dir.mark_finished(best, secs);
     result_.stage_seconds["seed" + std::to_string(seed_) + "/" + name] = secs;

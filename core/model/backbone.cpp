@@ -2,6 +2,7 @@
 
 #include <array>
 #include <regex>
+#include <utility>
 
 #include "core/util/error.h"
 
@@ -105,11 +106,11 @@ torch::Tensor GeMImpl::forward(const torch::Tensor& x) {
 }
 
 void ResLayerImpl::append(BasicBlock block) {
-  register_module(std::to_string(children().size()), block);
+  register_module(std::to_string(children().size()), std::move(block));
 }
 
 void ResLayerImpl::append(Bottleneck block) {
-  register_module(std::to_string(children().size()), block);
+  register_module(std::to_string(children().size()), std::move(block));
 }
 
 torch::Tensor ResLayerImpl::forward(torch::Tensor x) {

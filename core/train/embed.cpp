@@ -7,6 +7,7 @@
 #include <future>
 #include <mutex>
 #include <thread>
+#include <utility>
 
 #include "core/eval/histogram_spread.h"  // read_image
 #include "core/model/device.h"
@@ -157,6 +158,7 @@ std::pair<torch::Tensor, torch::Tensor> Embedder::run(const torch::Tensor& image
       net_ && channels_last_ ? on_device.contiguous(at::MemoryFormat::ChannelsLast) : on_device;
   if (net_ && net_->options().dropout_p > 0 && passes_ > 1) {
     std::vector<torch::Tensor> mus;
+    mus.reserve(size_t(passes_));
     for (int i = 0; i < passes_; ++i) mus.push_back(net_->forward(input).mu);
     const torch::Tensor all = torch::stack(mus);  // [T, B, D]
     mu = all.mean(0);
@@ -247,7 +249,7 @@ Embeddings embed_images(Embedder model, const fs::path& root, const std::vector<
   out.mu = MatrixF(0, model.dim());  // no names: 0 rows, as the callback never comes
   if (model.sigma_dim() > 0) out.sigma_sq = MatrixF(0, model.sigma_dim());
   embed_images_in_blocks(
-      model, root, names, opt, stage, std::max<int64_t>(1, int64_t(names.size())),
+      std::move(model), root, names, opt, stage, std::max<int64_t>(1, int64_t(names.size())),
       [&](int64_t, Embeddings&& all) { out = std::move(all); }, ctx);
   return out;
 }

@@ -185,7 +185,7 @@ std::optional<TrainingCurves> sidecar_curves(const std::string& name, const fs::
       else if (x.is_null())  // an epoch without a value (EpochCurves::from_json)
         v.push_back(std::numeric_limits<double>::quiet_NaN());
     }
-    if (v.size() == values.size()) tc.series.push_back({key, std::move(v)});
+    if (v.size() == values.size()) tc.series.emplace_back(key, std::move(v));
   }
   if (tc.series.empty()) return std::nullopt;
   return tc;

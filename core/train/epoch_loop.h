@@ -35,11 +35,19 @@ struct EpochTotals {
 
 // How the trainer wants the epoch kept.
 struct EpochVerdict {
+  EpochVerdict();                  // not noexcept: see below
   nlohmann::ordered_json sidecar;  // the checkpoints' sidecar (settings, state, metrics)
   nlohmann::ordered_json resume;   // extra fields for last.pt only (state --resume needs)
   bool improved = false;           // best.pt becomes this epoch
   bool stop = false;               // early stopping: no further epoch
 };
+
+// Declared above and defaulted here, not on its first declaration, so that
+// the default constructor is not implicitly noexcept: json's noexcept default
+// constructor reaches a JSON_THROW (one a null value never takes), which
+// bugprone-exception-escape reports against an implicitly noexcept one.
+// Same members, same initial values; only the exception specification differs.
+inline EpochVerdict::EpochVerdict() = default;
 
 class EpochTrainer {
  public:
@@ -71,6 +79,7 @@ class EpochTrainer {
 // Where EpochLoop::run starts: epoch 0 of a fresh run, or where --resume
 // continues.
 struct EpochStart {
+  EpochStart();              // not noexcept: as EpochVerdict's
   int epoch = 0;             // the first epoch to train
   double learning_rate = 0;  // its learning rate
   EpochCurves curves;        // the epochs before it
@@ -82,6 +91,8 @@ struct EpochStart {
   nlohmann::json partial;
   bool resuming = false;  // Adam's state is read from beside last.pt
 };
+
+inline EpochStart::EpochStart() = default;  // not noexcept: see EpochVerdict
 
 // Where --resume continues: last.pt's net, and the start it gives.
 struct ResumePoint {

@@ -115,7 +115,7 @@ MinedEpoch TupleMiner::mine(const MatrixF& db_mu, const MatrixF& q_mu, int64_t e
       std::sort(ids.begin(), ids.end());
       ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
       cand.clear();
-      for (int64_t c : ids) cand.push_back({distance(qv, db_mu.row(c), dim), c});
+      for (int64_t c : ids) cand.emplace_back(distance(qv, db_mu.row(c), dim), c);
       const size_t keep = std::min(cand.size(), size_t(config_.nearest_negatives));
       std::partial_sort(cand.begin(), cand.begin() + long(keep), cand.end());
       cand.resize(keep);

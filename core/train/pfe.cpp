@@ -42,7 +42,7 @@ std::vector<std::pair<int64_t, int64_t>> positive_pairs(const PlaceDataset& d) {
   const Positives p = positives_within_radius(d.utm_db, d.utm_q, d.stun_radius());
   std::vector<std::pair<int64_t, int64_t>> pairs;
   for (int64_t q = 0; q < p.num_queries(); ++q)
-    for (const int64_t* it = p.begin(q); it != p.end(q); ++it) pairs.push_back({q, *it});
+    for (const int64_t* it = p.begin(q); it != p.end(q); ++it) pairs.emplace_back(q, *it);
   return pairs;
 }
 
@@ -83,7 +83,7 @@ class PfeEpochs : public EpochTrainer {
   PfeEpochs(const PfeTrainOptions& opt, PlaceNet& net, PfeTrainResult& result,
             const PairFeatures& train, const PairFeatures& val,
             std::vector<std::pair<int64_t, int64_t>> train_pairs,
-            std::vector<std::pair<int64_t, int64_t>> val_pairs)
+            const std::vector<std::pair<int64_t, int64_t>>& val_pairs)
       : opt_(opt),
         net_(net),
         result_(result),
@@ -176,6 +176,7 @@ class PfeEpochs : public EpochTrainer {
   static torch::Tensor index_tensor(const std::vector<std::pair<int64_t, int64_t>>& pairs,
                                     bool first) {
     std::vector<int64_t> v;
+    v.reserve(pairs.size());
     for (const auto& p : pairs) v.push_back(first ? p.first : p.second);
     return to_compute(torch::tensor(v, torch::kInt64));
   }
@@ -310,7 +311,7 @@ PfeTrainResult train_pfe(const PfeTrainOptions& opt, const JobContext& ctx) {
   auto train_pairs = positive_pairs(train), val_pairs = positive_pairs(val);
   if (train_pairs.empty()) throw StunError("PFE: no training query has a positive");
   if (val_pairs.empty()) throw StunError("PFE: no validation query has a positive");
-  PfeEpochs epochs(opt, net, result, tr, va, std::move(train_pairs), std::move(val_pairs));
+  PfeEpochs epochs(opt, net, result, tr, va, std::move(train_pairs), val_pairs);
   if (opt.resume) {
     epochs.restore(resume_state);
   } else {

@@ -160,8 +160,8 @@ class StudentEpochs : public EpochTrainer {
         result_(result),
         form_(form),
         teacher_loss_(teacher_loss) {
-    for (const auto& n : train.db_images) images_.push_back({false, n});
-    for (const auto& n : train.q_images) images_.push_back({true, n});
+    for (const auto& n : train.db_images) images_.emplace_back(false, n);
+    for (const auto& n : train.q_images) images_.emplace_back(true, n);
     eo_.input_size = info.input_size;
     eo_.batch = 64;
     eo_.images = std::make_shared<ImageCache>();  // each image decoded once for the run
@@ -209,7 +209,7 @@ class StudentEpochs : public EpochTrainer {
 
   // A prefetch in flight uses this object: it must end first (the pool's
   // futures, unlike std::async's, do not wait when destroyed).
-  ~StudentEpochs() {
+  ~StudentEpochs() override {
     if (next_.valid()) next_.wait();
   }
 

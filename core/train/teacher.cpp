@@ -205,7 +205,7 @@ class TeacherEpochs : public EpochTrainer {
 
   // A prefetch in flight uses this object: it must end first (the pool's
   // futures, unlike std::async's, do not wait when destroyed).
-  ~TeacherEpochs() {
+  ~TeacherEpochs() override {
     if (next_.valid()) next_.wait();
   }
 

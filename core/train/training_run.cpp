@@ -21,13 +21,13 @@ void EpochCurves::add(const std::vector<std::pair<std::string, double>>& row) {
     const bool known = std::any_of(series_.begin(), series_.end(),
                                    [&, &name = name](const auto& s) { return s.first == name; });
     if (!known)
-      series_.push_back(
-          {name, std::vector<double>(rows_, std::numeric_limits<double>::quiet_NaN())});
+      series_.emplace_back(name,
+                           std::vector<double>(rows_, std::numeric_limits<double>::quiet_NaN()));
   }
   STUN_CHECK_EQ(row.size(), series_.size(), "EpochCurves: a row with other series");
   for (auto& [name, values] : series_) {
-    const auto it =
-        std::find_if(row.begin(), row.end(), [&](const auto& c) { return c.first == name; });
+    const auto it = std::find_if(row.begin(), row.end(),
+                                 [&, &name = name](const auto& c) { return c.first == name; });
     STUN_CHECK(it != row.end(), "EpochCurves: a row without series '" + name + "'");
     values.push_back(it->second);
   }
@@ -78,7 +78,7 @@ EpochCurves EpochCurves::from_json(const nlohmann::ordered_json& j, const std::s
                       " values, the others " + std::to_string(n));
     n = v.size();
     first = false;
-    c.series_.push_back({item.key(), std::move(v)});
+    c.series_.emplace_back(item.key(), std::move(v));
   }
   c.rows_ = n;
   return c;

@@ -180,7 +180,7 @@ QImage DatabaseView::screenshot() {
   const QList<QDockWidget*> others = window->tabifiedDockWidgets(dock);
   dock->raise();
   QCoreApplication::processEvents();
-  const QImage shot = grab().toImage();
+  QImage shot = grab().toImage();
   if (!others.isEmpty()) others.front()->raise();
   return shot;
 }

@@ -238,7 +238,7 @@ void MainWindow::choose_embedding_of(const QString& structure) {
   if (checkpoints.isEmpty()) return;
   EmbedRequest request;
   request.structure = structure.toStdString();
-  for (const QString& c : checkpoints) request.checkpoints.push_back(c.toStdString());
+  for (const QString& c : checkpoints) request.checkpoints.emplace_back(c.toStdString());
   if (!choose_embedding_options(request)) return;
   const QString out =
       QFileDialog::getSaveFileName(this, tr("Write the run file"),
