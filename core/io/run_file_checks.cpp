@@ -431,6 +431,10 @@ void check_all_text(const RunFile& run, const std::string& what) {
   }
 }
 
+}  // namespace stun::run_file
+
+namespace stun {
+
 std::string utc_now_iso8601() {
   std::time_t now = std::time(nullptr);
   std::tm tm{};
@@ -440,4 +444,4 @@ std::string utc_now_iso8601() {
   return buf;
 }
 
-}  // namespace stun::run_file
+}  // namespace stun

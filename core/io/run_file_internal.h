@@ -43,7 +43,6 @@ MethodRecord without_arrays(const MethodRecord& m);
 void check_all_text(const RunFile& run, const std::string& what);
 // Whether a record holds only shapes (read with load_descriptors = false).
 bool descriptors_absent(const MethodRecord& m);
-std::string utc_now_iso8601();
 
 // Reads the run file at `path`.
 RunFile read_run(const std::filesystem::path& path, const RunReadOptions& opt);

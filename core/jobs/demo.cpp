@@ -169,6 +169,8 @@ struct Pipeline {
     } else {
       result.run = embed_run(
           test, {{"teacher", teacher_dir / "best.pt"}, {"stun", student_dir / "best.pt"}}, {}, ctx);
+      // The report drawn from this run says when it was made, as the file does.
+      result.run.created = utc_now_iso8601();
       write_run_file(result.run_path, result.run);
     }
     // The teacher's training-free uncertainties beside STUN's (issue 13).

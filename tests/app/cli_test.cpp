@@ -730,6 +730,13 @@ class CliTest : public QObject {
     QVERIFY(m.contains("teacher"));
     QVERIFY(m.contains("stun"));
     QVERIFY(r.out.contains("STUN ECE_r@1"));
+    {
+      // The report says when its run was made, as the run file does.
+      QFile index(out + "/report/index.html");
+      QVERIFY(index.open(QIODevice::ReadOnly));
+      const QString html = QString::fromUtf8(index.readAll());
+      QVERIFY2(html.contains("run created</dt><dd>20"), "the report's run has no creation time");
+    }
     QVERIFY(r.out.contains("total"));
     // The default student: from the teacher's initial weights.
     QVERIFY2(r.out.contains("started from the teacher's random initialisation (seed 1)"),
