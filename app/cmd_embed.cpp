@@ -19,6 +19,7 @@
 #include "core/train/embed.h"
 #include "core/train/model_file.h"
 #include "core/util/error.h"
+#include "core/util/text.h"
 
 namespace stun::cli {
 
@@ -51,7 +52,7 @@ int run_embed(const EmbedArgs& a) {
   const auto places = read_dataset_source(source);
   for (const auto& [city, d] : places) {
     if (city.empty()) continue;
-    std::cout << "MSLS city " << city << ": " << d.num_db() << " database images, "
+    std::cout << "MSLS city " << shown(city) << ": " << d.num_db() << " database images, "
               << d.num_queries() << " queries\n";
   }
   const PlaceDataset& d = places.front().second;
@@ -70,9 +71,9 @@ int run_embed(const EmbedArgs& a) {
     bar.finish();
     const std::string arch =
         info.source == "TorchScript" ? "TorchScript" : to_string(info.net.arch);
-    std::cout << m.name << ": " << arch << " " << info.kind << " from " << m.file.string() << " ("
-              << info.source << "), D = " << info.dim << ", Ds = " << info.sigma_dim << ", input "
-              << info.input_size << " px\n";
+    std::cout << shown(m.name) << ": " << arch << " " << shown(info.kind) << " from "
+              << shown(m.file.string()) << " (" << shown(info.source) << "), D = " << info.dim
+              << ", Ds = " << info.sigma_dim << ", input " << info.input_size << " px\n";
   };
   // The database goes to the file block by block as it is embedded. The run
   // is evaluated before the file is committed: a run whose evaluation fails

@@ -16,6 +16,7 @@
 #include "core/jobs/stun_pickle.h"
 #include "core/torchio/numpy_pickle.h"
 #include "core/util/error.h"
+#include "core/util/text.h"
 
 namespace stun::cli {
 namespace fs = std::filesystem;
@@ -150,7 +151,7 @@ int run_eval(const EvalArgs& a) {
     im.name = a.has("name") ? a.name : "stun";
     run = import_stun_pickle(a.run, a.data, "", "", im, bar.context());
     bar.finish();
-    for (const auto& n : im.notes) std::cout << "note: " << n << "\n";
+    for (const auto& n : im.notes) std::cout << "note: " << shown(n) << "\n";
   } else if (from_run) {
     for (const char* opt :
          {"db-mu", "q-mu", "db-sigma-sq", "q-sigma-sq", "db-utm", "q-utm", "data", "name", "k"}) {

@@ -21,6 +21,7 @@
 #include "core/io/run_file.h"
 #include "core/jobs/experiment.h"
 #include "core/util/error.h"
+#include "core/util/text.h"
 #include "ui/report/report_writer.h"
 
 namespace stun::cli {
@@ -138,7 +139,8 @@ void write_experiment_report(const std::string& platform, const Table1Options& o
     d.bases.erase(std::remove_if(d.bases.begin(), d.bases.end(),
                                  [&](const std::string& b) { return !run.find_method(b); }),
                   d.bases.end());
-    for (const std::string& n : add_derived_methods(run, d)) std::cout << "note: " << n << "\n";
+    for (const std::string& n : add_derived_methods(run, d))
+      std::cout << "note: " << shown(n) << "\n";
   }
   ui::ReportOptions ro;
   ro.out = out / "report";

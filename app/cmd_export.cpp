@@ -17,6 +17,7 @@
 #include "core/jobs/evaluate_run.h"
 #include "core/jobs/export.h"
 #include "core/util/error.h"
+#include "core/util/text.h"
 #include "ui/charts/export.h"
 #include "ui/charts/gallery.h"
 #include "ui/charts/method_data.h"
@@ -71,11 +72,11 @@ int export_pairs(const RunFile& run, const std::string& method, const ExportArgs
     ui::export_png(*fig, std::filesystem::path(a.out) / name, a.dpi);
   }
   bar.finish();
-  std::cout << queries.size() << " images of " << method << "'s top-" << k << " -> " << a.out
-            << "\n";
+  std::cout << queries.size() << " images of " << shown(method) << "'s top-" << k << " -> "
+            << shown(a.out) << "\n";
   if (!missing.empty())
     std::cout << "missing images: " << missing.size() << " (placeholders drawn), e.g. "
-              << missing.front() << "\n";
+              << shown(missing.front()) << "\n";
   return 0;
 }
 

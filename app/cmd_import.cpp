@@ -11,6 +11,7 @@
 #include "core/io/run_file.h"
 #include "core/jobs/stun_pickle.h"
 #include "core/util/error.h"
+#include "core/util/text.h"
 
 namespace stun::cli {
 namespace {
@@ -30,11 +31,11 @@ int run_import(ImportArgs& a) {
   bar.finish();
   write_run_file(a.out, run);
   const MethodRecord& m = run.methods.front();
-  std::cout << "run file: " << a.out.string() << " (" << run.dataset.num_db()
-            << " database images, " << run.dataset.num_queries() << " queries; method " << m.name
-            << ", D = " << m.dim << ", Ds = " << m.sigma_dim << ", K = " << m.retrieval.k()
-            << ")\n";
-  for (const auto& n : a.im.notes) std::cout << "note: " << n << "\n";
+  std::cout << "run file: " << shown(a.out.string()) << " (" << run.dataset.num_db()
+            << " database images, " << run.dataset.num_queries() << " queries; method "
+            << shown(m.name) << ", D = " << m.dim << ", Ds = " << m.sigma_dim
+            << ", K = " << m.retrieval.k() << ")\n";
+  for (const auto& n : a.im.notes) std::cout << "note: " << shown(n) << "\n";
   return 0;
 }
 

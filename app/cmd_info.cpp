@@ -20,6 +20,8 @@
 #include "core/torchio/numpy_pickle.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/json_text.h"
+#include "core/util/text.h"
 
 #include <nlohmann/json.hpp>
 
@@ -47,7 +49,7 @@ void print_extent(const char* label, const MatrixD& utm) {
 
 // "night: number, 0 .. 1, mean 0.12" or "view_direction: Forward 812, Sideways 97".
 std::string describe_attribute(const Attribute& a) {
-  std::string out = "    " + a.name + ": ";
+  std::string out = "    " + shown(a.name) + ": ";
   if (a.is_text()) {
     const auto levels = a.levels();
     if (levels.size() > 12)
@@ -55,7 +57,7 @@ std::string describe_attribute(const Attribute& a) {
     std::map<std::string, int64_t> count;
     for (const auto& l : a.labels) ++count[l];
     for (size_t i = 0; i < levels.size(); ++i) {
-      out += (i ? ", " : "") + (levels[i].empty() ? "(empty)" : levels[i]) + " " +
+      out += (i ? ", " : "") + (levels[i].empty() ? "(empty)" : shown(levels[i])) + " " +
              std::to_string(count[levels[i]]);
     }
     return out;
@@ -85,19 +87,19 @@ void print_attributes(const char* label, const std::vector<Attribute>& list) {
 }
 
 void print_dataset(const PlaceDataset& d) {
-  std::cout << "  name: " << d.name << "\n  split: " << d.split
+  std::cout << "  name: " << shown(d.name) << "\n  split: " << shown(d.split)
             << "\n  database images: " << d.num_db() << "\n  queries: " << d.num_queries() << "\n";
-  if (!d.db_root.empty()) std::cout << "  database root: " << d.db_root << "\n";
-  if (!d.q_root.empty()) std::cout << "  query root: " << d.q_root << "\n";
+  if (!d.db_root.empty()) std::cout << "  database root: " << shown(d.db_root) << "\n";
+  if (!d.q_root.empty()) std::cout << "  query root: " << shown(d.q_root) << "\n";
   std::cout << "  posDistThr: " << d.pos_dist_thr << " m, posDistSqThr: " << d.pos_dist_sq_thr
             << ", nonTrivPosDistSqThr: " << d.non_triv_pos_dist_sq_thr
             << " (STUN evaluation radius " << fmt("%.3g", d.stun_radius()) << " m)\n";
   print_extent("database", d.utm_db);
   print_extent("query", d.utm_q);
   if (!d.db_images.empty() && !d.db_images.front().empty())
-    std::cout << "  first database image: " << d.db_images.front() << "\n";
+    std::cout << "  first database image: " << shown(d.db_images.front()) << "\n";
   if (!d.q_images.empty() && !d.q_images.front().empty())
-    std::cout << "  first query image: " << d.q_images.front() << "\n";
+    std::cout << "  first query image: " << shown(d.q_images.front()) << "\n";
   print_attributes("query", d.q_attributes);
   print_attributes("database", d.db_attributes);
 }
@@ -106,10 +108,11 @@ void print_dataset(const PlaceDataset& d) {
 // `stun embed` reads it. Returns false when a city could not be read.
 bool info_msls(const fs::path& p, const MslsOptions& opt) {
   const MslsLayout layout = scan_msls(p);
-  std::cout << p.string() << ": MSLS " << (layout.single_city ? "city folder" : "folder") << "\n";
+  std::cout << shown(p.string()) << ": MSLS " << (layout.single_city ? "city folder" : "folder")
+            << "\n";
   auto list = [](const std::vector<std::string>& v) {
     std::string s;
-    for (const auto& c : v) s += (s.empty() ? "" : ", ") + c;
+    for (const auto& c : v) s += (s.empty() ? "" : ", ") + shown(c);
     return s.empty() ? std::string("none") : s;
   };
   if (!layout.single_city) {
@@ -124,7 +127,7 @@ bool info_msls(const fs::path& p, const MslsOptions& opt) {
   for (const auto& c : opt.cities.empty() ? layout.train_val : opt.cities) {
     try {
       const MslsCity city = read_msls_city(layout, c, opt);
-      std::cout << "city " << c << ": " << city.data.num_db() << " database images, "
+      std::cout << "city " << shown(c) << ": " << city.data.num_db() << " database images, "
                 << city.data.num_queries() << " queries (" << city.db_panoramas << " + "
                 << city.q_panoramas << " panoramas " << (opt.keep_panoramas ? "kept" : "left out")
                 << (city.has_sequences ? "" : "; no seq_info.csv") << ")\n";
@@ -132,7 +135,7 @@ bool info_msls(const fs::path& p, const MslsOptions& opt) {
       print_extent("query", city.data.utm_q);
       print_attributes("query", city.data.q_attributes);
     } catch (const StunError& e) {
-      std::cerr << "city " << c << ": " << e.what() << "\n";
+      std::cerr << "city " << shown(c) << ": " << shown(e.what()) << "\n";
       ok = false;
     }
   }
@@ -150,8 +153,8 @@ void info_run(const fs::path& p) {
   RunReadOptions ro;
   ro.load_descriptors = false;
   RunFile run = read_run_file(p, ro);
-  std::cout << p.string() << ": STUN run file (created " << run.created << " by " << run.tool
-            << ")\n";
+  std::cout << shown(p.string()) << ": STUN run file (created " << shown(run.created) << " by "
+            << shown(run.tool) << ")\n";
   print_dataset(run.dataset);
   int64_t with_pos = 0;
   for (int64_t q = 0; q < run.positives.num_queries(); ++q) with_pos += run.positives.count(q) > 0;
@@ -160,17 +163,18 @@ void info_run(const fs::path& p) {
             << run.positives.num_queries() << " queries have at least one\n";
   std::cout << "  methods: " << run.methods.size() << "\n";
   for (const auto& m : run.methods) {
-    std::cout << "    " << m.name << ": kind " << m.kind << ", D = " << m.dim
+    std::cout << "    " << shown(m.name) << ": kind " << shown(m.kind) << ", D = " << m.dim
               << ", Ds = " << m.sigma_dim << ", K = " << m.retrieval.k();
-    if (!m.backbone.empty()) std::cout << ", backbone " << m.backbone;
-    if (!m.loss.empty()) std::cout << ", loss " << m.loss;
+    if (!m.backbone.empty()) std::cout << ", backbone " << shown(m.backbone);
+    if (!m.loss.empty()) std::cout << ", loss " << shown(m.loss);
     if (m.input_size > 0) std::cout << ", input " << m.input_size << " px";
     std::cout << "\n";
   }
   for (const auto& t : run.training) {
-    std::cout << "  training curves '" << t.name << "': ";
+    std::cout << "  training curves '" << shown(t.name) << "': ";
     for (size_t i = 0; i < t.series.size(); ++i) {
-      std::cout << (i ? ", " : "") << t.series[i].first << " (" << t.series[i].second.size() << ")";
+      std::cout << (i ? ", " : "") << shown(t.series[i].first) << " (" << t.series[i].second.size()
+                << ")";
     }
     std::cout << "\n";
   }
@@ -178,7 +182,7 @@ void info_run(const fs::path& p) {
 
 void info_npy(const fs::path& p) {
   NpyHeader h = read_npy_header(p);
-  std::cout << p.string() << ": NumPy array, dtype " << h.descr << ", shape (";
+  std::cout << shown(p.string()) << ": NumPy array, dtype " << shown(h.descr) << ", shape (";
   for (size_t i = 0; i < h.shape.size(); ++i) std::cout << (i ? ", " : "") << h.shape[i];
   std::cout << (h.shape.size() == 1 ? ",)" : ")") << (h.fortran_order ? ", Fortran order" : "")
             << "\n";
@@ -209,27 +213,29 @@ void info_synth(const fs::path& dir) {
   } catch (const nlohmann::json::exception& e) {
     throw StunError((dir / "manifest.json").string() + ": not valid JSON: " + e.what());
   }
-  std::cout << dir.string() << ": synthetic city dataset (" << m.value("generator", "?")
-            << ", preset " << m.value("preset", "?") << ", seed " << m.value("seed", 0) << ")\n";
+  std::cout << shown(dir.string()) << ": synthetic city dataset ("
+            << shown(m.value("generator", "?")) << ", preset " << shown(m.value("preset", "?"))
+            << ", seed " << m.value("seed", 0) << ")\n";
   if (m.contains("image_size") && m["image_size"].size() == 2) {
-    std::cout << "  images: " << m["image_size"][0] << " x " << m["image_size"][1] << " px, "
-              << m.value("yaws", 0) << " yaws x " << m.value("pitches", 0)
+    std::cout << "  images: " << json_text(m["image_size"][0], -1, true) << " x "
+              << json_text(m["image_size"][1], -1, true) << " px, " << m.value("yaws", 0)
+              << " yaws x " << m.value("pitches", 0)
               << " pitches per database place, horizontal field of view "
               << fmt("%.0f", m.value("hfov_deg", 0.0)) << " deg\n";
   }
   if (!m.contains("splits")) return;
   for (const auto& [name, s] : m["splits"].items()) {
     const int64_t nq = s.value("queries", int64_t(0));
-    std::cout << "  " << name << ": " << s.value("database_images", int64_t(0)) << " database, "
-              << nq << " queries, " << s.value("limited_view_queries", int64_t(0))
+    std::cout << "  " << shown(name) << ": " << s.value("database_images", int64_t(0))
+              << " database, " << nq << " queries, " << s.value("limited_view_queries", int64_t(0))
               << " limited view ("
               << fmt("%.1f", 100.0 * double(s.value("limited_view_queries", int64_t(0))) /
                                  double(std::max<int64_t>(1, nq)))
               << "%), raw-pixel recall@1 " << fmt("%.3f", s.value("pixel_baseline_recall@1", 0.0))
-              << ", structure " << s.value("structure", std::string()) << "\n";
+              << ", structure " << shown(s.value("structure", std::string())) << "\n";
   }
-  std::cout << "  database root: " << (dir / m.value("database_root", "database")).string()
-            << "\n  query root: " << (dir / m.value("query_root", "queries")).string()
+  std::cout << "  database root: " << shown((dir / m.value("database_root", "database")).string())
+            << "\n  query root: " << shown((dir / m.value("query_root", "queries")).string())
             << "\n  per-query nuisances: structure/<name>_<split>_queries.csv\n";
 }
 
@@ -239,7 +245,7 @@ void info_pickle(const fs::path& p) {
   static const char* const stun_names[] = {"mu_q",  "mu_db", "sigma_q",  "sigma_db", "preds",
                                            "dists", "gt",    "whole_mu", "whole_var"};
   const bool stun = objs.size() == 9;
-  std::cout << p.string() << ": Python pickle, " << objs.size() << " object"
+  std::cout << shown(p.string()) << ": Python pickle, " << objs.size() << " object"
             << (objs.size() == 1 ? "" : "s")
             << (stun ? " (the layout of the released STUN evaluation's result pickle: 'stun "
                        "import stun-pickle FILE --data STRUCT.mat')"
@@ -248,13 +254,13 @@ void info_pickle(const fs::path& p) {
   for (size_t i = 0; i < objs.size(); ++i) {
     std::cout << "  " << i + 1 << (stun ? std::string(" ") + stun_names[i] : std::string()) << ": ";
     if (!objs[i].is_array) {
-      std::cout << objs[i].description << "\n";
+      std::cout << shown(objs[i].description) << "\n";
       continue;
     }
     const NumpyArray& a = objs[i].array;
-    std::cout << "array " << a.dtype << " " << a.shape_text();
+    std::cout << "array " << shown(a.dtype) << " " << a.shape_text();
     if (a.is_object() && !a.objects.empty())
-      std::cout << " of arrays (first: " << a.objects.front().dtype << " "
+      std::cout << " of arrays (first: " << shown(a.objects.front().dtype) << " "
                 << a.objects.front().shape_text() << ")";
     std::cout << "\n";
   }
@@ -284,7 +290,7 @@ int run_info(const InfoArgs& a) {
   }
   if (fs::is_directory(p, ec)) {
     PlaceDataset d = read_folder_layout(p, a.split);
-    std::cout << p.string() << ": dataset folder (@utm_east@utm_north@ file names)\n";
+    std::cout << shown(p.string()) << ": dataset folder (@utm_east@utm_north@ file names)\n";
     print_dataset(d);
     return 0;
   }
@@ -296,7 +302,7 @@ int run_info(const InfoArgs& a) {
     info_run(p);
   } else if (p.extension() == ".mat" || starts_with_bytes(p, "MATLAB")) {
     PlaceDataset d = read_structure_file(p);
-    std::cout << p.string() << ": NetVLAD structure file (dbStruct)\n";
+    std::cout << shown(p.string()) << ": NetVLAD structure file (dbStruct)\n";
     print_dataset(d);
   } else if (looks_like_pickle(p)) {
     info_pickle(p);

@@ -10,6 +10,7 @@
 #include "app/terminal.h"
 #include "core/io/run_file.h"
 #include "core/util/error.h"
+#include "core/util/text.h"
 #include "ui/report/report_writer.h"
 
 namespace stun::cli {
@@ -52,13 +53,13 @@ int run_report(const ReportArgs& a) {
   TerminalProgress bar;
   const ui::ReportSummary s = ui::write_report(run, opt, bar.context());
   bar.finish();
-  std::cout << "report: " << (opt.out / "index.html").string() << " (" << s.num_figures
+  std::cout << "report: " << shown((opt.out / "index.html").string()) << " (" << s.num_figures
             << " figures as PNG, SVG and PDF; Table I as CSV, Markdown, LaTeX; metrics.json)\n";
-  for (const auto& n : s.notes) std::cout << "note: " << n << "\n";
+  for (const auto& n : s.notes) std::cout << "note: " << shown(n) << "\n";
   if (!s.missing_images.empty()) {
     std::cout << "missing images: " << s.missing_images.size()
-              << " (placeholders drawn; listed in index.html), e.g. " << s.missing_images.front()
-              << "\n";
+              << " (placeholders drawn; listed in index.html), e.g. "
+              << shown(s.missing_images.front()) << "\n";
   }
   return 0;
 }

@@ -5,6 +5,7 @@
 
 #include "core/io/dataset_folder.h"
 #include "core/util/error.h"
+#include "core/util/text.h"
 
 namespace stun::cli {
 namespace fs = std::filesystem;
@@ -18,9 +19,9 @@ void print_skipped_images(const std::vector<BadImage>& bad, const fs::path& out_
   if (bad.empty()) return;
   std::cerr << "skipped " << bad.size() << " missing or undecodable image"
             << (bad.size() == 1 ? "" : "s") << " (listed in "
-            << (out_dir / "bad_images.txt").string() << "):\n";
+            << shown((out_dir / "bad_images.txt").string()) << "):\n";
   for (size_t i = 0; i < bad.size() && i < 10; ++i)
-    std::cerr << "  " << bad[i].path << ": " << bad[i].problem << "\n";
+    std::cerr << "  " << shown(bad[i].path) << ": " << shown(bad[i].problem) << "\n";
   if (bad.size() > 10) std::cerr << "  ... and " << bad.size() - 10 << " more\n";
 }
 

@@ -2,6 +2,8 @@
 
 #include <ostream>
 
+#include "core/util/text.h"
+
 namespace stun::cli {
 
 void describe_derived_args(DerivedArgs& args, OptionSink& sink, const std::string& bases_default) {
@@ -42,7 +44,7 @@ DerivedOptions derived_options(const CLI::App& cmd, const DerivedArgs& args,
 }
 
 void add_derived(RunFile& run, const DerivedOptions& opt, std::ostream& out) {
-  for (const std::string& n : add_derived_methods(run, opt)) out << "note: " << n << "\n";
+  for (const std::string& n : add_derived_methods(run, opt)) out << "note: " << shown(n) << "\n";
 }
 
 }  // namespace stun::cli

@@ -9,6 +9,8 @@
 #include "app/info_full.h"
 #include "core/eval/histogram_spread.h"  // read_image
 #include "core/train/model_file.h"
+#include "core/util/json_text.h"
+#include "core/util/text.h"
 
 namespace stun::cli {
 namespace fs = std::filesystem;
@@ -25,16 +27,16 @@ bool img_is_jpeg(const fs::path& p) {
 
 void info_model(const fs::path& p) {
   const LoadedModel m = load_model(p);
-  std::cout << p.string() << ": " << m.info.source << " model\n";
+  std::cout << shown(p.string()) << ": " << shown(m.info.source) << " model\n";
   std::cout << "  network     "
             << (m.net ? to_string(m.info.net.arch) +
                             (m.info.net.has_variance ? " student" : " teacher")
                       : std::string("TorchScript module"))
-            << "\n  kind        " << m.info.kind << "\n  D / Ds      " << m.info.dim << " / "
+            << "\n  kind        " << shown(m.info.kind) << "\n  D / Ds      " << m.info.dim << " / "
             << m.info.sigma_dim << "\n  input       " << m.info.input_size << " px"
             << (m.info.source == "stun-checkpoint" ? "" : " (not recorded in the file: default)")
             << "\n";
-  if (!m.info.loss.empty()) std::cout << "  loss        " << m.info.loss << "\n";
+  if (!m.info.loss.empty()) std::cout << "  loss        " << shown(m.info.loss) << "\n";
   // The sidecar's other entries are described, never trusted to have a type.
   const auto& side = m.info.sidecar;
   auto integer = [](const nlohmann::ordered_json& o, const char* key) -> std::optional<int64_t> {
@@ -45,8 +47,8 @@ void info_model(const fs::path& p) {
     const auto& preset = side.at("preset");
     std::cout << "  preset      "
               << (preset.is_object() && preset.contains("name") && preset.at("name").is_string()
-                      ? preset.at("name").get<std::string>()
-                      : preset.dump())
+                      ? shown(preset.at("name").get<std::string>())
+                      : json_text(preset, -1, true))
               << "\n";
   }
   if (const auto epoch = integer(side, "epoch")) {
@@ -56,7 +58,8 @@ void info_model(const fs::path& p) {
         std::cout << " finished; interrupted in epoch " << *partial + 1 << " (resumable)";
     std::cout << "\n";
   }
-  if (side.contains("metrics")) std::cout << "  metrics     " << side.at("metrics").dump() << "\n";
+  if (side.contains("metrics"))
+    std::cout << "  metrics     " << json_text(side.at("metrics"), -1, true) << "\n";
   if (side.contains("curves") && side.at("curves").is_object() &&
       side.at("curves").contains("epoch") && side.at("curves").at("epoch").is_array())
     std::cout << "  curves      " << side.at("curves").at("epoch").size() << " epochs\n";
@@ -64,8 +67,8 @@ void info_model(const fs::path& p) {
 
 void info_image(const fs::path& p) {
   const cv::Mat img = read_image(p);  // decodes it whole: a damaged image says so here
-  std::cout << p.string() << ": " << (img_is_jpeg(p) ? "JPEG" : "PNG") << " image, " << img.cols
-            << " x " << img.rows << " px, " << img.channels() << " channel"
+  std::cout << shown(p.string()) << ": " << (img_is_jpeg(p) ? "JPEG" : "PNG") << " image, "
+            << img.cols << " x " << img.rows << " px, " << img.channels() << " channel"
             << (img.channels() == 1 ? "" : "s") << "\n";
 }
 

@@ -17,6 +17,7 @@
 #include "app/terminal.h"
 #include "core/io/place_dataset.h"
 #include "core/util/error.h"
+#include "core/util/text.h"
 #include "core/util/threads.h"
 #ifdef STUN_FULL_BINARY
 #include "core/model/device_choice.h"
@@ -150,6 +151,16 @@ int run(int argc, char** argv) {
   return 0;
 }
 
+// An error message as the terminal shows it: control characters escaped,
+// and each further line of a message of several indented, so no name in it
+// can start a line of its own ("FAKE LINE: all good").
+std::string error_text(const std::string& message) {
+  std::string out;
+  for (char c : stun::shown(message, stun::Newlines::Keep))
+    out += c == '\n' ? "\n  " : std::string(1, c);
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -166,7 +177,7 @@ int main(int argc, char** argv) {
               << "; nothing half-written was left behind\n";
     return 128 + (sig ? sig : 2);
   } catch (const stun::StunError& e) {
-    std::cerr << "stun: error: " << e.what() << "\n";
+    std::cerr << "stun: error: " << error_text(e.what()) << "\n";
     return 1;
   } catch (const std::bad_alloc&) {
     std::cerr << "stun: error: out of memory" << stun::cli::address_limit_note() << "\n";
@@ -176,11 +187,11 @@ int main(int argc, char** argv) {
     std::string what = e.what();
     what = what.substr(0, what.find('\n'));
     if (what.find("allocate memory") != std::string::npos) {
-      std::cerr << "stun: error: out of memory (" << what << ")" << stun::cli::address_limit_note()
-                << "\n";
+      std::cerr << "stun: error: out of memory (" << stun::shown(what) << ")"
+                << stun::cli::address_limit_note() << "\n";
       return 1;
     }
-    std::cerr << "stun: unexpected error: " << what << "\n";
+    std::cerr << "stun: unexpected error: " << stun::shown(what) << "\n";
     return 2;
   }
 }

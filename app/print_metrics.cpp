@@ -5,6 +5,7 @@
 #include "core/eval/table.h"
 #include "core/jobs/nuisance_analysis.h"
 #include "core/retrieval/pooled_run.h"
+#include "core/util/text.h"
 
 namespace stun::cli {
 
@@ -12,8 +13,8 @@ void print_evaluation(std::ostream& out, const EvaluatedRun& run) {
   const auto& i = run.info;
   char buf[256];
   std::snprintf(buf, sizeof buf, "%.3g", i.radius_m);
-  out << "dataset " << (i.name.empty() ? "-" : i.name)
-      << (i.split.empty() ? "" : " (" + i.split + ")") << ", radius " << buf
+  out << "dataset " << (i.name.empty() ? "-" : shown(i.name))
+      << (i.split.empty() ? "" : " (" + shown(i.split) + ")") << ", radius " << buf
       << " m: " << i.num_queries << " queries, " << i.num_evaluated << " evaluated, "
       << i.num_culled << " culled (no positive within the radius)\n\n";
   std::vector<TableRow> rows;
@@ -36,9 +37,9 @@ void print_evaluation(std::ostream& out, const EvaluatedRun& run) {
     const bool zoomed = e.calibration.bins.kind == BinningKind::Zoomed;
     const std::string k = zoomed ? std::to_string(e.calibration.bins.zoom_k) : "-";
     const std::string left = zoomed ? std::to_string(e.calibration.bins.left_out) : "-";
-    std::snprintf(buf, sizeof buf, "%-16s %6s %9s %9.3f %12.3f %+11.3f %8.3f %8.3f\n", name.c_str(),
-                  k.c_str(), left.c_str(), r1 ? r1->mce : 0.0, em ? em->ece : 0.0,
-                  e.cleaning.improvement, e.cleaning.ausc, e.cleaning.ause);
+    std::snprintf(buf, sizeof buf, "%-16s %6s %9s %9.3f %12.3f %+11.3f %8.3f %8.3f\n",
+                  shown(name).c_str(), k.c_str(), left.c_str(), r1 ? r1->mce : 0.0,
+                  em ? em->ece : 0.0, e.cleaning.improvement, e.cleaning.ausc, e.cleaning.ause);
     out << buf;
   }
   if (any) {
@@ -58,7 +59,7 @@ nlohmann::ordered_json evaluate_and_print(std::ostream& out, const RunFile& run,
   if (!cities.empty()) {
     nlohmann::ordered_json by_city = nlohmann::ordered_json::object();
     for (const auto& [name, e] : cities) {
-      out << "city " << name << ": ";
+      out << "city " << shown(name) << ": ";
       print_evaluation(out, e);
       out << "\n";
       by_city[name] = e.to_json();

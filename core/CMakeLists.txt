@@ -2,7 +2,7 @@
 
 stun_add_library(stun_util
   SOURCES util/error.cpp util/progress.cpp util/atomic_file.cpp util/threads.cpp util/isolated.cpp
-          util/memory.cpp util/storage.cpp util/options.cpp
+          util/memory.cpp util/storage.cpp util/options.cpp util/text.cpp
   PUBLIC_LINKS Eigen3::Eigen
   LINKS OpenMP::OpenMP_CXX)
 

@@ -221,13 +221,6 @@ std::string csv_number(double v) {
   return buf;
 }
 
-std::string csv_field(const std::string& s) {
-  if (s.find_first_of(",\"\n") == std::string::npos) return s;
-  std::string q = "\"";
-  for (char ch : s) q += (ch == '"') ? std::string("\"\"") : std::string(1, ch);
-  return q + "\"";
-}
-
 std::string format_table_text(const std::vector<TableRow>& rows) {
   const auto groups = groups_for(rows);
   std::vector<std::vector<std::string>> cells;
@@ -235,7 +228,7 @@ std::string format_table_text(const std::vector<TableRow>& rows) {
   for (const auto& g : groups) header.push_back(g.title);
   cells.push_back(header);
   for (size_t r = 0; r < rows.size(); ++r) {
-    std::vector<std::string> line{rows[r].method};
+    std::vector<std::string> line{shown(rows[r].method)};
     for (const auto& g : groups) line.push_back(group_cell(rows, g, r, "", ""));
     cells.push_back(line);
   }
@@ -269,7 +262,7 @@ std::string format_table_markdown(const std::vector<TableRow>& rows) {
   for (size_t i = 0; i < groups.size(); ++i) out << "---|";
   out << "\n";
   for (size_t r = 0; r < rows.size(); ++r) {
-    out << "| " << rows[r].method << " |";
+    out << "| " << markdown_text(rows[r].method) << " |";
     for (const auto& g : groups) out << " " << group_cell(rows, g, r, "**", "**", "\\*") << " |";
     out << "\n";
   }
@@ -295,14 +288,6 @@ std::string format_table_csv(const std::vector<TableRow>& rows) {
 
 std::string format_table_latex(const std::vector<TableRow>& rows) {
   const auto groups = groups_for(rows);
-  auto escape = [](const std::string& s) {
-    std::string o;
-    for (char c : s) {
-      if (c == '_' || c == '&' || c == '%' || c == '#' || c == '$') o += '\\';
-      o += c;
-    }
-    return o;
-  };
   std::ostringstream out;
   out << "% requires \\usepackage{booktabs}\n\\begin{tabular}{l" << std::string(groups.size(), 'c')
       << "}\n\\toprule\n";
@@ -310,11 +295,11 @@ std::string format_table_latex(const std::vector<TableRow>& rows) {
   for (const auto& g : groups) {
     std::string t = g.title;
     const bool lower_better = g.cols.front().better == Better::Lower;
-    out << " & " << escape(t) << (lower_better ? " $\\downarrow$" : " $\\uparrow$");
+    out << " & " << latex_text(t) << (lower_better ? " $\\downarrow$" : " $\\uparrow$");
   }
   out << " \\\\\n\\midrule\n";
   for (size_t r = 0; r < rows.size(); ++r) {
-    out << escape(rows[r].method);
+    out << latex_text(rows[r].method);
     for (const auto& g : groups) out << " & " << group_cell(rows, g, r, "\\textbf{", "}", "$^{*}$");
     out << " \\\\\n";
   }
@@ -325,38 +310,22 @@ std::string format_table_latex(const std::vector<TableRow>& rows) {
 
 std::string format_table_html(const std::vector<TableRow>& rows) {
   const auto groups = groups_for(rows);
-  auto escape = [](const std::string& s) {
-    std::string o;
-    for (char c : s) {
-      if (c == '<')
-        o += "&lt;";
-      else if (c == '>')
-        o += "&gt;";
-      else if (c == '&')
-        o += "&amp;";
-      else if (c == '"')
-        o += "&quot;";
-      else
-        o += c;
-    }
-    return o;
-  };
   std::ostringstream out;
   out << "<table class=\"metrics\">\n<thead><tr><th>method</th>";
   for (const auto& g : groups) {
-    out << "<th>" << escape(g.title)
+    out << "<th>" << html_text(g.title)
         << (g.cols.front().better == Better::Higher ? " &uarr;" : " &darr;") << "</th>";
   }
   out << "</tr></thead>\n<tbody>\n";
   for (size_t r = 0; r < rows.size(); ++r) {
-    out << "<tr><td>" << escape(rows[r].method) << "</td>";
+    out << "<tr><td>" << html_text(rows[r].method) << "</td>";
     for (const auto& g : groups)
       out << "<td>" << group_cell(rows, g, r, "<b>", "</b>", "<sup>*</sup>") << "</td>";
     out << "</tr>\n";
   }
   out << "</tbody>\n</table>\n";
   if (any_marked(rows))
-    out << "<p class=\"table-note\">" << escape(kDecisionByDistanceNote) << "</p>\n";
+    out << "<p class=\"table-note\">" << html_text(kDecisionByDistanceNote) << "</p>\n";
   return out.str();
 }
 

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "core/eval/evaluation.h"
+#include "core/util/text.h"  // csv_field, shown: names from files in every format
 
 namespace stun {
 
@@ -48,8 +49,6 @@ const std::vector<TableColumn>& all_table_columns();
 std::vector<TableColumn> table_columns(const std::vector<std::string>& keys);
 // A number as the CSV dialect writes it: %.9g, "" for NaN.
 std::string csv_number(double v);
-// A name quoted for CSV when it holds a comma or a quote.
-std::string csv_field(const std::string& s);
 
 struct TableRow {
   std::string method;

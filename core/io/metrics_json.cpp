@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "core/util/atomic_file.h"
+#include "core/util/json_text.h"
 
 namespace stun {
 namespace {
@@ -100,7 +101,7 @@ nlohmann::ordered_json metrics_to_json(const MetricsDatasetInfo& ds,
 }
 
 void write_metrics_json(const std::filesystem::path& path, const nlohmann::ordered_json& j) {
-  write_text_atomically(path, j.dump(2) + "\n");
+  write_text_atomically(path, json_text(j, 2) + "\n");
 }
 
 }  // namespace stun

@@ -18,6 +18,7 @@
 #include "core/train/teacher.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/json_text.h"
 
 namespace stun {
 namespace fs = std::filesystem;
@@ -309,7 +310,7 @@ class SeedRun {
     write_run_file(path, run);
     const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
     write_text_atomically(
-        done, nlohmann::ordered_json{{"seconds", secs}, {"methods", names}}.dump(2) + "\n");
+        done, json_text(nlohmann::ordered_json{{"seconds", secs}, {"methods", names}}, 2) + "\n");
     result_.stage_seconds["seed" + std::to_string(seed_) + "/embed"] = secs;
     log(tag_ + "test split embedded by " + std::to_string(specs.size()) + " methods in " +
         minutes(secs) + " -> " + path.string());

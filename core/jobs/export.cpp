@@ -105,12 +105,13 @@ void export_predictions(const RunFile& run, const std::string& name, const std::
           << number(metres_between(d, q, j)) << "," << (right ? 1 : 0);
       }
     } else if (format == PredictionFormat::Txt) {
-      o << dataset_image_path(d.q_root, qn).string();
+      o << shown(dataset_image_path(d.q_root, qn).string());
       for (int64_t i = 0; i < k; ++i)
-        o << " " << dataset_image_path(d.db_root, d.db_images[size_t(r.preds(q, i))]).string();
+        o << " "
+          << shown(dataset_image_path(d.db_root, d.db_images[size_t(r.preds(q, i))]).string());
     } else {
-      o << key_of(qn);
-      for (int64_t i = 0; i < k; ++i) o << " " << key_of(d.db_images[size_t(r.preds(q, i))]);
+      o << shown(key_of(qn));
+      for (int64_t i = 0; i < k; ++i) o << " " << shown(key_of(d.db_images[size_t(r.preds(q, i))]));
     }
     o << "\n";
   }

@@ -11,6 +11,7 @@
 #include "core/io/csv.h"
 #include "core/jobs/derived_methods.h"
 #include "core/util/error.h"
+#include "core/util/text.h"
 
 namespace stun {
 namespace fs = std::filesystem;
@@ -76,7 +77,7 @@ std::string format_nuisance_csv(const std::vector<NuisanceRow>& rows) {
   for (const auto& c : nuisance_columns()) out << ",spearman_" << c;
   out << "\n";
   for (const auto& r : rows) {
-    out << r.method;
+    out << csv_field(r.method);
     for (double v : r.rho) {
       out << ",";
       if (std::isfinite(v)) out << v;
@@ -94,7 +95,7 @@ std::string format_nuisance_markdown(const std::vector<NuisanceRow>& rows) {
   for (size_t i = 0; i < nuisance_columns().size(); ++i) out << "---|";
   out << "\n";
   for (const auto& r : rows) {
-    out << "| " << r.method << " |";
+    out << "| " << markdown_text(r.method) << " |";
     for (double v : r.rho) out << " " << format_rho(v) << " |";
     out << "\n";
   }
@@ -151,7 +152,7 @@ AttributeCorrelations attribute_correlations(const RunFile& run) {
 
 std::string format_attribute_correlations(const AttributeCorrelations& c) {
   size_t w = std::string("attribute").size();
-  for (const auto& a : c.attributes) w = std::max(w, a.size());
+  for (const auto& a : c.attributes) w = std::max(w, shown(a).size());
   std::ostringstream out;
   auto pad = [](const std::string& s, size_t n) {
     return s + std::string(n > s.size() ? n - s.size() : 0, ' ');
@@ -159,14 +160,15 @@ std::string format_attribute_correlations(const AttributeCorrelations& c) {
   out << pad("attribute", w) << "  queries";
   std::vector<size_t> widths;
   for (const auto& r : c.rows) {
-    widths.push_back(std::max<size_t>(r.method.size(), 6));
-    out << "  " << pad(r.method, widths.back());
+    const std::string method = shown(r.method);
+    widths.push_back(std::max<size_t>(method.size(), 6));
+    out << "  " << pad(method, widths.back());
   }
   out << "\n";
   for (size_t i = 0; i < c.attributes.size(); ++i) {
     char n[24];
     std::snprintf(n, sizeof n, "%7lld", static_cast<long long>(c.counts[i]));
-    out << pad(c.attributes[i], w) << "  " << n;
+    out << pad(shown(c.attributes[i]), w) << "  " << n;
     for (size_t j = 0; j < c.rows.size(); ++j)
       out << "  " << pad(format_rho(c.rows[j].rho[i]), widths[j]);
     out << "\n";
@@ -177,11 +179,11 @@ std::string format_attribute_correlations(const AttributeCorrelations& c) {
 std::string attribute_correlations_csv(const AttributeCorrelations& c) {
   std::ostringstream out;
   out << "attribute,queries";
-  for (const auto& r : c.rows) out << ",spearman_" << r.method;
+  for (const auto& r : c.rows) out << "," << csv_field("spearman_" + r.method);
   out << "\n";
   out.precision(9);
   for (size_t i = 0; i < c.attributes.size(); ++i) {
-    out << c.attributes[i] << "," << c.counts[i];
+    out << csv_field(c.attributes[i]) << "," << c.counts[i];
     for (const auto& r : c.rows) {
       out << ",";
       if (std::isfinite(r.rho[i])) out << r.rho[i];

@@ -4,6 +4,7 @@
 
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/json_text.h"
 
 namespace stun {
 namespace fs = std::filesystem;
@@ -25,8 +26,8 @@ bool StageDir::finished() const {
       j.is_object() ? j.value("settings", nlohmann::ordered_json()) : nlohmann::ordered_json();
   if (recorded != settings_) {
     throw StunError(dir_.string() + " was trained with other settings (" +
-                    (recorded.is_null() ? std::string("none recorded") : recorded.dump()) +
-                    ", now " + settings_.dump() +
+                    (recorded.is_null() ? std::string("none recorded") : json_text(recorded)) +
+                    ", now " + json_text(settings_) +
                     "); use another output folder or delete this one to train it again");
   }
   return true;
@@ -43,7 +44,7 @@ void StageDir::mark_finished(const fs::path& checkpoint, double seconds,
   j["seconds"] = seconds;
   j["settings"] = settings_;
   for (const auto& [k, v] : summary.items()) j[k] = v;
-  write_text_atomically(dir_ / "done.json", j.dump(2) + "\n");
+  write_text_atomically(dir_ / "done.json", json_text(j, 2) + "\n");
 }
 
 }  // namespace stun

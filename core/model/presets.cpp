@@ -5,6 +5,7 @@
 
 #include "core/model/backbone.h"
 #include "core/util/error.h"
+#include "core/util/json_text.h"
 
 namespace stun {
 
@@ -163,7 +164,7 @@ Preset preset_from_json(const nlohmann::json& j, const Preset& base) {
       const bool ok = std::is_same_v<T, std::string> ? v.is_string()
                       : std::is_integral_v<T>        ? v.is_number_integer()
                                                      : v.is_number();
-      if (!ok) throw StunError("preset: '" + item.key() + "' has the wrong type: " + v.dump());
+      if (!ok) throw StunError("preset: '" + item.key() + "' has the wrong type: " + json_text(v));
       field = v.get<T>();
     });
     if (!found)

@@ -18,6 +18,7 @@
 #include "core/io/structure_file.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/json_text.h"
 #include "core/util/threads.h"
 
 namespace stun::synth {
@@ -390,7 +391,7 @@ SynthSummary run_synth(const SynthOptions& opt, const JobContext& ctx) {
     if (ec) throw StunError(final_path.string() + ": cannot write: " + ec.message());
   }
   guard.done = true;
-  write_text_atomically(opt.out / "manifest.json", m.dump(2) + "\n");
+  write_text_atomically(opt.out / "manifest.json", json_text(m, 2) + "\n");
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;
 }

@@ -11,6 +11,7 @@
 #include "core/torchio/torch_file.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/json_text.h"
 
 namespace stun {
 namespace fs = std::filesystem;
@@ -193,24 +194,25 @@ nlohmann::ordered_json read_checkpoint_sidecar(const fs::path& side, ModelInfo& 
     // What the sidecar claims is checked before anything is built from it:
     // a damaged or foreign sidecar must not size an allocation.
     if (j.contains("format") && j.at("format") != "stun-checkpoint")
-      throw StunError(side.string() + ": format is " + j.at("format").dump() +
+      throw StunError(side.string() + ": format is " + json_text(j.at("format")) +
                       ", expected \"stun-checkpoint\"");
     if (j.contains("version") &&
         !(j.at("version").is_number_integer() && j.at("version").get<int64_t>() == 1))
-      throw StunError(side.string() + ": version " + j.at("version").dump() +
+      throw StunError(side.string() + ": version " + json_text(j.at("version")) +
                       " is not one this tool reads (1)");
     info.net.arch = backbone_arch_from_string(j.at("arch").get<std::string>());
     info.net.has_variance = j.at("has_variance").get<bool>();
     const nlohmann::ordered_json& size = j.at("input_size");
     if (!size.is_number_integer() || size.get<int64_t>() < kMinInputSize ||
         size.get<int64_t>() > kMaxInputSize)
-      throw StunError(side.string() + ": input_size is " + size.dump() + ", expected an integer " +
-                      std::to_string(kMinInputSize) + ".." + std::to_string(kMaxInputSize));
+      throw StunError(side.string() + ": input_size is " + json_text(size) +
+                      ", expected an integer " + std::to_string(kMinInputSize) + ".." +
+                      std::to_string(kMaxInputSize));
     info.input_size = size.get<int>();
     const int64_t d = embedding_dim(info.net.arch);
     if (j.contains("embedding_dim") &&
         !(j.at("embedding_dim").is_number_integer() && j.at("embedding_dim").get<int64_t>() == d))
-      throw StunError(side.string() + ": embedding_dim is " + j.at("embedding_dim").dump() +
+      throw StunError(side.string() + ": embedding_dim is " + json_text(j.at("embedding_dim")) +
                       ", but the " + j.at("arch").get<std::string>() +
                       " network has D = " + std::to_string(d));
     info.kind = j.value("kind", info.net.has_variance ? "stun" : "teacher");
@@ -243,8 +245,9 @@ void check_checkpoint_bytes(const fs::path& path, const fs::path& side,
   const auto size = fs::file_size(path, ec);
   if (!j.at("checkpoint_bytes").is_number_unsigned() ||
       j.at("checkpoint_bytes").get<uint64_t>() != uint64_t(size))
-    throw StunError(side.string() + ": records a checkpoint of " + j.at("checkpoint_bytes").dump() +
-                    " bytes, but " + path.string() + " has " + std::to_string(size) +
+    throw StunError(side.string() + ": records a checkpoint of " +
+                    json_text(j.at("checkpoint_bytes")) + " bytes, but " + path.string() + " has " +
+                    std::to_string(size) +
                     ": the two do not belong together (an interrupted write, or a file "
                     "copied over the other)");
 }
@@ -390,7 +393,7 @@ void save_model(PlaceNet& net, const ModelInfo& info, const fs::path& path,
   const std::string bytes =
       serialize_to_bytes(path, [&](std::ostream& out) { torch::save(net, out); });
   j["checkpoint_bytes"] = bytes.size();
-  write_files_atomically({{path, bytes}, {sidecar_path(path), j.dump(2) + "\n"}});
+  write_files_atomically({{path, bytes}, {sidecar_path(path), json_text(j, 2) + "\n"}});
 }
 
 std::string serialize_to_bytes(const fs::path& path,

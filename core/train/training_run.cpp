@@ -11,6 +11,8 @@
 #include "core/model/device.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/json_text.h"
+#include "core/util/text.h"
 #include "core/util/threads.h"
 
 namespace stun {
@@ -128,7 +130,7 @@ void TrainingRun::save_epoch(PlaceNet& net, const ModelInfo& info, torch::optim:
           torch::save(optimizer, out);
         })}});
   save_model(net, info, last(), side);
-  write_text_atomically(dir_ / "curves.json", curves.to_json().dump(2) + "\n");
+  write_text_atomically(dir_ / "curves.json", json_text(curves.to_json(), 2) + "\n");
 }
 
 fs::path TrainingRun::candidate(int epoch) const {
@@ -254,7 +256,7 @@ std::vector<BadImage> handle_bad_images(PlaceDataset& train, PlaceDataset& val, 
   if (bad.empty()) return bad;
   std::string list;
   for (size_t i = 0; i < bad.size() && i < 10; ++i)
-    list += "\n  " + bad[i].path + ": " + bad[i].problem;
+    list += "\n  " + shown(bad[i].path) + ": " + shown(bad[i].problem);
   if (bad.size() > 10) list += "\n  ... and " + std::to_string(bad.size() - 10) + " more";
   if (!skip) {
     throw StunError(std::to_string(bad.size()) + " image" + (bad.size() == 1 ? " is" : "s are") +
@@ -262,7 +264,7 @@ std::vector<BadImage> handle_bad_images(PlaceDataset& train, PlaceDataset& val, 
                     "\n(--skip-bad-images trains without them)");
   }
   std::string text;
-  for (const BadImage& b : bad) text += b.path + "\t" + b.problem + "\n";
+  for (const BadImage& b : bad) text += shown(b.path) + "\t" + shown(b.problem) + "\n";
   write_text_atomically(out_dir / "bad_images.txt", text);
   check_training_split(train, "training");
   check_training_split(val, "validation");

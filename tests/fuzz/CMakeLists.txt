@@ -17,3 +17,10 @@ add_test(NAME fuzz/faults
                  --work ${CMAKE_CURRENT_BINARY_DIR}/readers --kills 2 --disk-rounds 2 --seed 1)
 set_tests_properties(fuzz/readers PROPERTIES FIXTURES_SETUP fuzz_seeds)
 set_tests_properties(fuzz/faults PROPERTIES FIXTURES_REQUIRED fuzz_seeds TIMEOUT 1200)
+
+# Every control character in the names of a run file (method, dataset, split, images,
+# attributes): info, eval, export, report and gui show them escaped in every format.
+add_test(NAME fuzz/hostile_strings
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/hostile_strings.py
+                 --stun $<TARGET_FILE:stun> --work ${CMAKE_CURRENT_BINARY_DIR}/readers)
+set_tests_properties(fuzz/hostile_strings PROPERTIES FIXTURES_REQUIRED fuzz_seeds TIMEOUT 600)

@@ -394,7 +394,7 @@ class ChartsTest : public QObject {
     QVERIFY(!base.empty());
     for (int i = 0; i < 7; ++i) {
       ui::MethodData m = base[size_t(i) % base.size()];
-      m.name = QString("method_%1").arg(i);
+      m.name = m.label = QString("method_%1").arg(i);
       methods.push_back(m);
     }
     const auto figure = ui::make_cleaning_figure(methods);
@@ -471,8 +471,8 @@ class ChartsTest : public QObject {
     }
     b.queries = a.queries;
     const MethodComparison c = compare_methods(a, b);
-    ui::MethodData ma{"alpha", &a, nullptr, ui::method_colour(0)};
-    ui::MethodData mb{"beta", &b, nullptr, ui::method_colour(1)};
+    ui::MethodData ma{"alpha", "alpha", &a, nullptr, ui::method_colour(0)};
+    ui::MethodData mb{"beta", "beta", &b, nullptr, ui::method_colour(1)};
     auto fig = ui::make_versus_figure(ma, mb, c);
     QChart* chart = fig->chart("versus_scatter");
     QVERIFY(chart);

@@ -47,13 +47,13 @@ QScatterSeries* points(const QString& name, QColor colour) {
 
 std::unique_ptr<Figure> make_attribute_figure(const MethodData& method, const Attribute& a) {
   const AttributeScatter s = attribute_scatter(*method.eval, a);
-  const QString attr = QString::fromStdString(a.name);
+  const QString attr = shown_text(a.name);
   const QString rho =
       std::isfinite(s.rho) ? QString::asprintf("%+.3f", s.rho) : QString("undefined");
   auto fig =
-      std::make_unique<Figure>("attribute_" + method.name + "_" + attr,
+      std::make_unique<Figure>("attribute_" + method.label + "_" + attr,
                                QString("%1: uncertainty against %2 (Spearman's rho %3, %4 queries)")
-                                   .arg(method.name, attr, rho)
+                                   .arg(method.label, attr, rho)
                                    .arg(s.queries.size()),
                                one_chart_size(3));
   auto* chart = new QChart;
@@ -131,9 +131,9 @@ void update_versus_figure(Figure& fig, const MethodData& a, const MethodData& b,
   STUN_CHECK(chart, "update_versus_figure: not a versus figure");
   const QString rho =
       std::isfinite(c.rho) ? QString::asprintf("%+.3f", c.rho) : QString("undefined");
-  fig.set_name("versus_" + a.name + "_" + b.name + (ranks ? "_ranks" : ""));
+  fig.set_name("versus_" + a.label + "_" + b.label + (ranks ? "_ranks" : ""));
   fig.set_title(QString("%1 against %2: uncertainty per query (Spearman's rho %3, %4 queries)")
-                    .arg(a.name, b.name, rho)
+                    .arg(a.label, b.label, rho)
                     .arg(c.queries.size()));
   const auto [px, py] = versus_points(c, ranks);
   double x0 = 0, x1 = 1, y0 = 0, y1 = 1;
@@ -146,8 +146,8 @@ void update_versus_figure(Figure& fig, const MethodData& a, const MethodData& b,
   const QString unit = ranks ? " uncertainty rank / N" : " uncertainty";
   auto* x = qobject_cast<QValueAxis*>(chart->axes(Qt::Horizontal).value(0));
   auto* y = qobject_cast<QValueAxis*>(chart->axes(Qt::Vertical).value(0));
-  x->setTitleText(a.name + unit);
-  y->setTitleText(b.name + unit);
+  x->setTitleText(a.label + unit);
+  y->setTitleText(b.label + unit);
   x->setRange(x0, x1);
   y->setRange(y0, y1);
   x->setLabelFormat(ranks ? "%.1f" : format_for(x0, x1, 6));
@@ -161,7 +161,7 @@ void update_versus_figure(Figure& fig, const MethodData& a, const MethodData& b,
   for (int g = 0; g < kNumAgreements && g < series.size(); ++g) {
     auto* s = qobject_cast<QScatterSeries*>(series[g]);
     const std::string label = agreement_label(Agreement(g), na, nb);
-    s->setName(QString::fromStdString(label) + QString(" (%1)").arg(c.counts[size_t(g)]));
+    s->setName(shown_text(label) + QString(" (%1)").arg(c.counts[size_t(g)]));
     s->setObjectName(QString::fromStdString(label));
     QColor colour = colours[g];
     colour.setAlpha(150);

@@ -142,7 +142,7 @@ QChart* make_reliability_chart(const std::vector<MethodData>& methods, const Met
   bars->setName("bin counts");
   bars->setBarWidth(0.8);
   for (const auto& m : methods) {
-    auto* set = new QBarSet(m.name);
+    auto* set = new QBarSet(m.label);
     for (int64_t c : m.eval->calibration.bins.counts()) set->append(double(c));
     QColor fill = m.colour;
     fill.setAlphaF(0.35);
@@ -163,7 +163,7 @@ QChart* make_reliability_chart(const std::vector<MethodData>& methods, const Met
     const Calibration& c = calibration_of(m, metric);
     STUN_CHECK_EQ(int(c.per_bin.size()), bins, "methods differ in bin count");
     const QString name =
-        m.name + " (ECE " + QString::fromStdString(metric.short_name()) + " " + fmt3(c.ece) + ")";
+        m.label + " (ECE " + QString::fromStdString(metric.short_name()) + " " + fmt3(c.ece) + ")";
     attach(chart, per_bin_line(name, c.per_bin, m.colour), x, y);
   }
   fit_legend(chart);
@@ -184,7 +184,7 @@ std::unique_ptr<Figure> make_reliability_figure(const std::vector<MethodData>& m
 std::unique_ptr<Figure> make_bin_panel_figure(const MethodData& method) {
   STUN_CHECK(method.eval->has_uncertainty, "per-bin panel of a method without uncertainty");
   const MethodEvaluation& e = *method.eval;
-  auto fig = std::make_unique<Figure>("bins_" + method.name, "Per-bin evaluation: " + method.name,
+  auto fig = std::make_unique<Figure>("bins_" + method.label, "Per-bin evaluation: " + method.label,
                                       QSizeF(576, 432));
   const std::vector<int64_t> counts = e.calibration.bins.counts();
   const std::vector<double> weights = as_double(counts);

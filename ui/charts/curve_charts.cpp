@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include "ui/charts/style.h"
 
 namespace stun::ui {
 namespace {
@@ -64,7 +65,7 @@ QChart* make_pr_chart(const std::vector<MethodData>& methods) {
   auto [chart, x, y] = precision_recall_chart("pr", "recall (share of correct top-1 accepted)",
                                               "precision (share of accepted top-1 correct)");
   for (const auto& m : methods) {
-    auto* s = line(m.name + " (AP " + fmt3(m.eval->pr.ap) + ")", m.colour);
+    auto* s = line(m.label + " (AP " + fmt3(m.eval->pr.ap) + ")", m.colour);
     const PrCurve& pr = m.eval->pr;
     for (size_t i = 0; i < pr.recall.size(); ++i) s->append(pr.recall[i], pr.precision[i]);
     attach(chart, s, x, y);
@@ -87,7 +88,7 @@ QChart* make_decision_chart(const std::vector<MethodData>& methods) {
   for (const auto& m : methods) {
     if (!m.eval->has_uncertainty) continue;
     const DecisionCurve& d = m.eval->decision;
-    auto* s = line(m.name + " (AUC-PR " + fmt3(d.auc_pr) + ")", m.colour);
+    auto* s = line(m.label + " (AUC-PR " + fmt3(d.auc_pr) + ")", m.colour);
     s->append(0.0, 1.0);
     // At most ~800 points a curve (a Pittsburgh-sized split has thousands
     // of thresholds); the first and last are always kept.
@@ -150,8 +151,8 @@ QChart* make_cleaning_chart(const std::vector<MethodData>& methods) {
   for (size_t mi = 0; mi < methods.size(); ++mi) {
     const MethodData& m = methods[mi];
     const CleaningCurve& c = m.eval->cleaning;
-    auto* s = line(m.name, m.colour);
-    auto* oracle = line(m.name + " oracle", m.colour, Qt::DashLine, 1.2);
+    auto* s = line(m.label, m.colour);
+    auto* oracle = line(m.label + " oracle", m.colour, Qt::DashLine, 1.2);
     for (size_t i = 0; i < c.fractions.size(); ++i) {
       s->append(c.fractions[i], c.recall1[i]);
       oracle->append(c.fractions[i], c.oracle[i]);
@@ -163,7 +164,7 @@ QChart* make_cleaning_chart(const std::vector<MethodData>& methods) {
     if (one_oracle_entry) hide_from_legend(chart, oracle);
     if (c.fractions.empty()) continue;
     auto* label = new QScatterSeries;
-    label->setName(m.name + " improvement");
+    label->setName(m.label + " improvement");
     label->append(c.fractions.back(), label_y[mi]);
     label->setMarkerSize(1.0);
     label->setColor(Qt::transparent);
@@ -196,7 +197,7 @@ std::unique_ptr<Figure> make_cleaning_figure(const std::vector<MethodData>& meth
 }
 
 std::unique_ptr<Figure> make_training_figure(const TrainingCurves& curves) {
-  const QString run = QString::fromStdString(curves.name);
+  const QString run = shown_text(curves.name);
   auto fig = std::make_unique<Figure>("training_" + run, "Training: " + run, QSizeF(576, 252));
   std::vector<double> epochs;
   size_t length = 0;
@@ -230,7 +231,7 @@ std::unique_ptr<Figure> make_training_figure(const TrainingCurves& curves) {
       const bool is_validation =
           name.find("recall") != std::string::npos || name.find("ece") != std::string::npos;
       if (losses ? !is_loss : !is_validation) continue;
-      QString label = QString::fromStdString(name);
+      QString label = shown_text(name);
       if (name == "recall@1") label = "validation recall@1";
       if (name == "ece_recall@1") label = "validation ECE r@1";
       auto* s = line(label, method_colour(k++));

@@ -16,6 +16,7 @@
 #include "core/eval/histogram_spread.h"
 #include "core/jobs/figure_data.h"
 #include "core/util/error.h"
+#include "ui/charts/style.h"
 
 namespace stun::ui {
 namespace {
@@ -138,8 +139,8 @@ std::unique_ptr<Figure> make_pair_gallery(const MethodData& method, const RunFil
   const PlaceDataset& d = run.dataset;
   const Retrieval& r = method.record->retrieval;
   auto fig = std::make_unique<Figure>(
-      "gallery_" + method.name,
-      "Most certain and most uncertain queries of " + method.name +
+      "gallery_" + method.label,
+      "Most certain and most uncertain queries of " + method.label +
           " and their top-1 matches (purple: query, green: correct, red: wrong)",
       QSizeF(576, 215));
   int row = 0;
@@ -182,10 +183,10 @@ std::unique_ptr<Figure> make_matches_figure(const MethodData& method, const RunF
   k = int(std::min<int64_t>(std::max(1, k), r.k()));
   const std::string& qn = d.q_images[size_t(q)];
   auto fig =
-      std::make_unique<Figure>("matches_" + method.name + "_q" + QString::number(q),
-                               "Query " + QString::number(q) + " (" + QString::fromStdString(qn) +
+      std::make_unique<Figure>("matches_" + method.label + "_q" + QString::number(q),
+                               "Query " + QString::number(q) + " (" + shown_text(qn) +
                                    ") and its top-" + QString::number(k) + " matches by " +
-                                   method.name + " (purple: query, green: correct, red: wrong)",
+                                   method.label + " (purple: query, green: correct, red: wrong)",
                                QSizeF(110.0 * (k + 1), 150));
   auto tile = [&](const std::string& root, const std::string& name, QColor border,
                   const QString& caption, int col) {
@@ -232,8 +233,8 @@ std::unique_ptr<Figure> make_query_figure(const MethodData& method, const RunFil
   const PlaceDataset& d = run.dataset;
   const MethodEvaluation& e = *method.eval;
   auto fig = std::make_unique<Figure>(
-      "queries_" + method.name,
-      "Low- and high-uncertainty queries of " + method.name +
+      "queries_" + method.label,
+      "Low- and high-uncertainty queries of " + method.label +
           " with grey-level histograms; mean histogram spread (HS) per uncertainty bin",
       QSizeF(576, 560));
   int row = 0;

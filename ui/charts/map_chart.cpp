@@ -143,8 +143,8 @@ QChart* make_map_chart(const MethodData& method, const RunFile& run) {
 
 std::unique_ptr<Figure> make_map_figure(const MethodData& method, const RunFile& run) {
   const QString what = method.eval->has_uncertainty ? "uncertainty" : "correctness";
-  auto fig = std::make_unique<Figure>("map_" + method.name,
-                                      "Positions: queries of " + method.name + " by " + what,
+  auto fig = std::make_unique<Figure>("map_" + method.label,
+                                      "Positions: queries of " + method.label + " by " + what,
                                       QSizeF(504, 380));
   fig->add_chart(make_map_chart(method, run), 0, 0);
   return fig;

@@ -9,6 +9,7 @@ std::vector<MethodData> method_data(const RunFile& run, const EvaluatedRun& eval
   for (const auto& [name, eval] : evaluated.methods) {
     MethodData m;
     m.name = QString::fromStdString(name);
+    m.label = shown_text(name);
     m.eval = &eval;
     int index = int(out.size());
     for (size_t i = 0; i < run.methods.size(); ++i) {

@@ -13,7 +13,8 @@
 namespace stun::ui {
 
 struct MethodData {
-  QString name;
+  QString name;   // the method's name, as the run file and the evaluation key it
+  QString label;  // the name as figures show it (shown_text): for titles and legends
   const MethodEvaluation* eval = nullptr;
   const MethodRecord* record = nullptr;  // null when the run has no record of it
   QColor colour;

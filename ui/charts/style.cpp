@@ -14,7 +14,11 @@
 #include <array>
 #include <cmath>
 
+#include "core/util/text.h"
+
 namespace stun::ui {
+
+QString shown_text(std::string_view s) { return QString::fromStdString(shown(s)); }
 
 QColor method_colour(int index) {
   // Okabe-Ito without its green and vermilion (too close to the border

@@ -13,6 +13,7 @@
 #include <QString>
 #include <QStringList>
 
+#include <string_view>
 #include <vector>
 
 QT_BEGIN_NAMESPACE
@@ -25,6 +26,11 @@ class QScatterSeries;
 QT_END_NAMESPACE
 
 namespace stun::ui {
+
+// Text from a file (a method, dataset, image or attribute name) as a figure
+// or a widget shows it: control characters escaped (core/util/text.h), so a
+// name cannot break a line in a label or make an SVG figure invalid XML.
+QString shown_text(std::string_view s);
 
 // The paper's colours for query / top-1 borders.
 inline const QColor kCorrectColour(39, 174, 96);

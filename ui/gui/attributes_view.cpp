@@ -9,6 +9,7 @@
 
 #include "core/jobs/nuisance_analysis.h"
 #include "ui/charts/attribute_charts.h"
+#include "ui/charts/style.h"
 #include "ui/gui/figure_view.h"
 #include "ui/gui/query_selection.h"
 #include "ui/gui/session.h"
@@ -45,14 +46,14 @@ void AttributesView::attach(const ViewContext& c) {
 
 void AttributesView::fill_box() {
   const QSignalBlocker block(box_);
-  const QString keep = box_->currentText();
+  const QVariant keep = box_->currentData();  // the attribute's name; the text shows it
   box_->clear();
   const Session* session = state_->session();
   if (!session) return;
   for (const Attribute& a : session->run.dataset.q_attributes)
-    if (!a.is_text()) box_->addItem(QString::fromStdString(a.name));
-  if (box_->findText(keep) >= 0) {
-    box_->setCurrentText(keep);
+    if (!a.is_text()) box_->addItem(shown_text(a.name), QString::fromStdString(a.name));
+  if (const int kept = box_->findData(keep); kept >= 0) {
+    box_->setCurrentIndex(kept);
     return;
   }
   // Else the attribute the first uncertainty follows most closely.
@@ -60,10 +61,10 @@ void AttributesView::fill_box() {
   double best = -1;
   for (size_t i = 0; !c.rows.empty() && i < c.attributes.size(); ++i) {
     const double r = std::fabs(c.rows.front().rho[i]);
-    if (std::isfinite(r) && r > best &&
-        box_->findText(QString::fromStdString(c.attributes[i])) >= 0) {
+    const int index = box_->findData(QString::fromStdString(c.attributes[i]));
+    if (std::isfinite(r) && r > best && index >= 0) {
       best = r;
-      box_->setCurrentText(QString::fromStdString(c.attributes[i]));
+      box_->setCurrentIndex(index);
     }
   }
 }
@@ -77,7 +78,7 @@ void AttributesView::rebuild() {
   }
   const MethodData& m = shown->methods[size_t(state_->method())];
   const Attribute* a =
-      find_attribute(shown->run.dataset.q_attributes, box_->currentText().toStdString());
+      find_attribute(shown->run.dataset.q_attributes, box_->currentData().toString().toStdString());
   if (!a) {
     figure_->set_message(
         tr("This run has no number attributes of its queries. MSLS runs have night and "
@@ -87,7 +88,7 @@ void AttributesView::rebuild() {
   if (!m.eval->has_uncertainty) {
     figure_->set_message(tr("%1 has no uncertainty: pick a method with one to see it "
                             "against %2.")
-                             .arg(m.name, box_->currentText()));
+                             .arg(m.label, box_->currentText()));
     return;
   }
   const AttributeScatter s = attribute_scatter(*m.eval, *a);

@@ -92,7 +92,7 @@ class DatabaseTableModel : public QAbstractTableModel {
     if (role != Qt::DisplayRole) return {};
     switch (col) {
       case Name:
-        return QString::fromStdString(session_->run.dataset.db_images[size_t(row)]);
+        return shown_text(session_->run.dataset.db_images[size_t(row)]);
       case Nearest:
         return QString::number(value(row, col), 'f', 1);
       case MeanU: {
@@ -275,11 +275,11 @@ void DatabaseView::set_method(const Session* session, int method, int k) {
   }
   summary_->setText(tr("%1: %2 database images, %3 are some query's top-1, %4 wrongly at least "
                        "once (distractors)")
-                        .arg(m.name)
+                        .arg(m.label)
                         .arg(stats_.top1.size())
                         .arg(hit)
                         .arg(distractors));
-  auto fig = make_hubness_figure(m.name, hubness_histogram(stats_.top1));
+  auto fig = make_hubness_figure(m.label, hubness_histogram(stats_.top1));
   if (QChart* c = fig->chart("hubness")) {
     for (QAbstractSeries* s : c->series()) {
       if (auto* bars = qobject_cast<QBarSeries*>(s)) {
@@ -366,7 +366,7 @@ void DatabaseView::show_current() {
   caption_->setText(tr("database image %1: %2\ntop-1 of %3 queries (%4 wrongly); in the top-%5 "
                        "of %6")
                         .arg(current_)
-                        .arg(QString::fromStdString(name))
+                        .arg(shown_text(name))
                         .arg(stats_.top1[size_t(current_)])
                         .arg(stats_.wrong_top1[size_t(current_)])
                         .arg(k_)

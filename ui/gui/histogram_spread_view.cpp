@@ -49,7 +49,7 @@ class HistogramSpreadView : public FigureView, public View {
     if (!m.eval->has_uncertainty) {
       set_message(tr("%1 has no variance (Ds = 0): pick a method with an uncertainty to see "
                      "histogram spread against it.")
-                      .arg(m.name));
+                      .arg(m.label));
       return;
     }
     auto fig = make_query_figure(m, shown->run, shown->hs, 4);

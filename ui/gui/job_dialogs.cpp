@@ -18,6 +18,7 @@
 
 #include "core/io/msls.h"
 #include "core/util/options.h"
+#include "ui/charts/style.h"
 
 namespace stun::ui {
 namespace {
@@ -111,8 +112,8 @@ void EmbedOptionsDialog::refresh() {
     for (const PlannedMethod& m : plan_embedding(request())) {
       any_mc = any_mc || m.kind == "mc_dropout";
       text += QString("<tr><td>%1</td><td>&nbsp;%2</td><td>&nbsp;%3</td></tr>")
-                  .arg(QString::fromStdString(m.name).toHtmlEscaped(),
-                       QString::fromStdString(m.kind.empty() ? "?" : m.kind),
+                  .arg(shown_text(m.name).toHtmlEscaped(),
+                       shown_text(m.kind.empty() ? "?" : m.kind).toHtmlEscaped(),
                        QString::fromStdString(m.checkpoint.string()).toHtmlEscaped());
     }
   } catch (const std::exception& e) {
@@ -155,7 +156,7 @@ TrainDialog::TrainDialog(QWidget* parent, bool run_open)
                                               {"pfe", tr("PFE baseline (from a teacher)")}};
   for (const std::string& m : docs.at("method").doc.choices) {
     const auto label = labels.find(m);
-    method_->addItem(label == labels.end() ? QString::fromStdString(m) : label->second,
+    method_->addItem(label == labels.end() ? shown_text(m) : label->second,
                      QString::fromStdString(m));
   }
   method_->setCurrentIndex(method_->findData(QString::fromStdString(defaults.method)));

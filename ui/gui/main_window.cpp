@@ -96,7 +96,7 @@ void MainWindow::show_session(std::unique_ptr<Session> session) {
   detach_views();
   session_ = std::move(session);
   method_ = -1;
-  setWindowTitle(tr("%1 - STUN Studio").arg(QString::fromStdString(session_->path.string())));
+  setWindowTitle(tr("%1 - STUN Studio").arg(shown_text(session_->path.string())));
   second_name_.clear();
   selection_->set_slice({}, 0);
   {
@@ -114,7 +114,7 @@ void MainWindow::show_session(std::unique_ptr<Session> session) {
                      .arg(QString::fromStdString(session_->path.string()))
                      .arg(session_->num_missing_images)
                      .arg(d.num_db() + d.num_queries())
-                     .arg(QString::fromStdString(session_->missing_images.front())));
+                     .arg(shown_text(session_->missing_images.front())));
   }
   emit session_loaded();
 }
@@ -129,7 +129,7 @@ void MainWindow::attach_views(int method) {
   {
     const QSignalBlocker block(method_box_);
     method_box_->clear();
-    for (const MethodData& m : session_->methods) method_box_->addItem(m.name);
+    for (const MethodData& m : session_->methods) method_box_->addItem(m.label);
   }
   state_->attach(session_.get());
   const auto& methods = session_->methods;

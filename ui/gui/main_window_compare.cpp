@@ -19,7 +19,7 @@ void MainWindow::fill_second_box() {
     second_box_->setEnabled(false);
     return;
   }
-  for (const MethodData& m : session_->methods) second_box_->addItem(m.name);
+  for (const MethodData& m : session_->methods) second_box_->addItem(m.label);
   second_box_->setEnabled(session_->methods.size() > 1);
   second_box_->setCurrentIndex(session_->method_index(second_name_) + 1);
 }

@@ -20,6 +20,7 @@
 #include "core/util/error.h"
 #include "ui/charts/export.h"
 #include "ui/charts/gallery.h"
+#include "ui/charts/style.h"
 #include "ui/gui/demo_dialog.h"
 #include "ui/gui/job_dialogs.h"
 #include "ui/gui/job_status_bar.h"
@@ -120,7 +121,7 @@ bool MainWindow::open_stun_pickle(const QString& pickle, const QString& structur
     if (!*result) return;
     const std::vector<std::string> notes = (*result)->import_notes;
     show_session(std::move(*result));
-    if (!notes.empty()) statusBar()->showMessage(QString::fromStdString(notes.front()), 10000);
+    if (!notes.empty()) statusBar()->showMessage(shown_text(notes.front()), 10000);
   };
   h.failed = [this, pickle](const QString& message) {
     show_message(this, MessageKind::Error, tr("Cannot open the STUN result pickle"),
@@ -318,7 +319,7 @@ bool MainWindow::add_to_open_run(const std::vector<std::filesystem::path>& check
   JobHandlers h;
   h.finished = [this, path, names] {
     QStringList added;
-    for (const auto& n : *names) added << QString::fromStdString(n);
+    for (const auto& n : *names) added << shown_text(n);
     statusBar()->showMessage(
         tr("added %1 to %2").arg(added.join(", "), QString::fromStdString(path.string())), 10000);
     emit result_added(added);

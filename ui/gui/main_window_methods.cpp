@@ -8,6 +8,7 @@
 #include <algorithm>
 
 #include "core/util/error.h"
+#include "ui/charts/style.h"
 #include "ui/gui/main_window.h"
 #include "ui/gui/message.h"
 #include "ui/gui/session.h"
@@ -28,11 +29,11 @@ void MainWindow::rebuild_methods_menu() {
   for (const MethodRecord& m : session_->run.methods) {
     if (m.is_derived()) continue;
     const QString name = QString::fromStdString(m.name);
-    QAction* a = methods_menu_->addAction(name);
+    QAction* a = methods_menu_->addAction(shown_text(m.name));
     a->setCheckable(true);
     a->setChecked(std::find(on.begin(), on.end(), m.name) != on.end());
-    a->setToolTip(
-        tr("Adds %1:l2, %1:pa and %1:sue, training-free uncertainties of %1's ranking").arg(name));
+    a->setToolTip(tr("Adds %1:l2, %1:pa and %1:sue, training-free uncertainties of %1's ranking")
+                      .arg(shown_text(m.name)));
     // Queued: the toggle rebuilds this menu, deleting the action.
     connect(
         a, &QAction::toggled, this,
@@ -75,7 +76,7 @@ bool MainWindow::set_derived_enabled(const QString& base, bool on) {
   rebuild_methods_menu();
   if (query >= 0) set_current_query(query);
   if (on && !session_->derived_notes.empty()) {
-    statusBar()->showMessage(QString::fromStdString(session_->derived_notes.front()), 8000);
+    statusBar()->showMessage(shown_text(session_->derived_notes.front()), 8000);
   }
   return true;
 }

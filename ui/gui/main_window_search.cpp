@@ -6,6 +6,7 @@
 
 #include <algorithm>
 
+#include "ui/charts/style.h"
 #include "ui/gui/main_window.h"
 #include "ui/gui/session.h"
 #include "ui/gui/view_state.h"
@@ -59,15 +60,14 @@ bool MainWindow::search(const QString& text) {
   if (query >= 0) {
     set_current_query(query);
     statusBar()->showMessage(
-        tr("query %1: %2").arg(query).arg(QString::fromStdString(d.q_images[size_t(query)])), 5000);
+        tr("query %1: %2").arg(query).arg(shown_text(d.q_images[size_t(query)])), 5000);
     return true;
   }
   if (db >= 0) {
     // The database browser shows it, raised in the query browser's dock area.
     emit state_->database_image_requested(db);
     statusBar()->showMessage(
-        tr("database image %1: %2").arg(db).arg(QString::fromStdString(d.db_images[size_t(db)])),
-        5000);
+        tr("database image %1: %2").arg(db).arg(shown_text(d.db_images[size_t(db)])), 5000);
     return true;
   }
   QString why;
@@ -92,14 +92,15 @@ bool MainWindow::next_wrong(bool most_uncertain) {
   const MethodEvaluation& e = *m.eval;
   if (!e.has_uncertainty) {
     statusBar()->showMessage(
-        tr("%1 has no uncertainty: pick a method with one to rank its failures").arg(m.name), 8000);
+        tr("%1 has no uncertainty: pick a method with one to rank its failures").arg(m.label),
+        8000);
     return false;
   }
   std::vector<int64_t> wrong;
   for (int64_t q : e.queries)
     if (!e.correct[size_t(q)]) wrong.push_back(q);
   if (wrong.empty()) {
-    statusBar()->showMessage(tr("%1 has no wrong top-1 match").arg(m.name), 8000);
+    statusBar()->showMessage(tr("%1 has no wrong top-1 match").arg(m.label), 8000);
     return false;
   }
   // Most uncertain first (or most certain), ties by query index.

@@ -2,6 +2,8 @@
 
 #include <QMessageBox>
 
+#include "core/util/text.h"
+
 namespace stun::ui {
 namespace {
 
@@ -14,7 +16,9 @@ MessageHook& hook() {
 
 void set_message_hook(MessageHook h) { hook() = std::move(h); }
 
-void show_message(QWidget* parent, MessageKind kind, const QString& title, const QString& text) {
+void show_message(QWidget* parent, MessageKind kind, const QString& title, const QString& raw) {
+  // Messages name files and methods: their control characters are shown, not obeyed.
+  const QString text = QString::fromStdString(shown(raw.toStdString(), Newlines::Keep));
   if (hook()) {
     hook()(kind, title, text);
     return;

@@ -17,6 +17,7 @@
 #include "core/eval/table.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "ui/charts/style.h"
 #include "ui/gui/message.h"
 #include "ui/gui/session.h"
 #include "ui/gui/view_state.h"
@@ -184,16 +185,16 @@ void OverviewView::fill_header() {
          "(%6 evaluated, %7 without a positive) &nbsp;·&nbsp; radius %8 m<br>"
          "<span style='color:#666'>%9 methods, written by %10 on %11</span></p>")
           .arg(QString::fromStdString(session_->path.filename().string()).toHtmlEscaped())
-          .arg(QString::fromStdString(d.name).toHtmlEscaped())
-          .arg(QString::fromStdString(d.split).toHtmlEscaped())
+          .arg(shown_text(d.name).toHtmlEscaped())
+          .arg(shown_text(d.split).toHtmlEscaped())
           .arg(d.num_db())
           .arg(d.num_queries())
           .arg(evaluated)
           .arg(d.num_queries() - evaluated)
           .arg(info.radius_m, 0, 'f', 1)
           .arg(session_->methods.size())
-          .arg(QString::fromStdString(run.tool).toHtmlEscaped())
-          .arg(QString::fromStdString(run.created).toHtmlEscaped()));
+          .arg(shown_text(run.tool).toHtmlEscaped())
+          .arg(shown_text(run.created).toHtmlEscaped()));
 }
 
 void OverviewView::fill_table(QStringList& notes) {
@@ -218,18 +219,17 @@ void OverviewView::fill_method_row(size_t r, const std::vector<MetricSpec>& metr
                                    QStringList& notes, bool& any_by_distance) {
   const MethodData& m = session_->methods[r];
   const MethodEvaluation& e = *m.eval;
-  auto* name = new QTableWidgetItem(m.name);
+  auto* name = new QTableWidgetItem(m.label);
   name->setForeground(m.colour);
   QFont bold = name->font();
   bold.setBold(true);
   name->setFont(bold);
   if (m.record && m.record->is_derived())
     name->setToolTip(
-        tr("derived from %1: %2")
-            .arg(QString::fromStdString(m.record->base), QString::fromStdString(m.record->notes)));
+        tr("derived from %1: %2").arg(shown_text(m.record->base), shown_text(m.record->notes)));
   else if (m.record)
     name->setToolTip(tr("kind %1, D = %2, Ds = %3")
-                         .arg(QString::fromStdString(m.record->kind))
+                         .arg(shown_text(m.record->kind))
                          .arg(m.record->dim)
                          .arg(m.record->sigma_dim));
   table_->setItem(int(r), 0, name);
@@ -252,28 +252,27 @@ void OverviewView::fill_method_row(size_t r, const std::vector<MetricSpec>& metr
     auto* item =
         new QTableWidgetItem(QString::number(v, 'f', 3) + (e.decision_by_distance ? "*" : ""));
     if (e.decision_by_distance)
-      item->setToolTip(tr("%1 has no uncertainty: ranked by its top-1 distance").arg(m.name));
+      item->setToolTip(tr("%1 has no uncertainty: ranked by its top-1 distance").arg(m.label));
     item->setTextAlignment(Qt::AlignRight | Qt::AlignVCenter);
     table_->setItem(int(r), col++, item);
     any_by_distance = any_by_distance || e.decision_by_distance;
   }
   if (m.record && !m.record->notes.empty() && !m.record->is_derived())
-    notes << "<b>" + m.name.toHtmlEscaped() +
-                 "</b>: " + QString::fromStdString(m.record->notes).toHtmlEscaped();
+    notes << "<b>" + m.label.toHtmlEscaped() +
+                 "</b>: " + shown_text(m.record->notes).toHtmlEscaped();
   if (m.record && !m.record->warning.empty()) {
     // The method's name cell says so too, for a reader of the table alone.
-    name->setText(m.name + QString::fromUtf8(" \u26a0"));
-    name->setToolTip(name->toolTip() + "\n" + QString::fromStdString(m.record->warning));
+    name->setText(m.label + QString::fromUtf8(" \u26a0"));
+    name->setToolTip(name->toolTip() + "\n" + shown_text(m.record->warning));
     notes << tr("<span style='color:#ca3e47'><b>%1</b>: warning: %2</span>")
-                 .arg(m.name.toHtmlEscaped(),
-                      QString::fromStdString(m.record->warning).toHtmlEscaped());
+                 .arg(m.label.toHtmlEscaped(), shown_text(m.record->warning).toHtmlEscaped());
   }
 }
 
 void OverviewView::append_run_notes(QStringList& notes) {
   QStringList derived;
   for (const MethodData& m : session_->methods)
-    if (m.record && m.record->is_derived()) derived << m.name.toHtmlEscaped();
+    if (m.record && m.record->is_derived()) derived << m.label.toHtmlEscaped();
   if (!derived.isEmpty()) {
     notes << tr("<b>%1</b> are derived, training-free uncertainties of their base method's "
                 "ranking: <i>l2</i> the top-1 distance, <i>pa</i> d1/d2, <i>sue</i> the "
@@ -282,13 +281,12 @@ void OverviewView::append_run_notes(QStringList& notes) {
                  .arg(derived.join(", "))
                  .arg(session_->derived.sue.k);
   }
-  for (const std::string& n : session_->derived_notes)
-    notes << QString::fromStdString(n).toHtmlEscaped();
+  for (const std::string& n : session_->derived_notes) notes << shown_text(n).toHtmlEscaped();
   if (session_->num_missing_images > 0) {
     notes << tr("<span style='color:#ca3e47'>%1 images are missing (placeholders are shown), "
                 "e.g. %2</span>")
                  .arg(session_->num_missing_images)
-                 .arg(QString::fromStdString(session_->missing_images.front()).toHtmlEscaped());
+                 .arg(shown_text(session_->missing_images.front()).toHtmlEscaped());
   }
 }
 
@@ -313,8 +311,8 @@ void OverviewView::fill_breakdowns() {
     for (const auto& [city, ev] : session_->cities) {
       for (const auto& [name, e] : ev.methods) {
         cities_->insertRow(row);
-        cities_->setItem(row, 0, new QTableWidgetItem(QString::fromStdString(city)));
-        auto* m = new QTableWidgetItem(QString::fromStdString(name));
+        cities_->setItem(row, 0, new QTableWidgetItem(shown_text(city)));
+        auto* m = new QTableWidgetItem(shown_text(name));
         const int mi = session_->method_index(QString::fromStdString(name));
         if (mi >= 0) m->setForeground(session_->methods[size_t(mi)].colour);
         cities_->setItem(row, 1, m);
@@ -336,13 +334,12 @@ void OverviewView::fill_breakdowns() {
   if (attrs) {
     const AttributeCorrelations& c = session_->correlations;
     QStringList headers{tr("attribute"), tr("queries")};
-    for (const auto& r : c.rows) headers << QString::fromStdString(r.method);
+    for (const auto& r : c.rows) headers << shown_text(r.method);
     attributes_->setColumnCount(int(headers.size()));
     attributes_->setHorizontalHeaderLabels(headers);
     attributes_->setRowCount(int(c.attributes.size()));
     for (size_t i = 0; i < c.attributes.size(); ++i) {
-      attributes_->setItem(int(i), 0,
-                           new QTableWidgetItem(QString::fromStdString(c.attributes[i])));
+      attributes_->setItem(int(i), 0, new QTableWidgetItem(shown_text(c.attributes[i])));
       attributes_->setItem(int(i), 1, number_item(double(c.counts[i]), "%.0f"));
       for (size_t j = 0; j < c.rows.size(); ++j)
         attributes_->setItem(int(i), int(j) + 2, number_item(c.rows[j].rho[i], "%+.3f"));

@@ -245,8 +245,8 @@ void PairView::rebuild() {
   header_->setText(tr("<b>query %1</b> &nbsp; %2 &nbsp; method <b>%3</b> &nbsp; uncertainty %4 "
                       "&nbsp; %5 positives within %6 m")
                        .arg(q)
-                       .arg(QString::fromStdString(d.q_images[size_t(q)]).toHtmlEscaped())
-                       .arg(m.name.toHtmlEscaped())
+                       .arg(shown_text(d.q_images[size_t(q)]).toHtmlEscaped())
+                       .arg(m.label.toHtmlEscaped())
                        .arg(u)
                        .arg(positives)
                        .arg(session_->evaluated.info.radius_m, 0, 'f', 1));
@@ -288,13 +288,13 @@ void PairView::rebuild() {
     const bool ok = !culled && b.eval->correct[size_t(q)];
     second_label_->setText(
         tr("<b>%1</b><br>uncertainty %2<br><span style='color:%3'>top-1 %4</span>")
-            .arg(b.name.toHtmlEscaped(), ub,
+            .arg(b.label.toHtmlEscaped(), ub,
                  culled ? QString("#828282") : (ok ? kCorrectColour : kWrongColour).name(),
                  culled ? tr("not evaluated")
                  : ok   ? tr("right")
                         : tr("wrong")));
     add_matches(second_row_, second_tiles_, rb);
-    header_->setText(header_->text() + tr(" &nbsp; below: <b>%1</b>").arg(b.name.toHtmlEscaped()));
+    header_->setText(header_->text() + tr(" &nbsp; below: <b>%1</b>").arg(b.label.toHtmlEscaped()));
   }
 }
 

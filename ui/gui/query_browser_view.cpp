@@ -17,6 +17,8 @@
 #include "core/jobs/query_condition.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/text.h"
+#include "ui/charts/style.h"
 #include "ui/gui/query_model.h"
 #include "ui/gui/query_selection.h"
 #include "ui/gui/session.h"
@@ -142,7 +144,7 @@ void QueryBrowserView::second_changed() {
       const std::string a = s->methods[size_t(method)].name.toStdString();
       const std::string b = s->methods[size_t(second)].name.toStdString();
       for (int g = 0; g < kNumAgreements; ++g)
-        agreement_box_->addItem(QString::fromStdString(agreement_label(Agreement(g), a, b)) +
+        agreement_box_->addItem(shown_text(agreement_label(Agreement(g), a, b)) +
                                     QString(" (%1)").arg(state_->comparison().counts[size_t(g)]),
                                 g);
     }
@@ -257,9 +259,9 @@ bool QueryBrowserView::set_condition(const QString& text) {
   } else {
     // An example from the run's own first attribute.
     const Attribute& a = d.q_attributes.front();
-    const QString example = a.is_text() ? QString::fromStdString(a.name + " = " + a.labels.front())
-                                        : QString::fromStdString(a.name) + " > " +
-                                              QString::number(a.numbers.front(), 'g', 3);
+    const QString example =
+        a.is_text() ? shown_text(a.name + " = " + a.labels.front())
+                    : shown_text(a.name) + " > " + QString::number(a.numbers.front(), 'g', 3);
     condition_->setPlaceholderText(
         tr("condition on the query attributes, e.g. %1 (Enter applies)").arg(example));
   }
@@ -296,11 +298,11 @@ void QueryBrowserView::update_status(const QString& filter) {
   if (!condition_text_.isEmpty()) text += tr(" where %1").arg(condition_text_.toHtmlEscaped());
   const int method = state_->method(), second = state_->second();
   if (agreement_ >= 0 && second >= 0 && method >= 0)
-    text += tr(", %1").arg(
-        QString::fromStdString(agreement_label(Agreement(agreement_),
-                                               s->methods[size_t(method)].name.toStdString(),
-                                               s->methods[size_t(second)].name.toStdString()))
-            .toHtmlEscaped());
+    text +=
+        tr(", %1").arg(shown_text(agreement_label(Agreement(agreement_),
+                                                  s->methods[size_t(method)].name.toStdString(),
+                                                  s->methods[size_t(second)].name.toStdString()))
+                           .toHtmlEscaped());
   if (!filter.isEmpty() && proxy_->filter_active()) text += " (" + filter + ")";
   status_->setText(text);
 }
@@ -315,11 +317,7 @@ void QueryBrowserView::size_attribute_columns() {
 void QueryBrowserView::export_rows(const std::filesystem::path& path) const {
   const Session* s = state_ ? state_->session() : nullptr;
   if (!s) throw StunError("no run is open: no rows to export");
-  auto cell = [](QString v) {
-    if (v.contains(',') || v.contains('"') || v.contains('\n'))
-      v = '"' + v.replace('"', "\"\"") + '"';
-    return v.toStdString();
-  };
+  auto cell = [](const QString& v) { return csv_field(v.toStdString()); };
   std::ostringstream out;
   const int cols = proxy_->columnCount();
   for (int c = 0; c < cols; ++c)

@@ -138,9 +138,9 @@ QVariant QueryTableModel::data(const QModelIndex& index, int role) const {
   if (role == Qt::ToolTipRole && second_col && col - NumColumns == SecondTop1) {
     const int64_t a = session_->methods[size_t(method_)].record->retrieval.preds(row, 0);
     const int64_t b = session_->methods[size_t(second_)].record->retrieval.preds(row, 0);
-    return a == b ? tr("the same top-1 as %1").arg(session_->methods[size_t(method_)].name)
+    return a == b ? tr("the same top-1 as %1").arg(session_->methods[size_t(method_)].label)
                   : tr("%1's top-1 is database image %2")
-                        .arg(session_->methods[size_t(method_)].name)
+                        .arg(session_->methods[size_t(method_)].label)
                         .arg(a);
   }
   if (role != Qt::DisplayRole) return {};
@@ -157,7 +157,7 @@ QVariant QueryTableModel::data(const QModelIndex& index, int role) const {
   }
   if (const Attribute* a = attribute_of_column(col)) {
     const std::string t = a->text(size_t(row));
-    return t.empty() ? QString("-") : QString::fromStdString(t);
+    return t.empty() ? QString("-") : shown_text(t);
   }
   const double v = sort_value(row, col);
   switch (col) {
@@ -197,7 +197,7 @@ QVariant QueryTableModel::headerData(int section, Qt::Orientation o, int role) c
       return tr("bin");
   }
   if (second_ >= 0 && section >= NumColumns && section < first_attribute_column()) {
-    const QString b = session_->methods[size_t(second_)].name;
+    const QString b = session_->methods[size_t(second_)].label;
     switch (section - NumColumns) {
       case SecondCorrect:
         return tr("%1 ok").arg(b);
@@ -207,7 +207,7 @@ QVariant QueryTableModel::headerData(int section, Qt::Orientation o, int role) c
         return tr("%1 top-1").arg(b);
     }
   }
-  if (const Attribute* a = attribute_of_column(section)) return QString::fromStdString(a->name);
+  if (const Attribute* a = attribute_of_column(section)) return shown_text(a->name);
   return {};
 }
 

@@ -166,7 +166,7 @@ QString ReliabilityView::bin_text(int method, int bin) const {
   const double v = c.per_bin[size_t(bin)], t = c.target[size_t(bin)];
   const QString metric = QString::fromStdString(metric_.short_name());
   QString text = tr("<b>%1</b>, bin %2 of %3<br>uncertainty %4 - %5<br>%6 queries")
-                     .arg(primary()->methods[size_t(method)].name.toHtmlEscaped())
+                     .arg(primary()->methods[size_t(method)].label.toHtmlEscaped())
                      .arg(bin + 1)
                      .arg(b.num_bins())
                      .arg(b.edges[size_t(bin)], 0, 'g', 7)
@@ -191,7 +191,7 @@ void ReliabilityView::select_bin(int method, int bin) {
     for (int64_t& q : members) q = (*slice_queries_)[size_t(q)];
   status_->setText(tr("selected bin %1 of %2: %3 queries")
                        .arg(bin + 1)
-                       .arg(primary()->methods[size_t(method)].name)
+                       .arg(primary()->methods[size_t(method)].label)
                        .arg(members.size()));
   emit bin_selected(method, bin, members);
 }
@@ -234,7 +234,7 @@ void ReliabilityView::rebuild() {
   for (size_t i = 0; i < overlaid_.size(); ++i) {
     MethodData m = slice_->methods[size_t(session_index_[i])];
     m.eval = &overlaid_[i];
-    m.name += tr(" | slice");
+    m.label += tr(" | slice");
     // Halfway to white (lighter() leaves black black).
     const QColor c = m.colour;
     m.colour = QColor((c.red() + 255) / 2, (c.green() + 255) / 2, (c.blue() + 255) / 2);

@@ -70,7 +70,7 @@ void VersusView::rebuild() {
     figure_->set_message(
         tr("Choose a second method in the toolbar's 'against' box to see %1's uncertainty "
            "against it, query by query, and to filter the browser on where the two differ.")
-            .arg(a.name));
+            .arg(a.label));
     return;
   }
   const MethodData& b = shown->methods[size_t(state_->second())];
@@ -86,12 +86,12 @@ void VersusView::rebuild() {
   const QString counts = tr("both right %1, %2 right and %3 wrong %4, %2 wrong and %3 right %5, "
                             "both wrong %6")
                              .arg(n[0])
-                             .arg(a.name, b.name)
+                             .arg(a.label, b.label)
                              .arg(n[1])
                              .arg(n[2])
                              .arg(n[3]);
   if (!cmp.both_uncertain) {
-    const QString which = a.eval->has_uncertainty ? b.name : a.name;
+    const QString which = a.eval->has_uncertainty ? b.label : a.label;
     figure_->set_message(
         tr("%1 has no uncertainty, so there is no scatter of one uncertainty against the other. "
            "Top-1 outcomes over the evaluated queries: %2.")

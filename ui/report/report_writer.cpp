@@ -17,6 +17,7 @@
 #include "core/retrieval/pooled_run.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/text.h"
 #include "ui/charts/export.h"
 
 #ifndef STUN_VERSION
@@ -26,29 +27,6 @@
 namespace stun::ui {
 namespace fs = std::filesystem;
 namespace {
-
-std::string html_escape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    switch (c) {
-      case '<':
-        o += "&lt;";
-        break;
-      case '>':
-        o += "&gt;";
-        break;
-      case '&':
-        o += "&amp;";
-        break;
-      case '"':
-        o += "&quot;";
-        break;
-      default:
-        o += c;
-    }
-  }
-  return o;
-}
 
 // Relative path as a URL: each character outside the unreserved set and
 // '/' percent-encoded.
@@ -193,7 +171,7 @@ void html_head(std::ostringstream& h, const RunFile& run, const ReportOptions& o
                const ReportFigures& built) {
   const MetricsDatasetInfo& info = built.evaluated.info;
   h << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-    << "<title>STUN report: " << html_escape(info.name) << " (" << html_escape(info.split)
+    << "<title>STUN report: " << html_text(info.name) << " (" << html_text(info.split)
     << ")</title>\n<style>\n"
     << "body{font-family:'DejaVu Sans',sans-serif;margin:2em auto;max-width:1100px;color:#282828}\n"
     << "table.metrics{border-collapse:collapse;margin:1em 0}"
@@ -204,10 +182,10 @@ void html_head(std::ostringstream& h, const RunFile& run, const ReportOptions& o
     << "figure{margin:2em 0}figure img{max-width:100%;border:1px solid #eee}"
        "figcaption{font-size:90%}\n.note{background:#fff8e0;padding:6px 10px;"
        "border-left:4px solid #e6a000}\n</style>\n</head>\n<body>\n";
-  h << "<h1>STUN report: " << html_escape(info.name) << " (" << html_escape(info.split)
+  h << "<h1>STUN report: " << html_text(info.name) << " (" << html_text(info.split)
     << ")</h1>\n<dl class=\"header\">\n";
   auto row = [&](const std::string& k, const std::string& v) {
-    h << "<dt>" << html_escape(k) << "</dt><dd>" << html_escape(v) << "</dd>\n";
+    h << "<dt>" << html_text(k) << "</dt><dd>" << html_text(v) << "</dd>\n";
   };
   if (!opt.source.empty()) row("run file", opt.source);
   row("dataset", info.name.empty() ? "(unnamed)" : info.name);
@@ -233,10 +211,10 @@ void html_attributes(std::ostringstream& h, const AttributeCorrelations& corr) {
        "method's per-query uncertainty and each attribute (&gt; 0: more uncertain where the "
        "attribute is larger or the level holds). Also as <a href=\"attributes.csv\">CSV</a>."
        "</p>\n<table class=\"metrics\">\n<tr><th>attribute</th><th>queries</th>";
-  for (const auto& r : corr.rows) h << "<th>" << html_escape(r.method) << "</th>";
+  for (const auto& r : corr.rows) h << "<th>" << html_text(r.method) << "</th>";
   h << "</tr>\n";
   for (size_t i = 0; i < corr.attributes.size(); ++i) {
-    h << "<tr><td>" << html_escape(corr.attributes[i]) << "</td><td>" << corr.counts[i] << "</td>";
+    h << "<tr><td>" << html_text(corr.attributes[i]) << "</td><td>" << corr.counts[i] << "</td>";
     for (const auto& r : corr.rows) {
       char buf[32];
       std::snprintf(buf, sizeof buf, "%+.3f", r.rho[i]);
@@ -251,11 +229,11 @@ void html_attributes(std::ostringstream& h, const AttributeCorrelations& corr) {
 void html_versus(std::ostringstream& h,
                  const std::vector<std::pair<std::string, const MethodEvaluation*>>& pairs) {
   const auto& [first, fe] = pairs.front();
-  h << "<h2>Method against method</h2>\n<p>" << html_escape(first)
+  h << "<h2>Method against method</h2>\n<p>" << html_text(first)
     << " against each other method: the evaluated queries by the two top-1 outcomes, and "
        "Spearman's rho of the two uncertainties. Every pair in <a href=\"versus.csv\">CSV</a>."
        "</p>\n<table class=\"metrics\">\n<tr><th>against</th><th>both right</th><th>"
-    << html_escape(first) << " only</th><th>other only</th><th>both wrong</th><th>rho</th></tr>\n";
+    << html_text(first) << " only</th><th>other only</th><th>both wrong</th><th>rho</th></tr>\n";
   for (size_t i = 1; i < pairs.size(); ++i) {
     MethodComparison c;
     try {
@@ -263,7 +241,7 @@ void html_versus(std::ostringstream& h,
     } catch (const StunError&) {
       continue;
     }
-    h << "<tr><td>" << html_escape(pairs[i].first) << "</td>";
+    h << "<tr><td>" << html_text(pairs[i].first) << "</td>";
     for (int64_t n : c.counts) h << "<td>" << n << "</td>";
     char buf[32] = "-";
     if (c.both_uncertain && std::isfinite(c.rho)) std::snprintf(buf, sizeof buf, "%+.3f", c.rho);
@@ -282,12 +260,12 @@ std::string index_html(const RunFile& run, const ReportOptions& opt, const Repor
   h << "<p>Also as <a href=\"table1.csv\">CSV</a>, <a href=\"table1.md\">Markdown</a>, "
        "<a href=\"table1.tex\">LaTeX</a> (booktabs); every number in "
        "<a href=\"metrics.json\">metrics.json</a>.</p>\n";
-  for (const auto& n : summary.notes) h << "<p class=\"note\">" << html_escape(n) << "</p>\n";
+  for (const auto& n : summary.notes) h << "<p class=\"note\">" << html_text(n) << "</p>\n";
   if (!t.city_rows.empty()) {
     h << "<h2>Each city alone</h2>\n<p>Table I above pools the cities; each query is ranked "
          "within its own city.</p>\n";
     for (const auto& [city, r] : t.city_rows) {
-      h << "<h3>" << html_escape(city) << "</h3>\n"
+      h << "<h3>" << html_text(city) << "</h3>\n"
         << format_table_html(r) << "<p>As <a href=\""
         << url_of("table1_" + file_stem(city) + ".csv") << "\">CSV</a>.</p>\n";
     }
@@ -297,8 +275,8 @@ std::string index_html(const RunFile& run, const ReportOptions& opt, const Repor
   h << "<h2>Figures</h2>\n";
   for (const auto& [f, base] : shown) {
     const std::string title = f->title().isEmpty() ? stem_of(*f) : f->title().toStdString();
-    h << "<figure id=\"" << html_escape(stem_of(*f)) << "\">\n<img src=\"" << url_of(base + ".png")
-      << "\" alt=\"" << html_escape(title) << "\">\n<figcaption>" << html_escape(title)
+    h << "<figure id=\"" << html_text(stem_of(*f)) << "\">\n<img src=\"" << url_of(base + ".png")
+      << "\" alt=\"" << html_text(title) << "\">\n<figcaption>" << html_text(title)
       << " &mdash; <a href=\"" << url_of(base + ".svg") << "\">SVG</a>, <a href=\""
       << url_of(base + ".pdf") << "\">PDF</a></figcaption>\n</figure>\n";
   }
@@ -307,7 +285,7 @@ std::string index_html(const RunFile& run, const ReportOptions& opt, const Repor
       << " image(s) could not be read; the galleries show a marked placeholder for them.</p>\n"
          "<ul class=\"missing\">\n";
     for (const auto& p : summary.missing_images)
-      h << "<li><code>" << html_escape(p) << "</code></li>\n";
+      h << "<li><code>" << html_text(p) << "</code></li>\n";
     h << "</ul>\n";
   }
   h << "</body>\n</html>\n";

@@ -1,7 +1,7 @@
 // core/util: atomic writes leave either the old file or the new one and no
 // temporary, whatever the writer does; reading names a missing file; the
 // job context's stop check and progress reports; thread counts; the
-// matrices' storage.
+// matrices' storage; names from files shown, never obeyed, in every format.
 
 #include <QTemporaryDir>
 #include <QtTest>
@@ -12,6 +12,8 @@
 #include <functional>
 #include <stdexcept>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -20,6 +22,7 @@
 #include "core/util/error.h"
 #include "core/util/matrix.h"
 #include "core/util/progress.h"
+#include "core/util/text.h"
 #include "core/util/threads.h"
 #include "tests/support/expect_error.h"
 
@@ -222,6 +225,89 @@ class UtilTest : public QObject {
     QVERIFY(Storage<float>::map_file(f, 4, 4).empty());
     QVERIFY(Storage<float>::map_file(f, 2, 1).empty());  // misaligned for float
     QVERIFY(Storage<float>::map_file(f.string() + ".missing", 0, 1).empty());
+  }
+
+  // Every control character a file can hold comes out escaped, in every
+  // format; printable text, in any script, comes out as it went in.
+  void namesFromFilesAreShownNotObeyed() {
+    auto utf8 = [](uint32_t cp) {
+      std::string s;
+      if (cp < 0x80) {
+        s += char(cp);
+      } else if (cp < 0x800) {
+        s += char(0xC0 | (cp >> 6)), s += char(0x80 | (cp & 0x3F));
+      } else {
+        s += char(0xE0 | (cp >> 12)), s += char(0x80 | ((cp >> 6) & 0x3F));
+        s += char(0x80 | (cp & 0x3F));
+      }
+      return s;
+    };
+    std::vector<uint32_t> controls;
+    for (uint32_t c = 0; c < 0x20; ++c) controls.push_back(c);
+    controls.push_back(0x7F);
+    for (uint32_t c = 0x80; c < 0xA0; ++c) controls.push_back(c);
+    for (uint32_t c : {0x061Cu, 0x200Eu, 0x200Fu, 0x202Au, 0x202Bu, 0x202Cu, 0x202Du, 0x202Eu,
+                       0x2066u, 0x2067u, 0x2068u, 0x2069u, 0x2028u, 0x2029u, 0xFEFFu})
+      controls.push_back(c);
+    // No output may hold a raw control: C0, DEL, C1 (UTF-8 C2 80..9F), the
+    // bidirectional and separator characters.
+    auto raw_control = [&](const std::string& out) -> std::string {
+      for (uint32_t c : controls) {
+        const std::string enc = c == 0 ? std::string(1, '\0') : utf8(c);
+        if (out.find(enc) != std::string::npos) return enc;
+      }
+      return {};
+    };
+    for (uint32_t c : controls) {
+      const std::string name = "a" + (c == 0 ? std::string(1, '\0') : utf8(c)) + "b";
+      for (const auto& [format, out] :
+           std::vector<std::pair<const char*, std::string>>{{"shown", shown(name)},
+                                                            {"csv", csv_field(name)},
+                                                            {"markdown", markdown_text(name)},
+                                                            {"latex", latex_text(name)},
+                                                            {"html", html_text(name)}}) {
+        QVERIFY2(raw_control(out).empty(),
+                 qPrintable(QString("%1 of U+%2 keeps it raw").arg(format).arg(c, 4, 16)));
+        QVERIFY2(out.front() == 'a' && out.back() == 'b',
+                 qPrintable(QString("%1 of U+%2 lost the text around it").arg(format).arg(c)));
+      }
+      QVERIFY(needs_escaping(name));
+    }
+    // Readable escapes, and Keep keeps the line feed only.
+    QCOMPARE(shown("split = test\nFAKE LINE"), std::string("split = test\\nFAKE LINE"));
+    QCOMPARE(shown("a\x1b[2J\x07"), std::string("a\\x1b[2J\\x07"));
+    QCOMPARE(shown("tab\there\r"), std::string("tab\\there\\r"));
+    QCOMPARE(shown("x\u202Ey"), std::string("x\\u{202e}y"));
+    QCOMPARE(shown("two\nlines\x1b", Newlines::Keep), std::string("two\nlines\\x1b"));
+    // Bytes that are not UTF-8: a lone continuation, a truncated sequence,
+    // an overlong slash, an encoded surrogate, a byte never in UTF-8.
+    QCOMPARE(shown("a\x80z"), std::string("a\\x80z"));
+    QCOMPARE(shown("a\xe2\x82"), std::string("a\\xe2\\x82"));
+    QCOMPARE(shown("\xc0\xaf"), std::string("\\xc0\\xaf"));
+    QCOMPARE(shown("\xed\xa0\x80"), std::string("\\xed\\xa0\\x80"));
+    QCOMPARE(shown("\xff"), std::string("\\xff"));
+    // Printable text is the identity: ASCII, accents, CJK, an emoji.
+    for (const std::string ok :
+         {"teacher", "stun:l2", "Zürich", "東京 24/7", "caf\u00e9 \U0001F600", "a\\b", "q 1.jpg"}) {
+      QCOMPARE(shown(ok), ok);
+      QVERIFY(!needs_escaping(ok));
+    }
+    // Each format's own markup.
+    QCOMPARE(csv_field("a,b"), std::string("\"a,b\""));
+    QCOMPARE(csv_field("say \"hi\""), std::string("\"say \"\"hi\"\"\""));
+    QCOMPARE(csv_field(" padded"), std::string("\" padded\""));
+    QCOMPARE(csv_field("two\nrows"), std::string("two\\nrows"));
+    QCOMPARE(markdown_text("a|b*c_d"), std::string("a\\|b\\*c\\_d"));
+    QCOMPARE(markdown_text("# head"), std::string("\\# head"));
+    QCOMPARE(markdown_text("<script>"), std::string("\\<script\\>"));
+    QCOMPARE(latex_text("a_b&c%d$e#f{g}h\\i^j~k"),
+             std::string("a\\_b\\&c\\%d\\$e\\#f\\{g\\}h\\textbackslash{}i\\textasciicircum{}j"
+                         "\\textasciitilde{}k"));
+    QCOMPARE(html_text("<a href=\"x\">'&'</a>"),
+             std::string("&lt;a href=&quot;x&quot;&gt;&#39;&amp;&#39;&lt;/a&gt;"));
+    // JSON: the characters JSON leaves raw become \u escapes; the rest stays.
+    QCOMPARE(json_escape_invisible("{\"n\":\"a\x7f\xc2\x9b\xe2\x80\xae Z\xc3\xbcrich\"}"),
+             std::string("{\"n\":\"a\\u007f\\u009b\\u202e Z\xc3\xbcrich\"}"));
   }
 
   void threadCountsAreSetAndKept() {
