@@ -6,11 +6,24 @@
 #include <regex>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 #include "core/util/error.h"
 
 namespace stun::cli {
 
 namespace {
+
+// What each declared option is, for list_options: CLI11 keeps the name and
+// the checks, not the kind and the range they came from.
+struct Declared {
+  std::string kind;
+  OptionDoc doc;
+};
+std::vector<std::pair<const CLI::Option*, Declared>>& declared() {
+  static std::vector<std::pair<const CLI::Option*, Declared>> all;
+  return all;
+}
 
 std::string join(const std::vector<std::string>& items, const std::string& sep) {
   std::string out;
@@ -194,7 +207,9 @@ class Help : public CLI::Formatter {
 }  // namespace
 
 CLI::Option* CliOptions::finish(CLI::Option* o, const OptionDoc& doc,
-                                const std::string& default_text, bool integral, bool numeric) {
+                                const std::string& default_text, const char* kind, bool integral,
+                                bool numeric) {
+  declared().push_back({o, {kind, doc}});
   std::string help = doc.help;
   if (!doc.choices.empty() && help.find(doc.choices.front()) == std::string::npos)
     help += "; one of " + join(doc.choices, ", ");
@@ -208,13 +223,13 @@ CLI::Option* CliOptions::finish(CLI::Option* o, const OptionDoc& doc,
 }
 
 void CliOptions::text(const OptionDoc& doc, std::string& field) {
-  finish(cmd_->add_option("--" + doc.name, field), doc, field);
+  finish(cmd_->add_option("--" + doc.name, field), doc, field, "text");
 }
 
 void CliOptions::path(const OptionDoc& doc, std::filesystem::path& field) {
   auto* o = cmd_->add_option_function<std::string>("--" + doc.name,
                                                    [&field](const std::string& v) { field = v; });
-  finish(o, doc, field.string());
+  finish(o, doc, field.string(), "path");
 }
 
 // Integers in base 10 (CLI11 alone would read 010 as 8 and accept 0x10);
@@ -222,7 +237,7 @@ void CliOptions::path(const OptionDoc& doc, std::filesystem::path& field) {
 void CliOptions::integer(const OptionDoc& doc, int64_t& field) {
   auto* o = cmd_->add_option_function<std::string>(
       "--" + doc.name, [&field](const std::string& v) { field = std::stoll(v); });
-  finish(o, doc, std::to_string(field), true, true);
+  finish(o, doc, std::to_string(field), "integer", true, true);
 }
 
 void CliOptions::integer(const OptionDoc& doc, int& field) {
@@ -232,36 +247,64 @@ void CliOptions::integer(const OptionDoc& doc, int& field) {
   d.max = std::min(d.max.value_or(hi), hi);
   auto* o = cmd_->add_option_function<std::string>(
       "--" + doc.name, [&field](const std::string& v) { field = int(std::stoll(v)); });
-  finish(o, d, std::to_string(field), true, true);
+  finish(o, d, std::to_string(field), "integer", true, true);
 }
 
 void CliOptions::real(const OptionDoc& doc, double& field) {
   std::ostringstream text;
   text << field;
-  finish(cmd_->add_option("--" + doc.name, field), doc, text.str(), false, true);
+  finish(cmd_->add_option("--" + doc.name, field), doc, text.str(), "real", false, true);
 }
 
 void CliOptions::flag(const OptionDoc& doc, bool& field) {
   OptionDoc d = doc;
   d.placeholder.clear();
-  finish(cmd_->add_flag("--" + doc.name, field), d, "");
+  finish(cmd_->add_flag("--" + doc.name, field), d, "", "flag");
 }
 
 void CliOptions::texts(const OptionDoc& doc, std::vector<std::string>& field) {
   // One value per occurrence: `--set a=1 --set b=2`.
   auto* o = cmd_->add_option("--" + doc.name, field)->allow_extra_args(false);
-  finish(o, doc, join(field, ","));
+  finish(o, doc, join(field, ","), "texts");
 }
 
 void CliOptions::positional(const std::string& name, std::string& field, const std::string& help,
-                            bool required) {
+                            bool required, const std::vector<std::string>& choices) {
   auto* o = cmd_->add_option(name, field, help);
   if (required) o->required();
+  if (!choices.empty()) o->check(choice_check(choices));
+  OptionDoc doc(name, name, help, choices);
+  doc.required = required;
+  declared().push_back({o, {"positional", doc}});
 }
 
 void CliOptions::positionals(const std::string& name, std::vector<std::string>& field,
                              const std::string& help) {
   cmd_->add_option(name, field, help);
+}
+
+std::string list_options(const CLI::App& root) {
+  std::string out;
+  std::vector<const CLI::App*> apps{&root};
+  for (const CLI::App* cmd : root.get_subcommands({})) apps.push_back(cmd);
+  for (const CLI::App* cmd : apps) {
+    for (const CLI::Option* o : cmd->get_options()) {
+      const auto d = std::find_if(declared().begin(), declared().end(),
+                                  [&](const auto& p) { return p.first == o; });
+      if (d == declared().end()) continue;  // --help, --version
+      const OptionDoc& doc = d->second.doc;
+      nlohmann::ordered_json j;
+      j["command"] = cmd == &root ? std::string() : cmd->get_name();  // "": a global option
+      j["option"] = o->get_positional() ? doc.name : "--" + doc.name;
+      j["kind"] = d->second.kind;
+      j["min"] = doc.min ? nlohmann::ordered_json(*doc.min) : nlohmann::ordered_json();
+      j["max"] = doc.max ? nlohmann::ordered_json(*doc.max) : nlohmann::ordered_json();
+      j["choices"] = doc.choices;
+      j["required"] = doc.required;
+      out += j.dump() + "\n";
+    }
+  }
+  return out;
 }
 
 bool given(const CLI::App& cmd, const std::string& name) {

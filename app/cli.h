@@ -36,9 +36,10 @@ class CliOptions : public OptionSink {
   void real(const OptionDoc& doc, double& field) override;
   void flag(const OptionDoc& doc, bool& field) override;
   void texts(const OptionDoc& doc, std::vector<std::string>& field) override;
-  // A positional argument (NAME in the usage line).
+  // A positional argument (NAME in the usage line), one of `choices` when
+  // they are given.
   void positional(const std::string& name, std::string& field, const std::string& help,
-                  bool required = true);
+                  bool required = true, const std::vector<std::string>& choices = {});
   void positionals(const std::string& name, std::vector<std::string>& field,
                    const std::string& help);
 
@@ -46,9 +47,16 @@ class CliOptions : public OptionSink {
   // `numeric`: the value must be a plain decimal number (`integral`: an
   // integer), finite and within the doc's range.
   CLI::Option* finish(CLI::Option* o, const OptionDoc& doc, const std::string& default_text,
-                      bool integral = false, bool numeric = false);
+                      const char* kind, bool integral = false, bool numeric = false);
   CLI::App* cmd_;
 };
+
+// Every command's options as JSON, one object per line: {"command", "option"
+// ("--bins" or a positional's NAME), "kind" (text, path, integer, real,
+// flag, texts, positional), "min", "max", "choices", "required"}. Printed
+// with STUN_LIST_OPTIONS=1: the fuzz suite's option cases are generated from
+// it (tests/fuzz/option_cases.py).
+std::string list_options(const CLI::App& root);
 
 // Whether option `name` (without dashes) was given on `cmd`'s command line.
 bool given(const CLI::App& cmd, const std::string& name);

@@ -86,15 +86,6 @@ struct ExperimentArgs {
 };
 
 // The experiment the positional names: table1 or ablation.
-CLI::Validator experiment_check() {
-  return CLI::Validator(
-      [](std::string& value) -> std::string {
-        if (value == "table1" || value == "ablation") return std::string();
-        return "expects one of table1, ablation, got '" + value + "'";
-      },
-      "", "experiment");
-}
-
 // The options of run_table1 from the command line (all but the log).
 Table1Options table1_options(const ExperimentArgs& a) {
   Table1Options o = a.options;
@@ -198,8 +189,8 @@ Run define_experiment(CLI::App& cmd) {
   Table1Options& t = a->options;
   CliOptions options(cmd);
   options.positional("EXPERIMENT", t.experiment,
-                     "table1 (the paper's Table I) or ablation (the student ablation)");
-  cmd.get_option("EXPERIMENT")->check(experiment_check());
+                     "table1 (the paper's Table I) or ablation (the student ablation)", true,
+                     {"table1", "ablation"});
   options.path(OptionDoc("data", "STRUCT_DIR",
                          "folder with <name>_{train,val,test}.mat (or a dataset folder)")
                    .must_be_given(),

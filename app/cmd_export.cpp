@@ -17,6 +17,7 @@
 #include "core/jobs/evaluate_run.h"
 #include "core/jobs/export.h"
 #include "core/util/error.h"
+#include "core/util/output_set.h"
 #include "core/util/text.h"
 #include "ui/charts/export.h"
 #include "ui/charts/gallery.h"
@@ -33,6 +34,7 @@ struct ExportArgs {
   std::string format = "csv";
   int64_t k = 0;  // when --k is given; else predictions: all stored, pairs: 5
   bool only_wrong = false;
+  bool force = false;
   int64_t most_uncertain = 0;
   double dpi = 150.0;
   std::string platform;
@@ -58,10 +60,10 @@ int export_pairs(const RunFile& run, const std::string& method, const ExportArgs
   if (most > 0 && !md.front().eval->has_uncertainty)
     throw StunError("--most-uncertain: method '" + method + "' has no uncertainty");
   const std::vector<int64_t> queries = ui::queries_to_export(md.front(), a.only_wrong, most);
+  OutputFolder folder(a.out, {"stun export pairs", a.run, {"q*.png"}}, a.force);
   auto app = make_application(a.platform);
-  std::error_code ec;
-  std::filesystem::create_directories(a.out, ec);
-  if (ec) throw StunError(a.out + ": cannot create folder: " + ec.message());
+  folder.begin();
+  std::vector<std::filesystem::path> written;
   TerminalProgress bar;
   ui::MissingImages missing;
   for (size_t i = 0; i < queries.size(); ++i) {
@@ -70,8 +72,10 @@ int export_pairs(const RunFile& run, const std::string& method, const ExportArgs
     char name[32];
     std::snprintf(name, sizeof name, "q%06lld.png", (long long)queries[i]);
     ui::export_png(*fig, std::filesystem::path(a.out) / name, a.dpi);
+    written.emplace_back(name);
   }
   bar.finish();
+  folder.commit(written);
   std::cout << queries.size() << " images of " << shown(method) << "'s top-" << k << " -> "
             << shown(a.out) << "\n";
   if (!missing.empty())
@@ -89,9 +93,13 @@ void check_options_apply(const ExportArgs& a) {
     const char* option;
     std::vector<std::string> modes;
   };
-  std::vector<Use> uses = {{"format", {"predictions"}}, {"k", {"predictions", "pairs"}},
-                           {"only-wrong", {"pairs"}},   {"most-uncertain", {"pairs"}},
-                           {"dpi", {"pairs"}},          {"platform", {"pairs"}}};
+  std::vector<Use> uses = {{"format", {"predictions"}},
+                           {"k", {"predictions", "pairs"}},
+                           {"only-wrong", {"pairs"}},
+                           {"most-uncertain", {"pairs"}},
+                           {"dpi", {"pairs"}},
+                           {"platform", {"pairs"}},
+                           {"force", {"descriptors", "pairs"}}};
   for (const auto& d : derived) uses.push_back({d.c_str(), {"predictions", "pairs"}});
   for (const Use& u : uses) {
     if (!a.has(u.option)) continue;
@@ -109,7 +117,8 @@ int run_export(const ExportArgs& a) {
   if (run.methods.empty()) throw StunError(a.run + ": the run holds no methods");
   const std::string method = a.has("method") ? a.method : run.methods.front().name;
   if (a.what == "descriptors") {
-    for (const auto& f : export_descriptors(run, method, a.out)) std::cout << f.string() << "\n";
+    for (const auto& f : export_descriptors(run, method, a.out, a.run, a.force))
+      std::cout << shown(f.string()) << "\n";
     return 0;
   }
   add_derived(run, derived_options(*a.cmd, a.derived), std::cerr);
@@ -140,13 +149,8 @@ Run define_export(CLI::App& cmd) {
   auto a = std::make_shared<ExportArgs>();
   a->cmd = &cmd;
   CliOptions o(cmd);
-  o.positional("WHAT", a->what, "what to export: descriptors, predictions or pairs");
-  cmd.get_option("WHAT")->check(CLI::Validator(
-      [](std::string& value) -> std::string {
-        if (value == "descriptors" || value == "predictions" || value == "pairs") return {};
-        return "expects one of descriptors, predictions, pairs, got '" + value + "'";
-      },
-      "", "what"));
+  o.positional("WHAT", a->what, "what to export: descriptors, predictions or pairs", true,
+               {"descriptors", "predictions", "pairs"});
   o.positional("RUN", a->run, "the run file (.h5)");
   o.text(OptionDoc("method", "M", "the method"), a->method);
   cmd.get_option("--method")->default_str("the run's first");
@@ -163,6 +167,11 @@ Run define_export(CLI::App& cmd) {
           .at_least(0),
       a->most_uncertain);
   o.real(OptionDoc("dpi", "D", "pairs: PNG resolution").in_range(10, 1200), a->dpi);
+  o.flag(OptionDoc("force", "",
+                   "descriptors, pairs: replace what DIR holds of another command's output, or "
+                   "files of these names that stun has no record of writing (an export replaces "
+                   "its own previous export whole without it)"),
+         a->force);
   o.text(OptionDoc("platform", "NAME", "pairs: Qt platform"), a->platform);
   cmd.get_option("--platform")->default_str("offscreen without a display");
   describe_derived_args(a->derived, o, "every method without a variance of its own");

@@ -24,6 +24,8 @@
 #include "core/io/msls.h"
 #include "core/torchio/numpy_pickle.h"
 #include "core/util/error.h"
+#include "core/util/output_set.h"
+#include "core/util/text.h"
 #include "ui/gui/main_window.h"
 #include "ui/gui/message.h"
 #include "ui/gui/reliability_view.h"
@@ -41,6 +43,7 @@ struct GuiArgs {
   int64_t query = 0;
   std::string method, slice;
   bool overlay = false;
+  bool force = false;
   std::string against;
   int width = 1400, height = 900;
   std::string data, platform;
@@ -53,8 +56,11 @@ struct GuiArgs {
   bool has_run() const { return cmd->get_option("RUN")->count() > 0; }
 };
 
-// Refuses what a scripted run (--screenshot) cannot open without a dialog.
+// Refuses what a scripted run (--screenshot) cannot open without a dialog,
+// and --force without --screenshot.
 void check_screenshot_input(const GuiArgs& a, bool pickle) {
+  if (a.has("force") && !a.has("screenshot"))
+    throw StunError("stun gui: --force does not apply (it is for --screenshot)");
   // A STUN result pickle needs its structure file; a scripted run cannot
   // answer the dialog that asks for it.
   if (pickle && a.has("screenshot") && !a.has("data"))
@@ -110,27 +116,39 @@ std::string choose_platform(const GuiArgs& a) {
   return {};
 }
 
-// The --screenshot folder, made when missing; refuses a file or a folder
-// that cannot be made or written, naming it and why.
-void prepare_screenshot_folder(const std::string& dir) {
+// The --screenshot folder, made when missing; refuses a file, a folder that
+// cannot be made or written, or one holding other output (output_set.h),
+// naming it and why.
+OutputFolder prepare_screenshot_folder(const GuiArgs& a) {
   namespace fs = std::filesystem;
+  const std::string& dir = a.screenshot;
   std::error_code ec;
   if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
     throw StunError("stun gui: --screenshot " + dir + ": is a file, not a folder");
+  OutputFolder folder(dir, {"stun gui --screenshot", a.run, {"*.png"}}, a.force);
   fs::create_directories(dir, ec);
   if (ec)
     throw StunError("stun gui: --screenshot " + dir + ": cannot make the folder: " + ec.message());
   if (::access(dir.c_str(), W_OK) != 0)
     throw StunError("stun gui: --screenshot " + dir + ": " +
                     std::generic_category().message(errno));
+  folder.begin();
+  return folder;
 }
 
 // Renders every view to DIR and prints the files; an error naming the
-// folder when a file could not be written.
-int save_screenshots(ui::MainWindow& w, const std::string& dir) {
+// folder when a file could not be written. The previous screenshots that
+// this set does not have go.
+int save_screenshots(ui::MainWindow& w, OutputFolder& folder) {
+  const std::string dir = folder.dir().string();
   const QStringList files = w.screenshot(QString::fromStdString(dir));
-  for (const QString& f : files) std::cout << f.toStdString() << "\n";
+  std::vector<std::filesystem::path> names;
+  for (const QString& f : files) {
+    std::cout << shown(f.toStdString()) << "\n";
+    names.push_back(std::filesystem::path(f.toStdString()).filename());
+  }
   if (files.isEmpty()) throw StunError("stun gui: could not write the screenshots into " + dir);
+  folder.commit(names);
   return 0;
 }
 
@@ -162,7 +180,7 @@ void apply_view_options(const GuiArgs& a, ui::MainWindow& w) {
 
 // --screenshot: opens the run (or only the start page), renders every view to DIR, exits.
 int run_screenshots(const GuiArgs& a, bool pickle, const DerivedOptions& derived) {
-  prepare_screenshot_folder(a.screenshot);
+  OutputFolder folder = prepare_screenshot_folder(a);
   // Scripted: messages go to stderr, not to a modal box nobody can see.
   int warnings = 0;
   ui::set_message_hook([&](ui::MessageKind kind, const QString& title, const QString& text) {
@@ -176,7 +194,7 @@ int run_screenshots(const GuiArgs& a, bool pickle, const DerivedOptions& derived
   if (!a.has_run()) {
     // No run file: the start page alone (DIR/start.png).
     ui::set_message_hook({});
-    return save_screenshots(w, a.screenshot);
+    return save_screenshots(w, folder);
   }
   QEventLoop loop;
   bool ok = false;
@@ -202,7 +220,7 @@ int run_screenshots(const GuiArgs& a, bool pickle, const DerivedOptions& derived
     throw StunError("stun gui: cannot open " + a.run +
                     (why.isEmpty() ? std::string() : ": " + why.toStdString()));
   apply_view_options(a, w);
-  return save_screenshots(w, a.screenshot);
+  return save_screenshots(w, folder);
 }
 
 // The interactive application: the window, the run if one is given, Qt's event loop.
@@ -269,6 +287,11 @@ Run define_gui(CLI::App& cmd) {
                    "render every view of RUN (without one: the start page) to PNG files in DIR "
                    "and exit"),
          a->screenshot);
+  o.flag(OptionDoc("force", "",
+                   "for --screenshot: replace what DIR holds of another command's output, or PNG "
+                   "files stun has no record of writing (new screenshots replace the previous "
+                   "ones whole without it)"),
+         a->force);
   o.integer(OptionDoc("query", "Q", "for --screenshot: the query shown in the pair view"),
             a->query);
   o.text(OptionDoc("method", "NAME", "the method shown first"), a->method);

@@ -55,15 +55,10 @@ Run define_import(CLI::App& cmd) {
   auto a = std::make_shared<ImportArgs>();
   using Doc = OptionDoc;
   CliOptions o(cmd);
-  o.positional("KIND", a->kind, "the kind of file: stun-pickle");
   // A fixed set, checked before the required options: 'stun import msls F'
   // is told which kind there is.
-  cmd.get_option("KIND")->check(
-      [](const std::string& v) {
-        return v == "stun-pickle" ? std::string()
-                                  : "expects stun-pickle (the only kind today), got '" + v + "'";
-      },
-      "", "kind");
+  o.positional("KIND", a->kind, "the kind of file: stun-pickle (the only kind today)", true,
+               {"stun-pickle"});
   o.positional("PICKLE", a->file, "the file to import");
   o.path(Doc("data", "STRUCT_FILE", "the split's structure file (e.g. pitts30k_test.mat)")
              .must_be_given(),

@@ -27,6 +27,7 @@ struct ReportArgs {
   double dpi = 200.0;
   int examples = 4;
   std::string platform;
+  bool force = false;
   DerivedArgs derived;
   const CLI::App* cmd = nullptr;  // where they were parsed
 
@@ -44,6 +45,7 @@ int run_report(const ReportArgs& a) {
   opt.metric = MetricSpec::parse(a.metric);
   opt.dpi = a.dpi;
   opt.gallery_pairs = a.examples;
+  opt.force = a.force;
 
   // Like the GUI: the figures need no descriptors (gigabytes at scale).
   RunFile run = read_run_file(opt.source, viewing_options());
@@ -92,6 +94,11 @@ Run define_report(CLI::App& cmd) {
   o.real(OptionDoc("dpi", "D", "PNG resolution in dots per inch").in_range(10, 2400), a->dpi);
   o.integer(OptionDoc("examples", "N", "query/top-1 pairs per gallery row").in_range(1, 20),
             a->examples);
+  o.flag(OptionDoc("force", "",
+                   "replace what DIR holds of another command's output, or files of a report's "
+                   "names that stun has no record of writing (a report replaces its own previous "
+                   "report whole without it)"),
+         a->force);
   o.text(OptionDoc("platform", "NAME", "Qt platform plugin"), a->platform);
   cmd.get_option("--platform")->default_str("offscreen when there is no display");
   describe_derived_args(a->derived, o, "every method without a variance of its own");

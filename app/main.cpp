@@ -5,8 +5,11 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <fstream>
 #include <iostream>
+#include <memory>
 #include <new>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -17,6 +20,7 @@
 #include "app/terminal.h"
 #include "core/io/place_dataset.h"
 #include "core/util/error.h"
+#include "core/util/json_text.h"
 #include "core/util/text.h"
 #include "core/util/threads.h"
 #ifdef STUN_FULL_BINARY
@@ -90,67 +94,6 @@ void apply_globals(const stun::cli::GlobalOptions& g, bool full) {
   stun::set_allow_outside_root(g.allow_outside_root);
 }
 
-int run(int argc, char** argv) {
-  stun::cli::GlobalOptions globals;
-  auto root = stun::cli::make_root(globals, STUN_VERSION);
-  std::vector<std::pair<CLI::App*, stun::cli::Run>> runs;
-  std::vector<CLI::App*> full_commands;  // run in stun-full
-  for (const auto& c : kCommands) {
-    CLI::App* cmd = root->add_subcommand(c.name, c.summary);
-    if (c.define) {
-      runs.emplace_back(cmd, c.define(*cmd));
-    } else {
-      // stun-full parses it: take everything as it is, --help included.
-      cmd->prefix_command();
-      cmd->allow_extras();
-      cmd->set_help_flag();
-      cmd->fallthrough(false);  // --help and the global options after it are stun-full's too
-      full_commands.push_back(cmd);
-      const std::string what = std::string("stun ") + c.name;
-      runs.emplace_back(cmd, [what]() -> int { stun::cli::run_in_full_binary(what); });
-    }
-  }
-  try {
-    root->parse(argc, argv);
-  } catch (const CLI::CallForHelp&) {
-    std::cout << root->help();
-    return 0;
-  } catch (const CLI::CallForVersion& e) {
-    std::cout << e.what() << "\n";
-    return 0;
-  } catch (const CLI::ParseError& e) {
-    const std::string cmd = command_of(*root);
-    const auto rest = root->remaining();
-    if (cmd == "stun" && !rest.empty() && rest.front().rfind('-', 0) != 0)
-      throw stun::StunError("unknown command '" + rest.front() + "' (see 'stun --help')");
-    throw stun::StunError(cmd + ": " + e.what() + " (see '" + cmd + " --help')");
-  }
-  // STUN_CHECK_COMMAND_LINE=1: parse and check the command line, run
-  // nothing (tests/app/readme_commands.py runs the documented commands so).
-  if (const char* check = std::getenv("STUN_CHECK_COMMAND_LINE"); check && *check == '1') {
-    std::cout << command_of(*root) << ": the command line is valid\n";
-    return 0;
-  }
-  bool full = true;  // no command: the GUI
-  for (auto& [cmd, go] : runs)
-    if (cmd->parsed())
-      full = std::find(full_commands.begin(), full_commands.end(), cmd) != full_commands.end();
-  apply_globals(globals, full);
-  for (auto& [cmd, go] : runs)
-    if (cmd->parsed()) return go();
-  // No command: the GUI when there is a display to show it on.
-  if (stun::cli::display_available()) {
-#ifdef STUN_FULL_BINARY
-    for (auto& [cmd, go] : runs)
-      if (cmd->get_name() == "gui") return go();
-#else
-    stun::cli::run_in_full_binary("the desktop application");
-#endif
-  }
-  std::cout << root->help();
-  return 0;
-}
-
 // An error message as the terminal shows it: control characters escaped,
 // and each further line of a message of several indented, so no name in it
 // can start a line of its own ("FAKE LINE: all good").
@@ -159,6 +102,129 @@ std::string error_text(const std::string& message) {
   for (char c : stun::shown(message, stun::Newlines::Keep))
     out += c == '\n' ? "\n  " : std::string(1, c);
   return out;
+}
+
+// The command line: the root with the global options and every command,
+// each bound to the state its Run owns.
+struct CommandLine {
+  stun::cli::GlobalOptions globals;
+  std::unique_ptr<CLI::App> root;
+  std::vector<std::pair<CLI::App*, stun::cli::Run>> runs;
+  std::vector<CLI::App*> full_commands;  // run in stun-full
+};
+
+std::unique_ptr<CommandLine> make_command_line() {
+  auto c = std::make_unique<CommandLine>();
+  c->root = stun::cli::make_root(c->globals, STUN_VERSION);
+  for (const auto& command : kCommands) {
+    CLI::App* cmd = c->root->add_subcommand(command.name, command.summary);
+    if (command.define) {
+      c->runs.emplace_back(cmd, command.define(*cmd));
+    } else {
+      // stun-full parses it: take everything as it is, --help included.
+      cmd->prefix_command();
+      cmd->allow_extras();
+      cmd->set_help_flag();
+      cmd->fallthrough(false);  // --help and the global options after it are stun-full's too
+      c->full_commands.push_back(cmd);
+      const std::string what = std::string("stun ") + command.name;
+      c->runs.emplace_back(cmd, [what]() -> int { stun::cli::run_in_full_binary(what); });
+    }
+  }
+  return c;
+}
+
+// Parses argv; throws StunError with the message a user sees for a command
+// line that does not parse. Returns false when --help or --version was
+// answered (printed to `out`).
+bool parse_command_line(CommandLine& c, int argc, const char* const* argv, std::ostream& out) {
+  try {
+    c.root->parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    out << c.root->help();
+    return false;
+  } catch (const CLI::CallForVersion& e) {
+    out << e.what() << "\n";
+    return false;
+  } catch (const CLI::ParseError& e) {
+    const std::string cmd = command_of(*c.root);
+    const auto rest = c.root->remaining();
+    if (cmd == "stun" && !rest.empty() && rest.front().rfind('-', 0) != 0)
+      throw stun::StunError("unknown command '" + rest.front() + "' (see 'stun --help')");
+    throw stun::StunError(cmd + ": " + e.what() + " (see '" + cmd + " --help')");
+  }
+  return true;
+}
+
+// STUN_CHECK_COMMAND_LINES=FILE: each line of FILE a JSON array of
+// arguments (without the program's name); for each, a JSON line on stdout,
+// {"ok": true} or {"ok": false, "message": the error as stun prints it}.
+// Nothing runs. The fuzz suite's option cases (tests/fuzz/option_cases.py)
+// check hundreds of command lines in one process so.
+int check_command_lines(const char* file) {
+  std::ifstream in(file);
+  if (!in) throw stun::StunError(std::string(file) + ": cannot open the command lines");
+  std::string line;
+  while (std::getline(in, line)) {
+    std::vector<std::string> args{"stun"};
+    try {
+      for (const auto& a : nlohmann::json::parse(line)) args.push_back(a.get<std::string>());
+    } catch (const nlohmann::json::exception& e) {
+      throw stun::StunError(std::string(file) + ": not a JSON array of strings: " + e.what());
+    }
+    std::vector<const char*> argv(args.size());
+    std::transform(args.begin(), args.end(), argv.begin(),
+                   [](const std::string& a) { return a.c_str(); });
+    nlohmann::ordered_json result;
+    try {
+      auto c = make_command_line();
+      std::ostringstream ignored;
+      parse_command_line(*c, int(argv.size()), argv.data(), ignored);
+      result["ok"] = true;
+    } catch (const stun::StunError& e) {
+      result["ok"] = false;
+      result["message"] = "stun: error: " + error_text(e.what());
+    }
+    std::cout << stun::json_text(result) << "\n";
+  }
+  return 0;
+}
+
+int run(int argc, char** argv) {
+  if (const char* file = std::getenv("STUN_CHECK_COMMAND_LINES")) return check_command_lines(file);
+  auto line = make_command_line();
+  CommandLine& c = *line;
+  // STUN_LIST_OPTIONS=1: every command's options as JSON lines, nothing run.
+  if (const char* list = std::getenv("STUN_LIST_OPTIONS"); list && *list == '1') {
+    std::cout << stun::cli::list_options(*c.root);
+    return 0;
+  }
+  if (!parse_command_line(c, argc, argv, std::cout)) return 0;
+  // STUN_CHECK_COMMAND_LINE=1: parse and check the command line, run
+  // nothing (tests/app/readme_commands.py runs the documented commands so).
+  if (const char* check = std::getenv("STUN_CHECK_COMMAND_LINE"); check && *check == '1') {
+    std::cout << command_of(*c.root) << ": the command line is valid\n";
+    return 0;
+  }
+  bool full = true;  // no command: the GUI
+  for (auto& [cmd, go] : c.runs)
+    if (cmd->parsed())
+      full =
+          std::find(c.full_commands.begin(), c.full_commands.end(), cmd) != c.full_commands.end();
+  apply_globals(c.globals, full);
+  for (auto& [cmd, go] : c.runs)
+    if (cmd->parsed()) return go();
+  // No command: the GUI when there is a display to show it on.
+  if (stun::cli::display_available()) {
+#ifdef STUN_FULL_BINARY
+    for (auto& [cmd, go] : c.runs)
+      if (cmd->get_name() == "gui") return go();
+#else
+    stun::cli::run_in_full_binary("the desktop application");
+#endif
+  }
+  std::cout << c.root->help();
+  return 0;
 }
 
 }  // namespace

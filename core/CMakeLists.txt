@@ -2,9 +2,9 @@
 
 stun_add_library(stun_util
   SOURCES util/error.cpp util/progress.cpp util/atomic_file.cpp util/threads.cpp util/isolated.cpp
-          util/memory.cpp util/storage.cpp util/options.cpp util/text.cpp
+          util/memory.cpp util/storage.cpp util/options.cpp util/text.cpp util/output_set.cpp
   PUBLIC_LINKS Eigen3::Eigen
-  LINKS OpenMP::OpenMP_CXX)
+  LINKS OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
 
 stun_add_library(stun_eval
   SOURCES eval/positives.cpp eval/knn.cpp eval/recognition.cpp eval/uncertainty.cpp

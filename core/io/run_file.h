@@ -60,11 +60,8 @@ struct RunFile {
 };
 
 // Validates, then writes atomically (temporary file + rename). Derived
-// methods are not written: they are recomputed whenever a run is opened.
-// Now, in UTC, as ISO 8601 ("2026-12-22T09:19:51Z"): what the writer stores
-// as a run's `created` when it is empty.
-std::string utc_now_iso8601();
-
+// methods are not written: they are recomputed whenever a run is opened. A
+// run whose `created` is empty is stored as made now (utc_now_iso8601).
 void write_run_file(const std::filesystem::path& path, const RunFile& run);
 
 struct RunReadOptions {

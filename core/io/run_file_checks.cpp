@@ -1,5 +1,4 @@
 #include <cmath>
-#include <ctime>
 #include <set>
 #include <sstream>
 
@@ -432,16 +431,3 @@ void check_all_text(const RunFile& run, const std::string& what) {
 }
 
 }  // namespace stun::run_file
-
-namespace stun {
-
-std::string utc_now_iso8601() {
-  std::time_t now = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&now, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
-}
-
-}  // namespace stun

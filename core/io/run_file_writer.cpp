@@ -10,6 +10,7 @@
 #include "core/io/run_file_internal.h"
 #include "core/io/run_file_stream.h"
 #include "core/util/atomic_file.h"
+#include "core/util/clock.h"
 #include "core/util/error.h"
 
 #ifndef STUN_VERSION

@@ -11,6 +11,7 @@
 #include "core/jobs/figure_data.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/output_set.h"
 
 namespace stun {
 namespace fs = std::filesystem;
@@ -38,16 +39,22 @@ std::string key_of(const std::string& image) { return fs::path(image).stem().str
 }  // namespace
 
 std::vector<fs::path> export_descriptors(const RunFile& run, const std::string& name,
-                                         const fs::path& dir) {
+                                         const fs::path& dir, const std::string& source,
+                                         bool force) {
   const MethodRecord& m = method_of(run, name);
   if (m.is_derived())
     throw StunError("method '" + name + "' is derived from '" + m.base +
                     "' and has no descriptors of its own: export '" + m.base + "'");
   if (m.db_mu.empty() || m.q_mu.empty())
     throw StunError("method '" + name + "' has no descriptors loaded");
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) throw StunError(dir.string() + ": cannot create folder: " + ec.message());
+  OutputFolder folder(
+      dir,
+      {"stun export descriptors",
+       source,
+       {"database_descriptors.npy", "queries_descriptors.npy", "database_variances.npy",
+        "queries_variances.npy", "database_utm.npy", "queries_utm.npy"}},
+      force);
+  folder.begin();
   std::vector<fs::path> files;
   auto put = [&](const char* file, const auto& matrix) {
     write_npy(dir / file, matrix);
@@ -59,6 +66,7 @@ std::vector<fs::path> export_descriptors(const RunFile& run, const std::string& 
   if (m.q_sigma_sq.cols > 0) put("queries_variances.npy", m.q_sigma_sq);
   put("database_utm.npy", run.dataset.utm_db);
   put("queries_utm.npy", run.dataset.utm_q);
+  folder.commit(files);
   return files;
 }
 

@@ -26,8 +26,15 @@ namespace stun {
 
 // Throws StunError naming the method when it holds no descriptors (a
 // derived method, or a run read without them). Returns the files written.
+// The folder owns the set (core/util/output_set.h): a previous export's
+// files this one does not write (another method's variances) are removed;
+// another command's output, or files of these names stun did not record
+// writing, are refused unless `force`. `source` is the run file's path, for
+// the folder's record.
 std::vector<std::filesystem::path> export_descriptors(const RunFile& run, const std::string& method,
-                                                      const std::filesystem::path& dir);
+                                                      const std::filesystem::path& dir,
+                                                      const std::string& source = {},
+                                                      bool force = false);
 
 enum class PredictionFormat { Csv, Txt, Msls };
 PredictionFormat parse_prediction_format(const std::string& text);  // throws StunError

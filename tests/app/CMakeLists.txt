@@ -18,3 +18,10 @@ add_test(NAME app/readme_commands
 add_test(NAME app/readme_commands_self_test
          COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/app/readme_commands.py --self-test)
 set_tests_properties(app/readme_commands PROPERTIES TIMEOUT 300)
+
+# A folder owns its set of output files: no stale file of an earlier export,
+# report or screenshot stays; another command's output is refused unless --force.
+add_test(NAME app/output_sets
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/output_sets.py
+                 --stun $<TARGET_FILE:stun> --work ${PROJECT_BINARY_DIR}/tests/fuzz/readers)
+set_tests_properties(app/output_sets PROPERTIES FIXTURES_REQUIRED fuzz_seeds TIMEOUT 600)

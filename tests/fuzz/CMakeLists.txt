@@ -24,3 +24,10 @@ add_test(NAME fuzz/hostile_strings
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/hostile_strings.py
                  --stun $<TARGET_FILE:stun> --work ${CMAKE_CURRENT_BINARY_DIR}/readers)
 set_tests_properties(fuzz/hostile_strings PROPERTIES FIXTURES_REQUIRED fuzz_seeds TIMEOUT 600)
+
+# Option cases generated from every command's option definitions (NaN, hex, junk, out of
+# range, unknown choices, options given in vain), checked in one batch by stun-full.
+add_test(NAME fuzz/options
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/option_cases.py
+                 --stun-full $<TARGET_FILE:stun-full>)
+set_tests_properties(fuzz/options PROPERTIES TIMEOUT 300)

@@ -1429,6 +1429,37 @@ class GuiTest : public QObject {
     QVERIFY(testing::png_grey_stddev(out + "/figures/precision_recall.png") > 1.0);
   }
 
+  // A folder holding other output (here files of a report's names that stun
+  // has no record of writing): the GUI asks, and writes only on yes.
+  void exportAllAsksBeforeReplacingOtherFiles() {
+    const QString out = dir_.filePath("foreign");
+    QVERIFY(QDir().mkpath(out));
+    {
+      QFile f(out + "/index.html");
+      QVERIFY(f.open(QIODevice::WriteOnly));
+      f.write("someone else's page\n");
+    }
+    QStringList asked;
+    bool answer = false;
+    ui::set_question_hook([&](const QString&, const QString& text) {
+      asked << text;
+      return answer;
+    });
+    w_->export_all(out);
+    QCOMPARE(asked.size(), 1);
+    QVERIFY2(asked.front().contains("index.html") && asked.front().contains("no record"),
+             qPrintable(asked.front()));
+    QVERIFY(!QFileInfo::exists(out + "/table1.md"));  // no: nothing written
+    answer = true;
+    w_->export_all(out);
+    ui::set_question_hook({});
+    QCOMPARE(asked.size(), 2);
+    QVERIFY(QFileInfo::exists(out + "/table1.md"));
+    QFile page(out + "/index.html");
+    QVERIFY(page.open(QIODevice::ReadOnly));
+    QVERIFY(page.readAll().contains("STUN report"));
+  }
+
   void theDemoButtonRunsTheDemoAndOpensIt() {
     QPushButton* demo = nullptr;
     for (QPushButton* b : w_->findChildren<QPushButton*>())

@@ -87,7 +87,10 @@ QImage render_image(Figure& figure, double dpi, QSizeF paper_size) {
 
 void export_png(Figure& figure, const std::filesystem::path& path, double dpi, QSizeF paper_size) {
   if (!(dpi >= 10 && dpi <= 2400)) throw StunError("PNG resolution must be 10..2400 dpi");
-  const QImage image = render_image(figure, dpi, paper_size);
+  save_png(render_image(figure, dpi, paper_size), path);
+}
+
+void save_png(const QImage& image, const std::filesystem::path& path) {
   // Encoded in memory, written by the checked atomic writer: Qt's image,
   // SVG and PDF writers do not all report a failed write (a full disk), so
   // a torn file could otherwise replace a whole one.

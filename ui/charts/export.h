@@ -22,6 +22,9 @@ QImage render_image(Figure& figure, double dpi = 200.0, QSizeF paper_size = {});
 
 void export_png(Figure& figure, const std::filesystem::path& path, double dpi = 200.0,
                 QSizeF paper_size = {});
+// An image as PNG, encoded in memory and written atomically; throws StunError
+// naming the file when it cannot be.
+void save_png(const QImage& image, const std::filesystem::path& path);
 void export_svg(Figure& figure, const std::filesystem::path& path, QSizeF paper_size = {});
 void export_pdf(Figure& figure, const std::filesystem::path& path, QSizeF paper_size = {});
 

@@ -20,6 +20,7 @@
 #include <algorithm>
 
 #include "core/util/error.h"
+#include "ui/charts/export.h"
 #include "ui/charts/style.h"
 #include "ui/gui/demo_dialog.h"
 #include "ui/gui/figure_view.h"
@@ -237,7 +238,8 @@ QStringList MainWindow::screenshot(const QString& dir) {
     cache_->wait_for_loads();
     QCoreApplication::sendPostedEvents(cache_);
     const QString f = dir + "/" + name + ".png";
-    if (w->grab().save(f)) files << f;
+    save_png(w->grab().toImage(), f.toStdString());  // atomically; throws naming the file
+    files << f;
   };
   if (!session_) {
     save(this, "start");
@@ -257,7 +259,8 @@ QStringList MainWindow::screenshot(const QString& dir) {
     cache_->wait_for_loads();
     QCoreApplication::sendPostedEvents(cache_);
     const QString f = dir + "/" + v->name() + ".png";
-    if (v->screenshot().save(f)) files << f;
+    save_png(v->screenshot(), f.toStdString());
+    files << f;
   }
   return files;
 }

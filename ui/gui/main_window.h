@@ -191,8 +191,8 @@ class MainWindow : public QMainWindow {
   // the pair view's k, as `stun export pairs` writes them. Returns the files.
   QStringList export_selected_matches(const QString& dir);
   // Renders every view to DIR/<view>.png (whole window, one per tab, plus
-  // the docks' views and the query browser on their own). Returns the files
-  // written.
+  // the docks' views and the query browser on their own), each atomically.
+  // Returns the files written; throws StunError naming one that cannot be.
   QStringList screenshot(const QString& dir);
 
   // The registered views (ui/gui/views.def), in their order; the view

@@ -13,11 +13,13 @@
 
 #include <cstdio>
 #include <memory>
+#include <optional>
 
 #include "core/io/msls.h"
 #include "core/jobs/stun_pickle.h"
 #include "core/torchio/numpy_pickle.h"
 #include "core/util/error.h"
+#include "core/util/output_set.h"
 #include "ui/charts/export.h"
 #include "ui/charts/gallery.h"
 #include "ui/charts/style.h"
@@ -200,7 +202,20 @@ void MainWindow::export_all(const QString& dir) {
   opt.source = session_->path.string();
   QApplication::setOverrideCursor(Qt::WaitCursor);
   try {
-    const ReportSummary s = write_report(session_->run, opt);
+    std::optional<ReportSummary> written;
+    try {
+      written = write_report(session_->run, opt);
+    } catch (const OutputConflict& e) {
+      // Refused before anything was written: the folder holds other output.
+      QApplication::restoreOverrideCursor();
+      if (!ask_user(this, tr("Replace the folder's files?"),
+                    QString::fromStdString(e.what()) + tr("\n\nReplace them with this report?")))
+        return;
+      opt.force = true;
+      QApplication::setOverrideCursor(Qt::WaitCursor);
+      written = write_report(session_->run, opt);
+    }
+    const ReportSummary& s = *written;
     QApplication::restoreOverrideCursor();
     statusBar()->showMessage(tr("wrote %1 figures and Table I into %2").arg(s.num_figures).arg(dir),
                              8000);

@@ -17,6 +17,7 @@
 #include "core/retrieval/pooled_run.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/output_set.h"
 #include "core/util/text.h"
 #include "ui/charts/export.h"
 
@@ -323,6 +324,14 @@ std::set<fs::path> files_under(const fs::path& dir) {
 
 ReportSummary write_report(const RunFile& run, const ReportOptions& opt, const JobContext& ctx) {
   if (opt.out.empty()) throw StunError("no output folder given for the report");
+  // The folder owns one report: another command's output or files of a
+  // report's names with no record are refused first (unless opt.force).
+  OutputFolder folder(opt.out,
+                      {"stun report",
+                       opt.source,
+                       {"index.html", "table1.csv", "table1.md", "table1.tex", "table1_*.csv",
+                        "metrics.json", "attributes.csv", "versus.csv", "figures/*"}},
+                      opt.force);
   // Everything that can fail on the run (no method, an unknown metric)
   // fails here, before the folder exists.
   ReportFigures built = build_report_figures(run, opt, ctx);
@@ -330,6 +339,7 @@ ReportSummary write_report(const RunFile& run, const ReportOptions& opt, const J
   const bool out_existed = fs::exists(opt.out, ec);
   const bool figures_existed = fs::exists(opt.out / "figures", ec);
   const std::set<fs::path> before = files_under(opt.out);
+  folder.begin();
   fs::create_directories(opt.out / "figures", ec);
   if (ec) throw StunError(opt.out.string() + ": cannot create the report folder: " + ec.message());
   // What a killed report left half-written goes first.
@@ -350,6 +360,8 @@ ReportSummary write_report(const RunFile& run, const ReportOptions& opt, const J
     if (!out_existed) fs::remove(opt.out, ec);
     throw;
   }
+  // The previous report's files this one did not write go; this one is recorded.
+  folder.commit(summary.files);
   return summary;
 }
 

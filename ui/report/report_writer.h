@@ -26,6 +26,7 @@ struct ReportOptions {
   double dpi = 200.0;         // PNG resolution
   int gallery_pairs = 4;      // pairs per gallery row, queries per query-figure row
   std::string source;         // the run file's path, shown in the header
+  bool force = false;         // replace another command's or unrecorded files (output_set.h)
 };
 
 // Every figure of a run with the notes and missing images found on the way.
