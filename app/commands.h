@@ -12,6 +12,7 @@ Run define_eval(CLI::App& cmd);
 Run define_info(CLI::App& cmd);
 Run define_bench(CLI::App& cmd);
 Run define_import(CLI::App& cmd);
+Run define_decide(CLI::App& cmd);
 Run define_demo(CLI::App& cmd);
 Run define_synth(CLI::App& cmd);
 Run define_embed(CLI::App& cmd);

@@ -10,7 +10,7 @@ stun_add_library(stun_eval
   SOURCES eval/positives.cpp eval/knn.cpp eval/recognition.cpp eval/uncertainty.cpp
           eval/binning.cpp eval/calibration.cpp eval/cleaning.cpp eval/histogram_spread.cpp
           eval/evaluation.cpp eval/table.cpp eval/random_benchmark.cpp eval/pixel_baseline.cpp
-          eval/mls.cpp eval/ranking_stream.cpp eval/rank_correlation.cpp eval/derived_uncertainty.cpp eval/decision.cpp
+          eval/mls.cpp eval/ranking_stream.cpp eval/rank_correlation.cpp eval/derived_uncertainty.cpp eval/decision.cpp eval/accept.cpp
   PUBLIC_LINKS stun_util opencv_core
   LINKS OpenMP::OpenMP_CXX stun_blas nanoflann::nanoflann opencv_imgproc opencv_imgcodecs)
 target_precompile_headers(stun_eval PRIVATE <vector> <string> <algorithm> <map> <memory>)
@@ -36,10 +36,16 @@ stun_add_library(stun_jobs
   SOURCES jobs/evaluate_run.cpp jobs/eval_benchmark.cpp jobs/figure_data.cpp
           jobs/nuisance_analysis.cpp jobs/stage_dir.cpp jobs/derived_methods.cpp jobs/stun_pickle.cpp jobs/export.cpp
           jobs/query_condition.cpp jobs/database_stats.cpp
-          jobs/method_comparison.cpp
+          jobs/method_comparison.cpp jobs/decide.cpp
   PUBLIC_LINKS stun_retrieval stun_io stun_eval stun_util
   LINKS stun_pickle OpenMP::OpenMP_CXX stun_blas)
 target_precompile_headers(stun_jobs REUSE_FROM stun_eval)
+
+# Geometric verification: local features (SIFT, ORB) and their robust fit.
+stun_add_library(stun_verify
+  SOURCES verify/local_features.cpp
+  PUBLIC_LINKS stun_util opencv_core
+  LINKS opencv_features2d opencv_calib3d opencv_imgproc stun_blas)
 
 stun_add_library(stun_synth
   SOURCES synth/city.cpp synth/city_streets.cpp synth/city_buildings.cpp synth/city_objects.cpp

@@ -2,7 +2,7 @@
 # Installs every Debian 12 package STUN Studio needs to build, run and test.
 #   scripts/setup.sh          build + run dependencies
 #   scripts/setup.sh --test   also the packages the test suite uses
-#   scripts/setup.sh --bench  also faiss, the anchor of bench/eval_process_bench.py
+#   scripts/setup.sh --bench  also faiss and OpenCV's Python bindings, the benchmarks' anchors
 # Runs as root, or through sudo when not root. A no-op when all is present.
 set -euo pipefail
 
@@ -24,6 +24,8 @@ packages=(
   libtorch-dev libopenblas0-openmp libblas-dev libeigen3-dev
   # images, data files
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
+  # local features (SIFT, ORB) and their robust fit (USAC) for geometric verification
+  libopencv-features2d-dev libopencv-calib3d-dev
   libhdf5-dev libmatio-dev libnanoflann-dev nlohmann-json3-dev
   # the command line: typed options defined once (CLI11, header-only)
   libcli11-dev
@@ -39,7 +41,7 @@ if [ "$want_test" = 1 ]; then
   )
 fi
 if [ "$want_bench" = 1 ]; then
-  packages+=(python3 python3-numpy python3-faiss)
+  packages+=(python3 python3-numpy python3-faiss python3-opencv)
 fi
 
 missing=()

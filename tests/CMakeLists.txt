@@ -12,6 +12,7 @@ add_subdirectory(core/torchio)
 add_subdirectory(core/train)
 add_subdirectory(core/jobs)
 add_subdirectory(core/util)
+add_subdirectory(core/verify)
 add_subdirectory(fuzz)
 
 # The file readers' tests (every damaged-file case) and the process isolation

@@ -26,15 +26,25 @@ DecisionCurve decision_curve(const std::vector<double>& u, const std::vector<cha
   c.num_evaluated = int64_t(order.size());
   for (int64_t q : order) c.num_correct += correct[size_t(q)] ? 1 : 0;
 
-  int64_t tp = 0;
+  const int64_t num_wrong = c.num_evaluated - c.num_correct;
+  int64_t tp = 0, wrong_before = 0;
+  double concordant = 0;  // correct-wrong pairs with the correct more certain, ties half
   for (size_t i = 0; i < order.size();) {
     const double t = u[size_t(order[i])];
+    int64_t group_correct = 0, group_wrong = 0;
     for (; i < order.size() && u[size_t(order[i])] == t; ++i)
-      tp += correct[size_t(order[i])] ? 1 : 0;
+      ++(correct[size_t(order[i])] ? group_correct : group_wrong);
+    tp += group_correct;
+    concordant += double(group_correct) * double(num_wrong - wrong_before - group_wrong) +
+                  0.5 * double(group_correct) * double(group_wrong);
+    wrong_before += group_wrong;
     c.threshold.push_back(t);
     c.precision.push_back(double(tp) / double(i));
     c.recall.push_back(c.num_correct > 0 ? double(tp) / double(c.num_correct) : 0.0);
   }
+  c.auroc = c.num_correct > 0 && num_wrong > 0
+                ? concordant / (double(c.num_correct) * double(num_wrong))
+                : std::nan("");
   if (c.num_correct == 0) return c;  // every number 0 (see the header)
   // The ranking's leading run of correct queries has precision 1.
   int64_t lead = 0;

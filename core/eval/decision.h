@@ -17,9 +17,14 @@
 //                    alone, 1 or 0.
 //   ep               extended precision (VPR-Bench):
 //                    (precision_at_r0 + recall_at_100p) / 2.
+//   auroc            the area under the ROC curve of the same decision
+//                    (correct = positive, scored by certainty -u), ties
+//                    counted half, as scikit-learn's roc_auc_score: the
+//                    probability that a random correct query is more
+//                    certain than a random wrong one. 0.5 is chance.
 // No correct query: every number is 0 (no threshold accepts a correct
 // match; scikit-learn's convention of recall 1 there would give 0.5). All
-// correct: every number is 1.
+// correct: every number is 1. AUROC needs both kinds: NaN with one.
 
 #include <cstdint>
 #include <vector>
@@ -36,6 +41,7 @@ struct DecisionCurve {
   double recall_at_100p = 0.0;
   double precision_at_r0 = 0.0;
   double ep = 0.0;
+  double auroc = 0.0;  // NaN when every query is correct or every one wrong
 };
 
 // `u` and `correct` are indexed by query; only `queries` take part. Throws

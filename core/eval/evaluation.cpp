@@ -74,6 +74,7 @@ MethodEvaluation evaluate_ranking(const Retrieval& r, const Positives& p, const 
   }
   e.decision = decision_curve(top1, e.correct, e.queries);
   e.decision_by_distance = true;
+  e.decision_score = std::move(top1);
   return e;
 }
 
@@ -91,6 +92,7 @@ void evaluate_uncertainty(MethodEvaluation& e, const Retrieval& r, const Positiv
   e.cleaning = query_cleaning(e.u, e.correct, e.queries, opt.cleaning_steps);
   e.decision = decision_curve(e.u, e.correct, e.queries);
   e.decision_by_distance = false;
+  e.decision_score = e.u;
 }
 
 }  // namespace

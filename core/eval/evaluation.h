@@ -56,6 +56,9 @@ struct MethodEvaluation {
   // top-1 distance (the L2 score, evaluation.md), and decision_by_distance.
   DecisionCurve decision;
   bool decision_by_distance = false;
+  // What the decision ranks by, per query (all Nq): u, or the stored top-1
+  // distance (an overflow as the largest double). Accept rules take it.
+  std::vector<double> decision_score;
 };
 
 // q_sigma_sq may be null or have 0 columns (Ds = 0: no calibration).

@@ -72,10 +72,12 @@ std::vector<TableColumn> extra_columns() {
 
 // The top-1 decision metrics (decision.h), one group after Table I's.
 std::vector<TableColumn> decision_columns_impl() {
-  const std::string g = "AUC-PR / R@100%P / EP";
+  const std::string g = "AUC-PR / AUROC / R@100%P / EP";
   return {
       {"AUC-PR", "AUC-PR", g, Better::Higher, false,
        [](const MethodEvaluation& e) { return e.decision.auc_pr; }},
+      {"AUROC", "AUROC", g, Better::Higher, false,
+       [](const MethodEvaluation& e) { return e.decision.auroc; }},
       {"R@100P", "R@100%P", g, Better::Higher, false,
        [](const MethodEvaluation& e) { return e.decision.recall_at_100p; }},
       {"EP", "EP", g, Better::Higher, false,
@@ -184,7 +186,8 @@ std::vector<TableColumn> table1_columns(const std::vector<int>& ns) {
 std::vector<TableColumn> decision_columns() { return decision_columns_impl(); }
 
 bool table_cell_marked(const TableColumn& c, const MethodEvaluation& e) {
-  return e.decision_by_distance && (c.key == "AUC-PR" || c.key == "R@100P" || c.key == "EP");
+  return e.decision_by_distance &&
+         (c.key == "AUC-PR" || c.key == "AUROC" || c.key == "R@100P" || c.key == "EP");
 }
 
 std::vector<TableColumn> metrics_table_columns(const std::vector<int>& ns) {

@@ -30,15 +30,15 @@ struct TableColumn {
 // Table I's columns for the N values `ns`: r@N..., mAP@N..., AP, ECE r@N...,
 // ECE mAP@N..., ECE AP.
 std::vector<TableColumn> table1_columns(const std::vector<int>& ns = {1, 5, 10});
-// The top-1 decision metrics (decision.h): AUC-PR, R@100P (recall at 100%
-// precision), EP (extended precision); one group, higher is better.
+// The top-1 decision metrics (decision.h): AUC-PR, AUROC, R@100P (recall at
+// 100% precision), EP (extended precision); one group, higher is better.
 std::vector<TableColumn> decision_columns();
 // Whether a cell is marked "*": a decision metric of a method without an
 // uncertainty, which ranks by its top-1 distance (kDecisionByDistanceNote).
 bool table_cell_marked(const TableColumn& c, const MethodEvaluation& e);
 inline constexpr const char* kDecisionByDistanceNote =
-    "* AUC-PR, R@100%P and EP of a method without an uncertainty rank its queries by the "
-    "top-1 distance (the L2 score).";
+    "* AUC-PR, AUROC, R@100%P and EP of a method without an uncertainty rank its queries by "
+    "the top-1 distance (the L2 score).";
 // The metrics table: Table I's columns, then the decision metrics.
 std::vector<TableColumn> metrics_table_columns(const std::vector<int>& ns = {1, 5, 10});
 // Every registered column: the metrics table's (N = 1, 5, 10), then

@@ -57,6 +57,7 @@ json method_json(const MethodEvaluation& e) {
       {"recall", e.pr.recall}, {"precision", e.pr.precision}, {"thresholds", e.pr.thresholds}};
   m["decision"] = {{"ranked_by", e.decision_by_distance ? "top-1 distance" : "uncertainty"},
                    {"auc_pr", e.decision.auc_pr},
+                   {"auroc", number_or_null(e.decision.auroc)},
                    {"recall_at_100p", e.decision.recall_at_100p},
                    {"precision_at_r0", e.decision.precision_at_r0},
                    {"ep", e.decision.ep},

@@ -25,3 +25,10 @@ add_test(NAME app/output_sets
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/output_sets.py
                  --stun $<TARGET_FILE:stun> --work ${PROJECT_BINARY_DIR}/tests/fuzz/readers)
 set_tests_properties(app/output_sets PROPERTIES FIXTURES_REQUIRED fuzz_seeds TIMEOUT 600)
+
+# stun decide on the fuzz seeds: both rules' numbers, seeded halvings of one run, and the
+# calibration runs it must refuse.
+add_test(NAME app/decide
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/decide.py --stun $<TARGET_FILE:stun>
+                 --stun-full $<TARGET_FILE:stun-full> --work ${PROJECT_BINARY_DIR}/tests/fuzz/readers)
+set_tests_properties(app/decide PROPERTIES FIXTURES_REQUIRED fuzz_seeds TIMEOUT 600)

@@ -314,7 +314,7 @@ class CliTest : public QObject {
                          path("db_utm.npy"), "--q-utm", path("q_utm.npy"), "--json", path("d.json"),
                          "--out", path("plain.h5")});
     QVERIFY2(r.code == 0, qPrintable(r.err));
-    QVERIFY(r.out.contains("external:sue") && r.out.contains("AUC-PR / R@100%P / EP"));
+    QVERIFY(r.out.contains("external:sue") && r.out.contains("AUC-PR / AUROC / R@100%P / EP"));
     QVERIFY(r.out.contains("top-1 distance"));  // external's own decision metrics, marked
     const QJsonObject ms = read_json(path("d.json"))["methods"].toObject();
     QCOMPARE(ms.keys(), (QStringList{"external", "external:l2", "external:pa", "external:sue"}));

@@ -79,7 +79,7 @@ class ExperimentCliTest : public QObject {
          {"Standard triplet (L2)", "Standard triplet (PA)", "Standard triplet (SUE)", "AUC-PR"})
       QVERIFY2(md.contains(label), label);
     QVERIFY(csv.contains("triplet:sue,Standard triplet (SUE),1,"));
-    QVERIFY(csv.contains(",AUC-PR,AUC-PR_sd,R@100P,R@100P_sd,EP,EP_sd,"));
+    QVERIFY(csv.contains(",AUC-PR,AUC-PR_sd,AUROC,AUROC_sd,R@100P,R@100P_sd,EP,EP_sd,"));
     // Nuisance table: the seven methods with a variance and the three
     // derived ones, five columns each.
     const QString ncsv = slurp(path("exp/nuisance.csv"));

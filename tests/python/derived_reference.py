@@ -87,6 +87,16 @@ def decision(u, correct):
     return auc, r100, (p0 + r100) / 2
 
 
+def auroc(u, correct):
+    """The share of correct-wrong pairs whose correct query is more certain, ties half."""
+    uc, uw = u[correct], u[~correct]
+    if len(uc) == 0 or len(uw) == 0:
+        return float("nan")
+    less = (uc[:, None] < uw[None, :]).sum()
+    ties = (uc[:, None] == uw[None, :]).sum()
+    return float((less + 0.5 * ties) / (len(uc) * len(uw)))
+
+
 def cleaning_gain(u, correct):
     n = len(u)
     order = np.lexsort((np.arange(n), -u))  # most uncertain first, ties by index
@@ -153,7 +163,7 @@ def main():
     for name, u in scores.items():
         ue, ce = u[evaluated], correct[evaluated]
         auc, r100, ep = decision(ue, ce)
-        want = {"auc_pr": auc, "recall_at_100p": r100, "ep": ep,
+        want = {"auc_pr": auc, "recall_at_100p": r100, "ep": ep, "auroc": auroc(ue, ce),
                 "cleaning": cleaning_gain(ue, ce)}
         if name not in got:
             print(f"{name}: missing from the metrics JSON", file=sys.stderr)
@@ -161,7 +171,8 @@ def main():
             continue
         m = got[name]
         have = {"auc_pr": m["decision"]["auc_pr"], "recall_at_100p": m["decision"]["recall_at_100p"],
-                "ep": m["decision"]["ep"], "cleaning": m["cleaning"]["improvement"]}
+                "ep": m["decision"]["ep"], "auroc": m["decision"]["auroc"],
+                "cleaning": m["cleaning"]["improvement"]}
         for key in want:
             ok = abs(want[key] - have[key]) <= 1e-9
             print(f"{name:14s} {key:15s} reference {want[key]:.12f} stun {have[key]:.12f}"

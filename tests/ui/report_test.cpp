@@ -247,7 +247,7 @@ class ReportTest : public QObject {
       QVERIFY2(texts.join("\n").contains(m), m);
     const QString md = read_all(out + "/table1.md");
     QVERIFY(md.contains("pixel16:pa"));
-    QVERIFY(md.contains("AUC-PR / R@100%P / EP"));
+    QVERIFY(md.contains("AUC-PR / AUROC / R@100%P / EP"));
     QVERIFY(md.contains("top-1 distance"));  // pixel16's own decision, marked
     const QString json = read_all(out + "/metrics.json");
     QVERIFY(json.contains("\"derived_from\": \"pixel16\""));

@@ -88,7 +88,9 @@ QChart* make_decision_chart(const std::vector<MethodData>& methods) {
   for (const auto& m : methods) {
     if (!m.eval->has_uncertainty) continue;
     const DecisionCurve& d = m.eval->decision;
-    auto* s = line(m.label + " (AUC-PR " + fmt3(d.auc_pr) + ")", m.colour);
+    auto* s = line(m.label + " (AUC-PR " + fmt3(d.auc_pr) +
+                       (std::isfinite(d.auroc) ? ", AUROC " + fmt3(d.auroc) : QString()) + ")",
+                   m.colour);
     s->append(0.0, 1.0);
     // At most ~800 points a curve (a Pittsburgh-sized split has thousands
     // of thresholds); the first and last are always kept.

@@ -205,7 +205,7 @@ void OverviewView::fill_table(QStringList& notes) {
   QStringList headers{tr("method")};
   for (const auto& m : metrics) headers << QString::fromStdString(m.short_name());
   for (const auto& m : metrics) headers << "ECE\n" + QString::fromStdString(m.short_name());
-  headers << tr("AUC-PR") << tr("R@100%P") << tr("EP");
+  headers << tr("AUC-PR") << tr("AUROC") << tr("R@100%P") << tr("EP");
   table_->setColumnCount(int(headers.size()));
   table_->setHorizontalHeaderLabels(headers);
   table_->setRowCount(int(session_->methods.size()));
@@ -248,9 +248,10 @@ void OverviewView::fill_method_row(size_t r, const std::vector<MetricSpec>& metr
     item->setTextAlignment(Qt::AlignRight | Qt::AlignVCenter);
     table_->setItem(int(r), col++, item);
   }
-  for (double v : {e.decision.auc_pr, e.decision.recall_at_100p, e.decision.ep}) {
+  for (double v : {e.decision.auc_pr, e.decision.auroc, e.decision.recall_at_100p, e.decision.ep}) {
     auto* item =
-        new QTableWidgetItem(QString::number(v, 'f', 3) + (e.decision_by_distance ? "*" : ""));
+        new QTableWidgetItem((std::isfinite(v) ? QString::number(v, 'f', 3) : QString("-")) +
+                             (e.decision_by_distance && std::isfinite(v) ? "*" : ""));
     if (e.decision_by_distance)
       item->setToolTip(tr("%1 has no uncertainty: ranked by its top-1 distance").arg(m.label));
     item->setTextAlignment(Qt::AlignRight | Qt::AlignVCenter);

@@ -4,3 +4,4 @@ stun_add_test(eval histogram_spread SOURCES histogram_spread_test.cpp LINKS stun
 stun_add_test(eval reference_parity SOURCES reference_parity_test.cpp LINKS stun_eval)
 stun_add_test(eval baselines SOURCES baselines_eval_test.cpp LINKS stun_eval)
 stun_add_test(eval derived SOURCES derived_test.cpp LINKS stun_eval)
+stun_add_test(eval accept SOURCES accept_test.cpp LINKS stun_eval)

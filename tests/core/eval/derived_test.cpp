@@ -160,6 +160,9 @@ class DerivedTest : public QObject {
     QVERIFY(std::fabs(d.recall_at_100p - 2.0 / 3.0) < 1e-12);
     QCOMPARE(d.precision_at_r0, 1.0);
     QVERIFY(std::fabs(d.ep - 5.0 / 6.0) < 1e-12);
+    // AUROC over the 3 x 2 correct-wrong pairs: (0.1, 0.2) 1, (0.1, 0.4) 1,
+    // (0.2, 0.2) a tie 1/2, (0.2, 0.4) 1, (0.3, 0.2) 0, (0.3, 0.4) 1: 4.5 / 6.
+    QVERIFY(std::fabs(d.auroc - 0.75) < 1e-12);
   }
 
   void decision_first_tie_holds_a_wrong_match() {
@@ -172,12 +175,16 @@ class DerivedTest : public QObject {
     QCOMPARE(d.recall_at_100p, 0.5);
     QCOMPARE(d.precision_at_r0, 1.0);
     QCOMPARE(d.ep, 0.75);
+    // AUROC: (0.5 right, 0.5 wrong) a tie 1/2, (0.9, 0.5) 0: 1/4. Ties are
+    // not broken by index here, as in roc_auc_score.
+    QCOMPARE(d.auroc, 0.25);
     // The wrong one first by index: the same AUC-PR, R@100%P = 0, EP = 0.
     const DecisionCurve w = decision_curve({0.5, 0.5, 0.9}, {0, 1, 1}, all(3));
     QVERIFY(std::fabs(w.auc_pr - 2.0 / 3.0) < 1e-12);
     QCOMPARE(w.recall_at_100p, 0.0);
     QCOMPARE(w.precision_at_r0, 0.0);
     QCOMPARE(w.ep, 0.0);
+    QCOMPARE(w.auroc, 0.25);
   }
 
   void decision_all_correct_all_wrong_single() {
@@ -185,12 +192,14 @@ class DerivedTest : public QObject {
     QCOMPARE(right.auc_pr, 1.0);
     QCOMPARE(right.recall_at_100p, 1.0);
     QCOMPARE(right.ep, 1.0);
+    QVERIFY(std::isnan(right.auroc));  // no wrong query: no pair to order
     // No correct match: no threshold accepts one; every number 0.
     const DecisionCurve wrong = decision_curve({3, 1, 2}, {0, 0, 0}, all(3));
     QCOMPARE(wrong.auc_pr, 0.0);
     QCOMPARE(wrong.recall_at_100p, 0.0);
     QCOMPARE(wrong.precision_at_r0, 0.0);
     QCOMPARE(wrong.ep, 0.0);
+    QVERIFY(std::isnan(wrong.auroc));
     const DecisionCurve one = decision_curve({0.7}, {1}, all(1));
     QCOMPARE(one.auc_pr, 1.0);
     QCOMPARE(one.ep, 1.0);
@@ -202,6 +211,10 @@ class DerivedTest : public QObject {
     const DecisionCurve tied = decision_curve({1, 1, 1}, {1, 0, 1}, all(3));
     QCOMPARE(tied.threshold.size(), size_t(1));
     QVERIFY(std::fabs(tied.auc_pr - (1.0 + 2.0 / 3.0) / 2.0) < 1e-12);
+    QCOMPARE(tied.auroc, 0.5);  // every pair a tie: chance
+    // Perfect and reversed orders.
+    QCOMPARE(decision_curve({0.1, 0.2, 0.8, 0.9}, {1, 1, 0, 0}, all(4)).auroc, 1.0);
+    QCOMPARE(decision_curve({0.1, 0.2, 0.8, 0.9}, {0, 0, 1, 1}, all(4)).auroc, 0.0);
     EXPECT_STUN_ERROR(decision_curve({}, {}, {}), "decision metrics", "at least one");
     EXPECT_STUN_ERROR(decision_curve({NAN}, {1}, all(1)), "query 0", "non-finite");
   }

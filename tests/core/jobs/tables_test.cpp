@@ -98,6 +98,7 @@ class TablesTest : public QObject {
                                         "ECE_mAP@10",
                                         "ECE_AP",
                                         "AUC-PR",
+                                        "AUROC",
                                         "R@100P",
                                         "EP",
                                         "ECE_r@1_equal_mass",
@@ -107,8 +108,8 @@ class TablesTest : public QObject {
                                         "u_min",
                                         "u_max"};
     QCOMPARE(keys, want);
-    QCOMPARE(metrics_table_columns().size(), size_t(17));
-    QCOMPARE(decision_columns().front().group, std::string("AUC-PR / R@100%P / EP"));
+    QCOMPARE(metrics_table_columns().size(), size_t(18));
+    QCOMPARE(decision_columns().front().group, std::string("AUC-PR / AUROC / R@100%P / EP"));
     const auto t1 = table1_columns({1, 20});
     QCOMPARE(t1.size(), size_t(2 * 4 + 2));
     QCOMPARE(t1.front().group, std::string("r@1/20"));

@@ -1,0 +1,1 @@
+stun_add_test(verify local_features SOURCES local_features_test.cpp LINKS stun_verify opencv_imgproc)
