@@ -27,6 +27,8 @@ struct ReportArgs {
   double dpi = 200.0;
   int examples = 4;
   std::string platform;
+  std::string calibration;
+  double alpha = 0.1;
   bool force = false;
   DerivedArgs derived;
   const CLI::App* cmd = nullptr;  // where they were parsed
@@ -51,6 +53,14 @@ int run_report(const ReportArgs& a) {
   RunFile run = read_run_file(opt.source, viewing_options());
   const DerivedOptions derived = derived_options(*a.cmd, a.derived);
   add_derived(run, derived, std::cout);
+  RunFile calibration;
+  if (a.has("calibration")) {
+    calibration = read_run_file(a.calibration, viewing_options());
+    add_derived(calibration, derived, std::cout);
+    opt.calibration = &calibration;
+    opt.calibration_source = a.calibration;
+  }
+  opt.decide.alpha = a.alpha;
   auto app = make_application(a.platform);
   TerminalProgress bar;
   const ui::ReportSummary s = ui::write_report(run, opt, bar.context());
@@ -99,6 +109,14 @@ Run define_report(CLI::App& cmd) {
                    "names that stun has no record of writing (a report replaces its own previous "
                    "report whole without it)"),
          a->force);
+  o.text(OptionDoc("calibration", "RUN",
+                   "the accept thresholds' calibration run: another split of the same dataset, "
+                   "the same methods (stun decide)"),
+         a->calibration);
+  cmd.get_option("--calibration")->default_str("random halvings of RUN's queries");
+  o.real(OptionDoc("alpha", "A", "the false discovery rate the accept thresholds guarantee")
+             .in_range(1e-6, 0.999999),
+         a->alpha);
   o.text(OptionDoc("platform", "NAME", "Qt platform plugin"), a->platform);
   cmd.get_option("--platform")->default_str("offscreen when there is no display");
   describe_derived_args(a->derived, o, "every method without a variance of its own");

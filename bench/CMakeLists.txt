@@ -32,3 +32,11 @@ target_include_directories(bench_render PRIVATE ${PROJECT_SOURCE_DIR})
 add_executable(bench_add_run add_run_bench.cpp)
 target_link_libraries(bench_add_run PRIVATE stun_train_jobs)
 target_include_directories(bench_add_run PRIVATE ${PROJECT_SOURCE_DIR})
+
+# Geometric verification: SIFT images/s and pair verifications/s on 640 x 480
+# views, against OpenCV's Python bindings (python3-opencv) on the same images.
+add_executable(bench_verify verify_bench.cpp)
+target_link_libraries(bench_verify PRIVATE stun_verify stun_synth opencv_imgcodecs OpenMP::OpenMP_CXX)
+target_include_directories(bench_verify PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(bench_verify PRIVATE
+  STUN_VERIFY_REFERENCE="${PROJECT_SOURCE_DIR}/bench/verify_reference.py")

@@ -8,6 +8,8 @@
 #include <QDir>
 #include <QDirIterator>
 #include <QFile>
+#include <QJsonDocument>
+#include <QJsonObject>
 #include <QProcess>
 #include <QRegularExpression>
 #include <QTemporaryDir>
@@ -124,9 +126,10 @@ class ReportTest : public QObject {
     // query figures + 3 maps + 2 attribute scatters + 1 versus scatter + 1
     // training.
     QCOMPARE(s.num_figures, 17);
-    // Figures in three formats, Table I three ways, metrics.json, index.html,
-    // attributes.csv (the city's query tables are attributes) and versus.csv.
-    QCOMPARE(int(s.files.size()), 17 * 3 + 5 + 2);
+    // Figures in three formats, Table I three ways, metrics.json,
+    // decisions.json, index.html, attributes.csv (the city's query tables are
+    // attributes) and versus.csv.
+    QCOMPARE(int(s.files.size()), 17 * 3 + 6 + 2);
     // Each uncertainty against the attribute it follows most closely.
     int scatters = 0;
     for (const auto& f : s.files) {
@@ -164,6 +167,19 @@ class ReportTest : public QObject {
     QVERIFY(!versus[1].endsWith(","));  // both uncertain: a rho
     const QString html = read_all(out + "/index.html");
     QVERIFY(html.contains("Method against method"));
+    // The accept thresholds, on random halvings of the run's own queries:
+    // both rules for every method, as stun decide writes them.
+    QVERIFY(html.contains("Accepting matches with a guaranteed error rate"));
+    QVERIFY(html.contains("random halvings") && html.contains("fixed-threshold"));
+    const QJsonObject decisions =
+        QJsonDocument::fromJson(read_all(out + "/decisions.json").toUtf8()).object();
+    QCOMPARE(decisions["splits"].toInt(), 20);
+    for (const char* m : {"pixel16-hs", "pixel8-tex", "pixel16"}) {
+      const QJsonObject d = decisions["methods"].toObject()[m].toObject();
+      QVERIFY2(d.contains("conformal") && d.contains("fixed_threshold"), m);
+      const double fdr = d["conformal"].toObject()["realized_fdr"].toDouble(-1);
+      QVERIFY2(fdr >= 0 && fdr <= 1, m);
+    }
     for (const char* h : {"synthcity", "test", "radius", "database images", "evaluated",
                           "report date", "stun-studio", "Ds = 0", "<b>"})
       QVERIFY2(html.contains(h), h);

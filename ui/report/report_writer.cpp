@@ -17,6 +17,7 @@
 #include "core/retrieval/pooled_run.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/json_text.h"
 #include "core/util/output_set.h"
 #include "core/util/text.h"
 #include "ui/charts/export.h"
@@ -93,7 +94,30 @@ struct WrittenTables {
   std::vector<TableRow> rows;
   std::vector<std::pair<std::string, std::vector<TableRow>>> city_rows;
   std::vector<std::pair<std::string, const MethodEvaluation*>> pairs;
+  // The accept thresholds with a guaranteed FDR, or why there are none.
+  bool has_decisions = false;
+  DecideResult decisions;
+  std::string decisions_note;
 };
+
+// The accept thresholds per method: on the calibration run when there is
+// one, else on random halvings of the run's queries. A run too small to
+// split has none, and says why.
+void decide_for_report(const RunFile& run, const ReportOptions& opt, const JobContext& ctx,
+                       const EvaluatedRun& evaluated, WrittenTables& t) {
+  try {
+    if (opt.calibration) {
+      const EvaluatedRun cal = evaluate_run(*opt.calibration, opt.eval, ctx);
+      t.decisions = decide(*opt.calibration, cal, run, evaluated, opt.decide);
+    } else {
+      t.decisions = decide_by_splits(evaluated, opt.decide);
+    }
+    t.has_decisions = true;
+  } catch (const StunError& e) {
+    if (opt.calibration) throw;  // a calibration run that does not fit is the user's to fix
+    t.decisions_note = e.what();
+  }
+}
 
 // Table I (three formats, and per city for a pooled run), metrics.json, the
 // attribute correlations and the method pairs, each listed through `wrote`.
@@ -126,6 +150,11 @@ WrittenTables write_tables(const RunFile& run, const ReportOptions& opt, const J
   }
   write_metrics_json(opt.out / "metrics.json", metrics);
   wrote("metrics.json");
+  decide_for_report(run, opt, ctx, built.evaluated, t);
+  if (t.has_decisions) {
+    write_text_atomically(opt.out / "decisions.json", json_text(t.decisions.to_json(), 2) + "\n");
+    wrote("decisions.json");
+  }
   // Spearman's rho of each uncertainty with each query attribute.
   if (!built.correlations.empty()) {
     write_text_atomically(opt.out / "attributes.csv",
@@ -251,6 +280,56 @@ void html_versus(std::ostringstream& h,
   h << "</table>\n";
 }
 
+// The accept thresholds: per method and rule, what is accepted and how often wrongly.
+void html_decisions(std::ostringstream& h, const WrittenTables& t, const ReportOptions& opt) {
+  h << "<h2>Accepting matches with a guaranteed error rate</h2>\n";
+  if (!t.has_decisions) {
+    h << "<p class=\"note\">No accept thresholds: " << html_text(t.decisions_note) << "</p>\n";
+    return;
+  }
+  const DecideResult& d = t.decisions;
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%.3g", d.options.alpha);
+  h << "<p>Which top-1 matches to accept so that the false discovery rate (wrong matches among "
+       "the accepted) is at most &alpha; = "
+    << buf << ": <b>conformal</b> selection (Jin and Cand&egrave;s, JMLR 2023; expected FDR "
+    << "at most &alpha;) and one <b>fixed threshold</b> (learn-then-test with Clopper-Pearson "
+       "bounds; FDR at most &alpha; with probability ";
+  std::snprintf(buf, sizeof buf, "%.3g", 1.0 - d.options.delta);
+  h << buf << "). Calibrated on ";
+  if (d.split) {
+    h << d.options.repeats << " random halvings of this run's queries (seed " << d.options.seed
+      << "; means, sd in brackets)";
+  } else {
+    h << "<code>" << html_text(opt.calibration_source) << "</code>";
+  }
+  h << ". Every number in <a href=\"decisions.json\">decisions.json</a>.</p>\n"
+    << "<table class=\"metrics\">\n<tr><th>method</th><th>rule</th><th>threshold</th>"
+       "<th>accepted</th><th>realized FDR</th><th>power</th></tr>\n";
+  auto cell = [&](double v, double sd) {
+    char b[64];
+    if (d.split && d.options.repeats > 1)
+      std::snprintf(b, sizeof b, "%.3f (%.3f)", v, sd);
+    else
+      std::snprintf(b, sizeof b, "%.3f", v);
+    return std::string(b);
+  };
+  for (const auto& m : d.methods) {
+    for (const RuleSummary* s : {&m.conformal, &m.fixed}) {
+      char th[32] = "none";
+      if (s->runs_with_threshold > 0) std::snprintf(th, sizeof th, "%.4g", s->threshold);
+      h << "<tr><td>" << (s == &m.conformal ? html_text(m.method) + (m.by_distance ? "*" : "") : "")
+        << "</td><td>" << to_string(s->rule) << "</td><td>" << th << "</td><td>"
+        << cell(s->accepted_fraction, s->accepted_fraction_sd) << "</td><td>"
+        << cell(s->realized_fdr, s->realized_fdr_sd) << "</td><td>" << cell(s->power, s->power_sd)
+        << "</td></tr>\n";
+    }
+  }
+  h << "</table>\n<p class=\"table-note\">* no uncertainty: the score is the stored top-1 "
+       "distance. &ldquo;none&rdquo;: no threshold can be guaranteed with this many calibration "
+       "queries.</p>\n";
+}
+
 // index.html: header, table, notes, figures, missing images.
 std::string index_html(const RunFile& run, const ReportOptions& opt, const ReportFigures& built,
                        const ReportSummary& summary, const WrittenTables& t,
@@ -273,6 +352,7 @@ std::string index_html(const RunFile& run, const ReportOptions& opt, const Repor
   }
   if (!built.correlations.empty()) html_attributes(h, built.correlations);
   if (t.pairs.size() >= 2) html_versus(h, t.pairs);
+  html_decisions(h, t, opt);
   h << "<h2>Figures</h2>\n";
   for (const auto& [f, base] : shown) {
     const std::string title = f->title().isEmpty() ? stem_of(*f) : f->title().toStdString();
@@ -326,12 +406,13 @@ ReportSummary write_report(const RunFile& run, const ReportOptions& opt, const J
   if (opt.out.empty()) throw StunError("no output folder given for the report");
   // The folder owns one report: another command's output or files of a
   // report's names with no record are refused first (unless opt.force).
-  OutputFolder folder(opt.out,
-                      {"stun report",
-                       opt.source,
-                       {"index.html", "table1.csv", "table1.md", "table1.tex", "table1_*.csv",
-                        "metrics.json", "attributes.csv", "versus.csv", "figures/*"}},
-                      opt.force);
+  OutputFolder folder(
+      opt.out,
+      {"stun report",
+       opt.source,
+       {"index.html", "table1.csv", "table1.md", "table1.tex", "table1_*.csv", "metrics.json",
+        "decisions.json", "attributes.csv", "versus.csv", "figures/*"}},
+      opt.force);
   // Everything that can fail on the run (no method, an unknown metric)
   // fails here, before the folder exists.
   ReportFigures built = build_report_figures(run, opt, ctx);

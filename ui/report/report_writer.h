@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/eval/recognition.h"
+#include "core/jobs/decide.h"
 #include "core/jobs/evaluate_run.h"
 #include "core/jobs/nuisance_analysis.h"
 #include "core/util/progress.h"
@@ -27,6 +28,12 @@ struct ReportOptions {
   int gallery_pairs = 4;      // pairs per gallery row, queries per query-figure row
   std::string source;         // the run file's path, shown in the header
   bool force = false;         // replace another command's or unrecorded files (output_set.h)
+  // The accept thresholds (core/jobs/decide.h): calibrated on this run (the
+  // validation split, its derived methods added as the run's), or, when
+  // null, on random halvings of the run's own queries.
+  const RunFile* calibration = nullptr;
+  std::string calibration_source;  // its path, for the page
+  DecideOptions decide;
 };
 
 // Every figure of a run with the notes and missing images found on the way.
