@@ -45,7 +45,7 @@ target_precompile_headers(stun_jobs REUSE_FROM stun_eval)
 stun_add_library(stun_verify
   SOURCES verify/local_features.cpp
   PUBLIC_LINKS stun_util opencv_core
-  LINKS opencv_features2d opencv_calib3d opencv_imgproc stun_blas)
+  LINKS stun_eval opencv_features2d opencv_calib3d opencv_imgproc stun_blas)
 
 stun_add_library(stun_synth
   SOURCES synth/city.cpp synth/city_streets.cpp synth/city_buildings.cpp synth/city_objects.cpp

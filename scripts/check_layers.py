@@ -30,6 +30,7 @@ LAYERS = [
     "core/eval",       # positives, kNN, every metric
     "core/io",         # datasets, structure files, .npy, run files
     "core/retrieval",  # datasets partitioned by city, ranking within each
+    "core/verify",     # local features and geometric verification
     "core/torchio",    # the pickle subset, torch.save files
     "core/model",      # networks, losses, presets, devices
     "core/synth",      # the synthetic city

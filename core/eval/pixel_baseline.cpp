@@ -7,8 +7,7 @@
 
 namespace stun {
 
-std::vector<float> grey_thumbnail(const cv::Mat& image, int size) {
-  STUN_CHECK_GT(size, 0, "thumbnail size must be positive");
+cv::Mat grey_image(const cv::Mat& image) {
   cv::Mat grey;
   if (image.channels() == 3)
     cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
@@ -16,6 +15,12 @@ std::vector<float> grey_thumbnail(const cv::Mat& image, int size) {
     cv::cvtColor(image, grey, cv::COLOR_BGRA2GRAY);
   else
     grey = image;
+  return grey;
+}
+
+std::vector<float> grey_thumbnail(const cv::Mat& image, int size) {
+  STUN_CHECK_GT(size, 0, "thumbnail size must be positive");
+  const cv::Mat grey = grey_image(image);
   cv::Mat small;
   cv::resize(grey, small, cv::Size(size, size), 0, 0, cv::INTER_AREA);
   std::vector<float> out(size_t(size) * size_t(size));

@@ -13,6 +13,9 @@
 
 namespace stun {
 
+// An 8-bit BGR or BGRA image as grey (OpenCV's luma weights); a grey one as is.
+cv::Mat grey_image(const cv::Mat& image);
+
 // size x size grey thumbnail (area interpolation), values in [0, 1], row-major.
 std::vector<float> grey_thumbnail(const cv::Mat& image, int size = 16);
 

@@ -11,6 +11,7 @@
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/eval/pixel_baseline.h"  // grey_image
 #include "core/util/error.h"
 
 namespace stun {
@@ -103,13 +104,7 @@ LocalFeatures extract_features(const cv::Mat& image, const FeatureOptions& opt) 
   if (image.empty()) throw StunError("local features: the image is empty");
   if (!(opt.upscale > 0.0 && opt.upscale <= 16.0))
     throw StunError("local features: upscale must be in (0, 16]");
-  cv::Mat grey;
-  if (image.channels() == 3)
-    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
-  else if (image.channels() == 4)
-    cv::cvtColor(image, grey, cv::COLOR_BGRA2GRAY);
-  else
-    grey = image;
+  cv::Mat grey = grey_image(image);
   if (grey.depth() != CV_8U) grey.convertTo(grey, CV_8U);
   LocalFeatures f;
   f.width = grey.cols;
