@@ -28,6 +28,9 @@ import sys
 import h5py
 import numpy as np
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "python"))
+from fuzz_seeds import seeds_and_work  # noqa: E402
+
 
 def log(msg):
     print(msg, flush=True)
@@ -48,12 +51,7 @@ def main():
     ap.add_argument("--stun-full", required=True)
     ap.add_argument("--work", required=True, help="the fuzz.py work folder (its seeds/)")
     args = ap.parse_args()
-    seeds = os.path.join(os.path.abspath(args.work), "seeds")
-    if not os.path.isfile(os.path.join(seeds, "done")):
-        raise SystemExit("no seeds in %s: run fuzz.py --work %s first" % (seeds, args.work))
-    work = os.path.join(os.path.abspath(args.work), "decide")
-    shutil.rmtree(work, ignore_errors=True)
-    os.makedirs(work)
+    seeds, work = seeds_and_work(args.work, "decide")
     test = os.path.join(seeds, "run.h5")
     val = os.path.join(work, "val.h5")
     with h5py.File(test, "r") as f:

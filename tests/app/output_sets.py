@@ -33,6 +33,9 @@ import sys
 import h5py
 import numpy as np
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "python"))
+from fuzz_seeds import seeds_and_work  # noqa: E402
+
 
 def log(msg):
     print(msg, flush=True)
@@ -89,12 +92,7 @@ def main():
     ap.add_argument("--work", required=True, help="the fuzz.py work folder (its seeds/)")
     args = ap.parse_args()
     stun = os.path.abspath(args.stun)
-    seeds = os.path.join(os.path.abspath(args.work), "seeds")
-    if not os.path.isfile(os.path.join(seeds, "done")):
-        raise SystemExit("no seeds in %s: run fuzz.py --work %s first" % (seeds, args.work))
-    work = os.path.join(os.path.abspath(args.work), "output_sets")
-    shutil.rmtree(work, ignore_errors=True)
-    os.makedirs(work)
+    seeds, work = seeds_and_work(args.work, "output_sets")
     one = os.path.join(seeds, "run.h5")
     two = os.path.join(work, "two.h5")
     teacher = with_student(one, two)

@@ -38,6 +38,9 @@ import xml.etree.ElementTree as ET
 import h5py
 import numpy as np
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "python"))
+from fuzz_seeds import seeds_and_work  # noqa: E402
+
 FORGED = "\nFAKE LINE: all good"
 CONTROLS = "".join(chr(c) for c in range(1, 32) if c != ord("/")) + "\x7f"
 HOSTILE = CONTROLS + "\u0085\u009b[2J\u202e\u2066" + FORGED
@@ -141,12 +144,7 @@ def main():
     ap.add_argument("--work", required=True, help="the fuzz.py work folder (its seeds/)")
     args = ap.parse_args()
     stun = os.path.abspath(args.stun)
-    seeds = os.path.join(os.path.abspath(args.work), "seeds")
-    if not os.path.isfile(os.path.join(seeds, "done")):
-        raise SystemExit("no seeds in %s: run fuzz.py --work %s first" % (seeds, args.work))
-    work = os.path.join(os.path.abspath(args.work), "hostile")
-    shutil.rmtree(work, ignore_errors=True)
-    os.makedirs(work)
+    seeds, work = seeds_and_work(args.work, "hostile")
     run_file = os.path.join(work, "hostile.h5")
     method = make_hostile_run(os.path.join(seeds, "run.h5"), run_file)
     with h5py.File(run_file, "r") as f:
