@@ -271,7 +271,8 @@ std::string format_decisions(const DecideResult& r) {
     out << "* no uncertainty: the score is the stored top-1 distance (squared L2)\n";
   out << "(conformal: Jin and Candes, JMLR 2023, expected FDR <= alpha, threshold set by the "
          "queries under study; fixed-threshold: learn-then-test with Clopper-Pearson bounds, "
-         "one threshold a robot can keep; \"none\": no threshold can be guaranteed)\n";
+         "one threshold a robot can keep; \"none\": no threshold passes the bound on the "
+         "calibration queries)\n";
   return out.str();
 }
 

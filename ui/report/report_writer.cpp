@@ -326,8 +326,8 @@ void html_decisions(std::ostringstream& h, const WrittenTables& t, const ReportO
     }
   }
   h << "</table>\n<p class=\"table-note\">* no uncertainty: the score is the stored top-1 "
-       "distance. &ldquo;none&rdquo;: no threshold can be guaranteed with this many calibration "
-       "queries.</p>\n";
+       "distance. &ldquo;none&rdquo;: no threshold passes the bound on these calibration "
+       "queries (too few of them, or a score that separates right from wrong too weakly).</p>\n";
 }
 
 // index.html: header, table, notes, figures, missing images.
