@@ -110,6 +110,11 @@ void print_demo_result(const DemoResult& demo) {
         std::printf(", %s %.3f", name.c_str(), m.decision.auc_pr);
     }
     std::printf("\n");
+    for (const auto& [name, m] : result.methods) {
+      if (name == "teacher:rerank")
+        std::printf("the teacher's top-10 re-ranked by inliers: recall@1 %.3f (%+.3f)\n",
+                    m.recall.at(1), m.recall.at(1) - rt);
+    }
   }
   for (const MethodRecord& m : demo.run.methods) {
     if (!m.warning.empty()) std::printf("warning: %s: %s\n", m.name.c_str(), m.warning.c_str());
@@ -128,6 +133,8 @@ std::unique_ptr<QApplication> write_demo_report(const DemoResult& demo, const fs
   ui::ReportOptions ro;
   ro.out = out / "report";
   ro.source = demo.run_path.string();
+  ro.calibration = &demo.calibration;
+  ro.calibration_source = demo.calibration_path.string();
   const ui::ReportSummary s = ui::write_report(demo.run, ro, bar.context());
   bar.finish();
   std::cout << s.num_figures << " figures (PNG, SVG, PDF), Table I, metrics.json\n";

@@ -21,6 +21,7 @@
 #include "core/util/text.h"
 #include "ui/charts/export.h"
 #include "ui/charts/gallery.h"
+#include "ui/charts/match_figure.h"
 #include "ui/charts/method_data.h"
 
 namespace stun::cli {
@@ -38,6 +39,7 @@ struct ExportArgs {
   int64_t most_uncertain = 0;
   double dpi = 150.0;
   std::string platform;
+  bool local_features = false;
   DerivedArgs derived;
   const CLI::App* cmd = nullptr;  // where they were parsed
 
@@ -66,18 +68,43 @@ int export_pairs(const RunFile& run, const std::string& method, const ExportArgs
   std::vector<std::filesystem::path> written;
   TerminalProgress bar;
   ui::MissingImages missing;
+  // --local-features: the settings of the run's verification of the method
+  // (or of its base), else stun verify's defaults.
+  const MethodRecord& rec = *run.find_method(method);
+  const VerificationRecord* v = run.find_verification(rec.is_derived() ? rec.base : rec.name);
+  const FeatureOptions fo = v ? ui::feature_options_from(v->features) : FeatureOptions();
+  const MatchOptions mo = v ? ui::match_options_from(v->matching) : MatchOptions();
   for (size_t i = 0; i < queries.size(); ++i) {
     bar.context().report("pairs", double(i), double(queries.size()));
-    auto fig = ui::make_matches_figure(md.front(), run, queries[i], int(k), &missing);
     char name[32];
     std::snprintf(name, sizeof name, "q%06lld.png", (long long)queries[i]);
-    ui::export_png(*fig, std::filesystem::path(a.out) / name, a.dpi);
+    if (a.local_features) {
+      const int64_t q = queries[i], db = rec.retrieval.preds(q, 0);
+      const PlaceDataset& d = run.dataset;
+      const ui::MatchPair pair =
+          ui::match_pair(dataset_image_path(d.q_root, d.q_images[size_t(q)]).string(),
+                         dataset_image_path(d.db_root, d.db_images[size_t(db)]).string(), fo, mo);
+      if (!pair.error.isEmpty()) missing.push_back(pair.error.toStdString());
+      const bool ok = ev.positives.contains(q, db);
+      ui::save_png(ui::draw_matches(pair, true,
+                                    QString("query %1 and its top-1 (db %2, %3) by %4")
+                                        .arg(q)
+                                        .arg(db)
+                                        .arg(ok ? "right" : "wrong")
+                                        .arg(md.front().label)),
+                   std::filesystem::path(a.out) / name);
+    } else {
+      auto fig = ui::make_matches_figure(md.front(), run, queries[i], int(k), &missing);
+      ui::export_png(*fig, std::filesystem::path(a.out) / name, a.dpi);
+    }
     written.emplace_back(name);
   }
   bar.finish();
   folder.commit(written);
-  std::cout << queries.size() << " images of " << shown(method) << "'s top-" << k << " -> "
-            << shown(a.out) << "\n";
+  std::cout << queries.size() << " images of " << shown(method)
+            << (a.local_features ? std::string("'s top-1 with its local-feature matches")
+                                 : "'s top-" + std::to_string(k))
+            << " -> " << shown(a.out) << "\n";
   if (!missing.empty())
     std::cout << "missing images: " << missing.size() << " (placeholders drawn), e.g. "
               << shown(missing.front()) << "\n";
@@ -93,13 +120,10 @@ void check_options_apply(const ExportArgs& a) {
     const char* option;
     std::vector<std::string> modes;
   };
-  std::vector<Use> uses = {{"format", {"predictions"}},
-                           {"k", {"predictions", "pairs"}},
-                           {"only-wrong", {"pairs"}},
-                           {"most-uncertain", {"pairs"}},
-                           {"dpi", {"pairs"}},
-                           {"platform", {"pairs"}},
-                           {"force", {"descriptors", "pairs"}}};
+  std::vector<Use> uses = {{"format", {"predictions"}}, {"k", {"predictions", "pairs"}},
+                           {"only-wrong", {"pairs"}},   {"most-uncertain", {"pairs"}},
+                           {"dpi", {"pairs"}},          {"local-features", {"pairs"}},
+                           {"platform", {"pairs"}},     {"force", {"descriptors", "pairs"}}};
   for (const auto& d : derived) uses.push_back({d.c_str(), {"predictions", "pairs"}});
   for (const Use& u : uses) {
     if (!a.has(u.option)) continue;
@@ -167,6 +191,11 @@ Run define_export(CLI::App& cmd) {
           .at_least(0),
       a->most_uncertain);
   o.real(OptionDoc("dpi", "D", "pairs: PNG resolution").in_range(10, 1200), a->dpi);
+  o.flag(OptionDoc("local-features", "",
+                   "pairs: the query and its top-1 with their local-feature matches (the fit's "
+                   "inliers as lines, the rest faint; the run's verification settings), as the "
+                   "GUI's Matches window"),
+         a->local_features);
   o.flag(OptionDoc("force", "",
                    "descriptors, pairs: replace what DIR holds of another command's output, or "
                    "files of these names that stun has no record of writing (an export replaces "

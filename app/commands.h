@@ -13,6 +13,7 @@ Run define_info(CLI::App& cmd);
 Run define_bench(CLI::App& cmd);
 Run define_import(CLI::App& cmd);
 Run define_decide(CLI::App& cmd);
+Run define_verify(CLI::App& cmd);
 Run define_demo(CLI::App& cmd);
 Run define_synth(CLI::App& cmd);
 Run define_embed(CLI::App& cmd);

@@ -62,6 +62,8 @@ const Command kCommands[] = {
     {"import", stun::cli::define_import, "a peer's result file (stun-pickle) into a run file"},
     {"decide", stun::cli::define_decide,
      "accept thresholds per method with a guaranteed false discovery rate"},
+    {"verify", STUN_FULL_COMMAND(define_verify),
+     "geometric verification of a method's top-k with local features (SIFT, ORB)"},
     {"export", STUN_FULL_COMMAND(define_export),
      "a run's descriptors (.npy) or predictions (csv, txt, msls) for other VPR tools"},
     {"report", STUN_FULL_COMMAND(define_report), "all figures and tables for a run file, headless"},

@@ -36,16 +36,16 @@ stun_add_library(stun_jobs
   SOURCES jobs/evaluate_run.cpp jobs/eval_benchmark.cpp jobs/figure_data.cpp
           jobs/nuisance_analysis.cpp jobs/stage_dir.cpp jobs/derived_methods.cpp jobs/stun_pickle.cpp jobs/export.cpp
           jobs/query_condition.cpp jobs/database_stats.cpp
-          jobs/method_comparison.cpp jobs/decide.cpp
-  PUBLIC_LINKS stun_retrieval stun_io stun_eval stun_util
+          jobs/method_comparison.cpp jobs/decide.cpp jobs/verify_job.cpp
+  PUBLIC_LINKS stun_retrieval stun_verify stun_io stun_eval stun_util
   LINKS stun_pickle OpenMP::OpenMP_CXX stun_blas)
 target_precompile_headers(stun_jobs REUSE_FROM stun_eval)
 
 # Geometric verification: local features (SIFT, ORB) and their robust fit.
 stun_add_library(stun_verify
-  SOURCES verify/local_features.cpp
+  SOURCES verify/local_features.cpp verify/feature_cache.cpp
   PUBLIC_LINKS stun_util opencv_core
-  LINKS stun_eval opencv_features2d opencv_calib3d opencv_imgproc stun_blas)
+  LINKS stun_io stun_eval opencv_features2d opencv_calib3d opencv_imgproc stun_blas HDF5::HDF5)
 
 stun_add_library(stun_synth
   SOURCES synth/city.cpp synth/city_streets.cpp synth/city_buildings.cpp synth/city_objects.cpp

@@ -12,9 +12,9 @@ find_package(Qt6 REQUIRED COMPONENTS Charts Svg)
 add_library(stun_charts STATIC
   charts/style.cpp charts/figure.cpp charts/method_data.cpp charts/export.cpp
   charts/calibration_charts.cpp charts/curve_charts.cpp charts/gallery.cpp charts/map_chart.cpp
-  charts/attribute_charts.cpp charts/database_charts.cpp)
+  charts/attribute_charts.cpp charts/database_charts.cpp charts/match_figure.cpp)
 target_include_directories(stun_charts PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(stun_charts PUBLIC stun_jobs stun_eval Qt6::Charts Qt6::Widgets Qt6::Gui
+target_link_libraries(stun_charts PUBLIC stun_jobs stun_verify stun_eval Qt6::Charts Qt6::Widgets Qt6::Gui
                       PRIVATE Qt6::Svg opencv_imgproc)
 
 # The report writer (`stun report`, and the GUI's "export all figures").
@@ -38,7 +38,7 @@ add_library(stun_gui STATIC ${STUN_QRC_SOURCES} ${STUN_GUI_VIEW_SOURCES} gui/res
   gui/view.cpp gui/view_state.cpp gui/views.cpp
   gui/demo_dialog.cpp gui/main_window.cpp gui/main_window_jobs.cpp gui/main_window_methods.cpp
   gui/main_window_search.cpp gui/main_window_compare.cpp gui/main_window_slice.cpp
-  gui/main_window_parts.cpp)
+  gui/main_window_parts.cpp gui/match_window.cpp)
 target_include_directories(stun_gui PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stun_gui PUBLIC stun_report stun_charts stun_ui Qt6::Widgets
                       PRIVATE stun_train_jobs stun_eval stun_io)

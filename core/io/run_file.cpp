@@ -1,5 +1,6 @@
 #include "core/io/run_file.h"
 
+#include <algorithm>
 #include <new>
 #include <set>
 #include <stdexcept>
@@ -21,6 +22,17 @@ const MethodRecord* RunFile::find_method(const std::string& name) const {
     if (m.name == name) return &m;
   }
   return nullptr;
+}
+
+const VerificationRecord* RunFile::find_verification(const std::string& method) const {
+  for (const VerificationRecord& v : verification) {
+    if (v.method == method) return &v;
+  }
+  return nullptr;
+}
+
+int64_t VerificationRecord::missing() const {
+  return int64_t(std::count(inliers.data.begin(), inliers.data.end(), int64_t(-1)));
 }
 
 void validate_run(const RunFile& run, const std::string& what) {
@@ -54,6 +66,13 @@ void validate_run(const RunFile& run, const std::string& what) {
     }
     check_training(t, what);
   }
+  names.clear();
+  for (const VerificationRecord& v : run.verification) {
+    if (!names.insert(v.method).second)
+      throw StunError(what + ": /verification/" + v.method + " appears twice");
+    const MethodRecord* m = run.find_method(v.method);
+    check_verification(v, m, m ? m->retrieval.k() : 0, nq, what);
+  }
 }
 
 void write_run_file(const fs::path& path, const RunFile& run) {
@@ -78,6 +97,7 @@ void write_run_file(const fs::path& path, const RunFile& run) {
     out.write_queries(i, m.q_mu, m.q_sigma_sq);
     out.write_retrieval(i, m.retrieval);
   }
+  for (const VerificationRecord& v : run.verification) out.write_verification(v);
   out.commit(run.training);
 }
 

@@ -37,7 +37,24 @@ struct MethodRecord {
   // used as is, without a reduction). No descriptors or variances.
   std::string base;
   std::vector<double> q_u;
+  // A derived method whose first `reranked_k` matches per query are the
+  // base's top-k re-ordered (`<base>:rerank`); deeper ranks keep the base's
+  // order. 0 for every other method.
+  int64_t reranked_k = 0;
   bool is_derived() const { return kind == "derived"; }
+};
+
+// Geometric verification of a stored method's top-k (formats.md,
+// "/verification"; core/jobs/verify_job.h): per query and rank, the inlier
+// count of the robust fit between the query and that match, -1 where an
+// image could not be read. Stored at /verification/<method>/inliers.
+struct VerificationRecord {
+  std::string method;       // the stored method whose ranking was verified
+  std::string features;     // the extractor's settings (FeatureOptions::describe)
+  std::string matching;     // the matching and fit's settings (MatchOptions::describe)
+  std::string created;      // ISO 8601
+  MatrixI64 inliers;        // Nq x k, k at most the method's K; -1: an image missing
+  int64_t missing() const;  // pairs recorded as -1
 };
 
 // Per-epoch curves of a training run: named series of equal length
@@ -55,8 +72,10 @@ struct RunFile {
   Positives positives;
   std::vector<MethodRecord> methods;
   std::vector<TrainingCurves> training;
+  std::vector<VerificationRecord> verification;  // at most one per stored method
 
   const MethodRecord* find_method(const std::string& name) const;
+  const VerificationRecord* find_verification(const std::string& method) const;
 };
 
 // Validates, then writes atomically (temporary file + rename). Derived

@@ -22,6 +22,7 @@ MethodRecord without_arrays(const MethodRecord& m) {
   r.dim = m.dim;
   r.sigma_dim = m.sigma_dim;
   r.base = m.base;
+  r.reranked_k = m.reranked_k;
   r.q_u = m.q_u;
   return r;
 }
@@ -386,6 +387,32 @@ void check_training(const TrainingCurves& t, const std::string& what) {
 // Text the writer stores must be UTF-8 without NUL (h5py decodes it as str).
 void check_text(const std::string& s, const std::string& what, const std::string& where) {
   if (!valid_utf8(s)) throw StunError(what + ": " + where + " is not valid UTF-8 text");
+}
+
+void check_verification(const VerificationRecord& v, const MethodRecord* m, int64_t k, int64_t nq,
+                        const std::string& what) {
+  const std::string vp = "/verification/" + v.method;
+  if (!m) throw StunError(what + ": " + vp + " verifies a method the run does not hold");
+  if (m->is_derived())
+    throw StunError(what + ": " + vp + " verifies a derived method; verify its base instead");
+  if (v.inliers.rows != nq || v.inliers.cols < 1 || v.inliers.cols > k) {
+    throw StunError(what + ": " + vp + "/inliers has shape " + v.inliers.shape() + ", expected " +
+                    std::to_string(nq) + "xk with 1 <= k <= " + std::to_string(k) +
+                    " (the method's retrieval depth)");
+  }
+  for (int64_t q = 0; q < v.inliers.rows; ++q) {
+    for (int64_t j = 0; j < v.inliers.cols; ++j) {
+      if (v.inliers(q, j) < -1) {
+        throw StunError(what + ": " + vp + "/inliers[" + std::to_string(q) + "][" +
+                        std::to_string(j) + "] is " + std::to_string(v.inliers(q, j)) +
+                        ", expected a count (or -1 for a pair with an image missing)");
+      }
+    }
+  }
+  check_text(v.method, what, vp + " (its name)");
+  check_text(v.features, what, vp + " attribute 'features'");
+  check_text(v.matching, what, vp + " attribute 'matching'");
+  check_text(v.created, what, vp + " attribute 'created'");
 }
 
 void check_all_text(const RunFile& run, const std::string& what) {

@@ -31,6 +31,10 @@ void check_dataset(const RunFile& run, const std::string& what);
 void check_positives(const Positives& p, int64_t nq, int64_t ndb, const std::string& what);
 void check_method(const MethodRecord& m, int64_t nq, int64_t ndb, const std::string& what);
 void check_training(const TrainingCurves& t, const std::string& what);
+// A verification of method `m` (its record, K its retrieval depth): Nq x k
+// with 1 <= k <= K, counts >= -1, the texts UTF-8.
+void check_verification(const VerificationRecord& v, const MethodRecord* m, int64_t k, int64_t nq,
+                        const std::string& what);
 // Rows first_row.. of a descriptor (or, with `variance`, a variance) array,
 // written block by block: finite, and variances not negative. Messages name
 // where[row][column] with the row in the whole array.

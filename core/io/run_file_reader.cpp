@@ -68,6 +68,7 @@ RunFile RunReader::read() {
   read_dataset(run);
   read_methods(run);
   read_training(run);
+  read_verification(run);
   validate_run(run, file_);
   return run;
 }

@@ -180,6 +180,24 @@ void RunReader::read_methods(RunFile& run) const {
   }
 }
 
+void RunReader::read_verification(RunFile& run) const {
+  if (!has_link(id_.get(), "verification", "/verification")) return;
+  const int64_t nq = int64_t(run.dataset.q_images.size());
+  Hid root = open_group(id_.get(), "verification", "/verification");
+  for (auto& [name, g] : ordered_groups(root.get(), "/verification")) {
+    VerificationRecord v;
+    v.method = name;
+    const std::string vp = "/verification/" + name;
+    v.features = text_attr(g.get(), "features", vp).value_or("");
+    v.matching = text_attr(g.get(), "matching", vp).value_or("");
+    v.created = text_attr(g.get(), "created", vp).value_or("");
+    Array a = open_array(g.get(), vp, "inliers", H5T_INTEGER);
+    expect_shape(a, {nq, -1}, std::to_string(nq) + "xk (one row per query)");
+    v.inliers = read_i64(a);
+    run.verification.push_back(std::move(v));
+  }
+}
+
 void RunReader::read_training(RunFile& run) const {
   if (!has_link(id_.get(), "training", "/training")) return;
   Hid training = open_group(id_.get(), "training", "/training");

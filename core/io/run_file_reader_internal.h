@@ -37,8 +37,8 @@ class RunReader {
 
   // Throws unless the root attribute format is "stun-run".
   void check_format();
-  // The format, the version, the root's attributes, /dataset, /methods and
-  // /training, then validate_run.
+  // The format, the version, the root's attributes, /dataset, /methods,
+  // /training and /verification, then validate_run.
   RunFile read();
 
  private:
@@ -97,6 +97,8 @@ class RunReader {
                                          const std::string& name, int64_t count) const;
   void read_methods(RunFile& run) const;
   void read_training(RunFile& run) const;
+  // Optional: /verification/<method>/inliers with its settings.
+  void read_verification(RunFile& run) const;
 
   std::string file_;
   RunReadOptions opt_;

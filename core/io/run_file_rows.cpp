@@ -1,6 +1,11 @@
 #include "core/io/run_file_rows.h"
 
+#include <algorithm>
+
 #include "core/io/hdf5_util.h"
+#include "core/io/run_file.h"
+#include "core/io/run_file_internal.h"
+#include "core/io/run_file_stream.h"
 #include "core/util/error.h"
 
 namespace stun {
@@ -66,6 +71,59 @@ MatrixF RunFileRows::read(const std::string& method, const std::string& array, i
     impl_->fail(with_detail("cannot read rows " + std::to_string(first) + ".." +
                             std::to_string(first + rows) + " of " + path));
   return out;
+}
+
+}  // namespace stun
+
+namespace stun {
+
+void copy_stored_methods(RunFileStream& stream, const RunFile& base, const fs::path& from,
+                         int64_t block_rows, const JobContext& ctx) {
+  const RunFileRows rows(from);
+  const int64_t nq = base.dataset.num_queries(), ndb = base.dataset.num_db();
+  const MatrixF none;
+  constexpr int64_t kBlockBytes = int64_t(64) << 20;
+  for (const MethodRecord& m : base.methods) {
+    if (m.is_derived()) continue;  // recomputed on opening, never stored
+    const bool db_variances = m.sigma_dim > 0 && rows.has(m.name, "db_sigma_sq");
+    const int id = stream.add_method(m, m.retrieval.k(), db_variances);
+    const int64_t block = block_rows > 0
+                              ? block_rows
+                              : std::max<int64_t>(1, kBlockBytes / (4 * (m.dim + m.sigma_dim)));
+    for (int64_t first = 0; first < nq; first += block) {
+      ctx.check_stop();
+      const int64_t n = std::min(block, nq - first);
+      stream.write_queries(id, rows.read(m.name, "q_mu", first, n),
+                           m.sigma_dim > 0 ? rows.read(m.name, "q_sigma_sq", first, n) : none);
+    }
+    for (int64_t first = 0; first < ndb; first += block) {
+      ctx.check_stop();
+      ctx.report(m.name + " copied", double(first), double(ndb));
+      const int64_t n = std::min(block, ndb - first);
+      stream.write_database(id, rows.read(m.name, "db_mu", first, n),
+                            db_variances ? rows.read(m.name, "db_sigma_sq", first, n) : none);
+    }
+    stream.write_retrieval(id, m.retrieval);
+  }
+}
+
+void store_verification(const fs::path& path, const VerificationRecord& v, const JobContext& ctx) {
+  RunFile run = read_run_file(path, RunReadOptions(false));
+  auto& list = run.verification;
+  list.erase(std::remove_if(list.begin(), list.end(),
+                            [&](const VerificationRecord& o) { return o.method == v.method; }),
+             list.end());
+  list.push_back(v);
+  // Checked before the copy starts: a mismatch would otherwise show only
+  // once every method is copied.
+  const MethodRecord* m = run.find_method(v.method);
+  run_file::check_verification(v, m, m ? m->retrieval.k() : 0, run.dataset.num_queries(),
+                               path.string());
+  RunFileStream stream(path, run, RunFileStream::Values::kChecked);
+  copy_stored_methods(stream, run, path, 0, ctx);
+  for (const VerificationRecord& r : run.verification) stream.write_verification(r);
+  ctx.check_stop();
+  stream.commit(run.training);
 }
 
 }  // namespace stun

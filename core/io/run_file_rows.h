@@ -10,6 +10,7 @@
 #include <string>
 
 #include "core/util/matrix.h"
+#include "core/util/progress.h"
 
 namespace stun {
 
@@ -35,5 +36,27 @@ class RunFileRows {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+class RunFileStream;
+struct RunFile;
+struct VerificationRecord;
+
+// The stored methods of `base` (the run file `from` read without its
+// descriptors) into `stream`, in order: each method's queries, then its
+// database, a block of rows at a time (`block_rows` rows, or 0 for blocks
+// of about 64 MB), then its retrieval. The verification and training
+// curves are the caller's to pass on. Throws StunError naming the file;
+// Cancelled when ctx.stop says so.
+void copy_stored_methods(RunFileStream& stream, const RunFile& base,
+                         const std::filesystem::path& from, int64_t block_rows,
+                         const JobContext& ctx);
+
+// Stores `v` in the run file `path`, replacing an earlier verification of
+// the same method: the run is copied (as above) into a temporary that
+// replaces the file only when complete, so a failure or a stop leaves the
+// file as it was. Throws StunError naming the file and what does not fit
+// (no such method, a shape other than Nq x k with k at most its K).
+void store_verification(const std::filesystem::path& path, const VerificationRecord& v,
+                        const JobContext& ctx = {});
 
 }  // namespace stun

@@ -46,6 +46,10 @@ class RunFileStream {
   void write_database(int method, const MatrixF& mu, const MatrixF& sigma_sq);
   int64_t database_rows_written(int method) const;
   void write_retrieval(int method, const Retrieval& r);
+  // The geometric verification of a method added above (at most one per
+  // method), written at commit() after the methods, as
+  // /verification/<method>/inliers (int32, Nq x k) with its settings.
+  void write_verification(const VerificationRecord& v);
 
   // Checks that every method's arrays were written in full, writes the
   // training curves and the "format" attribute, closes the file and renames

@@ -3,7 +3,9 @@
 // them straight, and are filled by row blocks (hyperslabs).
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
+#include <cstdint>
 #include <set>
 #include <system_error>
 
@@ -125,6 +127,25 @@ class RunWriter {
           a.path);
     }
     a.written += rows;
+  }
+
+  void write_verification(const std::vector<VerificationRecord>& list) {
+    if (list.empty()) return;
+    Hid root = group(file_.get(), "verification", "/verification");
+    for (size_t i = 0; i < list.size(); ++i) {
+      const VerificationRecord& v = list[i];
+      const std::string vp = "/verification/" + v.method;
+      Hid g = group(root.get(), v.method, vp);
+      attr_int(g.get(), "order", int64_t(i), vp);
+      attr_text(g.get(), "features", v.features, vp);
+      attr_text(g.get(), "matching", v.matching, vp);
+      attr_text(g.get(), "created", v.created.empty() ? utc_now_iso8601() : v.created, vp);
+      std::vector<int32_t> counts(v.inliers.data.size());
+      for (size_t j = 0; j < counts.size(); ++j)
+        counts[j] = int32_t(std::min<int64_t>(v.inliers.data[j], INT32_MAX));
+      array(g.get(), "inliers", vp, H5T_STD_I32LE, H5T_NATIVE_INT32,
+            {hsize_t(v.inliers.rows), hsize_t(v.inliers.cols)}, counts.data());
+    }
   }
 
   void write_training(const std::vector<TrainingCurves>& curves) {
@@ -298,6 +319,7 @@ struct RunFileStream::Impl {
   Values values;
   int64_t nq, ndb;
   std::vector<StreamedMethod> methods;
+  std::vector<VerificationRecord> verification;
   std::set<std::string> names;
   bool committed = false;
 
@@ -429,6 +451,20 @@ void RunFileStream::write_retrieval(int method, const Retrieval& r) {
   m.retrieval = true;
 }
 
+void RunFileStream::write_verification(const VerificationRecord& v) {
+  Impl& s = *impl_;
+  STUN_CHECK(!s.committed, "RunFileStream: used after commit()");
+  const StreamedMethod* m = nullptr;
+  for (const StreamedMethod& sm : s.methods)
+    if (sm.shapes.name == v.method) m = &sm;
+  for (const VerificationRecord& o : s.verification)
+    if (o.method == v.method)
+      throw StunError(s.what() + ": /verification/" + v.method + " appears twice");
+  check_verification(v, m ? &m->shapes : nullptr, m ? int64_t(m->arrays[4].cols) : 0, s.nq,
+                     s.what());
+  s.verification.push_back(v);
+}
+
 void RunFileStream::commit(const std::vector<TrainingCurves>& training) {
   Impl& s = *impl_;
   STUN_CHECK(!s.committed, "RunFileStream: committed twice");
@@ -456,6 +492,7 @@ void RunFileStream::commit(const std::vector<TrainingCurves>& training) {
   for (StreamedMethod& m : s.methods)
     for (Array& a : m.arrays)
       if (a.ds) s.writer.need(a.ds.close(), a.path);
+  s.writer.write_verification(s.verification);
   s.writer.write_training(training);
   s.writer.finish();
   s.file.commit();

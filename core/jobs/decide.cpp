@@ -173,6 +173,52 @@ DecideResult decide(const RunFile& calibration_run, const EvaluatedRun& calibrat
   return out;
 }
 
+QueryDecisions decide_queries(const MethodEvaluation& study, const MethodEvaluation* calibration,
+                              AcceptRule rule, const DecideOptions& opt) {
+  QueryDecisions out;
+  out.rule = rule;
+  auto apply = [&](const MethodEvaluation& cal_e, const std::vector<int64_t>& cal_q,
+                   const std::vector<int64_t>& st_q) {
+    const ScoredQueries cal = scored(cal_e, cal_q), st = scored(study, st_q);
+    const AcceptResult r = rule == AcceptRule::Conformal
+                               ? conformal_selection(cal, st, opt.alpha)
+                               : fixed_threshold(cal, st, opt.alpha, opt.delta, opt.grid);
+    out.thresholds.push_back(r.any ? r.threshold : std::nan(""));
+    for (size_t i = 0; i < st_q.size(); ++i)
+      if (r.accepted[i]) out.accepted.push_back(st_q[i]);
+  };
+  if (calibration) {
+    apply(*calibration, calibration->queries, study.queries);
+  } else {
+    if (study.queries.size() < 4)
+      throw StunError(std::to_string(study.queries.size()) +
+                      " evaluated queries: too few to split into calibration and study");
+    out.cross_fitted = true;
+    std::vector<int64_t> order = study.queries;
+    std::mt19937_64 rng(opt.seed);
+    std::shuffle(order.begin(), order.end(), rng);
+    const auto half = std::ptrdiff_t(order.size() / 2);
+    std::vector<int64_t> a(order.begin(), order.begin() + half),
+        b(order.begin() + half, order.end());
+    std::sort(a.begin(), a.end());
+    std::sort(b.begin(), b.end());
+    apply(study, a, b);
+    apply(study, b, a);
+  }
+  out.queries = study.queries;
+  std::sort(out.queries.begin(), out.queries.end());
+  std::sort(out.accepted.begin(), out.accepted.end());
+  for (int64_t q : out.queries) out.num_correct += study.correct[size_t(q)] ? 1 : 0;
+  for (int64_t q : out.accepted) out.num_accepted_wrong += study.correct[size_t(q)] ? 0 : 1;
+  const double n_acc = double(out.accepted.size());
+  out.accepted_fraction = out.queries.empty() ? 0.0 : n_acc / double(out.queries.size());
+  out.realized_fdr = n_acc > 0 ? double(out.num_accepted_wrong) / n_acc : 0.0;
+  out.power = out.num_correct > 0
+                  ? (n_acc - double(out.num_accepted_wrong)) / double(out.num_correct)
+                  : 0.0;
+  return out;
+}
+
 DecideResult decide_by_splits(const EvaluatedRun& run, const DecideOptions& opt) {
   if (opt.repeats < 1) throw StunError("--repeats must be at least 1");
   DecideResult out;

@@ -64,6 +64,26 @@ DecideResult decide(const RunFile& calibration_run, const EvaluatedRun& calibrat
 // each rule calibrated on one half and applied to the other.
 DecideResult decide_by_splits(const EvaluatedRun& run, const DecideOptions& opt);
 
+// One method's decision per query, for a view that marks the accepted
+// queries (the GUI's Accept tab): `queries` are the run's query indices of
+// the evaluated queries, `accepted` the subset the rule accepts. Calibrated
+// on `calibration` when given (the study's every evaluated query decided);
+// otherwise two-fold on the study itself: its evaluated queries split in
+// half at random (seeded), each half decided by the rule calibrated on the
+// other, so every query is decided and each half keeps the guarantee.
+struct QueryDecisions {
+  AcceptRule rule = AcceptRule::Conformal;
+  bool cross_fitted = false;
+  std::vector<int64_t> queries, accepted;  // ascending
+  int64_t num_correct = 0, num_accepted_wrong = 0;
+  double realized_fdr = 0, power = 0, accepted_fraction = 0;
+  // The threshold(s) on the decision score: one with a calibration run,
+  // one per half cross-fitted; NaN where none passes.
+  std::vector<double> thresholds;
+};
+QueryDecisions decide_queries(const MethodEvaluation& study, const MethodEvaluation* calibration,
+                              AcceptRule rule, const DecideOptions& opt);
+
 // Aligned text for the terminal: a row per method and rule.
 std::string format_decisions(const DecideResult& r);
 

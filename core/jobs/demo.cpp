@@ -1,5 +1,6 @@
 #include "core/jobs/demo.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -9,8 +10,10 @@
 
 #include "core/io/dataset_folder.h"
 #include "core/io/metrics_json.h"
+#include "core/io/run_file_rows.h"
 #include "core/jobs/derived_methods.h"
 #include "core/jobs/stage_dir.h"
+#include "core/jobs/verify_job.h"
 #include "core/synth/synth_job.h"
 #include "core/train/embed.h"
 #include "core/util/atomic_file.h"
@@ -159,25 +162,66 @@ struct Pipeline {
     result.times.emplace_back("student", seconds_since(t0));
   }
 
-  void embed_and_evaluate(const PlaceDataset& test) {
-    result.run_path = o.out / "run.h5";
-    stage(4, "test split embedded with both -> " + result.run_path.string());
-    const auto t0 = Clock::now();
-    if (!trained && fs::exists(result.run_path)) {
-      note("reusing " + result.run_path.string());
-      result.run = read_run_file(result.run_path);
-    } else {
-      result.run = embed_run(
-          test, {{"teacher", teacher_dir / "best.pt"}, {"stun", student_dir / "best.pt"}}, {}, ctx);
-      // The report drawn from this run says when it was made, as the file does.
-      result.run.created = utc_now_iso8601();
-      write_run_file(result.run_path, result.run);
+  // A split embedded with both models into `path`, or the file an earlier
+  // run left when nothing was trained since.
+  RunFile embed_split(const PlaceDataset& split, const fs::path& path) {
+    if (!trained && fs::exists(path)) {
+      note("reusing " + path.string());
+      return read_run_file(path);
     }
-    // The teacher's training-free uncertainties beside STUN's (issue 13).
+    RunFile run = embed_run(
+        split, {{"teacher", teacher_dir / "best.pt"}, {"stun", student_dir / "best.pt"}}, {}, ctx);
+    // The report drawn from this run says when it was made, as the file does.
+    run.created = utc_now_iso8601();
+    write_run_file(path, run);
+    return run;
+  }
+
+  void embed_splits(const PlaceDataset& test, const PlaceDataset& val) {
+    result.run_path = o.out / "run.h5";
+    result.calibration_path = o.out / "val_run.h5";
+    stage(4, "test and validation splits embedded with both -> " + result.run_path.string() + ", " +
+                 result.calibration_path.string());
+    const auto t0 = Clock::now();
+    result.run = embed_split(test, result.run_path);
+    result.calibration = embed_split(val, result.calibration_path);
+    result.times.emplace_back("embedding", seconds_since(t0));
+  }
+
+  // The teacher's top-10 verified on both runs; a run that holds a
+  // verification with these settings keeps it.
+  void verify_teacher() {
+    VerifyOptions vo;
+    vo.method = "teacher";
+    vo.features.upscale = o.verify_upscale;
+    stage(5, "geometric verification of the teacher's top-" + std::to_string(vo.k) + " (" +
+                 vo.features.describe() + ") on both runs");
+    const auto t0 = Clock::now();
+    for (auto [run, path] : {std::pair{&result.run, &result.run_path},
+                             {&result.calibration, &result.calibration_path}}) {
+      const VerificationRecord* v = run->find_verification("teacher");
+      if (v && v->features == vo.features.describe() && v->matching == vo.matching.describe() &&
+          v->inliers.cols == vo.k) {
+        note("reusing the verification in " + path->string());
+        continue;
+      }
+      const VerifyResult r = verify_run(*run, *path, vo, ctx);
+      store_verification(*path, r.record, ctx);
+      auto& list = run->verification;
+      list.erase(std::remove_if(list.begin(), list.end(),
+                                [](const VerificationRecord& x) { return x.method == "teacher"; }),
+                 list.end());
+      list.push_back(r.record);
+      for (const std::string& n : r.notes) note("  warning: " + n);
+      for (const std::string& line : r.summary())
+        note("  " + path->filename().string() + ": " + line);
+    }
+    // The teacher's training-free and geometric uncertainties beside STUN's.
     add_derived_methods(result.run, {});
+    add_derived_methods(result.calibration, {});
     result.evaluated = evaluate_run(result.run, {}, ctx);
     write_metrics_json(o.out / "metrics.json", result.evaluated.to_json());
-    result.times.emplace_back("embedding + metrics", seconds_since(t0));
+    result.times.emplace_back("verification + metrics", seconds_since(t0));
     result.pixel_recall1 = pixel_recall1(city);
   }
 };
@@ -196,7 +240,8 @@ DemoResult run_demo(const DemoOptions& options, const DemoEvents& events, const 
   const PlaceDataset train = split("train"), val = split("val"), test = split("test");
   p.train_teacher_stage(train, val);
   p.train_student_stage(train, val);
-  p.embed_and_evaluate(test);
+  p.embed_splits(test, val);
+  p.verify_teacher();
   return std::move(p.result);
 }
 

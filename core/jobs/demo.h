@@ -1,8 +1,10 @@
 #pragma once
 // The demo pipeline as one job, for `stun demo` and the GUI's "Run the demo"
 // button: the synthetic city -> a teacher trained with the triplet loss ->
-// the STUN student -> the test split embedded with both into OUT/run.h5 ->
-// its evaluation and OUT/metrics.json. Every stage reuses what an earlier
+// the STUN student -> the test and validation splits embedded with both
+// into OUT/run.h5 and OUT/val_run.h5 -> the teacher's top-10 verified with
+// local features on both (core/jobs/verify_job.h) -> the test split's
+// evaluation and OUT/metrics.json. Every stage reuses what an earlier
 // run left in OUT: a finished stage with the same settings is skipped (one
 // with other settings is an error naming its folder), an interrupted
 // training resumes. The report is the caller's (it needs Qt).
@@ -30,6 +32,9 @@ struct DemoOptions {
   std::string city_preset = "demo";  // synthetic city preset: demo, tiny or pitts30k
   Preset preset = preset_by_name("cpu");
   uint64_t seed = 1;
+  // The verification's upscaling of the city's small images (chosen on the
+  // validation split: docs/results.md, "Geometric verification").
+  double verify_upscale = 1.0;
 };
 
 // What the pipeline tells its caller as it goes, on the job's thread. Every
@@ -47,14 +52,19 @@ struct DemoEvents {
 struct DemoResult {
   std::filesystem::path run_path;  // OUT/run.h5
   RunFile run;
+  // The validation split embedded by the same models (OUT/val_run.h5): the
+  // calibration run of the accept thresholds (`stun decide`, the report).
+  std::filesystem::path calibration_path;
+  RunFile calibration;
   EvaluatedRun evaluated;
   double pixel_recall1 = -1;  // the city's raw-pixel baseline on the test split (-1: unknown)
-  // Seconds per stage, in order: synthetic city, teacher, student, embedding + metrics.
+  // Seconds per stage, in order: synthetic city, teacher, student,
+  // embedding, verification + metrics.
   std::vector<std::pair<std::string, double>> times;
 };
 
 // The number of stages run_demo() reports; the caller's report is one more.
-inline constexpr int kDemoStages = 4;
+inline constexpr int kDemoStages = 5;
 
 // Runs the pipeline. Throws StunError naming the file or folder at fault,
 // Cancelled when ctx.stop says so (a training stage saves last.pt first).

@@ -76,7 +76,63 @@ std::string formula(DerivedKind k, const SueOptions& s, int64_t stored_k, bool m
   return f;
 }
 
+// The common part of a verified method.
+MethodRecord verified_method(const MethodRecord& base, const VerificationRecord& v,
+                             const std::string& kind, const std::string& what) {
+  MethodRecord m;
+  m.name = base.name + ":" + kind;
+  m.kind = "derived";
+  m.base = base.name;
+  m.backbone = base.backbone;
+  m.loss = base.loss;
+  m.checkpoint = base.checkpoint;
+  m.input_size = base.input_size;
+  m.dim = std::max<int64_t>(1, base.dim);
+  m.notes = "geometric: " + what + " (top-" + std::to_string(v.inliers.cols) + " verified; " +
+            v.features + "; " + v.matching + ")";
+  return m;
+}
+
+double inlier_uncertainty(int64_t inliers) {
+  return 1.0 / (1.0 + double(std::max<int64_t>(0, inliers)));
+}
+
 }  // namespace
+
+MethodRecord inliers_method(const MethodRecord& base, const VerificationRecord& v) {
+  MethodRecord m =
+      verified_method(base, v, "inliers", "u = 1/(1 + inliers), the top-1's inlier count");
+  m.retrieval = base.retrieval;
+  m.q_u.resize(size_t(v.inliers.rows));
+  for (int64_t q = 0; q < v.inliers.rows; ++q)
+    m.q_u[size_t(q)] = inlier_uncertainty(v.inliers(q, 0));
+  return m;
+}
+
+MethodRecord rerank_method(const MethodRecord& base, const VerificationRecord& v) {
+  MethodRecord m = verified_method(
+      base, v, "rerank",
+      "the top-k re-ranked by inliers (ties by distance), u = 1/(1 + inliers) of the new top-1");
+  m.retrieval = base.retrieval;
+  const int64_t k = v.inliers.cols;
+  m.reranked_k = k;
+  m.q_u.resize(size_t(v.inliers.rows));
+  std::vector<int64_t> order(static_cast<size_t>(k));
+  for (int64_t q = 0; q < v.inliers.rows; ++q) {
+    for (int64_t j = 0; j < k; ++j) order[size_t(j)] = j;
+    auto inl = [&](int64_t j) { return std::max<int64_t>(0, v.inliers(q, j)); };
+    std::stable_sort(order.begin(), order.end(), [&](int64_t a, int64_t b) {
+      if (inl(a) != inl(b)) return inl(a) > inl(b);
+      return base.retrieval.dists(q, a) < base.retrieval.dists(q, b);
+    });
+    for (int64_t j = 0; j < k; ++j) {
+      m.retrieval.preds(q, j) = base.retrieval.preds(q, order[size_t(j)]);
+      m.retrieval.dists(q, j) = base.retrieval.dists(q, order[size_t(j)]);
+    }
+    m.q_u[size_t(q)] = inlier_uncertainty(inl(order[0]));
+  }
+  return m;
+}
 
 std::vector<std::string> add_derived_methods(RunFile& run, const DerivedOptions& opt) {
   remove_derived_methods(run);
@@ -136,6 +192,21 @@ std::vector<std::string> add_derived_methods(RunFile& run, const DerivedOptions&
       } catch (const StunError& e) {
         if (insist) throw StunError("'" + dn + "': " + e.what());
         notes.push_back("'" + dn + "' not derived: " + e.what());
+      }
+    }
+  }
+  if (opt.verified) {
+    for (const VerificationRecord& v : run.verification) {
+      const MethodRecord* base = run.find_method(v.method);
+      if (!base) continue;  // validate_run refuses such a run
+      for (int i = 0; i < 2; ++i) {
+        MethodRecord m = i == 0 ? inliers_method(*base, v) : rerank_method(*base, v);
+        if (run.find_method(m.name)) {
+          notes.push_back("'" + m.name +
+                          "' not derived: the run already stores a method of that name");
+          continue;
+        }
+        added.push_back(std::move(m));
       }
     }
   }

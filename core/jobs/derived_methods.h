@@ -23,14 +23,27 @@ struct DerivedOptions {
   // Named bases that cannot give a kind are an error; false: a note.
   bool strict = true;
   SueOptions sue;
+  // For every method the run holds a geometric verification of
+  // (/verification/<method>, core/jobs/verify_job.h): "<method>:inliers" and
+  // "<method>:rerank" (evaluation.md, "Geometric verification").
+  bool verified = true;
 };
+
+// The two methods derived from a verification of `base` (whose record
+// `base` is): ":inliers", its ranking with u = 1 / (1 + inliers of the
+// top-1); ":rerank", its top-k re-ordered by descending inliers (ties by
+// ascending distance, deeper ranks as they were), u from the new top-1.
+// A pair recorded as missing (-1) counts as 0 inliers.
+MethodRecord inliers_method(const MethodRecord& base, const VerificationRecord& v);
+MethodRecord rerank_method(const MethodRecord& base, const VerificationRecord& v);
 
 // The bases used when none are named: every stored method without a
 // variance of its own (the teachers, external descriptors without
 // variances), in run order.
 std::vector<std::string> default_derived_bases(const RunFile& run);
 
-// The name of a derived method: "<base>:<kind>".
+// The name of a derived method: "<base>:<kind>" (kinds "inliers" and
+// "rerank" for the verified ones).
 std::string derived_name(const std::string& base, DerivedKind kind);
 
 // Adds the derived methods to `run` (after its stored methods), replacing

@@ -134,6 +134,14 @@ EvaluatedRun evaluate_run(const RunFile& run, const EvaluateRunOptions& opt,
       KnnOptions ko;
       ko.k = max_n;
       r = partitioned_knn(ranker->db_mu, ranker->q_mu, ko, partition, ctx);
+      // A re-ranked method keeps its own order of the top-k it re-ranked
+      // (a permutation of the base's), the deeper ranks the base's.
+      for (int64_t q = 0; q < r.num_queries() && m->reranked_k > 0; ++q) {
+        for (int64_t j = 0; j < std::min(m->reranked_k, r.k()); ++j) {
+          r.preds(q, j) = m->retrieval.preds(q, j);
+          r.dists(q, j) = m->retrieval.dists(q, j);
+        }
+      }
     }
     try {
       if (m->is_derived()) {

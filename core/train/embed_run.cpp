@@ -107,35 +107,6 @@ int64_t block_rows_for(int64_t values_per_row, const EmbedRunOptions& opt) {
                             : std::max<int64_t>(1, kBlockBytes / (4 * values_per_row));
 }
 
-// The stored methods of `base`, the run file `from` read without its
-// descriptors, into `stream`: the queries, then the database, a block of
-// rows at a time, then the retrieval.
-void copy_methods(RunFileStream& stream, const RunFile& base, const fs::path& from,
-                  const EmbedRunOptions& opt, const JobContext& ctx) {
-  const RunFileRows rows(from);
-  const int64_t nq = base.dataset.num_queries(), ndb = base.dataset.num_db();
-  const MatrixF none;
-  for (const MethodRecord& m : base.methods) {
-    const bool db_variances = m.sigma_dim > 0 && rows.has(m.name, "db_sigma_sq");
-    const int id = stream.add_method(m, m.retrieval.k(), db_variances);
-    const int64_t block = block_rows_for(m.dim + m.sigma_dim, opt);
-    for (int64_t first = 0; first < nq; first += block) {
-      ctx.check_stop();
-      const int64_t n = std::min(block, nq - first);
-      stream.write_queries(id, rows.read(m.name, "q_mu", first, n),
-                           m.sigma_dim > 0 ? rows.read(m.name, "q_sigma_sq", first, n) : none);
-    }
-    for (int64_t first = 0; first < ndb; first += block) {
-      ctx.check_stop();
-      ctx.report(m.name + " copied", double(first), double(ndb));
-      const int64_t n = std::min(block, ndb - first);
-      stream.write_database(id, rows.read(m.name, "db_mu", first, n),
-                            db_variances ? rows.read(m.name, "db_sigma_sq", first, n) : none);
-    }
-    stream.write_retrieval(id, m.retrieval);
-  }
-}
-
 // A model's output for rows first.. of `what`: finite, variances not
 // negative; otherwise the weights themselves are damaged.
 void check_output(const Embeddings& e, int64_t first, const fs::path& file,
@@ -427,6 +398,7 @@ void collect_methods_and_curves(RunFile& run, MethodSink& sink,
   if (base) {
     run.methods = base->methods;
     run.training = base->training;
+    run.verification = base->verification;
   }
   for (MethodRecord& m : sink.methods) run.methods.push_back(std::move(m));
   for (size_t i = 0; i < models.size(); ++i) {
@@ -453,7 +425,10 @@ RunFile embed_into(const PlaceDataset& dataset, const std::vector<ModelSpec>& mo
   RunFile run = run_without_methods(dataset, opt, partition, base, ctx);
   std::unique_ptr<RunFileStream> stream;
   if (file) stream = std::make_unique<RunFileStream>(*file, run);
-  if (base) copy_methods(*stream, *base, *file, opt, ctx);
+  if (base) {
+    copy_stored_methods(*stream, *base, *file, opt.block_rows, ctx);
+    for (const VerificationRecord& v : base->verification) stream->write_verification(v);
+  }
   const int64_t ndb = dataset.num_db();
   const int64_t k = std::min(opt.k, ndb);
   MethodSink sink(stream.get(), ndb);

@@ -722,13 +722,18 @@ class CliTest : public QObject {
     Result r = run_stun(args);
     QVERIFY2(r.code == 0, qPrintable(r.err));
     for (const char* f :
-         {"/run.h5", "/metrics.json", "/teacher/best.pt", "/teacher/done.json", "/student/best.pt",
+         {"/run.h5", "/val_run.h5", "/synthcity.features.h5", "/report/decisions.json",
+          "/metrics.json", "/teacher/best.pt", "/teacher/done.json", "/student/best.pt",
           "/student/done.json", "/report/index.html", "/city/manifest.json"}) {
       QVERIFY2(QFile::exists(out + f), f);
     }
     const QJsonObject m = read_json(out + "/metrics.json")["methods"].toObject();
     QVERIFY(m.contains("teacher"));
     QVERIFY(m.contains("stun"));
+    // The teacher verified: its inlier-count and re-ranked methods.
+    QVERIFY(m.contains("teacher:inliers"));
+    QVERIFY(m.contains("teacher:rerank"));
+    QVERIFY2(r.out.contains("re-ranked by inliers: recall@1"), qPrintable(r.out));
     QVERIFY(r.out.contains("STUN ECE_r@1"));
     {
       // The report says when its run was made, as the run file does.
@@ -743,7 +748,8 @@ class CliTest : public QObject {
              qPrintable(r.out));
     r = run_stun(args, 540000);
     QVERIFY2(r.code == 0, qPrintable(r.err));
-    QCOMPARE(r.out.count("reusing"), 4);  // city, teacher, student, run file
+    // city, teacher, student, both run files and both runs' verification
+    QCOMPARE(r.out.count("reusing"), 7);
 
     // Other settings are never a silent reuse: another --set changes the
     // teacher's preset, another --seed the city; each is an error naming

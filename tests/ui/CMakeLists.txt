@@ -14,3 +14,5 @@ target_link_libraries(make_city_run_file PRIVATE stun_ui_test_fixture)
 stun_add_test(ui gui_embed SOURCES gui_embed_test.cpp LINKS stun_gui stun_train_jobs stun_train stun_ui_test_fixture)
 target_compile_definitions(test_ui_gui_embed PRIVATE QT_NO_KEYWORDS)
 add_dependencies(test_ui_gui stun)
+# Geometric verification and the accept rule in the window (offscreen).
+stun_add_test(ui gui_verify SOURCES gui_verify_test.cpp LINKS stun_gui stun_ui_test_fixture)

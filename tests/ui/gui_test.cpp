@@ -210,7 +210,7 @@ class GuiTest : public QObject {
     // default: every method without a variance).
     QCOMPARE(w_->view_as<ui::OverviewView>("overview")->table()->rowCount(), 6);
     QCOMPARE(w_->query_model()->rowCount(), int(w_->session()->run.dataset.num_queries()));
-    QCOMPARE(w_->tabs()->count(), 10);
+    QCOMPARE(w_->tabs()->count(), 11);
     QVERIFY(w_->recent_files().contains(QFileInfo(run_path_).absoluteFilePath()));
     QVERIFY(messages_.empty());
     // Every chart view has its figure (the training curves are in the file).
@@ -1415,7 +1415,7 @@ class GuiTest : public QObject {
   void screenshotsEveryView() {
     const QString out = dir_.filePath("shots");
     const QStringList files = w_->screenshot(out);
-    QCOMPARE(files.size(), 13);  // ten tabs, the pair view and both browsers
+    QCOMPARE(files.size(), 14);  // eleven tabs, the pair view and both browsers
     for (const QString& f : files) {
       QVERIFY2(testing::png_grey_stddev(f) > 1.0, qPrintable(f));
     }
@@ -1483,8 +1483,9 @@ class GuiTest : public QObject {
     QVERIFY2(messages_.empty(), qPrintable(messages_.empty() ? "" : messages_.front().text));
     QCOMPARE(loaded.count(), 1);
     QCOMPARE(w_->session()->path, o.out / "run.h5");
-    // teacher and stun, and the teacher's derived L2, PA and SUE
-    QCOMPARE(w_->view_as<ui::OverviewView>("overview")->table()->rowCount(), 5);
+    // teacher and stun, the teacher's derived L2, PA and SUE, and its
+    // verified inliers and re-ranking
+    QCOMPARE(w_->view_as<ui::OverviewView>("overview")->table()->rowCount(), 7);
     QVERIFY(fs::exists(o.out / "metrics.json"));
     QVERIFY(!dialog || !dialog->isVisible());  // closed when the run opened
     QCOMPARE(ended.count(), 2);                // the pipeline, then opening its run

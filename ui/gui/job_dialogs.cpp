@@ -4,6 +4,7 @@
 #include <QComboBox>
 #include <QDialogButtonBox>
 #include <QDir>
+#include <QDoubleSpinBox>
 #include <QFileDialog>
 #include <QFormLayout>
 #include <QHBoxLayout>
@@ -247,6 +248,105 @@ TrainRequest TrainDialog::request() const {
   r.loss = loss_->currentText().toStdString();
   r.epochs = epochs_->value();
   r.resume = resume_->isChecked();
+  return r;
+}
+
+VerifyDialog::VerifyDialog(const std::vector<std::pair<std::string, int64_t>>& methods,
+                           QWidget* parent)
+    : QDialog(parent),
+      methods_(methods),
+      method_(new QComboBox),
+      k_(new QSpinBox),
+      features_(new QComboBox),
+      max_features_(new QSpinBox),
+      upscale_(new QDoubleSpinBox),
+      model_(new QComboBox),
+      ratio_(new QDoubleSpinBox),
+      threshold_(new QDoubleSpinBox) {
+  setWindowTitle(tr("Verify matches with local features"));
+  // Defaults, choices, ranges and tooltips from the one description of the
+  // options (core/jobs/verify_job.h), which `stun verify` parses into.
+  VerifyRequest defaults;
+  OptionDocs docs;
+  defaults.describe(docs);
+  auto setup_int = [&docs](QSpinBox* box, const char* option, int value) {
+    const OptionDoc& d = docs.at(option).doc;
+    box->setObjectName(QString("verify_") + option);
+    box->setRange(int(d.min.value_or(0)), int(d.max.value_or(1e9)));
+    box->setValue(value);
+    box->setToolTip(QString::fromStdString(d.help));
+  };
+  auto setup_real = [&docs](QDoubleSpinBox* box, const char* option, double value, int decimals) {
+    const OptionDoc& d = docs.at(option).doc;
+    box->setObjectName(QString("verify_") + option);
+    box->setDecimals(decimals);
+    box->setRange(d.min.value_or(0), d.max.value_or(1e9));
+    box->setSingleStep(decimals > 1 ? 0.05 : 0.5);
+    box->setValue(value);
+    box->setToolTip(QString::fromStdString(d.help));
+  };
+  auto setup_choice = [&docs](QComboBox* box, const char* option, const std::string& value) {
+    const OptionDoc& d = docs.at(option).doc;
+    box->setObjectName(QString("verify_") + option);
+    for (const std::string& c : d.choices) box->addItem(QString::fromStdString(c));
+    box->setCurrentText(QString::fromStdString(value));
+    box->setToolTip(QString::fromStdString(d.help));
+  };
+  method_->setObjectName("verify_method");
+  method_->setToolTip(QString::fromStdString(docs.at("method").doc.help));
+  for (const auto& [name, k] : methods_)
+    method_->addItem(shown_text(name), QString::fromStdString(name));
+  const int teacher = method_->findData(QString::fromStdString(defaults.method));
+  if (teacher >= 0) method_->setCurrentIndex(teacher);
+  setup_int(k_, "k", int(defaults.k));
+  setup_choice(features_, "features", defaults.features);
+  setup_int(max_features_, "max-features", defaults.max_features);
+  setup_real(upscale_, "upscale", defaults.upscale, 2);
+  setup_choice(model_, "model", defaults.model);
+  setup_real(ratio_, "ratio", defaults.ratio, 2);
+  setup_real(threshold_, "threshold", defaults.threshold_px, 1);
+  auto* form = new QFormLayout;
+  form->addRow(tr("method"), method_);
+  form->addRow(tr("matches per query (k)"), k_);
+  form->addRow(tr("local features"), features_);
+  form->addRow(tr("features per image at most"), max_features_);
+  form->addRow(tr("upscale images by"), upscale_);
+  form->addRow(tr("geometric model"), model_);
+  form->addRow(tr("ratio test"), ratio_);
+  form->addRow(tr("inlier threshold (px)"), threshold_);
+  auto* note = new QLabel(
+      tr("The inlier counts are stored in the run file; the methods METHOD:inliers and "
+         "METHOD:rerank appear when it is opened again. Features are cached beside the run, "
+         "so a cancelled job resumes."));
+  note->setWordWrap(true);
+  auto* layout = new QVBoxLayout(this);
+  layout->addLayout(form);
+  layout->addWidget(note);
+  layout->addWidget(ok_cancel(this));
+  connect(method_, &QComboBox::currentIndexChanged, this, &VerifyDialog::method_changed);
+  method_changed();
+  resize(520, sizeHint().height());
+}
+
+void VerifyDialog::method_changed() {
+  const int i = method_->currentIndex();
+  if (i < 0 || size_t(i) >= methods_.size()) return;
+  const int64_t big_k = methods_[size_t(i)].second;
+  const int keep = k_->value();
+  k_->setMaximum(int(std::max<int64_t>(1, big_k)));
+  k_->setValue(std::min(keep, k_->maximum()));
+}
+
+VerifyRequest VerifyDialog::request() const {
+  VerifyRequest r;
+  r.method = method_->currentData().toString().toStdString();
+  r.k = k_->value();
+  r.features = features_->currentText().toStdString();
+  r.max_features = max_features_->value();
+  r.upscale = upscale_->value();
+  r.model = model_->currentText().toStdString();
+  r.ratio = ratio_->value();
+  r.threshold_px = threshold_->value();
   return r;
 }
 

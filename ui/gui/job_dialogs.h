@@ -9,10 +9,12 @@
 
 #include "core/jobs/embed_job.h"
 #include "core/jobs/train_job.h"
+#include "core/jobs/verify_job.h"
 
 QT_BEGIN_NAMESPACE
 class QCheckBox;
 class QComboBox;
+class QDoubleSpinBox;
 class QLabel;
 class QLineEdit;
 class QSpinBox;
@@ -62,6 +64,30 @@ class TrainDialog : public QDialog {
   QCheckBox* resume_;
   QCheckBox* add_;
   QString default_out_;  // the output folder the method filled in
+};
+
+// Methods > Verify matches: the settings of `stun verify` (VerifyRequest,
+// described once), for one of the open run's stored methods.
+class VerifyDialog : public QDialog {
+  Q_OBJECT
+ public:
+  // `methods`: the run's stored methods with the depth K each stores.
+  VerifyDialog(const std::vector<std::pair<std::string, int64_t>>& methods,
+               QWidget* parent = nullptr);
+  VerifyRequest request() const;
+
+ private:
+  void method_changed();
+
+  std::vector<std::pair<std::string, int64_t>> methods_;
+  QComboBox* method_;
+  QSpinBox* k_;
+  QComboBox* features_;
+  QSpinBox* max_features_;
+  QDoubleSpinBox* upscale_;
+  QComboBox* model_;
+  QDoubleSpinBox* ratio_;
+  QDoubleSpinBox* threshold_;
 };
 
 }  // namespace stun::ui

@@ -32,6 +32,7 @@
 #include "core/jobs/derived_methods.h"
 #include "core/jobs/embed_job.h"
 #include "core/jobs/method_comparison.h"
+#include "core/jobs/verify_job.h"
 #include "ui/job_runner.h"
 
 namespace stun {
@@ -97,6 +98,12 @@ class MainWindow : public QMainWindow {
   // it again; result_added names them. False when no run is open or a job
   // is running.
   bool add_to_open_run(const std::vector<std::filesystem::path>& checkpoints);
+  // Methods > Verify matches: geometric verification of a stored method of
+  // the open run (core/jobs/verify_job.h) as a job; the run is reopened
+  // with METHOD:inliers and METHOD:rerank when it ends. False when a job
+  // is running or no run is open.
+  bool verify_open_run(const VerifyRequest& request);
+  void choose_verification();
   // Runs the demo pipeline (core/jobs/demo) in the background with its log
   // in a dialog, then opens its run file. False when a job is running.
   bool run_demo();

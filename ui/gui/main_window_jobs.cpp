@@ -20,6 +20,7 @@
 #include "core/torchio/numpy_pickle.h"
 #include "core/util/error.h"
 #include "core/util/output_set.h"
+#include "core/util/text.h"
 #include "ui/charts/export.h"
 #include "ui/charts/gallery.h"
 #include "ui/charts/style.h"
@@ -42,6 +43,7 @@ const char* const kLoadJob = "load";
 const char* const kEmbedJob = "embed";
 const char* const kTrainJob = "training";
 const char* const kDemoJob = "demo";
+const char* const kVerifyJob = "verification";
 
 }  // namespace
 
@@ -348,6 +350,54 @@ bool MainWindow::add_to_open_run(const std::vector<std::filesystem::path>& check
     *names = add_to_run_file(path, checkpoints, 40, ctx);
   };
   return start_job(kEmbedJob, tr("adding to the run"), std::move(job), std::move(h));
+}
+
+void MainWindow::choose_verification() {
+  if (!session_) return;
+  std::vector<std::pair<std::string, int64_t>> methods;
+  for (const MethodRecord& m : session_->run.methods)
+    if (!m.is_derived()) methods.emplace_back(m.name, m.retrieval.k());
+  VerifyDialog dialog(methods, this);
+  if (dialog.exec() != QDialog::Accepted) return;
+  verify_open_run(dialog.request());
+}
+
+bool MainWindow::verify_open_run(const VerifyRequest& request) {
+  if (!session_) return false;
+  const std::filesystem::path path = session_->path;
+  auto result = std::make_shared<VerifyResult>();
+  JobHandlers h;
+  h.finished = [this, path, result] {
+    QString text = tr("verified %1's top-%2 in %3 s (%4 of %5 images from the cache)")
+                       .arg(shown_text(result->record.method))
+                       .arg(result->record.inliers.cols)
+                       .arg(result->feature_seconds + result->pair_seconds, 0, 'f', 1)
+                       .arg(result->images_cached)
+                       .arg(result->images);
+    statusBar()->showMessage(text, 10000);
+    if (!result->notes.empty()) {
+      QStringList notes;
+      for (const auto& n : result->notes) notes << QString::fromStdString(shown(n, Newlines::Keep));
+      show_message(this, MessageKind::Warning, tr("Verification"), notes.join("\n\n"));
+    }
+    const QString file = QString::fromStdString(path.string());
+    QTimer::singleShot(0, this, [this, file] { open_file(file); });
+  };
+  h.failed = [this](const QString& message) {
+    show_message(this, MessageKind::Error, tr("Verification failed"), message);
+  };
+  VerifyOptions options;
+  try {
+    options = request.options();
+  } catch (const StunError& e) {
+    show_message(this, MessageKind::Error, tr("Verification"), QString::fromStdString(e.what()));
+    return false;
+  }
+  auto job = [path, options, result](const JobContext& ctx) {
+    *result = verify_run_file(path, options, ctx);
+  };
+  return start_job(kVerifyJob, tr("verifying %1").arg(shown_text(request.method)), std::move(job),
+                   std::move(h));
 }
 
 void MainWindow::show_live_curves(const TrainingCurves& curves) {

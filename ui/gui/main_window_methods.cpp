@@ -41,6 +41,21 @@ void MainWindow::rebuild_methods_menu() {
     ++added;
   }
   if (added == 0) methods_menu_->addAction(tr("(no methods)"))->setEnabled(false);
+  methods_menu_->addSeparator();
+  QAction* verify = methods_menu_->addAction(tr("Verify matches with local features..."));
+  verify->setObjectName("methods_verify");
+  verify->setToolTip(
+      tr("Geometric verification of a method's top-k (SIFT or ORB, USAC MAGSAC++): adds "
+         "METHOD:inliers and METHOD:rerank, as stun verify"));
+  connect(verify, &QAction::triggered, this, &MainWindow::choose_verification,
+          Qt::QueuedConnection);
+  for (const VerificationRecord& v : session_->run.verification) {
+    QAction* info = methods_menu_->addAction(tr("  %1: top-%2 verified (%3)")
+                                                 .arg(shown_text(v.method))
+                                                 .arg(v.inliers.cols)
+                                                 .arg(shown_text(v.features)));
+    info->setEnabled(false);
+  }
 }
 
 bool MainWindow::set_derived_enabled(const QString& base, bool on) {

@@ -18,6 +18,7 @@
 #include "core/jobs/figure_data.h"
 #include "ui/charts/style.h"
 #include "ui/gui/image_cache.h"
+#include "ui/gui/match_window.h"
 #include "ui/gui/message.h"
 #include "ui/gui/query_selection.h"
 #include "ui/gui/session.h"
@@ -96,6 +97,13 @@ PairView::PairView(ImageCache* cache, QWidget* parent)
       tr("Write one image per selected query (the current one when none is selected): the "
          "query beside its top-k matches, as stun export pairs"));
   connect(export_button, &QPushButton::clicked, this, &PairView::export_requested);
+  auto* matches_button = new QPushButton(tr("Matches..."));
+  matches_button->setObjectName("pair_matches");
+  matches_button->setToolTip(
+      tr("The local-feature matches between the query and its top-1 (SIFT, the fit's inliers "
+         "as lines), with the settings of the run's verification"));
+  connect(matches_button, &QPushButton::clicked, this, [this] { open_matches(1); });
+  top->addWidget(matches_button);
   top->addWidget(export_button);
   row_ = new QHBoxLayout;
   row_->setSpacing(10);
@@ -181,6 +189,7 @@ void PairView::restore_settings(const QSettings& settings) {
 View* make_pair_view() { return new PairView; }
 
 void PairView::set_session(const Session* session, int method) {
+  if (session != session_) emit session_going();
   session_ = session;
   method_ = method;
   query_ = -1;
@@ -263,25 +272,40 @@ void PairView::rebuild() {
     row->insertWidget(row->count() - 1, tile);
     list.append(tile);
   };
-  auto add_matches = [&](QHBoxLayout* row, QList<PairTile*>& list, const Retrieval& ranking) {
+  // The stored inlier count of (q, db), when the run verified the
+  // method's ranking (or its base's).
+  auto inliers_of = [&](const MethodRecord& rec, int64_t db) -> int64_t {
+    const std::string verified = rec.is_derived() ? rec.base : rec.name;
+    const VerificationRecord* v = session_->run.find_verification(verified);
+    const MethodRecord* base = session_->run.find_method(verified);
+    if (!v || !base) return -2;
+    for (int64_t i = 0; i < v->inliers.cols; ++i)
+      if (base->retrieval.preds(q, i) == db) return v->inliers(q, i);
+    return -2;
+  };
+  auto add_matches = [&](QHBoxLayout* row, QList<PairTile*>& list, const MethodRecord& rec) {
+    const Retrieval& ranking = rec.retrieval;
     const int k = std::min<int>(k_->value(), int(ranking.k()));
     for (int i = 0; i < k; ++i) {
       const int64_t db = ranking.preds(q, i);
       const bool ok = session_->evaluated.positives.contains(q, db);
+      const int64_t inl = inliers_of(rec, db);
+      QString caption = tr("#%1  db %2\ndistance %3\n%4 m from query")
+                            .arg(i + 1)
+                            .arg(db)
+                            .arg(double(ranking.dists(q, i)), 0, 'f', 4)
+                            .arg(metres_between(d, q, db), 0, 'f', 1);
+      if (inl >= 0) caption += tr(", %1 inliers").arg(inl);
+      if (inl == -1) caption += tr(", image missing");
       add(row, list, d.db_root, d.db_images[size_t(db)], ok ? kCorrectColour : kWrongColour,
-          tr("#%1  db %2\ndistance %3\n%4 m from query")
-              .arg(i + 1)
-              .arg(db)
-              .arg(double(ranking.dists(q, i)), 0, 'f', 4)
-              .arg(metres_between(d, q, db), 0, 'f', 1));
+          caption);
     }
   };
   add(row_, tiles_, d.q_root, d.q_images[size_t(q)], kQueryColour,
       tr("query %1\nuncertainty %2").arg(q).arg(u));
-  add_matches(row_, tiles_, r);
+  add_matches(row_, tiles_, *m.record);
   if (two) {
     const MethodData& b = session_->methods[size_t(second_)];
-    const Retrieval& rb = b.record->retrieval;
     const QString ub =
         b.eval->has_uncertainty ? QString::number(b.eval->u[size_t(q)], 'g', 6) : tr("none");
     const bool culled = positives == 0;
@@ -293,7 +317,7 @@ void PairView::rebuild() {
                  culled ? tr("not evaluated")
                  : ok   ? tr("right")
                         : tr("wrong")));
-    add_matches(second_row_, second_tiles_, rb);
+    add_matches(second_row_, second_tiles_, *b.record);
     header_->setText(header_->text() + tr(" &nbsp; below: <b>%1</b>").arg(b.label.toHtmlEscaped()));
   }
 }
@@ -337,6 +361,20 @@ QDialog* show_full_image(QWidget* parent, const QString& path) {
 }
 
 void PairView::show_full(const QString& path) { show_full_image(this, path); }
+
+MatchWindow* PairView::open_matches(int rank) {
+  if (!session_ || method_ < 0 || query_ < 0) {
+    show_message(this, MessageKind::Information, tr("Matches"),
+                 tr("Select a query first (in the browser, the map or a reliability bin)."));
+    return nullptr;
+  }
+  auto* w = new MatchWindow(*session_, method_, query_, rank, this);
+  w->setAttribute(Qt::WA_DeleteOnClose);
+  // The window reads the session: it goes when the session does.
+  connect(this, &PairView::session_going, w, &QWidget::close);
+  w->show();
+  return w;
+}
 
 void PairView::keyPressEvent(QKeyEvent* event) {
   switch (event->key()) {

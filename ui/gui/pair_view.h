@@ -24,6 +24,7 @@ QT_END_NAMESPACE
 namespace stun::ui {
 
 class ImageCache;
+class MatchWindow;
 class QuerySelection;
 struct Session;
 
@@ -106,6 +107,9 @@ class PairView : public QWidget, public View {
   const QList<PairTile*>& tiles() const { return tiles_; }
   // The second method's matches by rank (empty without a second method).
   const QList<PairTile*>& second_tiles() const { return second_tiles_; }
+  // The "Matches..." button: the match window of the current query and its
+  // match of this rank (null, with a message, when no query is shown).
+  MatchWindow* open_matches(int rank = 1);
 
  Q_SIGNALS:
   // The Export button: write the selected queries' matches (MainWindow
@@ -115,6 +119,8 @@ class PairView : public QWidget, public View {
   void step(int delta);
   // The number of matches shown changed (the database browser follows it).
   void k_changed(int k);
+  // The session shown is about to change (match windows close).
+  void session_going();
 
  protected:
   void keyPressEvent(QKeyEvent* event) override;

@@ -4,3 +4,4 @@ stun_add_test(jobs stun_pickle SOURCES stun_pickle_test.cpp LINKS stun_jobs stun
 stun_add_test(jobs pooled_run SOURCES pooled_run_test.cpp LINKS stun_jobs stun_retrieval stun_io stun_eval)
 stun_add_test(jobs database_stats SOURCES database_stats_test.cpp LINKS stun_jobs stun_io stun_eval)
 stun_add_test(jobs method_comparison SOURCES method_comparison_test.cpp LINKS stun_jobs stun_io stun_eval)
+stun_add_test(jobs verify_job SOURCES verify_job_test.cpp LINKS stun_jobs stun_verify stun_io stun_eval opencv_imgcodecs opencv_imgproc)
