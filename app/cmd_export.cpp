@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -37,6 +38,7 @@ struct ExportArgs {
   bool only_wrong = false;
   bool force = false;
   int64_t most_uncertain = 0;
+  std::string queries;  // --queries: these query indices, comma separated
   double dpi = 150.0;
   std::string platform;
   bool local_features = false;
@@ -61,7 +63,21 @@ int export_pairs(const RunFile& run, const std::string& method, const ExportArgs
   const std::vector<ui::MethodData> md = ui::method_data(run, ev);
   if (most > 0 && !md.front().eval->has_uncertainty)
     throw StunError("--most-uncertain: method '" + method + "' has no uncertainty");
-  const std::vector<int64_t> queries = ui::queries_to_export(md.front(), a.only_wrong, most);
+  std::vector<int64_t> queries;
+  if (a.has("queries")) {
+    if (a.only_wrong || most > 0)
+      throw StunError("--queries names the queries; --only-wrong and --most-uncertain choose them");
+    for (const std::string& t : split_list(a.queries)) {
+      char* end = nullptr;
+      const long long q = std::strtoll(t.c_str(), &end, 10);
+      if (t.empty() || *end != '\0' || q < 0 || q >= run.dataset.num_queries())
+        throw StunError("--queries: '" + shown(t) + "' is not a query index (0.." +
+                        std::to_string(run.dataset.num_queries() - 1) + ")");
+      queries.push_back(q);
+    }
+  } else {
+    queries = ui::queries_to_export(md.front(), a.only_wrong, most);
+  }
   OutputFolder folder(a.out, {"stun export pairs", a.run, {"q*.png"}}, a.force);
   auto app = make_application(a.platform);
   folder.begin();
@@ -191,6 +207,7 @@ Run define_export(CLI::App& cmd) {
           .at_least(0),
       a->most_uncertain);
   o.real(OptionDoc("dpi", "D", "pairs: PNG resolution").in_range(10, 1200), a->dpi);
+  o.text(OptionDoc("queries", "LIST", "pairs: these query indices (comma separated)"), a->queries);
   o.flag(OptionDoc("local-features", "",
                    "pairs: the query and its top-1 with their local-feature matches (the fit's "
                    "inliers as lines, the rest faint; the run's verification settings), as the "

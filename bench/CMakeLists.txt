@@ -40,3 +40,9 @@ target_link_libraries(bench_verify PRIVATE stun_verify stun_synth opencv_imgcode
 target_include_directories(bench_verify PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(bench_verify PRIVATE
   STUN_VERIFY_REFERENCE="${PROJECT_SOURCE_DIR}/bench/verify_reference.py")
+
+# stun verify at Pittsburgh30k size (10,000 + 7,000 rendered 640 x 480
+# views, top-10): seconds per phase, peak memory, the warm cache's rerun.
+add_executable(bench_verify_scale verify_scale_bench.cpp)
+target_link_libraries(bench_verify_scale PRIVATE stun_jobs stun_synth opencv_imgcodecs OpenMP::OpenMP_CXX)
+target_include_directories(bench_verify_scale PRIVATE ${PROJECT_SOURCE_DIR})

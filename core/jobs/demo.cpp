@@ -193,9 +193,10 @@ struct Pipeline {
   void verify_teacher() {
     VerifyOptions vo;
     vo.method = "teacher";
-    vo.features.upscale = o.verify_upscale;
+    vo.features = o.verify_features;
+    vo.matching = o.verify_matching;
     stage(5, "geometric verification of the teacher's top-" + std::to_string(vo.k) + " (" +
-                 vo.features.describe() + ") on both runs");
+                 vo.features.describe() + "; " + to_string(vo.matching.model) + ") on both runs");
     const auto t0 = Clock::now();
     for (auto [run, path] : {std::pair{&result.run, &result.run_path},
                              {&result.calibration, &result.calibration_path}}) {

@@ -24,17 +24,32 @@
 #include "core/train/student.h"
 #include "core/train/teacher.h"
 #include "core/util/progress.h"
+#include "core/verify/local_features.h"
 
 namespace stun {
+
+inline FeatureOptions demo_verify_features() {
+  FeatureOptions f;
+  f.kind = FeatureKind::Orb;
+  f.upscale = 2.0;
+  return f;
+}
+inline MatchOptions demo_verify_matching() {
+  MatchOptions m;
+  m.model = GeometricModel::Homography;
+  return m;
+}
 
 struct DemoOptions {
   std::filesystem::path out = "stun-demo";
   std::string city_preset = "demo";  // synthetic city preset: demo, tiny or pitts30k
   Preset preset = preset_by_name("cpu");
   uint64_t seed = 1;
-  // The verification's upscaling of the city's small images (chosen on the
-  // validation split: docs/results.md, "Geometric verification").
-  double verify_upscale = 1.0;
+  // The teacher's verification (stage 5): ORB at twice the city's 128 x 96
+  // and a homography, chosen on the validation split among SIFT and ORB at
+  // 1x-3x with either model (docs/results/verification_settings.md).
+  FeatureOptions verify_features = demo_verify_features();
+  MatchOptions verify_matching = demo_verify_matching();
 };
 
 // What the pipeline tells its caller as it goes, on the job's thread. Every

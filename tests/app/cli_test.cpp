@@ -491,6 +491,20 @@ class CliTest : public QObject {
                   path("wrong"), "--platform", "offscreen"});
     QVERIFY2(r.code == 0, qPrintable(r.err));
     QCOMPARE(QDir(path("wrong")).entryList({"q*.png"}).size(), wrong);
+    // Named queries; their local-feature matches (the images are missing
+    // here, so the figure says so); a query index outside the run refused.
+    r = run_stun({"export", "pairs", path("pk.h5"), "--queries", "0,2", "--local-features", "--out",
+                  path("named"), "--platform", "offscreen"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QCOMPARE(QDir(path("named")).entryList({"q*.png"}),
+             QStringList({"q000000.png", "q000002.png"}));
+    QVERIFY2(r.out.contains("local-feature matches") && r.out.contains("missing images"),
+             qPrintable(r.out));
+    r = run_stun({"export", "pairs", path("pk.h5"), "--queries", "0,999999", "--out",
+                  path("named2"), "--platform", "offscreen"});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("'999999' is not a query index"), qPrintable(r.err));
+    QVERIFY(!QDir(path("named2")).exists());
     // Bad input: named, exit 1, no file.
     r = run_stun(
         {"export", "predictions", path("pk.h5"), "--method", "nobody", "--out", path("none.csv")});
