@@ -65,7 +65,8 @@ std::string join(const std::vector<std::string>& items) {
 // the lists that become its fields, as text initialised from them.
 struct ExperimentArgs {
   Table1Options options;
-  fs::path data, db_root, q_root;
+  fs::path data, db_root, q_root, pretrain_data;
+  int64_t pretrain_seed = int64_t(options.pretrain_seed);
   std::string preset = "cpu";
   std::vector<std::string> overrides;  // --set FIELD=VALUE
   std::string seeds, methods;
@@ -95,6 +96,12 @@ Table1Options table1_options(const ExperimentArgs& a) {
   o.preset = preset_with(a.preset, a.overrides);
   o.seeds = parse_seeds(a.seeds);
   o.nuisance_csv = nuisance_file(a.data);
+  if (!a.pretrain_data.empty()) {
+    o.pretrain_data = a.pretrain_data;
+    o.pretrain_seed = uint64_t(a.pretrain_seed);
+    o.pretrain_train = split_from(a.pretrain_data, "train", {}, {});
+    o.pretrain_val = split_from(a.pretrain_data, "val", {}, {});
+  }
   o.methods = split_list(a.methods);
   if (a.baselines_from_scratch) o.baselines_from_teacher = false;
   o.derived = derived_options(*a.cmd, a.derived, a.options.derived.bases);
@@ -220,6 +227,13 @@ Run define_experiment(CLI::App& cmd) {
                          "stun_trained_init(_last), stun_nll(_last)"),
                a->methods);
   cmd.get_option("--methods")->default_str("the experiment's rows");
+  options.path(OptionDoc("pretrain-data", "STRUCT_DIR",
+                         "pretrain on this disjoint corpus first (e.g. another synthetic city): "
+                         "every teacher is fine-tuned from it and every student starts from it, "
+                         "as the paper's start from ImageNet (empty: random starts)"),
+               a->pretrain_data);
+  options.integer(OptionDoc("pretrain-seed", "S", "seed of the pretraining").at_least(0),
+                  a->pretrain_seed);
   options.integer(OptionDoc("mc-passes", "N", "MC Dropout passes at test time"), t.mc_passes);
   options.real(OptionDoc("dropout", "P", "MC Dropout probability"), t.dropout_p);
   options.flag(OptionDoc("baselines-from-scratch", "",

@@ -70,17 +70,13 @@ def cleaning_gain(u, correct, removed=0.9):
     return float(correct[keep].mean() - correct.mean())
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("run")
-    ap.add_argument("--markdown", action="store_true", help="print a Markdown table")
-    ap.add_argument("--residual", action="append", default=[], metavar="STUDENT=TEACHER",
-                    help="also score ||mu_S - mu_T|| of these two methods (repeatable)")
-    a = ap.parse_args()
+def score_run(path, residual=()):
+    """Rows (method, uncertainty, base rate, AUC-PR, cleaning gain, u min, u max)
+    of every method of a run file, and of each STUDENT=TEACHER residual."""
     try:
-        f = h5py.File(a.run, "r")
+        f = h5py.File(path, "r")
     except OSError as e:
-        sys.exit(f"{a.run}: cannot open as HDF5: {e}")
+        sys.exit(f"{path}: cannot open as HDF5: {e}")
     rows = []
     with f:
         for name in f["methods"]:
@@ -100,17 +96,28 @@ def main():
                 u = g["q_sigma_sq"][()].astype(np.float64).mean(axis=1)[has_pos]
                 rows.append((name, "sigma^2", base, auc_pr(u, correct),
                              cleaning_gain(u, correct), u.min(), u.max()))
-        for pair in a.residual:
+        for pair in residual:
             student, _, teacher = pair.partition("=")
             if student not in f["methods"] or teacher not in f["methods"]:
-                sys.exit(f"{a.run}: --residual {pair}: no such methods")
+                sys.exit(f"{path}: --residual {pair}: no such methods")
             g = f["methods"][student]
             correct, has_pos = correct_top1(f, g["preds"][()])
             correct = correct[has_pos]
             diff = g["q_mu"][()].astype(np.float64) - f["methods"][teacher]["q_mu"][()]
             r = np.linalg.norm(diff, axis=1)[has_pos]
-            rows.append((student, f"\u2016mu - mu_{teacher}\u2016", correct.mean(), auc_pr(r, correct),
-                         cleaning_gain(r, correct), r.min(), r.max()))
+            rows.append((student, f"\u2016mu - mu_{teacher}\u2016", correct.mean(),
+                         auc_pr(r, correct), cleaning_gain(r, correct), r.min(), r.max()))
+    return rows
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("run")
+    ap.add_argument("--markdown", action="store_true", help="print a Markdown table")
+    ap.add_argument("--residual", action="append", default=[], metavar="STUDENT=TEACHER",
+                    help="also score ||mu_S - mu_T|| of these two methods (repeatable)")
+    a = ap.parse_args()
+    rows = score_run(a.run, a.residual)
     if a.markdown:
         print("| method | uncertainty | recall@1 (base rate) | AUC-PR | cleaning + | u range |")
         print("|---|---|---|---|---|---|")

@@ -13,3 +13,12 @@ def replace_block(path, name, text):
     s = s[: i + len(begin)] + "\n" + text.rstrip("\n") + "\n" + s[j:]
     with open(path, "w") as f:
         f.write(s)
+
+
+def write_or_print(path, name, lines):
+    """The generated block `name` of the Markdown file `path` becomes
+    `lines`; without a path, they are printed."""
+    if path:
+        replace_block(path, name, "\n".join(lines))
+    else:
+        print("\n".join(lines))

@@ -17,6 +17,7 @@
 #include "core/train/student.h"
 #include "core/train/teacher.h"
 #include "core/util/atomic_file.h"
+#include "core/util/clock.h"
 #include "core/util/error.h"
 #include "core/util/json_text.h"
 
@@ -100,10 +101,11 @@ struct SeedModels {
 class SeedRun {
  public:
   SeedRun(const Table1Options& opt, const JobContext& ctx, const std::vector<std::string>& methods,
-          size_t seed_index, Table1Result& result)
+          size_t seed_index, fs::path pretrained, Table1Result& result)
       : opt_(opt),
         ctx_(ctx),
         methods_(methods),
+        pretrained_(std::move(pretrained)),
         first_(seed_index == 0),
         seed_(opt.seeds[seed_index]),
         dir_(opt.out_dir / ("seed" + std::to_string(seed_))),
@@ -164,8 +166,11 @@ class SeedRun {
     o.skip_bad_images = opt_.skip_bad_images;
   }
 
+  // Starts from `init` when given (a baseline from the seed's teacher),
+  // else from the experiment's pretrained net, else from random weights.
   fs::path teacher(const std::string& name, const std::string& loss, const std::string& method,
-                   const fs::path& pretrained = {}) {
+                   const fs::path& init = {}) {
+    const fs::path pretrained = init.empty() ? pretrained_ : init;
     nlohmann::ordered_json settings{{"method", method}, {"loss", loss}};
     if (method == "mc_dropout") settings["dropout_p"] = opt_.dropout_p;
     if (!pretrained.empty()) settings["pretrained"] = fs::absolute(pretrained).string();
@@ -356,6 +361,7 @@ class SeedRun {
   const Table1Options& opt_;
   const JobContext& ctx_;
   const std::vector<std::string>& methods_;
+  const fs::path pretrained_;  // the experiment's pretrained net, or empty
   const bool first_;
   const uint64_t seed_;
   const fs::path dir_;
@@ -383,12 +389,49 @@ std::vector<NuisanceRow> mean_nuisance(const std::vector<Table1SeedResult>& seed
 
 }  // namespace
 
+// The experiment's pretraining stage (Table1Options::pretrain_data): a
+// triplet teacher on the corpus, reused when finished with the same
+// settings; its best checkpoint, or empty without a corpus.
+fs::path pretrained_net(const Table1Options& opt, const JobContext& ctx, Table1Result& result) {
+  if (opt.pretrain_data.empty()) return {};
+  const StageDir stage(opt.out_dir / "pretrain",
+                       {{"method", "teacher"},
+                        {"loss", "triplet"},
+                        {"data", fs::absolute(opt.pretrain_data).string()},
+                        {"preset", to_json(opt.preset)},
+                        {"seed", opt.pretrain_seed},
+                        {"max_steps_per_epoch", opt.max_steps_per_epoch}});
+  if (stage.finished()) {
+    if (opt.log) opt.log("pretrain: reused " + (stage.dir() / "best.pt").string());
+    return stage.dir() / "best.pt";
+  }
+  TeacherTrainOptions o;
+  o.train = opt.pretrain_train;
+  o.val = opt.pretrain_val;
+  o.preset = opt.preset;
+  o.loss = "triplet";
+  o.out_dir = stage.dir();
+  o.seed = opt.pretrain_seed;
+  o.resume = stage.resumable();
+  o.max_steps_per_epoch = opt.max_steps_per_epoch;
+  o.skip_bad_images = opt.skip_bad_images;
+  const auto t0 = Clock::now();
+  const fs::path best = train_teacher(o, ctx).best_checkpoint;
+  const double secs = seconds_since(t0);
+  stage.mark_finished(best, secs);
+  result.stage_seconds["pretrain"] = secs;
+  if (opt.log)
+    opt.log("pretrain trained in " + minutes(secs) + " on " + opt.pretrain_data.string());
+  return best;
+}
+
 Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
   const std::vector<std::string> methods = checked_methods(opt);
   fs::create_directories(opt.out_dir);
   Table1Result result;
+  const fs::path pretrained = pretrained_net(opt, ctx, result);
   for (size_t si = 0; si < opt.seeds.size(); ++si) {
-    Table1SeedResult sr = SeedRun(opt, ctx, methods, si, result).run();
+    Table1SeedResult sr = SeedRun(opt, ctx, methods, si, pretrained, result).run();
     result.seeds.push_back(std::move(sr));
   }
   const std::string& x = opt.experiment;

@@ -13,6 +13,8 @@
 //   seed<S>/run.h5, seed<S>/table1.{csv,md,tex}, seed<S>/nuisance.{csv,md}
 //   table1.{csv,md,tex}   mean (and, with several seeds, +- standard deviation)
 //   nuisance.{csv,md}     Spearman rho of uncertainty vs. each nuisance, mean over seeds
+//   pretrain/{best.pt,...} with pretraining: the net every seed's teachers
+//                          are fine-tuned from and its students start from
 //
 // This header has no torch: the CLI and GUI include it.
 
@@ -94,6 +96,16 @@ struct Table1Options {
   DerivedOptions derived = default_table1_derived();
   int64_t max_steps_per_epoch = 0;  // 0: full epochs (tests use a few)
   bool skip_bad_images = false;
+  // The paper's pretrained start, emulated (its networks start from
+  // ImageNet): with a pretraining corpus, a triplet teacher is first trained
+  // on it, once for the experiment (out_dir/pretrain, seed pretrain_seed,
+  // the same preset), and every teacher of every seed is fine-tuned from it
+  // (baselines from scratch included); the students start from it, as they
+  // start from their teacher's initial weights. Empty pretrain_data: random
+  // starts. The corpus must not overlap the dataset (another synthetic city).
+  std::filesystem::path pretrain_data;        // recorded in the stages' settings
+  PlaceDataset pretrain_train, pretrain_val;  // image roots set
+  uint64_t pretrain_seed = 101;
   // One line per finished stage ("seed 1: mc_dropout trained in 3:12").
   std::function<void(const std::string&)> log;
 };

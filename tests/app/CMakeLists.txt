@@ -32,3 +32,13 @@ add_test(NAME app/decide
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/decide.py --stun $<TARGET_FILE:stun>
                  --stun-full $<TARGET_FILE:stun-full> --work ${PROJECT_BINARY_DIR}/tests/fuzz/readers)
 set_tests_properties(app/decide PROPERTIES FIXTURES_REQUIRED fuzz_seeds TIMEOUT 600)
+
+# Golden metrics: the tiny demo from an empty folder must reproduce every
+# trained number of tests/golden/demo_tiny.json (refreshed on purpose with
+# --update, in the commit that moves them); and the comparison's self-test.
+add_test(NAME app/demo_golden
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/demo_golden.py
+                 --stun $<TARGET_FILE:stun>)
+set_tests_properties(app/demo_golden PROPERTIES TIMEOUT 900)
+add_test(NAME app/demo_golden_self_test
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/demo_golden.py --self-test)

@@ -5,6 +5,9 @@
 // table, the report; a second run reuses every stage.
 
 #include <QFile>
+#include <QFileInfo>
+#include <QJsonDocument>
+#include <QJsonObject>
 #include <QProcess>
 #include <QTemporaryDir>
 #include <QtTest>
@@ -149,6 +152,41 @@ class ExperimentCliTest : public QObject {
   }
 
   // A baseline started from a trained teacher, as `stun experiment` does.
+  // The paper's pretrained start, emulated: a pretraining stage on a
+  // disjoint corpus (another city), once for the experiment; the seed's
+  // teacher is fine-tuned from it and its student starts from it; a rerun
+  // reuses it, and another pretraining seed is refused naming the folder.
+  void pretrainStageStartsTeacherAndStudent() {
+    Result r = run_stun({"synth", "--out", path("corpus"), "--preset", "tiny", "--seed", "5",
+                         "--db", "120", "--queries", "40"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    const QStringList args{
+        "experiment",  "table1", "--data",    path("city"),   "--out",       path("pre"),
+        "--preset",    "tiny",   "--set",     "epochs=1",     "--set",       "student_epochs=1",
+        "--max-steps", "2",      "--methods", "triplet,stun", "--no-report", "--pretrain-data",
+        path("corpus")};
+    r = run_stun(args);
+    QVERIFY2(r.code == 0, qPrintable(r.out + r.err));
+    QVERIFY2(r.out.contains("pretrain trained in"), qPrintable(r.out));
+    const QString pretrained = QFileInfo(path("pre/pretrain/best.pt")).absoluteFilePath();
+    QVERIFY(QFile::exists(pretrained));
+    const QJsonObject teacher =
+        QJsonDocument::fromJson(slurp(path("pre/seed1/teacher/best.pt.json")).toUtf8()).object();
+    QCOMPARE(teacher["pretrained"].toString(), pretrained);
+    const QJsonObject student =
+        QJsonDocument::fromJson(slurp(path("pre/seed1/student/best.pt.json")).toUtf8()).object();
+    QVERIFY2(student["init"].toString().contains(pretrained),
+             qPrintable(student["init"].toString()));
+    r = run_stun(args);
+    QVERIFY2(r.code == 0, qPrintable(r.out + r.err));
+    QVERIFY2(r.out.contains("pretrain: reused"), qPrintable(r.out));
+    QVERIFY(!r.out.contains("trained in"));
+    r = run_stun(QStringList(args) << "--pretrain-seed"
+                                   << "7");
+    QVERIFY(r.code != 0);
+    QVERIFY2(r.err.contains("pretrain") && r.err.contains("other settings"), qPrintable(r.err));
+  }
+
   void baselineFromATeacher() {
     const Result r = run_stun({"train-baseline", "--method", "mc-dropout", "--data", path("city"),
                                "--out", path("mc"), "--teacher", path("exp/seed1/teacher/best.pt"),
