@@ -173,6 +173,7 @@ class SeedRun {
     const fs::path pretrained = init.empty() ? pretrained_ : init;
     nlohmann::ordered_json settings{{"method", method}, {"loss", loss}};
     if (method == "mc_dropout") settings["dropout_p"] = opt_.dropout_p;
+    if (method == "btl") settings["variance_init"] = kBtlVarianceInit;
     if (!pretrained.empty()) settings["pretrained"] = fs::absolute(pretrained).string();
     return stage(name, settings, [&](bool resume) {
       TeacherTrainOptions o;

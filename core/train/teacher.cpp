@@ -145,6 +145,7 @@ class TeacherEpochs : public EpochTrainer {
     j["preset"] = to_json(opt_.preset);
     j["seed"] = opt_.seed;
     j["pretrained"] = pretrained_record_;
+    if (spec_.btl) j["variance_init"] = kBtlVarianceInit;
     j["epoch"] = epoch;
     j["learning_rate"] = lr;
     j["epochs_since_best"] = since_best_;
@@ -338,6 +339,25 @@ class TeacherEpochs : public EpochTrainer {
   EpochRecord rec_;
 };
 
+// BTL's variance head starts as the released BTL baseline's does (zero
+// weights, bias softplus^-1(1e-3)): every image at v = 1e-3, so the distance
+// difference's spread is about that of the margin and the loss acts on the
+// means like a probit triplet loss; the variance then learns per image. With
+// PyTorch's default initialisation v starts near softplus(0) = 0.69 for every
+// image, 180x the prior 1/D at D = 256; the spread of the distance difference
+// is then about 40 against squared distances of at most 4, the means get
+// about 1/40 of a triplet gradient while the D (v_p - v_n) term drives the
+// backbone through the head (docs/results/btl.md measures both starts).
+constexpr double kBtlInitialVariance = 1e-3;
+
+void init_btl_variance_head(PlaceNet& net) {
+  torch::NoGradGuard no_grad;
+  auto* linear = net->var_head[0]->as<torch::nn::Linear>();
+  STUN_CHECK(linear, "the variance head starts with a Linear layer");
+  linear->weight.zero_();
+  linear->bias.fill_(std::log(std::expm1(kBtlInitialVariance)));
+}
+
 }  // namespace
 
 TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContext& ctx) {
@@ -376,6 +396,7 @@ TeacherTrainResult train_teacher(const TeacherTrainOptions& opt, const JobContex
 
   PlaceNet net =
       initial_net(info.net, opt.seed, opt.resume ? fs::path() : opt.pretrained, info.input_size);
+  if (btl && !opt.resume) init_btl_variance_head(net);
   MiningConfig mc;
   mc.random_negatives = opt.preset.mining_random_negatives;
   mc.nearest_negatives = opt.preset.mining_nearest;

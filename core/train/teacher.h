@@ -36,6 +36,11 @@ struct EpochRecord {
          seconds_validation = 0;
 };
 
+// How BTL's variance head starts, as its sidecar and an experiment's stage
+// settings record it: zero weights and v = 1e-3 for every image, as the
+// released BTL baseline starts.
+inline constexpr const char* kBtlVarianceInit = "zero-weights-v1e-3";
+
 struct TeacherTrainOptions {
   PlaceDataset train, val;  // with image roots set
   Preset preset;
@@ -46,7 +51,8 @@ struct TeacherTrainOptions {
   //                convolution, active in training and at test time;
   //   "btl"        mean head + a 1-D variance head (softplus), trained with
   //                the Bayesian triplet loss (`loss` is ignored; mining uses
-  //                the triplet margin); kind btl.
+  //                the triplet margin); kind btl. Its variance head starts
+  //                as kBtlVarianceInit says.
   std::string method = "teacher";
   double dropout_p = 0.2;            // for mc_dropout
   std::filesystem::path out_dir;     // best.pt, last.pt (+ .json sidecars), curves.json

@@ -199,6 +199,40 @@ class BaselinesTest : public QObject {
     }
   }
 
+  // BTL from a trained teacher starts as the released BTL baseline does:
+  // the teacher's weights, and a variance head with zero weights and
+  // v = 1e-3 for every image (PyTorch's default start put v near 0.69, 180x
+  // the prior, and lost most of the teacher's recall). At a vanishing
+  // learning rate the start is what the embedding shows.
+  void btlStartsFromItsTeacherAtTheReleasedVariance() {
+    TeacherTrainOptions o = teacher_options("btl_start", "btl");
+    o.pretrained = root_ / "teacher/best.pt";
+    o.preset.learning_rate = 1e-12;
+    o.preset.epochs = 1;
+    o.max_steps_per_epoch = 1;
+    const TeacherTrainResult r = train_teacher(o);
+    const LoadedModel m = load_model(r.best_checkpoint);
+    QCOMPARE(m.info.sidecar.at("variance_init").get<std::string>(), std::string(kBtlVarianceInit));
+    const RunFile run = embed_run(
+        test_, {{"teacher", root_ / "teacher/best.pt", false}, {"btl", r.best_checkpoint, false}},
+        EmbedRunOptions());
+    const MethodRecord* btl = run.find_method("btl");
+    const MethodRecord* teacher = run.find_method("teacher");
+    for (float v : btl->q_sigma_sq.data)
+      QVERIFY2(std::abs(v - 1.001e-3) < 1e-6, qPrintable(QString::number(v)));
+    for (float v : btl->db_sigma_sq.data) QVERIFY(std::abs(v - 1.001e-3) < 1e-6);
+    // The means are the teacher's (up to one step's batch-norm statistics).
+    double cosine = 0;
+    const int64_t d = teacher->q_mu.cols;
+    for (int64_t i = 0; i < teacher->q_mu.rows; ++i) {
+      double dot = 0;
+      for (int64_t j = 0; j < d; ++j)
+        dot += double(teacher->q_mu.data[size_t(i * d + j)]) * btl->q_mu.data[size_t(i * d + j)];
+      cosine += dot / double(teacher->q_mu.rows);
+    }
+    QVERIFY2(cosine > 0.99, qPrintable(QString::number(cosine)));
+  }
+
   void embedRunGivesEachBaselineItsKind() {
     EmbedRunOptions eo;
     eo.mc_passes = 5;
