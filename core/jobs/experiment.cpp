@@ -388,8 +388,6 @@ std::vector<NuisanceRow> mean_nuisance(const std::vector<Table1SeedResult>& seed
   return mean;
 }
 
-}  // namespace
-
 // The experiment's pretraining stage (Table1Options::pretrain_data): a
 // triplet teacher on the corpus, reused when finished with the same
 // settings; its best checkpoint, or empty without a corpus.
@@ -425,6 +423,8 @@ fs::path pretrained_net(const Table1Options& opt, const JobContext& ctx, Table1R
     opt.log("pretrain trained in " + minutes(secs) + " on " + opt.pretrain_data.string());
   return best;
 }
+
+}  // namespace
 
 Table1Result run_table1(const Table1Options& opt, const JobContext& ctx) {
   const std::vector<std::string> methods = checked_methods(opt);

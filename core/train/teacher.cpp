@@ -340,9 +340,10 @@ class TeacherEpochs : public EpochTrainer {
 };
 
 // BTL's variance head starts as the released BTL baseline's does (zero
-// weights, bias softplus^-1(1e-3)): every image at v = 1e-3, so the distance
-// difference's spread is about that of the margin and the loss acts on the
-// means like a probit triplet loss; the variance then learns per image. With
+// weights, bias softplus^-1(1e-3)): every image at v = 1e-3, so the spread
+// of the distance difference is small against the squared distances and the
+// loss acts on the means like a probit triplet loss; the variance then
+// learns per image. With
 // PyTorch's default initialisation v starts near softplus(0) = 0.69 for every
 // image, 180x the prior 1/D at D = 256; the spread of the distance difference
 // is then about 40 against squared distances of at most 4, the means get
