@@ -8,10 +8,10 @@ queries whose top-1 match is correct from those whose is not:
   AUC-PR     area under the precision-recall curve of the decision "accept
              the top-1 match when u <= t", over all thresholds t, with the
              trapezoidal rule over recall (scikit-learn's
-             auc(recall, precision) on precision_recall_curve), as
-             ../shared/spec/evaluation.md "Top-1 decision metrics" defines;
+             auc(recall, precision) on precision_recall_curve), as the
+             README defines under `stun eval`, "Top-1 decision metrics";
   cleaning   recall@1 of the 10% most certain queries minus recall@1 of all
-             (evaluation.md "Query cleaning", removed fraction 0.9).
+             (the query-cleaning curve at the removed fraction 0.9).
 
 For every method with a variance, u is the mean over dimensions of the
 query's sigma^2; for every method, also u = d1, its unsquared top-1 L2
