@@ -180,7 +180,8 @@ def main():
     ap.add_argument("--images", default="docs/images",
                     help="where the report's reliability and cleaning figures of seed 1 go")
     a = ap.parse_args()
-    seeds = sorted(glob.glob(os.path.join(a.t1, "seed*", "metrics.json")))
+    seeds = sorted(glob.glob(os.path.join(a.t1, "seed*", "metrics.json")),
+                   key=lambda p: int(os.path.basename(os.path.dirname(p))[4:] or 0))
     if not seeds:
         sys.exit(f"{a.t1}: no seed*/metrics.json (run stun eval seed<S>/run.h5 --json first)")
     for f in ["table1.md", "table1.csv", "table1.tex", "nuisance.md", "nuisance.csv"]:
