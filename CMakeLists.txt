@@ -1,8 +1,9 @@
 cmake_minimum_required(VERSION 3.25)
 project(stun_studio VERSION 0.1.0 LANGUAGES C CXX)
 
-# Layers (architecture.md): core (no Qt) <- ui (Qt) <- app. Each core module is
-# its own library with explicit links so a Qt include in core fails to build.
+# Layers (docs/architecture.md "Layers"): core (no Qt) <- ui (Qt) <- app. Each
+# core module is its own library with explicit links so a Qt include in core
+# fails to build.
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -32,7 +33,7 @@ include(StunHelpers)
 
 # Third-party libraries, all from Debian 12 packages (scripts/setup.sh).
 # Any LibTorch: Debian's by default, another (a CUDA build) through Torch_DIR or
-# CMAKE_PREFIX_PATH (README, "Building against another LibTorch").
+# CMAKE_PREFIX_PATH (docs/getting-started.md, "Building against another LibTorch").
 find_package(Torch REQUIRED)
 message(STATUS "LibTorch ${Torch_VERSION} from ${Torch_DIR}")
 find_package(OpenMP REQUIRED)
@@ -58,6 +59,19 @@ find_package(Qt6 REQUIRED COMPONENTS Core Gui Widgets Test)
 qt_standard_project_setup()
 
 add_compile_definitions(STUN_VERSION="${PROJECT_VERSION}")
+# The release's date: the man page's and the Debian changelog's (keep it
+# with the AppStream metainfo's <release>, resources/).
+set(STUN_RELEASE_DATE 2026-12-16)
+execute_process(COMMAND date -u -R -d ${STUN_RELEASE_DATE} OUTPUT_VARIABLE STUN_RELEASE_DATE_RFC2822
+                OUTPUT_STRIP_TRAILING_WHITESPACE)
+
+# Installed as Debian lays a package out: the user guide, copyright and
+# changelog under share/doc/stun-studio (the package's name, whatever
+# CMAKE_INSTALL_DOCDIR says).
+set(CMAKE_INSTALL_DEFAULT_DIRECTORY_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ
+    GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+include(GNUInstallDirs)
+set(STUN_INSTALL_DOCDIR ${CMAKE_INSTALL_DATAROOTDIR}/doc/stun-studio)
 
 enable_testing()
 
@@ -65,6 +79,7 @@ add_subdirectory(core)
 add_subdirectory(ui)
 add_subdirectory(app)
 add_subdirectory(resources)
+include(StunPackage)  # the user guide, the man page, the install and the .deb
 if(STUN_BUILD_TESTS)
   add_subdirectory(tests)
   add_subdirectory(bench)

@@ -10,7 +10,8 @@
 
 # The commands without LibTorch or Qt.
 add_library(stun_cli_light STATIC cli.cpp terminal.cpp address_limit.cpp print_metrics.cpp cmd_eval.cpp cmd_info.cpp
-            cmd_bench.cpp cmd_import.cpp cmd_decide.cpp dataset_args.cpp derived_args.cpp full_binary.cpp)
+            cmd_bench.cpp cmd_import.cpp cmd_decide.cpp dataset_args.cpp derived_args.cpp full_binary.cpp
+            man_page.cpp)
 target_include_directories(stun_cli_light PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stun_cli_light PUBLIC stun_jobs stun_synth stun_io stun_eval stun_pickle
                       stun_util CLI11::CLI11)

@@ -84,24 +84,6 @@ CLI::Validator choice_check(const std::vector<std::string>& choices) {
       "", "choices");
 }
 
-std::string option_label(const CLI::Option* o) {
-  if (o->get_positional()) return o->get_name();
-  std::string label = o->get_name(false, true);  // "--name"
-  if (auto comma = label.find(','); comma != std::string::npos) label = label.substr(comma + 1);
-  if (o->get_type_size() != 0 && !o->get_type_name().empty()) label += " " + o->get_type_name();
-  return label;
-}
-
-std::string option_help(const CLI::Option* o) {
-  std::string help = o->get_description();
-  if (o->get_required() && !o->get_positional()) {
-    help += " (required)";
-  } else if (!o->get_default_str().empty()) {
-    help += " (default: " + o->get_default_str() + ")";
-  }
-  return help;
-}
-
 // Wraps `text` to `width` columns, every line after the first indented by `indent`.
 std::string wrap(const std::string& text, size_t indent, size_t width) {
   std::istringstream words(text);
@@ -140,11 +122,6 @@ std::vector<Line> lines_of(const std::vector<const CLI::Option*>& options) {
   return lines;
 }
 
-bool is_global(const CLI::Option* o) {
-  const std::string n = o->get_name(false, true);
-  return n.find("--help") == std::string::npos && n.find("--version") == std::string::npos;
-}
-
 // The help of `stun` and of every command, in one format: usage, the
 // description, the options with their defaults, then the global options.
 class Help : public CLI::Formatter {
@@ -154,9 +131,7 @@ class Help : public CLI::Formatter {
     std::ostringstream out;
     const CLI::App* root = app;
     while (root->get_parent() != nullptr) root = root->get_parent();
-    std::vector<const CLI::Option*> globals;
-    for (const CLI::Option* o : root->get_options())
-      if (is_global(o)) globals.push_back(o);
+    const std::vector<const CLI::Option*> globals = global_options(*root);
     if (app == root) {
       out << app->get_description() << "\n\nusage: stun [global options] <command> [options]\n\n"
           << "commands:\n";
@@ -173,21 +148,14 @@ class Help : public CLI::Formatter {
       return out.str();
     }
     std::vector<const CLI::Option*> options, positionals;
-    std::string usage = "usage: stun " + app->get_name();
     for (const CLI::Option* o : app->get_options()) {
       if (o->get_positional()) {
         positionals.push_back(o);
-        continue;
+      } else if (o->get_name(false, true).find("--help") == std::string::npos) {
+        options.push_back(o);
       }
-      if (o->get_name(false, true).find("--help") != std::string::npos) continue;
-      options.push_back(o);
-      if (o->get_required()) usage += " " + option_label(o);
     }
-    usage += " [options]";
-    for (const CLI::Option* o : positionals)
-      usage += " " + (o->get_required() ? o->get_name() : "[" + o->get_name() + "]") +
-               (o->get_expected_max() > 1 ? "..." : "");
-    out << wrap(usage, 4, 100) << "\n\n";
+    out << wrap("usage: " + usage_line(*app), 4, 100) << "\n\n";
     if (!app->get_footer().empty()) out << app->get_footer() << "\n\n";
     if (!positionals.empty()) {
       out << "arguments:\n";
@@ -205,6 +173,48 @@ class Help : public CLI::Formatter {
 };
 
 }  // namespace
+
+std::string option_label(const CLI::Option* o) {
+  if (o->get_positional()) return o->get_name();
+  std::string label = o->get_name(false, true);  // "--name"
+  if (auto comma = label.find(','); comma != std::string::npos) label = label.substr(comma + 1);
+  if (o->get_type_size() != 0 && !o->get_type_name().empty()) label += " " + o->get_type_name();
+  return label;
+}
+
+std::string option_help(const CLI::Option* o) {
+  std::string help = o->get_description();
+  if (o->get_required() && !o->get_positional()) {
+    help += " (required)";
+  } else if (!o->get_default_str().empty()) {
+    help += " (default: " + o->get_default_str() + ")";
+  }
+  return help;
+}
+
+std::string usage_line(const CLI::App& cmd) {
+  std::string usage = "stun " + cmd.get_name();
+  std::string positionals;
+  for (const CLI::Option* o : cmd.get_options()) {
+    if (o->get_positional()) {
+      positionals += " " + (o->get_required() ? o->get_name() : "[" + o->get_name() + "]") +
+                     (o->get_expected_max() > 1 ? "..." : "");
+    } else if (o->get_required()) {
+      usage += " " + option_label(o);
+    }
+  }
+  return usage + " [options]" + positionals;
+}
+
+std::vector<const CLI::Option*> global_options(const CLI::App& root) {
+  std::vector<const CLI::Option*> out;
+  for (const CLI::Option* o : root.get_options()) {
+    const std::string n = o->get_name(false, true);
+    if (n.find("--help") == std::string::npos && n.find("--version") == std::string::npos)
+      out.push_back(o);
+  }
+  return out;
+}
 
 CLI::Option* CliOptions::finish(CLI::Option* o, const OptionDoc& doc,
                                 const std::string& default_text, const char* kind, bool integral,

@@ -58,6 +58,18 @@ class CliOptions : public OptionSink {
 // it (tests/fuzz/option_cases.py).
 std::string list_options(const CLI::App& root);
 
+// An option as the help shows it: its label ("--bins N", or a positional's
+// NAME) and its text with "(required)" or "(default: ...)". The man page
+// (app/man_page.h) uses the same.
+std::string option_label(const CLI::Option* o);
+std::string option_help(const CLI::Option* o);
+// "stun eval [options] [RUN]": the command, its required options, then its
+// positionals.
+std::string usage_line(const CLI::App& cmd);
+// The root's options every command accepts (--threads, --device, ...), not
+// --help and --version.
+std::vector<const CLI::Option*> global_options(const CLI::App& root);
+
 // Whether option `name` (without dashes) was given on `cmd`'s command line.
 bool given(const CLI::App& cmd, const std::string& name);
 

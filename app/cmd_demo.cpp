@@ -6,15 +6,24 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
 
 #include "app/commands.h"
 #include "app/print_metrics.h"
 #include "app/qt_app.h"
 #include "app/terminal.h"
 #include "core/jobs/demo.h"
+#include "core/jobs/library_versions.h"
 #include "core/synth/capture.h"
+#include "core/util/atomic_file.h"
+#include "core/util/clock.h"
+#include "core/util/json_text.h"
+#include "core/util/threads.h"
 #include "ui/gui/main_window.h"
 #include "ui/report/report_writer.h"
 
@@ -166,6 +175,51 @@ int open_in_gui(const fs::path& run_path, const fs::path& out, std::unique_ptr<Q
   return QApplication::exec();
 }
 
+// This machine in a line: the CPU's model, the cores and the memory.
+std::string machine_description() {
+  std::string model = "unknown CPU", line;
+  std::ifstream cpu("/proc/cpuinfo");
+  while (std::getline(cpu, line))
+    if (line.rfind("model name", 0) == 0 && line.find(':') != std::string::npos) {
+      model = line.substr(line.find(':') + 2);
+      break;
+    }
+  double gib = 0;
+  std::ifstream mem("/proc/meminfo");
+  while (std::getline(mem, line))
+    if (line.rfind("MemTotal:", 0) == 0) gib = std::stod(line.substr(9)) / (1024.0 * 1024.0);
+  char buf[64];
+  std::snprintf(buf, sizeof buf, ", %u cores, %.0f GiB", std::thread::hardware_concurrency(), gib);
+  return model + buf;
+}
+
+// OUT/demo.json: what the run was and how long each stage took, beside
+// metrics.json, so a table of the demo is written from the run's own files
+// (scripts/demo_table.py), never typed.
+void write_demo_summary(const DemoArgs& a, const DemoResult& demo, const StageTimes& times,
+                        double total_seconds) {
+  nlohmann::ordered_json j;
+  j["stun_version"] = STUN_VERSION;
+  j["finished"] = utc_now_iso8601();
+  j["machine"] = machine_description();
+  j["threads"] = thread_count();
+  // The BLAS and, for OpenBLAS, the kernel it chose (OPENBLAS_CORETYPE
+  // overrides it): another kernel sums in another order, and the student's
+  // digits move with it (docs/results/student_uncertainty.md).
+  for (const auto& [name, version] : library_versions())
+    if (name == "BLAS" || name == "LibTorch") j[name == "BLAS" ? "blas" : "libtorch"] = version;
+  j["preset"] = a.preset;
+  j["overrides"] = a.overrides;
+  j["city_preset"] = a.options.city_preset;
+  j["seed"] = a.seed;
+  j["pixel_recall@1"] = demo.pixel_recall1;
+  nlohmann::ordered_json stages = nlohmann::ordered_json::object();
+  for (const auto& [what, s] : times) stages[what] = s;
+  j["stage_seconds"] = stages;
+  j["total_seconds"] = total_seconds;
+  write_text_atomically(a.options.out / "demo.json", json_text(j, 2) + "\n");
+}
+
 int run_demo_command(const DemoArgs& a) {
   const auto t_start = Clock::now();
   const DemoOptions o = demo_options(a);
@@ -177,6 +231,7 @@ int run_demo_command(const DemoArgs& a) {
   std::unique_ptr<QApplication> app;
   if (!a.no_report) app = write_demo_report(demo, o.out, bar, times);
   print_times(times, t_start);
+  write_demo_summary(a, demo, times, seconds_since(t_start));
   if (a.no_gui) return 0;
   return open_in_gui(demo.run_path, o.out, std::move(app));
 }
@@ -188,8 +243,10 @@ Run define_demo(CLI::App& cmd) {
       cmd,
       "The embedded default job: the synthetic city (demo preset: 3,000 database images and\n"
       "1,500 queries per split) -> a teacher trained with the triplet loss -> the STUN student\n"
-      "-> the test split embedded with both into DIR/run.h5 (methods 'teacher' and 'stun')\n"
-      "-> the metrics table and DIR/metrics.json -> the report in DIR/report -> the GUI.\n"
+      "-> the test and validation splits embedded with both into DIR/run.h5 and\n"
+      "DIR/val_run.h5 (methods 'teacher' and 'stun') -> the teacher's top-10 verified with\n"
+      "local features -> the metrics table, DIR/metrics.json and DIR/demo.json (the run's\n"
+      "settings, machine and stage times) -> the report in DIR/report -> the GUI.\n"
       "Re-running reuses what is in DIR: finished stages are skipped, an interrupted\n"
       "training (Ctrl-C) resumes where it stopped.");
   auto a = std::make_shared<DemoArgs>();

@@ -164,18 +164,19 @@ void close_on_stop_signal(ui::MainWindow& w) {
   poll->start(100);
 }
 
-// Applies --method/--against, --slice, --overlay and --query to the loaded run.
-void apply_view_options(const GuiArgs& a, ui::MainWindow& w) {
-  if (const std::string why = pick_methods(a, w); !why.empty()) throw StunError(why);
+// Applies --method/--against, --slice, --overlay and --query to the loaded
+// run; returns why one of them cannot be applied (empty when all are).
+std::string apply_view_options(const GuiArgs& a, ui::MainWindow& w) {
+  if (std::string why = pick_methods(a, w); !why.empty()) return why;
   if (a.has("slice") && !w.set_slice(QString::fromStdString(a.slice)))
-    throw StunError("stun gui: --slice " + a.slice + ": " + w.slice_error().toStdString());
+    return "stun gui: --slice " + a.slice + ": " + w.slice_error().toStdString();
   if (a.overlay) {
-    if (!a.has("slice")) throw StunError("stun gui: --overlay needs --slice CONDITION");
     auto* reliability = w.view_as<ui::ReliabilityView>("reliability");
     STUN_CHECK(reliability, "the window has no reliability diagram");
     reliability->set_overlay(true);
   }
   if (a.has("query")) w.set_current_query(a.query);
+  return {};
 }
 
 // --screenshot: opens the run (or only the start page), renders every view to DIR, exits.
@@ -219,7 +220,7 @@ int run_screenshots(const GuiArgs& a, bool pickle, const DerivedOptions& derived
   if (!ok)
     throw StunError("stun gui: cannot open " + a.run +
                     (why.isEmpty() ? std::string() : ": " + why.toStdString()));
-  apply_view_options(a, w);
+  if (const std::string why = apply_view_options(a, w); !why.empty()) throw StunError(why);
   return save_screenshots(w, folder);
 }
 
@@ -229,12 +230,15 @@ int run_interactive(const GuiArgs& a, bool pickle, const DerivedOptions& derived
   w.set_derived_options(derived);
   w.show();
   close_on_stop_signal(w);
-  if (a.has("method") || a.has("against")) {
+  // The view options apply to the run given on the command line, once it is
+  // open; one that does not fit it (an unknown method, a condition on an
+  // attribute the run lacks) is a warning, and the window stays open.
+  if (a.has("method") || a.has("against") || a.has("slice") || a.has("query")) {
     QObject::connect(
         &w, &ui::MainWindow::session_loaded, &w,
         [&] {
-          if (const std::string why = pick_methods(a, w); !why.empty())
-            ui::show_message(&w, ui::MessageKind::Warning, QObject::tr("Unknown method"),
+          if (const std::string why = apply_view_options(a, w); !why.empty())
+            ui::show_message(&w, ui::MessageKind::Warning, QObject::tr("Command line"),
                              QString::fromStdString(why));
         },
         Qt::SingleShotConnection);
@@ -249,6 +253,7 @@ int run_gui(const GuiArgs& a) {
   const DerivedOptions derived = derived_options(*a.cmd, a.derived);
   const bool pickle = a.has_run() && looks_like_pickle(a.run);
   check_screenshot_input(a, pickle);
+  if (a.overlay && !a.has("slice")) throw StunError("stun gui: --overlay needs --slice CONDITION");
   const std::unique_ptr<QApplication> app = make_application(choose_platform(a));
   QApplication::setOrganizationName("STUN Studio");
   QApplication::setApplicationName("stun");
@@ -292,8 +297,9 @@ Run define_gui(CLI::App& cmd) {
                    "files stun has no record of writing (new screenshots replace the previous "
                    "ones whole without it)"),
          a->force);
-  o.integer(OptionDoc("query", "Q", "for --screenshot: the query shown in the pair view"),
-            a->query);
+  o.integer(
+      OptionDoc("query", "Q", "the query shown first: in the pair view and the query browser"),
+      a->query);
   o.text(OptionDoc("method", "NAME", "the method shown first"), a->method);
   cmd.get_option("--method")->default_str("the first with an uncertainty");
   o.text(OptionDoc("slice", "CONDITION",

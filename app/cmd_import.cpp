@@ -1,5 +1,5 @@
 // stun import: peers' result files into a run file. Today: the released
-// STUN evaluation's result pickle (formats.md, "Released STUN result
+// STUN evaluation's result pickle (docs/formats.md, "Released STUN result
 // pickle"), with the split's structure file.
 
 #include <filesystem>

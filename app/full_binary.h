@@ -2,7 +2,7 @@
 // `stun` is two executables. `stun` itself links neither LibTorch, Qt nor
 // OpenCV's codecs: it runs eval, info, bench and import, whose start-up would
 // otherwise be LibTorch's static initialisers and the loading of some 300
-// shared libraries (0.67 s of a 3.1 s `stun eval`, README "Measured figures").
+// shared libraries (0.67 s of a 3.1 s `stun eval`, docs/benchmarks.md).
 // Every other command, and `stun info` of a model or an image, replaces the
 // process with `stun-full` (execv, the same arguments), which holds every
 // command.

@@ -17,6 +17,7 @@
 #include "app/cli.h"
 #include "app/commands.h"
 #include "app/full_binary.h"
+#include "app/man_page.h"
 #include "app/terminal.h"
 #include "core/io/place_dataset.h"
 #include "core/util/error.h"
@@ -71,7 +72,7 @@ const Command kCommands[] = {
     {"info", stun::cli::define_info, "describe a structure .mat, run file, .npy or dataset folder"},
     {"bench", stun::cli::define_bench, "time kNN + every metric against a plain matrix product"},
     {"experiment", STUN_FULL_COMMAND(define_experiment),
-     "table1: train every method, one run file, Table I + nuisance analysis"},
+     "table1 (every method of Table I over seeds) or ablation (the student's start, loss, epoch)"},
     {"demo", STUN_FULL_COMMAND(define_demo),
      "synthetic city -> teacher -> STUN student -> run file -> report"},
 };
@@ -135,7 +136,31 @@ std::unique_ptr<CommandLine> make_command_line() {
       c->runs.emplace_back(cmd, [what]() -> int { stun::cli::run_in_full_binary(what); });
     }
   }
+  // Listed with the commands; run() answers it before parsing.
+  CLI::App* help = c->root->add_subcommand("help",
+                                           "a command's help: 'stun help COMMAND' is "
+                                           "'stun COMMAND --help'");
+  help->prefix_command();
+  help->allow_extras();
   return c;
+}
+
+// `stun help [COMMAND...]` as `stun [COMMAND...] --help`: the same text by
+// construction; a COMMAND that is none is refused as on the command line.
+// Returns the arguments to parse.
+std::vector<const char*> help_as_option(const CommandLine& c, int argc, const char* const* argv) {
+  std::vector<const char*> args(argv, argv + argc);
+  if (argc >= 2 && std::string(argv[1]) == "help") {
+    if (argc >= 3) {
+      const auto commands = c.root->get_subcommands({});
+      if (std::none_of(commands.begin(), commands.end(),
+                       [&](const CLI::App* cmd) { return cmd->get_name() == argv[2]; }))
+        throw stun::StunError("unknown command '" + std::string(argv[2]) + "' (see 'stun --help')");
+    }
+    args.erase(args.begin() + 1);
+    args.push_back("--help");
+  }
+  return args;
 }
 
 // Parses argv; throws StunError with the message a user sees for a command
@@ -183,7 +208,8 @@ int check_command_lines(const char* file) {
     try {
       auto c = make_command_line();
       std::ostringstream ignored;
-      parse_command_line(*c, int(argv.size()), argv.data(), ignored);
+      const std::vector<const char*> parsed = help_as_option(*c, int(argv.size()), argv.data());
+      parse_command_line(*c, int(parsed.size()), parsed.data(), ignored);
       result["ok"] = true;
     } catch (const stun::StunError& e) {
       result["ok"] = false;
@@ -203,7 +229,19 @@ int run(int argc, char** argv) {
     std::cout << stun::cli::list_options(*c.root);
     return 0;
   }
-  if (!parse_command_line(c, argc, argv, std::cout)) return 0;
+  // STUN_MAN_PAGE=1: the manual page stun(1) from the option definitions
+  // (STUN_MAN_DATE for its date), nothing run.
+  if (const char* man = std::getenv("STUN_MAN_PAGE"); man && *man == '1') {
+#ifdef STUN_FULL_BINARY
+    const char* date = std::getenv("STUN_MAN_DATE");
+    std::cout << stun::cli::man_page(*c.root, STUN_VERSION, date ? date : "");
+    return 0;
+#else
+    stun::cli::run_in_full_binary("the manual page");  // it holds every command's options
+#endif
+  }
+  const std::vector<const char*> args = help_as_option(c, argc, argv);
+  if (!parse_command_line(c, int(args.size()), args.data(), std::cout)) return 0;
   // STUN_CHECK_COMMAND_LINE=1: parse and check the command line, run
   // nothing (tests/app/readme_commands.py runs the documented commands so).
   if (const char* check = std::getenv("STUN_CHECK_COMMAND_LINE"); check && *check == '1') {

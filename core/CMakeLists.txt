@@ -87,13 +87,14 @@ stun_add_library(stun_train
   LINKS stun_retrieval stun_torchio stun_eval)
 target_precompile_headers(stun_train REUSE_FROM stun_model)
 
-# The jobs that train or embed, shared by the CLI and the GUI (architecture.md:
-# core/jobs is the one home of jobs): the demo pipeline, the experiment
-# (Table I, the ablation), embedding into a run file, training a teacher with
-# live curves. Torch-free headers; the GUI calls them through JobRunner.
+# The jobs that train or embed, shared by the CLI and the GUI
+# (docs/architecture.md "The job contract": core/jobs is the one home of
+# jobs): the demo pipeline, the experiment (Table I, the ablation), embedding
+# into a run file, training a teacher with live curves. Torch-free headers;
+# the GUI calls them through JobRunner.
 stun_add_library(stun_train_jobs
   SOURCES jobs/demo.cpp jobs/experiment.cpp jobs/experiment_table.cpp jobs/embed_job.cpp
-          jobs/train_job.cpp jobs/train_request.cpp jobs/embed_request.cpp
+          jobs/train_job.cpp jobs/train_request.cpp jobs/embed_request.cpp jobs/library_versions.cpp
   PUBLIC_LINKS stun_jobs stun_io stun_model stun_util nlohmann_json::nlohmann_json
-  LINKS stun_train stun_synth stun_eval torch)
+  LINKS stun_train stun_synth stun_eval torch stun_blas HDF5::HDF5 PkgConfig::MATIO ${CMAKE_DL_LIBS})
 target_precompile_headers(stun_train_jobs REUSE_FROM stun_model)

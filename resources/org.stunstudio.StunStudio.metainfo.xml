@@ -23,6 +23,7 @@
   <provides>
     <binary>stun</binary>
   </provides>
+  <content_rating type="oars-1.1"/>
   <categories>
     <category>Science</category>
   </categories>

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Every family of match confidence side by side, from the runs' own output.
 
-  scripts/families_table.py --out docs/results/families [--readme README.md] SEED_DIR ...
+  scripts/families_table.py --out docs/results/families [--into docs/results/README.md] SEED_DIR ...
 
 Each SEED_DIR holds `metrics.json` (`stun eval run.h5 --json`) and
 `decisions.json` (`stun decide run.h5 --json`, alpha 0.1) of one seed's run
@@ -11,7 +11,10 @@ re-ranked) the mean and sample standard deviation over the seeds of the
 top-1 AUC-PR and AUROC, the cleaning gain, ECE r@1, R@100%P, recall@1, and
 the two accept rules' power and realized FDR, then SUE's published St Lucia
 row (labelled as published: Zaffar et al., CVPR 2024, the SUE repository's
-README, AUC-PR with STUN's descriptors). Nothing in the tables is typed.
+README, AUC-PR with STUN's descriptors). With --into (old name --readme) it
+also replaces the generated block `<!-- families:begin/end -->` of that
+Markdown page: the results page, docs/results/README.md. Nothing in the
+tables is typed.
 """
 
 import argparse
@@ -76,7 +79,9 @@ def mean_sd(values):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", required=True, help="output path without extension")
-    ap.add_argument("--readme", help="also replace the block 'families' of this Markdown file")
+    ap.add_argument("--into", "--readme", dest="into",
+                    help="also replace the block 'families' of this Markdown page "
+                         "(the results page: docs/results/README.md)")
     ap.add_argument("seeds", nargs="+", help="one folder per seed")
     a = ap.parse_args()
     per_seed = []
@@ -141,10 +146,10 @@ def main():
         f.write(f"<!-- written by scripts/families_table.py from {len(per_seed)} seed(s); "
                 f"accept rules at alpha {alpha:g}, calibration: {split} -->\n")
         f.write("\n".join(lines) + "\n")
-    if a.readme:
+    if a.into:
         sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
         from readme_block import replace_block
-        replace_block(a.readme, "families", "\n".join(lines))
+        replace_block(a.into, "families", "\n".join(lines))
     print(f"{a.out}.md, {a.out}.csv: {len(table)} methods, {len(per_seed)} seeds")
 
 

@@ -1,15 +1,15 @@
 #!/usr/bin/python3
 """Is a learned uncertainty more informative than the top-1 distance?
 
-Reads a STUN Studio run file (formats: README "Formats") and prints, per
+Reads a STUN Studio run file (docs/formats.md) and prints, per
 method, two measures of how well a per-query uncertainty u separates the
 queries whose top-1 match is correct from those whose is not:
 
   AUC-PR     area under the precision-recall curve of the decision "accept
              the top-1 match when u <= t", over all thresholds t, with the
              trapezoidal rule over recall (scikit-learn's
-             auc(recall, precision) on precision_recall_curve), as the
-             README defines under `stun eval`, "Top-1 decision metrics";
+             auc(recall, precision) on precision_recall_curve), as
+             docs/metrics.md defines it under "Top-1 decision metrics";
   cleaning   recall@1 of the 10% most certain queries minus recall@1 of all
              (the query-cleaning curve at the removed fraction 0.9).
 

@@ -1,6 +1,7 @@
 """Replaces a generated block of a Markdown file: the lines between
-`<!-- NAME:begin -->` and `<!-- NAME:end -->`, so a table in the README is
-written from a run's output by the script that reads it, never typed."""
+`<!-- NAME:begin -->` and `<!-- NAME:end -->`, so a table of a page (the
+results page docs/results/README.md, docs/benchmarks.md, docs/results/*.md)
+is written from a run's output by the script that reads it, never typed."""
 
 
 def replace_block(path, name, text):

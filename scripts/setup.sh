@@ -33,11 +33,16 @@ packages=(
   qt6-base-dev qt6-charts-dev qt6-svg-dev libgl-dev fonts-dejavu-core zlib1g-dev
   # Qt6Charts's CMake package needs Qt6OpenGL's, which Debian ships separately
   libqt6opengl6-dev
+  # the user guide's HTML, built from the Markdown of docs/ (scripts/docs_site.py)
+  python3 python3-markdown
 )
 if [ "$want_test" = 1 ]; then
   packages+=(
     libbenchmark-dev poppler-utils clang-format clang-tidy
     python3 python3-numpy python3-scipy python3-h5py python3-torch python3-torchvision
+    # the package's checks (tests/package): cpack's dependency reading, the
+    # desktop entry's and metainfo's validators, lintian, man
+    dpkg-dev file desktop-file-utils appstream lintian man-db
   )
 fi
 if [ "$want_bench" = 1 ]; then

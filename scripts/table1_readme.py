@@ -1,14 +1,15 @@
 #!/usr/bin/python3
 """Table I's published tables, written from one `stun experiment table1` run.
 
-  scripts/table1_readme.py T1_DIR [--readme README.md] [--docs docs/results]
+  scripts/table1_readme.py T1_DIR [--into docs/results/README.md] [--docs docs/results]
 
 T1_DIR is the experiment's output folder (its table1.* and nuisance.* over
 the seeds, and per seed seed<S>/run.h5 and seed<S>/metrics.json, `stun eval
 seed<S>/run.h5 --json seed<S>/metrics.json`). Copies
 table1.{md,csv,tex} and nuisance.{md,csv} into the docs folder, seed 1's
 report figures of reliability and query cleaning into the images folder,
-and replaces these generated blocks of the README:
+and replaces these generated blocks of the results page,
+docs/results/README.md (--into; --readme is the same option's old name):
 
   table1-seed1      seed 1's row per method beside the paper's Pittsburgh30k
                     numbers (r@1 / AP / ECE mAP@1 of its Table I);
@@ -17,6 +18,11 @@ and replaces these generated blocks of the README:
                     are read from (ECE r@1 with zoomed and equal-mass bins,
                     the cleaning gain, AUSE), over the five learned
                     uncertainties, with the rank of STUN in each seed;
+  table1-teachers   each student's recall@1 minus its own teacher's, per
+                    seed (the paper's first claim);
+  table1-derived    STUN's sigma^2 beside the triplet teacher's training-free
+                    scores (L2, PA, SUE): the mean ± sd over the seeds;
+  table1-derived-seeds  the same columns, each method's value per seed;
   nuisance          the Spearman correlations of each uncertainty with the
                     city's per-query ground truth, mean over the seeds;
   free-scores       per method, its sigma^2 against its own top-1 distance
@@ -78,15 +84,34 @@ def seed_rows(metrics_json, labels):
         ece = m.get("ece", {})
         em = m.get("variants", {}).get("equal_mass", {}).get("ece", {})
         clean = m.get("cleaning", {})
+        decision = m.get("decision", {})
         rows[name] = {"label": label, "r@1": m["recall"]["1"], "AP": m["ap"],
                       "ECE_r@1": ece.get("recall@1"), "ECE_AP": ece.get("ap"),
                       "ECE_r@1_equal_mass": em.get("recall@1"),
-                      "cleaning_gain": clean.get("improvement"), "AUSE": clean.get("ause")}
+                      "cleaning_gain": clean.get("improvement"), "AUSE": clean.get("ause"),
+                      "AUC-PR": decision.get("auc_pr"), "R@100P": decision.get("recall_at_100p"),
+                      "EP": decision.get("ep")}
     return rows
 
 
 def number(s):
     return float(s) if s not in ("", None) else math.nan
+
+
+# Each student and the teacher it learned from (the paper's first claim).
+STUDENTS = [("stun", "triplet", "triplet"), ("stun_contrastive", "teacher_contrastive", "contrastive"),
+            ("stun_quadruplet", "teacher_quadruplet", "quadruplet")]
+
+# STUN's sigma^2 against the triplet teacher's training-free scores.
+DERIVED_ROWS = [("stun", "STUN sigma^2"), ("triplet:l2", "triplet teacher, L2 (d1)"),
+                ("triplet:pa", "triplet teacher, PA (d1/d2)"),
+                ("triplet:sue", "triplet teacher, SUE")]
+# (header, key, signed, lower is better)
+DERIVED_COLUMNS = [("ECE r@1", "ECE_r@1", False, True),
+                   ("equal-mass ECE r@1", "ECE_r@1_equal_mass", False, True),
+                   ("cleaning +", "cleaning_gain", True, False), ("AUSE", "AUSE", False, True),
+                   ("AUC-PR", "AUC-PR", False, False), ("R@100%P", "R@100P", False, False),
+                   ("EP", "EP", False, False)]
 
 
 def cell(row, key, signed, with_sd):
@@ -139,6 +164,59 @@ def claims(seed_rows, mean_rows):
     return "\n".join(lines)
 
 
+def teachers(per_seed, seeds, mean_rows):
+    """Each student's recall@1 minus its own teacher's, per seed, and the means."""
+    lines = []
+    for student, teacher, loss in STUDENTS:
+        if student not in mean_rows or teacher not in mean_rows:
+            continue
+        diffs = [number(rows[student]["r@1"]) - number(rows[teacher]["r@1"])
+                 for rows in per_seed if student in rows and teacher in rows]
+        lines.append(f"- {mean_rows[student]['label']} minus its {loss} teacher, r@1 per seed "
+                     f"({', '.join(str(s) for s in seeds)}): "
+                     f"{', '.join(f'{d:+.3f}' for d in diffs)}; means "
+                     f"{number(mean_rows[student]['r@1']):.3f} against "
+                     f"{number(mean_rows[teacher]['r@1']):.3f}.")
+    return "\n".join(lines)
+
+
+def derived(mean_rows):
+    """STUN's sigma^2 beside the triplet teacher's L2, PA and SUE: the mean ±
+    sd over the seeds, the best of each column in bold."""
+    rows = [(k, label) for k, label in DERIVED_ROWS if k in mean_rows]
+    lines = ["| uncertainty | " + " | ".join(h for h, _, _, _ in DERIVED_COLUMNS) + " |",
+             "|---|" + "---|" * len(DERIVED_COLUMNS)]
+    best = {}
+    for _, key, _, low in DERIVED_COLUMNS:
+        values = [(number(mean_rows[k][key]), k) for k, _ in rows
+                  if not math.isnan(number(mean_rows[k][key]))]
+        if values:
+            best[key] = (min(values) if low else max(values))[1]
+    for k, label in rows:
+        cells = []
+        for _, key, signed, _ in DERIVED_COLUMNS:
+            text = cell(mean_rows[k], key, signed, True)
+            cells.append(f"**{text}**" if best.get(key) == k else text)
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def derived_seeds(per_seed, seeds, mean_rows):
+    """The same columns per seed, one line per column."""
+    rows = [(k, label) for k, label in DERIVED_ROWS if k in mean_rows]
+    lines = []
+    for header, key, signed, low in DERIVED_COLUMNS:
+        parts = []
+        for k, label in rows:
+            vals = [number(r[k].get(key)) if k in r else math.nan for r in per_seed]
+            fmt = "{:+.3f}" if signed else "{:.3f}"
+            parts.append(f"{label.replace('triplet teacher, ', '')} "
+                         + ", ".join("-" if math.isnan(v) else fmt.format(v) for v in vals))
+        lines.append(f"- {header} ({'lower' if low else 'higher'} is better), seeds "
+                     f"{', '.join(str(s) for s in seeds)}: " + "; ".join(parts) + ".")
+    return "\n".join(lines)
+
+
 def nuisance(path):
     rows = read_rows(path)
     cols = [("occluded fraction", "spearman_occluded_fraction"),
@@ -175,10 +253,14 @@ def free_scores(runs):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("t1", help="the output folder of stun experiment table1")
-    ap.add_argument("--readme", default="README.md")
-    ap.add_argument("--docs", default="docs/results")
+    ap.add_argument("--into", "--readme", dest="into", default="docs/results/README.md",
+                    help="the Markdown page whose generated blocks are replaced "
+                         "(default: %(default)s)")
+    ap.add_argument("--docs", default="docs/results",
+                    help="where table1.* and nuisance.* are copied (default: %(default)s)")
     ap.add_argument("--images", default="docs/images",
-                    help="where the report's reliability and cleaning figures of seed 1 go")
+                    help="where the report's reliability and cleaning figures of seed 1 go "
+                         "(default: %(default)s)")
     a = ap.parse_args()
     seeds = sorted(glob.glob(os.path.join(a.t1, "seed*", "metrics.json")),
                    key=lambda p: int(os.path.basename(os.path.dirname(p))[4:] or 0))
@@ -193,15 +275,19 @@ def main():
     mean_rows = read_rows(os.path.join(a.t1, "table1.csv"))
     labels = {name: r["label"] for name, r in mean_rows.items()}
     per_seed = [seed_rows(p, labels) for p in seeds]
-    replace_block(a.readme, "table1-seed1",
+    seed_numbers = [int(os.path.basename(os.path.dirname(p))[4:] or 0) for p in seeds]
+    replace_block(a.into, "table1-seed1",
                   table(seed_rows(os.path.join(a.t1, "seed1", "metrics.json"), labels), False,
                         True))
-    replace_block(a.readme, "table1-seeds", table(mean_rows, True, False))
-    replace_block(a.readme, "table1-claims", claims(per_seed, mean_rows))
-    replace_block(a.readme, "nuisance", nuisance(os.path.join(a.t1, "nuisance.csv")))
+    replace_block(a.into, "table1-seeds", table(mean_rows, True, False))
+    replace_block(a.into, "table1-claims", claims(per_seed, mean_rows))
+    replace_block(a.into, "table1-teachers", teachers(per_seed, seed_numbers, mean_rows))
+    replace_block(a.into, "table1-derived", derived(mean_rows))
+    replace_block(a.into, "table1-derived-seeds", derived_seeds(per_seed, seed_numbers, mean_rows))
+    replace_block(a.into, "nuisance", nuisance(os.path.join(a.t1, "nuisance.csv")))
     runs = [os.path.join(os.path.dirname(p), "run.h5") for p in seeds]
-    replace_block(a.readme, "free-scores", free_scores(runs))
-    print(f"table1_readme: {len(seeds)} seeds from {a.t1} -> {a.readme}, {a.docs}")
+    replace_block(a.into, "free-scores", free_scores(runs))
+    print(f"table1_readme: {len(seeds)} seeds from {a.t1} -> {a.into}, {a.docs}")
 
 
 if __name__ == "__main__":

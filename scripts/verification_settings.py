@@ -2,7 +2,7 @@
 """The geometric verification's settings on the validation split, tabulated
 from the runs' own output.
 
-  scripts/verification_settings.py DIR OUT.md [README.md]
+  scripts/verification_settings.py DIR OUT.md [docs/results/README.md]
 
 DIR holds, per setting, `<features>-up<factor>-<model>.json` (`stun eval
 RUN --json`) and `.log` (the output of `stun verify RUN --method teacher
@@ -10,7 +10,10 @@ RUN --json`) and `.log` (the output of `stun verify RUN --method teacher
 Writes one row per setting: the teacher's top-1 AUC-PR beside the inliers'
 AUC-PR and AUROC, recall@1 before and after re-ranking the top-10, and the
 job's seconds (features, pairs, wall) and peak memory. The best row by
-re-ranked recall@1 is marked; the selection is by this table only.
+re-ranked recall@1 is marked; the selection is by this table only. With a
+third argument, the Markdown page (the results page, docs/results/README.md)
+whose generated block `<!-- verification-settings:begin/end -->` gets the
+same table.
 """
 
 import glob
@@ -61,7 +64,7 @@ def main():
             f"| {r['wall']:.1f} | {r['mb']:.0f} |")
     with open(out, "w") as f:
         f.write("\n".join(lines) + "\n")
-    if len(sys.argv) == 4:  # the README's block 'verification-settings' too
+    if len(sys.argv) == 4:  # the results page's block 'verification-settings' too
         sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
         from readme_block import replace_block
         replace_block(sys.argv[3], "verification-settings", "\n".join(lines[1:]))

@@ -26,3 +26,16 @@ add_custom_target(readers
 if(TARGET sanitizer_canary)
   add_dependencies(readers sanitizer_canary)
 endif()
+
+# The install and the .deb: every file a desktop program installs, the man
+# page, desktop-file-validate, appstreamcli and lintian (no error) on the
+# package cpack builds (tests/package/check_package.sh).
+find_program(STUN_LINTIAN lintian)
+if(STUN_LINTIAN)
+  add_test(NAME package/deb
+           COMMAND ${PROJECT_SOURCE_DIR}/tests/package/check_package.sh ${PROJECT_BINARY_DIR}
+                   ${PROJECT_BINARY_DIR}/tests/package)
+  set_tests_properties(package/deb PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
+else()
+  message(WARNING "lintian not found: no package/deb test (scripts/setup.sh --test installs it)")
+endif()

@@ -42,6 +42,9 @@ add_library(stun_gui STATIC ${STUN_QRC_SOURCES} ${STUN_GUI_VIEW_SOURCES} gui/res
 target_include_directories(stun_gui PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stun_gui PUBLIC stun_report stun_charts stun_ui Qt6::Widgets
                       PRIVATE stun_train_jobs stun_eval stun_io)
+# Where `cmake --install` puts the user guide (Help > User guide looks there
+# too, after the places relative to the executable).
+target_compile_definitions(stun_gui PRIVATE STUN_INSTALL_DOCDIR="${CMAKE_INSTALL_PREFIX}/${STUN_INSTALL_DOCDIR}")
 # The GUI's code is not on a hot path: keep libstdc++'s precondition checks
 # (bounds, std::clamp's range) on in every build, so a misuse aborts in the
 # tests instead of reading past a buffer on a user's machine.

@@ -1,10 +1,10 @@
 #pragma once
-// The QThread bridge to core jobs (architecture.md): a job is a function of a
-// JobContext; JobRunner runs it on a worker thread, turns its progress
-// callback into signals and cancels it through an atomic flag. Core knows
-// nothing of threads or Qt. Every job ends with exactly one ended() signal,
-// whatever its outcome, so a receiver never waits for a signal that a failed
-// or cancelled job does not send.
+// The QThread bridge to core jobs (docs/architecture.md "The job contract"):
+// a job is a function of a JobContext; JobRunner runs it on a worker thread,
+// turns its progress callback into signals and cancels it through an atomic
+// flag. Core knows nothing of threads or Qt. Every job ends with exactly one
+// ended() signal, whatever its outcome, so a receiver never waits for a signal
+// that a failed or cancelled job does not send.
 
 #include <QObject>
 #include <QString>

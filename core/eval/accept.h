@@ -1,5 +1,5 @@
 #pragma once
-// Accepting top-1 matches with a guaranteed error rate (evaluation.md,
+// Accepting top-1 matches with a guaranteed error rate (docs/metrics.md,
 // "Accepting matches with a guaranteed error rate"). A calibration set of n
 // queries with a score and top-1 correctness, and the m queries under
 // study, exchangeable with them (the validation and the test split of one

@@ -1,5 +1,5 @@
 #pragma once
-// Top-1 decision metrics (evaluation.md "Top-1 decision metrics"; SUE's
+// Top-1 decision metrics (docs/metrics.md "Top-1 decision metrics"; SUE's
 // AUC-PR, VPR-Bench's extended precision): "accept the top-1 match when
 // u <= threshold" as a binary decision over the evaluated queries, with
 // top-1 correctness as the label. Queries are ranked by certainty:

@@ -1,6 +1,6 @@
 #pragma once
 // Training-free per-query uncertainties from a retrieval alone
-// (evaluation.md "Uncertainty from the retrieval alone"; Zaffar et al., CVPR
+// (docs/metrics.md "Derived uncertainties"; Zaffar et al., CVPR
 // 2024, "On the estimation of image-matching uncertainty in visual place
 // recognition", and its baselines). Larger means more uncertain, as for a
 // learned sigma^2.

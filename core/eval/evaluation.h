@@ -1,6 +1,7 @@
 #pragma once
-// Every number of evaluation.md for one method, from its retrieval, the
-// ground truth and (optionally) its query variances.
+// Every number of docs/metrics.md, from "Recall@N" to "Top-1 decision
+// metrics", for one method, from its retrieval, the ground truth and
+// (optionally) its query variances.
 
 #include <map>
 #include <optional>
@@ -53,7 +54,8 @@ struct MethodEvaluation {
   CalibrationSet value_conf;     // labelled variant: zoomed bins, value-based targets
   CleaningCurve cleaning;
   // Top-1 accept/reject by u (decision.h); without an uncertainty by the
-  // top-1 distance (the L2 score, evaluation.md), and decision_by_distance.
+  // top-1 distance (the L2 score, docs/metrics.md "Top-1 decision metrics"),
+  // and decision_by_distance.
   DecisionCurve decision;
   bool decision_by_distance = false;
   // What the decision ranks by, per query (all Nq): u, or the stored top-1

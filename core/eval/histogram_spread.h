@@ -1,5 +1,6 @@
 #pragma once
-// Histogram spread (HS) of an image, exactly as evaluation.md defines it.
+// Histogram spread (HS) of an image, exactly as docs/metrics.md "Histogram
+// spread (HS)" defines it.
 
 #include <array>
 #include <cstdint>

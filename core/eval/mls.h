@@ -1,5 +1,6 @@
 #pragma once
-// PFE's mutual likelihood score (Shi and Jain, ICCV 2019; method.md):
+// PFE's mutual likelihood score (Shi and Jain, ICCV 2019; docs/metrics.md
+// "MLS ranking"):
 //   MLS(x1, x2) = -sum_d ((mu1_d - mu2_d)^2 / (s1_d + s2_d) + log(s1_d + s2_d))
 // with s = sigma^2, and "PFE w/ MLS" retrieval: every query against the whole
 // database by MLS score (higher is more similar). The score does not split

@@ -1,5 +1,6 @@
 #pragma once
-// Recognition metrics of evaluation.md over a set of (non-culled) queries.
+// Recognition metrics (docs/metrics.md "Recall@N", "mAP@N", "Average
+// precision") over a set of (non-culled) queries.
 
 #include <cstdint>
 #include <string>
@@ -35,7 +36,7 @@ bool top1_correct(const Retrieval& r, const Positives& p, int64_t q);
 double recall_at(const Retrieval& r, const Positives& p, const std::vector<int64_t>& queries,
                  int n);
 
-// Mean of AP@n(q) over `queries` (evaluation.md); mAP@1 == recall@1.
+// Mean of AP@n(q) over `queries` (docs/metrics.md "mAP@N"); mAP@1 == recall@1.
 double map_at(const Retrieval& r, const Positives& p, const std::vector<int64_t>& queries, int n);
 
 // AP@n of one query.

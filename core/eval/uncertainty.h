@@ -38,7 +38,7 @@ double uncertainty_spread(std::vector<double> u);
 // Below this spread the uncertainty counts as collapsed: the middle 80% of
 // queries differ by less than 1% in sigma^2, so any ranking by it rests on
 // differences in the fourth significant digit. For scale: the released
-// loss's informative range (method.md "Student loss") is sigma^2 in
+// loss's informative range (docs/method.md "Student loss") is sigma^2 in
 // [1, e^0.08], a spread of 0.08; the demo student that started at its
 // trained teacher's weights had every sigma^2 in [1.0000, 1.0012].
 constexpr double kCollapsedSpread = 0.01;

@@ -1,5 +1,6 @@
 #pragma once
-// The metrics JSON of formats.md (`stun eval --json`): fractions in [0, 1].
+// The metrics JSON of docs/formats.md "Metrics JSON" (`stun eval --json`):
+// fractions in [0, 1].
 
 #include <filesystem>
 #include <string>

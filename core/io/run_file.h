@@ -1,5 +1,5 @@
 #pragma once
-// The project's run file (HDF5, formats.md): one dataset split evaluated by
+// The project's run file (HDF5, docs/formats.md "Run file"): one dataset split evaluated by
 // one or more methods. Readable from Python with h5py.
 
 #include <filesystem>
@@ -44,8 +44,8 @@ struct MethodRecord {
   bool is_derived() const { return kind == "derived"; }
 };
 
-// Geometric verification of a stored method's top-k (formats.md,
-// "/verification"; core/jobs/verify_job.h): per query and rank, the inlier
+// Geometric verification of a stored method's top-k (docs/formats.md,
+// "Geometric verification"; core/jobs/verify_job.h): per query and rank, the inlier
 // count of the robust fit between the query and that match, -1 where an
 // image could not be read. Stored at /verification/<method>/inliers.
 struct VerificationRecord {

@@ -1,5 +1,5 @@
 #pragma once
-// The run file's parts (internal to core/io; formats.md "Run files"): its
+// The run file's parts (internal to core/io; docs/formats.md "Run file"): its
 // constants, the in-memory checks the writer and the reader share
 // (run_file_checks.cpp), the writer (run_file_writer.cpp) and the reader
 // (run_file_reader_internal.h). run_file.cpp holds the public functions.

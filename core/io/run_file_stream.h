@@ -1,5 +1,5 @@
 #pragma once
-// Writing a run file piece by piece (formats.md "Run files"), so that a run
+// Writing a run file piece by piece (docs/formats.md "Run file"), so that a run
 // of any size is written without holding its descriptors: `stun embed`
 // writes each database block as the network computes it. The data go to a
 // temporary beside the target (".NAME.tmp-PID-N"); commit() marks the file

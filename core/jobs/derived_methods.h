@@ -25,7 +25,7 @@ struct DerivedOptions {
   SueOptions sue;
   // For every method the run holds a geometric verification of
   // (/verification/<method>, core/jobs/verify_job.h): "<method>:inliers" and
-  // "<method>:rerank" (evaluation.md, "Geometric verification").
+  // "<method>:rerank" (docs/metrics.md, "Geometric verification").
   bool verified = true;
 };
 

@@ -18,7 +18,7 @@ struct EvalBenchmarkResult {
   double matmul_s = 0;      // best of repeats: one Nq x D times D x Ndb BLAS product
   double knn_s = 0;         // best of repeats: blocked kNN, K = 10
   double positives_s = 0;   // radius search on UTM
-  double metrics_s = 0;     // every metric of evaluation.md
+  double metrics_s = 0;     // every metric of docs/metrics.md
   double total_eval_s = 0;  // knn + positives + metrics
   // The derived methods (L2, PA, SUE of the kNN's ranking): computing the
   // three, then every metric of the three, and the bytes they hold (their

@@ -1,5 +1,6 @@
 #pragma once
-// `stun export`: a run's method in files other VPR tools read (formats.md).
+// `stun export`: a run's method in files other VPR tools read (docs/formats.md
+// "Exports").
 //   descriptors  DIR/database_descriptors.npy, DIR/queries_descriptors.npy
 //                (the names of gmberton's VPR-methods-evaluation; float32
 //                N x D), with database_variances.npy / queries_variances.npy

@@ -1,8 +1,9 @@
 #pragma once
 // What the synthetic city allows and Pittsburgh does not: per method, the
 // Spearman rank correlation between the predicted per-query uncertainty
-// (mean of sigma^2, evaluation.md) and each ground-truth nuisance of the
-// query, read from the city's DIR/structure/synthcity_<split>_queries.csv.
+// (mean of sigma^2; docs/metrics.md "Query attributes and nuisance
+// analysis") and each ground-truth nuisance of the query, read from the
+// city's DIR/structure/synthcity_<split>_queries.csv.
 
 #include <cstdint>
 #include <filesystem>

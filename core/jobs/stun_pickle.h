@@ -1,5 +1,5 @@
 #pragma once
-// The released STUN evaluation's result pickle (formats.md, "Released STUN
+// The released STUN evaluation's result pickle (docs/formats.md, "Released STUN
 // result pickle"), read with the project's bounded unpickler
 // (core/torchio/numpy_pickle.h) and turned into a run file with the split's
 // structure file. SUE (Zaffar et al.) reads and writes the same objects.

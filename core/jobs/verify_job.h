@@ -1,5 +1,5 @@
 #pragma once
-// Geometric verification of a run's method (evaluation.md, "Geometric
+// Geometric verification of a run's method (docs/metrics.md, "Geometric
 // verification"; `stun verify`, the GUI's Methods > Verify): local features
 // of every query and of every database image in the method's top-k, then the
 // robust fit of each query with each of its k matches. The inlier counts go

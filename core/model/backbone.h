@@ -96,7 +96,7 @@ TORCH_MODULE(ResLayer);
 
 struct BackboneOptions {
   BackboneArch arch = BackboneArch::kResNet50;
-  bool freeze_bn_affine = true;  // method.md: BatchNorm affine parameters are not trained
+  bool freeze_bn_affine = true;  // docs/method.md "Backbones": BatchNorm affine is frozen
   double gem_p = 3.0;
   double gem_eps = 1e-6;
   double dropout_p = 0;  // MC Dropout inside the blocks (see PlaceNetOptions::dropout_p)

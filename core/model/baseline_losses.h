@@ -1,5 +1,5 @@
 #pragma once
-// Losses of the baselines of Table I (method.md "Baselines"):
+// Losses of the baselines of Table I (docs/method.md "Baselines"):
 // the Bayesian triplet loss (Warburg et al., ICCV 2021) and PFE's mutual
 // likelihood score (Shi and Jain, ICCV 2019).
 //

@@ -28,7 +28,7 @@ DeviceKind set_device(const std::string& choice) {
       throw StunError(
           "--device cuda: this LibTorch sees no CUDA device (torch::cuda::is_available() is "
           "false: a CPU-only build, no driver, or no GPU); use --device cpu or auto, or build "
-          "against a CUDA LibTorch (README, 'Building against another LibTorch')");
+          "against a CUDA LibTorch (docs/getting-started.md, 'Building against another LibTorch')");
     }
     kind = DeviceKind::kCuda;
   } else {

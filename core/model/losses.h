@@ -1,7 +1,8 @@
 #pragma once
 // Teacher losses (contrastive, triplet, quadruplet) and the student loss in
-// its two forms, as method.md defines them. All return a scalar tensor that
-// backpropagates into every input.
+// its two forms, as docs/method.md ("Teacher losses", "Student loss")
+// defines them. All return a scalar tensor that backpropagates into every
+// input.
 //
 // Shapes: B tuples, D dimensions, N negative slots per tuple.
 //   anchor, positive: [B, D]
@@ -26,12 +27,12 @@ enum class TeacherLoss { kContrastive, kTriplet, kQuadruplet };
 std::string to_string(TeacherLoss loss);
 // Inverse of to_string; throws StunError naming the accepted values.
 TeacherLoss teacher_loss_from_string(const std::string& name);
-// method.md: contrastive 0.4, triplet 0.1, quadruplet 0.1 (m1 = m2).
+// docs/method.md "Teacher losses": contrastive 0.4, triplet 0.1, quadruplet 0.1 (m1 = m2).
 double default_margin(TeacherLoss loss);
 
 // How per-tuple values combine into the batch value.
 enum class TupleReduction {
-  kMeanOverTuples,  // each tuple normalised by its own count (method.md), then mean over tuples
+  kMeanOverTuples,  // per tuple by its own count (docs/method.md), then mean over tuples
   kPooled,  // released code: sum over the batch divided by the batch's total count; equal to
             // kMeanOverTuples when every tuple has the same number of negatives
 };

@@ -38,7 +38,7 @@ Preset paper_preset() {
 // recall@1 0.50-0.70 on the demo city): 64 px inputs, 4 negatives per tuple
 // (6 images per tuple instead of 12), 8 teacher epochs with a steep decay
 // (0.75 per epoch) and 6 student epochs. Chosen on the validation split of
-// the demo city (seed 1; README "Choosing the cpu preset"): at a constant
+// the demo city (seed 1; docs/results/student_uncertainty.md, section 1): at a constant
 // rate (decay 0.97) the teacher's validation recall@1 stalls near 0.3 after 5
 // epochs; decaying it lets it climb to 0.45-0.49 by epochs 8-10; 96 px costs
 // 2.4x the time per epoch and did not learn faster; a third fewer tuples per

@@ -1,10 +1,10 @@
 #pragma once
-// Training presets: every number a training run needs, bundled under a name.
-// `paper` is method.md's configuration; `cpu` and `tiny` are from-scratch
-// presets for this two-core machine (their own learning rates, method.md
-// "Optimisation"), not changes to the paper's. Every field can be overridden
-// by name (apply_override) and the whole preset is recorded as JSON in a
-// checkpoint's sidecar.
+// Training presets (docs/method.md "Presets"): every number a training run
+// needs, bundled under a name. `paper` is the paper's configuration; `cpu`
+// and `tiny` are from-scratch presets for this two-core machine (their own
+// learning rates, docs/method.md "Optimisation"), not changes to the
+// paper's. Every field can be overridden by name (apply_override) and the
+// whole preset is recorded as JSON in a checkpoint's sidecar.
 //
 // No torch here: this header is safe to include anywhere.
 
@@ -32,7 +32,7 @@ struct Preset {
   // contrastive 0.4, triplet and quadruplet 0.1).
   double margin = 0;
 
-  // Tuple mining (method.md "Tuple mining").
+  // Tuple mining (docs/method.md "Tuple mining").
   int mining_random_negatives = 1000;  // random potential negatives per query and epoch
   int mining_nearest = 100;            // of those (+ remembered ones), the nearest kept
   int negatives_per_tuple = 10;

@@ -16,7 +16,7 @@ namespace stun {
 
 // What follows the variance head's Linear layer.
 enum class VarianceActivation {
-  kSigmoid,   // method.md and the released code: s = sigmoid(W f + b)
+  kSigmoid,   // docs/method.md "Heads" and the released code: s = sigmoid(W f + b)
   kIdentity,  // unconstrained log sigma^2, for the paper's gaussian-nll form
   kSoftplus,  // the head output IS sigma^2: softplus(W f + b) + 1e-6 (PFE, BTL)
 };
@@ -30,7 +30,8 @@ struct PlaceNetOptions {
   int64_t variance_dim = 0;
   // MC Dropout: element dropout with this probability after every
   // convolution (stem, blocks, downsample), active in training AND in eval
-  // mode (method.md). Functional, so the state names stay unchanged.
+  // mode (docs/method.md "MC Dropout"). Functional, so the state names stay
+  // unchanged.
   double dropout_p = 0;
   bool freeze_bn_affine = true;
   double gem_p = 3.0;

@@ -1,7 +1,7 @@
 #pragma once
 // Reader for plain Python pickles of numpy arrays: a file written by calling
 // pickle.dump several times, as the released STUN evaluation (and SUE) save
-// their results (formats.md, "Released STUN result pickle"). The same
+// their results (docs/formats.md, "Released STUN result pickle"). The same
 // bounded pickle machine as the torch.save reader (core/torchio/pickle.h),
 // in its numpy dialect: protocols 2 to 5 (FRAME, BYTEARRAY8, in-band
 // PickleBuffer data), numpy's _reconstruct + __setstate__ and _frombuffer

@@ -1,7 +1,7 @@
 #pragma once
 // Reader for PyTorch `torch.save` files in the zip format (PyTorch >= 1.6),
 // written for this project because LibTorch 1.13's `torch::pickle_load` aborts
-// on an OrderedDict (formats.md, "Checkpoints").
+// on an OrderedDict (docs/formats.md, "PyTorch and TorchScript files").
 //
 // A torch.save file is a zip archive `<name>/data.pkl` + `<name>/data/<key>`:
 // the pickle (protocol 2) describes the object and refers to tensor storages by

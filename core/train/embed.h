@@ -56,7 +56,7 @@ class Embedder {
   int passes() const { return passes_; }
   // mu [B, D] and sigma_sq [B, Ds] (undefined when Ds = 0), float32,
   // contiguous, on the CPU whatever the compute device. For a PlaceNet
-  // sigma_sq is exp of the variance head (method.md).
+  // sigma_sq is exp of the variance head (docs/method.md "Heads").
   std::pair<torch::Tensor, torch::Tensor> run(const torch::Tensor& images);
   // Converts the network's convolution weights to NHWC (channels-last) and
   // runs inputs in that layout: oneDNN's convolutions are about 1.3-1.4x

@@ -1,5 +1,6 @@
 #pragma once
-// Which student epoch is kept as best.pt (method.md "Student loss").
+// Which student epoch is kept as best.pt (docs/method.md "Student training and
+// epoch selection").
 //
 // Rule "ece" (the default): the lowest validation ECE_r@1 among the epochs
 // whose validation recall@1 is within `tolerance` (0.01) of the best

@@ -1,12 +1,12 @@
 #pragma once
-// NetVLAD-style tuple mining (method.md, as in the released training code):
-// training queries are those with a non-trivial positive (within
-// sqrt(nonTrivPosDistSqThr)); potential negatives lie beyond posDistThr. Each
-// epoch, from cached embeddings: the positive is the query's non-trivial
-// positive nearest in embedding space; the negatives are 1000 random
-// potential negatives plus the ones remembered from the last epoch, of which
-// the 100 nearest are kept, then those violating the margin, then the first
-// 10. A query without a violating negative is skipped for the epoch.
+// NetVLAD-style tuple mining (docs/method.md "Tuple mining"), as in the
+// released training code: training queries are those with a non-trivial
+// positive (within sqrt(nonTrivPosDistSqThr)); potential negatives lie beyond
+// posDistThr. Each epoch, from cached embeddings: the positive is the query's
+// non-trivial positive nearest in embedding space; the negatives are 1000
+// random potential negatives plus the ones remembered from the last epoch, of
+// which the 100 nearest are kept, then those violating the margin, then the
+// first 10. A query without a violating negative is skipped for the epoch.
 
 #include <cstdint>
 #include <vector>

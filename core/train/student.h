@@ -44,7 +44,7 @@ struct StudentTrainOptions {
   std::string loss_form = "reference";  // reference | gaussian-nll
   std::string select_by = "ece";        // ece | recall
   double recall_tolerance = 0.01;       // select_by ece: within this of the best recall@1
-  // Where the student starts (method.md "Initialisation"):
+  // Where the student starts (docs/method.md "Initialisation"):
   //   "initial"          the teacher's initial weights (default): `pretrained`
   //                      when set, else the ImageNet file the teacher's
   //                      sidecar records, else the teacher's seeded random

@@ -1,10 +1,11 @@
 #pragma once
 // Training a teacher (contrastive, triplet or quadruplet loss) with the
-// NetVLAD-style mining of method.md: per epoch the embedding cache is
-// refreshed, tuples mined, Adam steps taken over shuffled batches of tuples,
-// the learning rate decayed, and validation recall@1 measured; the best
-// checkpoint is kept and training stops early after `patience` epochs
-// without a better recall@1. Every epoch ends with a resumable checkpoint.
+// NetVLAD-style mining of docs/method.md "Tuple mining": per epoch the
+// embedding cache is refreshed, tuples mined, Adam steps taken over shuffled
+// batches of tuples, the learning rate decayed, and validation recall@1
+// measured; the best checkpoint is kept and training stops early after
+// `patience` epochs without a better recall@1 (docs/method.md
+// "Optimisation"). Every epoch ends with a resumable checkpoint.
 //
 // This header has no torch: the CLI and GUI include it.
 
@@ -45,7 +46,7 @@ struct TeacherTrainOptions {
   PlaceDataset train, val;  // with image roots set
   Preset preset;
   std::string loss = "triplet";  // contrastive | triplet | quadruplet
-  // What is trained with this mining and loop (method.md "Baselines"):
+  // What is trained with this mining and loop (docs/method.md "Baselines"):
   //   "teacher"    the plain teacher (kind teacher), loss as above;
   //   "mc_dropout" the teacher with dropout `dropout_p` after every
   //                convolution, active in training and at test time;

@@ -103,7 +103,7 @@ void load_pretrained(PlaceNet& net, const std::filesystem::path& pretrained, int
 // after torch::manual_seed(seed) (PyTorch-style random initialisation), with
 // `pretrained`'s weights loaded when that is not empty. The teacher's
 // trainer starts here; the STUN student by default starts where its teacher
-// started (method.md "Initialisation").
+// started (docs/method.md "Initialisation").
 PlaceNet initial_net(const PlaceNetOptions& options, uint64_t seed,
                      const std::filesystem::path& pretrained, int input_size);
 

@@ -7,8 +7,8 @@
 // new worker then spins for about 20 ms on one of the two cores, beside the
 // training step's OpenMP threads. With three fresh threads per batch (the
 // prefetch and two loaders), that spinning took 12% of a `train-teacher`
-// run's CPU samples and slowed its steps by a third (README, "Where a
-// train-teacher epoch goes"). A thread kept here meets that cost once.
+// run's CPU samples and slowed its steps by a third (docs/benchmarks.md,
+// "Where a train-teacher epoch goes"). A thread kept here meets that cost once.
 //
 // The pool grows when every thread is busy, so a task that waits for other
 // tasks (a batch waiting for its loaders) never deadlocks; threads are never

@@ -1,7 +1,7 @@
 #pragma once
-// Two error channels (architecture.md): StunError carries a message a user can
-// act on and is caught at the CLI/GUI boundary; STUN_CHECK guards invariants
-// of the program itself and reports file:line.
+// Two error channels (docs/architecture.md "Errors and files"): StunError
+// carries a message a user can act on and is caught at the CLI/GUI boundary;
+// STUN_CHECK guards invariants of the program itself and reports file:line.
 
 #include <sstream>
 #include <stdexcept>

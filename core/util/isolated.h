@@ -3,7 +3,7 @@
 // first read in a forked child process, under an address-space and a time
 // limit. A crash, a runaway allocation or a hang inside the library then
 // becomes a clear error in the parent, and stun (or the GUI) survives it.
-// formats.md's notes in the README say which reader uses it.
+// docs/formats.md (its opening notes) says which readers use it.
 
 #include <cstdint>
 #include <functional>

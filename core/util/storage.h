@@ -5,7 +5,7 @@
 // Why not std::vector: a vector zero-fills what it allocates, and on this
 // project's machines the zero-fill's page faults, then the copy from the page
 // cache, cost more than reading a Pittsburgh30k-sized .npy should (0.35 s for
-// 82 MB, against 0.002 s for mapping it; README "Measured figures"). A
+// 82 MB, against 0.002 s for mapping it; docs/benchmarks.md). A
 // Storage can be left uninitialised (for a reader that fills all of it), and
 // can map the data of a file copy-on-write, so that reading a descriptor file
 // costs no copy and writing to it never touches the file.

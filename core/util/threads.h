@@ -25,8 +25,8 @@ int hardware_threads();
 // fresh mappings and trims the heap's top whenever enough is free, so every
 // training step's activations fault in new zero-filled pages: on the demo's
 // teacher that was a fifth of the CPU time in the kernel, and keeping the
-// memory made an epoch 1.7x faster with identical results (README,
-// "Measured figures"). The cost is that the process keeps its peak heap.
+// memory made an epoch 1.7x faster with identical results (docs/benchmarks.md,
+// "Where a train-teacher epoch goes"). The cost is that the process keeps its peak heap.
 // Call once, first thing in main(). Returns false where it cannot (not glibc).
 bool keep_freed_memory();
 

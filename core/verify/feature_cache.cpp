@@ -10,7 +10,7 @@
 #include "core/util/error.h"
 #include "core/util/isolated.h"
 
-// Layout (formats.md, "Feature cache"): root attributes format =
+// Layout (docs/formats.md, "Feature cache"): root attributes format =
 // "stun-features" and version = 1; /committed, int64 [entries, sift rows,
 // orb rows, pairs, settings], the rows of each table that are complete;
 // tables extendible by rows:

@@ -1,5 +1,5 @@
 #pragma once
-// The feature cache of geometric verification (formats.md, "Feature
+// The feature cache of geometric verification (docs/formats.md, "Feature
 // cache"): one HDF5 file per dataset holding every image's local features,
 // keyed by the image's path, its file's size and modification time and the
 // extractor's settings, so a changed image or a changed setting gives a new

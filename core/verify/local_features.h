@@ -1,6 +1,6 @@
 #pragma once
 // Geometric verification of a query and one of its matches with local
-// features (evaluation.md, "Geometric verification"): SIFT (default: OpenCV's
+// features (docs/metrics.md, "Geometric verification"): SIFT (default: OpenCV's
 // settings, at most 4,000 per image) or ORB on each image, matched by the
 // ratio test (nearest over second nearest below 0.8; L2 for SIFT, exact, by
 // one matrix product on the BLAS; Hamming for ORB), then a robust fit of a

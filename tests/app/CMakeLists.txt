@@ -3,7 +3,8 @@ add_dependencies(test_app_cli stun)
 stun_add_test(app experiment SOURCES experiment_cli_test.cpp LINKS stun_io)
 add_dependencies(test_app_experiment stun)
 # The derived uncertainties and decision metrics against an independent numpy
-# implementation of evaluation.md (tests/python/derived_reference.py).
+# implementation of docs/metrics.md "Derived uncertainties" and "Top-1 decision
+# metrics" (tests/python/derived_reference.py).
 add_test(NAME app/derived_reference
          COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/python/derived_reference.py
                  $<TARGET_FILE:stun>)
@@ -11,13 +12,22 @@ set_tests_properties(app/derived_reference PROPERTIES TIMEOUT 300)
 # Every command line README.md and docs/ show parses (required options,
 # choices, ranges, no unknown option), checked by the program itself with
 # STUN_CHECK_COMMAND_LINE=1; and the extraction's own self-test.
-file(GLOB STUN_DOCS_MD ${PROJECT_SOURCE_DIR}/docs/*.md)
+file(GLOB_RECURSE STUN_DOCS_MD CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/docs/*.md)
 add_test(NAME app/readme_commands
          COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/app/readme_commands.py
                  $<TARGET_FILE:stun-full> ${PROJECT_SOURCE_DIR}/README.md ${STUN_DOCS_MD})
 add_test(NAME app/readme_commands_self_test
          COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/app/readme_commands.py --self-test)
 set_tests_properties(app/readme_commands PROPERTIES TIMEOUT 300)
+# The docs stand on their own: every link, image and #anchor of README.md,
+# CHANGELOG.md and docs/ exists, nothing in the sources or the docs points
+# outside the repository, README.md stays short; and the HTML user guide
+# built from them (docs-site) holds every page and image.
+add_test(NAME app/docs_links
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/app/docs_links.py
+                 ${PROJECT_SOURCE_DIR} --site ${PROJECT_BINARY_DIR}/docs/html)
+add_test(NAME app/docs_links_self_test
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/app/docs_links.py --self-test)
 
 # A folder owns its set of output files: no stale file of an earlier export,
 # report or screenshot stays; another command's output is refused unless --force.

@@ -122,6 +122,48 @@ class CliTest : public QObject {
     QVERIFY2(r.err.contains("--threads"), qPrintable(r.err));
   }
 
+  // `stun help COMMAND` is `stun COMMAND --help`, for a light command, one
+  // stun-full runs and a sub-command; `stun help` is `stun --help`; an
+  // unknown name is refused as on the command line.
+  void helpCommandEqualsTheHelpOption() {
+    QVERIFY(run_stun({"--help"}).out.contains("help "));
+    for (const QStringList& cmd : {QStringList{"eval"}, QStringList{"train-teacher"},
+                                   QStringList{"experiment"}, QStringList{}}) {
+      const Result by_command = run_stun(QStringList{"help"} + cmd);
+      const Result by_option = run_stun(cmd + QStringList{"--help"});
+      QCOMPARE(by_command.code, 0);
+      QCOMPARE(by_command.out, by_option.out);
+      QVERIFY(by_command.out.contains("usage: stun"));
+    }
+    const Result unknown = run_stun({"help", "frobnicate"});
+    QCOMPARE(unknown.code, 1);
+    QVERIFY2(unknown.err.contains("unknown command 'frobnicate'"), qPrintable(unknown.err));
+  }
+
+  // The man page comes from the option definitions: every command's section
+  // and its options, escaped for troff.
+  void manPageFromTheOptionDefinitions() {
+    QProcess p;
+    QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
+    env.insert("STUN_MAN_PAGE", "1");
+    env.insert("STUN_MAN_DATE", "2026-01-02");
+    p.setProcessEnvironment(env);
+    p.start(qEnvironmentVariable("STUN_BINARY"), {});
+    QVERIFY(p.waitForFinished(60000));
+    QCOMPARE(p.exitCode(), 0);
+    const QString page = QString::fromUtf8(p.readAllStandardOutput());
+    QVERIFY2(page.startsWith(".\\\""), qPrintable(page.left(80)));
+    QVERIFY(page.contains(".TH STUN 1 \"2026-01-02\""));
+    for (const char* cmd : {"eval", "train-teacher", "gui", "demo", "help"})
+      QVERIFY2(page.contains(QString(".SS \"%1\"").arg(QString(cmd).replace("-", "\\-"))), cmd);
+    QVERIFY(page.contains("\\fB\\-\\-db\\-mu\\fR \\fIFILE\\fR"));  // eval's option, escaped
+    QVERIFY(page.contains("\\fB\\-\\-preset\\fR"));                // stun-full's commands too
+    for (const QString& line : page.split('\n'))
+      QVERIFY2(
+          !line.startsWith("'") && !(line.startsWith(".") && line.size() > 1 && line[1].isSpace()),
+          qPrintable(line));
+  }
+
   // `stun` links neither LibTorch, Qt nor OpenCV's codecs; the commands that need them run in
   // the stun-full beside it, with the same arguments; without stun-full those
   // commands say what is missing and where it was looked for, and the light

@@ -2,9 +2,10 @@
 """Golden metrics of `stun demo`: any change that moves a trained number fails.
 
 Runs the demo from an empty folder on the tiny city with the tiny preset,
-two threads (training is bit-deterministic for a thread count on a given
-CPU; other thread counts round differently and train other models, see
-docs/results/student_uncertainty.md), and compares what it trained with the
+two threads and OpenBLAS's Haswell kernel (training is bit-deterministic
+for a thread count and a BLAS kernel; other thread counts or kernels round
+differently and train other models, see docs/results/student_uncertainty.md),
+and compares what it trained with the
 stored copy in tests/golden/demo_tiny.json:
 
   * every number of the demo's metrics.json (every method, every metric,
@@ -103,9 +104,18 @@ def compare(got, want):
     return problems, len(g)
 
 
+# OpenBLAS picks its kernel by the CPU (SkylakeX on an AVX-512 machine,
+# Haswell on an AVX2 one), and another kernel sums in another order: the
+# student then trains to other digits. The golden copy was made with the
+# Haswell kernel, which every x86-64 CPU with AVX2 runs, so the demo runs
+# with it whatever the machine.
+BLAS_KERNEL = {"OPENBLAS_CORETYPE": "Haswell"}
+
+
 def run_demo(stun, out_dir):
     cmd = [stun] + DEMO_ARGS + ["--out", out_dir]
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=1200)
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=1200,
+                       env=dict(os.environ, **BLAS_KERNEL))
     if r.returncode != 0:
         sys.exit(f"demo_golden: {' '.join(cmd)} failed ({r.returncode}):\n{r.stderr}")
 

@@ -7,9 +7,9 @@ with Debian's python3-numpy. It writes a random run as .npy files, runs
   stun eval --db-mu --q-mu --q-sigma-sq --db-utm --q-utm --derived all
             --derived-from external --json
 
-and recomputes, in numpy, from the definitions of evaluation.md
-("Uncertainty from the retrieval alone", "Top-1 decision metrics",
-"Query cleaning") and nothing of the C++ code:
+and recomputes, in numpy, from the definitions of docs/metrics.md
+("Derived uncertainties", "Top-1 decision metrics", "Query cleaning")
+and nothing of the C++ code:
   - the exact top-10 by squared L2, positives within 10 m, top-1 correctness;
   - L2 = d1, PA = d1/d2, SUE over the top 10 with weights exp(-350 d_i)
     (d unsquared), the signed cap min(500, offset);

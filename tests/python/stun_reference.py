@@ -16,7 +16,7 @@ LibTorch networks against PyTorch on the same weights.
         img_<i>.png         test images, SIZE x SIZE, lossless
         expected_teacher_mu.npy, expected_mu.npy, expected_sigma_sq.npy
       mu = L2-normalised GeM feature; sigma_sq = exp(sigmoid(W f + b)) of the
-      unnormalised GeM feature f (method.md). The torchvision teacher uses
+      unnormalised GeM feature f (docs/method.md "Heads"). The torchvision teacher uses
       GeM with p = 3 (no GeM in a torchvision file).
 
   stun_reference.py bench CKPT --size 200 --batch 16 --threads 2 --seconds 20

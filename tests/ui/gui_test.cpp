@@ -20,6 +20,7 @@
 #include <QMenu>
 #include <QProcess>
 #include <QPushButton>
+#include <QRegularExpression>
 #include <QScatterSeries>
 #include <QSettings>
 #include <QSignalSpy>
@@ -200,6 +201,19 @@ class GuiTest : public QObject {
     QVERIFY(title->font().bold());
     QVERIFY(ui::about_text().contains(STUN_VERSION));
     QVERIFY(!ui::about_text().contains("%VERSION%"));
+    // About names every library with the version this process runs on.
+    const QString about = ui::about_text();
+    QVERIFY(!about.contains("%LIBRARIES%"));
+    for (const char* library : {"Qt", "LibTorch", "OpenCV", "HDF5", "matio", "Eigen", "BLAS"})
+      QVERIFY2(about.contains(QString("<td>%1</td>").arg(library)), library);
+    QVERIFY(about.contains(QString("<td>%1</td>").arg(qVersion())));
+    QVERIFY(about.contains(QRegularExpression("<td>LibTorch</td><td>\\d+\\.\\d+")));
+    // Help's first entry opens the user guide; which file depends on the
+    // install, and the places it looks are all absolute.
+    QStringList searched;
+    ui::user_guide(&searched);
+    QVERIFY(!searched.isEmpty());
+    for (const QString& p : searched) QVERIFY2(QDir::isAbsolutePath(p), qPrintable(p));
   }
 
   void opensARunFile() {
@@ -1286,7 +1300,8 @@ class GuiTest : public QObject {
     QCOMPARE(r.teacher, fs::path("/runs/teacher/best.pt"));
     QVERIFY(r.resume);
     QVERIFY(d.add_to_run());
-    // With STUN_GUI_SHOT_DIR set, the dialog is kept there (the README's picture).
+    // With STUN_GUI_SHOT_DIR set, the dialog is kept there (the docs' picture,
+    // scripts/gui_screenshots.sh).
     if (const QString shots = qEnvironmentVariable("STUN_GUI_SHOT_DIR"); !shots.isEmpty()) {
       QDir().mkpath(shots);
       d.findChild<QLineEdit*>("train_data")->setText("/data/synthcity");

@@ -1,5 +1,5 @@
 // Writes the tiny-city fixture run (city_run.h: raw-pixel baselines with
-// made-up variances) to a run file, e.g. for the README's `stun gui
+// made-up variances) to a run file, e.g. for the docs' `stun gui
 // --screenshot` pictures until trained models exist.
 //
 //   make_city_run_file CITY_DIR OUT.h5   (renders the tiny city into CITY_DIR when missing)

@@ -110,7 +110,7 @@ class ReportTest : public QObject {
   }
 
   // With STUN_REPORT_SAMPLE_DIR set, the run file and its report are kept
-  // there (how the README's sample figures were made).
+  // there (how the docs' sample figures were made).
   void fullReportIsComplete() {
     const RunFile run = testing::make_city_run(city_.toStdString());
     const QString keep = qEnvironmentVariable("STUN_REPORT_SAMPLE_DIR");

@@ -5,6 +5,7 @@
 
 #include <QAction>
 #include <QComboBox>
+#include <QDesktopServices>
 #include <QDockWidget>
 #include <QFileDialog>
 #include <QHBoxLayout>
@@ -20,6 +21,7 @@
 #include <QTabWidget>
 #include <QTableView>
 #include <QToolBar>
+#include <QUrl>
 #include <QVBoxLayout>
 
 #include <algorithm>
@@ -204,6 +206,17 @@ void MainWindow::make_menus() {
     search_->selectAll();
   });
   QMenu* help = menuBar()->addMenu(tr("&Help"));
+  help->addAction(tr("&User guide"), QKeySequence::HelpContents, this, [this] {
+    QStringList searched;
+    const QString guide = user_guide(&searched);
+    if (guide.isEmpty()) {
+      show_message(this, MessageKind::Warning, tr("User guide"),
+                   tr("The user guide is not installed. Looked for:\n%1").arg(searched.join("\n")));
+    } else if (!QDesktopServices::openUrl(QUrl::fromLocalFile(guide))) {
+      show_message(this, MessageKind::Warning, tr("User guide"),
+                   tr("No program to open %1 with.").arg(guide));
+    }
+  });
   help->addAction(tr("&About STUN Studio"), this, [this] {
     show_message(this, MessageKind::Information, tr("About STUN Studio"), about_text());
   });

@@ -1,4 +1,4 @@
-// Hand-computed cases for every metric of evaluation.md. Each expected value
+// Hand-computed cases for every metric of docs/metrics.md. Each expected value
 // is worked out in the comment beside it.
 
 #include <QtTest>

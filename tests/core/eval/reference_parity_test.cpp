@@ -1,5 +1,5 @@
 // Reference parity: an independent, deliberately naive implementation of the
-// evaluation protocol, written from the text of the spec evaluation.md only
+// evaluation protocol, written from the definitions of docs/metrics.md only
 // (never from core/eval/*.cpp), compared with the engine's public API on
 // seeded random inputs. Every number must agree to 1e-6 absolute; indices
 // (predictions, positives, bin members) must agree exactly.

@@ -1,6 +1,7 @@
-// Datasets with positions in the file names (formats.md "Folder layout"):
-// parsing the names, finding the split from a dataset root or a split folder,
-// and rejecting files that do not follow the convention.
+// Datasets with positions in the file names (docs/formats.md "Folder layout
+// with positions in the file names"): parsing the names, finding the split
+// from a dataset root or a split folder, and rejecting files that do not
+// follow the convention.
 
 #include <QTemporaryDir>
 #include <QtTest>

@@ -1,4 +1,4 @@
-// .npy arrays (formats.md "Descriptors from other tools"): writer round trips,
+// .npy arrays (docs/formats.md "Descriptors from other tools (.npy)"): writer round trips,
 // hand-made files of every accepted variant, damaged and unsupported files,
 // and a cross-check against numpy itself.
 

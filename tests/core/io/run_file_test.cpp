@@ -1,4 +1,4 @@
-// Run file (formats.md "Run file"): round trip, partial loading, atomic
+// Run file (docs/formats.md "Run file"): round trip, partial loading, atomic
 // writes, damaged and mis-shaped files, and readability from h5py.
 
 #include <hdf5.h>

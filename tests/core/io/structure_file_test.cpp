@@ -1,4 +1,4 @@
-// NetVLAD structure files (formats.md "Datasets"): v5 and v7.3 round trips,
+// NetVLAD structure files (docs/formats.md "NetVLAD structure files"): v5 and v7.3 round trips,
 // every way re-exports store names and positions, files missing dbStruct or
 // one of its fields, mis-shaped fields, damaged files, and a cross-check with
 // scipy.io.loadmat.

@@ -1,4 +1,4 @@
-// Presets: the paper's values from method.md, the CPU presets' backbones and
+// Presets: the paper's values (docs/method.md "Presets"), the CPU presets' backbones and
 // sizes, JSON round trip, overrides and their errors.
 
 #include <QtTest>
