@@ -147,14 +147,7 @@ class Help : public CLI::Formatter {
       print_lines(out, lines);
       return out.str();
     }
-    std::vector<const CLI::Option*> options, positionals;
-    for (const CLI::Option* o : app->get_options()) {
-      if (o->get_positional()) {
-        positionals.push_back(o);
-      } else if (o->get_name(false, true).find("--help") == std::string::npos) {
-        options.push_back(o);
-      }
-    }
+    const auto [positionals, options] = command_options(*app);
     out << wrap("usage: " + usage_line(*app), 4, 100) << "\n\n";
     if (!app->get_footer().empty()) out << app->get_footer() << "\n\n";
     if (!positionals.empty()) {
@@ -204,6 +197,18 @@ std::string usage_line(const CLI::App& cmd) {
     }
   }
   return usage + " [options]" + positionals;
+}
+
+CommandOptions command_options(const CLI::App& cmd) {
+  CommandOptions out;
+  for (const CLI::Option* o : cmd.get_options()) {
+    if (o->get_positional()) {
+      out.positionals.push_back(o);
+    } else if (o->get_name(false, true).find("--help") == std::string::npos) {
+      out.options.push_back(o);
+    }
+  }
+  return out;
 }
 
 std::vector<const CLI::Option*> global_options(const CLI::App& root) {

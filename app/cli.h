@@ -66,6 +66,12 @@ std::string option_help(const CLI::Option* o);
 // "stun eval [options] [RUN]": the command, its required options, then its
 // positionals.
 std::string usage_line(const CLI::App& cmd);
+// A command's own options apart from --help, split into its positionals
+// and its named options, in declaration order (the help and the man page).
+struct CommandOptions {
+  std::vector<const CLI::Option*> positionals, options;
+};
+CommandOptions command_options(const CLI::App& cmd);
 // The root's options every command accepts (--threads, --device, ...), not
 // --help and --version.
 std::vector<const CLI::Option*> global_options(const CLI::App& root);

@@ -89,14 +89,7 @@ std::string man_page(const CLI::App& root, const std::string& version, const std
         << roff(cmd->get_description()) << ".\n.PP\n.nf\n"
         << roff(usage_line(*cmd)) << "\n.fi\n"
         << paragraphs(cmd->get_footer());
-    std::vector<const CLI::Option*> positionals, options;
-    for (const CLI::Option* o : cmd->get_options()) {
-      if (o->get_positional()) {
-        positionals.push_back(o);
-      } else if (o->get_name(false, true).find("--help") == std::string::npos) {
-        options.push_back(o);
-      }
-    }
+    const auto [positionals, options] = command_options(*cmd);
     if (!positionals.empty()) out << ".PP\nArguments:\n";
     for (const CLI::Option* o : positionals) out << option_entry(o);
     if (!options.empty()) out << ".PP\nOptions:\n";
