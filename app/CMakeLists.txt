@@ -18,7 +18,7 @@ target_link_libraries(stun_cli_light PUBLIC stun_jobs stun_synth stun_io stun_ev
 
 # The commands that train, embed or draw.
 add_library(stun_cli STATIC cmd_demo.cpp cmd_synth.cpp cmd_embed.cpp cmd_train.cpp cmd_report.cpp
-            cmd_gui.cpp qt_app.cpp cmd_experiment.cpp cmd_export.cpp cmd_verify.cpp)
+            cmd_gui.cpp qt_app.cpp cmd_experiment.cpp cmd_export.cpp cmd_verify.cpp launcher.cpp)
 target_link_libraries(stun_cli PUBLIC stun_cli_light stun_train_jobs stun_train stun_model
                       stun_synth stun_report stun_gui)
 # Qt's `slots` keyword macro collides with LibTorch's IValue::slots() where a

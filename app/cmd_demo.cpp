@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "app/commands.h"
+#include "app/launcher.h"
 #include "app/print_metrics.h"
 #include "app/qt_app.h"
 #include "app/terminal.h"
@@ -262,7 +263,10 @@ Run define_demo(CLI::App& cmd) {
   options.flag(OptionDoc("no-gui", "",
                          "do not open the GUI at the end (it opens only when a display exists)"),
                a->no_gui);
-  return [a] { return run_demo_command(*a); };
+  return [a] {
+    refuse_distributed_environment("stun demo");
+    return run_demo_command(*a);
+  };
 }
 
 }  // namespace stun::cli

@@ -10,8 +10,11 @@
 #include <sstream>
 
 #include "app/commands.h"
+#include "app/launcher.h"
 #include "app/print_metrics.h"
 #include "app/terminal.h"
+#include "core/dist/dist_config.h"
+#include "core/dist/world.h"
 #include "core/io/dataset_folder.h"
 #include "core/io/msls.h"
 #include "core/jobs/embed_job.h"
@@ -33,13 +36,27 @@ struct EmbedArgs {
   int64_t batch = 32;
   double radius = 0;  // when --radius is given; else the dataset's
   int64_t k = 10;
+  int64_t block_rows = 0;         // 0: about 64 MiB of descriptors per block
+  DistOptions dist;               // --nproc, --dist-url, --rank, ... (core/dist/dist_config.h)
   const CLI::App* cmd = nullptr;  // where they were parsed
 
   // Whether option `option` (without dashes) was given.
   bool has(const std::string& option) const { return given(*cmd, option); }
 };
 
+// A rank other than 0 of a data-parallel embedding: its share of the
+// database, nothing printed, nothing written (rank 0 writes the run).
+void run_embed_rank(const EmbedArgs& a, const DatasetSource& source, EmbedRunOptions eo,
+                    const std::vector<ModelSpec>& specs) {
+  const auto places = read_dataset_source(source);
+  embed_places_to_file(places, specs, eo, a.request.out, {}, quiet_context());
+}
+
 int run_embed(const EmbedArgs& a) {
+  // Checked before any rank starts: a bad job is one message, not N.
+  const auto job = resolve_dist_config(a.dist, process_environment(), false);
+  if (a.dist.nproc > 0) return launch_local_ranks(a.dist.nproc, 10.0);
+  const WorldScope world(job);
   DatasetSource source;
   source.path = a.request.structure;
   source.db_root = a.request.db_root;
@@ -49,6 +66,19 @@ int run_embed(const EmbedArgs& a) {
   if (a.has("cities") && source.cities.empty())
     throw StunError("stun embed: --cities names no city");
   source.keep_panoramas = a.request.keep_panoramas;
+  std::vector<ModelSpec> specs;
+  for (const auto& spec : a.models) specs.push_back(parse_model_spec(spec));
+  if (job && job->rank != 0) {
+    EmbedRunOptions eo;
+    eo.input_size_override = a.input_size;
+    eo.batch = a.batch;
+    eo.k = a.k;
+    eo.block_rows = a.block_rows;
+    eo.mc_passes = a.request.mc_passes;
+    if (a.has("radius")) eo.radius_m = a.radius;
+    run_embed_rank(a, source, eo, specs);
+    return 0;
+  }
   const auto places = read_dataset_source(source);
   for (const auto& [city, d] : places) {
     if (city.empty()) continue;
@@ -61,9 +91,8 @@ int run_embed(const EmbedArgs& a) {
   eo.batch = a.batch;
   eo.radius_m = a.has("radius") ? a.radius : d.stun_radius();
   eo.k = a.k;
+  eo.block_rows = a.block_rows;
   eo.mc_passes = a.request.mc_passes;
-  std::vector<ModelSpec> specs;
-  for (const auto& spec : a.models) specs.push_back(parse_model_spec(spec));
   TerminalProgress bar;
   std::set<std::string> described;  // an MSLS run loads each model once per city
   eo.on_model = [&](const ModelSpec& m, const ModelInfo& info) {
@@ -126,6 +155,14 @@ Run define_embed(CLI::App& cmd) {
   o.real(OptionDoc("radius", "M", "positive radius in metres"), a->radius);
   cmd.get_option("--radius")->default_str("sqrt(nonTrivPosDistSqThr)");
   o.integer(OptionDoc("k", "K", "retrieval depth stored per query"), a->k);
+  o.integer(OptionDoc("block-rows", "N",
+                      "database images embedded, ranked and written per block; what memory holds "
+                      "of the database, and a data-parallel job's unit of work (0: about 64 MiB "
+                      "of descriptors)")
+                .at_least(0),
+            a->block_rows);
+  describe_dist_options(a->dist, o);
+  show_dist_defaults(cmd);
   return [a] { return run_embed(*a); };
 }
 

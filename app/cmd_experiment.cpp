@@ -15,6 +15,7 @@
 #include "app/commands.h"
 #include "app/dataset_args.h"
 #include "app/derived_args.h"
+#include "app/launcher.h"
 #include "app/print_metrics.h"
 #include "app/qt_app.h"
 #include "app/terminal.h"
@@ -251,7 +252,10 @@ Run define_experiment(CLI::App& cmd) {
   describe_derived_args(a->derived, options,
                         join(a->options.derived.bases) + ", the triplet teacher; table1 only");
   a->cmd = &cmd;
-  return [a] { return run_experiment(*a); };
+  return [a] {
+    refuse_distributed_environment("stun experiment");
+    return run_experiment(*a);
+  };
 }
 
 }  // namespace stun::cli

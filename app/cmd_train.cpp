@@ -9,7 +9,9 @@
 
 #include "app/commands.h"
 #include "app/dataset_args.h"
+#include "app/launcher.h"
 #include "app/terminal.h"
+#include "core/dist/dist_config.h"
 #include "core/jobs/train_job.h"
 #include "core/util/error.h"
 
@@ -43,6 +45,12 @@ void print_pfe_epoch(const PfeEpoch& e, bool& header) {
 // Trains `request` with a progress bar and a table of epochs; prints the
 // kept epoch. On Ctrl-C, says where training stopped and how to continue.
 int run_training(const std::string& command, const TrainRequest& request) {
+  // In a data-parallel job rank 0 speaks for all: the others train quietly.
+  const auto job = resolve_dist_config(request.dist, process_environment(), false);
+  if (job && job->rank != 0) {
+    train_job(request, {}, quiet_context());
+    return 0;
+  }
   TerminalProgress bar;
   bool header = false;
   TrainEvents events;
@@ -97,9 +105,14 @@ Run define_training(CLI::App& cmd, const std::string& method) {
   request->method = method;
   CliOptions options(cmd);
   describe_train_request(cmd.get_name(), *request, options);
+  show_dist_defaults(cmd);
+  request->distributed = true;
   return [request, name = cmd.get_name()] {
     if (request->method == "pfe" && request->teacher.empty())
       throw StunError("stun " + name + " --method pfe: --teacher CKPT is required");
+    // Checked before any rank starts: a bad job is one message, not N.
+    resolve_dist_config(request->dist, process_environment(), false);
+    if (request->dist.nproc > 0) return launch_local_ranks(request->dist.nproc, 10.0);
     return run_training(name, *request);
   };
 }

@@ -34,6 +34,8 @@ fs::path own_folder() {
 
 void remember_arguments(int argc, char** argv) { arguments().assign(argv, argv + argc); }
 
+const std::vector<std::string>& remembered_arguments() { return arguments(); }
+
 fs::path full_binary_path() {
   const fs::path dir = own_folder();
   if (dir.empty()) return {};

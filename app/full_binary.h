@@ -9,11 +9,15 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 namespace stun::cli {
 
 // The process's own arguments, kept for run_in_full_binary. Call first in main.
 void remember_arguments(int argc, char** argv);
+
+// The arguments remember_arguments kept (argv[0] first).
+const std::vector<std::string>& remembered_arguments();
 
 // Where stun-full is: beside this executable (the build tree), else
 // ../libexec/stun/ from it (an installed tree). Empty when it is in neither.

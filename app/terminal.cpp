@@ -112,6 +112,12 @@ void TerminalProgress::finish() {
   }
 }
 
+JobContext quiet_context() {
+  JobContext ctx;
+  ctx.stop = [] { return stop_requested(); };
+  return ctx;
+}
+
 JobContext TerminalProgress::context() {
   JobContext ctx;
   ctx.progress = [this](const Progress& p) { update(p); };

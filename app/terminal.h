@@ -19,6 +19,10 @@ bool stop_requested();
 int stop_signal();
 const char* signal_name(int sig);
 
+// A JobContext that reports nothing and stops on Ctrl-C (a data-parallel
+// job's ranks other than 0).
+JobContext quiet_context();
+
 class TerminalProgress {
  public:
   TerminalProgress();

@@ -57,11 +57,24 @@ stun_add_library(stun_synth
   LINKS opencv_imgproc opencv_imgcodecs stun_io stun_eval nlohmann_json::nlohmann_json)
 
 stun_add_library(stun_model
-  SOURCES model/backbone.cpp model/stun_net.cpp model/presets.cpp model/losses.cpp model/preprocess.cpp
+  SOURCES model/backbone.cpp model/batch_norm.cpp model/stun_net.cpp model/presets.cpp model/losses.cpp model/preprocess.cpp
           model/baseline_losses.cpp model/device.cpp model/device_choice.cpp
   PUBLIC_LINKS stun_util torch opencv_core nlohmann_json::nlohmann_json
   LINKS opencv_imgproc)
 target_precompile_headers(stun_model PRIVATE <torch/torch.h>)
+
+# Data-parallel jobs on c10d (docs/commands/distributed.md): where a process
+# stands in a job (torch-free: the CLI and the jobs' headers), and the
+# process group itself (a TCPStore rendezvous, Gloo collectives). Gloo's
+# headers come from libgloo-dev; LibTorch carries its implementation.
+stun_add_library(stun_dist_config
+  SOURCES dist/dist_config.cpp
+  PUBLIC_LINKS stun_util)
+stun_add_library(stun_dist
+  SOURCES dist/world.cpp
+  PUBLIC_LINKS stun_dist_config stun_util torch
+  LINKS stun_model)
+target_precompile_headers(stun_dist REUSE_FROM stun_model)
 
 # core/torchio: its own pickle subset, because LibTorch 1.13's pickle_load
 # aborts on OrderedDict. stun_pickle (the zip container, the pickle machine,
@@ -83,7 +96,7 @@ endif()
 stun_add_library(stun_train
   SOURCES train/model_file.cpp train/embed.cpp train/embed_run.cpp train/mining.cpp train/training_run.cpp
           train/epoch_loop.cpp train/worker_threads.cpp train/image_cache.cpp train/steps.cpp train/teacher.cpp train/student.cpp train/epoch_selection.cpp train/pfe.cpp
-  PUBLIC_LINKS stun_model stun_io stun_util torch nlohmann_json::nlohmann_json
+  PUBLIC_LINKS stun_model stun_io stun_dist stun_util torch nlohmann_json::nlohmann_json
   LINKS stun_retrieval stun_torchio stun_eval)
 target_precompile_headers(stun_train REUSE_FROM stun_model)
 
@@ -95,6 +108,6 @@ target_precompile_headers(stun_train REUSE_FROM stun_model)
 stun_add_library(stun_train_jobs
   SOURCES jobs/demo.cpp jobs/experiment.cpp jobs/experiment_table.cpp jobs/embed_job.cpp
           jobs/train_job.cpp jobs/train_request.cpp jobs/embed_request.cpp jobs/library_versions.cpp
-  PUBLIC_LINKS stun_jobs stun_io stun_model stun_util nlohmann_json::nlohmann_json
-  LINKS stun_train stun_synth stun_eval torch stun_blas HDF5::HDF5 PkgConfig::MATIO ${CMAKE_DL_LIBS})
+  PUBLIC_LINKS stun_jobs stun_io stun_model stun_dist_config stun_util nlohmann_json::nlohmann_json
+  LINKS stun_train stun_dist stun_synth stun_eval torch stun_blas HDF5::HDF5 PkgConfig::MATIO ${CMAKE_DL_LIBS})
 target_precompile_headers(stun_train_jobs REUSE_FROM stun_model)

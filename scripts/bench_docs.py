@@ -182,6 +182,16 @@ def ctest_summary(text):
 COMMAND_LIKE = re.compile(r"^\s*(?:\S*/)?stun(?:-full)?\s+(-\S*|[a-z][a-z-]*)(\s|$)")
 
 
+def spaced_table(text):
+    """Columns separated by two or more spaces, the first line the header."""
+    rows = [re.split(r"\s{2,}", line.strip()) for line in text.splitlines() if line.strip()]
+    if not rows:
+        return None
+    out = [table_row(rows[0]), table_row(["---"] * len(rows[0]))]
+    out += [table_row(r) for r in rows[1:]]
+    return out
+
+
 def code_block(text):
     """Verbatim output: fenced, or indented when a line reads like a `stun`
     command line (the documentation test parses fenced ones)."""
@@ -235,6 +245,9 @@ BENCHES = [
           ["{bench}/bench_inference"]),
     Bench("train", "one training step against PyTorch eager",
           ["{bench}/bench_train"]),
+    Bench("distributed", "two ranks against one process (Gloo over loopback)",
+          ["{python}", "bench/dist_bench.py", "--stun", "{stun}", "--work",
+           "{work}/distributed"], parse=spaced_table),
     Bench("verify", "SIFT and pair verification against OpenCV's Python bindings",
           ["{bench}/bench_verify", "120"]),
     Bench("verify-scale", "stun verify at Pittsburgh30k's size",

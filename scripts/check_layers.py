@@ -33,6 +33,7 @@ LAYERS = [
     "core/verify",     # local features and geometric verification
     "core/torchio",    # the pickle subset, torch.save files
     "core/model",      # networks, losses, presets, devices
+    "core/dist",       # data-parallel jobs: the rendezvous, c10d's collectives
     "core/synth",      # the synthetic city
     "core/train",      # training, embedding, checkpoints
     "core/jobs",       # the jobs both front ends run

@@ -22,6 +22,8 @@ packages=(
   build-essential cmake ninja-build ccache pkg-config git
   # numerics: LibTorch (CPU) on OpenBLAS (OpenMP) instead of the reference BLAS
   libtorch-dev libopenblas0-openmp libblas-dev libeigen3-dev
+  # data-parallel jobs on LibTorch's c10d: the Gloo headers its ProcessGroupGloo needs
+  libgloo-dev
   # images, data files
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
   # local features (SIFT, ORB) and their robust fit (USAC) for geometric verification

@@ -30,13 +30,36 @@ class RankingStream {
   // (rows x D) and, for kMls, their variances. Throws StunError for a block
   // of another D.
   void add(const MatrixF& mu, const MatrixF& sigma_sq, const JobContext& ctx = {});
+  // Database rows [first_row, first_row + mu.rows), wherever they lie: the
+  // blocks a rank of a data-parallel embedding takes are not consecutive.
+  // Rows must not be added twice.
+  void add_at(int64_t first_row, const MatrixF& mu, const MatrixF& sigma_sq,
+              const JobContext& ctx = {});
   int64_t rows_seen() const { return seen_; }
+
+  // The running K best, to merge streams over disjoint rows (a rank's each):
+  // per query, `kept` (distance, row) pairs, ascending, in double precision.
+  struct Kept {
+    int64_t rows_seen = 0;
+    int64_t kept = 0;
+    std::vector<double> dists;  // Nq x kept
+    std::vector<int64_t> rows;  // Nq x kept
+  };
+  Kept kept() const;
+  // Merges another stream's K best over other rows into this one: the
+  // result is the K best of both, ties to the lower row, exactly as one
+  // stream over all the rows gives it.
+  void merge(const Kept& other);
 
   // The K best per query over every row added (K clamped to rows_seen()).
   // Throws StunError when no row was added.
   Retrieval result() const;
 
  private:
+  // Merges per query the ascending (distance, row + row_offset) lists
+  // `dists`/`rows` (Nq x bk) into the kept K best.
+  void merge_lists(const double* dists, const int64_t* rows, int64_t bk, int64_t row_offset);
+
   const MatrixF& queries_;
   const MatrixF& q_sigma_sq_;
   RankingScore score_;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "core/dist/world.h"
 #include "core/io/dataset_folder.h"
 #include "core/model/presets.h"
 #include "core/train/pfe.h"
@@ -61,6 +62,10 @@ TrainOutcome train_job(const TrainRequest& request, const TrainEvents& events,
   if (request.data.empty()) throw StunError("training needs a dataset folder");
   if (request.out_dir.empty()) throw StunError("training needs an output folder");
   Preset preset = preset_with(request.preset, request.overrides);
+  // A rank of a data-parallel job joins it for the training's duration.
+  const WorldScope world(request.distributed
+                             ? resolve_dist_config(request.dist, process_environment(), false)
+                             : std::nullopt);
   const PlaceDataset train = read_dataset_split(find_structure_file(request.data, "train"),
                                                 request.db_root, request.q_root);
   const PlaceDataset val =

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "core/dist/dist_config.h"
 #include "core/io/run_file.h"
 #include "core/train/pfe.h"
 #include "core/train/student.h"
@@ -57,6 +58,12 @@ struct TrainRequest {
   std::string init = "initial";                // initial | trained-teacher
   std::string variance_init = "inside-clamp";  // inside-clamp | pytorch
   double recall_tolerance = 0.01;
+  // Data-parallel training (docs/commands/distributed.md): the job this
+  // process is a rank of, from these options and the environment torchrun
+  // sets. Only the training commands set `distributed`; the GUI, the demo
+  // and the experiment train in one process.
+  bool distributed = false;
+  DistOptions dist;
 };
 
 // The options of a training command, each bound to its field of `request`

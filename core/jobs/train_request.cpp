@@ -91,6 +91,7 @@ void describe_train_request(const std::string& command, TrainRequest& r, OptionS
     s.path(Doc("pretrained", "FILE",
                "initial weights: a torchvision resnet state_dict or a STUN checkpoint"),
            r.pretrained);
+    describe_dist_options(r.dist, s);
     return;
   }
   if (command == "train-student") {
@@ -100,6 +101,7 @@ void describe_train_request(const std::string& command, TrainRequest& r, OptionS
                .must_be_given(),
            r.teacher);
     describe_student(r, s);
+    describe_dist_options(r.dist, s);
     return;
   }
   if (command == "train-baseline") {
@@ -112,6 +114,7 @@ void describe_train_request(const std::string& command, TrainRequest& r, OptionS
                "start from (empty: random)"),
            r.teacher);
     s.real(Doc("dropout", "P", "mc-dropout: the dropout probability").in_range(0, 0.95), r.dropout);
+    describe_dist_options(r.dist, s);
     return;
   }
   if (command == "gui") {

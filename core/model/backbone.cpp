@@ -63,7 +63,7 @@ nn::Conv2d conv(int64_t in, int64_t out, int64_t kernel, int64_t stride) {
 
 nn::Sequential downsample_if_needed(int64_t in, int64_t out, int64_t stride) {
   if (stride == 1 && in == out) return nn::Sequential(nullptr);
-  return nn::Sequential(conv(in, out, 1, stride), nn::BatchNorm2d(out));
+  return nn::Sequential(conv(in, out, 1, stride), SyncedBatchNorm2d(out));
 }
 
 template <typename Block>
@@ -82,7 +82,7 @@ void init_like_torchvision(nn::Module& module) {
   for (auto& m : module.modules(/*include_self=*/true)) {
     if (auto* c = m->as<nn::Conv2d>()) {
       nn::init::kaiming_normal_(c->weight, 0.0, torch::kFanOut, torch::kReLU);
-    } else if (auto* b = m->as<nn::BatchNorm2d>()) {
+    } else if (auto* b = m->as<SyncedBatchNorm2d>()) {
       nn::init::ones_(b->weight);
       nn::init::zeros_(b->bias);
     }
@@ -130,7 +130,7 @@ torch::Tensor downsample_forward(nn::Sequential& downsample, const torch::Tensor
                                  double dropout_p) {
   if (dropout_p <= 0) return downsample->forward(x);
   auto* c = downsample[0]->as<nn::Conv2d>();
-  auto* b = downsample[1]->as<nn::BatchNorm2d>();
+  auto* b = downsample[1]->as<SyncedBatchNorm2d>();
   STUN_CHECK(c && b, "downsample is not (conv, batchnorm)");
   return b->forward(torch::dropout(c->forward(x), dropout_p, /*train=*/true));
 }
@@ -138,10 +138,10 @@ torch::Tensor downsample_forward(nn::Sequential& downsample, const torch::Tensor
 BasicBlockImpl::BasicBlockImpl(int64_t in_planes, int64_t planes, int64_t stride, double p)
     : dropout_p(p) {
   conv1 = register_module("conv1", conv(in_planes, planes, 3, stride));
-  bn1 = register_module("bn1", nn::BatchNorm2d(planes));
+  bn1 = register_module("bn1", SyncedBatchNorm2d(planes));
   relu = register_module("relu", nn::ReLU(nn::ReLUOptions(true)));
   conv2 = register_module("conv2", conv(planes, planes, 3, 1));
-  bn2 = register_module("bn2", nn::BatchNorm2d(planes));
+  bn2 = register_module("bn2", SyncedBatchNorm2d(planes));
   downsample = downsample_if_needed(in_planes, planes * kExpansion, stride);
   if (downsample) register_module("downsample", downsample);
 }
@@ -163,11 +163,11 @@ torch::Tensor BasicBlockImpl::forward(const torch::Tensor& x) {
 BottleneckImpl::BottleneckImpl(int64_t in_planes, int64_t planes, int64_t stride, double p)
     : dropout_p(p) {
   conv1 = register_module("conv1", conv(in_planes, planes, 1, 1));
-  bn1 = register_module("bn1", nn::BatchNorm2d(planes));
+  bn1 = register_module("bn1", SyncedBatchNorm2d(planes));
   conv2 = register_module("conv2", conv(planes, planes, 3, stride));
-  bn2 = register_module("bn2", nn::BatchNorm2d(planes));
+  bn2 = register_module("bn2", SyncedBatchNorm2d(planes));
   conv3 = register_module("conv3", conv(planes, planes * kExpansion, 1, 1));
-  bn3 = register_module("bn3", nn::BatchNorm2d(planes * kExpansion));
+  bn3 = register_module("bn3", SyncedBatchNorm2d(planes * kExpansion));
   relu = register_module("relu", nn::ReLU(nn::ReLUOptions(true)));
   downsample = downsample_if_needed(in_planes, planes * kExpansion, stride);
   if (downsample) register_module("downsample", downsample);
@@ -193,7 +193,7 @@ nn::Sequential make_backbone(const BackboneOptions& options) {
   const TrunkSpec s = trunk_spec(options.arch);
   nn::Sequential trunk;
   trunk->push_back(conv(3, s.stem_channels, s.stem_kernel, 2));                   // 0 conv1
-  trunk->push_back(nn::BatchNorm2d(s.stem_channels));                             // 1 bn1
+  trunk->push_back(SyncedBatchNorm2d(s.stem_channels));                           // 1 bn1
   trunk->push_back(nn::ReLU(nn::ReLUOptions(true)));                              // 2 relu
   trunk->push_back(nn::MaxPool2d(nn::MaxPool2dOptions(3).stride(2).padding(1)));  // 3 maxpool
   int64_t in_planes = s.stem_channels;
@@ -211,7 +211,7 @@ nn::Sequential make_backbone(const BackboneOptions& options) {
 
 void freeze_batchnorm_affine(nn::Module& module) {
   for (auto& m : module.modules(/*include_self=*/true)) {
-    if (auto* b = m->as<nn::BatchNorm2d>()) {
+    if (auto* b = m->as<SyncedBatchNorm2d>()) {
       if (b->weight.defined()) b->weight.set_requires_grad(false);
       if (b->bias.defined()) b->bias.set_requires_grad(false);
     }

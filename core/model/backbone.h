@@ -22,6 +22,8 @@
 #include <string>
 #include <vector>
 
+#include "core/model/batch_norm.h"
+
 namespace stun {
 
 enum class BackboneArch {
@@ -58,7 +60,7 @@ class BasicBlockImpl : public torch::nn::Module {
 
   static constexpr int64_t kExpansion = 1;
   torch::nn::Conv2d conv1{nullptr}, conv2{nullptr};
-  torch::nn::BatchNorm2d bn1{nullptr}, bn2{nullptr};
+  SyncedBatchNorm2d bn1{nullptr}, bn2{nullptr};
   torch::nn::ReLU relu{nullptr};
   torch::nn::Sequential downsample{nullptr};  // registered only when needed, as torchvision
   double dropout_p = 0;
@@ -73,7 +75,7 @@ class BottleneckImpl : public torch::nn::Module {
 
   static constexpr int64_t kExpansion = 4;
   torch::nn::Conv2d conv1{nullptr}, conv2{nullptr}, conv3{nullptr};
-  torch::nn::BatchNorm2d bn1{nullptr}, bn2{nullptr}, bn3{nullptr};
+  SyncedBatchNorm2d bn1{nullptr}, bn2{nullptr}, bn3{nullptr};
   torch::nn::ReLU relu{nullptr};
   torch::nn::Sequential downsample{nullptr};
   double dropout_p = 0;

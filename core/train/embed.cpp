@@ -9,6 +9,7 @@
 #include <thread>
 #include <utility>
 
+#include "core/dist/world.h"
 #include "core/eval/histogram_spread.h"  // read_image
 #include "core/model/device.h"
 #include "core/model/preprocess.h"
@@ -251,6 +252,45 @@ Embeddings embed_images(Embedder model, const fs::path& root, const std::vector<
   embed_images_in_blocks(
       std::move(model), root, names, opt, stage, std::max<int64_t>(1, int64_t(names.size())),
       [&](int64_t, Embeddings&& all) { out = std::move(all); }, ctx);
+  return out;
+}
+
+Embeddings embed_images_shared(Embedder model, const fs::path& root,
+                               const std::vector<std::string>& names, const EmbedOptions& opt,
+                               const std::string& stage, const JobContext& ctx) {
+  World& world = World::get();
+  if (!world.active()) return embed_images(std::move(model), root, names, opt, stage, ctx);
+  // Whole batches per rank, so each image is embedded in the batch one
+  // process would embed it in.
+  const int64_t batch = std::max<int64_t>(1, opt.batch);
+  const int64_t batches = (int64_t(names.size()) + batch - 1) / batch;
+  const Share mine = world.share(0, batches);
+  const int64_t lo = std::min<int64_t>(int64_t(names.size()), mine.begin * batch);
+  const int64_t hi = std::min<int64_t>(int64_t(names.size()), mine.end * batch);
+  const int64_t dim = model.dim(), sigma_dim = model.sigma_dim();
+  // Progress as the whole job's: this rank's fraction of its share.
+  JobContext share_ctx = ctx;
+  const double scale = hi > lo ? double(names.size()) / double(hi - lo) : 1.0;
+  if (ctx.progress) {
+    share_ctx.progress = [&ctx, scale](const Progress& p) {
+      ctx.report(p.stage, p.done * scale, p.total * scale, p.detail);
+    };
+  }
+  const Embeddings part = embed_images(
+      std::move(model), root, std::vector<std::string>(names.begin() + lo, names.begin() + hi), opt,
+      stage, share_ctx);
+  auto gather = [&](const MatrixF& m, int64_t cols) {
+    const torch::Tensor local =
+        torch::from_blob(const_cast<float*>(m.data.data()), {m.rows, cols}, torch::kFloat);
+    const torch::Tensor all = world.allgather_rows(local, stage + ": gathering the embeddings");
+    MatrixF out(all.size(0), cols);
+    std::memcpy(out.data.data(), all.contiguous().data_ptr<float>(),
+                size_t(all.numel()) * sizeof(float));
+    return out;
+  };
+  Embeddings out;
+  out.mu = gather(part.mu, dim);
+  if (sigma_dim > 0) out.sigma_sq = gather(part.sigma_sq, sigma_dim);
   return out;
 }
 

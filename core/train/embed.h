@@ -78,6 +78,14 @@ Embeddings embed_images(Embedder model, const std::filesystem::path& root,
                         const std::vector<std::string>& names, const EmbedOptions& opt,
                         const std::string& stage, const JobContext& ctx = {});
 
+// embed_images across the ranks of a data-parallel job (core/dist/world.h):
+// each rank embeds a contiguous share of whole batches and every rank gets
+// every row, each computed in the batch one process computes it in.
+// embed_images itself in one process. Training's cache and validation.
+Embeddings embed_images_shared(Embedder model, const std::filesystem::path& root,
+                               const std::vector<std::string>& names, const EmbedOptions& opt,
+                               const std::string& stage, const JobContext& ctx = {});
+
 // embed_images, handing the embeddings over in blocks of `block_rows` rows
 // (the last may be shorter) as they are computed, so that the caller need
 // not hold them all: on_block(first_row, block).

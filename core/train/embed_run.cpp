@@ -10,6 +10,7 @@
 #include <memory>
 #include <optional>
 
+#include "core/dist/world.h"
 #include "core/eval/ranking_stream.h"
 #include "core/io/run_file_rows.h"
 #include "core/io/run_file_stream.h"
@@ -41,6 +42,13 @@ ModelSpec parse_model_spec(const std::string& value) {
 
 namespace {
 
+[[noreturn]] void throw_pooled_refused() {
+  throw StunError(
+      "a dataset pooled from several cities (MSLS) is embedded in one process: its "
+      "cities are ranked one by one; drop --nproc / the job's WORLD_SIZE, or embed "
+      "one city's folder per job");
+}
+
 // Descriptor bytes per database block when the options leave it open:
 // 64 MiB, about 4,000 rows of a 2,048-dimensional mean and variance.
 constexpr int64_t kBlockBytes = int64_t(64) << 20;
@@ -57,12 +65,15 @@ struct ModelGroup {
 // (the query variances and the retrieval), as the GUI opens a run.
 class MethodSink {
  public:
-  MethodSink(RunFileStream* file, int64_t ndb) : file_(file), ndb_(ndb) {}
+  // `discard`: keep no arrays (a rank other than 0 of a data-parallel
+  // embedding: rank 0 stores every block).
+  MethodSink(RunFileStream* file, int64_t ndb, bool discard = false)
+      : file_(file), ndb_(ndb), discard_(discard) {}
 
   void add(MethodRecord m, int64_t k) {
     if (file_) {
       ids_.push_back(file_->add_method(m, k));
-    } else {
+    } else if (!discard_) {
       m.db_mu = MatrixF(ndb_, m.dim);
       m.db_sigma_sq = MatrixF(m.sigma_dim > 0 ? ndb_ : 0, m.sigma_dim);
     }
@@ -77,6 +88,7 @@ class MethodSink {
     m.q_sigma_sq = q.sigma_sq;
   }
   void database(size_t i, int64_t first, const Embeddings& b) {
+    if (discard_) return;
     if (file_) {
       file_->write_database(ids_[i], b.mu, b.sigma_sq);
       return;
@@ -99,6 +111,7 @@ class MethodSink {
   RunFileStream* file_;
   std::vector<int> ids_;  // the stream's number of each method
   int64_t ndb_;
+  bool discard_;
 };
 
 // Rows of a database block of a method with D + Ds values per row.
@@ -307,8 +320,8 @@ struct GroupEmbedding {
 // depend on the order the splits are embedded in.
 Embeddings embed_queries(const GroupEmbedding& e) {
   if (e.mc) torch::manual_seed(2);
-  Embeddings q = embed_images(e.embedder, e.job.dataset.q_root, e.job.dataset.q_images, e.eo,
-                              e.label + " queries", e.job.ctx);
+  Embeddings q = embed_images_shared(e.embedder, e.job.dataset.q_root, e.job.dataset.q_images, e.eo,
+                                     e.label + " queries", e.job.ctx);
   check_output(q, 0, e.model_file, e.label + " query");
   return q;
 }
@@ -326,10 +339,114 @@ std::vector<RankingStream> query_rankers(const GroupEmbedding& e, const Embeddin
   return rankers;
 }
 
+// Embeddings from a [rows, cols] float tensor.
+MatrixF matrix_of(const torch::Tensor& t, int64_t cols) {
+  MatrixF m(t.size(0), cols);
+  if (t.numel() > 0)
+    std::memcpy(m.data.data(), t.contiguous().data_ptr<float>(), size_t(t.numel()) * sizeof(float));
+  return m;
+}
+
+torch::Tensor tensor_of(const MatrixF& m) {
+  return torch::from_blob(const_cast<float*>(m.data.data()), {m.rows, m.cols}, torch::kFloat);
+}
+
+// The database across the ranks of a data-parallel job: in round k rank r
+// embeds block k N + r (the blocks one process embeds, each from a batch
+// boundary) and ranks it against every query; rank 0 receives the round's
+// blocks and stores them in order. The rankings are merged afterwards
+// (merge_rankings).
+void embed_database_shared(const GroupEmbedding& e, std::vector<RankingStream>& rankers) {
+  World& world = World::get();
+  const EmbedJob& job = e.job;
+  const auto& names = job.dataset.db_images;
+  const int64_t ndb = int64_t(names.size());
+  const int64_t batch = std::max<int64_t>(1, e.eo.batch);
+  const int64_t rows = block_rows_for(e.embedder.dim() + e.embedder.sigma_dim(), job.opt);
+  const int64_t block = std::max(batch, rows / batch * batch);
+  const int64_t blocks = (ndb + block - 1) / block;
+  const int n = world.size();
+  JobContext quiet;
+  quiet.stop = job.ctx.stop;
+  const std::string stage = e.label + " database";
+  for (int64_t round = 0; round * n < blocks; ++round) {
+    job.ctx.report(stage, double(std::min(ndb, round * n * block)), double(ndb));
+    const int64_t b = round * n + world.rank();
+    const int64_t first = std::min(ndb, b * block), last = std::min(ndb, first + block);
+    Embeddings mine;
+    mine.mu = MatrixF(0, e.embedder.dim());
+    mine.sigma_sq = MatrixF(0, e.embedder.sigma_dim());
+    if (first < last) {
+      // MC Dropout's passes are seeded per block here (one process seeds
+      // once for the whole database).
+      if (e.mc) torch::manual_seed(uint64_t(1000003 * b + 1));
+      mine = embed_images(e.embedder, job.dataset.db_root,
+                          std::vector<std::string>(names.begin() + first, names.begin() + last),
+                          e.eo, stage, quiet);
+      check_output(mine, first, e.model_file, stage);
+      for (size_t r = 0; r < e.g.methods.size(); ++r)
+        rankers[r].add_at(first, mine.mu, mine.sigma_sq, job.ctx);
+    }
+    std::vector<int64_t> counts;
+    const torch::Tensor mu = world.gather_rows(tensor_of(mine.mu), 0, stage, &counts);
+    torch::Tensor sigma;
+    if (e.embedder.sigma_dim() > 0) sigma = world.gather_rows(tensor_of(mine.sigma_sq), 0, stage);
+    if (!world.is_main()) continue;
+    int64_t offset = 0;
+    for (int r = 0; r < n; ++r) {
+      const int64_t count = counts[size_t(r)];
+      if (count == 0) continue;
+      Embeddings part;
+      part.mu = matrix_of(mu.narrow(0, offset, count), e.embedder.dim());
+      part.sigma_sq = e.embedder.sigma_dim() > 0
+                          ? matrix_of(sigma.narrow(0, offset, count), e.embedder.sigma_dim())
+                          : MatrixF(0, 0);
+      for (size_t i : e.g.methods) job.sink.database(i, (round * n + r) * block, part);
+      offset += count;
+    }
+  }
+  job.ctx.report(stage, double(ndb), double(ndb));
+}
+
+// Each method's ranking over every rank's blocks, on rank 0: the ranks'
+// K best merged exactly (what one stream over the whole database gives).
+// `queries`: the number of queries every stream ranks.
+void merge_rankings(std::vector<RankingStream>& rankers, int64_t queries, const std::string& what) {
+  World& world = World::get();
+  for (RankingStream& ranker : rankers) {
+    RankingStream::Kept mine = ranker.kept();
+    std::vector<int64_t> counts;
+    const torch::Tensor d = world.gather_rows(
+        torch::from_blob(mine.dists.data(), {int64_t(mine.dists.size())}, torch::kDouble), 0, what,
+        &counts);
+    const torch::Tensor i = world.gather_rows(
+        torch::from_blob(mine.rows.data(), {int64_t(mine.rows.size())}, torch::kInt64), 0, what);
+    const torch::Tensor seen =
+        world.gather_rows(torch::full({1}, mine.rows_seen, torch::kInt64), 0, what);
+    if (!world.is_main()) continue;
+    int64_t offset = counts[0];
+    for (int r = 1; r < world.size(); ++r) {
+      const int64_t count = counts[size_t(r)];
+      RankingStream::Kept other;
+      other.rows_seen = seen[r].item<int64_t>();
+      other.kept = queries > 0 ? count / queries : 0;
+      other.dists.assign(d.data_ptr<double>() + offset, d.data_ptr<double>() + offset + count);
+      other.rows.assign(i.data_ptr<int64_t>() + offset, i.data_ptr<int64_t>() + offset + count);
+      offset += count;
+      ranker.merge(other);
+    }
+  }
+}
+
 // The database a block at a time: each block checked, stored for every
 // method of the group and added to its ranking.
 void embed_database(const GroupEmbedding& e, std::vector<RankingStream>& rankers) {
   const EmbedJob& job = e.job;
+  if (World::get().active()) {
+    embed_database_shared(e, rankers);
+    merge_rankings(rankers, job.dataset.num_queries(), e.label + ": merging the rankings");
+    return;
+  }
   const int64_t block = block_rows_for(e.embedder.dim() + e.embedder.sigma_dim(), job.opt);
   if (e.mc) torch::manual_seed(1);
   embed_images_in_blocks(
@@ -387,7 +504,7 @@ void embed_group(const EmbedJob& job, const ModelGroup& g, Embedder& embedder,
   const Embeddings q = embed_queries(e);
   std::vector<RankingStream> rankers = query_rankers(e, q);
   embed_database(e, rankers);
-  store_retrievals(e, rankers);
+  if (World::get().is_main()) store_retrievals(e, rankers);  // rank 0 holds the merged ones
 }
 
 // The run's methods (those of `base` first) and training curves (those of
@@ -419,19 +536,24 @@ RunFile embed_into(const PlaceDataset& dataset, const std::vector<ModelSpec>& mo
                    const RunFile* base = nullptr) {
   check_embed_request(dataset, models, opt);
   const std::optional<Partition> partition = partition_of(dataset);
+  // In a data-parallel embedding rank 0 writes; the others embed their
+  // blocks and keep nothing.
+  const World& world = World::get();
+  if (world.active() && partition) throw_pooled_refused();
+  const bool writer = world.is_main();
   std::vector<ModelInfo> infos;
   std::vector<ModelGroup> groups = load_groups(models, opt, infos);
 
   RunFile run = run_without_methods(dataset, opt, partition, base, ctx);
   std::unique_ptr<RunFileStream> stream;
-  if (file) stream = std::make_unique<RunFileStream>(*file, run);
-  if (base) {
+  if (file && writer) stream = std::make_unique<RunFileStream>(*file, run);
+  if (base && stream) {
     copy_stored_methods(*stream, *base, *file, opt.block_rows, ctx);
     for (const VerificationRecord& v : base->verification) stream->write_verification(v);
   }
   const int64_t ndb = dataset.num_db();
   const int64_t k = std::min(opt.k, ndb);
-  MethodSink sink(stream.get(), ndb);
+  MethodSink sink(stream.get(), ndb, !writer);
 
   std::vector<std::string> labels;
   std::vector<Embedder> embedders = group_embedders(groups, models, opt, labels);
@@ -441,7 +563,7 @@ RunFile embed_into(const PlaceDataset& dataset, const std::vector<ModelSpec>& mo
     embed_group(job, groups[gi], embedders[gi], labels[gi]);
   ctx.check_stop();
   collect_methods_and_curves(run, sink, models, infos, base);
-  if (before_commit) before_commit(run);
+  if (before_commit && writer) before_commit(run);
   if (stream) {
     ctx.check_stop();
     stream->commit(run.training);
@@ -461,6 +583,7 @@ RunFile embed_run_to_file(const PlaceDataset& dataset, const std::vector<ModelSp
                           const std::function<void(const RunFile&)>& before_commit,
                           const JobContext& ctx) {
   if (partition_of(dataset)) {
+    if (World::get().active()) throw_pooled_refused();
     // Ranked within each city: in memory, then written.
     RunFile run = embed_into(dataset, models, opt, nullptr, {}, ctx);
     if (before_commit) before_commit(run);
@@ -516,6 +639,7 @@ RunFile embed_places_to_file(const std::vector<std::pair<std::string, PlaceDatas
   if (places.size() == 1 && places.front().first.empty()) {
     return embed_run_to_file(places.front().second, models, opt, out, before_commit, ctx);
   }
+  if (World::get().active()) throw_pooled_refused();
   // The run is written only at the end: find a missing folder before the
   // embedding, not after it.
   const fs::path folder = out.has_parent_path() ? out.parent_path() : fs::path(".");

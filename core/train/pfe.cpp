@@ -5,12 +5,14 @@
 #include <numeric>
 #include <random>
 
+#include "core/dist/world.h"
 #include "core/eval/positives.h"
 #include "core/model/baseline_losses.h"
 #include "core/model/device.h"
 #include "core/train/embed.h"
 #include "core/train/epoch_loop.h"
 #include "core/train/model_file.h"
+#include "core/train/steps.h"
 #include "core/train/training_run.h"
 #include "core/util/error.h"
 
@@ -18,23 +20,32 @@ namespace stun {
 namespace fs = std::filesystem;
 namespace {
 
-// GeM features [N, D] of root/name for every name (the frozen backbone, eval mode).
+// GeM features [N, D] of root/name for every name (the frozen backbone,
+// eval mode). In a data-parallel job each rank computes a share of whole
+// batches and every rank gets all rows.
 torch::Tensor features_of(PlaceNet& net, const fs::path& root,
                           const std::vector<std::string>& names, const EmbedOptions& eo,
                           const std::string& stage, const JobContext& ctx) {
   std::vector<torch::Tensor> parts;
-  const int64_t n = int64_t(names.size());
-  for (int64_t b0 = 0; b0 < n; b0 += eo.batch) {
+  World& world = World::get();
+  const int64_t total = int64_t(names.size());
+  const Share mine = world.share(0, (total + eo.batch - 1) / eo.batch);
+  const int64_t first = std::min(total, mine.begin * eo.batch);
+  const int64_t n = std::min(total, mine.end * eo.batch);
+  for (int64_t b0 = first; b0 < n; b0 += eo.batch) {
     ctx.check_stop();
-    ctx.report(stage, double(b0), double(n));
+    ctx.report(stage, double(b0 - first), double(n - first));
     const int64_t b1 = std::min(n, b0 + eo.batch);
     const std::vector<std::string> chunk(names.begin() + b0, names.begin() + b1);
     const torch::Tensor x = load_image_batch(root, chunk, eo);
     torch::NoGradGuard no_grad;
     parts.push_back(net->features(to_compute(x)));
   }
-  ctx.report(stage, double(n), double(n));
-  return torch::cat(parts, 0);
+  ctx.report(stage, double(n - first), double(n - first));
+  if (!world.active()) return torch::cat(parts, 0);
+  const torch::Tensor local =
+      parts.empty() ? torch::zeros({0, net->dim()}) : torch::cat(parts, 0).cpu();
+  return to_compute(world.allgather_rows(local, stage + ": gathering the features"));
 }
 
 // (query, database) index pairs within the non-trivial positive radius.
@@ -113,13 +124,18 @@ class PfeEpochs : public EpochTrainer {
 
   torch::Tensor batch_loss(int64_t b0) override {
     const int64_t b1 = std::min(n_, b0 + batch_size());
+    // This rank's share of the batch's pairs (all of them in one process).
+    const Share mine = World::get().share(b0, b1);
     std::vector<int64_t> qi, di;
-    for (int64_t i = b0; i < b1; ++i) {
+    for (int64_t i = mine.begin; i < mine.end; ++i) {
       qi.push_back(train_pairs_[order_[size_t(i)]].first);
       di.push_back(train_pairs_[order_[size_t(i)]].second);
     }
-    return ::stun::batch_loss(net_, tr_, to_compute(torch::tensor(qi, torch::kInt64)),
-                              to_compute(torch::tensor(di, torch::kInt64)));
+    const torch::Tensor q = to_compute(torch::tensor(qi, torch::kInt64));
+    const torch::Tensor d = to_compute(torch::tensor(di, torch::kInt64));
+    if (mine.size() == 0) return empty_share_loss({head(net_, tr_.f_q.index_select(0, q))});
+    const torch::Tensor loss = ::stun::batch_loss(net_, tr_, q, d);
+    return mine.size() == b1 - b0 ? loss : loss * share_weight(mine.size(), b1 - b0);
   }
 
   void validate(const JobContext&) override {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "core/dist/world.h"
 #include "core/model/baseline_losses.h"
 #include "core/model/device.h"
 #include "core/util/error.h"
@@ -58,6 +59,45 @@ double optimizer_step(torch::optim::Optimizer& optimizer, const torch::Tensor& l
   loss.backward();
   optimizer.step();
   return loss.item<double>();
+}
+
+StepOutcome synchronised_step(torch::optim::Optimizer& optimizer, const torch::Tensor& loss,
+                              bool want_stop) {
+  World& world = World::get();
+  if (!world.active()) return {optimizer_step(optimizer, loss), want_stop};
+  optimizer.zero_grad();
+  loss.backward();
+  std::vector<torch::Tensor> grads;
+  for (auto& group : optimizer.param_groups()) {
+    for (auto& p : group.params()) {
+      if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
+      grads.push_back(p.grad());
+    }
+  }
+  // The batch's loss and the stop request ride in the last bucket.
+  const torch::Tensor tail =
+      torch::tensor({float(loss.item<double>()), want_stop ? 1.0F : 0.0F}, torch::kFloat)
+          .to(grads.empty() ? torch::kCPU : grads.back().device());
+  grads.push_back(tail);
+  world.allreduce_sum(grads, "the gradients' all-reduce");
+  optimizer.step();
+  const torch::Tensor t = tail.cpu();
+  return {double(t[0].item<float>()), t[1].item<float>() > 0};
+}
+
+double share_weight(int64_t share, int64_t batch) {
+  return batch > 0 ? double(share) / double(batch) : 0.0;
+}
+
+torch::Tensor empty_share_loss(const std::vector<torch::Tensor>& outputs) {
+  torch::Tensor zero;
+  for (const torch::Tensor& o : outputs) {
+    if (!o.defined()) continue;
+    const torch::Tensor term = o.sum() * 0.0;
+    zero = zero.defined() ? zero + term : term;
+  }
+  STUN_CHECK(zero.defined(), "empty_share_loss: no output");
+  return zero;
 }
 
 }  // namespace stun

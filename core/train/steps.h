@@ -45,4 +45,28 @@ torch::Tensor student_batch_loss(PlaceNet& student, const torch::Tensor& images,
 // zero_grad, backward, step; returns the loss as a number.
 double optimizer_step(torch::optim::Optimizer& optimizer, const torch::Tensor& loss);
 
+// One step of a data-parallel job (core/dist/world.h), or optimizer_step in
+// a single process. `loss` is this rank's share of the batch loss, weighted
+// so that the shares sum to the batch's loss (share_weight); the gradients
+// are summed over the ranks in buckets before the step, so every rank takes
+// the same step as one process with the whole batch. `want_stop` (this
+// rank was asked to stop) travels with the gradients: `stop` is true on
+// every rank when any rank asked, so all stop after the same step.
+struct StepOutcome {
+  double loss = 0;  // the whole batch's loss
+  bool stop = false;
+};
+StepOutcome synchronised_step(torch::optim::Optimizer& optimizer, const torch::Tensor& loss,
+                              bool want_stop);
+
+// The weight of a share of `share` items in a batch of `batch` items: a
+// loss that is a mean over the share's items times this sums, over the
+// ranks, to the mean over the batch.
+double share_weight(int64_t share, int64_t batch);
+
+// The loss of a rank whose share of a batch is empty: zero, but on the
+// graph of the net's outputs (`outputs`, from forwards on empty batches),
+// so the rank's BatchNorm collectives and gradients match the others'.
+torch::Tensor empty_share_loss(const std::vector<torch::Tensor>& outputs);
+
 }  // namespace stun

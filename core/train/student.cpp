@@ -7,6 +7,7 @@
 #include <numeric>
 #include <random>
 
+#include "core/dist/world.h"
 #include "core/eval/evaluation.h"
 #include "core/eval/knn.h"
 #include "core/eval/positives.h"
@@ -32,8 +33,9 @@ struct ValResult {
 
 ValResult validate_student(PlaceNet& net, const PlaceDataset& val, const EmbedOptions& eo,
                            const JobContext& ctx) {
-  const Embeddings db = embed_images(net, val.db_root, val.db_images, eo, "val database", ctx);
-  const Embeddings q = embed_images(net, val.q_root, val.q_images, eo, "val queries", ctx);
+  const Embeddings db =
+      embed_images_shared(net, val.db_root, val.db_images, eo, "val database", ctx);
+  const Embeddings q = embed_images_shared(net, val.q_root, val.q_images, eo, "val queries", ctx);
   const Positives p = positives_within_radius(val.utm_db, val.utm_q, val.stun_radius());
   KnnOptions ko;
   ko.k = 10;
@@ -61,7 +63,9 @@ std::vector<std::pair<std::string, double>> curve_row(const StudentEpoch& e) {
           {"sigma_sq_max", e.sigma_sq_max},
           {"uncertainty_spread", e.spread},
           {"learning_rate", e.learning_rate},
-          {"seconds", e.seconds}};
+          {"seconds", e.seconds},
+          {"seconds_steps", e.seconds_steps},
+          {"seconds_validation", e.seconds_validation}};
 }
 
 StudentEpoch record_from(const EpochCurves& c, size_t i) {
@@ -76,6 +80,9 @@ StudentEpoch record_from(const EpochCurves& c, size_t i) {
   e.spread = c.at("uncertainty_spread", i);
   e.learning_rate = c.at("learning_rate", i);
   e.seconds = c.at("seconds", i);
+  // Curves written before the epoch's time was broken down have no such series.
+  e.seconds_steps = c.at_or("seconds_steps", i, 0);
+  e.seconds_validation = c.at_or("seconds_validation", i, 0);
   return e;
 }
 
@@ -183,10 +190,10 @@ class StudentEpochs : public EpochTrainer {
   // The frozen teacher's mu_T of every training image, once: it does not
   // change between epochs (eval mode, no augmentation). Rows as images_.
   void embed_teacher(PlaceNet& teacher, const JobContext& ctx) {
-    const Embeddings tdb =
-        embed_images(teacher, train_.db_root, train_.db_images, eo_, "teacher database", ctx);
+    const Embeddings tdb = embed_images_shared(teacher, train_.db_root, train_.db_images, eo_,
+                                               "teacher database", ctx);
     const Embeddings tq =
-        embed_images(teacher, train_.q_root, train_.q_images, eo_, "teacher queries", ctx);
+        embed_images_shared(teacher, train_.q_root, train_.q_images, eo_, "teacher queries", ctx);
     auto view = [](const MatrixF& m) {
       return torch::from_blob(const_cast<float*>(m.data.data()), {m.rows, m.cols}, torch::kFloat);
     };
@@ -221,8 +228,15 @@ class StudentEpochs : public EpochTrainer {
   torch::Tensor batch_loss(int64_t b0) override {
     const auto [x, rows] = next_.get();
     if (b0 + batch_size() < n_) next_ = load(b0 + batch_size());
+    // This rank's share of the batch (all of it in one process).
+    const int64_t batch = std::min(n_, b0 + batch_size()) - b0;
+    if (x.size(0) == 0) {
+      const PlaceOutput o = net_->forward(to_compute(x));
+      return empty_share_loss({o.mu, o.s});
+    }
     const torch::Tensor mu_t = teacher_mu_.index_select(0, to_compute(rows));
-    return student_batch_loss(net_, to_compute(x), mu_t, form_, teacher_loss_);
+    const torch::Tensor loss = student_batch_loss(net_, to_compute(x), mu_t, form_, teacher_loss_);
+    return x.size(0) == batch ? loss : loss * share_weight(x.size(0), batch);
   }
 
   void validate(const JobContext& ctx) override {
@@ -241,6 +255,8 @@ class StudentEpochs : public EpochTrainer {
     rec_.sigma_sq_max = val_.max;
     rec_.spread = val_.spread;
     rec_.seconds = t.seconds;
+    rec_.seconds_steps = t.steps_seconds;
+    rec_.seconds_validation = t.validation_seconds;
     result_.epochs.push_back(rec_);
     return curve_row(rec_);
   }
@@ -282,7 +298,8 @@ class StudentEpochs : public EpochTrainer {
   std::future<Batch> load(int64_t i0) {
     std::vector<std::string> db_names, q_names;
     std::vector<int64_t> db_rows, q_rows;
-    for (int64_t i = i0; i < std::min(n_, i0 + batch_size()); ++i) {
+    const Share mine = World::get().share(i0, std::min(n_, i0 + batch_size()));
+    for (int64_t i = mine.begin; i < mine.end; ++i) {
       const size_t k = order_[size_t(i)];
       const auto& [is_q, name] = images_[k];
       (is_q ? q_names : db_names).push_back(name);
@@ -294,6 +311,8 @@ class StudentEpochs : public EpochTrainer {
           std::vector<torch::Tensor> parts;
           if (!db.empty()) parts.push_back(load_image_batch(train_.db_root, db, eo_));
           if (!q.empty()) parts.push_back(load_image_batch(train_.q_root, q, eo_));
+          if (parts.empty())  // an empty share: a batch of no images
+            parts.push_back(torch::zeros({0, 3, eo_.input_size, eo_.input_size}));
           return Batch{torch::cat(parts, 0), torch::tensor(rows, torch::kInt64)};
         });
   }

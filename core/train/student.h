@@ -35,6 +35,7 @@ struct StudentEpoch {
   double sigma_sq_mean = 0, sigma_sq_min = 0, sigma_sq_max = 0;  // over validation queries
   double spread = 0;  // uncertainty_spread of the validation queries' u
   double learning_rate = 0, seconds = 0;
+  double seconds_steps = 0, seconds_validation = 0;  // this process's parts of `seconds`
 };
 
 struct StudentTrainOptions {

@@ -7,6 +7,7 @@
 #include <random>
 #include <sstream>
 
+#include "core/dist/world.h"
 #include "core/eval/knn.h"
 #include "core/eval/positives.h"
 #include "core/eval/recognition.h"
@@ -30,8 +31,9 @@ namespace {
 // recall@1 of the current model on a split (database and queries embedded).
 double validation_recall1(PlaceNet& net, const PlaceDataset& val, const EmbedOptions& eo,
                           const JobContext& ctx) {
-  const Embeddings db = embed_images(net, val.db_root, val.db_images, eo, "val database", ctx);
-  const Embeddings q = embed_images(net, val.q_root, val.q_images, eo, "val queries", ctx);
+  const Embeddings db =
+      embed_images_shared(net, val.db_root, val.db_images, eo, "val database", ctx);
+  const Embeddings q = embed_images_shared(net, val.q_root, val.q_images, eo, "val queries", ctx);
   const Positives p = positives_within_radius(val.utm_db, val.utm_q, val.stun_radius());
   const auto qs = evaluated_queries(p);
   if (qs.empty()) throw StunError("validation split has no query with a positive");
@@ -163,6 +165,7 @@ class TeacherEpochs : public EpochTrainer {
 
   int64_t begin_epoch(int epoch, const nlohmann::json& partial, const JobContext& ctx) override {
     mined_ = {};
+    current_ = -1;
     cache_seconds_ = mining_seconds_ = decode_wait_seconds_ = 0;
     rng_ = std::mt19937_64(opt_.seed * 1000003ULL + uint64_t(epoch));
     if (!partial.is_null()) {
@@ -181,9 +184,9 @@ class TeacherEpochs : public EpochTrainer {
       // The cache refresh and mining.
       auto t0 = std::chrono::steady_clock::now();
       const Embeddings db =
-          embed_images(net_, train_.db_root, train_.db_images, eo_, "cache database", ctx);
+          embed_images_shared(net_, train_.db_root, train_.db_images, eo_, "cache database", ctx);
       const Embeddings qe =
-          embed_images(net_, train_.q_root, train_.q_images, eo_, "cache queries", ctx);
+          embed_images_shared(net_, train_.q_root, train_.q_images, eo_, "cache queries", ctx);
       cache_seconds_ = seconds_since(t0);
       t0 = std::chrono::steady_clock::now();
       mined_ = miner_.mine(db.mu, qe.mu, epoch, ctx);
@@ -221,11 +224,22 @@ class TeacherEpochs : public EpochTrainer {
     const auto t0 = std::chrono::steady_clock::now();
     const auto [qimg, dimg] = next_.get();
     decode_wait_seconds_ += seconds_since(t0);
+    current_ = b0;
+    rng_before_current_ = rng_before_batch_;
     if (b0 + batch_size() < nt) next_ = load(b0 + batch_size());
-    std::vector<int64_t> negatives(static_cast<size_t>(nb));
-    for (int64_t t = 0; t < nb; ++t)
-      negatives[size_t(t)] = int64_t(mined_.tuples[size_t(b0 + t)].negatives.size());
-    return tuple_batch_loss(net_, to_compute(qimg), to_compute(dimg), negatives, spec_);
+    // This rank's share of the batch's tuples (all of them in one process).
+    const Share mine = World::get().share(b0, b0 + nb);
+    if (mine.size() == 0) {
+      const PlaceOutput q = net_->forward(to_compute(qimg));
+      const PlaceOutput d = net_->forward(to_compute(dimg));
+      return empty_share_loss({q.mu, q.s, d.mu, d.s});
+    }
+    std::vector<int64_t> negatives(static_cast<size_t>(mine.size()));
+    for (int64_t t = 0; t < mine.size(); ++t)
+      negatives[size_t(t)] = int64_t(mined_.tuples[size_t(mine.begin + t)].negatives.size());
+    const torch::Tensor loss =
+        tuple_batch_loss(net_, to_compute(qimg), to_compute(dimg), negatives, spec_);
+    return mine.size() == nb ? loss : loss * share_weight(mine.size(), nb);
   }
 
   void validate(const JobContext& ctx) override {
@@ -236,8 +250,13 @@ class TeacherEpochs : public EpochTrainer {
     // --resume continues at batch b0 with the same tuples, order and random
     // state: the state before b0's names were drawn, or (at validation) now.
     if (next_.valid()) next_.wait();  // the prefetch may be drawing from rng
+    // b0 is the batch being computed when a rank failed mid-step, or the
+    // next one (already loaded) when a stop came between steps.
     std::ostringstream rng_state;
-    rng_state << (b0 < int64_t(mined_.tuples.size()) ? rng_before_batch_ : rng_);
+    if (b0 >= int64_t(mined_.tuples.size()))
+      rng_state << rng_;
+    else
+      rng_state << (b0 == current_ ? rng_before_current_ : rng_before_batch_);
     nlohmann::ordered_json p;
     p["skipped"] = mined_.skipped;
     p["rng"] = rng_state.str();
@@ -312,12 +331,29 @@ class TeacherEpochs : public EpochTrainer {
 
   // Images of the next batch decode while the current one trains. The RNG
   // state before a batch's names were drawn is what an interrupt saves.
+  // Every rank draws the whole batch's names (the random state stays the
+  // same on all) and decodes its own share of the tuples.
   std::future<Batch> load(int64_t t0) {
     rng_before_batch_ = rng_;
-    return WorkerThreads::shared().run([this, names = batch_names(t0)] {
-      return Batch{load_image_batch(train_.q_root, names.first, eo_),
-                   load_image_batch(train_.db_root, names.second, eo_)};
+    auto names = batch_names(t0);
+    const int64_t nb = int64_t(names.first.size());
+    const Share mine = World::get().share(0, nb);
+    if (mine.size() != nb) {
+      const int64_t per = nb > 0 ? int64_t(names.second.size()) / nb : 0;
+      names.first = {names.first.begin() + mine.begin, names.first.begin() + mine.end};
+      names.second = {names.second.begin() + mine.begin * per,
+                      names.second.begin() + mine.end * per};
+    }
+    return WorkerThreads::shared().run([this, names = std::move(names)] {
+      return Batch{load_images_or_none(train_.q_root, names.first),
+                   load_images_or_none(train_.db_root, names.second)};
     });
+  }
+
+  // A batch of no images (an empty share) is [0, 3, S, S].
+  torch::Tensor load_images_or_none(const fs::path& root, const std::vector<std::string>& names) {
+    if (names.empty()) return torch::zeros({0, 3, eo_.input_size, eo_.input_size});
+    return load_image_batch(root, names, eo_);
   }
 
   const TeacherTrainOptions& opt_;
@@ -332,7 +368,8 @@ class TeacherEpochs : public EpochTrainer {
   EmbedOptions eo_;
   int since_best_ = 0;
   MinedEpoch mined_;
-  std::mt19937_64 rng_, rng_before_batch_;
+  std::mt19937_64 rng_, rng_before_batch_, rng_before_current_;
+  int64_t current_ = -1;  // the batch batch_loss computes
   std::future<Batch> next_;
   double val_recall1_ = 0;
   double cache_seconds_ = 0, mining_seconds_ = 0, decode_wait_seconds_ = 0;

@@ -7,6 +7,7 @@
 #include <mutex>
 #include <thread>
 
+#include "core/dist/world.h"
 #include "core/eval/histogram_spread.h"
 #include "core/model/device.h"
 #include "core/util/atomic_file.h"
@@ -94,9 +95,20 @@ TrainingRun::TrainingRun(const fs::path& out_dir, const std::string& what)
   if (ec) throw StunError(out_dir.string() + ": cannot create folder: " + ec.message());
   // A run killed while it wrote a checkpoint, its sidecar or the optimizer
   // state left ".NAME.tmp-PID-N" files: this run (fresh or --resume) removes
-  // those of dead processes.
+  // those of dead processes. Only rank 0 writes here, and only it knows
+  // which of its processes are dead.
+  if (!writes()) return;
   remove_stale_temporaries(out_dir);
   remove_stale_temporaries(out_dir / "candidates");
+}
+
+bool TrainingRun::writes() { return World::get().is_main(); }
+
+nlohmann::ordered_json TrainingRun::with_job(nlohmann::ordered_json sidecar) {
+  const World& world = World::get();
+  sidecar["world_size"] = world.size();
+  sidecar["dist_backend"] = world.active() ? world.config().backend : "none";
+  return sidecar;
 }
 
 LoadedModel TrainingRun::load_last() const {
@@ -121,7 +133,8 @@ void TrainingRun::save_epoch(PlaceNet& net, const ModelInfo& info, torch::optim:
                              const nlohmann::ordered_json& extra,
                              const nlohmann::ordered_json& resume_extra, bool improved,
                              const EpochCurves& curves) const {
-  nlohmann::ordered_json side = extra;
+  if (!writes()) return;
+  nlohmann::ordered_json side = with_job(extra);
   side["curves"] = curves.to_json();
   if (improved) save_model(net, info, best(), side);
   for (const auto& [k, v] : resume_extra.items()) side[k] = v;
@@ -133,6 +146,11 @@ void TrainingRun::save_epoch(PlaceNet& net, const ModelInfo& info, torch::optim:
   write_text_atomically(dir_ / "curves.json", json_text(curves.to_json(), 2) + "\n");
 }
 
+void TrainingRun::save_job_costs(const nlohmann::ordered_json& costs) const {
+  if (!writes()) return;
+  write_text_atomically(dir_ / "distributed.json", json_text(costs, 2) + "\n");
+}
+
 fs::path TrainingRun::candidate(int epoch) const {
   char name[32];
   std::snprintf(name, sizeof name, "epoch_%03d.pt", epoch + 1);
@@ -141,22 +159,25 @@ fs::path TrainingRun::candidate(int epoch) const {
 
 void TrainingRun::save_candidate(PlaceNet& net, const ModelInfo& info, int epoch,
                                  const nlohmann::ordered_json& sidecar) const {
+  if (!writes()) return;
   std::error_code ec;
   fs::create_directories(candidate(epoch).parent_path(), ec);
   if (ec) {
     throw StunError(candidate(epoch).parent_path().string() +
                     ": cannot create folder: " + ec.message());
   }
-  save_model(net, info, candidate(epoch), sidecar);
+  save_model(net, info, candidate(epoch), with_job(sidecar));
 }
 
 void TrainingRun::promote_candidate(int epoch) const {
+  if (!writes()) return;
   // Both files as one step, so best.pt never lacks its sidecar.
   write_files_atomically({{best(), read_text_file(candidate(epoch))},
                           {sidecar_path(best()), read_text_file(sidecar_path(candidate(epoch)))}});
 }
 
 void TrainingRun::drop_candidate(int epoch) const {
+  if (!writes()) return;
   std::error_code ec;
   fs::remove(candidate(epoch), ec);
   fs::remove(sidecar_path(candidate(epoch)), ec);
@@ -167,6 +188,8 @@ void TrainingRun::drop_candidate(int epoch) const {
 void TrainingRun::save_partial(PlaceNet& net, const ModelInfo& info, torch::optim::Adam& optimizer,
                                nlohmann::ordered_json sidecar,
                                const nlohmann::ordered_json& partial) const {
+  if (!writes()) return;
+  sidecar = with_job(std::move(sidecar));
   sidecar["partial"] = partial;
   write_files_atomically(
       {{optimizer_file(), serialize_to_bytes(optimizer_file(), [&](std::ostream& out) {
@@ -265,7 +288,7 @@ std::vector<BadImage> handle_bad_images(PlaceDataset& train, PlaceDataset& val, 
   }
   std::string text;
   for (const BadImage& b : bad) text += shown(b.path) + "\t" + shown(b.problem) + "\n";
-  write_text_atomically(out_dir / "bad_images.txt", text);
+  if (TrainingRun::writes()) write_text_atomically(out_dir / "bad_images.txt", text);
   check_training_split(train, "training");
   check_training_split(val, "validation");
   return bad;

@@ -78,6 +78,18 @@ class TrainingRun {
   // Removes candidate `epoch`'s files (and the folder once it is empty).
   void drop_candidate(int epoch) const;
 
+  // A data-parallel job's communication per epoch (World::costs over each
+  // epoch's steps): DIR/distributed.json, this run's epochs (a resumed
+  // run's from where it resumed).
+  void save_job_costs(const nlohmann::ordered_json& costs) const;
+
+  // Whether this process writes the run's files: in a data-parallel job
+  // only rank 0 does (the others' saves do nothing).
+  static bool writes();
+  // `sidecar` with the job it was trained in: "world_size" and
+  // "dist_backend" ("none" for one process).
+  static nlohmann::ordered_json with_job(nlohmann::ordered_json sidecar);
+
   // Mid-epoch (interrupted): last.pt and the optimizer state with
   // sidecar["partial"] = `partial`; best.pt and curves.json are untouched.
   void save_partial(PlaceNet& net, const ModelInfo& info, torch::optim::Adam& optimizer,

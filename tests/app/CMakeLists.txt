@@ -52,3 +52,12 @@ add_test(NAME app/demo_golden
 set_tests_properties(app/demo_golden PROPERTIES TIMEOUT 900)
 add_test(NAME app/demo_golden_self_test
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/demo_golden.py --self-test)
+
+# Data-parallel training and embedding on c10d over loopback: two ranks
+# against one process step by step (teacher, student, BTL), a distributed
+# embedding's run file against one process's, a killed rank, bad
+# configurations (docs/commands/distributed.md).
+add_test(NAME app/distributed
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/distributed.py
+                 --stun $<TARGET_FILE:stun> --work ${PROJECT_BINARY_DIR}/tests/distributed)
+set_tests_properties(app/distributed PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)

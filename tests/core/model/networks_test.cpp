@@ -117,7 +117,7 @@ class NetworksTest : public QObject {
     PlaceNet net = make_net(BackboneArch::kResNet18, true);
     int bn = 0;
     for (const auto& m : net->modules(false)) {
-      if (auto* b = m->as<torch::nn::BatchNorm2d>()) {
+      if (auto* b = m->as<stun::SyncedBatchNorm2d>()) {
         ++bn;
         QVERIFY(!b->weight.requires_grad());
         QVERIFY(!b->bias.requires_grad());
