@@ -99,8 +99,6 @@ std::optional<DistConfig> resolve_dist_config(const DistOptions& o, const EnvFn&
                     " ranks needs this process's rank: --rank R or $RANK");
   }
   if (c.world_size == 1) return std::nullopt;  // a world of one is one process
-  c.local_rank = c.rank;
-  if (const auto lr = env("LOCAL_RANK")) c.local_rank = parse_int(*lr, "$LOCAL_RANK", 0, 1000000);
 
   const std::string url = o.url.empty() ? "env://" : o.url;
   if (url == "env://") {

@@ -3,7 +3,7 @@
 // its rank, the world size, the rendezvous (the TCP address of rank 0's
 // store) and the backend, from the options a training or embedding command
 // takes or from the environment torchrun and cluster schedulers set (RANK,
-// WORLD_SIZE, LOCAL_RANK, MASTER_ADDR, MASTER_PORT). Torch-free: the CLI,
+// WORLD_SIZE, MASTER_ADDR, MASTER_PORT). Torch-free: the CLI,
 // the GUI and the jobs include it; the process group itself is in
 // core/dist/world.h.
 
@@ -33,8 +33,7 @@ void describe_dist_options(DistOptions& options, OptionSink& sink);
 struct DistConfig {
   int rank = 0;
   int world_size = 1;
-  int local_rank = 0;  // $LOCAL_RANK (the device index on a node); the rank when unset
-  std::string host;    // rank 0's address, where its TCP store listens
+  std::string host;  // rank 0's address, where its TCP store listens
   int port = 0;
   std::string backend = "gloo";  // after auto is resolved
   double timeout_seconds = 300;

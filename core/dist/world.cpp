@@ -386,11 +386,6 @@ std::vector<std::string> World::allgather_text(const std::string& s, const std::
   return out;
 }
 
-void World::barrier(const std::string& what) {
-  if (!active()) return;
-  run(what, 0, [&](c10d::ProcessGroup& pg) { pg.barrier()->wait(group_->timeout); });
-}
-
 void World::check_same(const std::string& settings, const std::string& what) {
   if (!active()) return;
   const auto all = allgather_text(settings, "comparing " + what);

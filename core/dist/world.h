@@ -70,7 +70,6 @@ class World {
   void broadcast(std::vector<at::Tensor>& tensors, int root, const std::string& what);
   // Every rank's `text`, in rank order.
   std::vector<std::string> allgather_text(const std::string& text, const std::string& what);
-  void barrier(const std::string& what);
 
   // Throws StunError naming the first rank whose `settings` differ from
   // rank 0's, and the first line where they do: `what` says what they are

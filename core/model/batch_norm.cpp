@@ -31,8 +31,6 @@ void set_batch_norm_reducer(BatchStatsReducer r) {
   reducer() = std::move(r);
 }
 
-bool batch_norm_is_synchronised() { return bool(reducer()); }
-
 SyncedBatchNorm2dImpl::SyncedBatchNorm2dImpl(int64_t features) : num_features(features) { reset(); }
 
 void SyncedBatchNorm2dImpl::reset() {

@@ -21,7 +21,6 @@ namespace stun {
 // Sums a CPU double tensor over the ranks (in place or not; returns the sum).
 using BatchStatsReducer = std::function<torch::Tensor(const torch::Tensor&)>;
 void set_batch_norm_reducer(BatchStatsReducer reducer);
-bool batch_norm_is_synchronised();
 
 // BatchNorm2d's parameters and buffers under its names (weight, bias,
 // running_mean, running_var, num_batches_tracked) and its defaults (eps
