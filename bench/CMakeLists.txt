@@ -7,7 +7,7 @@ add_executable(bench_inference inference_bench.cpp)
 target_link_libraries(bench_inference PRIVATE stun_train)
 target_include_directories(bench_inference PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(bench_inference PRIVATE
-  STUN_REFERENCE_SCRIPT="${PROJECT_SOURCE_DIR}/tests/python/stun_reference.py")
+  STUN_TRAIN_REFERENCE="${PROJECT_SOURCE_DIR}/bench/train_reference.py")
 
 # One teacher and one student training step, this project against PyTorch
 # eager (python3-torch) on the same nets, weights, inputs and threads.

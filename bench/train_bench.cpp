@@ -18,11 +18,19 @@
 // round counts. Image decoding is left out on both sides: the trainers
 // decode the next batch on another thread while the current one trains.
 //
-// The allocator matters as much as the arithmetic here. `stun` keeps freed
-// memory in glibc's heap (keep_freed_memory(), core/util/threads.h), and so
-// does this benchmark; the timed PyTorch runs get the same policy through
-// GLIBC_TUNABLES. One further PyTorch run per step with glibc's defaults,
-// as a user's `python train.py` runs, is shown for comparison.
+// The allocator matters as much as the arithmetic here. `stun` serves every
+// block from glibc's heap and keeps freed memory there (keep_freed_memory(),
+// core/util/threads.h), and so does this benchmark; the timed PyTorch runs
+// get the same policy through GLIBC_TUNABLES. One further PyTorch run per
+// step with glibc's defaults, as a user's `python train.py` runs, is shown
+// for comparison.
+//
+// What each of the project's choices gives is measured once per step
+// beside the rounds: the step in NCHW (LibTorch's default layout) with the
+// heap policy, and in NCHW with the earlier policy (blocks above 32 MiB
+// still from mmap). FLOP per image come from the layers' shapes, forward
+// and backward as the step trains them (core/model/flops.h), and the sgemm
+// anchor is measured in this run (bench/utilisation.h).
 
 #include <chrono>
 #include <cmath>
@@ -33,10 +41,13 @@
 #include <iostream>
 #include <string>
 
+#include <malloc.h>
 #include <unistd.h>
 
 #include "bench/bench_support.h"
+#include "bench/utilisation.h"
 #include "core/model/device_choice.h"
+#include "core/model/flops.h"
 #include "core/model/presets.h"
 #include "core/train/model_file.h"
 #include "core/train/steps.h"
@@ -55,13 +66,24 @@ struct Shape {
 
 struct Options {
   std::string arch = "both";
-  int threads = 0, rounds = 3, size = 0, tuples = 0, negatives = 0, batch = 0;
+  // Set in a child that times the earlier allocator policy in a fresh
+  // process (a heap that has grown would serve it from its free blocks).
+  std::string child_ckpt, child_which;
+  int threads = 0, rounds = 2, size = 0, tuples = 0, negatives = 0, batch = 0;
   double seconds = 10;
 };
 
 struct Rate {
   double images_per_second = 0, first_loss = 0;
   long long trainable = 0;
+  double flops_per_image = 0, flops_forward = 0;  // forward + backward, forward
+};
+
+// The project's step as it runs: channels-last weights. NCHW is measured
+// once per step beside it, and so is the earlier allocator policy, in a
+// child process (older_rate).
+struct Setting {
+  bool channels_last = true;
 };
 
 using stun::bench::python;
@@ -88,9 +110,11 @@ Shape shape_for(const std::string& arch, const Options& o) {
 }
 
 // What keep_freed_memory() sets, as glibc tunables for another process: the
-// largest mmap threshold (32 MiB) and a trim threshold no heap reaches.
+// largest mmap threshold (32 MiB), no block from mmap, and a trim threshold
+// no heap reaches.
 constexpr const char* kKeepFreedMemory =
-    "GLIBC_TUNABLES=glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold="
+    "GLIBC_TUNABLES=glibc.malloc.mmap_threshold=33554432:glibc.malloc.mmap_max=0:"
+    "glibc.malloc.trim_threshold="
     "18446744073709551615 ";
 
 Rate pytorch_rate(const fs::path& ckpt, bool student, const Shape& s, int threads, double seconds,
@@ -113,14 +137,19 @@ Rate pytorch_rate(const fs::path& ckpt, bool student, const Shape& s, int thread
   return r;
 }
 
-Rate project_rate(const fs::path& ckpt, bool student, const Shape& s, double seconds) {
+Rate project_rate(const fs::path& ckpt, bool student, const Shape& s, double seconds,
+                  Setting setting = {}) {
   stun::LoadedModel m = stun::load_model(ckpt, s.size);
   stun::PlaceNet net = stun::trainable_net(m, ckpt.string());
   net->train();
+  if (setting.channels_last) stun::use_channels_last(*net);  // as the trainers do
   const std::vector<torch::Tensor> params = stun::trainable_parameters(*net);
   torch::optim::Adam opt(params, torch::optim::AdamOptions(s.lr).weight_decay(s.weight_decay));
   Rate r;
   for (const auto& p : params) r.trainable += (long long)p.numel();
+  const stun::NetworkCost cost = stun::network_cost(net, s.size, s.size);
+  r.flops_per_image = cost.training();
+  r.flops_forward = cost.forward;
   std::function<torch::Tensor()> loss;
   int64_t images = 0;
   torch::Tensor q, db, x, mu_t;
@@ -159,7 +188,29 @@ Rate project_rate(const fs::path& ckpt, bool student, const Shape& s, double sec
   return r;
 }
 
-void bench(const std::string& arch, const Options& o, int threads, const fs::path& dir) {
+std::string shape_flags(const Shape& s) {
+  return " --arch " + s.arch + " --size " + std::to_string(s.size) + " --tuples " +
+         std::to_string(s.tuples) + " --negatives " + std::to_string(s.negatives) + " --batch " +
+         std::to_string(s.batch);
+}
+
+// The NCHW step under the allocator policy before 2026-12-25 (mmap
+// threshold 32 MiB, no trim, blocks above the threshold from mmap), in a
+// fresh child of this executable.
+Rate older_rate(const fs::path& ckpt, bool student, const Shape& s, int threads, double seconds) {
+  const std::string self = fs::read_symlink("/proc/self/exe").string();
+  const std::string out =
+      run("'" + self + "'" + shape_flags(s) + " --threads " + std::to_string(threads) +
+          " --seconds " + std::to_string(seconds) + " --child-ckpt '" + ckpt.string() +
+          "' --child-which " + (student ? "student" : "teacher"));
+  Rate r;
+  r.images_per_second = field(out, "images_per_second");
+  r.first_loss = field(out, "first_loss");
+  return r;
+}
+
+void bench(const std::string& arch, const Options& o, int threads,
+           const stun::bench::SgemmAnchor& anchor, const fs::path& dir) {
   const Shape s = shape_for(arch, o);
   const fs::path out = dir / arch;
   run(python() + " " STUN_TRAIN_REFERENCE " models '" + out.string() + "' --arch " + arch);
@@ -202,15 +253,28 @@ void bench(const std::string& arch, const Options& o, int threads, const fs::pat
       if (ours.images_per_second > best_ours.images_per_second) best_ours = ours;
       if (theirs.images_per_second > best_torch.images_per_second) best_torch = theirs;
     }
+    const Rate nchw = project_rate(ckpt, student, s, o.seconds, {false});
+    const Rate older = older_rate(ckpt, student, s, threads, o.seconds);
     const Rate plain = pytorch_rate(ckpt, student, s, threads, o.seconds, false);
-    std::printf("  PyTorch with glibc's default allocator settings: %.2f images/s\n",
-                plain.images_per_second);
+    const double gflop = best_ours.flops_per_image / 1e9;
+    std::printf("  %.3f GFLOP per image (forward %.3f, backward %.3f), %lld trainable parameters\n",
+                gflop, best_ours.flops_forward / 1e9,
+                (best_ours.flops_per_image - best_ours.flops_forward) / 1e9, best_ours.trainable);
+    const auto line = [&](const char* what, double rate) {
+      std::printf("  %-58s %8.2f images/s  %s\n", what, rate,
+                  stun::bench::utilisation(rate * gflop, anchor).c_str());
+    };
+    line("project, stun's step (channels-last)", best_ours.images_per_second);
+    line("project, NCHW", nchw.images_per_second);
+    line("project, NCHW, blocks above 32 MiB from mmap (before; a fresh process)",
+         older.images_per_second);
+    line("PyTorch eager, NCHW, same allocator policy", best_torch.images_per_second);
+    line("PyTorch eager, NCHW, glibc's defaults", plain.images_per_second);
     std::printf(
-        "  %s %s step: project %.2f images/s, PyTorch %.2f images/s, ratio %.3f (%lld "
-        "trainable parameters)\n",
-        arch.c_str(), student ? "student" : "teacher", best_ours.images_per_second,
-        best_torch.images_per_second, best_ours.images_per_second / best_torch.images_per_second,
-        best_ours.trainable);
+        "  %s %s step: ratio %.3f (project / PyTorch, same policy; >= 1 means the project is not "
+        "slower)\n",
+        arch.c_str(), student ? "student" : "teacher",
+        best_ours.images_per_second / best_torch.images_per_second);
     std::fflush(stdout);
   }
 }
@@ -219,8 +283,14 @@ void bench(const std::string& arch, const Options& o, int threads, const fs::pat
 
 int main(int argc, char** argv) {
   Options o;
+  bool sgemm_only = false;
   for (int i = 1; i < argc; i += 2) {
     const std::string k = argv[i];
+    if (k == "--sgemm-only") {
+      sgemm_only = true;
+      --i;
+      continue;
+    }
     if (i + 1 >= argc) {
       std::cerr << "bench_train: " << k << " needs a value\n";
       return 2;
@@ -242,6 +312,10 @@ int main(int argc, char** argv) {
       o.negatives = std::stoi(v);
     else if (k == "--batch")
       o.batch = std::stoi(v);
+    else if (k == "--child-ckpt")
+      o.child_ckpt = v;
+    else if (k == "--child-which" && (v == "teacher" || v == "student"))
+      o.child_which = v;
     else {
       std::cerr << "bench_train: unknown option or value: " << k << " " << v << "\n";
       return 2;
@@ -251,12 +325,29 @@ int main(int argc, char** argv) {
   try {
     stun::use_thread_count_in_torch();
     const int threads = stun::set_thread_count(o.threads);
+    if (!o.child_ckpt.empty()) {
+      // The earlier policy: what keep_freed_memory() set before 2026-12-25.
+      mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);
+      mallopt(M_TRIM_THRESHOLD, -1);
+      const Shape s = shape_for(o.arch, o);
+      const Rate r = project_rate(o.child_ckpt, o.child_which == "student", s, o.seconds, {false});
+      std::printf("images_per_second %.4f\nfirst_loss %.9g\n", r.images_per_second, r.first_loss);
+      return 0;
+    }
     stun::keep_freed_memory();  // as stun's main() does
+    if (sgemm_only) {
+      stun::bench::print_sgemm_line();
+      return 0;
+    }
     fs::create_directories(dir);
-    std::printf("training steps, project (LibTorch) against PyTorch eager, best of %d rounds\n",
-                o.rounds);
+    std::printf(
+        "training steps, project (LibTorch) against the sgemm rate and PyTorch eager, best of %d "
+        "rounds\n",
+        o.rounds);
+    const stun::bench::SgemmAnchor anchor = stun::bench::measure_sgemm(threads);
+    stun::bench::print_anchor(anchor, threads);
     for (const std::string arch : {"small", "resnet50"})
-      if (o.arch == "both" || o.arch == arch) bench(arch, o, threads, dir);
+      if (o.arch == "both" || o.arch == arch) bench(arch, o, threads, anchor, dir);
     fs::remove_all(dir);
     return 0;
   } catch (const std::exception& e) {

@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""PyTorch eager reference for bench_train: one teacher step and one student
-step, as STUN Studio's trainers run them (core/train/steps.cpp).
+"""PyTorch eager reference for bench_train and bench_inference: one teacher
+step and one student step, as STUN Studio's trainers run them
+(core/train/steps.cpp), and eval-mode inference.
 
 Not part of the product: bench_train runs it with Debian's python3-torch /
 python3-torchvision, alternating with its own LibTorch steps.
@@ -9,6 +10,13 @@ python3-torchvision, alternating with its own LibTorch steps.
       Random-weight nets in the STUN state layout (backbone.0..8, and for the
       student var_head.0), written with torch.save as OUT/teacher.pth.tar and
       OUT/student.pth.tar ({"state_dict": ...}), which the project loads.
+
+  train_reference.py infer CKPT --arch small|resnet50 --size PX --batch M
+      --threads T --seconds S
+      Eval-mode inference (BatchNorm's running statistics) of the student
+      CKPT under torch.inference_mode, NCHW as torchvision runs it, on
+      torch.randn images after torch.manual_seed(0): one untimed batch, then
+      batches for S seconds (at least two); prints `images_per_second`.
 
   train_reference.py step CKPT --which teacher|student --arch ... --size PX
       [--tuples B --negatives N] [--batch M] --threads T --seconds S
@@ -166,6 +174,25 @@ def cmd_step(a):
     print("images_per_second %.4f" % (n / elapsed), flush=True)
 
 
+def cmd_infer(a):
+    torch.set_num_threads(a.threads)
+    net = PlaceNet(a.arch, True)
+    net.load_state_dict(torch.load(a.ckpt, map_location="cpu")["state_dict"], strict=True)
+    net.eval()
+    torch.manual_seed(0)
+    x = torch.randn(a.batch, 3, a.size, a.size)
+    with torch.inference_mode():
+        net(x)  # warm-up
+        n, t0 = 0, time.perf_counter()
+        while True:
+            net(x)
+            n += a.batch
+            elapsed = time.perf_counter() - t0
+            if elapsed >= a.seconds and n >= 2 * a.batch:
+                break
+    print("images_per_second %.4f" % (n / elapsed), flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -187,8 +214,15 @@ def main():
     s.add_argument("--margin", type=float, default=0.1)
     s.add_argument("--threads", type=int, default=2)
     s.add_argument("--seconds", type=float, default=10.0)
+    i = sub.add_parser("infer")
+    i.add_argument("ckpt")
+    i.add_argument("--arch", default="small", choices=["small", "resnet50"])
+    i.add_argument("--size", type=int, default=64)
+    i.add_argument("--batch", type=int, default=32)
+    i.add_argument("--threads", type=int, default=2)
+    i.add_argument("--seconds", type=float, default=10.0)
     a = ap.parse_args()
-    {"models": cmd_models, "step": cmd_step}[a.cmd](a)
+    {"models": cmd_models, "step": cmd_step, "infer": cmd_infer}[a.cmd](a)
 
 
 if __name__ == "__main__":

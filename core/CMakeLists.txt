@@ -58,6 +58,7 @@ stun_add_library(stun_synth
 
 stun_add_library(stun_model
   SOURCES model/backbone.cpp model/batch_norm.cpp model/stun_net.cpp model/presets.cpp model/losses.cpp model/preprocess.cpp
+          model/flops.cpp model/folded_net.cpp
           model/baseline_losses.cpp model/device.cpp model/device_choice.cpp
   PUBLIC_LINKS stun_util torch opencv_core nlohmann_json::nlohmann_json
   LINKS opencv_imgproc)

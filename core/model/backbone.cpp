@@ -218,6 +218,12 @@ void freeze_batchnorm_affine(nn::Module& module) {
   }
 }
 
+void use_channels_last(nn::Module& module) {
+  torch::NoGradGuard no_grad;
+  for (auto& p : module.parameters())
+    if (p.dim() == 4) p.set_data(p.contiguous(at::MemoryFormat::ChannelsLast));
+}
+
 std::vector<torch::Tensor> trainable_parameters(const nn::Module& module) {
   std::vector<torch::Tensor> out;
   for (const auto& p : module.parameters())

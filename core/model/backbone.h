@@ -115,6 +115,15 @@ torch::nn::Sequential make_backbone(const BackboneOptions& options);
 // Call again after replacing parameters wholesale.
 void freeze_batchnorm_affine(torch::nn::Module& module);
 
+// Stores every 4-D parameter of `module` (the convolution weights) in
+// channels-last (NHWC) memory, in place, keeping its values and
+// requires_grad. A convolution whose weight is channels-last computes, and
+// returns, channels-last whatever its input's layout, so the whole trunk
+// then runs in NHWC: oneDNN's convolutions, forward and backward, are
+// markedly faster so on this CPU (docs/benchmarks.md). Call before an
+// optimiser takes the parameters, so its state follows the layout.
+void use_channels_last(torch::nn::Module& module);
+
 // Parameters that an optimiser should update (requires_grad true).
 std::vector<torch::Tensor> trainable_parameters(const torch::nn::Module& module);
 

@@ -53,8 +53,9 @@ torch::Tensor PlaceNetImpl::features(const torch::Tensor& images) {
   return x;
 }
 
-PlaceOutput PlaceNetImpl::forward(const torch::Tensor& images) {
-  const torch::Tensor f = features(images);
+PlaceOutput PlaceNetImpl::forward(const torch::Tensor& images) { return heads(features(images)); }
+
+PlaceOutput PlaceNetImpl::heads(const torch::Tensor& f) {
   PlaceOutput out;
   // F.normalize(f, p=2, dim=1) as in PyTorch: f / max(||f||, 1e-12).
   out.mu = nn::functional::normalize(f, nn::functional::NormalizeFuncOptions().p(2).dim(1));

@@ -51,6 +51,8 @@ class PlaceNetImpl : public torch::nn::Module {
   PlaceOutput forward(const torch::Tensor& images);
   // The pooled, unnormalised GeM feature [B, D] that both heads read.
   torch::Tensor features(const torch::Tensor& images);
+  // The heads on that feature: forward(images) is heads(features(images)).
+  PlaceOutput heads(const torch::Tensor& features);
 
   const PlaceNetOptions& options() const { return options_; }
   bool has_variance() const { return options_.has_variance; }

@@ -137,15 +137,20 @@ void Embedder::set_passes(int passes) {
 
 void Embedder::use_channels_last() {
   if (!net_) return;
-  torch::NoGradGuard no_grad;
-  for (auto& p : net_->parameters())
-    if (p.dim() == 4) p.set_data(p.contiguous(at::MemoryFormat::ChannelsLast));
+  stun::use_channels_last(*net_);
   channels_last_ = true;
+}
+
+bool Embedder::fold_for_inference() {
+  if (!net_ || !FoldedNet::supported(net_)) return false;
+  folded_ = std::make_shared<FoldedNet>(net_);
+  return true;
 }
 
 bool Embedder::is_training() const { return net_ ? net_->is_training() : script_->is_training(); }
 
 void Embedder::set_training(bool on) {
+  if (on) folded_.reset();
   if (net_)
     net_->train(on);
   else
@@ -165,7 +170,8 @@ std::pair<torch::Tensor, torch::Tensor> Embedder::run(const torch::Tensor& image
     mu = all.mean(0);
     var = (all - mu.unsqueeze(0)).square().mean(0);  // population variance of the passes
   } else if (net_) {
-    const PlaceOutput o = net_->forward(input);
+    const PlaceOutput o =
+        folded_ && !net_->is_training() ? folded_->forward(on_device) : net_->forward(input);
     mu = o.mu;
     if (o.s.defined()) {
       // PFE and BTL heads output sigma^2; STUN's the unshifted log sigma^2.
@@ -204,7 +210,8 @@ void embed_images_in_blocks(Embedder model, const fs::path& root,
   if (n == 0) return;
   const bool was_training = model.is_training();
   model.set_training(false);
-  if (opt.channels_last) model.use_channels_last();
+  if (!(opt.fold_batch_norm && model.fold_for_inference()) && opt.channels_last)
+    model.use_channels_last();
   const int loaders = opt.loader_threads > 0 ? opt.loader_threads : std::max(1, hardware_threads());
   ImagePipeline pipeline(root, names, opt.input_size, loaders, size_t(opt.batch) * 3, opt.images);
   c10::InferenceMode guard;

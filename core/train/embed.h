@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "core/io/run_file.h"
+#include "core/model/folded_net.h"
 #include "core/model/stun_net.h"
 #include "core/train/image_cache.h"
 #include "core/train/model_file.h"
@@ -27,7 +28,12 @@ struct EmbedOptions {
   int loader_threads = 0;  // 0: one per core
   // Inference in channels-last layout (Embedder::use_channels_last); for
   // models that are not trained further (stun embed, not training's cache).
+  // Only where the net cannot be folded (see fold_batch_norm).
   bool channels_last = false;
+  // Runs a PlaceNet that FoldedNet supports as a FoldedNet (BatchNorm folded
+  // into the convolutions, oneDNN's layout), built from the weights as they
+  // are when the call starts. Off: the net's own eval-mode forward.
+  bool fold_batch_norm = true;
   // Decoded images kept between calls (the trainers'; null: decode every time).
   std::shared_ptr<ImageCache> images;
 };
@@ -63,9 +69,16 @@ class Embedder {
   // faster so on this CPU. Changes the shared net's parameters in place, so
   // only for nets that are not trained further.
   void use_channels_last();
+  // Runs the net from here on as a FoldedNet of its current weights, in
+  // eval mode (core/model/folded_net.h); returns false, changing nothing,
+  // for a net FoldedNet does not support (MC Dropout, TorchScript, no
+  // oneDNN). set_training(true) drops the folded copy.
+  bool fold_for_inference();
+  bool folded() const { return folded_ != nullptr; }
 
  private:
   PlaceNet net_{nullptr};
+  std::shared_ptr<FoldedNet> folded_;
   std::shared_ptr<torch::jit::Module> script_;
   int64_t dim_ = 0, sigma_dim_ = 0;
   bool channels_last_ = false;

@@ -46,6 +46,7 @@ EpochCurves EpochLoop::run(EpochTrainer& trainer, PlaceNet& net, const ModelInfo
   nlohmann::ordered_json& last_sidecar = start.last_sidecar;
   nlohmann::json& partial = start.partial;
   net->to(compute_device());  // before the optimizer takes its parameters
+  use_channels_last(*net);    // likewise: Adam's state follows the layout
   torch::optim::Adam optimizer(trainable_parameters(*net),
                                torch::optim::AdamOptions(lr).weight_decay(config_.weight_decay));
   if (start.resuming) run_.load_optimizer(optimizer);

@@ -266,6 +266,13 @@ void read_checkpoint_weights(PlaceNet& net, const fs::path& path) {
     throw StunError(path.string() + ": cannot read the checkpoint (damaged code?): " +
                     std::string(e.what()).substr(0, 300));
   }
+  // The trainers save their nets in channels-last layout; a loaded net
+  // starts in the ordinary one whatever the file holds, so that a resumed
+  // run computes what the uninterrupted one did before its trainer
+  // converted the net (the values are the same either way).
+  torch::NoGradGuard no_grad;
+  for (auto& p : net->parameters())
+    if (!p.is_contiguous()) p.set_data(p.contiguous());
 }
 
 // Loads the project's own checkpoint: its sidecar, the network it describes, the weights.

@@ -70,7 +70,14 @@ bool keep_freed_memory() {
   const bool mmap_ok = mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024) == 1;
   // NOLINTNEXTLINE(concurrency-mt-unsafe)
   const bool trim_ok = mallopt(M_TRIM_THRESHOLD, -1) == 1;
-  return mmap_ok && trim_ok;
+  // And no block of the main heap from mmap at all: above the threshold
+  // every training step's activations (hundreds of MB at 200 px) would
+  // otherwise come back as fresh pages that the kernel zero-fills, page by
+  // page, each step. The heap keeps them instead, as PyTorch's caching
+  // allocators do; its size stays at the run's peak.
+  // NOLINTNEXTLINE(concurrency-mt-unsafe)
+  const bool mmap_max_ok = mallopt(M_MMAP_MAX, 0) == 1;
+  return mmap_ok && trim_ok && mmap_max_ok;
 #else
   return false;
 #endif

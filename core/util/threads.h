@@ -26,7 +26,11 @@ int hardware_threads();
 // training step's activations fault in new zero-filled pages: on the demo's
 // teacher that was a fifth of the CPU time in the kernel, and keeping the
 // memory made an epoch 1.7x faster with identical results (docs/benchmarks.md,
-// "Where a train-teacher epoch goes"). The cost is that the process keeps its peak heap.
+// "Where a train-teacher epoch goes"). Raising the threshold to its maximum
+// (32 MiB) is not enough at 200 px, where one activation is hundreds of MB:
+// the main heap serves every block (M_MMAP_MAX 0), which made a ResNet-50
+// student step 2x faster in PyTorch and here alike (bench_train). The cost
+// is that the process keeps its peak heap.
 // Call once, first thing in main(). Returns false where it cannot (not glibc).
 bool keep_freed_memory();
 

@@ -7,8 +7,11 @@ Not part of the product: ctest's app/distributed runs it on a tiny city.
   thread, the same global batch and seed: a teacher, a STUN student and a
   BTL baseline, one optimizer step per epoch (--max-steps 1), so each
   epoch's loss is one step's. Step 1's loss agrees to 1e-5 (relative; the
-  ranks' BatchNorm sums its statistics in another order), every step to
-  1e-3, and the validation recall@1 of every epoch is the same. Without
+  ranks' BatchNorm sums its statistics in another order), and the
+  validation recall@1 of every epoch is the same. Later steps drift as
+  any change of rounding makes them drift: their bound is 1e-3 or ten
+  times the drift of one process with two threads instead of one (the
+  same arithmetic, summed in another order), whichever is larger. Without
   BatchNorm over the ranks, or with gradients not averaged, the steps
   differ by far more. The sidecars record world_size 2 and gloo.
 - A distributed `stun embed` (blocks of 64 rows over two ranks) writes a
@@ -63,17 +66,25 @@ def sidecar(path):
         return json.load(f)
 
 
-def compare_training(name, single, ranks, recall_key):
-    a, b = curves(single), curves(ranks)
-    la, lb = np.array(a["loss"]), np.array(b["loss"])
-    if la.shape != lb.shape or la.size < 3:
-        fail(f"{name}: epochs {la.size} and {lb.size}")
+def compare_training(name, single, ranks, recall_key, reference):
+    a, b, r = curves(single), curves(ranks), curves(reference)
+    la, lb, lr = np.array(a["loss"]), np.array(b["loss"]), np.array(r["loss"])
+    if la.shape != lb.shape or la.shape != lr.shape or la.size < 3:
+        fail(f"{name}: epochs {la.size}, {lb.size} and {lr.size}")
     rel = np.abs(la - lb) / np.maximum(np.abs(la), 1e-12)
-    log(f"{name}: step losses {la.tolist()} vs {lb.tolist()}; relative differences {rel.tolist()}")
+    ref = np.abs(la - lr) / np.maximum(np.abs(la), 1e-12)
+    log(f"{name}: step losses {la.tolist()} vs {lb.tolist()}; relative differences {rel.tolist()}"
+        f"; one process with two threads: {ref.tolist()}")
     if rel[0] > 1e-5:
         fail(f"{name}: the first step's loss differs by {rel[0]:.3g} (relative), above 1e-5")
-    if rel.max() > 1e-3:
-        fail(f"{name}: a step's loss differs by {rel.max():.3g} (relative), above 1e-3")
+    # Later steps drift as any change of rounding makes them drift: the
+    # bound is 1e-3 or ten times the drift of one process with two threads
+    # instead of one, whichever is larger.
+    bound = np.maximum(1e-3, 10 * ref)
+    if np.any(rel > bound):
+        k = int(np.argmax(rel / bound))
+        fail(f"{name}: step {k + 1}'s loss differs by {rel[k]:.3g} (relative), above "
+             f"{bound[k]:.3g} (two threads' rounding drifts by {ref[k]:.3g})")
     if a[recall_key] != b[recall_key]:
         fail(f"{name}: validation {recall_key} {a[recall_key]} vs {b[recall_key]}")
     side = sidecar(os.path.join(ranks, "last.pt"))
@@ -121,19 +132,21 @@ def main():
     common = ["--data", city, "--preset", "tiny", "--epochs", "4", "--max-steps", "1"]
     one = ["--threads", "1"]
     two = ["--nproc", "2"]
+    threads = ["--threads", "2"]  # the rounding reference
 
     # Training: one process against two ranks.
-    for tag, extra in (("1", one), ("2", two)):
+    runs = (("1", one), ("2", two), ("t", threads))
+    for tag, extra in runs:
         run([stun, "train-teacher", *common, "--out", W("teacher" + tag), *extra])
-    compare_training("teacher", W("teacher1"), W("teacher2"), "recall@1")
+    compare_training("teacher", W("teacher1"), W("teacher2"), "recall@1", W("teachert"))
     teacher = W("teacher1", "best.pt")
-    for tag, extra in (("1", one), ("2", two)):
+    for tag, extra in runs:
         run([stun, "train-student", *common, "--teacher", teacher, "--out", W("student" + tag),
              *extra])
         run([stun, "train-baseline", "--method", "btl", *common, "--out", W("btl" + tag),
              *extra])
-    compare_training("student", W("student1"), W("student2"), "recall@1")
-    compare_training("btl", W("btl1"), W("btl2"), "recall@1")
+    compare_training("student", W("student1"), W("student2"), "recall@1", W("studentt"))
+    compare_training("btl", W("btl1"), W("btl2"), "recall@1", W("btlt"))
 
     # Embedding: the run files are equal.
     test = os.path.join(city, "structure", "synthcity_test.mat")
