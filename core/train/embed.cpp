@@ -210,8 +210,7 @@ void embed_images_in_blocks(Embedder model, const fs::path& root,
   if (n == 0) return;
   const bool was_training = model.is_training();
   model.set_training(false);
-  if (!(opt.fold_batch_norm && model.fold_for_inference()) && opt.channels_last)
-    model.use_channels_last();
+  if (!model.fold_for_inference() && opt.channels_last) model.use_channels_last();
   const int loaders = opt.loader_threads > 0 ? opt.loader_threads : std::max(1, hardware_threads());
   ImagePipeline pipeline(root, names, opt.input_size, loaders, size_t(opt.batch) * 3, opt.images);
   c10::InferenceMode guard;

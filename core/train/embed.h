@@ -28,12 +28,10 @@ struct EmbedOptions {
   int loader_threads = 0;  // 0: one per core
   // Inference in channels-last layout (Embedder::use_channels_last); for
   // models that are not trained further (stun embed, not training's cache).
-  // Only where the net cannot be folded (see fold_batch_norm).
+  // Only where the net cannot be folded: a PlaceNet that FoldedNet
+  // supports always runs as one (Embedder::fold_for_inference), built from
+  // the weights as they are when the call starts.
   bool channels_last = false;
-  // Runs a PlaceNet that FoldedNet supports as a FoldedNet (BatchNorm folded
-  // into the convolutions, oneDNN's layout), built from the weights as they
-  // are when the call starts. Off: the net's own eval-mode forward.
-  bool fold_batch_norm = true;
   // Decoded images kept between calls (the trainers'; null: decode every time).
   std::shared_ptr<ImageCache> images;
 };
@@ -74,7 +72,6 @@ class Embedder {
   // for a net FoldedNet does not support (MC Dropout, TorchScript, no
   // oneDNN). set_training(true) drops the folded copy.
   bool fold_for_inference();
-  bool folded() const { return folded_ != nullptr; }
 
  private:
   PlaceNet net_{nullptr};

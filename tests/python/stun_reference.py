@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""PyTorch reference for STUN Studio's interop test and inference benchmark.
+"""PyTorch reference for STUN Studio's interop test.
 
-Not part of the product: the test suite and the benchmark run it with
+Not part of the product: the test suite runs it with
 Debian's python3-torch / python3-torchvision to compare the project's
 LibTorch networks against PyTorch on the same weights.
 
@@ -18,14 +18,9 @@ LibTorch networks against PyTorch on the same weights.
       mu = L2-normalised GeM feature; sigma_sq = exp(sigmoid(W f + b)) of the
       unnormalised GeM feature f (docs/method.md "Heads"). The torchvision teacher uses
       GeM with p = 3 (no GeM in a torchvision file).
-
-  stun_reference.py bench CKPT --size 200 --batch 16 --threads 2 --seconds 20
-      Times eval-mode inference of the STUN-layout checkpoint CKPT on random
-      images and prints `images_per_second <value>`.
 """
 
 import argparse
-import time
 
 import numpy as np
 import torch
@@ -134,28 +129,6 @@ def cmd_models(a):
     np.save(os.path.join(a.out, "expected_teacher_mu.npy"), tmu.numpy().astype(np.float32))
 
 
-def cmd_bench(a):
-    torch.set_num_threads(a.threads)
-    resnet = getattr(torchvision.models, a.arch)(weights=None)
-    dim = 2048 if a.arch == "resnet50" else 512
-    student = Student(resnet, dim)
-    ckpt = torch.load(a.ckpt, map_location="cpu")
-    student.load_state_dict(ckpt["state_dict"], strict=True)
-    student.eval()
-    torch.manual_seed(0)
-    x = torch.randn(a.batch, 3, a.size, a.size)
-    with torch.inference_mode():
-        student(x)  # warm-up
-        n, t0 = 0, time.perf_counter()
-        while True:
-            student(x)
-            n += a.batch
-            elapsed = time.perf_counter() - t0
-            if elapsed >= a.seconds:
-                break
-    print("images_per_second %.3f" % (n / elapsed), flush=True)
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -166,15 +139,8 @@ def main():
     m.add_argument("--size", type=int, default=64)
     m.add_argument("--images", type=int, default=6)
     m.add_argument("--seed", type=int, default=3)
-    b = sub.add_parser("bench")
-    b.add_argument("ckpt")
-    b.add_argument("--arch", default="resnet50", choices=["resnet18", "resnet50"])
-    b.add_argument("--size", type=int, default=200)
-    b.add_argument("--batch", type=int, default=16)
-    b.add_argument("--threads", type=int, default=2)
-    b.add_argument("--seconds", type=float, default=20.0)
     a = ap.parse_args()
-    {"models": cmd_models, "bench": cmd_bench}[a.cmd](a)
+    {"models": cmd_models}[a.cmd](a)
 
 
 if __name__ == "__main__":
